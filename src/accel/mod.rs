@@ -1,0 +1,237 @@
+//! A bounding volume hierarchy whose ray–box test never loses a hit.
+//!
+//! "Never loses a hit": the shape test transforms the ray into object space in
+//! `f32`, so the point it reports for parameter `t` is not exactly the world
+//! ray's point `o + t·d`; it can be off by about `κ·γ·(2|o| + |box|)`, where `κ`
+//! is the condition number of the shape's transform. Each primitive's box is
+//! grown by its share of that (`κ·γ₈·|box|`), each ray adds its share
+//! (`κ_max·γ₈·2|o|`) at traversal time, and the slab test itself widens its
+//! far distance by `1 + 2γ₃` for its own rounding. The property suite checks
+//! the claim against a brute-force loop over all primitives.
+
+use crate::geometry::bounds::gamma;
+use crate::geometry::{Bounds3, Ray};
+
+/// One flattened node: an interior node's first child follows it, the second
+/// is at `second`; a leaf holds `count` items starting at `first`.
+#[derive(Clone, Copy, Debug)]
+struct Node {
+    bounds: Bounds3,
+    first: u32,
+    second: u32,
+    count: u32,
+    axis: u8,
+}
+
+/// A BVH over items known by index (their boxes are given at build time).
+#[derive(Clone, Debug, Default)]
+pub struct Bvh {
+    nodes: Vec<Node>,
+    items: Vec<u32>,
+    kappa: f32,
+}
+
+/// What a build is given for each item.
+#[derive(Clone, Copy, Debug)]
+pub struct BuildItem {
+    /// The item's world-space box.
+    pub bounds: Bounds3,
+    /// The condition number of the transform its intersection goes through
+    /// (1 for an item tested in world space).
+    pub condition: f32,
+}
+
+const LEAF_SIZE: usize = 4;
+const BUCKETS: usize = 12;
+const MAX_DEPTH: usize = 60;
+
+impl Bvh {
+    /// Builds with the surface area heuristic over 12 buckets per split, on
+    /// the axis where the item centroids spread most.
+    #[must_use]
+    pub fn build(items: &[BuildItem]) -> Bvh {
+        let mut kappa = 1.0f32;
+        let prepared: Vec<(Bounds3, glam::Vec3)> = items
+            .iter()
+            .map(|it| {
+                let k = if it.condition.is_finite() { it.condition.max(1.0) } else { 1.0 };
+                kappa = kappa.max(k);
+                let b = it.bounds.expand(k * gamma(8) * it.bounds.magnitude());
+                (b, b.centroid())
+            })
+            .collect();
+        let mut bvh = Bvh {
+            nodes: Vec::with_capacity(2 * items.len()),
+            items: (0..items.len() as u32).collect(),
+            kappa,
+        };
+        if !items.is_empty() {
+            let n = items.len();
+            bvh.build_node(&prepared, 0, n, 0);
+        }
+        bvh
+    }
+
+    fn build_node(
+        &mut self,
+        prep: &[(Bounds3, glam::Vec3)],
+        lo: usize,
+        hi: usize,
+        depth: usize,
+    ) -> usize {
+        let bounds = self.items[lo..hi]
+            .iter()
+            .fold(Bounds3::EMPTY, |b, &i| b.union(&prep[i as usize].0));
+        let index = self.nodes.len();
+        self.nodes.push(Node {
+            bounds,
+            first: lo as u32,
+            second: 0,
+            count: (hi - lo) as u32,
+            axis: 0,
+        });
+        // The depth cap keeps the traversal stack bounded (MAX_DEPTH entries).
+        if hi - lo <= LEAF_SIZE || depth >= MAX_DEPTH {
+            return index;
+        }
+        let cb = self.items[lo..hi]
+            .iter()
+            .fold(Bounds3::EMPTY, |b, &i| b.union_point(prep[i as usize].1));
+        let ext = cb.diagonal();
+        let axis = if ext.x >= ext.y && ext.x >= ext.z {
+            0
+        } else if ext.y >= ext.z {
+            1
+        } else {
+            2
+        };
+        if !(ext[axis] > 0.0) {
+            return index;
+        }
+        let Some(mid) = self.sah_split(prep, lo, hi, axis, &cb, &bounds) else {
+            return index;
+        };
+        let node = &mut self.nodes[index];
+        node.count = 0;
+        node.axis = axis as u8;
+        self.build_node(prep, lo, mid, depth + 1);
+        let second = self.build_node(prep, mid, hi, depth + 1);
+        self.nodes[index].second = second as u32;
+        index
+    }
+
+    /// Partitions `items[lo..hi]` at the cheapest bucket boundary; `None` when
+    /// a leaf is cheaper.
+    fn sah_split(
+        &mut self,
+        prep: &[(Bounds3, glam::Vec3)],
+        lo: usize,
+        hi: usize,
+        axis: usize,
+        cb: &Bounds3,
+        bounds: &Bounds3,
+    ) -> Option<usize> {
+        let bucket = |c: glam::Vec3| {
+            let f = (c[axis] - cb.min[axis]) / (cb.max[axis] - cb.min[axis]);
+            ((f * BUCKETS as f32) as usize).min(BUCKETS - 1)
+        };
+        let mut counts = [0usize; BUCKETS];
+        let mut boxes = [Bounds3::EMPTY; BUCKETS];
+        for &i in &self.items[lo..hi] {
+            let b = bucket(prep[i as usize].1);
+            counts[b] += 1;
+            boxes[b] = boxes[b].union(&prep[i as usize].0);
+        }
+        let total_area = bounds.surface_area().max(f32::MIN_POSITIVE);
+        let mut best = (f32::INFINITY, 0);
+        for split in 1..BUCKETS {
+            let (mut b0, mut c0, mut b1, mut c1) = (Bounds3::EMPTY, 0, Bounds3::EMPTY, 0);
+            for k in 0..split {
+                b0 = b0.union(&boxes[k]);
+                c0 += counts[k];
+            }
+            for k in split..BUCKETS {
+                b1 = b1.union(&boxes[k]);
+                c1 += counts[k];
+            }
+            if c0 == 0 || c1 == 0 {
+                continue;
+            }
+            let cost = 0.125
+                + (c0 as f32 * b0.surface_area() + c1 as f32 * b1.surface_area()) / total_area;
+            if cost < best.0 {
+                best = (cost, split);
+            }
+        }
+        let n = hi - lo;
+        if best.1 == 0 || (n <= 2 * LEAF_SIZE && best.0 >= n as f32) {
+            return None;
+        }
+        let items = &mut self.items[lo..hi];
+        let mut left = 0;
+        for j in 0..items.len() {
+            if bucket(prep[items[j] as usize].1) < best.1 {
+                items.swap(left, j);
+                left += 1;
+            }
+        }
+        Some(lo + left)
+    }
+
+    /// The margin a ray adds to every box: its origin's share of the
+    /// object-space transform error.
+    fn ray_margin(&self, ray: &Ray) -> f32 {
+        self.kappa * gamma(8) * 2.0 * ray.o.abs().max_element()
+    }
+
+    /// Visits the items whose boxes the ray may meet, front to back along
+    /// each split axis. `visit(item, tmax)` tests one item and returns the
+    /// new `tmax` (smaller after a hit) or `None` to stop.
+    pub fn traverse(&self, ray: &Ray, mut visit: impl FnMut(usize, f32) -> Option<f32>) {
+        if self.nodes.is_empty() {
+            return;
+        }
+        let inv_d = ray.d.recip();
+        let neg = [inv_d.x < 0.0, inv_d.y < 0.0, inv_d.z < 0.0];
+        let margin = self.ray_margin(ray);
+        let mut r = *ray;
+        let mut stack = [0usize; MAX_DEPTH + 1];
+        let mut sp = 0;
+        let mut at = 0usize;
+        loop {
+            let node = &self.nodes[at];
+            if node.bounds.intersect_p(&r, inv_d, margin).is_some() {
+                if node.count > 0 {
+                    let first = node.first as usize;
+                    for k in first..first + node.count as usize {
+                        match visit(self.items[k] as usize, r.tmax) {
+                            Some(t) => r.tmax = t,
+                            None => return,
+                        }
+                    }
+                } else if neg[node.axis as usize] {
+                    stack[sp] = at + 1;
+                    sp += 1;
+                    at = node.second as usize;
+                    continue;
+                } else {
+                    stack[sp] = node.second as usize;
+                    sp += 1;
+                    at += 1;
+                    continue;
+                }
+            }
+            if sp == 0 {
+                return;
+            }
+            sp -= 1;
+            at = stack[sp];
+        }
+    }
+
+    /// Number of nodes (for reports).
+    #[must_use]
+    pub fn node_count(&self) -> usize {
+        self.nodes.len()
+    }
+}

@@ -1,0 +1,244 @@
+//! The `ulpray` command line: render a scene, or trace rays from a CSV file.
+
+use std::io::Write;
+use std::path::{Path, PathBuf};
+use std::process::ExitCode;
+use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering};
+use std::sync::Arc;
+use std::time::{Duration, Instant};
+
+use clap::{Parser, Subcommand};
+use indicatif::{ProgressBar, ProgressStyle};
+
+use ulpray::render::{self, Mode, Options};
+use ulpray::scene::{self, Scene};
+use ulpray::trace;
+use ulpray::Method;
+
+/// ulpray: ray–shape intersection where every answer can be checked.
+#[derive(Parser)]
+#[command(name = "ulpray", version, about)]
+struct Cli {
+    #[command(subcommand)]
+    command: Command,
+}
+
+#[derive(Subcommand)]
+enum Command {
+    /// Render a pbrt-v3 scene (the built-in default scene without SCENE) to PNG.
+    Render {
+        /// The scene file; omitted: the built-in scene of the six quadrics.
+        scene: Option<PathBuf>,
+        /// Output PNG (default: the Film's filename with .png, else SCENE.png).
+        #[arg(short, long)]
+        output: Option<PathBuf>,
+        /// What pixels show: shaded, normal, depth, shape, uv.
+        #[arg(long, default_value = "shaded")]
+        mode: Mode,
+        /// Samples per pixel.
+        #[arg(long, default_value_t = 4, value_parser = clap::value_parser!(u32).range(1..=4096))]
+        spp: u32,
+        /// Intersection method: textbook, qform, geometric.
+        #[arg(long, default_value = "qform")]
+        method: Method,
+        /// Resolution as WIDTHxHEIGHT, overriding the scene's Film.
+        #[arg(long, value_parser = parse_resolution)]
+        res: Option<(u32, u32)>,
+    },
+    /// Trace the rays of a CSV file against a scene and print one row per ray.
+    Trace {
+        /// The scene file (needs only WorldBegin and shapes).
+        scene: PathBuf,
+        /// The rays: header ox,oy,oz,dx,dy,dz[,tmax].
+        #[arg(long)]
+        rays: PathBuf,
+        /// Intersection method: textbook, qform, geometric.
+        #[arg(long, default_value = "qform")]
+        method: Method,
+        /// Output CSV (default: standard output).
+        #[arg(short, long)]
+        output: Option<PathBuf>,
+    },
+}
+
+fn parse_resolution(s: &str) -> Result<(u32, u32), String> {
+    let (w, h) = s
+        .split_once('x')
+        .ok_or_else(|| format!("'{s}' is not WIDTHxHEIGHT"))?;
+    let w: u32 = w.parse().map_err(|_| format!("bad width in '{s}'"))?;
+    let h: u32 = h.parse().map_err(|_| format!("bad height in '{s}'"))?;
+    if w == 0 || h == 0 || w > 65536 || h > 65536 {
+        return Err(format!("resolution '{s}' is out of range"));
+    }
+    Ok((w, h))
+}
+
+fn main() -> ExitCode {
+    let cli = Cli::parse();
+    let result = match cli.command {
+        Command::Render {
+            scene,
+            output,
+            mode,
+            spp,
+            method,
+            res,
+        } => run_render(scene.as_deref(), output, mode, spp, method, res),
+        Command::Trace {
+            scene,
+            rays,
+            method,
+            output,
+        } => run_trace(&scene, &rays, method, output.as_deref()),
+    };
+    match result {
+        Ok(()) => ExitCode::SUCCESS,
+        Err(msg) => {
+            eprintln!("error: {msg}");
+            ExitCode::FAILURE
+        }
+    }
+}
+
+fn load(path: Option<&Path>) -> Result<(Scene, f64), String> {
+    let t = Instant::now();
+    let scene = match path {
+        Some(p) => scene::parse_file(p),
+        None => scene::default_scene(),
+    }
+    .map_err(|e| e.to_string())?;
+    for line in scene.notes.lines(&scene.files) {
+        eprintln!("{line}");
+    }
+    Ok((scene, t.elapsed().as_secs_f64()))
+}
+
+fn note_method(scene: &Scene, method: Method) {
+    if method == Method::Geometric {
+        let others = scene
+            .primitives
+            .iter()
+            .any(|p| p.shape.name() != "sphere");
+        if others {
+            eprintln!("note: method geometric applies to spheres; the other shapes use qform");
+        }
+    }
+}
+
+fn run_render(
+    path: Option<&Path>,
+    output: Option<PathBuf>,
+    mode: Mode,
+    spp: u32,
+    method: Method,
+    res: Option<(u32, u32)>,
+) -> Result<(), String> {
+    let (scene, load_s) = load(path)?;
+    note_method(&scene, method);
+    let out = output.unwrap_or_else(|| default_output(path, &scene));
+    let opts = Options {
+        mode,
+        spp,
+        method,
+        resolution: res,
+    };
+    let (w, h) = res.unwrap_or((scene.film.xres, scene.film.yres));
+    let rows = AtomicUsize::new(0);
+    let t = Instant::now();
+    let (image, stats) = with_progress(h as u64, &rows, || render::render(&scene, &opts, Some(&rows)));
+    let render_s = t.elapsed().as_secs_f64();
+    render::write_png(&image, mode == Mode::Shaded, &out)
+        .map_err(|e| format!("cannot write '{}': {e}", out.display()))?;
+    println!("wrote {}", out.display());
+    println!(
+        "scene: {}",
+        path.map_or("<built-in default scene>".to_string(), |p| p.display().to_string())
+    );
+    println!("resolution: {w}x{h}, {spp} spp, mode {mode}, method {method}");
+    println!(
+        "rays traced: {} ({} camera, {} shadow)",
+        stats.camera_rays + stats.shadow_rays,
+        stats.camera_rays,
+        stats.shadow_rays
+    );
+    println!("hits per shape (camera rays):");
+    for p in &scene.primitives {
+        let id = p.shape.id();
+        let n = stats.hits.get(&id).copied().unwrap_or(0);
+        println!("  shape {id:>3} {:<12} {n:>9}", p.shape.name());
+    }
+    println!("  {:<16} {:>9}", "(miss)", stats.misses);
+    println!(
+        "time: {:.3} s load + BVH ({} nodes), {:.3} s render",
+        load_s,
+        scene.bvh().node_count(),
+        render_s
+    );
+    Ok(())
+}
+
+fn default_output(path: Option<&Path>, scene: &Scene) -> PathBuf {
+    if let Some(f) = &scene.film.filename {
+        if let Some(name) = Path::new(f).file_name() {
+            return Path::new(name).with_extension("png");
+        }
+    }
+    match path.and_then(Path::file_stem) {
+        Some(stem) => PathBuf::from(stem).with_extension("png"),
+        None => PathBuf::from("ulpray.png"),
+    }
+}
+
+/// Runs `work`, showing a progress bar on stderr if it takes over a second.
+fn with_progress<T>(total: u64, done: &AtomicUsize, work: impl FnOnce() -> T) -> T {
+    let finished = Arc::new(AtomicBool::new(false));
+    std::thread::scope(|s| {
+        let f = finished.clone();
+        s.spawn(move || {
+            let start = Instant::now();
+            while start.elapsed() < Duration::from_secs(1) {
+                if f.load(Ordering::Relaxed) {
+                    return;
+                }
+                std::thread::sleep(Duration::from_millis(20));
+            }
+            let bar = ProgressBar::new(total);
+            if let Ok(style) = ProgressStyle::with_template("{bar:40} {pos}/{len} rows, {eta} left") {
+                bar.set_style(style);
+            }
+            while !f.load(Ordering::Relaxed) {
+                bar.set_position(done.load(Ordering::Relaxed) as u64);
+                std::thread::sleep(Duration::from_millis(100));
+            }
+            bar.finish_and_clear();
+        });
+        let r = work();
+        finished.store(true, Ordering::Relaxed);
+        r
+    })
+}
+
+fn run_trace(path: &Path, rays: &Path, method: Method, output: Option<&Path>) -> Result<(), String> {
+    let (scene, _) = load(Some(path))?;
+    note_method(&scene, method);
+    let text = std::fs::read_to_string(rays)
+        .map_err(|e| format!("cannot read rays '{}': {e}", rays.display()))?;
+    let rays_in = trace::read_rays(&text).map_err(|e| format!("{}: {e}", rays.display()))?;
+    let mut out = String::with_capacity(64 * (rays_in.len() + 1));
+    out.push_str(trace::OUT_HEADER);
+    out.push('\n');
+    for (i, r) in rays_in.iter().enumerate() {
+        let hit = scene.intersect(r, method);
+        out.push_str(&trace::format_row(i, hit.as_ref().map(|(_, h)| (h, h.dg.prim))));
+        out.push('\n');
+    }
+    match output {
+        Some(p) => std::fs::write(p, out).map_err(|e| format!("cannot write '{}': {e}", p.display())),
+        None => {
+            let mut so = std::io::stdout().lock();
+            so.write_all(out.as_bytes())
+                .and_then(|()| so.flush())
+                .map_err(|e| format!("cannot write to standard output: {e}"))
+        }
+    }
+}

@@ -1,0 +1,278 @@
+use glam::{DMat3, DMat4, DVec3, Mat3, Mat4, Vec3, Vec4};
+
+use super::{Bounds3, Ray};
+
+/// An affine or projective transform, stored as its `f32` matrix and inverse.
+///
+/// The `f32` matrix *is* the transform: the scene is its `f32` numbers. The
+/// inverse is computed from that `f32` matrix in `f64` and rounded once, so it
+/// is the `f32` matrix nearest to the exact inverse up to the `f64` inversion
+/// error; what is left is measured against the exact inverse by the reference
+/// path (docs/precision-pitfalls.md, "the f32 inverse").
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Transform {
+    m: Mat4,
+    inv: Mat4,
+    // The identity is applied as a no-op, so that untransformed shapes see
+    // their rays bit for bit (1·x + 0·y + 0·z + 0 would turn −0 into +0).
+    identity: bool,
+}
+
+/// A matrix with no usable inverse (zero, non-finite or overflowing determinant).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct SingularTransform;
+
+impl std::fmt::Display for SingularTransform {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str("the transform is singular (it has no inverse)")
+    }
+}
+
+impl std::error::Error for SingularTransform {}
+
+impl Default for Transform {
+    fn default() -> Self {
+        Self::IDENTITY
+    }
+}
+
+impl Transform {
+    /// The identity.
+    pub const IDENTITY: Transform = Transform {
+        m: Mat4::IDENTITY,
+        inv: Mat4::IDENTITY,
+        identity: true,
+    };
+
+    /// The transform whose matrix is `m` rounded to `f32` (column-major, as
+    /// glam stores it); its inverse is computed in `f64` from the rounded matrix.
+    ///
+    /// Fails when the rounded matrix is singular or its inverse is not finite in
+    /// `f32` (for example `Scale 0 1 1`, or `Scale 1e-30 1 1`).
+    pub fn from_f64(m: DMat4) -> Result<Transform, SingularTransform> {
+        let m32 = m.as_mat4();
+        if !m32.is_finite() {
+            return Err(SingularTransform);
+        }
+        let md = m32.as_dmat4();
+        let det = md.determinant();
+        if det == 0.0 || !det.is_finite() {
+            return Err(SingularTransform);
+        }
+        let inv = md.inverse().as_mat4();
+        if !inv.is_finite() {
+            return Err(SingularTransform);
+        }
+        Ok(Transform::from_parts(m32, inv))
+    }
+
+    /// A transform from an `f32` matrix and an inverse the caller vouches for.
+    #[must_use]
+    pub fn from_parts(m: Mat4, inv: Mat4) -> Transform {
+        Transform {
+            m,
+            inv,
+            identity: m == Mat4::IDENTITY && inv == Mat4::IDENTITY,
+        }
+    }
+
+    /// Whether this is exactly the identity (applied as a no-op).
+    #[must_use]
+    pub fn is_identity(&self) -> bool {
+        self.identity
+    }
+
+    /// The matrix.
+    #[must_use]
+    pub fn matrix(&self) -> &Mat4 {
+        &self.m
+    }
+
+    /// The stored inverse matrix.
+    #[must_use]
+    pub fn inverse_matrix(&self) -> &Mat4 {
+        &self.inv
+    }
+
+    /// The inverse transform (swaps the two stored matrices; no arithmetic).
+    #[must_use]
+    pub fn inverse(&self) -> Transform {
+        Transform {
+            m: self.inv,
+            inv: self.m,
+            identity: self.identity,
+        }
+    }
+
+    /// Whether the linear part has a negative determinant (a mirror), which
+    /// flips the orientation of `dpdu × dpdv` and so of geometric normals.
+    #[must_use]
+    pub fn swaps_handedness(&self) -> bool {
+        DMat3::from_mat4(self.m.as_dmat4()).determinant() < 0.0
+    }
+
+    /// Applies to a point, dividing by `w` when the matrix is projective.
+    #[must_use]
+    pub fn point(&self, p: Vec3) -> Vec3 {
+        if self.identity {
+            return p;
+        }
+        let r = self.m * Vec4::new(p.x, p.y, p.z, 1.0);
+        if r.w == 1.0 {
+            r.truncate()
+        } else {
+            r.truncate() / r.w
+        }
+    }
+
+    /// Applies the linear part to a vector (no translation).
+    #[must_use]
+    pub fn vector(&self, v: Vec3) -> Vec3 {
+        if self.identity {
+            return v;
+        }
+        Mat3::from_mat4(self.m) * v
+    }
+
+    /// Applies to a surface normal: by the inverse transpose, so that it stays
+    /// perpendicular to transformed tangents. Not normalized.
+    #[must_use]
+    pub fn normal(&self, n: Vec3) -> Vec3 {
+        if self.identity {
+            return n;
+        }
+        Mat3::from_mat4(self.inv).transpose() * n
+    }
+
+    /// Applies to a ray: origin as a point, direction as a vector, `tmax` kept
+    /// (the direction is not renormalized, so `t` means the same in both spaces).
+    #[must_use]
+    pub fn ray(&self, r: &Ray) -> Ray {
+        Ray {
+            o: self.point(r.o),
+            d: self.vector(r.d),
+            tmax: r.tmax,
+        }
+    }
+
+    /// The box around the eight transformed corners. Each corner carries the
+    /// rounding of one transformed point (at most `γ₃` relative to the sum of
+    /// the magnitudes of its terms); callers that need a conservative box grow it.
+    #[must_use]
+    pub fn bounds(&self, b: &Bounds3) -> Bounds3 {
+        if b.is_empty() {
+            return *b;
+        }
+        b.corners()
+            .iter()
+            .fold(Bounds3::EMPTY, |acc, &c| acc.union_point(self.point(c)))
+    }
+
+    /// `self ∘ other`: applies `other` first. Both matrices are multiplied in
+    /// `f32` (the inverse as `other⁻¹ · self⁻¹`).
+    #[must_use]
+    pub fn compose(&self, other: &Transform) -> Transform {
+        Transform::from_parts(self.m * other.m, other.inv * self.inv)
+    }
+
+    /// The infinity norm of the linear part times that of its inverse: how
+    /// much relative rounding error in a point can grow through this
+    /// transform and back.
+    #[must_use]
+    pub fn condition(&self) -> f32 {
+        fn norm(m: &Mat4) -> f32 {
+            let m3 = Mat3::from_mat4(*m).transpose();
+            [m3.x_axis, m3.y_axis, m3.z_axis]
+                .iter()
+                .map(|r| r.abs().element_sum())
+                .fold(0.0, f32::max)
+        }
+        norm(&self.m) * norm(&self.inv)
+    }
+}
+
+/// `f64` builders for the matrices of the scene language (pbrt-v3 semantics:
+/// each directive post-multiplies the current transform).
+pub mod build {
+    use super::*;
+
+    /// Translation by `d`.
+    #[must_use]
+    pub fn translate(d: DVec3) -> DMat4 {
+        DMat4::from_translation(d)
+    }
+
+    /// Scale by `s` along each axis.
+    #[must_use]
+    pub fn scale(s: DVec3) -> DMat4 {
+        DMat4::from_scale(s)
+    }
+
+    /// Rotation by `degrees` about `axis` (normalized here), counter-clockwise
+    /// looking down the axis, as pbrt's `Rotate`. `None` for a zero axis.
+    #[must_use]
+    pub fn rotate(degrees: f64, axis: DVec3) -> Option<DMat4> {
+        let a = axis.try_normalize()?;
+        Some(DMat4::from_axis_angle(a, degrees.to_radians()))
+    }
+
+    /// pbrt-v3's `LookAt`: the world-to-camera transform of a camera at `pos`
+    /// looking at `look`, with `up` projected into the image plane. `None` when
+    /// `up` is parallel to the viewing direction or `pos == look`.
+    #[must_use]
+    pub fn look_at(pos: DVec3, look: DVec3, up: DVec3) -> Option<DMat4> {
+        let dir = (look - pos).try_normalize()?;
+        let right = up.try_normalize()?.cross(dir).try_normalize()?;
+        let new_up = dir.cross(right);
+        let cam_to_world = DMat4::from_cols(
+            right.extend(0.0),
+            new_up.extend(0.0),
+            dir.extend(0.0),
+            pos.extend(1.0),
+        );
+        Some(cam_to_world.inverse())
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn normals_stay_perpendicular_under_nonuniform_scale() {
+        let t = Transform::from_f64(build::scale(DVec3::new(2.0, 1.0, 1.0))).unwrap();
+        let tangent = Vec3::new(1.0, -1.0, 0.0);
+        let n = Vec3::new(1.0, 1.0, 0.0);
+        assert!(t.vector(tangent).dot(t.normal(n)).abs() < 1e-6);
+    }
+
+    #[test]
+    fn mirror_swaps_handedness() {
+        let t = Transform::from_f64(build::scale(DVec3::new(1.0, -1.0, 1.0))).unwrap();
+        assert!(t.swaps_handedness());
+        assert!(!Transform::IDENTITY.swaps_handedness());
+    }
+
+    #[test]
+    fn singular_scale_is_an_error() {
+        assert_eq!(
+            Transform::from_f64(build::scale(DVec3::new(0.0, 1.0, 1.0))),
+            Err(SingularTransform)
+        );
+    }
+
+    #[test]
+    fn rotate_matches_pbrt_convention() {
+        let r = Transform::from_f64(build::rotate(90.0, DVec3::Z).unwrap()).unwrap();
+        let p = r.point(Vec3::X);
+        assert!((p - Vec3::Y).length() < 1e-6);
+    }
+
+    #[test]
+    fn look_at_maps_eye_to_origin_and_target_to_plus_z() {
+        let m = build::look_at(DVec3::new(0.0, 0.0, -5.0), DVec3::ZERO, DVec3::Y).unwrap();
+        let t = Transform::from_f64(m).unwrap();
+        assert!(t.point(Vec3::new(0.0, 0.0, -5.0)).length() < 1e-6);
+        assert!((t.point(Vec3::ZERO) - Vec3::new(0.0, 0.0, 5.0)).length() < 1e-5);
+    }
+}

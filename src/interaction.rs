@@ -1,0 +1,70 @@
+//! The local differential geometry of a surface at a hit point.
+
+use glam::Vec3;
+
+use crate::geometry::Transform;
+use crate::shape::ShapeId;
+
+/// Everything about a surface point that the rest of a renderer needs,
+/// self-contained so that no one has to go back to the shape.
+///
+/// `n` is the unit geometric normal: `dpdu × dpdv` normalized, flipped once
+/// for `ReverseOrientation` and once for a handedness-swapping transform.
+/// `dndu`, `dndv` come from the Weingarten equations. Where the parameterization
+/// is singular (a pole, an apex) `dpdu`, `dpdv` are an orthonormal frame about
+/// the limit normal and `dndu = dndv = 0`.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct DifferentialGeometry {
+    /// The point.
+    pub p: Vec3,
+    /// The shape's parametric coordinates.
+    pub u: f32,
+    /// See `u`.
+    pub v: f32,
+    /// ∂p/∂u.
+    pub dpdu: Vec3,
+    /// ∂p/∂v.
+    pub dpdv: Vec3,
+    /// Unit geometric normal, oriented as described above.
+    pub n: Vec3,
+    /// ∂n/∂u.
+    pub dndu: Vec3,
+    /// ∂n/∂v.
+    pub dndv: Vec3,
+    /// The shape hit.
+    pub shape: ShapeId,
+    /// The primitive inside the shape (0 for a quadric; the triangle for a mesh).
+    pub prim: u32,
+}
+
+impl DifferentialGeometry {
+    /// Moves object-space geometry to world space: the point and tangents as
+    /// points and vectors, the normal and its derivatives by the inverse
+    /// transpose, the normal renormalized (its orientation is kept: flips are
+    /// applied in object space, before this).
+    #[must_use]
+    pub fn transformed(&self, t: &Transform) -> DifferentialGeometry {
+        let n = t.normal(self.n).normalize_or_zero();
+        DifferentialGeometry {
+            p: t.point(self.p),
+            u: self.u,
+            v: self.v,
+            dpdu: t.vector(self.dpdu),
+            dpdv: t.vector(self.dpdv),
+            n: if n == Vec3::ZERO { self.n } else { n },
+            dndu: t.normal(self.dndu),
+            dndv: t.normal(self.dndv),
+            shape: self.shape,
+            prim: self.prim,
+        }
+    }
+}
+
+/// A hit: the ray parameter and the geometry there, in world space.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Hit {
+    /// The ray parameter, `0 < t <= tmax`.
+    pub t: f32,
+    /// The geometry at `ray.at(t)`.
+    pub dg: DifferentialGeometry,
+}

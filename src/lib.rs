@@ -1,0 +1,31 @@
+//! ulpray: the shape layer of a physically based ray tracer, where every answer
+//! can be checked.
+//!
+//! The tour, in the order data flows:
+//! - [`geometry`]: [`Ray`], [`Bounds3`], [`Transform`] on glam's `f32` vectors.
+//! - [`numeric`]: the quadratic solvers, by name ([`Method`]), and ulp helpers.
+//! - [`shape`]: the [`Shape`] interface (bounds, intersect, intersect_p, area,
+//!   refine, shading geometry), [`ShapeId`], [`Primitive`].
+//! - [`interaction`]: [`DifferentialGeometry`] at a hit.
+//! - [`shapes`]: the six quadrics.
+//! - [`accel`]: a BVH whose ray–box test never loses a hit.
+//! - [`scene`]: pbrt-v3 scene files.
+//! - [`render`]: camera, direct lighting, output modes.
+//!
+//! With `default-features = false` the library depends on glam alone.
+
+pub mod accel;
+pub mod geometry;
+pub mod interaction;
+pub mod method;
+pub mod numeric;
+pub mod render;
+pub mod scene;
+pub mod shape;
+pub mod shapes;
+pub mod trace;
+
+pub use geometry::{Bounds3, Ray, Transform};
+pub use interaction::{DifferentialGeometry, Hit};
+pub use method::Method;
+pub use shape::{Material, Primitive, Shape, ShapeCommon, ShapeError, ShapeId};

@@ -1,0 +1,6 @@
+//! Numerics the shapes are built on: quadratic solvers and `f32` ulp arithmetic.
+
+pub mod quadratic;
+mod ulp;
+
+pub use ulp::{next_down, next_up, ulps_between};

@@ -1,0 +1,50 @@
+use glam::Vec3;
+
+use crate::geometry::{Ray, Transform};
+use crate::scene::{CameraDesc, FilmDesc};
+
+/// pbrt-v3's perspective camera: looks down +z of camera space, `fov` across
+/// the shorter image axis, raster y pointing down.
+#[derive(Clone, Copy, Debug)]
+pub struct Camera {
+    camera_to_world: Transform,
+    tan_half: f32,
+    screen: [f32; 4],
+    xres: u32,
+    yres: u32,
+}
+
+impl Camera {
+    /// The camera for a description and a film.
+    #[must_use]
+    pub fn new(desc: &CameraDesc, film: &FilmDesc) -> Camera {
+        let frame = desc
+            .frame_aspect
+            .unwrap_or(film.xres as f32 / film.yres as f32);
+        let screen = desc.screen_window.unwrap_or(if frame > 1.0 {
+            [-frame, frame, -1.0, 1.0]
+        } else {
+            [-1.0, 1.0, -1.0 / frame, 1.0 / frame]
+        });
+        Camera {
+            camera_to_world: desc.world_to_camera.inverse(),
+            tan_half: (desc.fov.to_radians() * 0.5).tan(),
+            screen,
+            xres: film.xres,
+            yres: film.yres,
+        }
+    }
+
+    /// The ray through raster position `(x, y)` (pixel corners at integers),
+    /// with a unit direction.
+    #[must_use]
+    pub fn ray(&self, x: f32, y: f32) -> Ray {
+        let [x0, x1, y0, y1] = self.screen;
+        let sx = x0 + x / self.xres as f32 * (x1 - x0);
+        let sy = y1 - y / self.yres as f32 * (y1 - y0);
+        let d = Vec3::new(sx * self.tan_half, sy * self.tan_half, 1.0);
+        let o = self.camera_to_world.point(Vec3::ZERO);
+        let d = self.camera_to_world.vector(d).normalize_or_zero();
+        Ray::new(o, d)
+    }
+}

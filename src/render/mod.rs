@@ -1,0 +1,338 @@
+//! The renderer: camera rays through the BVH, direct lighting of diffuse
+//! surfaces with shadow rays through `intersect_p`, and output modes (AOVs).
+//!
+//! Deterministic: each pixel's samples come from a hash of the pixel and
+//! sample index, and statistics are summed in row order, so the same scene
+//! and options give the same bytes whatever the thread count.
+
+mod camera;
+#[cfg(feature = "png")]
+mod png_out;
+
+use std::collections::BTreeMap;
+use std::fmt;
+use std::str::FromStr;
+use std::sync::atomic::{AtomicUsize, Ordering};
+
+use glam::Vec3;
+
+pub use camera::Camera;
+#[cfg(feature = "png")]
+pub use png_out::{encode_png, write_png};
+
+use crate::geometry::Ray;
+use crate::interaction::Hit;
+use crate::method::Method;
+use crate::scene::{Light, Scene};
+use crate::shape::{Material, ShapeId};
+
+/// What a pixel shows.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub enum Mode {
+    /// Direct lighting of diffuse surfaces, sRGB.
+    #[default]
+    Shaded,
+    /// The world-space geometric normal, `(n + 1)/2` as RGB.
+    Normal,
+    /// Distance along the camera ray, white near to black far.
+    Depth,
+    /// A colour per shape id (black: no shape).
+    Shape,
+    /// `(u, v, 0)` as RGB.
+    Uv,
+}
+
+impl Mode {
+    /// Every mode.
+    pub const ALL: [Mode; 5] = [Mode::Shaded, Mode::Normal, Mode::Depth, Mode::Shape, Mode::Uv];
+
+    /// The name on the command line.
+    #[must_use]
+    pub fn name(self) -> &'static str {
+        match self {
+            Mode::Shaded => "shaded",
+            Mode::Normal => "normal",
+            Mode::Depth => "depth",
+            Mode::Shape => "shape",
+            Mode::Uv => "uv",
+        }
+    }
+}
+
+impl fmt::Display for Mode {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        f.write_str(self.name())
+    }
+}
+
+impl FromStr for Mode {
+    type Err = String;
+
+    fn from_str(s: &str) -> Result<Self, Self::Err> {
+        Mode::ALL
+            .into_iter()
+            .find(|m| m.name() == s)
+            .ok_or_else(|| format!("unknown mode '{s}' (known: shaded, normal, depth, shape, uv)"))
+    }
+}
+
+/// How to render.
+#[derive(Clone, Copy, Debug)]
+pub struct Options {
+    /// Output mode.
+    pub mode: Mode,
+    /// Samples per pixel (at least 1).
+    pub spp: u32,
+    /// The intersection method.
+    pub method: Method,
+    /// Resolution override (else the scene's film).
+    pub resolution: Option<(u32, u32)>,
+}
+
+impl Default for Options {
+    fn default() -> Self {
+        Self {
+            mode: Mode::Shaded,
+            spp: 4,
+            method: Method::QForm,
+            resolution: None,
+        }
+    }
+}
+
+/// What a render counted.
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct Stats {
+    /// Camera rays traced.
+    pub camera_rays: u64,
+    /// Shadow rays traced.
+    pub shadow_rays: u64,
+    /// Camera-ray hits per shape id.
+    pub hits: BTreeMap<ShapeId, u64>,
+    /// Camera rays that hit nothing.
+    pub misses: u64,
+    /// Sum of hit distances along unit camera rays (for the mean depth).
+    pub depth_sum: f64,
+}
+
+impl Stats {
+    fn merge(&mut self, o: Stats) {
+        self.camera_rays += o.camera_rays;
+        self.shadow_rays += o.shadow_rays;
+        self.misses += o.misses;
+        self.depth_sum += o.depth_sum;
+        for (k, v) in o.hits {
+            *self.hits.entry(k).or_insert(0) += v;
+        }
+    }
+}
+
+/// A rendered image: linear RGB per pixel, row-major from the top.
+#[derive(Clone, Debug)]
+pub struct Image {
+    /// Width.
+    pub width: u32,
+    /// Height.
+    pub height: u32,
+    /// Pixels.
+    pub pixels: Vec<Vec3>,
+}
+
+impl Image {
+    /// 8-bit RGB: sRGB-encoded for shaded images, linear for the AOVs.
+    #[must_use]
+    pub fn to_rgb8(&self, srgb: bool) -> Vec<u8> {
+        let enc = |x: f32| {
+            let x = if x.is_finite() { x.clamp(0.0, 1.0) } else { 0.0 };
+            let y = if !srgb {
+                x
+            } else if x <= 0.003_130_8 {
+                12.92 * x
+            } else {
+                1.055 * x.powf(1.0 / 2.4) - 0.055
+            };
+            (y * 255.0 + 0.5) as u8
+        };
+        self.pixels
+            .iter()
+            .flat_map(|p| [enc(p.x), enc(p.y), enc(p.z)])
+            .collect()
+    }
+}
+
+/// A splitmix64 step: the per-sample random numbers.
+fn mix(mut z: u64) -> u64 {
+    z = z.wrapping_add(0x9e37_79b9_7f4a_7c15);
+    z = (z ^ (z >> 30)).wrapping_mul(0xbf58_476d_1ce4_e5b9);
+    z = (z ^ (z >> 27)).wrapping_mul(0x94d0_49bb_1331_11eb);
+    z ^ (z >> 31)
+}
+
+fn unit(h: u64) -> f32 {
+    (h >> 40) as f32 / (1u64 << 24) as f32
+}
+
+/// Renders `scene`; `progress`, if given, counts finished rows.
+#[must_use]
+pub fn render(scene: &Scene, opts: &Options, progress: Option<&AtomicUsize>) -> (Image, Stats) {
+    let mut film = scene.film.clone();
+    if let Some((w, h)) = opts.resolution {
+        film.xres = w;
+        film.yres = h;
+    }
+    let cam = Camera::new(&scene.camera.unwrap_or_default(), &film);
+    let spp = opts.spp.max(1);
+    let row = |y: u32| -> (Vec<Vec3>, Stats) {
+        let mut stats = Stats::default();
+        let mut out = Vec::with_capacity(film.xres as usize);
+        for x in 0..film.xres {
+            let mut sum = Vec3::ZERO;
+            for s in 0..spp {
+                let seed = ((y as u64) << 40) ^ ((x as u64) << 16) ^ s as u64;
+                let h = mix(seed);
+                let (jx, jy) = if spp == 1 { (0.5, 0.5) } else { (unit(h), unit(mix(h))) };
+                let ray = cam.ray(x as f32 + jx, y as f32 + jy);
+                sum += shade(scene, &ray, opts, &mut stats);
+            }
+            out.push(sum / spp as f32);
+        }
+        if let Some(p) = progress {
+            p.fetch_add(1, Ordering::Relaxed);
+        }
+        (out, stats)
+    };
+    #[cfg(feature = "parallel")]
+    let rows: Vec<(Vec<Vec3>, Stats)> = {
+        use rayon::prelude::*;
+        (0..film.yres).into_par_iter().map(row).collect()
+    };
+    #[cfg(not(feature = "parallel"))]
+    let rows: Vec<(Vec<Vec3>, Stats)> = (0..film.yres).map(row).collect();
+    let mut stats = Stats::default();
+    let mut pixels = Vec::with_capacity((film.xres * film.yres) as usize);
+    for (r, s) in rows {
+        pixels.extend(r);
+        stats.merge(s);
+    }
+    let mut image = Image {
+        width: film.xres,
+        height: film.yres,
+        pixels,
+    };
+    if opts.mode == Mode::Depth {
+        let far = image
+            .pixels
+            .iter()
+            .map(|p| p.x)
+            .filter(|d| d.is_finite())
+            .fold(0.0f32, f32::max);
+        for p in &mut image.pixels {
+            *p = if p.x > 0.0 && far > 0.0 {
+                Vec3::splat(1.0 - 0.9 * p.x / far)
+            } else {
+                Vec3::ZERO
+            };
+        }
+    }
+    (image, stats)
+}
+
+fn shade(scene: &Scene, ray: &Ray, opts: &Options, stats: &mut Stats) -> Vec3 {
+    stats.camera_rays += 1;
+    let Some((prim, hit)) = scene.intersect(ray, opts.method) else {
+        stats.misses += 1;
+        return Vec3::ZERO;
+    };
+    *stats.hits.entry(hit.dg.shape).or_insert(0) += 1;
+    stats.depth_sum += hit.t as f64;
+    let n = hit.dg.n;
+    match opts.mode {
+        Mode::Normal => (n + Vec3::ONE) * 0.5,
+        Mode::Depth => Vec3::splat(hit.t),
+        Mode::Uv => Vec3::new(hit.dg.u, hit.dg.v, 0.0),
+        Mode::Shape => id_colour(hit.dg.shape),
+        Mode::Shaded => {
+            let p = &scene.primitives[prim];
+            let mut l = p.emission.unwrap_or(Vec3::ZERO);
+            if let Material::Diffuse(kd) = p.material {
+                l += direct(scene, ray, &hit, kd, opts.method, stats);
+            }
+            l
+        }
+    }
+}
+
+/// Direct light from every light at a diffuse hit; shadow rays start a small
+/// distance off the surface on the light's side.
+fn direct(scene: &Scene, ray: &Ray, hit: &Hit, kd: Vec3, method: Method, stats: &mut Stats) -> Vec3 {
+    let p = hit.dg.p;
+    // Shade both sides: face the normal towards the viewer.
+    let n = if hit.dg.n.dot(ray.d) > 0.0 { -hit.dg.n } else { hit.dg.n };
+    let eps = 1e-4 * (1.0 + p.abs().max_element());
+    let o = p + n * eps;
+    let f = kd / std::f32::consts::PI;
+    let mut sum = Vec3::ZERO;
+    for light in &scene.lights {
+        let (to, li, skip) = match *light {
+            Light::Point { pos, intensity } => (Some(pos), intensity, ShapeId::NONE),
+            Light::Area { pos, intensity, shape } => (Some(pos), intensity, shape),
+            Light::Spot {
+                pos,
+                dir,
+                intensity,
+                cos_total,
+                cos_falloff,
+            } => {
+                let w = (p - pos).normalize_or_zero();
+                let c = w.dot(dir);
+                let fall = if c < cos_total {
+                    0.0
+                } else if c >= cos_falloff {
+                    1.0
+                } else {
+                    ((c - cos_total) / (cos_falloff - cos_total)).powi(4)
+                };
+                (Some(pos), intensity * fall, ShapeId::NONE)
+            }
+            Light::Distant { to_light, radiance } => {
+                let cos = n.dot(to_light);
+                if cos <= 0.0 {
+                    continue;
+                }
+                stats.shadow_rays += 1;
+                if !scene.intersect_p(&Ray::new(o, to_light), method, ShapeId::NONE) {
+                    sum += f * radiance * cos;
+                }
+                continue;
+            }
+        };
+        let Some(pos) = to else { continue };
+        let d = pos - o;
+        let dist2 = d.length_squared();
+        let wi = d / dist2.sqrt();
+        let cos = n.dot(wi);
+        if cos <= 0.0 || li == Vec3::ZERO || !(dist2 > 0.0) {
+            continue;
+        }
+        stats.shadow_rays += 1;
+        let shadow = Ray::with_tmax(o, d, 1.0 - 1e-4);
+        if !scene.intersect_p(&shadow, method, skip) {
+            sum += f * li * cos / dist2;
+        }
+    }
+    sum
+}
+
+/// A distinct, stable colour per shape id.
+#[must_use]
+pub fn id_colour(id: ShapeId) -> Vec3 {
+    if id == ShapeId::NONE {
+        return Vec3::ZERO;
+    }
+    let h = mix(id.0 as u64);
+    Vec3::new(
+        0.25 + 0.75 * unit(h),
+        0.25 + 0.75 * unit(mix(h)),
+        0.25 + 0.75 * unit(mix(mix(h))),
+    )
+}

@@ -1,0 +1,260 @@
+//! Parameter lists: `"type name" value` or `"type name" [ values ]`.
+
+use std::cell::Cell;
+
+use glam::Vec3;
+
+use super::{Loc, SceneError};
+
+/// One value of a parameter, as written.
+#[derive(Clone, Debug, PartialEq)]
+pub enum Value {
+    /// A number (kept as text, parsed to the precision it is used at).
+    Num(String),
+    /// A string (also `true` / `false` for bools).
+    Str(String),
+}
+
+/// One parameter of a directive.
+#[derive(Debug)]
+pub struct Param {
+    /// The canonical type: integer, float, point2, vector2, point3, vector3,
+    /// normal3, bool, string, texture, rgb, spectrum, xyz, blackbody.
+    pub ty: &'static str,
+    /// The name.
+    pub name: String,
+    /// The values.
+    pub values: Vec<Value>,
+    /// Where its declaration string starts.
+    pub loc: Loc,
+    used: Cell<bool>,
+}
+
+/// The parameter types of pbrt-v3, with their aliases.
+fn canonical_type(t: &str) -> Option<&'static str> {
+    Some(match t {
+        "integer" => "integer",
+        "float" => "float",
+        "point2" => "point2",
+        "vector2" => "vector2",
+        "point3" | "point" => "point3",
+        "vector3" | "vector" => "vector3",
+        "normal3" | "normal" => "normal3",
+        "bool" => "bool",
+        "string" => "string",
+        "texture" => "texture",
+        "rgb" | "color" => "rgb",
+        "spectrum" => "spectrum",
+        "xyz" => "xyz",
+        "blackbody" => "blackbody",
+        _ => return None,
+    })
+}
+
+impl Param {
+    /// Checks a declaration and its values against the type.
+    pub fn new(decl: &str, values: Vec<Value>, loc: Loc) -> Result<Param, SceneError> {
+        let words: Vec<&str> = decl.split_whitespace().collect();
+        if words.len() != 2 {
+            return Err(SceneError::at(
+                loc,
+                format!("malformed parameter declaration \"{decl}\" (expected \"type name\")"),
+            ));
+        }
+        let ty = canonical_type(words[0]).ok_or_else(|| {
+            SceneError::at(loc, format!("unknown parameter type '{}' in \"{decl}\"", words[0]))
+        })?;
+        let numeric = !matches!(ty, "bool" | "string" | "texture" | "spectrum");
+        for v in &values {
+            match (v, numeric, ty) {
+                (Value::Num(_), true, _) | (Value::Str(_), false, _) => {}
+                (Value::Num(_), false, "spectrum") => {}
+                (Value::Num(n), false, _) => {
+                    return Err(SceneError::at(
+                        loc,
+                        format!("parameter \"{decl}\" takes {ty} values, found the number {n}"),
+                    ))
+                }
+                (Value::Str(s), true, _) => {
+                    return Err(SceneError::at(
+                        loc,
+                        format!("parameter \"{decl}\" takes numbers, found the string \"{s}\""),
+                    ))
+                }
+            }
+        }
+        let per = match ty {
+            "point2" | "vector2" | "blackbody" => 2,
+            "point3" | "vector3" | "normal3" | "rgb" | "xyz" => 3,
+            _ => 1,
+        };
+        if values.is_empty() || values.len() % per != 0 {
+            return Err(SceneError::at(
+                loc,
+                format!(
+                    "parameter \"{decl}\" has {} values, expected a non-zero multiple of {per}",
+                    values.len()
+                ),
+            ));
+        }
+        if ty == "bool" {
+            for v in &values {
+                if !matches!(v, Value::Str(s) if s == "true" || s == "false") {
+                    return Err(SceneError::at(loc, format!("parameter \"{decl}\" takes \"true\" or \"false\"")));
+                }
+            }
+        }
+        if ty == "integer" {
+            for v in &values {
+                if let Value::Num(n) = v {
+                    if n.parse::<i64>().is_err() {
+                        return Err(SceneError::at(loc, format!("parameter \"{decl}\" takes integers, found {n}")));
+                    }
+                }
+            }
+        }
+        Ok(Param {
+            ty,
+            name: words[1].to_string(),
+            values,
+            loc,
+            used: Cell::new(false),
+        })
+    }
+
+    /// `"type name"` as written back for messages.
+    #[must_use]
+    pub fn decl(&self) -> String {
+        format!("{} {}", self.ty, self.name)
+    }
+
+    fn floats(&self) -> Result<Vec<f32>, SceneError> {
+        self.values
+            .iter()
+            .map(|v| match v {
+                Value::Num(n) => n
+                    .parse::<f32>()
+                    .map_err(|_| SceneError::at(self.loc, format!("malformed number {n}"))),
+                Value::Str(_) => Err(SceneError::at(self.loc, "expected a number")),
+            })
+            .collect()
+    }
+}
+
+/// The parameters of one directive; lookups mark what was used, so that the
+/// rest can be reported as ignored.
+#[derive(Debug, Default)]
+pub struct ParamSet {
+    /// The parameters in the order written.
+    pub params: Vec<Param>,
+}
+
+impl ParamSet {
+    fn find(&self, name: &str, types: &[&str]) -> Result<Option<&Param>, SceneError> {
+        let Some(p) = self.params.iter().rev().find(|p| p.name == name) else {
+            return Ok(None);
+        };
+        if !types.contains(&p.ty) {
+            return Err(SceneError::at(
+                p.loc,
+                format!("parameter '{name}' should be {}, not {}", types.join(" or "), p.ty),
+            ));
+        }
+        p.used.set(true);
+        Ok(Some(p))
+    }
+
+    fn one<'a>(p: &'a Param, what: &str) -> Result<&'a Value, SceneError> {
+        if p.values.len() != 1 {
+            return Err(SceneError::at(
+                p.loc,
+                format!("parameter '{}' takes one {what}, found {}", p.name, p.values.len()),
+            ));
+        }
+        Ok(&p.values[0])
+    }
+
+    /// A single float, or `default`.
+    pub fn float(&self, name: &str, default: f32) -> Result<f32, SceneError> {
+        match self.find(name, &["float"])? {
+            None => Ok(default),
+            Some(p) => {
+                Self::one(p, "float")?;
+                Ok(p.floats()?[0])
+            }
+        }
+    }
+
+    /// All values of a float array, if given.
+    pub fn floats(&self, name: &str) -> Result<Option<Vec<f32>>, SceneError> {
+        self.find(name, &["float"])?.map(Param::floats).transpose()
+    }
+
+    /// A single integer, or `default`.
+    pub fn int(&self, name: &str, default: i64) -> Result<i64, SceneError> {
+        match self.find(name, &["integer"])? {
+            None => Ok(default),
+            Some(p) => match Self::one(p, "integer")? {
+                Value::Num(n) => n
+                    .parse()
+                    .map_err(|_| SceneError::at(p.loc, format!("malformed integer {n}"))),
+                Value::Str(_) => Err(SceneError::at(p.loc, "expected an integer")),
+            },
+        }
+    }
+
+    /// A single string, if given.
+    pub fn string(&self, name: &str) -> Result<Option<String>, SceneError> {
+        match self.find(name, &["string"])? {
+            None => Ok(None),
+            Some(p) => match Self::one(p, "string")? {
+                Value::Str(s) => Ok(Some(s.clone())),
+                Value::Num(_) => Err(SceneError::at(p.loc, "expected a string")),
+            },
+        }
+    }
+
+    /// A single bool, or `default`.
+    pub fn bool(&self, name: &str, default: bool) -> Result<bool, SceneError> {
+        match self.find(name, &["bool"])? {
+            None => Ok(default),
+            Some(p) => Ok(matches!(Self::one(p, "bool")?, Value::Str(s) if s == "true")),
+        }
+    }
+
+    /// A single point3, or `default`.
+    pub fn point3(&self, name: &str, default: Vec3) -> Result<Vec3, SceneError> {
+        match self.find(name, &["point3"])? {
+            None => Ok(default),
+            Some(p) => {
+                let f = p.floats()?;
+                if f.len() != 3 {
+                    return Err(SceneError::at(p.loc, format!("parameter '{name}' takes one point")));
+                }
+                Ok(Vec3::new(f[0], f[1], f[2]))
+            }
+        }
+    }
+
+    /// A colour given as `rgb`/`color`. Spectra in other forms (`spectrum`,
+    /// `blackbody`, `xyz`, a `texture`) are not converted: `Ok(Err(ty))` names
+    /// the form so the caller can report it and use its default.
+    pub fn rgb(&self, name: &str) -> Result<Option<Result<Vec3, &'static str>>, SceneError> {
+        match self.find(name, &["rgb", "spectrum", "blackbody", "xyz", "texture"])? {
+            None => Ok(None),
+            Some(p) if p.ty == "rgb" => {
+                let f = p.floats()?;
+                if f.len() != 3 {
+                    return Err(SceneError::at(p.loc, format!("parameter '{name}' takes one rgb colour")));
+                }
+                Ok(Some(Ok(Vec3::new(f[0], f[1], f[2]))))
+            }
+            Some(p) => Ok(Some(Err(p.ty))),
+        }
+    }
+
+    /// The parameters no lookup asked for.
+    pub fn unused(&self) -> impl Iterator<Item = &Param> {
+        self.params.iter().filter(|p| !p.used.get())
+    }
+}

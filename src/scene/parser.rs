@@ -1,0 +1,703 @@
+//! pbrt-v3 directives to a [`Scene`]: the graphics state machine of pbrt's api.cpp.
+
+use std::collections::HashMap;
+use std::path::{Path, PathBuf};
+use std::sync::Arc;
+
+use glam::{DMat4, DVec3, Vec3};
+
+use super::lexer::{lex, Tok, Token};
+use super::params::{Param, ParamSet, Value};
+use super::{CameraDesc, FilmDesc, Light, Loc, Notes, Scene, SceneError};
+use crate::geometry::build;
+use crate::geometry::Transform;
+use crate::shape::{Material, Primitive, Shape, ShapeCommon, ShapeIds};
+use crate::shapes::{Cone, Cylinder, Disk, Hyperboloid, Paraboloid, Quadric, Sphere};
+
+/// Directives pbrt-v3 accepts that change nothing here.
+const IGNORED_WITH_NAME_AND_PARAMS: [&str; 5] =
+    ["Accelerator", "Integrator", "PixelFilter", "Sampler", "SurfaceIntegrator"];
+
+/// pbrt-v3 shapes that this project does not intersect yet.
+const PBRT_SHAPES_NOT_YET: [&str; 7] = [
+    "trianglemesh",
+    "plymesh",
+    "heightfield",
+    "loopsubdiv",
+    "nurbs",
+    "curve",
+    "bilinearmesh",
+];
+
+#[derive(Clone)]
+struct GraphicsState {
+    reverse_orientation: bool,
+    material: Material,
+    area_light: Option<Vec3>,
+}
+
+struct Stream {
+    tokens: Vec<Token>,
+    pos: usize,
+    dir: PathBuf,
+}
+
+pub(super) struct Parser {
+    streams: Vec<Stream>,
+    files: Vec<String>,
+    ctm: DMat4,
+    transform_stack: Vec<(DMat4, Loc)>,
+    attr_stack: Vec<(GraphicsState, DMat4, Loc)>,
+    gs: GraphicsState,
+    named_materials: HashMap<String, Material>,
+    coord_systems: HashMap<String, DMat4>,
+    in_world: bool,
+    object_depth: usize,
+    ids: ShapeIds,
+    scene: Scene,
+    last_loc: Loc,
+}
+
+/// Parses the file at `path` (and what it includes).
+pub fn parse_file(path: &Path) -> Result<Scene, SceneError> {
+    let src = std::fs::read_to_string(path)
+        .map_err(|e| SceneError::plain(format!("cannot read scene '{}': {e}", path.display())))?;
+    parse_source(&src, &path.display().to_string(), path.parent().unwrap_or(Path::new(".")))
+}
+
+/// Parses scene text; `name` is used in messages, `dir` resolves `Include`.
+pub fn parse_source(src: &str, name: &str, dir: &Path) -> Result<Scene, SceneError> {
+    let mut p = Parser {
+        streams: Vec::new(),
+        files: vec![name.to_string()],
+        ctm: DMat4::IDENTITY,
+        transform_stack: Vec::new(),
+        attr_stack: Vec::new(),
+        gs: GraphicsState {
+            reverse_orientation: false,
+            material: Material::default(),
+            area_light: None,
+        },
+        named_materials: HashMap::new(),
+        coord_systems: HashMap::new(),
+        in_world: false,
+        object_depth: 0,
+        ids: ShapeIds::default(),
+        scene: Scene::empty(),
+        last_loc: Loc { file: 0, line: 1, col: 1 },
+    };
+    let result = lex(src, 0).and_then(|tokens| {
+        p.streams.push(Stream {
+            tokens,
+            pos: 0,
+            dir: dir.to_path_buf(),
+        });
+        p.run()
+    });
+    match result {
+        Ok(()) => {
+            p.scene.files = p.files;
+            p.scene.finish();
+            Ok(p.scene)
+        }
+        Err(mut e) => {
+            if let Some(loc) = e.loc {
+                e.path = p.files.get(loc.file).cloned();
+            }
+            Err(e)
+        }
+    }
+}
+
+impl Parser {
+    fn peek(&mut self) -> Option<&Token> {
+        while let Some(s) = self.streams.last() {
+            if s.pos < s.tokens.len() {
+                let s = self.streams.last()?;
+                return s.tokens.get(s.pos);
+            }
+            self.streams.pop();
+        }
+        None
+    }
+
+    fn next(&mut self) -> Option<Token> {
+        self.peek()?;
+        let s = self.streams.last_mut()?;
+        let t = s.tokens[s.pos].clone();
+        s.pos += 1;
+        self.last_loc = t.loc;
+        Some(t)
+    }
+
+    fn err(&self, loc: Loc, msg: impl Into<String>) -> SceneError {
+        SceneError::at(loc, msg)
+    }
+
+    fn expect_str(&mut self, what: &str, after: Loc) -> Result<(String, Loc), SceneError> {
+        match self.next() {
+            Some(Token { tok: Tok::Str(s), loc }) => Ok((s, loc)),
+            Some(t) => Err(self.err(t.loc, format!("expected {what} (a quoted string)"))),
+            None => Err(self.err(after, format!("expected {what}, found the end of the file"))),
+        }
+    }
+
+    /// `n` numbers, bracketed or not.
+    fn numbers(&mut self, n: usize, what: &str, after: Loc) -> Result<Vec<f64>, SceneError> {
+        let bracketed = matches!(self.peek(), Some(Token { tok: Tok::Open, .. }));
+        if bracketed {
+            self.next();
+        }
+        let mut out = Vec::with_capacity(n);
+        for _ in 0..n {
+            match self.next() {
+                Some(Token { tok: Tok::Num(s), loc }) => out.push(
+                    s.parse::<f64>()
+                        .map_err(|_| self.err(loc, format!("malformed number {s}")))?,
+                ),
+                Some(t) => {
+                    return Err(self.err(t.loc, format!("{what} takes {n} numbers, found {}", describe(&t.tok))))
+                }
+                None => return Err(self.err(after, format!("{what} takes {n} numbers, found the end of the file"))),
+            }
+        }
+        if bracketed {
+            match self.next() {
+                Some(Token { tok: Tok::Close, .. }) => {}
+                Some(t) => return Err(self.err(t.loc, format!("{what} takes {n} numbers; expected ']'"))),
+                None => return Err(self.err(after, "expected ']', found the end of the file")),
+            }
+        }
+        Ok(out)
+    }
+
+    fn params(&mut self) -> Result<ParamSet, SceneError> {
+        let mut set = ParamSet::default();
+        while let Some(Token { tok: Tok::Str(_), .. }) = self.peek() {
+            let Some(Token { tok: Tok::Str(decl), loc }) = self.next() else {
+                break;
+            };
+            let values = match self.next() {
+                Some(Token { tok: Tok::Open, .. }) => {
+                    let mut v = Vec::new();
+                    loop {
+                        match self.next() {
+                            Some(Token { tok: Tok::Close, .. }) => break,
+                            Some(Token { tok: Tok::Num(n), .. }) => v.push(Value::Num(n)),
+                            Some(Token { tok: Tok::Str(s), .. }) => v.push(Value::Str(s)),
+                            Some(Token { tok: Tok::Ident(s), .. }) if s == "true" || s == "false" => {
+                                v.push(Value::Str(s))
+                            }
+                            Some(t) => {
+                                return Err(self.err(
+                                    t.loc,
+                                    format!("unexpected {} in the values of \"{decl}\"", describe(&t.tok)),
+                                ))
+                            }
+                            None => return Err(self.err(loc, format!("unclosed '[' in the values of \"{decl}\""))),
+                        }
+                    }
+                    v
+                }
+                Some(Token { tok: Tok::Num(n), .. }) => vec![Value::Num(n)],
+                Some(Token { tok: Tok::Str(s), .. }) => vec![Value::Str(s)],
+                Some(Token { tok: Tok::Ident(s), .. }) if s == "true" || s == "false" => vec![Value::Str(s)],
+                Some(t) => {
+                    return Err(self.err(t.loc, format!("expected a value for \"{decl}\", found {}", describe(&t.tok))))
+                }
+                None => return Err(self.err(loc, format!("expected a value for \"{decl}\", found the end of the file"))),
+            };
+            set.params.push(Param::new(&decl, values, loc)?);
+        }
+        Ok(set)
+    }
+
+    fn notes(&mut self) -> &mut Notes {
+        &mut self.scene.notes
+    }
+
+    fn report_unused(&mut self, what: &str, set: &ParamSet) {
+        for p in set.unused() {
+            let key = format!("parameter \"{}\" of {what}", p.decl());
+            self.scene.notes.ignore(key, p.loc);
+        }
+    }
+
+    fn require_world(&self, name: &str, loc: Loc, inside: bool) -> Result<(), SceneError> {
+        if inside && !self.in_world {
+            return Err(self.err(loc, format!("{name} is only allowed between WorldBegin and WorldEnd")));
+        }
+        if !inside && self.in_world {
+            return Err(self.err(loc, format!("{name} is only allowed before WorldBegin")));
+        }
+        Ok(())
+    }
+
+    fn concat(&mut self, m: DMat4) {
+        self.ctm *= m;
+    }
+
+    fn run(&mut self) -> Result<(), SceneError> {
+        while let Some(t) = self.next() {
+            let loc = t.loc;
+            let Tok::Ident(name) = t.tok else {
+                return Err(self.err(loc, format!("expected a directive, found {}", describe(&t.tok))));
+            };
+            self.directive(&name, loc)?;
+        }
+        if let Some((_, _, loc)) = self.attr_stack.last() {
+            let loc = *loc;
+            self.notes().ignore("AttributeBegin without AttributeEnd".into(), loc);
+        }
+        Ok(())
+    }
+
+    fn directive(&mut self, name: &str, loc: Loc) -> Result<(), SceneError> {
+        match name {
+            "Translate" => {
+                let v = self.numbers(3, name, loc)?;
+                self.concat(build::translate(DVec3::new(v[0], v[1], v[2])));
+            }
+            "Scale" => {
+                let v = self.numbers(3, name, loc)?;
+                self.concat(build::scale(DVec3::new(v[0], v[1], v[2])));
+            }
+            "Rotate" => {
+                let v = self.numbers(4, name, loc)?;
+                let m = build::rotate(v[0], DVec3::new(v[1], v[2], v[3]))
+                    .ok_or_else(|| self.err(loc, "Rotate about a zero axis"))?;
+                self.concat(m);
+            }
+            "LookAt" => {
+                let v = self.numbers(9, name, loc)?;
+                let m = build::look_at(
+                    DVec3::new(v[0], v[1], v[2]),
+                    DVec3::new(v[3], v[4], v[5]),
+                    DVec3::new(v[6], v[7], v[8]),
+                )
+                .ok_or_else(|| self.err(loc, "LookAt: the up vector is parallel to the view direction, or eye = target"))?;
+                self.concat(m);
+            }
+            "Transform" | "ConcatTransform" => {
+                let v = self.numbers(16, name, loc)?;
+                // pbrt-v3 reads the 16 numbers as the columns of the matrix.
+                let m = DMat4::from_cols_slice(&v);
+                if name == "Transform" {
+                    self.ctm = m;
+                } else {
+                    self.concat(m);
+                }
+            }
+            "Identity" => self.ctm = DMat4::IDENTITY,
+            "CoordinateSystem" => {
+                let (n, _) = self.expect_str("a coordinate system name", loc)?;
+                self.coord_systems.insert(n, self.ctm);
+            }
+            "CoordSysTransform" => {
+                let (n, nloc) = self.expect_str("a coordinate system name", loc)?;
+                match self.coord_systems.get(&n) {
+                    Some(m) => self.ctm = *m,
+                    None => return Err(self.err(nloc, format!("unknown coordinate system \"{n}\""))),
+                }
+            }
+            "ActiveTransform" => {
+                let t = self.next();
+                match t {
+                    Some(Token { tok: Tok::Ident(w), .. }) if ["StartTime", "EndTime", "All"].contains(&w.as_str()) => {
+                        self.notes().ignore("ActiveTransform (motion blur)".into(), loc);
+                    }
+                    Some(t) => return Err(self.err(t.loc, "ActiveTransform takes StartTime, EndTime or All")),
+                    None => return Err(self.err(loc, "ActiveTransform takes StartTime, EndTime or All")),
+                }
+            }
+            "TransformTimes" => {
+                self.numbers(2, name, loc)?;
+                self.notes().ignore("TransformTimes (motion blur)".into(), loc);
+            }
+            "ReverseOrientation" => self.gs.reverse_orientation = !self.gs.reverse_orientation,
+            "TransformBegin" => self.transform_stack.push((self.ctm, loc)),
+            "TransformEnd" => {
+                let (m, _) = self
+                    .transform_stack
+                    .pop()
+                    .ok_or_else(|| self.err(loc, "TransformEnd without TransformBegin"))?;
+                self.ctm = m;
+            }
+            "AttributeBegin" => {
+                self.require_world(name, loc, true)?;
+                self.attr_stack.push((self.gs.clone(), self.ctm, loc));
+            }
+            "AttributeEnd" => {
+                let (gs, m, _) = self
+                    .attr_stack
+                    .pop()
+                    .ok_or_else(|| self.err(loc, "AttributeEnd without AttributeBegin"))?;
+                self.gs = gs;
+                self.ctm = m;
+            }
+            "WorldBegin" => {
+                self.require_world(name, loc, false)?;
+                self.in_world = true;
+                self.ctm = DMat4::IDENTITY;
+                self.coord_systems.insert("world".into(), self.ctm);
+            }
+            "WorldEnd" => {
+                self.require_world(name, loc, true)?;
+                self.in_world = false;
+                self.scene.world_end = true;
+            }
+            "Camera" => self.camera(loc)?,
+            "Film" => self.film(loc)?,
+            n if IGNORED_WITH_NAME_AND_PARAMS.contains(&n) => {
+                let (ty, _) = self.expect_str("a type name", loc)?;
+                self.params()?;
+                self.notes().ignore(format!("{n} \"{ty}\""), loc);
+            }
+            "MakeNamedMedium" => {
+                self.expect_str("a medium name", loc)?;
+                self.params()?;
+                self.notes().ignore("MakeNamedMedium (participating media)".into(), loc);
+            }
+            "MediumInterface" => {
+                self.expect_str("a medium name", loc)?;
+                if let Some(Token { tok: Tok::Str(_), .. }) = self.peek() {
+                    self.next();
+                }
+                self.notes().ignore("MediumInterface (participating media)".into(), loc);
+            }
+            "Texture" => {
+                self.require_world(name, loc, true)?;
+                self.expect_str("a texture name", loc)?;
+                self.expect_str("a texture type", loc)?;
+                let (class, _) = self.expect_str("a texture class", loc)?;
+                self.params()?;
+                self.notes().ignore(format!("Texture \"{class}\""), loc);
+            }
+            "Material" => {
+                self.require_world(name, loc, true)?;
+                let (ty, _) = self.expect_str("a material type", loc)?;
+                let set = self.params()?;
+                self.gs.material = self.material(&ty, &set, loc, &format!("Material \"{ty}\""))?;
+            }
+            "MakeNamedMaterial" => {
+                self.require_world(name, loc, true)?;
+                let (n, _) = self.expect_str("a material name", loc)?;
+                let set = self.params()?;
+                let ty = set.string("type")?.unwrap_or_else(|| "matte".into());
+                let m = self.material(&ty, &set, loc, &format!("MakeNamedMaterial \"{ty}\""))?;
+                self.named_materials.insert(n, m);
+            }
+            "NamedMaterial" => {
+                self.require_world(name, loc, true)?;
+                let (n, nloc) = self.expect_str("a material name", loc)?;
+                self.gs.material = *self
+                    .named_materials
+                    .get(&n)
+                    .ok_or_else(|| self.err(nloc, format!("NamedMaterial \"{n}\" was never defined")))?;
+            }
+            "LightSource" => {
+                self.require_world(name, loc, true)?;
+                let (ty, _) = self.expect_str("a light type", loc)?;
+                let set = self.params()?;
+                self.light(&ty, &set, loc)?;
+            }
+            "AreaLightSource" => {
+                self.require_world(name, loc, true)?;
+                let (ty, _) = self.expect_str("an area light type", loc)?;
+                let set = self.params()?;
+                if ty == "diffuse" {
+                    let l = self.spectrum(&set, "L", Vec3::ONE, "AreaLightSource \"diffuse\"", loc)?;
+                    let s = self.spectrum(&set, "scale", Vec3::ONE, "AreaLightSource \"diffuse\"", loc)?;
+                    set.bool("twosided", false)?;
+                    self.gs.area_light = Some(l * s);
+                    self.report_unused("AreaLightSource \"diffuse\"", &set);
+                } else {
+                    self.notes().ignore(format!("AreaLightSource \"{ty}\""), loc);
+                }
+            }
+            "Shape" => {
+                self.require_world(name, loc, true)?;
+                let (ty, _) = self.expect_str("a shape type", loc)?;
+                let set = self.params()?;
+                self.shape(&ty, &set, loc)?;
+            }
+            "ObjectBegin" => {
+                self.require_world(name, loc, true)?;
+                self.expect_str("an object name", loc)?;
+                self.attr_stack.push((self.gs.clone(), self.ctm, loc));
+                self.object_depth += 1;
+                self.notes().ignore("ObjectBegin (object instancing)".into(), loc);
+            }
+            "ObjectEnd" => {
+                if self.object_depth == 0 {
+                    return Err(self.err(loc, "ObjectEnd without ObjectBegin"));
+                }
+                self.object_depth -= 1;
+                if let Some((gs, m, _)) = self.attr_stack.pop() {
+                    self.gs = gs;
+                    self.ctm = m;
+                }
+            }
+            "ObjectInstance" => {
+                self.require_world(name, loc, true)?;
+                self.expect_str("an object name", loc)?;
+                self.notes().ignore("ObjectInstance (object instancing)".into(), loc);
+            }
+            "Include" | "Import" => {
+                let (f, floc) = self.expect_str("a file name", loc)?;
+                self.include(&f, floc)?;
+            }
+            other => return Err(self.err(loc, format!("unknown directive '{other}'"))),
+        }
+        Ok(())
+    }
+
+    fn include(&mut self, file: &str, loc: Loc) -> Result<(), SceneError> {
+        if self.streams.len() > 32 {
+            return Err(self.err(loc, "Include nested more than 32 deep (a cycle?)"));
+        }
+        let dir = self.streams.last().map(|s| s.dir.clone()).unwrap_or_default();
+        let path = dir.join(file);
+        let src = std::fs::read_to_string(&path)
+            .map_err(|e| self.err(loc, format!("cannot read included file '{}': {e}", path.display())))?;
+        let index = self.files.len();
+        self.files.push(path.display().to_string());
+        let tokens = lex(&src, index)?;
+        self.streams.push(Stream {
+            tokens,
+            pos: 0,
+            dir: path.parent().map(Path::to_path_buf).unwrap_or_default(),
+        });
+        Ok(())
+    }
+
+    fn spectrum(&mut self, set: &ParamSet, name: &str, default: Vec3, what: &str, loc: Loc) -> Result<Vec3, SceneError> {
+        Ok(match set.rgb(name)? {
+            None => default,
+            Some(Ok(c)) => c,
+            Some(Err(ty)) => {
+                self.scene
+                    .notes
+                    .ignore(format!("\"{ty} {name}\" of {what} (only rgb colours are used)"), loc);
+                default
+            }
+        })
+    }
+
+    fn material(&mut self, ty: &str, set: &ParamSet, loc: Loc, what: &str) -> Result<Material, SceneError> {
+        if ty == "none" || ty.is_empty() {
+            return Ok(Material::None);
+        }
+        let kd = self.spectrum(set, "Kd", Vec3::splat(0.5), what, loc)?;
+        if ty != "matte" {
+            self.notes()
+                .ignore(format!("{what} (rendered as diffuse with its Kd)"), loc);
+        }
+        self.report_unused(what, set);
+        Ok(Material::Diffuse(kd))
+    }
+
+    fn camera(&mut self, loc: Loc) -> Result<(), SceneError> {
+        self.require_world("Camera", loc, false)?;
+        let (ty, _) = self.expect_str("a camera type", loc)?;
+        let set = self.params()?;
+        let world_to_camera = Transform::from_f64(self.ctm)
+            .map_err(|e| self.err(loc, format!("Camera: {e}")))?;
+        self.coord_systems.insert("camera".into(), self.ctm.inverse());
+        let mut cam = CameraDesc {
+            world_to_camera,
+            ..CameraDesc::default()
+        };
+        if ty == "perspective" {
+            cam.fov = set.float("fov", 90.0)?;
+            let half = set.float("halffov", -1.0)?;
+            if half > 0.0 {
+                cam.fov = 2.0 * half;
+            }
+            if !(cam.fov > 0.0 && cam.fov < 180.0) {
+                return Err(self.err(loc, format!("Camera fov {} is not in (0, 180)", cam.fov)));
+            }
+            if let Some(sw) = set.floats("screenwindow")? {
+                if sw.len() != 4 {
+                    return Err(self.err(loc, "screenwindow takes 4 numbers"));
+                }
+                cam.screen_window = Some([sw[0], sw[1], sw[2], sw[3]]);
+            }
+            let fa = set.float("frameaspectratio", -1.0)?;
+            cam.frame_aspect = (fa > 0.0).then_some(fa);
+            self.report_unused("Camera \"perspective\"", &set);
+        } else {
+            self.notes()
+                .ignore(format!("Camera \"{ty}\" (a perspective camera is used)"), loc);
+        }
+        self.scene.camera = Some(cam);
+        Ok(())
+    }
+
+    fn film(&mut self, loc: Loc) -> Result<(), SceneError> {
+        self.require_world("Film", loc, false)?;
+        let (ty, _) = self.expect_str("a film type", loc)?;
+        let set = self.params()?;
+        let x = set.int("xresolution", 1280)?;
+        let y = set.int("yresolution", 720)?;
+        if !(1..=65536).contains(&x) || !(1..=65536).contains(&y) {
+            return Err(self.err(loc, format!("Film resolution {x}x{y} is out of range")));
+        }
+        self.scene.film = FilmDesc {
+            xres: x as u32,
+            yres: y as u32,
+            filename: set.string("filename")?,
+        };
+        if ty != "image" {
+            self.notes().ignore(format!("Film \"{ty}\""), loc);
+        }
+        self.report_unused("Film \"image\"", &set);
+        Ok(())
+    }
+
+    fn light(&mut self, ty: &str, set: &ParamSet, loc: Loc) -> Result<(), SceneError> {
+        let what = format!("LightSource \"{ty}\"");
+        let to_world = Transform::from_f64(self.ctm).map_err(|e| self.err(loc, format!("{what}: {e}")))?;
+        let light = match ty {
+            "point" => {
+                let i = self.spectrum(set, "I", Vec3::ONE, &what, loc)?;
+                let s = self.spectrum(set, "scale", Vec3::ONE, &what, loc)?;
+                let from = set.point3("from", Vec3::ZERO)?;
+                Light::Point {
+                    pos: to_world.point(from),
+                    intensity: i * s,
+                }
+            }
+            "spot" => {
+                let i = self.spectrum(set, "I", Vec3::ONE, &what, loc)?;
+                let s = self.spectrum(set, "scale", Vec3::ONE, &what, loc)?;
+                let from = set.point3("from", Vec3::ZERO)?;
+                let to = set.point3("to", Vec3::Z)?;
+                let cone = set.float("coneangle", 30.0)?;
+                let delta = set.float("conedelta", 5.0)?;
+                let dir = to_world.vector(to - from).try_normalize().ok_or_else(|| {
+                    self.err(loc, "LightSource \"spot\": from and to are the same point")
+                })?;
+                Light::Spot {
+                    pos: to_world.point(from),
+                    dir,
+                    intensity: i * s,
+                    cos_total: cone.to_radians().cos(),
+                    cos_falloff: (cone - delta).to_radians().cos(),
+                }
+            }
+            "distant" => {
+                let l = self.spectrum(set, "L", Vec3::ONE, &what, loc)?;
+                let s = self.spectrum(set, "scale", Vec3::ONE, &what, loc)?;
+                let from = set.point3("from", Vec3::ZERO)?;
+                let to = set.point3("to", Vec3::Z)?;
+                let w = to_world.vector(from - to).try_normalize().ok_or_else(|| {
+                    self.err(loc, "LightSource \"distant\": from and to are the same point")
+                })?;
+                Light::Distant {
+                    to_light: w,
+                    radiance: l * s,
+                }
+            }
+            _ => {
+                self.notes().ignore(what, loc);
+                return Ok(());
+            }
+        };
+        self.report_unused(&what, set);
+        self.scene.lights.push(light);
+        Ok(())
+    }
+
+    fn shape(&mut self, ty: &str, set: &ParamSet, loc: Loc) -> Result<(), SceneError> {
+        let id = self.ids.next_id();
+        let what = format!("Shape \"{ty}\"");
+        if self.object_depth > 0 {
+            self.scene
+                .notes
+                .skip(ty, loc, "inside ObjectBegin (instancing is not supported)");
+            return Ok(());
+        }
+        let o2w = Transform::from_f64(self.ctm).map_err(|e| self.err(loc, format!("{what}: {e}")))?;
+        let common = ShapeCommon::new(o2w, self.gs.reverse_orientation, id);
+        let bad = |e: crate::shape::ShapeError| SceneError::at(loc, format!("{what}: {e}"));
+        let shape: Arc<dyn Shape> = match ty {
+            "sphere" => {
+                let r = set.float("radius", 1.0)?;
+                let s = Sphere::new(r, set.float("zmin", -r)?, set.float("zmax", r)?, set.float("phimax", 360.0)?)
+                    .map_err(bad)?;
+                Arc::new(Quadric::new(s, common))
+            }
+            "cylinder" => {
+                let s = Cylinder::new(
+                    set.float("radius", 1.0)?,
+                    set.float("zmin", -1.0)?,
+                    set.float("zmax", 1.0)?,
+                    set.float("phimax", 360.0)?,
+                )
+                .map_err(bad)?;
+                Arc::new(Quadric::new(s, common))
+            }
+            "disk" => {
+                let s = Disk::new(
+                    set.float("height", 0.0)?,
+                    set.float("radius", 1.0)?,
+                    set.float("innerradius", 0.0)?,
+                    set.float("phimax", 360.0)?,
+                )
+                .map_err(bad)?;
+                Arc::new(Quadric::new(s, common))
+            }
+            "cone" => {
+                let s = Cone::new(set.float("height", 1.0)?, set.float("radius", 1.0)?, set.float("phimax", 360.0)?)
+                    .map_err(bad)?;
+                Arc::new(Quadric::new(s, common))
+            }
+            "paraboloid" => {
+                let s = Paraboloid::new(
+                    set.float("radius", 1.0)?,
+                    set.float("zmin", 0.0)?,
+                    set.float("zmax", 1.0)?,
+                    set.float("phimax", 360.0)?,
+                )
+                .map_err(bad)?;
+                Arc::new(Quadric::new(s, common))
+            }
+            "hyperboloid" => {
+                let s = Hyperboloid::new(
+                    set.point3("p1", Vec3::ZERO)?,
+                    set.point3("p2", Vec3::ONE)?,
+                    set.float("phimax", 360.0)?,
+                )
+                .map_err(bad)?;
+                Arc::new(Quadric::new(s, common))
+            }
+            other => {
+                let why = if PBRT_SHAPES_NOT_YET.contains(&other) {
+                    "not supported yet"
+                } else {
+                    "unknown shape type"
+                };
+                self.scene.notes.skip(other, loc, why);
+                return Ok(());
+            }
+        };
+        self.report_unused(&what, set);
+        self.scene.primitives.push(Primitive {
+            shape,
+            material: self.gs.material,
+            emission: self.gs.area_light,
+        });
+        Ok(())
+    }
+}
+
+fn describe(t: &Tok) -> String {
+    match t {
+        Tok::Ident(s) => format!("'{s}'"),
+        Tok::Num(n) => format!("the number {n}"),
+        Tok::Str(s) => format!("the string \"{s}\""),
+        Tok::Open => "'['".into(),
+        Tok::Close => "']'".into(),
+    }
+}

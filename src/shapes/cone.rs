@@ -1,0 +1,107 @@
+use glam::Vec3;
+
+use super::{azimuth, cos_sin, degenerate, finite, phimax_radians, Local, Surface};
+use crate::geometry::{Bounds3, Ray};
+use crate::method::Method;
+use crate::numeric::quadratic;
+use crate::shape::ShapeError;
+
+/// A cone with its base circle of radius `radius` at z = 0 and its apex at
+/// z = `height`, `0 <= φ <= phimax`. `u = φ/phimax`, `v = z/height`.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Cone {
+    /// Height of the apex.
+    pub height: f32,
+    /// Radius of the base.
+    pub radius: f32,
+    /// Largest azimuth, in radians.
+    pub phimax: f32,
+}
+
+impl Cone {
+    /// pbrt-v3's cone. Errors for a non-positive height or radius, or
+    /// `phimax = 0`.
+    pub fn new(height: f32, radius: f32, phimax_degrees: f32) -> Result<Self, ShapeError> {
+        finite("cone", &[("height", height), ("radius", radius)])?;
+        if !(height > 0.0) || !(radius > 0.0) {
+            return Err(degenerate(
+                "cone",
+                format!("height {height} and radius {radius} must be positive"),
+            ));
+        }
+        Ok(Cone {
+            height,
+            radius,
+            phimax: phimax_radians("cone", phimax_degrees)?,
+        })
+    }
+}
+
+impl Surface for Cone {
+    const NAME: &'static str = "cone";
+
+    /// `a = dx² + dy² − k·dz²` is 0 for a ray parallel to a surface line:
+    /// the equation is then linear.
+    fn roots(&self, ray: &Ray, method: Method) -> Option<(f32, f32)> {
+        let (o, d) = (ray.o, ray.d);
+        let k = (self.radius / self.height) * (self.radius / self.height);
+        let oz = o.z - self.height;
+        let a = d.x * d.x + d.y * d.y - k * d.z * d.z;
+        let b = 2.0 * (d.x * o.x + d.y * o.y - k * d.z * oz);
+        let c = o.x * o.x + o.y * o.y - k * oz * oz;
+        match method {
+            Method::Textbook => quadratic::textbook(a, b, c),
+            Method::QForm | Method::Geometric => quadratic::qform(a, b, c),
+        }
+    }
+
+    fn clip(&self, p: Vec3) -> Option<(Vec3, f32)> {
+        let phi = azimuth(p.x, p.y);
+        if p.z < 0.0 || p.z > self.height || phi > self.phimax {
+            return None;
+        }
+        Some((p, phi))
+    }
+
+    /// At the apex (`v = 1`) pbrt's `x/(1 − v)` is 0/0; its limit `r·cos φ` is
+    /// used there.
+    fn local(&self, p: Vec3, phi: f32) -> Local {
+        let pm = self.phimax;
+        let v = p.z / self.height;
+        let (cos_phi, sin_phi) = cos_sin(p.x, p.y, phi);
+        let w = 1.0 - v;
+        let (xs, ys) = if w > 0.0 {
+            (p.x / w, p.y / w)
+        } else {
+            (self.radius * cos_phi, self.radius * sin_phi)
+        };
+        Local {
+            u: phi / pm,
+            v,
+            dpdu: Vec3::new(-pm * p.y, pm * p.x, 0.0),
+            dpdv: Vec3::new(-xs, -ys, self.height),
+            d2pduu: -pm * pm * Vec3::new(p.x, p.y, 0.0),
+            d2pduv: pm * Vec3::new(ys, -xs, 0.0),
+            d2pdvv: Vec3::ZERO,
+        }
+    }
+
+    fn limit_normal(&self, p: Vec3) -> Vec3 {
+        let k = (self.radius / self.height) * (self.radius / self.height);
+        let g = Vec3::new(p.x, p.y, k * (self.height - p.z));
+        if g == Vec3::ZERO {
+            Vec3::Z
+        } else {
+            g
+        }
+    }
+
+    fn object_bound(&self) -> Bounds3 {
+        let r = self.radius;
+        Bounds3::new(Vec3::new(-r, -r, 0.0), Vec3::new(r, r, self.height))
+    }
+
+    fn area(&self) -> f32 {
+        self.radius * self.height.hypot(self.radius) * self.phimax / 2.0
+    }
+}

@@ -1,0 +1,94 @@
+use glam::Vec3;
+
+use super::{azimuth, degenerate, finite, phimax_radians, Local, Surface};
+use crate::geometry::{Bounds3, Ray};
+use crate::method::Method;
+use crate::numeric::quadratic;
+use crate::shape::ShapeError;
+
+/// A cylinder of radius `radius` about the z axis, `zmin <= z <= zmax`,
+/// `0 <= φ <= phimax`, open at both ends. `u = φ/phimax`,
+/// `v = (z − zmin)/(zmax − zmin)`.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Cylinder {
+    /// Radius.
+    pub radius: f32,
+    /// Lower end.
+    pub zmin: f32,
+    /// Upper end.
+    pub zmax: f32,
+    /// Largest azimuth, in radians.
+    pub phimax: f32,
+}
+
+impl Cylinder {
+    /// pbrt-v3's cylinder (z range ordered, `phimax` in degrees clamped to
+    /// [0, 360]). Errors for a non-positive radius, `zmin = zmax` or
+    /// `phimax = 0`.
+    pub fn new(radius: f32, zmin: f32, zmax: f32, phimax_degrees: f32) -> Result<Self, ShapeError> {
+        finite("cylinder", &[("radius", radius), ("zmin", zmin), ("zmax", zmax)])?;
+        if !(radius > 0.0) {
+            return Err(degenerate("cylinder", format!("radius {radius} is not positive")));
+        }
+        if zmin == zmax {
+            return Err(degenerate("cylinder", format!("zmin = zmax = {zmin}")));
+        }
+        Ok(Cylinder {
+            radius,
+            zmin: zmin.min(zmax),
+            zmax: zmin.max(zmax),
+            phimax: phimax_radians("cylinder", phimax_degrees)?,
+        })
+    }
+}
+
+impl Surface for Cylinder {
+    const NAME: &'static str = "cylinder";
+
+    /// `a = dx² + dy²` is 0 for a ray parallel to the axis: then `b = 0` too
+    /// and the solvers report no root (the ray never crosses the side).
+    fn roots(&self, ray: &Ray, method: Method) -> Option<(f32, f32)> {
+        let (o, d) = (ray.o, ray.d);
+        let a = d.x * d.x + d.y * d.y;
+        let b = 2.0 * (d.x * o.x + d.y * o.y);
+        let c = o.x * o.x + o.y * o.y - self.radius * self.radius;
+        match method {
+            Method::Textbook => quadratic::textbook(a, b, c),
+            Method::QForm | Method::Geometric => quadratic::qform(a, b, c),
+        }
+    }
+
+    fn clip(&self, p: Vec3) -> Option<(Vec3, f32)> {
+        let phi = azimuth(p.x, p.y);
+        if p.z < self.zmin || p.z > self.zmax || phi > self.phimax {
+            return None;
+        }
+        Some((p, phi))
+    }
+
+    fn local(&self, p: Vec3, phi: f32) -> Local {
+        let pm = self.phimax;
+        Local {
+            u: phi / pm,
+            v: (p.z - self.zmin) / (self.zmax - self.zmin),
+            dpdu: Vec3::new(-pm * p.y, pm * p.x, 0.0),
+            dpdv: Vec3::new(0.0, 0.0, self.zmax - self.zmin),
+            d2pduu: -pm * pm * Vec3::new(p.x, p.y, 0.0),
+            d2pduv: Vec3::ZERO,
+            d2pdvv: Vec3::ZERO,
+        }
+    }
+
+    fn limit_normal(&self, p: Vec3) -> Vec3 {
+        Vec3::new(p.x, p.y, 0.0)
+    }
+
+    fn object_bound(&self) -> Bounds3 {
+        let r = self.radius;
+        Bounds3::new(Vec3::new(-r, -r, self.zmin), Vec3::new(r, r, self.zmax))
+    }
+
+    fn area(&self) -> f32 {
+        (self.zmax - self.zmin) * self.radius * self.phimax
+    }
+}

@@ -1,0 +1,104 @@
+use glam::Vec3;
+
+use super::{azimuth, cos_sin, degenerate, finite, phimax_radians, Local, Surface};
+use crate::geometry::{Bounds3, Ray};
+use crate::method::Method;
+use crate::shape::ShapeError;
+
+/// A disk (or annulus) in the plane `z = height`, `innerradius <= ρ <= radius`,
+/// `0 <= φ <= phimax`, facing +z. `u = φ/phimax`, `v` runs from 0 at the rim to
+/// 1 at the inner radius.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Disk {
+    /// The plane's height.
+    pub height: f32,
+    /// Outer radius.
+    pub radius: f32,
+    /// Inner radius (0 for a full disk).
+    pub inner_radius: f32,
+    /// Largest azimuth, in radians.
+    pub phimax: f32,
+}
+
+impl Disk {
+    /// pbrt-v3's disk. Errors for a non-positive radius, an inner radius
+    /// outside `[0, radius)`, or `phimax = 0`.
+    pub fn new(height: f32, radius: f32, inner_radius: f32, phimax_degrees: f32) -> Result<Self, ShapeError> {
+        finite(
+            "disk",
+            &[("height", height), ("radius", radius), ("innerradius", inner_radius)],
+        )?;
+        if !(radius > 0.0) {
+            return Err(degenerate("disk", format!("radius {radius} is not positive")));
+        }
+        if !(inner_radius >= 0.0 && inner_radius < radius) {
+            return Err(degenerate(
+                "disk",
+                format!("innerradius {inner_radius} is not in [0, radius {radius})"),
+            ));
+        }
+        Ok(Disk {
+            height,
+            radius,
+            inner_radius,
+            phimax: phimax_radians("disk", phimax_degrees)?,
+        })
+    }
+}
+
+impl Surface for Disk {
+    const NAME: &'static str = "disk";
+
+    /// One root, `t = (h − oz)/dz`, the same for every method; a ray parallel
+    /// to the plane (`dz = 0`) never crosses it.
+    fn roots(&self, ray: &Ray, _method: Method) -> Option<(f32, f32)> {
+        if ray.d.z == 0.0 {
+            return None;
+        }
+        let t = (self.height - ray.o.z) / ray.d.z;
+        t.is_finite().then_some((t, t))
+    }
+
+    /// Snaps the point onto the plane (`z = height` exactly), then tests the
+    /// radii and the azimuth.
+    fn clip(&self, p: Vec3) -> Option<(Vec3, f32)> {
+        let dist2 = p.x * p.x + p.y * p.y;
+        if dist2 > self.radius * self.radius || dist2 < self.inner_radius * self.inner_radius {
+            return None;
+        }
+        let phi = azimuth(p.x, p.y);
+        if phi > self.phimax {
+            return None;
+        }
+        Some((Vec3::new(p.x, p.y, self.height), phi))
+    }
+
+    fn local(&self, p: Vec3, phi: f32) -> Local {
+        let pm = self.phimax;
+        let rho = p.x.hypot(p.y);
+        let (cos_phi, sin_phi) = cos_sin(p.x, p.y, phi);
+        let dr = self.inner_radius - self.radius;
+        Local {
+            u: phi / pm,
+            v: (self.radius - rho) / (self.radius - self.inner_radius),
+            dpdu: Vec3::new(-pm * p.y, pm * p.x, 0.0),
+            dpdv: dr * Vec3::new(cos_phi, sin_phi, 0.0),
+            d2pduu: -pm * pm * Vec3::new(p.x, p.y, 0.0),
+            d2pduv: pm * dr * Vec3::new(-sin_phi, cos_phi, 0.0),
+            d2pdvv: Vec3::ZERO,
+        }
+    }
+
+    fn limit_normal(&self, _p: Vec3) -> Vec3 {
+        Vec3::Z
+    }
+
+    fn object_bound(&self) -> Bounds3 {
+        let r = self.radius;
+        Bounds3::new(Vec3::new(-r, -r, self.height), Vec3::new(r, r, self.height))
+    }
+
+    fn area(&self) -> f32 {
+        self.phimax * 0.5 * (self.radius * self.radius - self.inner_radius * self.inner_radius)
+    }
+}

@@ -1,0 +1,195 @@
+use glam::{DVec3, Vec3};
+
+use super::{degenerate, finite, phimax_radians, Local, Surface};
+use crate::geometry::{Bounds3, Ray};
+use crate::method::Method;
+use crate::numeric::quadratic;
+use crate::shape::ShapeError;
+
+/// The surface swept by the segment `p1 → p2` turning about the z axis,
+/// `0 <= φ <= phimax`: a hyperboloid of one sheet (a cylinder when the segment
+/// is vertical, a cone when its line meets the axis).
+///
+/// `v = (z − p1.z)/(p2.z − p1.z)` along the segment and `u = φ/phimax`, with φ
+/// measured from the segment's own point at that height, as in pbrt-v3.
+///
+/// The implicit equation is `x² + y² = α z² + β z + γ`, derived from the
+/// segment itself (in `f64`, rounded once). pbrt-v3 instead fits
+/// `A(x² + y²) − C z² = 1` through two points of the line, which assumes the
+/// waist is at z = 0 and never terminates when the waist has radius 0 (its
+/// own default `p1 = (0,0,0)`, `p2 = (1,1,1)` is such a cone). Where pbrt's
+/// form is right the two agree (`A = 1/γ`, `C = α/γ`).
+#[derive(Clone, Debug, PartialEq)]
+pub struct Hyperboloid {
+    /// First end of the segment.
+    pub p1: Vec3,
+    /// Second end of the segment.
+    pub p2: Vec3,
+    /// Lower of the two heights.
+    pub zmin: f32,
+    /// Upper of the two heights.
+    pub zmax: f32,
+    /// The largest radius (at an end of the segment).
+    pub rmax: f32,
+    /// `x² + y² = alpha·z² + beta·z + gamma`.
+    pub alpha: f32,
+    /// See `alpha`.
+    pub beta: f32,
+    /// See `alpha`.
+    pub gamma: f32,
+    /// Largest azimuth, in radians.
+    pub phimax: f32,
+}
+
+impl Hyperboloid {
+    /// pbrt-v3's hyperboloid. Errors for a horizontal segment (`p1.z = p2.z`,
+    /// an annulus, which is a disk's job), a segment on the axis, or
+    /// `phimax = 0`.
+    pub fn new(p1: Vec3, p2: Vec3, phimax_degrees: f32) -> Result<Self, ShapeError> {
+        finite(
+            "hyperboloid",
+            &[("p1.x", p1.x), ("p1.y", p1.y), ("p1.z", p1.z), ("p2.x", p2.x), ("p2.y", p2.y), ("p2.z", p2.z)],
+        )?;
+        if p1.z == p2.z {
+            return Err(degenerate(
+                "hyperboloid",
+                format!("p1 and p2 are at the same height z = {}", p1.z),
+            ));
+        }
+        let (a, b) = (p1.as_dvec3(), p2.as_dvec3());
+        let d = b - a;
+        let (sa, sb, sc) = radius_quadratic(a, d);
+        if sa == 0.0 && sc == 0.0 {
+            return Err(degenerate("hyperboloid", "the segment lies on the z axis".into()));
+        }
+        // ρ²(v) = sa v² + sb v + sc with v = (z − a.z)/d.z.
+        let dz = d.z;
+        let alpha = sa / (dz * dz);
+        let beta = -2.0 * sa * a.z / (dz * dz) + sb / dz;
+        let gamma = sa * a.z * a.z / (dz * dz) - sb * a.z / dz + sc;
+        Ok(Hyperboloid {
+            p1,
+            p2,
+            zmin: p1.z.min(p2.z),
+            zmax: p1.z.max(p2.z),
+            rmax: p1.x.hypot(p1.y).max(p2.x.hypot(p2.y)),
+            alpha: alpha as f32,
+            beta: beta as f32,
+            gamma: gamma as f32,
+            phimax: phimax_radians("hyperboloid", phimax_degrees)?,
+        })
+    }
+}
+
+/// `|a_xy + v·d_xy|² = A v² + B v + C`.
+fn radius_quadratic(a: DVec3, d: DVec3) -> (f64, f64, f64) {
+    (
+        d.x * d.x + d.y * d.y,
+        2.0 * (a.x * d.x + a.y * d.y),
+        a.x * a.x + a.y * a.y,
+    )
+}
+
+impl Surface for Hyperboloid {
+    const NAME: &'static str = "hyperboloid";
+
+    fn roots(&self, ray: &Ray, method: Method) -> Option<(f32, f32)> {
+        let (o, d) = (ray.o, ray.d);
+        let (al, be, ga) = (self.alpha, self.beta, self.gamma);
+        let a = d.x * d.x + d.y * d.y - al * d.z * d.z;
+        let b = 2.0 * (d.x * o.x + d.y * o.y - al * d.z * o.z) - be * d.z;
+        let c = o.x * o.x + o.y * o.y - al * o.z * o.z - be * o.z - ga;
+        match method {
+            Method::Textbook => quadratic::textbook(a, b, c),
+            Method::QForm | Method::Geometric => quadratic::qform(a, b, c),
+        }
+    }
+
+    /// φ is the angle from the segment's point at this height to `p`.
+    fn clip(&self, p: Vec3) -> Option<(Vec3, f32)> {
+        if p.z < self.zmin || p.z > self.zmax {
+            return None;
+        }
+        let v = (p.z - self.p1.z) / (self.p2.z - self.p1.z);
+        let pr = (1.0 - v) * self.p1 + v * self.p2;
+        let mut phi = (pr.x * p.y - p.x * pr.y).atan2(p.x * pr.x + p.y * pr.y);
+        if phi < 0.0 {
+            phi += 2.0 * std::f32::consts::PI;
+        }
+        if phi > self.phimax {
+            return None;
+        }
+        Some((p, phi))
+    }
+
+    fn local(&self, p: Vec3, phi: f32) -> Local {
+        let pm = self.phimax;
+        let d = self.p2 - self.p1;
+        let (sin_phi, cos_phi) = phi.sin_cos();
+        let dpdv = Vec3::new(
+            d.x * cos_phi - d.y * sin_phi,
+            d.x * sin_phi + d.y * cos_phi,
+            d.z,
+        );
+        Local {
+            u: phi / pm,
+            v: (p.z - self.p1.z) / d.z,
+            dpdu: Vec3::new(-pm * p.y, pm * p.x, 0.0),
+            dpdv,
+            d2pduu: -pm * pm * Vec3::new(p.x, p.y, 0.0),
+            d2pduv: pm * Vec3::new(-dpdv.y, dpdv.x, 0.0),
+            d2pdvv: Vec3::ZERO,
+        }
+    }
+
+    /// The gradient of `x² + y² − αz² − βz − γ`, oriented like `dpdu × dpdv`
+    /// (outward for `p1.z < p2.z`); the axis where it vanishes.
+    fn limit_normal(&self, p: Vec3) -> Vec3 {
+        let s = if self.p2.z > self.p1.z { 1.0 } else { -1.0 };
+        let g = Vec3::new(2.0 * p.x, 2.0 * p.y, -2.0 * self.alpha * p.z - self.beta) * s;
+        if g == Vec3::ZERO {
+            Vec3::Z * s
+        } else {
+            g
+        }
+    }
+
+    fn object_bound(&self) -> Bounds3 {
+        let r = self.rmax;
+        Bounds3::new(Vec3::new(-r, -r, self.zmin), Vec3::new(r, r, self.zmax))
+    }
+
+    /// `phimax · ∫₀¹ |L(v)_xy × d| dv`: the integrand is the square root of a
+    /// quadratic in v, integrated in closed form (in `f64`).
+    fn area(&self) -> f32 {
+        let (a, b) = (self.p1.as_dvec3(), self.p2.as_dvec3());
+        let d = b - a;
+        let (sa, sb, sc) = radius_quadratic(a, d);
+        // |(-Ly, Lx, 0) × d|² = dz²·ρ² + (L_xy · d_xy)², with L_xy·d_xy = sb/2 + sa v.
+        let dz2 = d.z * d.z;
+        let qa = dz2 * sa + sa * sa;
+        let qb = dz2 * sb + sa * sb;
+        let qc = dz2 * sc + sb * sb / 4.0;
+        (self.phimax as f64 * integrate_sqrt_quadratic(qa, qb, qc)) as f32
+    }
+}
+
+/// `∫₀¹ √(a v² + b v + c) dv` for a quadratic that is non-negative on [0, 1].
+fn integrate_sqrt_quadratic(a: f64, b: f64, c: f64) -> f64 {
+    if a <= 0.0 {
+        // Linear (here b = 0 as well: a vertical segment): constant integrand.
+        return (c + b * 0.5).max(0.0).sqrt();
+    }
+    // a (v + m)² + k with m = b/2a, k = c − b²/4a >= 0.
+    let m = b / (2.0 * a);
+    let k = (c - b * b / (4.0 * a)).max(0.0);
+    let f = |w: f64| {
+        let s = (a * w * w + k).sqrt();
+        if k > 0.0 {
+            0.5 * w * s + k / (2.0 * a.sqrt()) * (w * (a / k).sqrt()).asinh()
+        } else {
+            0.5 * a.sqrt() * w * w.abs()
+        }
+    };
+    f(1.0 + m) - f(m)
+}

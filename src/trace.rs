@@ -1,0 +1,148 @@
+//! The `ulpray trace` contract: rays in as CSV, hits out as CSV.
+//!
+//! In: a header `ox,oy,oz,dx,dy,dz` with an optional seventh column `tmax`;
+//! lines starting with `#` (and blank lines) are skipped; each number is read
+//! as the nearest `f32`; `tmax` defaults to `+inf`.
+//!
+//! Out: the header [`OUT_HEADER`], one row per ray in input order: `ray` is the
+//! 0-based row index, `hit` 1 or 0, and on a miss every later field is empty.
+//! Floats are printed in the shortest form that reads back to the same `f32`.
+
+use std::fmt::Write;
+
+use glam::Vec3;
+
+use crate::geometry::Ray;
+use crate::interaction::Hit;
+
+/// The header of the output.
+pub const OUT_HEADER: &str = "ray,hit,t,px,py,pz,nx,ny,nz,u,v,shape,prim";
+
+/// A rays file that cannot be used, with its 1-based line number.
+#[derive(Clone, Debug, PartialEq)]
+pub struct RaysError {
+    /// 1-based line number.
+    pub line: usize,
+    /// What is wrong.
+    pub msg: String,
+}
+
+impl std::fmt::Display for RaysError {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        write!(f, "line {}: {}", self.line, self.msg)
+    }
+}
+
+impl std::error::Error for RaysError {}
+
+/// Reads a rays file. Errors name the line: a wrong header, a wrong number
+/// of fields, a malformed number, a NaN or infinite origin or direction, a
+/// zero direction, a NaN or negative-infinite `tmax`.
+pub fn read_rays(text: &str) -> Result<Vec<Ray>, RaysError> {
+    let err = |line: usize, msg: String| RaysError { line, msg };
+    let mut lines = text
+        .lines()
+        .enumerate()
+        .map(|(i, l)| (i + 1, l.trim()))
+        .filter(|(_, l)| !l.is_empty() && !l.starts_with('#'));
+    let Some((hline, header)) = lines.next() else {
+        return Err(err(1, "empty rays file: expected the header ox,oy,oz,dx,dy,dz[,tmax]".into()));
+    };
+    let cols: Vec<&str> = header.split(',').map(str::trim).collect();
+    let with_tmax = match cols.as_slice() {
+        ["ox", "oy", "oz", "dx", "dy", "dz"] => false,
+        ["ox", "oy", "oz", "dx", "dy", "dz", "tmax"] => true,
+        _ => {
+            return Err(err(
+                hline,
+                format!("expected the header ox,oy,oz,dx,dy,dz or ox,oy,oz,dx,dy,dz,tmax, found '{header}'"),
+            ))
+        }
+    };
+    let n = if with_tmax { 7 } else { 6 };
+    let mut rays = Vec::new();
+    for (line, l) in lines {
+        let fields: Vec<&str> = l.split(',').map(str::trim).collect();
+        if fields.len() != n {
+            return Err(err(line, format!("expected {n} fields, found {}", fields.len())));
+        }
+        let mut v = [0f32; 7];
+        for (k, f) in fields.iter().enumerate() {
+            v[k] = f
+                .parse::<f32>()
+                .map_err(|_| err(line, format!("field {} '{f}' is not a number", k + 1)))?;
+        }
+        let o = Vec3::new(v[0], v[1], v[2]);
+        let d = Vec3::new(v[3], v[4], v[5]);
+        if !o.is_finite() {
+            return Err(err(line, format!("the origin {o} is not finite")));
+        }
+        if !d.is_finite() {
+            return Err(err(line, format!("the direction {d} is not finite")));
+        }
+        if d == Vec3::ZERO {
+            return Err(err(line, "the direction is zero".into()));
+        }
+        let tmax = if with_tmax { v[6] } else { f32::INFINITY };
+        if tmax.is_nan() || tmax == f32::NEG_INFINITY {
+            return Err(err(line, format!("tmax {tmax} is not a number or +inf")));
+        }
+        rays.push(Ray::with_tmax(o, d, tmax));
+    }
+    Ok(rays)
+}
+
+/// One output row for ray `index`: `hit` is the hit and the primitive's index
+/// inside its shape.
+#[must_use]
+pub fn format_row(index: usize, hit: Option<(&Hit, u32)>) -> String {
+    let mut s = String::new();
+    match hit {
+        None => {
+            let _ = write!(s, "{index},0,,,,,,,,,,,");
+        }
+        Some((h, prim)) => {
+            let (p, n) = (h.dg.p, h.dg.n);
+            let _ = write!(
+                s,
+                "{index},1,{},{},{},{},{},{},{},{},{},{},{}",
+                h.t, p.x, p.y, p.z, n.x, n.y, n.z, h.dg.u, h.dg.v, h.dg.shape, prim
+            );
+        }
+    }
+    s
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn reads_rays_with_and_without_tmax() {
+        let r = read_rays("ox,oy,oz,dx,dy,dz\n# c\n0,0,-5,0,0,1\n\n0.1,0,0,1,0,0\n").unwrap();
+        assert_eq!(r.len(), 2);
+        assert_eq!(r[0].tmax, f32::INFINITY);
+        let r = read_rays("ox,oy,oz,dx,dy,dz,tmax\n0,0,-5,0,0,1,3.5\n").unwrap();
+        assert_eq!(r[0].tmax, 3.5);
+        // the nearest f32, not a double rounding through f64
+        let r = read_rays("ox,oy,oz,dx,dy,dz\n0.1,0,0,1,0,0\n").unwrap();
+        assert_eq!(r[0].o.x, 0.1f32);
+    }
+
+    #[test]
+    fn errors_name_the_line() {
+        let e = read_rays("ox,oy,oz,dx,dy,dz\n0,0,0,1,0,0\n0,0,nan,1,0,0\n").unwrap_err();
+        assert_eq!(e.line, 3);
+        assert_eq!(read_rays("ox,oy,oz,dx,dy,dz\n0,0,0,0,0,0\n").unwrap_err().line, 2);
+        assert_eq!(read_rays("ox,oy,oz,dx,dy,dz\n0,0,0,1,0\n").unwrap_err().line, 2);
+        assert_eq!(read_rays("ox,oy,oz,dx,dy,dz\n0,0,x,1,0,0\n").unwrap_err().line, 2);
+        assert_eq!(read_rays("a,b\n").unwrap_err().line, 1);
+        assert_eq!(read_rays("ox,oy,oz,dx,dy,dz\n1e39,0,0,1,0,0\n").unwrap_err().line, 2);
+    }
+
+    #[test]
+    fn miss_rows_are_empty_after_hit() {
+        assert_eq!(format_row(3, None), "3,0,,,,,,,,,,,");
+        assert_eq!(format_row(3, None).split(',').count(), OUT_HEADER.split(',').count());
+    }
+}

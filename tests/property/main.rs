@@ -1,0 +1,7 @@
+//! Property tests. Strategies are named after the case they produce; each
+//! property states a bound that was measured and fails if it is broken.
+
+mod bvh;
+mod parser;
+mod quadratic;
+mod sphere;

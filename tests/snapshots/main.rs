@@ -1,0 +1,146 @@
+//! Snapshot tests: a render of each quadric, of the houdini quadric scenes
+//! and of the default scene, locked as PNG bytes plus a readable summary
+//! (hit counts, per-shape coverage, mean depth) that a review can diff.
+
+use std::fmt::Write;
+use std::path::Path;
+
+use ulpray::render::{encode_png, render, Mode, Options};
+use ulpray::scene::{default_scene, parse_file, parse_source, Scene};
+use ulpray::Method;
+
+fn summary(scene: &Scene, opts: &Options) -> String {
+    let (image, stats) = render(scene, opts, None);
+    let mut s = String::new();
+    let pixels = (image.width * image.height) as f64;
+    let _ = writeln!(s, "resolution {}x{}, {} spp, mode {}, method {}", image.width, image.height, opts.spp, opts.mode, opts.method);
+    let _ = writeln!(s, "camera rays {}, shadow rays {}", stats.camera_rays, stats.shadow_rays);
+    for p in &scene.primitives {
+        let n = stats.hits.get(&p.shape.id()).copied().unwrap_or(0);
+        let cover = n as f64 / (pixels * opts.spp as f64);
+        let _ = writeln!(s, "shape {} {}: {} hits, coverage {:.4}", p.shape.id(), p.shape.name(), n, cover);
+    }
+    let hits = stats.camera_rays - stats.misses;
+    let _ = writeln!(s, "misses {}", stats.misses);
+    if hits > 0 {
+        let _ = writeln!(s, "mean depth {:.4}", stats.depth_sum / hits as f64);
+    }
+    for line in scene.notes.lines(&scene.files) {
+        // positions only: the directory differs between machines
+        let line = line.replace(&*scene.files[0], "<scene>");
+        let _ = writeln!(s, "{line}");
+    }
+    s
+}
+
+fn check(name: &str, scene: &Scene, w: u32, h: u32) {
+    let opts = Options {
+        mode: Mode::Shaded,
+        spp: 2,
+        method: Method::QForm,
+        resolution: Some((w, h)),
+    };
+    let (image, _) = render(scene, &opts, None);
+    let png = encode_png(&image, true).expect("encode");
+    insta::assert_binary_snapshot!(&format!("{name}.png"), png);
+    insta::assert_snapshot!(format!("{name}_summary"), summary(scene, &opts));
+    // the normal AOV of the same view, locked by its summary only
+    let n = Options { mode: Mode::Normal, ..opts };
+    let (nimg, _) = render(scene, &n, None);
+    let mean = nimg.pixels.iter().fold(glam::Vec3::ZERO, |a, p| a + *p) / nimg.pixels.len() as f32;
+    insta::assert_snapshot!(format!("{name}_normal_mean"), format!("{:.4} {:.4} {:.4}", mean.x, mean.y, mean.z));
+}
+
+/// One quadric under a camera, lit by a point light, on a ground disk.
+fn one_shape(shape: &str) -> Scene {
+    let src = format!(
+        r#"LookAt 0 -5 3  0 0 0.3  0 0 1
+Camera "perspective" "float fov" [ 40 ]
+WorldBegin
+LightSource "point" "point from" [ -3 -4 6 ] "rgb I" [ 60 60 60 ]
+AttributeBegin
+  Material "matte" "rgb Kd" [ 0.4 0.4 0.4 ]
+  Translate 0 0 -1.01
+  Shape "disk" "float radius" [ 5 ]
+AttributeEnd
+AttributeBegin
+  Material "matte" "rgb Kd" [ 0.8 0.4 0.2 ]
+  Rotate 35 0 0 1
+  {shape}
+AttributeEnd
+WorldEnd
+"#
+    );
+    parse_source(&src, "snapshot.pbrt", Path::new(".")).expect("scene parses")
+}
+
+#[test]
+fn sphere() {
+    check("sphere", &one_shape(r#"Shape "sphere" "float zmin" [ -0.7 ] "float zmax" [ 0.8 ] "float phimax" [ 290 ]"#), 96, 72);
+}
+
+#[test]
+fn cylinder() {
+    check("cylinder", &one_shape(r#"Shape "cylinder" "float radius" [ 0.8 ] "float phimax" [ 270 ]"#), 96, 72);
+}
+
+#[test]
+fn disk() {
+    check("disk", &one_shape(r#"Rotate 60 1 0 0 Shape "disk" "float radius" [ 1 ] "float innerradius" [ 0.3 ] "float phimax" [ 300 ]"#), 96, 72);
+}
+
+#[test]
+fn cone() {
+    check("cone", &one_shape(r#"Translate 0 0 -1 Shape "cone" "float height" [ 1.8 ] "float phimax" [ 300 ]"#), 96, 72);
+}
+
+#[test]
+fn paraboloid() {
+    check("paraboloid", &one_shape(r#"Translate 0 0 -1 Shape "paraboloid" "float radius" [ 1 ] "float zmin" [ 0.2 ] "float zmax" [ 1.8 ] "float phimax" [ 300 ]"#), 96, 72);
+}
+
+#[test]
+fn hyperboloid() {
+    check("hyperboloid", &one_shape(r#"Shape "hyperboloid" "point p1" [ 1 0 -1 ] "point p2" [ 0 1 1 ] "float phimax" [ 300 ]"#), 96, 72);
+}
+
+#[test]
+fn default_scene_render() {
+    check("default_scene", &default_scene().expect("default scene"), 160, 90);
+}
+
+fn houdini(name: &str) {
+    let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/data/houdini").join(format!("{name}.pbrt"));
+    let scene = parse_file(&path).expect("houdini scene parses");
+    check(name, &scene, 80, 60);
+}
+
+#[test]
+fn houdini_cone_caps() {
+    houdini("test_cone_caps");
+}
+
+#[test]
+fn houdini_cylinder_caps() {
+    houdini("test_cylinder_caps");
+}
+
+#[test]
+fn houdini_sphere_xformed() {
+    houdini("test_sphere_xformed");
+}
+
+#[test]
+fn houdini_circle() {
+    houdini("test_circle");
+}
+
+/// Rendering twice gives the same bytes (determinism across threads).
+#[test]
+fn renders_are_deterministic() {
+    let s = default_scene().expect("default scene");
+    let opts = Options { resolution: Some((64, 36)), ..Options::default() };
+    let a = encode_png(&render(&s, &opts, None).0, true).unwrap();
+    let b = encode_png(&render(&s, &opts, None).0, true).unwrap();
+    assert_eq!(a, b);
+}
