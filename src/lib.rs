@@ -14,6 +14,10 @@
 //!
 //! With `default-features = false` the library depends on glam alone.
 
+#![warn(missing_docs)]
+// `!(x > 0.0)` is written on purpose: it is true for NaN, which `x <= 0.0` is not.
+#![allow(clippy::neg_cmp_op_on_partial_ord)]
+
 pub mod accel;
 pub mod geometry;
 pub mod interaction;

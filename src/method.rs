@@ -58,7 +58,12 @@ pub struct UnknownMethod(pub String);
 impl fmt::Display for UnknownMethod {
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
         let names: Vec<_> = Method::ALL.iter().map(|m| m.name()).collect();
-        write!(f, "unknown method '{}' (known: {})", self.0, names.join(", "))
+        write!(
+            f,
+            "unknown method '{}' (known: {})",
+            self.0,
+            names.join(", ")
+        )
     }
 }
 

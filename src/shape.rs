@@ -126,9 +126,7 @@ pub trait Shape: Send + Sync + fmt::Debug {
     /// A box around the shape in world space: by default the transformed
     /// object box (which may be loose under rotation).
     fn world_bound(&self) -> Bounds3 {
-        self.common()
-            .object_to_world
-            .bounds(&self.object_bound())
+        self.common().object_to_world.bounds(&self.object_bound())
     }
 
     /// Whether [`Shape::intersect`] works; if not, use [`Shape::refine`].

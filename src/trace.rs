@@ -46,25 +46,31 @@ pub fn read_rays(text: &str) -> Result<Vec<Ray>, RaysError> {
         .map(|(i, l)| (i + 1, l.trim()))
         .filter(|(_, l)| !l.is_empty() && !l.starts_with('#'));
     let Some((hline, header)) = lines.next() else {
-        return Err(err(1, "empty rays file: expected the header ox,oy,oz,dx,dy,dz[,tmax]".into()));
+        return Err(err(
+            1,
+            "empty rays file: expected the header ox,oy,oz,dx,dy,dz[,tmax]".into(),
+        ));
     };
     let cols: Vec<&str> = header.split(',').map(str::trim).collect();
     let with_tmax = match cols.as_slice() {
         ["ox", "oy", "oz", "dx", "dy", "dz"] => false,
         ["ox", "oy", "oz", "dx", "dy", "dz", "tmax"] => true,
-        _ => {
-            return Err(err(
-                hline,
-                format!("expected the header ox,oy,oz,dx,dy,dz or ox,oy,oz,dx,dy,dz,tmax, found '{header}'"),
-            ))
-        }
+        _ => return Err(err(
+            hline,
+            format!(
+                "expected the header ox,oy,oz,dx,dy,dz or ox,oy,oz,dx,dy,dz,tmax, found '{header}'"
+            ),
+        )),
     };
     let n = if with_tmax { 7 } else { 6 };
     let mut rays = Vec::new();
     for (line, l) in lines {
         let fields: Vec<&str> = l.split(',').map(str::trim).collect();
         if fields.len() != n {
-            return Err(err(line, format!("expected {n} fields, found {}", fields.len())));
+            return Err(err(
+                line,
+                format!("expected {n} fields, found {}", fields.len()),
+            ));
         }
         let mut v = [0f32; 7];
         for (k, f) in fields.iter().enumerate() {
@@ -133,16 +139,39 @@ mod tests {
     fn errors_name_the_line() {
         let e = read_rays("ox,oy,oz,dx,dy,dz\n0,0,0,1,0,0\n0,0,nan,1,0,0\n").unwrap_err();
         assert_eq!(e.line, 3);
-        assert_eq!(read_rays("ox,oy,oz,dx,dy,dz\n0,0,0,0,0,0\n").unwrap_err().line, 2);
-        assert_eq!(read_rays("ox,oy,oz,dx,dy,dz\n0,0,0,1,0\n").unwrap_err().line, 2);
-        assert_eq!(read_rays("ox,oy,oz,dx,dy,dz\n0,0,x,1,0,0\n").unwrap_err().line, 2);
+        assert_eq!(
+            read_rays("ox,oy,oz,dx,dy,dz\n0,0,0,0,0,0\n")
+                .unwrap_err()
+                .line,
+            2
+        );
+        assert_eq!(
+            read_rays("ox,oy,oz,dx,dy,dz\n0,0,0,1,0\n")
+                .unwrap_err()
+                .line,
+            2
+        );
+        assert_eq!(
+            read_rays("ox,oy,oz,dx,dy,dz\n0,0,x,1,0,0\n")
+                .unwrap_err()
+                .line,
+            2
+        );
         assert_eq!(read_rays("a,b\n").unwrap_err().line, 1);
-        assert_eq!(read_rays("ox,oy,oz,dx,dy,dz\n1e39,0,0,1,0,0\n").unwrap_err().line, 2);
+        assert_eq!(
+            read_rays("ox,oy,oz,dx,dy,dz\n1e39,0,0,1,0,0\n")
+                .unwrap_err()
+                .line,
+            2
+        );
     }
 
     #[test]
     fn miss_rows_are_empty_after_hit() {
         assert_eq!(format_row(3, None), "3,0,,,,,,,,,,,");
-        assert_eq!(format_row(3, None).split(',').count(), OUT_HEADER.split(',').count());
+        assert_eq!(
+            format_row(3, None).split(',').count(),
+            OUT_HEADER.split(',').count()
+        );
     }
 }

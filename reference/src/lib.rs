@@ -6,6 +6,10 @@
 //! rounding) and answers from them alone, so that a bug shared with the `f32`
 //! code cannot hide.
 
+#![warn(missing_docs)]
+// `!(x > 0.0)` is written on purpose: it is true for NaN, which `x <= 0.0` is not.
+#![allow(clippy::neg_cmp_op_on_partial_ord)]
+
 use rug::{Float, Rational};
 
 /// The exact value of an `f32` as a rational. `None` for NaN or infinities.
@@ -45,13 +49,22 @@ mod tests {
 
     #[test]
     fn points_on_and_off_the_sphere() {
-        assert_eq!(sphere_relative_distance([0.0, 0.0, 1.0], 1.0, 128), Some(0.0));
-        assert_eq!(sphere_relative_distance([3.0, 4.0, 0.0], 5.0, 128), Some(0.0));
+        assert_eq!(
+            sphere_relative_distance([0.0, 0.0, 1.0], 1.0, 128),
+            Some(0.0)
+        );
+        assert_eq!(
+            sphere_relative_distance([3.0, 4.0, 0.0], 5.0, 128),
+            Some(0.0)
+        );
         let d = sphere_relative_distance([0.0, 0.0, 2.0], 1.0, 128).unwrap();
         assert_eq!(d, 1.0);
         // one ulp above 1 on the z axis: 2^-23 exactly
         let d = sphere_relative_distance([0.0, 0.0, 1.0 + f32::EPSILON], 1.0, 128).unwrap();
         assert_eq!(d, f32::EPSILON as f64);
-        assert_eq!(sphere_relative_distance([f32::NAN, 0.0, 0.0], 1.0, 128), None);
+        assert_eq!(
+            sphere_relative_distance([f32::NAN, 0.0, 0.0], 1.0, 128),
+            None
+        );
     }
 }

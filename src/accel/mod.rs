@@ -54,7 +54,11 @@ impl Bvh {
         let prepared: Vec<(Bounds3, glam::Vec3)> = items
             .iter()
             .map(|it| {
-                let k = if it.condition.is_finite() { it.condition.max(1.0) } else { 1.0 };
+                let k = if it.condition.is_finite() {
+                    it.condition.max(1.0)
+                } else {
+                    1.0
+                };
                 kappa = kappa.max(k);
                 let b = it.bounds.expand(k * gamma(8) * it.bounds.magnitude());
                 (b, b.centroid())

@@ -115,10 +115,7 @@ fn load(path: Option<&Path>) -> Result<(Scene, f64), String> {
 
 fn note_method(scene: &Scene, method: Method) {
     if method == Method::Geometric {
-        let others = scene
-            .primitives
-            .iter()
-            .any(|p| p.shape.name() != "sphere");
+        let others = scene.primitives.iter().any(|p| p.shape.name() != "sphere");
         if others {
             eprintln!("note: method geometric applies to spheres; the other shapes use qform");
         }
@@ -145,14 +142,18 @@ fn run_render(
     let (w, h) = res.unwrap_or((scene.film.xres, scene.film.yres));
     let rows = AtomicUsize::new(0);
     let t = Instant::now();
-    let (image, stats) = with_progress(h as u64, &rows, || render::render(&scene, &opts, Some(&rows)));
+    let (image, stats) = with_progress(h as u64, &rows, || {
+        render::render(&scene, &opts, Some(&rows))
+    });
     let render_s = t.elapsed().as_secs_f64();
     render::write_png(&image, mode == Mode::Shaded, &out)
         .map_err(|e| format!("cannot write '{}': {e}", out.display()))?;
     println!("wrote {}", out.display());
     println!(
         "scene: {}",
-        path.map_or("<built-in default scene>".to_string(), |p| p.display().to_string())
+        path.map_or("<built-in default scene>".to_string(), |p| p
+            .display()
+            .to_string())
     );
     println!("resolution: {w}x{h}, {spp} spp, mode {mode}, method {method}");
     println!(
@@ -203,7 +204,8 @@ fn with_progress<T>(total: u64, done: &AtomicUsize, work: impl FnOnce() -> T) ->
                 std::thread::sleep(Duration::from_millis(20));
             }
             let bar = ProgressBar::new(total);
-            if let Ok(style) = ProgressStyle::with_template("{bar:40} {pos}/{len} rows, {eta} left") {
+            if let Ok(style) = ProgressStyle::with_template("{bar:40} {pos}/{len} rows, {eta} left")
+            {
                 bar.set_style(style);
             }
             while !f.load(Ordering::Relaxed) {
@@ -218,7 +220,12 @@ fn with_progress<T>(total: u64, done: &AtomicUsize, work: impl FnOnce() -> T) ->
     })
 }
 
-fn run_trace(path: &Path, rays: &Path, method: Method, output: Option<&Path>) -> Result<(), String> {
+fn run_trace(
+    path: &Path,
+    rays: &Path,
+    method: Method,
+    output: Option<&Path>,
+) -> Result<(), String> {
     let (scene, _) = load(Some(path))?;
     note_method(&scene, method);
     let text = std::fs::read_to_string(rays)
@@ -229,11 +236,16 @@ fn run_trace(path: &Path, rays: &Path, method: Method, output: Option<&Path>) ->
     out.push('\n');
     for (i, r) in rays_in.iter().enumerate() {
         let hit = scene.intersect(r, method);
-        out.push_str(&trace::format_row(i, hit.as_ref().map(|(_, h)| (h, h.dg.prim))));
+        out.push_str(&trace::format_row(
+            i,
+            hit.as_ref().map(|(_, h)| (h, h.dg.prim)),
+        ));
         out.push('\n');
     }
     match output {
-        Some(p) => std::fs::write(p, out).map_err(|e| format!("cannot write '{}': {e}", p.display())),
+        Some(p) => {
+            std::fs::write(p, out).map_err(|e| format!("cannot write '{}': {e}", p.display()))
+        }
         None => {
             let mut so = std::io::stdout().lock();
             so.write_all(out.as_bytes())

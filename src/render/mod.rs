@@ -44,7 +44,13 @@ pub enum Mode {
 
 impl Mode {
     /// Every mode.
-    pub const ALL: [Mode; 5] = [Mode::Shaded, Mode::Normal, Mode::Depth, Mode::Shape, Mode::Uv];
+    pub const ALL: [Mode; 5] = [
+        Mode::Shaded,
+        Mode::Normal,
+        Mode::Depth,
+        Mode::Shape,
+        Mode::Uv,
+    ];
 
     /// The name on the command line.
     #[must_use]
@@ -143,7 +149,11 @@ impl Image {
     #[must_use]
     pub fn to_rgb8(&self, srgb: bool) -> Vec<u8> {
         let enc = |x: f32| {
-            let x = if x.is_finite() { x.clamp(0.0, 1.0) } else { 0.0 };
+            let x = if x.is_finite() {
+                x.clamp(0.0, 1.0)
+            } else {
+                0.0
+            };
             let y = if !srgb {
                 x
             } else if x <= 0.003_130_8 {
@@ -190,7 +200,11 @@ pub fn render(scene: &Scene, opts: &Options, progress: Option<&AtomicUsize>) -> 
             for s in 0..spp {
                 let seed = ((y as u64) << 40) ^ ((x as u64) << 16) ^ s as u64;
                 let h = mix(seed);
-                let (jx, jy) = if spp == 1 { (0.5, 0.5) } else { (unit(h), unit(mix(h))) };
+                let (jx, jy) = if spp == 1 {
+                    (0.5, 0.5)
+                } else {
+                    (unit(h), unit(mix(h)))
+                };
                 let ray = cam.ray(x as f32 + jx, y as f32 + jy);
                 sum += shade(scene, &ray, opts, &mut stats);
             }
@@ -264,10 +278,21 @@ fn shade(scene: &Scene, ray: &Ray, opts: &Options, stats: &mut Stats) -> Vec3 {
 
 /// Direct light from every light at a diffuse hit; shadow rays start a small
 /// distance off the surface on the light's side.
-fn direct(scene: &Scene, ray: &Ray, hit: &Hit, kd: Vec3, method: Method, stats: &mut Stats) -> Vec3 {
+fn direct(
+    scene: &Scene,
+    ray: &Ray,
+    hit: &Hit,
+    kd: Vec3,
+    method: Method,
+    stats: &mut Stats,
+) -> Vec3 {
     let p = hit.dg.p;
     // Shade both sides: face the normal towards the viewer.
-    let n = if hit.dg.n.dot(ray.d) > 0.0 { -hit.dg.n } else { hit.dg.n };
+    let n = if hit.dg.n.dot(ray.d) > 0.0 {
+        -hit.dg.n
+    } else {
+        hit.dg.n
+    };
     let eps = 1e-4 * (1.0 + p.abs().max_element());
     let o = p + n * eps;
     let f = kd / std::f32::consts::PI;
@@ -275,7 +300,11 @@ fn direct(scene: &Scene, ray: &Ray, hit: &Hit, kd: Vec3, method: Method, stats: 
     for light in &scene.lights {
         let (to, li, skip) = match *light {
             Light::Point { pos, intensity } => (Some(pos), intensity, ShapeId::NONE),
-            Light::Area { pos, intensity, shape } => (Some(pos), intensity, shape),
+            Light::Area {
+                pos,
+                intensity,
+                shape,
+            } => (Some(pos), intensity, shape),
             Light::Spot {
                 pos,
                 dir,

@@ -71,7 +71,10 @@ pub fn lex(src: &str, file: usize) -> Result<Vec<Token>, SceneError> {
                     return Err(SceneError::at(loc, "unterminated string"));
                 };
                 if c == '\n' {
-                    return Err(SceneError::at(loc, "unterminated string (newline inside quotes)"));
+                    return Err(SceneError::at(
+                        loc,
+                        "unterminated string (newline inside quotes)",
+                    ));
                 }
                 bump!(c);
                 match c {
@@ -93,7 +96,10 @@ pub fn lex(src: &str, file: usize) -> Result<Vec<Token>, SceneError> {
                     c => s.push(c),
                 }
             }
-            out.push(Token { tok: Tok::Str(s), loc });
+            out.push(Token {
+                tok: Tok::Str(s),
+                loc,
+            });
         } else if c.is_ascii_digit() || c == '-' || c == '+' || c == '.' {
             let mut s = String::new();
             while let Some(&c) = it.peek() {
@@ -108,7 +114,10 @@ pub fn lex(src: &str, file: usize) -> Result<Vec<Token>, SceneError> {
             if !is_number(&s) {
                 return Err(SceneError::at(loc, format!("malformed number '{s}'")));
             }
-            out.push(Token { tok: Tok::Num(s), loc });
+            out.push(Token {
+                tok: Tok::Num(s),
+                loc,
+            });
         } else if c.is_ascii_alphabetic() || c == '_' {
             let mut s = String::new();
             while let Some(&c) = it.peek() {
@@ -120,7 +129,10 @@ pub fn lex(src: &str, file: usize) -> Result<Vec<Token>, SceneError> {
                     break;
                 }
             }
-            out.push(Token { tok: Tok::Ident(s), loc });
+            out.push(Token {
+                tok: Tok::Ident(s),
+                loc,
+            });
         } else {
             return Err(SceneError::at(loc, format!("unexpected character '{c}'")));
         }
@@ -187,6 +199,12 @@ mod tests {
         let e = lex("\n  1.2.3", 0).unwrap_err();
         assert_eq!((e.loc.unwrap().line, e.loc.unwrap().col), (2, 3));
         assert!(lex("@", 0).is_err());
-        assert!(is_number("-.5") && is_number("5.") && is_number("1e9") && !is_number("1e") && !is_number("-"));
+        assert!(
+            is_number("-.5")
+                && is_number("5.")
+                && is_number("1e9")
+                && !is_number("1e")
+                && !is_number("-")
+        );
     }
 }

@@ -109,7 +109,11 @@ impl Notes {
         };
         let mut out = Vec::new();
         for (what, (loc, n)) in &self.ignored {
-            let times = if *n > 1 { format!(" ({n} times)") } else { String::new() };
+            let times = if *n > 1 {
+                format!(" ({n} times)")
+            } else {
+                String::new()
+            };
             out.push(format!("ignored: {what} at {}{times}", at(loc)));
         }
         for (ty, loc, why) in &self.skipped {
@@ -243,7 +247,12 @@ impl Scene {
 
     /// A scene made in code from primitives and lights.
     #[must_use]
-    pub fn from_parts(primitives: Vec<Primitive>, lights: Vec<Light>, camera: CameraDesc, film: FilmDesc) -> Scene {
+    pub fn from_parts(
+        primitives: Vec<Primitive>,
+        lights: Vec<Light>,
+        camera: CameraDesc,
+        film: FilmDesc,
+    ) -> Scene {
         let mut s = Scene::empty();
         s.primitives = primitives;
         s.lights = lights;

@@ -62,7 +62,10 @@ impl Param {
             ));
         }
         let ty = canonical_type(words[0]).ok_or_else(|| {
-            SceneError::at(loc, format!("unknown parameter type '{}' in \"{decl}\"", words[0]))
+            SceneError::at(
+                loc,
+                format!("unknown parameter type '{}' in \"{decl}\"", words[0]),
+            )
         })?;
         let numeric = !matches!(ty, "bool" | "string" | "texture" | "spectrum");
         for v in &values {
@@ -100,7 +103,10 @@ impl Param {
         if ty == "bool" {
             for v in &values {
                 if !matches!(v, Value::Str(s) if s == "true" || s == "false") {
-                    return Err(SceneError::at(loc, format!("parameter \"{decl}\" takes \"true\" or \"false\"")));
+                    return Err(SceneError::at(
+                        loc,
+                        format!("parameter \"{decl}\" takes \"true\" or \"false\""),
+                    ));
                 }
             }
         }
@@ -108,7 +114,10 @@ impl Param {
             for v in &values {
                 if let Value::Num(n) = v {
                     if n.parse::<i64>().is_err() {
-                        return Err(SceneError::at(loc, format!("parameter \"{decl}\" takes integers, found {n}")));
+                        return Err(SceneError::at(
+                            loc,
+                            format!("parameter \"{decl}\" takes integers, found {n}"),
+                        ));
                     }
                 }
             }
@@ -157,7 +166,11 @@ impl ParamSet {
         if !types.contains(&p.ty) {
             return Err(SceneError::at(
                 p.loc,
-                format!("parameter '{name}' should be {}, not {}", types.join(" or "), p.ty),
+                format!(
+                    "parameter '{name}' should be {}, not {}",
+                    types.join(" or "),
+                    p.ty
+                ),
             ));
         }
         p.used.set(true);
@@ -168,7 +181,11 @@ impl ParamSet {
         if p.values.len() != 1 {
             return Err(SceneError::at(
                 p.loc,
-                format!("parameter '{}' takes one {what}, found {}", p.name, p.values.len()),
+                format!(
+                    "parameter '{}' takes one {what}, found {}",
+                    p.name,
+                    p.values.len()
+                ),
             ));
         }
         Ok(&p.values[0])
@@ -229,7 +246,10 @@ impl ParamSet {
             Some(p) => {
                 let f = p.floats()?;
                 if f.len() != 3 {
-                    return Err(SceneError::at(p.loc, format!("parameter '{name}' takes one point")));
+                    return Err(SceneError::at(
+                        p.loc,
+                        format!("parameter '{name}' takes one point"),
+                    ));
                 }
                 Ok(Vec3::new(f[0], f[1], f[2]))
             }
@@ -245,7 +265,10 @@ impl ParamSet {
             Some(p) if p.ty == "rgb" => {
                 let f = p.floats()?;
                 if f.len() != 3 {
-                    return Err(SceneError::at(p.loc, format!("parameter '{name}' takes one rgb colour")));
+                    return Err(SceneError::at(
+                        p.loc,
+                        format!("parameter '{name}' takes one rgb colour"),
+                    ));
                 }
                 Ok(Some(Ok(Vec3::new(f[0], f[1], f[2]))))
             }

@@ -15,8 +15,13 @@ use crate::shape::{Material, Primitive, Shape, ShapeCommon, ShapeIds};
 use crate::shapes::{Cone, Cylinder, Disk, Hyperboloid, Paraboloid, Quadric, Sphere};
 
 /// Directives pbrt-v3 accepts that change nothing here.
-const IGNORED_WITH_NAME_AND_PARAMS: [&str; 5] =
-    ["Accelerator", "Integrator", "PixelFilter", "Sampler", "SurfaceIntegrator"];
+const IGNORED_WITH_NAME_AND_PARAMS: [&str; 5] = [
+    "Accelerator",
+    "Integrator",
+    "PixelFilter",
+    "Sampler",
+    "SurfaceIntegrator",
+];
 
 /// pbrt-v3 shapes that this project does not intersect yet.
 const PBRT_SHAPES_NOT_YET: [&str; 7] = [
@@ -62,7 +67,11 @@ pub(super) struct Parser {
 pub fn parse_file(path: &Path) -> Result<Scene, SceneError> {
     let src = std::fs::read_to_string(path)
         .map_err(|e| SceneError::plain(format!("cannot read scene '{}': {e}", path.display())))?;
-    parse_source(&src, &path.display().to_string(), path.parent().unwrap_or(Path::new(".")))
+    parse_source(
+        &src,
+        &path.display().to_string(),
+        path.parent().unwrap_or(Path::new(".")),
+    )
 }
 
 /// Parses scene text; `name` is used in messages, `dir` resolves `Include`.
@@ -84,7 +93,11 @@ pub fn parse_source(src: &str, name: &str, dir: &Path) -> Result<Scene, SceneErr
         object_depth: 0,
         ids: ShapeIds::default(),
         scene: Scene::empty(),
-        last_loc: Loc { file: 0, line: 1, col: 1 },
+        last_loc: Loc {
+            file: 0,
+            line: 1,
+            col: 1,
+        },
     };
     let result = lex(src, 0).and_then(|tokens| {
         p.streams.push(Stream {
@@ -136,7 +149,10 @@ impl Parser {
 
     fn expect_str(&mut self, what: &str, after: Loc) -> Result<(String, Loc), SceneError> {
         match self.next() {
-            Some(Token { tok: Tok::Str(s), loc }) => Ok((s, loc)),
+            Some(Token {
+                tok: Tok::Str(s),
+                loc,
+            }) => Ok((s, loc)),
             Some(t) => Err(self.err(t.loc, format!("expected {what} (a quoted string)"))),
             None => Err(self.err(after, format!("expected {what}, found the end of the file"))),
         }
@@ -151,20 +167,35 @@ impl Parser {
         let mut out = Vec::with_capacity(n);
         for _ in 0..n {
             match self.next() {
-                Some(Token { tok: Tok::Num(s), loc }) => out.push(
+                Some(Token {
+                    tok: Tok::Num(s),
+                    loc,
+                }) => out.push(
                     s.parse::<f64>()
                         .map_err(|_| self.err(loc, format!("malformed number {s}")))?,
                 ),
                 Some(t) => {
-                    return Err(self.err(t.loc, format!("{what} takes {n} numbers, found {}", describe(&t.tok))))
+                    return Err(self.err(
+                        t.loc,
+                        format!("{what} takes {n} numbers, found {}", describe(&t.tok)),
+                    ))
                 }
-                None => return Err(self.err(after, format!("{what} takes {n} numbers, found the end of the file"))),
+                None => {
+                    return Err(self.err(
+                        after,
+                        format!("{what} takes {n} numbers, found the end of the file"),
+                    ))
+                }
             }
         }
         if bracketed {
             match self.next() {
-                Some(Token { tok: Tok::Close, .. }) => {}
-                Some(t) => return Err(self.err(t.loc, format!("{what} takes {n} numbers; expected ']'"))),
+                Some(Token {
+                    tok: Tok::Close, ..
+                }) => {}
+                Some(t) => {
+                    return Err(self.err(t.loc, format!("{what} takes {n} numbers; expected ']'")))
+                }
                 None => return Err(self.err(after, "expected ']', found the end of the file")),
             }
         }
@@ -173,8 +204,15 @@ impl Parser {
 
     fn params(&mut self) -> Result<ParamSet, SceneError> {
         let mut set = ParamSet::default();
-        while let Some(Token { tok: Tok::Str(_), .. }) = self.peek() {
-            let Some(Token { tok: Tok::Str(decl), loc }) = self.next() else {
+        while let Some(Token {
+            tok: Tok::Str(_), ..
+        }) = self.peek()
+        {
+            let Some(Token {
+                tok: Tok::Str(decl),
+                loc,
+            }) = self.next()
+            else {
                 break;
             };
             let values = match self.next() {
@@ -182,30 +220,59 @@ impl Parser {
                     let mut v = Vec::new();
                     loop {
                         match self.next() {
-                            Some(Token { tok: Tok::Close, .. }) => break,
-                            Some(Token { tok: Tok::Num(n), .. }) => v.push(Value::Num(n)),
-                            Some(Token { tok: Tok::Str(s), .. }) => v.push(Value::Str(s)),
-                            Some(Token { tok: Tok::Ident(s), .. }) if s == "true" || s == "false" => {
-                                v.push(Value::Str(s))
-                            }
+                            Some(Token {
+                                tok: Tok::Close, ..
+                            }) => break,
+                            Some(Token {
+                                tok: Tok::Num(n), ..
+                            }) => v.push(Value::Num(n)),
+                            Some(Token {
+                                tok: Tok::Str(s), ..
+                            }) => v.push(Value::Str(s)),
+                            Some(Token {
+                                tok: Tok::Ident(s), ..
+                            }) if s == "true" || s == "false" => v.push(Value::Str(s)),
                             Some(t) => {
                                 return Err(self.err(
                                     t.loc,
-                                    format!("unexpected {} in the values of \"{decl}\"", describe(&t.tok)),
+                                    format!(
+                                        "unexpected {} in the values of \"{decl}\"",
+                                        describe(&t.tok)
+                                    ),
                                 ))
                             }
-                            None => return Err(self.err(loc, format!("unclosed '[' in the values of \"{decl}\""))),
+                            None => {
+                                return Err(self
+                                    .err(loc, format!("unclosed '[' in the values of \"{decl}\"")))
+                            }
                         }
                     }
                     v
                 }
-                Some(Token { tok: Tok::Num(n), .. }) => vec![Value::Num(n)],
-                Some(Token { tok: Tok::Str(s), .. }) => vec![Value::Str(s)],
-                Some(Token { tok: Tok::Ident(s), .. }) if s == "true" || s == "false" => vec![Value::Str(s)],
+                Some(Token {
+                    tok: Tok::Num(n), ..
+                }) => vec![Value::Num(n)],
+                Some(Token {
+                    tok: Tok::Str(s), ..
+                }) => vec![Value::Str(s)],
+                Some(Token {
+                    tok: Tok::Ident(s), ..
+                }) if s == "true" || s == "false" => vec![Value::Str(s)],
                 Some(t) => {
-                    return Err(self.err(t.loc, format!("expected a value for \"{decl}\", found {}", describe(&t.tok))))
+                    return Err(self.err(
+                        t.loc,
+                        format!(
+                            "expected a value for \"{decl}\", found {}",
+                            describe(&t.tok)
+                        ),
+                    ))
                 }
-                None => return Err(self.err(loc, format!("expected a value for \"{decl}\", found the end of the file"))),
+                None => {
+                    return Err(self.err(
+                        loc,
+                        format!("expected a value for \"{decl}\", found the end of the file"),
+                    ))
+                }
             };
             set.params.push(Param::new(&decl, values, loc)?);
         }
@@ -225,7 +292,10 @@ impl Parser {
 
     fn require_world(&self, name: &str, loc: Loc, inside: bool) -> Result<(), SceneError> {
         if inside && !self.in_world {
-            return Err(self.err(loc, format!("{name} is only allowed between WorldBegin and WorldEnd")));
+            return Err(self.err(
+                loc,
+                format!("{name} is only allowed between WorldBegin and WorldEnd"),
+            ));
         }
         if !inside && self.in_world {
             return Err(self.err(loc, format!("{name} is only allowed before WorldBegin")));
@@ -241,13 +311,17 @@ impl Parser {
         while let Some(t) = self.next() {
             let loc = t.loc;
             let Tok::Ident(name) = t.tok else {
-                return Err(self.err(loc, format!("expected a directive, found {}", describe(&t.tok))));
+                return Err(self.err(
+                    loc,
+                    format!("expected a directive, found {}", describe(&t.tok)),
+                ));
             };
             self.directive(&name, loc)?;
         }
         if let Some((_, _, loc)) = self.attr_stack.last() {
             let loc = *loc;
-            self.notes().ignore("AttributeBegin without AttributeEnd".into(), loc);
+            self.notes()
+                .ignore("AttributeBegin without AttributeEnd".into(), loc);
         }
         Ok(())
     }
@@ -275,7 +349,12 @@ impl Parser {
                     DVec3::new(v[3], v[4], v[5]),
                     DVec3::new(v[6], v[7], v[8]),
                 )
-                .ok_or_else(|| self.err(loc, "LookAt: the up vector is parallel to the view direction, or eye = target"))?;
+                .ok_or_else(|| {
+                    self.err(
+                        loc,
+                        "LookAt: the up vector is parallel to the view direction, or eye = target",
+                    )
+                })?;
                 self.concat(m);
             }
             "Transform" | "ConcatTransform" => {
@@ -297,22 +376,34 @@ impl Parser {
                 let (n, nloc) = self.expect_str("a coordinate system name", loc)?;
                 match self.coord_systems.get(&n) {
                     Some(m) => self.ctm = *m,
-                    None => return Err(self.err(nloc, format!("unknown coordinate system \"{n}\""))),
+                    None => {
+                        return Err(self.err(nloc, format!("unknown coordinate system \"{n}\"")))
+                    }
                 }
             }
             "ActiveTransform" => {
                 let t = self.next();
                 match t {
-                    Some(Token { tok: Tok::Ident(w), .. }) if ["StartTime", "EndTime", "All"].contains(&w.as_str()) => {
-                        self.notes().ignore("ActiveTransform (motion blur)".into(), loc);
+                    Some(Token {
+                        tok: Tok::Ident(w), ..
+                    }) if ["StartTime", "EndTime", "All"].contains(&w.as_str()) => {
+                        self.notes()
+                            .ignore("ActiveTransform (motion blur)".into(), loc);
                     }
-                    Some(t) => return Err(self.err(t.loc, "ActiveTransform takes StartTime, EndTime or All")),
-                    None => return Err(self.err(loc, "ActiveTransform takes StartTime, EndTime or All")),
+                    Some(t) => {
+                        return Err(
+                            self.err(t.loc, "ActiveTransform takes StartTime, EndTime or All")
+                        )
+                    }
+                    None => {
+                        return Err(self.err(loc, "ActiveTransform takes StartTime, EndTime or All"))
+                    }
                 }
             }
             "TransformTimes" => {
                 self.numbers(2, name, loc)?;
-                self.notes().ignore("TransformTimes (motion blur)".into(), loc);
+                self.notes()
+                    .ignore("TransformTimes (motion blur)".into(), loc);
             }
             "ReverseOrientation" => self.gs.reverse_orientation = !self.gs.reverse_orientation,
             "TransformBegin" => self.transform_stack.push((self.ctm, loc)),
@@ -356,14 +447,19 @@ impl Parser {
             "MakeNamedMedium" => {
                 self.expect_str("a medium name", loc)?;
                 self.params()?;
-                self.notes().ignore("MakeNamedMedium (participating media)".into(), loc);
+                self.notes()
+                    .ignore("MakeNamedMedium (participating media)".into(), loc);
             }
             "MediumInterface" => {
                 self.expect_str("a medium name", loc)?;
-                if let Some(Token { tok: Tok::Str(_), .. }) = self.peek() {
+                if let Some(Token {
+                    tok: Tok::Str(_), ..
+                }) = self.peek()
+                {
                     self.next();
                 }
-                self.notes().ignore("MediumInterface (participating media)".into(), loc);
+                self.notes()
+                    .ignore("MediumInterface (participating media)".into(), loc);
             }
             "Texture" => {
                 self.require_world(name, loc, true)?;
@@ -390,10 +486,9 @@ impl Parser {
             "NamedMaterial" => {
                 self.require_world(name, loc, true)?;
                 let (n, nloc) = self.expect_str("a material name", loc)?;
-                self.gs.material = *self
-                    .named_materials
-                    .get(&n)
-                    .ok_or_else(|| self.err(nloc, format!("NamedMaterial \"{n}\" was never defined")))?;
+                self.gs.material = *self.named_materials.get(&n).ok_or_else(|| {
+                    self.err(nloc, format!("NamedMaterial \"{n}\" was never defined"))
+                })?;
             }
             "LightSource" => {
                 self.require_world(name, loc, true)?;
@@ -406,13 +501,21 @@ impl Parser {
                 let (ty, _) = self.expect_str("an area light type", loc)?;
                 let set = self.params()?;
                 if ty == "diffuse" {
-                    let l = self.spectrum(&set, "L", Vec3::ONE, "AreaLightSource \"diffuse\"", loc)?;
-                    let s = self.spectrum(&set, "scale", Vec3::ONE, "AreaLightSource \"diffuse\"", loc)?;
+                    let l =
+                        self.spectrum(&set, "L", Vec3::ONE, "AreaLightSource \"diffuse\"", loc)?;
+                    let s = self.spectrum(
+                        &set,
+                        "scale",
+                        Vec3::ONE,
+                        "AreaLightSource \"diffuse\"",
+                        loc,
+                    )?;
                     set.bool("twosided", false)?;
                     self.gs.area_light = Some(l * s);
                     self.report_unused("AreaLightSource \"diffuse\"", &set);
                 } else {
-                    self.notes().ignore(format!("AreaLightSource \"{ty}\""), loc);
+                    self.notes()
+                        .ignore(format!("AreaLightSource \"{ty}\""), loc);
                 }
             }
             "Shape" => {
@@ -426,7 +529,8 @@ impl Parser {
                 self.expect_str("an object name", loc)?;
                 self.attr_stack.push((self.gs.clone(), self.ctm, loc));
                 self.object_depth += 1;
-                self.notes().ignore("ObjectBegin (object instancing)".into(), loc);
+                self.notes()
+                    .ignore("ObjectBegin (object instancing)".into(), loc);
             }
             "ObjectEnd" => {
                 if self.object_depth == 0 {
@@ -441,7 +545,8 @@ impl Parser {
             "ObjectInstance" => {
                 self.require_world(name, loc, true)?;
                 self.expect_str("an object name", loc)?;
-                self.notes().ignore("ObjectInstance (object instancing)".into(), loc);
+                self.notes()
+                    .ignore("ObjectInstance (object instancing)".into(), loc);
             }
             "Include" | "Import" => {
                 let (f, floc) = self.expect_str("a file name", loc)?;
@@ -456,10 +561,18 @@ impl Parser {
         if self.streams.len() > 32 {
             return Err(self.err(loc, "Include nested more than 32 deep (a cycle?)"));
         }
-        let dir = self.streams.last().map(|s| s.dir.clone()).unwrap_or_default();
+        let dir = self
+            .streams
+            .last()
+            .map(|s| s.dir.clone())
+            .unwrap_or_default();
         let path = dir.join(file);
-        let src = std::fs::read_to_string(&path)
-            .map_err(|e| self.err(loc, format!("cannot read included file '{}': {e}", path.display())))?;
+        let src = std::fs::read_to_string(&path).map_err(|e| {
+            self.err(
+                loc,
+                format!("cannot read included file '{}': {e}", path.display()),
+            )
+        })?;
         let index = self.files.len();
         self.files.push(path.display().to_string());
         let tokens = lex(&src, index)?;
@@ -471,20 +584,34 @@ impl Parser {
         Ok(())
     }
 
-    fn spectrum(&mut self, set: &ParamSet, name: &str, default: Vec3, what: &str, loc: Loc) -> Result<Vec3, SceneError> {
+    fn spectrum(
+        &mut self,
+        set: &ParamSet,
+        name: &str,
+        default: Vec3,
+        what: &str,
+        loc: Loc,
+    ) -> Result<Vec3, SceneError> {
         Ok(match set.rgb(name)? {
             None => default,
             Some(Ok(c)) => c,
             Some(Err(ty)) => {
-                self.scene
-                    .notes
-                    .ignore(format!("\"{ty} {name}\" of {what} (only rgb colours are used)"), loc);
+                self.scene.notes.ignore(
+                    format!("\"{ty} {name}\" of {what} (only rgb colours are used)"),
+                    loc,
+                );
                 default
             }
         })
     }
 
-    fn material(&mut self, ty: &str, set: &ParamSet, loc: Loc, what: &str) -> Result<Material, SceneError> {
+    fn material(
+        &mut self,
+        ty: &str,
+        set: &ParamSet,
+        loc: Loc,
+        what: &str,
+    ) -> Result<Material, SceneError> {
         if ty == "none" || ty.is_empty() {
             return Ok(Material::None);
         }
@@ -501,9 +628,10 @@ impl Parser {
         self.require_world("Camera", loc, false)?;
         let (ty, _) = self.expect_str("a camera type", loc)?;
         let set = self.params()?;
-        let world_to_camera = Transform::from_f64(self.ctm)
-            .map_err(|e| self.err(loc, format!("Camera: {e}")))?;
-        self.coord_systems.insert("camera".into(), self.ctm.inverse());
+        let world_to_camera =
+            Transform::from_f64(self.ctm).map_err(|e| self.err(loc, format!("Camera: {e}")))?;
+        self.coord_systems
+            .insert("camera".into(), self.ctm.inverse());
         let mut cam = CameraDesc {
             world_to_camera,
             ..CameraDesc::default()
@@ -527,8 +655,10 @@ impl Parser {
             cam.frame_aspect = (fa > 0.0).then_some(fa);
             self.report_unused("Camera \"perspective\"", &set);
         } else {
-            self.notes()
-                .ignore(format!("Camera \"{ty}\" (a perspective camera is used)"), loc);
+            self.notes().ignore(
+                format!("Camera \"{ty}\" (a perspective camera is used)"),
+                loc,
+            );
         }
         self.scene.camera = Some(cam);
         Ok(())
@@ -557,7 +687,8 @@ impl Parser {
 
     fn light(&mut self, ty: &str, set: &ParamSet, loc: Loc) -> Result<(), SceneError> {
         let what = format!("LightSource \"{ty}\"");
-        let to_world = Transform::from_f64(self.ctm).map_err(|e| self.err(loc, format!("{what}: {e}")))?;
+        let to_world =
+            Transform::from_f64(self.ctm).map_err(|e| self.err(loc, format!("{what}: {e}")))?;
         let light = match ty {
             "point" => {
                 let i = self.spectrum(set, "I", Vec3::ONE, &what, loc)?;
@@ -592,7 +723,10 @@ impl Parser {
                 let from = set.point3("from", Vec3::ZERO)?;
                 let to = set.point3("to", Vec3::Z)?;
                 let w = to_world.vector(from - to).try_normalize().ok_or_else(|| {
-                    self.err(loc, "LightSource \"distant\": from and to are the same point")
+                    self.err(
+                        loc,
+                        "LightSource \"distant\": from and to are the same point",
+                    )
                 })?;
                 Light::Distant {
                     to_light: w,
@@ -618,14 +752,20 @@ impl Parser {
                 .skip(ty, loc, "inside ObjectBegin (instancing is not supported)");
             return Ok(());
         }
-        let o2w = Transform::from_f64(self.ctm).map_err(|e| self.err(loc, format!("{what}: {e}")))?;
+        let o2w =
+            Transform::from_f64(self.ctm).map_err(|e| self.err(loc, format!("{what}: {e}")))?;
         let common = ShapeCommon::new(o2w, self.gs.reverse_orientation, id);
         let bad = |e: crate::shape::ShapeError| SceneError::at(loc, format!("{what}: {e}"));
         let shape: Arc<dyn Shape> = match ty {
             "sphere" => {
                 let r = set.float("radius", 1.0)?;
-                let s = Sphere::new(r, set.float("zmin", -r)?, set.float("zmax", r)?, set.float("phimax", 360.0)?)
-                    .map_err(bad)?;
+                let s = Sphere::new(
+                    r,
+                    set.float("zmin", -r)?,
+                    set.float("zmax", r)?,
+                    set.float("phimax", 360.0)?,
+                )
+                .map_err(bad)?;
                 Arc::new(Quadric::new(s, common))
             }
             "cylinder" => {
@@ -649,8 +789,12 @@ impl Parser {
                 Arc::new(Quadric::new(s, common))
             }
             "cone" => {
-                let s = Cone::new(set.float("height", 1.0)?, set.float("radius", 1.0)?, set.float("phimax", 360.0)?)
-                    .map_err(bad)?;
+                let s = Cone::new(
+                    set.float("height", 1.0)?,
+                    set.float("radius", 1.0)?,
+                    set.float("phimax", 360.0)?,
+                )
+                .map_err(bad)?;
                 Arc::new(Quadric::new(s, common))
             }
             "paraboloid" => {

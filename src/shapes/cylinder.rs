@@ -26,9 +26,15 @@ impl Cylinder {
     /// [0, 360]). Errors for a non-positive radius, `zmin = zmax` or
     /// `phimax = 0`.
     pub fn new(radius: f32, zmin: f32, zmax: f32, phimax_degrees: f32) -> Result<Self, ShapeError> {
-        finite("cylinder", &[("radius", radius), ("zmin", zmin), ("zmax", zmax)])?;
+        finite(
+            "cylinder",
+            &[("radius", radius), ("zmin", zmin), ("zmax", zmax)],
+        )?;
         if !(radius > 0.0) {
-            return Err(degenerate("cylinder", format!("radius {radius} is not positive")));
+            return Err(degenerate(
+                "cylinder",
+                format!("radius {radius} is not positive"),
+            ));
         }
         if zmin == zmax {
             return Err(degenerate("cylinder", format!("zmin = zmax = {zmin}")));

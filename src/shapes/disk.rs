@@ -23,13 +23,25 @@ pub struct Disk {
 impl Disk {
     /// pbrt-v3's disk. Errors for a non-positive radius, an inner radius
     /// outside `[0, radius)`, or `phimax = 0`.
-    pub fn new(height: f32, radius: f32, inner_radius: f32, phimax_degrees: f32) -> Result<Self, ShapeError> {
+    pub fn new(
+        height: f32,
+        radius: f32,
+        inner_radius: f32,
+        phimax_degrees: f32,
+    ) -> Result<Self, ShapeError> {
         finite(
             "disk",
-            &[("height", height), ("radius", radius), ("innerradius", inner_radius)],
+            &[
+                ("height", height),
+                ("radius", radius),
+                ("innerradius", inner_radius),
+            ],
         )?;
         if !(radius > 0.0) {
-            return Err(degenerate("disk", format!("radius {radius} is not positive")));
+            return Err(degenerate(
+                "disk",
+                format!("radius {radius} is not positive"),
+            ));
         }
         if !(inner_radius >= 0.0 && inner_radius < radius) {
             return Err(degenerate(

@@ -48,7 +48,14 @@ impl Hyperboloid {
     pub fn new(p1: Vec3, p2: Vec3, phimax_degrees: f32) -> Result<Self, ShapeError> {
         finite(
             "hyperboloid",
-            &[("p1.x", p1.x), ("p1.y", p1.y), ("p1.z", p1.z), ("p2.x", p2.x), ("p2.y", p2.y), ("p2.z", p2.z)],
+            &[
+                ("p1.x", p1.x),
+                ("p1.y", p1.y),
+                ("p1.z", p1.z),
+                ("p2.x", p2.x),
+                ("p2.y", p2.y),
+                ("p2.z", p2.z),
+            ],
         )?;
         if p1.z == p2.z {
             return Err(degenerate(
@@ -60,7 +67,10 @@ impl Hyperboloid {
         let d = b - a;
         let (sa, sb, sc) = radius_quadratic(a, d);
         if sa == 0.0 && sc == 0.0 {
-            return Err(degenerate("hyperboloid", "the segment lies on the z axis".into()));
+            return Err(degenerate(
+                "hyperboloid",
+                "the segment lies on the z axis".into(),
+            ));
         }
         // ρ²(v) = sa v² + sb v + sc with v = (z − a.z)/d.z.
         let dz = d.z;

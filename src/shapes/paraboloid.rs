@@ -26,7 +26,10 @@ impl Paraboloid {
     /// which changes no point of the surface. Errors for a non-positive radius
     /// or `zmax`, an empty z range, or `phimax = 0`.
     pub fn new(radius: f32, zmin: f32, zmax: f32, phimax_degrees: f32) -> Result<Self, ShapeError> {
-        finite("paraboloid", &[("radius", radius), ("zmin", zmin), ("zmax", zmax)])?;
+        finite(
+            "paraboloid",
+            &[("radius", radius), ("zmin", zmin), ("zmax", zmax)],
+        )?;
         let (lo, hi) = (zmin.min(zmax).max(0.0), zmin.max(zmax));
         if !(radius > 0.0) || !(hi > 0.0) {
             return Err(degenerate(
@@ -35,7 +38,10 @@ impl Paraboloid {
             ));
         }
         if lo >= hi {
-            return Err(degenerate("paraboloid", format!("z range [{lo}, {hi}] is empty")));
+            return Err(degenerate(
+                "paraboloid",
+                format!("z range [{lo}, {hi}] is empty"),
+            ));
         }
         Ok(Paraboloid {
             radius,

@@ -106,7 +106,10 @@ impl<S: Surface> Quadric<S> {
     /// or huge shapes do not underflow `EG − F²`.
     #[must_use]
     pub fn object_geometry(&self, p: Vec3, phi: f32) -> DifferentialGeometry {
-        let l = self.surface.local(p, phi);
+        let mut l = self.surface.local(p, phi);
+        // (θ − θmin)/(θmax − θmin) is −0 at a pole: report +0.
+        l.u += 0.0;
+        l.v += 0.0;
         let (dpdu, dpdv) = (l.dpdu.as_dvec3(), l.dpdv.as_dvec3());
         let n = dpdu.normalize_or_zero().cross(dpdv.normalize_or_zero());
         let finite = [l.dpdu, l.dpdv, l.d2pduu, l.d2pduv, l.d2pdvv]

@@ -30,14 +30,23 @@ impl Sphere {
     /// `phimax` (degrees) clamped to [0, 360]. Errors for a non-positive or
     /// non-finite radius, an empty z range, or `phimax = 0`.
     pub fn new(radius: f32, zmin: f32, zmax: f32, phimax_degrees: f32) -> Result<Self, ShapeError> {
-        finite("sphere", &[("radius", radius), ("zmin", zmin), ("zmax", zmax)])?;
+        finite(
+            "sphere",
+            &[("radius", radius), ("zmin", zmin), ("zmax", zmax)],
+        )?;
         if !(radius > 0.0) {
-            return Err(degenerate("sphere", format!("radius {radius} is not positive")));
+            return Err(degenerate(
+                "sphere",
+                format!("radius {radius} is not positive"),
+            ));
         }
         let lo = zmin.min(zmax).clamp(-radius, radius);
         let hi = zmin.max(zmax).clamp(-radius, radius);
         if lo >= hi {
-            return Err(degenerate("sphere", format!("z range [{lo}, {hi}] is empty")));
+            return Err(degenerate(
+                "sphere",
+                format!("z range [{lo}, {hi}] is empty"),
+            ));
         }
         Ok(Sphere {
             radius,
@@ -96,7 +105,10 @@ impl Surface for Sphere {
     fn clip(&self, p: Vec3) -> Option<(Vec3, f32)> {
         let phi = azimuth(p.x, p.y);
         let r = self.radius;
-        if (self.zmin > -r && p.z < self.zmin) || (self.zmax < r && p.z > self.zmax) || phi > self.phimax {
+        if (self.zmin > -r && p.z < self.zmin)
+            || (self.zmax < r && p.z > self.zmax)
+            || phi > self.phimax
+        {
             return None;
         }
         Some((p, phi))

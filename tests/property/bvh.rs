@@ -16,7 +16,10 @@ use ulpray::Method;
 
 /// Rays from anywhere within 30 units aimed into the scene's middle.
 fn random() -> impl Strategy<Value = Ray> {
-    (prop::array::uniform3(-30.0f32..30.0), prop::array::uniform3(-4.0f32..4.0))
+    (
+        prop::array::uniform3(-30.0f32..30.0),
+        prop::array::uniform3(-4.0f32..4.0),
+    )
         .prop_filter_map("zero direction", |(o, t)| {
             let (o, t) = (Vec3::from(o), Vec3::from(t) + Vec3::new(0.0, 1.0, 1.5));
             (o != t).then(|| Ray::new(o, t - o))
@@ -25,7 +28,11 @@ fn random() -> impl Strategy<Value = Ray> {
 
 /// Origins 10³ to 10⁶ units away.
 fn far_origin() -> impl Strategy<Value = Ray> {
-    (prop::array::uniform3(-1.0f32..1.0), 3.0f32..6.0, prop::array::uniform3(-3.0f32..3.0))
+    (
+        prop::array::uniform3(-1.0f32..1.0),
+        3.0f32..6.0,
+        prop::array::uniform3(-3.0f32..3.0),
+    )
         .prop_filter_map("zero direction", |(u, e, t)| {
             let o = Vec3::from(u).try_normalize()? * 10f32.powf(e);
             Some(Ray::new(o, Vec3::from(t) + Vec3::new(0.0, 1.0, 1.5) - o))

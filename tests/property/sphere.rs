@@ -68,8 +68,11 @@ proptest! {
 #[ignore = "measurement, not a check: prints the figure the bound is set from"]
 fn measure_qform_bound() {
     use proptest::strategy::ValueTree;
-    use proptest::test_runner::{Config, TestRng, RngAlgorithm, TestRunner};
-    let mut runner = TestRunner::new_with_rng(Config::default(), TestRng::from_seed(RngAlgorithm::ChaCha, &[7; 32]));
+    use proptest::test_runner::{Config, RngAlgorithm, TestRng, TestRunner};
+    let mut runner = TestRunner::new_with_rng(
+        Config::default(),
+        TestRng::from_seed(RngAlgorithm::ChaCha, &[7; 32]),
+    );
     let s = unit_sphere();
     let strat = random();
     let (mut worst, mut worst_scaled) = (0.0f64, 0.0f64);

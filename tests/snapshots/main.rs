@@ -13,12 +13,27 @@ fn summary(scene: &Scene, opts: &Options) -> String {
     let (image, stats) = render(scene, opts, None);
     let mut s = String::new();
     let pixels = (image.width * image.height) as f64;
-    let _ = writeln!(s, "resolution {}x{}, {} spp, mode {}, method {}", image.width, image.height, opts.spp, opts.mode, opts.method);
-    let _ = writeln!(s, "camera rays {}, shadow rays {}", stats.camera_rays, stats.shadow_rays);
+    let _ = writeln!(
+        s,
+        "resolution {}x{}, {} spp, mode {}, method {}",
+        image.width, image.height, opts.spp, opts.mode, opts.method
+    );
+    let _ = writeln!(
+        s,
+        "camera rays {}, shadow rays {}",
+        stats.camera_rays, stats.shadow_rays
+    );
     for p in &scene.primitives {
         let n = stats.hits.get(&p.shape.id()).copied().unwrap_or(0);
         let cover = n as f64 / (pixels * opts.spp as f64);
-        let _ = writeln!(s, "shape {} {}: {} hits, coverage {:.4}", p.shape.id(), p.shape.name(), n, cover);
+        let _ = writeln!(
+            s,
+            "shape {} {}: {} hits, coverage {:.4}",
+            p.shape.id(),
+            p.shape.name(),
+            n,
+            cover
+        );
     }
     let hits = stats.camera_rays - stats.misses;
     let _ = writeln!(s, "misses {}", stats.misses);
@@ -45,10 +60,16 @@ fn check(name: &str, scene: &Scene, w: u32, h: u32) {
     insta::assert_binary_snapshot!(&format!("{name}.png"), png);
     insta::assert_snapshot!(format!("{name}_summary"), summary(scene, &opts));
     // the normal AOV of the same view, locked by its summary only
-    let n = Options { mode: Mode::Normal, ..opts };
+    let n = Options {
+        mode: Mode::Normal,
+        ..opts
+    };
     let (nimg, _) = render(scene, &n, None);
     let mean = nimg.pixels.iter().fold(glam::Vec3::ZERO, |a, p| a + *p) / nimg.pixels.len() as f32;
-    insta::assert_snapshot!(format!("{name}_normal_mean"), format!("{:.4} {:.4} {:.4}", mean.x, mean.y, mean.z));
+    insta::assert_snapshot!(
+        format!("{name}_normal_mean"),
+        format!("{:.4} {:.4} {:.4}", mean.x, mean.y, mean.z)
+    );
 }
 
 /// One quadric under a camera, lit by a point light, on a ground disk.
@@ -76,41 +97,88 @@ WorldEnd
 
 #[test]
 fn sphere() {
-    check("sphere", &one_shape(r#"Shape "sphere" "float zmin" [ -0.7 ] "float zmax" [ 0.8 ] "float phimax" [ 290 ]"#), 96, 72);
+    check(
+        "sphere",
+        &one_shape(
+            r#"Shape "sphere" "float zmin" [ -0.7 ] "float zmax" [ 0.8 ] "float phimax" [ 290 ]"#,
+        ),
+        96,
+        72,
+    );
 }
 
 #[test]
 fn cylinder() {
-    check("cylinder", &one_shape(r#"Shape "cylinder" "float radius" [ 0.8 ] "float phimax" [ 270 ]"#), 96, 72);
+    check(
+        "cylinder",
+        &one_shape(r#"Shape "cylinder" "float radius" [ 0.8 ] "float phimax" [ 270 ]"#),
+        96,
+        72,
+    );
 }
 
 #[test]
 fn disk() {
-    check("disk", &one_shape(r#"Rotate 60 1 0 0 Shape "disk" "float radius" [ 1 ] "float innerradius" [ 0.3 ] "float phimax" [ 300 ]"#), 96, 72);
+    check(
+        "disk",
+        &one_shape(
+            r#"Rotate 60 1 0 0 Shape "disk" "float radius" [ 1 ] "float innerradius" [ 0.3 ] "float phimax" [ 300 ]"#,
+        ),
+        96,
+        72,
+    );
 }
 
 #[test]
 fn cone() {
-    check("cone", &one_shape(r#"Translate 0 0 -1 Shape "cone" "float height" [ 1.8 ] "float phimax" [ 300 ]"#), 96, 72);
+    check(
+        "cone",
+        &one_shape(
+            r#"Translate 0 0 -1 Shape "cone" "float height" [ 1.8 ] "float phimax" [ 300 ]"#,
+        ),
+        96,
+        72,
+    );
 }
 
 #[test]
 fn paraboloid() {
-    check("paraboloid", &one_shape(r#"Translate 0 0 -1 Shape "paraboloid" "float radius" [ 1 ] "float zmin" [ 0.2 ] "float zmax" [ 1.8 ] "float phimax" [ 300 ]"#), 96, 72);
+    check(
+        "paraboloid",
+        &one_shape(
+            r#"Translate 0 0 -1 Shape "paraboloid" "float radius" [ 1 ] "float zmin" [ 0.2 ] "float zmax" [ 1.8 ] "float phimax" [ 300 ]"#,
+        ),
+        96,
+        72,
+    );
 }
 
 #[test]
 fn hyperboloid() {
-    check("hyperboloid", &one_shape(r#"Shape "hyperboloid" "point p1" [ 1 0 -1 ] "point p2" [ 0 1 1 ] "float phimax" [ 300 ]"#), 96, 72);
+    check(
+        "hyperboloid",
+        &one_shape(
+            r#"Shape "hyperboloid" "point p1" [ 1 0 -1 ] "point p2" [ 0 1 1 ] "float phimax" [ 300 ]"#,
+        ),
+        96,
+        72,
+    );
 }
 
 #[test]
 fn default_scene_render() {
-    check("default_scene", &default_scene().expect("default scene"), 160, 90);
+    check(
+        "default_scene",
+        &default_scene().expect("default scene"),
+        160,
+        90,
+    );
 }
 
 fn houdini(name: &str) {
-    let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/data/houdini").join(format!("{name}.pbrt"));
+    let path = Path::new(env!("CARGO_MANIFEST_DIR"))
+        .join("tests/data/houdini")
+        .join(format!("{name}.pbrt"));
     let scene = parse_file(&path).expect("houdini scene parses");
     check(name, &scene, 80, 60);
 }
@@ -139,7 +207,10 @@ fn houdini_circle() {
 #[test]
 fn renders_are_deterministic() {
     let s = default_scene().expect("default scene");
-    let opts = Options { resolution: Some((64, 36)), ..Options::default() };
+    let opts = Options {
+        resolution: Some((64, 36)),
+        ..Options::default()
+    };
     let a = encode_png(&render(&s, &opts, None).0, true).unwrap();
     let b = encode_png(&render(&s, &opts, None).0, true).unwrap();
     assert_eq!(a, b);

@@ -1,0 +1,403 @@
+//! The command line end to end: the trace contract, and bad input giving a
+//! clear error and exit status 1, never a panic.
+
+use std::path::{Path, PathBuf};
+use std::process::{Command, Output};
+use std::sync::atomic::{AtomicUsize, Ordering};
+
+fn bin() -> Command {
+    Command::new(env!("CARGO_BIN_EXE_ulpray"))
+}
+
+/// A fresh directory for one test.
+fn temp_dir(name: &str) -> PathBuf {
+    static N: AtomicUsize = AtomicUsize::new(0);
+    let d = std::env::temp_dir().join(format!(
+        "ulpray-cli-{}-{}-{name}",
+        std::process::id(),
+        N.fetch_add(1, Ordering::Relaxed)
+    ));
+    std::fs::create_dir_all(&d).unwrap();
+    d
+}
+
+fn write(dir: &Path, name: &str, text: &str) -> PathBuf {
+    let p = dir.join(name);
+    if let Some(parent) = p.parent() {
+        std::fs::create_dir_all(parent).unwrap();
+    }
+    std::fs::write(&p, text).unwrap();
+    p
+}
+
+fn stdout(o: &Output) -> String {
+    String::from_utf8_lossy(&o.stdout).into_owned()
+}
+
+fn stderr(o: &Output) -> String {
+    String::from_utf8_lossy(&o.stderr).into_owned()
+}
+
+/// Runs and expects failure with status 1, a message containing `needle`, and no panic.
+fn fails_with(cmd: &mut Command, needle: &str) {
+    let o = cmd.output().unwrap();
+    let err = stderr(&o);
+    assert_eq!(o.status.code(), Some(1), "stderr: {err}");
+    assert!(err.contains(needle), "expected '{needle}' in: {err}");
+    assert!(!err.contains("panicked"), "{err}");
+}
+
+const TRACE_SCENE: &str = r#"# a sphere, a disk under a mirror with ReverseOrientation, and a skipped mesh
+WorldBegin
+Shape "sphere" "float radius" 1
+AttributeBegin
+  Translate 0 0 -3
+  Shape "trianglemesh" "integer indices" [0 1 2] "point P" [0 0 0 1 0 0 0 1 0]
+AttributeEnd
+AttributeBegin
+  Translate 5 0 0
+  ReverseOrientation
+  Scale 1 -1 1
+  Shape "disk" "float radius" [ 2 ]
+AttributeEnd
+WorldEnd
+"#;
+
+#[test]
+fn trace_keeps_the_contract() {
+    let d = temp_dir("trace");
+    let scene = write(&d, "s.pbrt", TRACE_SCENE);
+    let rays = write(
+        &d,
+        "r.csv",
+        "ox,oy,oz,dx,dy,dz,tmax\n# a comment line\n0,0,-5,0,0,1,inf\n0,3,-5,0,0,1,inf\n0,0,-5,0,0,2,1.5\n5.5,0,4,0,0,-0.5,100\n0,0,-5,0,0,1,3.5\n",
+    );
+    let o = bin()
+        .arg("trace")
+        .arg(&scene)
+        .arg("--rays")
+        .arg(&rays)
+        .output()
+        .unwrap();
+    assert!(o.status.success(), "{}", stderr(&o));
+    let out = stdout(&o);
+    let lines: Vec<&str> = out.lines().collect();
+    assert_eq!(lines[0], "ray,hit,t,px,py,pz,nx,ny,nz,u,v,shape,prim");
+    assert_eq!(lines.len(), 6);
+    // the sphere from (0,0,-5) along +z: t = 4 at the pole (0,0,-1), n = -z,
+    // u = 0 (phi = atan2(0, 0)), v = 0 (theta = pi at zmin)
+    assert_eq!(lines[1], "0,1,4,0,0,-1,0,0,-1,0,0,1,0");
+    // a miss: every field after `hit` empty
+    assert_eq!(lines[2], "1,0,,,,,,,,,,,");
+    // |d| = 2: t = 2 is within tmax 1.5? no: a miss
+    assert_eq!(lines[3], "2,0,,,,,,,,,,,");
+    // the disk is shape 3 (the skipped mesh keeps number 2); t = 8 with |d| = 0.5;
+    // +z, mirrored in y (one flip) and reversed (another): +z
+    let f: Vec<&str> = lines[4].split(',').collect();
+    assert_eq!(&f[..6], &["3", "1", "8", "5.5", "0", "0"]);
+    assert_eq!(&f[6..9], &["0", "0", "1"]);
+    assert_eq!(&f[11..], &["3", "0"]);
+    // tmax 3.5 < 4: a miss
+    assert_eq!(lines[5], "4,0,,,,,,,,,,,");
+    assert!(
+        stderr(&o).contains("skipped: Shape \"trianglemesh\""),
+        "{}",
+        stderr(&o)
+    );
+}
+
+#[test]
+fn trace_writes_to_a_file_and_every_method_agrees_on_easy_rays() {
+    let d = temp_dir("methods");
+    let scene = write(&d, "s.pbrt", TRACE_SCENE);
+    let rays = write(&d, "r.csv", "ox,oy,oz,dx,dy,dz\n0.25,0.5,-5,0,0,1\n");
+    let mut outs = Vec::new();
+    for m in ["textbook", "qform", "geometric"] {
+        let out = d.join(format!("{m}.csv"));
+        let o = bin()
+            .args(["trace"])
+            .arg(&scene)
+            .arg("--rays")
+            .arg(&rays)
+            .args(["--method", m, "-o"])
+            .arg(&out)
+            .output()
+            .unwrap();
+        assert!(o.status.success(), "{}", stderr(&o));
+        outs.push(std::fs::read_to_string(out).unwrap());
+    }
+    let hit = |s: &str| {
+        s.lines()
+            .nth(1)
+            .unwrap()
+            .split(',')
+            .take(2)
+            .collect::<Vec<_>>()
+            .join(",")
+    };
+    for o in &outs {
+        assert_eq!(hit(o), "0,1");
+    }
+}
+
+#[test]
+fn include_is_relative_to_the_including_file() {
+    let d = temp_dir("include");
+    write(
+        &d,
+        "parts/inner.pbrt",
+        "Shape \"sphere\" \"float radius\" [ 2 ]\n",
+    );
+    write(&d, "parts/mid.pbrt", "Include \"inner.pbrt\"\n");
+    let scene = write(
+        &d,
+        "main.pbrt",
+        "WorldBegin\nInclude \"parts/mid.pbrt\"\nWorldEnd\n",
+    );
+    let rays = write(&d, "r.csv", "ox,oy,oz,dx,dy,dz\n0,0,-5,0,0,1\n");
+    let o = bin()
+        .arg("trace")
+        .arg(&scene)
+        .arg("--rays")
+        .arg(&rays)
+        .output()
+        .unwrap();
+    assert!(o.status.success(), "{}", stderr(&o));
+    assert_eq!(
+        stdout(&o).lines().nth(1).unwrap(),
+        "0,1,3,0,0,-2,0,0,-1,0,0,1,0"
+    );
+}
+
+#[test]
+fn bad_scenes_are_errors_with_positions() {
+    let d = temp_dir("bad");
+    let rays = write(&d, "r.csv", "ox,oy,oz,dx,dy,dz\n0,0,-5,0,0,1\n");
+    let cases = [
+        (
+            "syntax.pbrt",
+            "WorldBegin\nShape \"sphere\" \"float radius\" [ 1 \n",
+            "syntax.pbrt:2:16: unclosed '['",
+        ),
+        (
+            "type.pbrt",
+            "WorldBegin\n  Shape \"sphere\" \"integer radius\" [ 1 ]\n",
+            "type.pbrt:2:18: parameter 'radius' should be float",
+        ),
+        (
+            "string.pbrt",
+            "WorldBegin\nShape \"sphere\" \"float radius\" \"big\"\n",
+            "string.pbrt:2:16: parameter \"float radius\" takes numbers",
+        ),
+        (
+            "degenerate.pbrt",
+            "WorldBegin\nShape \"sphere\" \"float radius\" [ 0 ]\n",
+            "degenerate.pbrt:2:1: Shape \"sphere\": degenerate sphere",
+        ),
+        (
+            "nan.pbrt",
+            "WorldBegin\nShape \"cylinder\" \"float radius\" [ nan ]\n",
+            "nan.pbrt:2:",
+        ),
+        (
+            "directive.pbrt",
+            "WorldBegin\nShpe \"sphere\"\n",
+            "directive.pbrt:2:1: unknown directive 'Shpe'",
+        ),
+        (
+            "include.pbrt",
+            "WorldBegin\nInclude \"missing.pbrt\"\n",
+            "include.pbrt:2:9: cannot read included file",
+        ),
+        (
+            "singular.pbrt",
+            "WorldBegin\nScale 0 1 1\nShape \"sphere\"\n",
+            "singular.pbrt:3:1: Shape \"sphere\": the transform is singular",
+        ),
+        (
+            "order.pbrt",
+            "Shape \"sphere\"\n",
+            "order.pbrt:1:1: Shape is only allowed between WorldBegin and WorldEnd",
+        ),
+        (
+            "end.pbrt",
+            "WorldBegin\nAttributeEnd\n",
+            "end.pbrt:2:1: AttributeEnd without AttributeBegin",
+        ),
+        (
+            "material.pbrt",
+            "WorldBegin\nNamedMaterial \"nope\"\n",
+            "material.pbrt:2:15: NamedMaterial \"nope\" was never defined",
+        ),
+    ];
+    for (name, text, needle) in cases {
+        let scene = write(&d, name, text);
+        fails_with(
+            bin().arg("trace").arg(&scene).arg("--rays").arg(&rays),
+            needle,
+        );
+    }
+    fails_with(
+        bin()
+            .arg("trace")
+            .arg(d.join("none.pbrt"))
+            .arg("--rays")
+            .arg(&rays),
+        "cannot read scene",
+    );
+    fails_with(
+        bin().arg("render").arg(d.join("none.pbrt")),
+        "cannot read scene",
+    );
+}
+
+#[test]
+fn bad_rays_are_errors_naming_the_line() {
+    let d = temp_dir("rays");
+    let scene = write(&d, "s.pbrt", TRACE_SCENE);
+    let cases = [
+        (
+            "ox,oy,oz,dx,dy,dz\n0,0,-5,0,0,1\n0,nan,-5,0,0,1\n",
+            "line 3: the origin",
+        ),
+        (
+            "ox,oy,oz,dx,dy,dz\n0,0,-5,0,0,inf\n",
+            "line 2: the direction",
+        ),
+        (
+            "ox,oy,oz,dx,dy,dz\n0,0,-5,0,0,0\n",
+            "line 2: the direction is zero",
+        ),
+        (
+            "ox,oy,oz,dx,dy,dz\n# c\n0,0,-5,0,0\n",
+            "line 3: expected 6 fields",
+        ),
+        ("ox,oy,oz,dx,dy,dz,tmax\n0,0,-5,0,0,1,nan\n", "line 2: tmax"),
+        ("x,y,z\n", "line 1: expected the header"),
+        (
+            "ox,oy,oz,dx,dy,dz\n0,zero,-5,0,0,1\n",
+            "line 2: field 2 'zero' is not a number",
+        ),
+    ];
+    for (i, (text, needle)) in cases.iter().enumerate() {
+        let rays = write(&d, &format!("r{i}.csv"), text);
+        fails_with(
+            bin().arg("trace").arg(&scene).arg("--rays").arg(&rays),
+            needle,
+        );
+    }
+    fails_with(
+        bin()
+            .arg("trace")
+            .arg(&scene)
+            .arg("--rays")
+            .arg(d.join("none.csv")),
+        "cannot read rays",
+    );
+}
+
+#[test]
+fn unknown_methods_and_modes_are_usage_errors() {
+    let o = bin()
+        .args(["render", "--method", "magic"])
+        .output()
+        .unwrap();
+    assert_eq!(o.status.code(), Some(2));
+    assert!(
+        stderr(&o).contains("unknown method 'magic'"),
+        "{}",
+        stderr(&o)
+    );
+    let o = bin().args(["render", "--mode", "xray"]).output().unwrap();
+    assert_eq!(o.status.code(), Some(2));
+}
+
+#[test]
+fn render_default_scene_writes_a_png_and_a_summary() {
+    let d = temp_dir("render");
+    let out = d.join("default.png");
+    let o = bin()
+        .args(["render", "--res", "64x36", "--spp", "1", "-o"])
+        .arg(&out)
+        .output()
+        .unwrap();
+    assert!(o.status.success(), "{}", stderr(&o));
+    let text = stdout(&o);
+    for needle in [
+        "wrote",
+        "resolution: 64x36",
+        "rays traced:",
+        "hits per shape",
+        "hyperboloid",
+        "time:",
+    ] {
+        assert!(text.contains(needle), "'{needle}' missing from {text}");
+    }
+    let bytes = std::fs::read(&out).unwrap();
+    assert_eq!(&bytes[1..4], b"PNG");
+}
+
+#[test]
+fn render_lists_what_a_real_scene_ignores() {
+    let d = temp_dir("houdini");
+    let scene =
+        Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/data/houdini/test_cylinder_caps.pbrt");
+    let o = bin()
+        .arg("render")
+        .arg(&scene)
+        .args(["--res", "32x24", "--spp", "1", "-o"])
+        .arg(d.join("c.png"))
+        .output()
+        .unwrap();
+    assert!(o.status.success(), "{}", stderr(&o));
+    let err = stderr(&o);
+    for needle in [
+        "ignored: LightSource \"infinite\"",
+        "ignored: Texture \"checkerboard\"",
+        "ignored: Sampler \"halton\"",
+    ] {
+        assert!(err.contains(needle), "'{needle}' missing from {err}");
+    }
+    // listed once, however often it occurs
+    assert_eq!(err.matches("Integrator").count(), 1);
+    for mode in ["normal", "depth", "shape", "uv"] {
+        let o = bin()
+            .arg("render")
+            .arg(&scene)
+            .args(["--res", "16x12", "--spp", "1", "--mode", mode, "-o"])
+            .arg(d.join(format!("{mode}.png")))
+            .output()
+            .unwrap();
+        assert!(o.status.success(), "{mode}: {}", stderr(&o));
+    }
+}
+
+#[test]
+fn every_real_scene_loads_and_lists_what_it_skips() {
+    let root = Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/data");
+    let scenes = [
+        "houdini/test_circle.pbrt",
+        "houdini/test_cone_caps.pbrt",
+        "houdini/test_cylinder_caps.pbrt",
+        "houdini/test_sphere_xformed.pbrt",
+        "houdini/test_heightfield.pbrt",
+        "houdini/test_loopsubdiv.pbrt",
+        "houdini/test_nurbs.pbrt",
+        "houdini/test_trianglemesh.pbrt",
+        "houdini/test_trianglemesh_vtxN_vtxUV.pbrt",
+        "pbrt-v3/killeroo-simple.pbrt",
+        "derived/killeroo-simple-mesh.pbrt",
+    ];
+    let d = temp_dir("real");
+    for s in scenes {
+        let o = bin().arg("render").arg(root.join(s)).args(["--res", "16x12", "--spp", "1", "-o"]).arg(d.join("x.png")).output().unwrap();
+        assert!(o.status.success(), "{s}: {}", stderr(&o));
+        let err = stderr(&o);
+        for ty in ["trianglemesh", "heightfield", "loopsubdiv", "nurbs"] {
+            let in_file = std::fs::read_to_string(root.join(s)).unwrap().contains(&format!("Shape \"{ty}\""));
+            if in_file {
+                assert!(err.contains(&format!("skipped: Shape \"{ty}\" at ")), "{s}: {err}");
+            }
+        }
+    }
+}
