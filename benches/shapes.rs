@@ -22,11 +22,20 @@ const BATCH: usize = 512;
 fn shapes() -> Vec<Arc<dyn Shape>> {
     let c = || ShapeCommon::new(Transform::IDENTITY, false, ShapeId(1));
     vec![
-        Arc::new(Quadric::new(Sphere::new(1.0, -0.8, 0.9, 300.0).unwrap(), c())),
-        Arc::new(Quadric::new(Cylinder::new(1.0, -1.0, 1.0, 300.0).unwrap(), c())),
+        Arc::new(Quadric::new(
+            Sphere::new(1.0, -0.8, 0.9, 300.0).unwrap(),
+            c(),
+        )),
+        Arc::new(Quadric::new(
+            Cylinder::new(1.0, -1.0, 1.0, 300.0).unwrap(),
+            c(),
+        )),
         Arc::new(Quadric::new(Disk::new(0.0, 1.0, 0.2, 300.0).unwrap(), c())),
         Arc::new(Quadric::new(Cone::new(1.5, 1.0, 300.0).unwrap(), c())),
-        Arc::new(Quadric::new(Paraboloid::new(1.0, 0.0, 1.5, 300.0).unwrap(), c())),
+        Arc::new(Quadric::new(
+            Paraboloid::new(1.0, 0.0, 1.5, 300.0).unwrap(),
+            c(),
+        )),
         Arc::new(Quadric::new(
             Hyperboloid::new(Vec3::new(1.0, -0.5, -1.0), Vec3::new(0.5, 1.0, 1.0), 300.0).unwrap(),
             c(),
@@ -38,7 +47,10 @@ fn shapes() -> Vec<Arc<dyn Shape>> {
 struct Lcg(u64);
 impl Lcg {
     fn next(&mut self) -> f32 {
-        self.0 = self.0.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
+        self.0 = self
+            .0
+            .wrapping_mul(6364136223846793005)
+            .wrapping_add(1442695040888963407);
         (self.0 >> 40) as f32 / (1u64 << 24) as f32
     }
 }
@@ -77,12 +89,28 @@ fn ray_shape(c: &mut Criterion) {
                 continue;
             }
             for (kind, rays) in [("hit", &hit), ("miss", &miss)] {
-                g.bench_with_input(BenchmarkId::new(format!("intersect_p/{kind}"), m), rays, |b, rays| {
-                    b.iter(|| rays.iter().filter(|r| s.intersect_p(black_box(r), m)).count())
-                });
-                g.bench_with_input(BenchmarkId::new(format!("intersect/{kind}"), m), rays, |b, rays| {
-                    b.iter(|| rays.iter().filter_map(|r| s.intersect(black_box(r), m)).count())
-                });
+                g.bench_with_input(
+                    BenchmarkId::new(format!("intersect_p/{kind}"), m),
+                    rays,
+                    |b, rays| {
+                        b.iter(|| {
+                            rays.iter()
+                                .filter(|r| s.intersect_p(black_box(r), m))
+                                .count()
+                        })
+                    },
+                );
+                g.bench_with_input(
+                    BenchmarkId::new(format!("intersect/{kind}"), m),
+                    rays,
+                    |b, rays| {
+                        b.iter(|| {
+                            rays.iter()
+                                .filter_map(|r| s.intersect(black_box(r), m))
+                                .count()
+                        })
+                    },
+                );
             }
         }
         g.finish();
@@ -108,7 +136,9 @@ fn scene(c: &mut Criterion) {
         ..Options::default()
     };
     g.sample_size(10);
-    g.bench_function("render_320x180_1spp", |b| b.iter(|| render(&scene, &opts, None)));
+    g.bench_function("render_320x180_1spp", |b| {
+        b.iter(|| render(&scene, &opts, None))
+    });
     g.finish();
 }
 

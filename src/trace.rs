@@ -55,12 +55,14 @@ pub fn read_rays(text: &str) -> Result<Vec<Ray>, RaysError> {
     let with_tmax = match cols.as_slice() {
         ["ox", "oy", "oz", "dx", "dy", "dz"] => false,
         ["ox", "oy", "oz", "dx", "dy", "dz", "tmax"] => true,
-        _ => return Err(err(
-            hline,
-            format!(
+        _ => {
+            return Err(err(
+                hline,
+                format!(
                 "expected the header ox,oy,oz,dx,dy,dz or ox,oy,oz,dx,dy,dz,tmax, found '{header}'"
             ),
-        )),
+            ))
+        }
     };
     let n = if with_tmax { 7 } else { 6 };
     let mut rays = Vec::new();

@@ -390,13 +390,24 @@ fn every_real_scene_loads_and_lists_what_it_skips() {
     ];
     let d = temp_dir("real");
     for s in scenes {
-        let o = bin().arg("render").arg(root.join(s)).args(["--res", "16x12", "--spp", "1", "-o"]).arg(d.join("x.png")).output().unwrap();
+        let o = bin()
+            .arg("render")
+            .arg(root.join(s))
+            .args(["--res", "16x12", "--spp", "1", "-o"])
+            .arg(d.join("x.png"))
+            .output()
+            .unwrap();
         assert!(o.status.success(), "{s}: {}", stderr(&o));
         let err = stderr(&o);
         for ty in ["trianglemesh", "heightfield", "loopsubdiv", "nurbs"] {
-            let in_file = std::fs::read_to_string(root.join(s)).unwrap().contains(&format!("Shape \"{ty}\""));
+            let in_file = std::fs::read_to_string(root.join(s))
+                .unwrap()
+                .contains(&format!("Shape \"{ty}\""));
             if in_file {
-                assert!(err.contains(&format!("skipped: Shape \"{ty}\" at ")), "{s}: {err}");
+                assert!(
+                    err.contains(&format!("skipped: Shape \"{ty}\" at ")),
+                    "{s}: {err}"
+                );
             }
         }
     }

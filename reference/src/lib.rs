@@ -5,12 +5,75 @@
 //! converts them exactly (every `f32` is a rational and an MPFR float without
 //! rounding) and answers from them alone, so that a bug shared with the `f32`
 //! code cannot hide.
+//!
+//! - [`intersect`]: a ray against a quadric. The object-to-world matrix is
+//!   inverted exactly; the roots are kept as exact numbers `a + b√D`; whether a
+//!   root is in `(0, tmax]` and whether it is clipped by z or the radii is
+//!   decided exactly; the φ comparison against `phimax`, which involves
+//!   `atan2`, is decided on rigorous MPFR intervals; and `t`, `p`, `n`, `(u, v)`
+//!   are rounded correctly to `f32` and `f64` by raising the precision until the
+//!   rounding is certain (Ziv), up to a cap past which the answer is
+//!   [`ReferenceError::Undecided`].
+//! - [`sphere_relative_distance`]: how far a point is from a sphere, for the
+//!   property tests.
 
 #![warn(missing_docs)]
 // `!(x > 0.0)` is written on purpose: it is true for NaN, which `x <= 0.0` is not.
 #![allow(clippy::neg_cmp_op_on_partial_ord)]
 
+mod interval;
+mod quadric;
+mod surd;
+mod transform;
+
+use std::fmt;
+
 use rug::{Float, Rational};
+
+pub use interval::{Iv, Rounded};
+pub use quadric::{
+    intersect, intersect_with, Answer, Classification, HitValues, Miss, Precision, Query, RayIn,
+    Root, ShapeIn,
+};
+pub use surd::Surd;
+pub use transform::Affine;
+
+/// A question the reference cannot answer.
+#[derive(Clone, Debug, PartialEq, Eq)]
+pub enum ReferenceError {
+    /// A NaN or infinite input where a finite one is needed.
+    NonFinite,
+    /// The matrix's bottom row is not `0 0 0 1`.
+    Projective,
+    /// The matrix has no inverse.
+    Singular,
+    /// Shape parameters that describe no surface.
+    Degenerate(String),
+    /// A decision or rounding was still uncertain at this many bits.
+    Undecided {
+        /// The last precision tried.
+        precision: u32,
+    },
+}
+
+impl fmt::Display for ReferenceError {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        match self {
+            ReferenceError::NonFinite => f.write_str("a NaN or infinite input"),
+            ReferenceError::Projective => f.write_str("a projective object-to-world matrix"),
+            ReferenceError::Singular => f.write_str("a singular object-to-world matrix"),
+            ReferenceError::Degenerate(s) => write!(f, "degenerate shape: {s}"),
+            ReferenceError::Undecided { precision } => write!(f, "undecided at {precision} bits"),
+        }
+    }
+}
+
+impl std::error::Error for ReferenceError {}
+
+/// The exact value of an `f32` as a rational.
+pub(crate) fn q(x: f32) -> Result<Rational, ReferenceError> {
+    Rational::from_f32(x).ok_or(ReferenceError::NonFinite)
+}
 
 /// The exact value of an `f32` as a rational. `None` for NaN or infinities.
 #[must_use]
@@ -44,27 +107,4 @@ pub fn sphere_relative_distance(p: [f32; 3], radius: f32, prec: u32) -> Option<f
 }
 
 #[cfg(test)]
-mod tests {
-    use super::*;
-
-    #[test]
-    fn points_on_and_off_the_sphere() {
-        assert_eq!(
-            sphere_relative_distance([0.0, 0.0, 1.0], 1.0, 128),
-            Some(0.0)
-        );
-        assert_eq!(
-            sphere_relative_distance([3.0, 4.0, 0.0], 5.0, 128),
-            Some(0.0)
-        );
-        let d = sphere_relative_distance([0.0, 0.0, 2.0], 1.0, 128).unwrap();
-        assert_eq!(d, 1.0);
-        // one ulp above 1 on the z axis: 2^-23 exactly
-        let d = sphere_relative_distance([0.0, 0.0, 1.0 + f32::EPSILON], 1.0, 128).unwrap();
-        assert_eq!(d, f32::EPSILON as f64);
-        assert_eq!(
-            sphere_relative_distance([f32::NAN, 0.0, 0.0], 1.0, 128),
-            None
-        );
-    }
-}
+mod tests;

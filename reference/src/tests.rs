@@ -1,0 +1,287 @@
+//! Hand-derived answers: exact roots, tangency, clipping, transforms and
+//! orientation, against decimal expansions computed to more digits than f64
+//! holds (parsed to f32 and f64 by the correctly rounding `str::parse`).
+
+use super::*;
+
+const ID: [f32; 16] = [
+    1., 0., 0., 0., 0., 1., 0., 0., 0., 0., 1., 0., 0., 0., 0., 1.,
+];
+const TAU32: f32 = 6.283_185_5; // 360f32.to_radians(), as the f32 path stores it
+
+fn sphere() -> ShapeIn {
+    ShapeIn::Sphere {
+        radius: 1.0,
+        zmin: -1.0,
+        zmax: 1.0,
+        phimax: TAU32,
+    }
+}
+
+fn ask(shape: ShapeIn, o: [f32; 3], d: [f32; 3], m: [f32; 16], ro: bool) -> Answer {
+    intersect(&Query {
+        ray: RayIn {
+            o,
+            d,
+            tmax: f32::INFINITY,
+        },
+        shape,
+        object_to_world: m,
+        reverse_orientation: ro,
+    })
+    .expect("decided")
+}
+
+fn value(s: &str) -> Rounded {
+    Rounded {
+        f32: s.parse().unwrap(),
+        f64: s.parse().unwrap(),
+    }
+}
+
+#[test]
+fn exact_root_and_pole() {
+    let a = ask(sphere(), [0.0, 0.0, -5.0], [0.0, 0.0, 1.0], ID, false);
+    assert_eq!(
+        a.class,
+        Classification::Hit {
+            root: Root::Near,
+            near_clipped: false
+        }
+    );
+    let h = a.hit.unwrap();
+    assert_eq!(h.t, value("4"));
+    assert_eq!(h.p, [value("0"), value("0"), value("-1")]);
+    assert_eq!(h.n, [value("0"), value("0"), value("-1")]);
+    assert_eq!((h.u, h.v), (value("0"), value("0")));
+}
+
+#[test]
+fn irrational_root_is_correctly_rounded() {
+    // t = 5 − √3/2
+    let h = ask(sphere(), [0.5, 0.0, -5.0], [0.0, 0.0, 1.0], ID, false)
+        .hit
+        .unwrap();
+    assert_eq!(h.t, value("4.13397459621556135323627682924706381652"));
+    assert_eq!(h.p[2], value("-0.86602540378443864676372317075293618347"));
+    // n = p for the unit sphere
+    assert_eq!(h.n[0], value("0.5"));
+    // u = π/phimax32, v = (θ − π)/(0 − π) with θ = π − π/6... θ = acos(−√3/2) = 5π/6: v = 1/6
+    assert_eq!(h.v, value("0.16666666666666666666666666666666666667"));
+}
+
+#[test]
+fn tangency_is_a_hit() {
+    let a = ask(sphere(), [1.0, 0.0, -5.0], [0.0, 0.0, 1.0], ID, false);
+    assert!(matches!(
+        a.class,
+        Classification::Hit {
+            root: Root::Near,
+            ..
+        }
+    ));
+    assert_eq!(a.hit.unwrap().t, value("5"));
+    let m = ask(sphere(), [1.0, 1e-30, -5.0], [0.0, 0.0, 1.0], ID, false);
+    assert_eq!(m.class, Classification::Miss(Miss::NoCrossing));
+}
+
+#[test]
+fn clipping_and_the_second_root() {
+    let s = ShapeIn::Sphere {
+        radius: 1.0,
+        zmin: -1.0,
+        zmax: 0.5,
+        phimax: TAU32,
+    };
+    let a = ask(s, [0.0, 0.0, 5.0], [0.0, 0.0, -1.0], ID, false);
+    assert_eq!(
+        a.class,
+        Classification::Hit {
+            root: Root::Far,
+            near_clipped: true
+        }
+    );
+    assert_eq!(a.hit.unwrap().t, value("6"));
+    let half = ShapeIn::Sphere {
+        radius: 1.0,
+        zmin: -1.0,
+        zmax: 1.0,
+        phimax: std::f32::consts::PI,
+    };
+    let a = ask(half, [0.0, -5.0, 0.0], [0.0, 1.0, 0.0], ID, false);
+    assert_eq!(
+        a.class,
+        Classification::Hit {
+            root: Root::Far,
+            near_clipped: true
+        }
+    );
+    // behind the origin: the far root without a clipped near root
+    let a = ask(sphere(), [0.0, 0.0, 0.0], [1.0, 0.0, 0.0], ID, false);
+    assert_eq!(
+        a.class,
+        Classification::Hit {
+            root: Root::Far,
+            near_clipped: false
+        }
+    );
+    let a = ask(sphere(), [0.0, 0.0, 5.0], [0.0, 0.0, 1.0], ID, false);
+    assert_eq!(a.class, Classification::Miss(Miss::OutOfRange));
+    let c = ShapeIn::Cylinder {
+        radius: 1.0,
+        zmin: 0.0,
+        zmax: 1.0,
+        phimax: TAU32,
+    };
+    let a = ask(c, [-3.0, 0.0, 3.5], [1.0, 0.0, -1.0], ID, false);
+    assert_eq!(a.class, Classification::Miss(Miss::Clipped));
+}
+
+#[test]
+fn every_quadric_on_a_known_ray() {
+    let x = |s: ShapeIn, o: [f32; 3], d: [f32; 3]| ask(s, o, d, ID, false).hit.unwrap().t;
+    assert_eq!(
+        x(
+            ShapeIn::Cylinder {
+                radius: 1.0,
+                zmin: -1.0,
+                zmax: 1.0,
+                phimax: TAU32
+            },
+            [-5.0, 0.0, 0.0],
+            [1.0, 0.0, 0.0]
+        ),
+        value("4")
+    );
+    assert_eq!(
+        x(
+            ShapeIn::Disk {
+                height: 0.0,
+                radius: 1.0,
+                inner_radius: 0.0,
+                phimax: TAU32
+            },
+            [0.5, 0.0, 5.0],
+            [0.0, 0.0, -1.0]
+        ),
+        value("5")
+    );
+    assert_eq!(
+        x(
+            ShapeIn::Cone {
+                height: 1.0,
+                radius: 1.0,
+                phimax: TAU32
+            },
+            [0.0, 0.0, 3.0],
+            [0.25, 0.0, -1.0]
+        ),
+        value("2.66666666666666666666666666666666666667")
+    );
+    assert_eq!(
+        x(
+            ShapeIn::Paraboloid {
+                radius: 1.0,
+                zmin: 0.0,
+                zmax: 1.0,
+                phimax: TAU32
+            },
+            [0.5, 0.0, 5.0],
+            [0.0, 0.0, -1.0]
+        ),
+        value("4.75")
+    );
+    let hyp = ShapeIn::Hyperboloid {
+        p1: [0.0, 0.0, 0.0],
+        p2: [1.0, 1.0, 1.0],
+        phimax: TAU32,
+    };
+    // the cone rho = √2 z at z = 1/2: t = 5 − √2/2
+    assert_eq!(
+        x(hyp, [-5.0, 0.0, 0.5], [1.0, 0.0, 0.0]),
+        value("4.29289321881345247559915563789515096071")
+    );
+}
+
+#[test]
+fn transforms_are_inverted_exactly_and_mirrors_flip() {
+    // Scale 2 then Translate (0, 0, 1): a sphere of radius 2 about (0, 0, 1)
+    let m = [
+        2., 0., 0., 0., 0., 2., 0., 0., 0., 0., 2., 0., 0., 0., 1., 1.,
+    ];
+    let h = ask(sphere(), [0.0, 0.0, -5.0], [0.0, 0.0, 1.0], m, false)
+        .hit
+        .unwrap();
+    assert_eq!(h.t, value("4"));
+    assert_eq!(h.n[2], value("-1"));
+    // a mirror in z: one flip; with ReverseOrientation as well: none
+    let mirror = [
+        1., 0., 0., 0., 0., 1., 0., 0., 0., 0., -1., 0., 0., 0., 0., 1.,
+    ];
+    assert_eq!(
+        ask(sphere(), [0.0, 0.0, -5.0], [0.0, 0.0, 1.0], mirror, false)
+            .hit
+            .unwrap()
+            .n[2],
+        value("1")
+    );
+    assert_eq!(
+        ask(sphere(), [0.0, 0.0, -5.0], [0.0, 0.0, 1.0], mirror, true)
+            .hit
+            .unwrap()
+            .n[2],
+        value("-1")
+    );
+    // a scale of 3 in x: the inverse 1/3 is not an f32, but is exact here
+    let s3 = [
+        3., 0., 0., 0., 0., 1., 0., 0., 0., 0., 1., 0., 0., 0., 0., 1.,
+    ];
+    let h = ask(sphere(), [-10.0, 0.0, 0.0], [1.0, 0.0, 0.0], s3, false)
+        .hit
+        .unwrap();
+    assert_eq!(h.t, value("7"));
+}
+
+#[test]
+fn bad_input_is_an_error() {
+    let q = |m: [f32; 16], o: [f32; 3]| {
+        intersect(&Query {
+            ray: RayIn {
+                o,
+                d: [0.0, 0.0, 1.0],
+                tmax: f32::INFINITY,
+            },
+            shape: sphere(),
+            object_to_world: m,
+            reverse_orientation: false,
+        })
+    };
+    assert_eq!(q(ID, [f32::NAN, 0.0, 0.0]), Err(ReferenceError::NonFinite));
+    let mut singular = ID;
+    singular[0] = 0.0;
+    assert_eq!(q(singular, [0.0; 3]), Err(ReferenceError::Singular));
+    let mut proj = ID;
+    proj[3] = 1.0;
+    assert_eq!(q(proj, [0.0; 3]), Err(ReferenceError::Projective));
+}
+
+#[test]
+fn points_on_and_off_the_sphere() {
+    assert_eq!(
+        sphere_relative_distance([0.0, 0.0, 1.0], 1.0, 128),
+        Some(0.0)
+    );
+    assert_eq!(
+        sphere_relative_distance([3.0, 4.0, 0.0], 5.0, 128),
+        Some(0.0)
+    );
+    let d = sphere_relative_distance([0.0, 0.0, 2.0], 1.0, 128).unwrap();
+    assert_eq!(d, 1.0);
+    // one ulp above 1 on the z axis: 2^-23 exactly
+    let d = sphere_relative_distance([0.0, 0.0, 1.0 + f32::EPSILON], 1.0, 128).unwrap();
+    assert_eq!(d, f32::EPSILON as f64);
+    assert_eq!(
+        sphere_relative_distance([f32::NAN, 0.0, 0.0], 1.0, 128),
+        None
+    );
+}
