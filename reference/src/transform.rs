@@ -32,9 +32,9 @@ impl Affine {
         }
         let mut l: [[Rational; 3]; 3] = Default::default();
         let mut t: [Rational; 3] = Default::default();
-        for r in 0..3 {
-            for c in 0..3 {
-                l[r][c] = e(r, c)?;
+        for (r, row) in l.iter_mut().enumerate() {
+            for (c, x) in row.iter_mut().enumerate() {
+                *x = e(r, c)?;
             }
             t[r] = e(r, 3)?;
         }
