@@ -67,4 +67,7 @@ pub struct Hit {
     pub t: f32,
     /// The geometry at `ray.at(t)`.
     pub dg: DifferentialGeometry,
+    /// Per-axis bound on `|p − p_exact|` in world space, where the method
+    /// certifies one (the interval method); `None` otherwise.
+    pub p_error: Option<Vec3>,
 }

@@ -18,11 +18,33 @@ pub enum Method {
     /// The lecture's geometric sphere test (closest approach, then the chord);
     /// other shapes, which have no such construction, use the q-form.
     Geometric,
+    /// The discriminant rewritten as `4a(r² − |l|²)`, `l` the perpendicular
+    /// from the centre (or axis) to the ray (Hearn & Baker; Ray Tracing Gems,
+    /// ch. 7), with the textbook roots. Sphere and cylinder; the other shapes
+    /// have no such rewrite and use the plain discriminant.
+    HearnBaker,
+    /// The Hearn–Baker discriminant with the q-form roots.
+    HearnBakerQForm,
+    /// The object-space ray, the coefficients and the q-form in `f64`
+    /// (the ray through the `f64` inverse of the `f32` matrix); `t` rounded to `f32`.
+    F64QForm,
+    /// pbrt-v4's style: the coefficients and roots as `f32` intervals, the
+    /// hit point reprojected onto the surface, and a certified bound on its
+    /// error ([`Hit::p_error`](crate::Hit)).
+    Interval,
 }
 
 impl Method {
     /// Every method, in the order reports list them.
-    pub const ALL: [Method; 3] = [Method::Textbook, Method::QForm, Method::Geometric];
+    pub const ALL: [Method; 7] = [
+        Method::Textbook,
+        Method::QForm,
+        Method::Geometric,
+        Method::HearnBaker,
+        Method::HearnBakerQForm,
+        Method::F64QForm,
+        Method::Interval,
+    ];
 
     /// The name used on the command line and in reports.
     #[must_use]
@@ -31,6 +53,10 @@ impl Method {
             Method::Textbook => "textbook",
             Method::QForm => "qform",
             Method::Geometric => "geometric",
+            Method::HearnBaker => "hearn-baker",
+            Method::HearnBakerQForm => "hearn-baker-qform",
+            Method::F64QForm => "f64-qform",
+            Method::Interval => "interval",
         }
     }
 
@@ -41,6 +67,12 @@ impl Method {
             Method::Textbook => "textbook quadratic formula (-b -+ sqrt(b^2-4ac)) / 2a",
             Method::QForm => "q = -(b + sign(b) sqrt(disc))/2, t0 = q/a, t1 = c/q (pbrt)",
             Method::Geometric => "closest approach and chord (spheres; others use qform)",
+            Method::HearnBaker => "discriminant 4a(r^2 - |l|^2), textbook roots (sphere, cylinder)",
+            Method::HearnBakerQForm => {
+                "discriminant 4a(r^2 - |l|^2), q-form roots (sphere, cylinder)"
+            }
+            Method::F64QForm => "object-space ray, coefficients and q-form in f64",
+            Method::Interval => "f32 intervals, reprojection, certified hit-point bound (pbrt-v4)",
         }
     }
 }

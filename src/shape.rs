@@ -159,10 +159,83 @@ pub trait Shape: Send + Sync + fmt::Debug {
         *dg
     }
 
+    /// The stored parameters, for shapes the reference path can answer for.
+    fn params(&self) -> Option<ShapeParams> {
+        None
+    }
+
     /// The shape's id.
     fn id(&self) -> ShapeId {
         self.common().id
     }
+}
+
+/// A quadric's stored parameters (angles in radians), as the reference path
+/// takes them: the plain numbers the shape is made of.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum ShapeParams {
+    /// See [`crate::shapes::Sphere`].
+    Sphere {
+        /// Radius.
+        radius: f32,
+        /// Lower clip.
+        zmin: f32,
+        /// Upper clip.
+        zmax: f32,
+        /// Largest azimuth, radians.
+        phimax: f32,
+    },
+    /// See [`crate::shapes::Cylinder`].
+    Cylinder {
+        /// Radius.
+        radius: f32,
+        /// Lower end.
+        zmin: f32,
+        /// Upper end.
+        zmax: f32,
+        /// Largest azimuth, radians.
+        phimax: f32,
+    },
+    /// See [`crate::shapes::Disk`].
+    Disk {
+        /// Height of the plane.
+        height: f32,
+        /// Outer radius.
+        radius: f32,
+        /// Inner radius.
+        inner_radius: f32,
+        /// Largest azimuth, radians.
+        phimax: f32,
+    },
+    /// See [`crate::shapes::Cone`].
+    Cone {
+        /// Apex height.
+        height: f32,
+        /// Base radius.
+        radius: f32,
+        /// Largest azimuth, radians.
+        phimax: f32,
+    },
+    /// See [`crate::shapes::Paraboloid`].
+    Paraboloid {
+        /// Radius at zmax.
+        radius: f32,
+        /// Lower clip.
+        zmin: f32,
+        /// Upper clip.
+        zmax: f32,
+        /// Largest azimuth, radians.
+        phimax: f32,
+    },
+    /// See [`crate::shapes::Hyperboloid`].
+    Hyperboloid {
+        /// First end of the segment.
+        p1: Vec3,
+        /// Second end.
+        p2: Vec3,
+        /// Largest azimuth, radians.
+        phimax: f32,
+    },
 }
 
 /// How a surface scatters light: a diffuse colour, or nothing (`Material "none"`).

@@ -38,7 +38,7 @@ enum Command {
         /// Samples per pixel.
         #[arg(long, default_value_t = 4, value_parser = clap::value_parser!(u32).range(1..=4096))]
         spp: u32,
-        /// Intersection method: textbook, qform, geometric.
+        /// Intersection method (`ulpray methods` lists them).
         #[arg(long, default_value = "qform")]
         method: Method,
         /// Resolution as WIDTHxHEIGHT, overriding the scene's Film.
@@ -52,13 +52,15 @@ enum Command {
         /// The rays: header ox,oy,oz,dx,dy,dz[,tmax].
         #[arg(long)]
         rays: PathBuf,
-        /// Intersection method: textbook, qform, geometric.
+        /// Intersection method (`ulpray methods` lists them).
         #[arg(long, default_value = "qform")]
         method: Method,
         /// Output CSV (default: standard output).
         #[arg(short, long)]
         output: Option<PathBuf>,
     },
+    /// List the intersection methods.
+    Methods,
 }
 
 fn parse_resolution(s: &str) -> Result<(u32, u32), String> {
@@ -90,6 +92,12 @@ fn main() -> ExitCode {
             method,
             output,
         } => run_trace(&scene, &rays, method, output.as_deref()),
+        Command::Methods => {
+            for m in Method::ALL {
+                println!("{:<18} {}", m.name(), m.describe());
+            }
+            Ok(())
+        }
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,

@@ -1,6 +1,7 @@
 use glam::{DMat3, DMat4, DVec3, Mat3, Mat4, Vec3, Vec4};
 
 use super::{Bounds3, Ray};
+use crate::numeric::Interval;
 
 /// An affine or projective transform, stored as its `f32` matrix and inverse.
 ///
@@ -13,6 +14,14 @@ use super::{Bounds3, Ray};
 pub struct Transform {
     m: Mat4,
     inv: Mat4,
+    // The matrix and inverse as f64 paths apply them: the f32 matrix exactly,
+    // and the f64 inverse of that f32 matrix (not the f32 inverse).
+    m64: DMat4,
+    inv64: DMat4,
+    // Whether `m` is exactly the transform (the scene's matrix) rather than a
+    // rounding of it (an f32 inverse); `inv_exact` likewise for `inv`.
+    m_exact: bool,
+    inv_exact: bool,
     // The identity is applied as a no-op, so that untransformed shapes see
     // their rays bit for bit (1·x + 0·y + 0·z + 0 would turn −0 into +0).
     identity: bool,
@@ -41,6 +50,10 @@ impl Transform {
     pub const IDENTITY: Transform = Transform {
         m: Mat4::IDENTITY,
         inv: Mat4::IDENTITY,
+        m64: DMat4::IDENTITY,
+        inv64: DMat4::IDENTITY,
+        m_exact: true,
+        inv_exact: true,
         identity: true,
     };
 
@@ -59,11 +72,16 @@ impl Transform {
         if det == 0.0 || !det.is_finite() {
             return Err(SingularTransform);
         }
-        let inv = md.inverse().as_mat4();
+        let inv64 = md.inverse();
+        let inv = inv64.as_mat4();
         if !inv.is_finite() {
             return Err(SingularTransform);
         }
-        Ok(Transform::from_parts(m32, inv))
+        let mut t = Transform::from_parts(m32, inv);
+        t.inv64 = inv64;
+        t.m_exact = true;
+        t.inv_exact = inv.as_dmat4() == inv64;
+        Ok(t)
     }
 
     /// A transform from an `f32` matrix and an inverse the caller vouches for.
@@ -72,6 +90,10 @@ impl Transform {
         Transform {
             m,
             inv,
+            m64: m.as_dmat4(),
+            inv64: inv.as_dmat4(),
+            m_exact: false,
+            inv_exact: false,
             identity: m == Mat4::IDENTITY && inv == Mat4::IDENTITY,
         }
     }
@@ -100,6 +122,10 @@ impl Transform {
         Transform {
             m: self.inv,
             inv: self.m,
+            m64: self.inv64,
+            inv64: self.m64,
+            m_exact: self.inv_exact,
+            inv_exact: self.m_exact,
             identity: self.identity,
         }
     }
@@ -123,6 +149,62 @@ impl Transform {
         } else {
             r.truncate() / r.w
         }
+    }
+
+    /// Applies to a point in `f64` (the f64 matrix: exact for a scene matrix,
+    /// the f64 inverse of the f32 matrix for an inverse).
+    #[must_use]
+    pub fn point_f64(&self, p: DVec3) -> DVec3 {
+        if self.identity {
+            return p;
+        }
+        self.m64.project_point3(p)
+    }
+
+    /// Applies the linear part to a vector in `f64`.
+    #[must_use]
+    pub fn vector_f64(&self, v: DVec3) -> DVec3 {
+        if self.identity {
+            return v;
+        }
+        self.m64.transform_vector3(v)
+    }
+
+    /// Applies to a point in interval arithmetic: the result contains the
+    /// exact image of `p` under the exact transform. Entries of a rounded
+    /// matrix (an `f32` inverse) count as uncertain by one ulp, which holds
+    /// while the matrix's condition number is far below 10⁸.
+    #[must_use]
+    pub fn point_interval(&self, p: [Interval; 3]) -> [Interval; 3] {
+        if self.identity {
+            return p;
+        }
+        let e = |r: usize, c: usize| {
+            let x = self.m.col(c)[r];
+            if self.m_exact {
+                Interval::exact(x)
+            } else {
+                Interval::around(x)
+            }
+        };
+        std::array::from_fn(|r| e(r, 0) * p[0] + e(r, 1) * p[1] + e(r, 2) * p[2] + e(r, 3))
+    }
+
+    /// Applies the linear part to a vector in interval arithmetic.
+    #[must_use]
+    pub fn vector_interval(&self, v: [Interval; 3]) -> [Interval; 3] {
+        if self.identity {
+            return v;
+        }
+        let e = |r: usize, c: usize| {
+            let x = self.m.col(c)[r];
+            if self.m_exact {
+                Interval::exact(x)
+            } else {
+                Interval::around(x)
+            }
+        };
+        std::array::from_fn(|r| e(r, 0) * v[0] + e(r, 1) * v[1] + e(r, 2) * v[2])
     }
 
     /// Applies the linear part to a vector (no translation).
@@ -172,7 +254,10 @@ impl Transform {
     /// `f32` (the inverse as `other⁻¹ · self⁻¹`).
     #[must_use]
     pub fn compose(&self, other: &Transform) -> Transform {
-        Transform::from_parts(self.m * other.m, other.inv * self.inv)
+        let mut t = Transform::from_parts(self.m * other.m, other.inv * self.inv);
+        t.m64 = self.m64 * other.m64;
+        t.inv64 = other.inv64 * self.inv64;
+        t
     }
 
     /// The infinity norm of the linear part times that of its inverse: how

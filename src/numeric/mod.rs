@@ -1,6 +1,8 @@
 //! Numerics the shapes are built on: quadratic solvers and `f32` ulp arithmetic.
 
+pub mod interval;
 pub mod quadratic;
 mod ulp;
 
+pub use interval::{Interval, Real};
 pub use ulp::{next_down, next_up, ulps_between};

@@ -15,6 +15,8 @@
 //!
 //! See docs/precision-pitfalls.md, "cancellation in the quadratic formula".
 
+use super::Interval;
+
 /// The textbook formula `(−b ∓ √(b² − 4ac)) / 2a`.
 ///
 /// Precision: when `b² ≫ |4ac|`, one of `−b ± √disc` subtracts two nearly equal
@@ -53,6 +55,103 @@ pub fn qform(a: f32, b: f32, c: f32) -> Option<(f32, f32)> {
         return Some((0.0, 0.0));
     }
     Some(ordered(q / a, c / q))
+}
+
+/// The textbook formula with a discriminant the caller computed (for
+/// example by the Hearn–Baker rewrite); the rules for `a = 0` and a negative
+/// discriminant are those of [`textbook`].
+#[must_use]
+pub fn textbook_with(a: f32, b: f32, c: f32, disc: f32) -> Option<(f32, f32)> {
+    if !(a.is_finite() && b.is_finite() && c.is_finite()) {
+        return None;
+    }
+    if a == 0.0 {
+        return linear(b, c);
+    }
+    if !(disc >= 0.0) || !disc.is_finite() {
+        return None;
+    }
+    let s = disc.sqrt();
+    Some(ordered((-b - s) / (2.0 * a), (-b + s) / (2.0 * a)))
+}
+
+/// The q-form with a discriminant the caller computed.
+#[must_use]
+pub fn qform_with(a: f32, b: f32, c: f32, disc: f32) -> Option<(f32, f32)> {
+    if !(a.is_finite() && b.is_finite() && c.is_finite()) {
+        return None;
+    }
+    if a == 0.0 {
+        return linear(b, c);
+    }
+    if !(disc >= 0.0) || !disc.is_finite() {
+        return None;
+    }
+    let q = -0.5 * (b + disc.sqrt().copysign(b));
+    if q == 0.0 {
+        return Some((0.0, 0.0));
+    }
+    Some(ordered(q / a, c / q))
+}
+
+/// The q-form in `f64`, with the same rules (no rescaling is needed: `f32`
+/// inputs cannot overflow `f64` squares).
+#[must_use]
+pub fn qform_f64(a: f64, b: f64, c: f64) -> Option<(f64, f64)> {
+    if !(a.is_finite() && b.is_finite() && c.is_finite()) {
+        return None;
+    }
+    if a == 0.0 {
+        if b == 0.0 {
+            return None;
+        }
+        let t = -c / b;
+        return t.is_finite().then_some((t, t));
+    }
+    let disc = b * b - 4.0 * a * c;
+    if !(disc >= 0.0) || !disc.is_finite() {
+        return None;
+    }
+    let q = -0.5 * (b + disc.sqrt().copysign(b));
+    if q == 0.0 {
+        return Some((0.0, 0.0));
+    }
+    let (t0, t1) = (q / a, c / q);
+    Some(if t0 <= t1 { (t0, t1) } else { (t1, t0) })
+}
+
+/// The q-form in interval arithmetic (pbrt-v4's `Quadratic` on intervals):
+/// roots as intervals ordered by their lower ends. `None` when the whole
+/// discriminant interval is negative, or `a` may be 0 and `b` is 0 too.
+/// When `a` contains 0 the linear root is used if `a` is exactly 0.
+#[must_use]
+pub fn qform_interval(
+    a: Interval,
+    b: Interval,
+    c: Interval,
+    disc: Interval,
+) -> Option<(Interval, Interval)> {
+    if !(a.is_finite() && b.is_finite() && c.is_finite()) {
+        return None;
+    }
+    if a.lo == 0.0 && a.hi == 0.0 {
+        if b.contains_zero() {
+            return None;
+        }
+        let t = -c / b;
+        return Some((t, t));
+    }
+    if !disc.is_finite() || disc.hi < 0.0 {
+        return None;
+    }
+    let rd = disc.sqrt();
+    let q = if b.mid() < 0.0 {
+        Interval::exact(-0.5) * (b - rd)
+    } else {
+        Interval::exact(-0.5) * (b + rd)
+    };
+    let (t0, t1) = (q / a, c / q);
+    Some(if t0.lo <= t1.lo { (t0, t1) } else { (t1, t0) })
 }
 
 /// Checks the coefficients and computes the discriminant, rescaling when

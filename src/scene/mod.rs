@@ -303,8 +303,11 @@ impl Scene {
     pub fn intersect(&self, ray: &Ray, method: Method) -> Option<(usize, Hit)> {
         let mut best: Option<(usize, Hit)> = None;
         self.bvh.traverse(ray, |i, tmax| {
-            let r = Ray { tmax, ..*ray };
-            if let Some(h) = self.primitives[i].shape.intersect(&r, method) {
+            // The shape sees the ray's own tmax, not the current best: a method
+            // whose acceptance depends on tmax (the interval method rejects a
+            // root whose interval reaches past it) then gives the same answer
+            // whatever order the BVH visits shapes in. The boxes still cull.
+            if let Some(h) = self.primitives[i].shape.intersect(ray, method) {
                 let better = match &best {
                     None => true,
                     Some((_, b)) => h.t < b.t || (h.t == b.t && h.dg.shape < b.dg.shape),

@@ -1,10 +1,9 @@
 use glam::Vec3;
 
-use super::{azimuth, cos_sin, degenerate, finite, phimax_radians, Local, Surface};
-use crate::geometry::{Bounds3, Ray};
-use crate::method::Method;
-use crate::numeric::quadratic;
-use crate::shape::ShapeError;
+use super::{azimuth, cos_sin, degenerate, finite, phimax_radians, Equation, Local, Surface};
+use crate::geometry::Bounds3;
+use crate::numeric::Real;
+use crate::shape::{ShapeError, ShapeParams};
 
 /// A cone with its base circle of radius `radius` at z = 0 and its apex at
 /// z = `height`, `0 <= φ <= phimax`. `u = φ/phimax`, `v = z/height`.
@@ -42,16 +41,22 @@ impl Surface for Cone {
 
     /// `a = dx² + dy² − k·dz²` is 0 for a ray parallel to a surface line:
     /// the equation is then linear.
-    fn roots(&self, ray: &Ray, method: Method) -> Option<(f32, f32)> {
-        let (o, d) = (ray.o, ray.d);
-        let k = (self.radius / self.height) * (self.radius / self.height);
-        let oz = o.z - self.height;
-        let a = d.x * d.x + d.y * d.y - k * d.z * d.z;
-        let b = 2.0 * (d.x * o.x + d.y * o.y - k * d.z * oz);
-        let c = o.x * o.x + o.y * o.y - k * oz * oz;
-        match method {
-            Method::Textbook => quadratic::textbook(a, b, c),
-            Method::QForm | Method::Geometric => quadratic::qform(a, b, c),
+    fn equation<T: Real>(&self, o: [T; 3], d: [T; 3]) -> Equation<T> {
+        let (r, h) = (T::of(self.radius), T::of(self.height));
+        let k = (r / h) * (r / h);
+        let oz = o[2] - h;
+        Equation::Quadratic {
+            a: d[0].sq() + d[1].sq() - k * d[2] * d[2],
+            b: T::of(2.0) * (d[0] * o[0] + d[1] * o[1] - k * d[2] * oz),
+            c: o[0].sq() + o[1].sq() - k * oz * oz,
+        }
+    }
+
+    fn params(&self) -> ShapeParams {
+        ShapeParams::Cone {
+            height: self.height,
+            radius: self.radius,
+            phimax: self.phimax,
         }
     }
 

@@ -1,10 +1,9 @@
 use glam::Vec3;
 
-use super::{azimuth, degenerate, finite, phimax_radians, Local, Surface};
-use crate::geometry::{Bounds3, Ray};
-use crate::method::Method;
-use crate::numeric::quadratic;
-use crate::shape::ShapeError;
+use super::{azimuth, degenerate, finite, phimax_radians, Equation, Local, Surface};
+use crate::geometry::Bounds3;
+use crate::numeric::Real;
+use crate::shape::{ShapeError, ShapeParams};
 
 /// A cylinder of radius `radius` about the z axis, `zmin <= z <= zmax`,
 /// `0 <= φ <= phimax`, open at both ends. `u = φ/phimax`,
@@ -53,14 +52,41 @@ impl Surface for Cylinder {
 
     /// `a = dx² + dy²` is 0 for a ray parallel to the axis: then `b = 0` too
     /// and the solvers report no root (the ray never crosses the side).
-    fn roots(&self, ray: &Ray, method: Method) -> Option<(f32, f32)> {
-        let (o, d) = (ray.o, ray.d);
-        let a = d.x * d.x + d.y * d.y;
-        let b = 2.0 * (d.x * o.x + d.y * o.y);
-        let c = o.x * o.x + o.y * o.y - self.radius * self.radius;
-        match method {
-            Method::Textbook => quadratic::textbook(a, b, c),
-            Method::QForm | Method::Geometric => quadratic::qform(a, b, c),
+    fn equation<T: Real>(&self, o: [T; 3], d: [T; 3]) -> Equation<T> {
+        let r = T::of(self.radius);
+        Equation::Quadratic {
+            a: d[0].sq() + d[1].sq(),
+            b: T::of(2.0) * (d[0] * o[0] + d[1] * o[1]),
+            c: o[0].sq() + o[1].sq() - r.sq(),
+        }
+    }
+
+    /// The sphere's rewrite in the xy plane: `4a(r + |l|)(r − |l|)` with `l`
+    /// the perpendicular from the axis to the ray's projection.
+    fn hb_discriminant<T: Real>(&self, o: [T; 3], d: [T; 3], a: T) -> Option<T> {
+        let s = (o[0] * d[0] + o[1] * d[1]) / a;
+        let (lx, ly) = (o[0] - s * d[0], o[1] - s * d[1]);
+        let len = (lx.sq() + ly.sq()).sqrt();
+        let r = T::of(self.radius);
+        Some(T::of(4.0) * a * (r + len) * (r - len))
+    }
+
+    fn reproject(&self, p: Vec3) -> Vec3 {
+        let rho = p.x.hypot(p.y);
+        if rho > 0.0 {
+            let s = self.radius / rho;
+            Vec3::new(p.x * s, p.y * s, p.z)
+        } else {
+            p
+        }
+    }
+
+    fn params(&self) -> ShapeParams {
+        ShapeParams::Cylinder {
+            radius: self.radius,
+            zmin: self.zmin,
+            zmax: self.zmax,
+            phimax: self.phimax,
         }
     }
 

@@ -1,9 +1,9 @@
 use glam::Vec3;
 
-use super::{azimuth, cos_sin, degenerate, finite, phimax_radians, Local, Surface};
-use crate::geometry::{Bounds3, Ray};
-use crate::method::Method;
-use crate::shape::ShapeError;
+use super::{azimuth, cos_sin, degenerate, finite, phimax_radians, Equation, Local, Surface};
+use crate::geometry::Bounds3;
+use crate::numeric::Real;
+use crate::shape::{ShapeError, ShapeParams};
 
 /// A disk (or annulus) in the plane `z = height`, `innerradius <= ρ <= radius`,
 /// `0 <= φ <= phimax`, facing +z. `u = φ/phimax`, `v` runs from 0 at the rim to
@@ -63,12 +63,24 @@ impl Surface for Disk {
 
     /// One root, `t = (h − oz)/dz`, the same for every method; a ray parallel
     /// to the plane (`dz = 0`) never crosses it.
-    fn roots(&self, ray: &Ray, _method: Method) -> Option<(f32, f32)> {
-        if ray.d.z == 0.0 {
-            return None;
+    fn equation<T: Real>(&self, o: [T; 3], d: [T; 3]) -> Equation<T> {
+        if d[2].is_zero() {
+            return Equation::None;
         }
-        let t = (self.height - ray.o.z) / ray.d.z;
-        t.is_finite().then_some((t, t))
+        Equation::Linear((T::of(self.height) - o[2]) / d[2])
+    }
+
+    fn reproject(&self, p: Vec3) -> Vec3 {
+        Vec3::new(p.x, p.y, self.height)
+    }
+
+    fn params(&self) -> ShapeParams {
+        ShapeParams::Disk {
+            height: self.height,
+            radius: self.radius,
+            inner_radius: self.inner_radius,
+            phimax: self.phimax,
+        }
     }
 
     /// Snaps the point onto the plane (`z = height` exactly), then tests the

@@ -1,10 +1,9 @@
 use glam::{DVec3, Vec3};
 
-use super::{degenerate, finite, phimax_radians, Local, Surface};
-use crate::geometry::{Bounds3, Ray};
-use crate::method::Method;
-use crate::numeric::quadratic;
-use crate::shape::ShapeError;
+use super::{degenerate, finite, phimax_radians, Equation, Local, Surface};
+use crate::geometry::Bounds3;
+use crate::numeric::Real;
+use crate::shape::{ShapeError, ShapeParams};
 
 /// The surface swept by the segment `p1 → p2` turning about the z axis,
 /// `0 <= φ <= phimax`: a hyperboloid of one sheet (a cylinder when the segment
@@ -37,6 +36,8 @@ pub struct Hyperboloid {
     pub beta: f32,
     /// See `alpha`.
     pub gamma: f32,
+    /// `alpha`, `beta`, `gamma` before rounding to `f32` (for the `f64` path).
+    pub coefficients_f64: [f64; 3],
     /// Largest azimuth, in radians.
     pub phimax: f32,
 }
@@ -86,6 +87,7 @@ impl Hyperboloid {
             alpha: alpha as f32,
             beta: beta as f32,
             gamma: gamma as f32,
+            coefficients_f64: [alpha, beta, gamma],
             phimax: phimax_radians("hyperboloid", phimax_degrees)?,
         })
     }
@@ -103,15 +105,25 @@ fn radius_quadratic(a: DVec3, d: DVec3) -> (f64, f64, f64) {
 impl Surface for Hyperboloid {
     const NAME: &'static str = "hyperboloid";
 
-    fn roots(&self, ray: &Ray, method: Method) -> Option<(f32, f32)> {
-        let (o, d) = (ray.o, ray.d);
-        let (al, be, ga) = (self.alpha, self.beta, self.gamma);
-        let a = d.x * d.x + d.y * d.y - al * d.z * d.z;
-        let b = 2.0 * (d.x * o.x + d.y * o.y - al * d.z * o.z) - be * d.z;
-        let c = o.x * o.x + o.y * o.y - al * o.z * o.z - be * o.z - ga;
-        match method {
-            Method::Textbook => quadratic::textbook(a, b, c),
-            Method::QForm | Method::Geometric => quadratic::qform(a, b, c),
+    fn equation<T: Real>(&self, o: [T; 3], d: [T; 3]) -> Equation<T> {
+        let [a64, b64, g64] = self.coefficients_f64;
+        let (al, be, ga) = (
+            T::derived(self.alpha, a64),
+            T::derived(self.beta, b64),
+            T::derived(self.gamma, g64),
+        );
+        Equation::Quadratic {
+            a: d[0].sq() + d[1].sq() - al * d[2] * d[2],
+            b: T::of(2.0) * (d[0] * o[0] + d[1] * o[1] - al * d[2] * o[2]) - be * d[2],
+            c: o[0].sq() + o[1].sq() - al * o[2] * o[2] - be * o[2] - ga,
+        }
+    }
+
+    fn params(&self) -> ShapeParams {
+        ShapeParams::Hyperboloid {
+            p1: self.p1,
+            p2: self.p2,
+            phimax: self.phimax,
         }
     }
 

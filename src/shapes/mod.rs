@@ -20,7 +20,7 @@ pub use cylinder::Cylinder;
 pub use disk::Disk;
 pub use hyperboloid::Hyperboloid;
 pub use paraboloid::Paraboloid;
-pub use quadric::{Local, Quadric, Surface};
+pub use quadric::{BasicHit, Equation, Local, Quadric, Surface};
 pub use sphere::Sphere;
 
 use crate::shape::ShapeError;

@@ -1,10 +1,9 @@
 use glam::Vec3;
 
-use super::{azimuth, degenerate, finite, phimax_radians, Local, Surface};
-use crate::geometry::{Bounds3, Ray};
-use crate::method::Method;
-use crate::numeric::quadratic;
-use crate::shape::ShapeError;
+use super::{azimuth, degenerate, finite, phimax_radians, Equation, Local, Surface};
+use crate::geometry::Bounds3;
+use crate::numeric::Real;
+use crate::shape::{ShapeError, ShapeParams};
 
 /// The paraboloid `z = zmax·(x² + y²)/radius²` (radius `radius` at
 /// `z = zmax`), clipped to `zmin <= z <= zmax` and `0 <= φ <= phimax`.
@@ -61,15 +60,22 @@ impl Surface for Paraboloid {
 
     /// `a = k(dx² + dy²)` is 0 for a ray parallel to the axis: one crossing,
     /// from the linear equation.
-    fn roots(&self, ray: &Ray, method: Method) -> Option<(f32, f32)> {
-        let (o, d) = (ray.o, ray.d);
-        let k = self.k();
-        let a = k * (d.x * d.x + d.y * d.y);
-        let b = 2.0 * k * (d.x * o.x + d.y * o.y) - d.z;
-        let c = k * (o.x * o.x + o.y * o.y) - o.z;
-        match method {
-            Method::Textbook => quadratic::textbook(a, b, c),
-            Method::QForm | Method::Geometric => quadratic::qform(a, b, c),
+    fn equation<T: Real>(&self, o: [T; 3], d: [T; 3]) -> Equation<T> {
+        let r = T::of(self.radius);
+        let k = T::of(self.zmax) / (r * r);
+        Equation::Quadratic {
+            a: k * (d[0].sq() + d[1].sq()),
+            b: T::of(2.0) * k * (d[0] * o[0] + d[1] * o[1]) - d[2],
+            c: k * (o[0].sq() + o[1].sq()) - o[2],
+        }
+    }
+
+    fn params(&self) -> ShapeParams {
+        ShapeParams::Paraboloid {
+            radius: self.radius,
+            zmin: self.zmin,
+            zmax: self.zmax,
+            phimax: self.phimax,
         }
     }
 

@@ -5,7 +5,43 @@ use glam::{DVec3, Vec3};
 use crate::geometry::{coordinate_system, Bounds3, Ray};
 use crate::interaction::{DifferentialGeometry, Hit};
 use crate::method::Method;
-use crate::shape::{Shape, ShapeCommon};
+use crate::numeric::quadratic::{
+    qform, qform_f64, qform_interval, qform_with, textbook, textbook_with,
+};
+use crate::numeric::{Interval, Real};
+use crate::shape::{Shape, ShapeCommon, ShapeParams};
+
+/// A ray equation: a quadratic, a plane's single root, or nothing to solve.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum Equation<T> {
+    /// No crossing possible (a ray parallel to a plane).
+    None,
+    /// The single root of a plane.
+    Linear(T),
+    /// `a t² + b t + c = 0`.
+    Quadratic {
+        /// t² coefficient.
+        a: T,
+        /// t coefficient.
+        b: T,
+        /// constant.
+        c: T,
+    },
+}
+
+/// The result of the basic step: `t`, the object-space point, its azimuth,
+/// and (interval method only) a certified bound on the point's error.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct BasicHit {
+    /// The ray parameter.
+    pub t: f32,
+    /// The object-space point.
+    pub p: Vec3,
+    /// Its azimuth φ.
+    pub phi: f32,
+    /// Per-axis bound on `|p − p_exact|` in object space, if certified.
+    pub p_error: Option<Vec3>,
+}
 
 /// The parametric geometry of a surface point, in object space, before any
 /// orientation flip.
@@ -33,9 +69,30 @@ pub trait Surface: Send + Sync + fmt::Debug {
     /// The name in scene files.
     const NAME: &'static str;
 
-    /// The roots `t₀ <= t₁` of the ray equation in object space (a double root
-    /// for a single crossing), or `None`. Never NaN.
-    fn roots(&self, ray: &Ray, method: Method) -> Option<(f32, f32)>;
+    /// The ray equation in object space, in the arithmetic `T`: the
+    /// coefficients of `a t² + b t + c = 0`, or for a plane its single root.
+    fn equation<T: Real>(&self, o: [T; 3], d: [T; 3]) -> Equation<T>;
+
+    /// The Hearn–Baker discriminant `4a(r² − |l|²)` (`l` the perpendicular
+    /// from the centre or axis to the ray), for surfaces that have one.
+    fn hb_discriminant<T: Real>(&self, _o: [T; 3], _d: [T; 3], _a: T) -> Option<T> {
+        None
+    }
+
+    /// Roots by a construction of the surface's own (the sphere's geometric
+    /// test); `None` when it has none.
+    fn geometric_roots(&self, _ray: &Ray) -> Option<Option<(f32, f32)>> {
+        None
+    }
+
+    /// Moves a computed point onto the surface where that is cheap (a
+    /// sphere's radius, a cylinder's, a disk's plane), for the interval method.
+    fn reproject(&self, p: Vec3) -> Vec3 {
+        p
+    }
+
+    /// The stored parameters, for the reference path.
+    fn params(&self) -> ShapeParams;
 
     /// Whether the surface point `p` (found by a root) survives the clipping;
     /// returns the point (which a shape may snap onto its plane) and its
@@ -78,23 +135,165 @@ impl<S: Surface> Quadric<S> {
         &self.surface
     }
 
-    /// The basic intersection: `(t, object-space point, φ)` of the nearest
-    /// unclipped root in `(0, tmax]`. The second root is tried when the first
-    /// is behind the origin or clipped.
+    /// The basic intersection: `t`, the object-space point and φ of the
+    /// nearest unclipped root in `(0, tmax]`, by `method`. The second root is
+    /// tried when the first is behind the origin or clipped.
     #[must_use]
-    pub fn basic_intersect(&self, ray: &Ray, method: Method) -> Option<(f32, Vec3, f32)> {
-        let r = self.common.world_to_object.ray(ray);
-        let (t0, t1) = self.surface.roots(&r, method)?;
+    pub fn basic_intersect(&self, ray: &Ray, method: Method) -> Option<BasicHit> {
+        match method {
+            Method::F64QForm => self.basic_f64(ray),
+            Method::Interval => self.basic_interval(ray),
+            _ => {
+                let r = self.common.world_to_object.ray(ray);
+                let roots = self.roots_f32(&r, method)?;
+                self.select(roots, r.tmax, |t| r.at(t))
+            }
+        }
+    }
+
+    fn roots_f32(&self, r: &Ray, method: Method) -> Option<(f32, f32)> {
+        if method == Method::Geometric {
+            if let Some(roots) = self.surface.geometric_roots(r) {
+                return roots;
+            }
+        }
+        let (o, d) = (r.o.to_array(), r.d.to_array());
+        match self.surface.equation::<f32>(o, d) {
+            Equation::None => None,
+            Equation::Linear(t) => t.is_finite().then_some((t, t)),
+            Equation::Quadratic { a, b, c } => match method {
+                Method::Textbook => textbook(a, b, c),
+                Method::HearnBaker => match self.surface.hb_discriminant(o, d, a) {
+                    Some(disc) => textbook_with(a, b, c, disc),
+                    None => textbook(a, b, c),
+                },
+                Method::HearnBakerQForm => match self.surface.hb_discriminant(o, d, a) {
+                    Some(disc) => qform_with(a, b, c, disc),
+                    None => qform(a, b, c),
+                },
+                _ => qform(a, b, c),
+            },
+        }
+    }
+
+    /// Tries the roots nearest first: the first in `(0, tmax]` that survives
+    /// the clipping is the hit.
+    fn select(
+        &self,
+        (t0, t1): (f32, f32),
+        tmax: f32,
+        at: impl Fn(f32) -> Vec3,
+    ) -> Option<BasicHit> {
         let candidates = if t0 == t1 { &[t0][..] } else { &[t0, t1][..] };
         for &t in candidates {
             if !(t > 0.0) {
                 continue;
             }
-            if !(t <= r.tmax) || !t.is_finite() {
+            if !(t <= tmax) || !t.is_finite() {
                 return None;
             }
-            if let Some((p, phi)) = self.surface.clip(r.at(t)) {
-                return Some((t, p, phi));
+            if let Some((p, phi)) = self.surface.clip(at(t)) {
+                return Some(BasicHit {
+                    t,
+                    p,
+                    phi,
+                    p_error: None,
+                });
+            }
+        }
+        None
+    }
+
+    /// Everything in `f64`: the ray through the `f64` inverse of the `f32`
+    /// matrix, the coefficients, the q-form and the point; `t` and the point
+    /// rounded to `f32` for the clipping and the answer.
+    fn basic_f64(&self, ray: &Ray) -> Option<BasicHit> {
+        let w2o = &self.common.world_to_object;
+        let o = w2o.point_f64(ray.o.as_dvec3());
+        let d = w2o.vector_f64(ray.d.as_dvec3());
+        let (t0, t1) = match self.surface.equation::<f64>(o.to_array(), d.to_array()) {
+            Equation::None => return None,
+            Equation::Linear(t) => (t, t),
+            Equation::Quadratic { a, b, c } => qform_f64(a, b, c)?,
+        };
+        let candidates = if t0 == t1 { &[t0][..] } else { &[t0, t1][..] };
+        for &t in candidates {
+            if !(t > 0.0) {
+                continue;
+            }
+            if !(t <= ray.tmax as f64) || !t.is_finite() {
+                return None;
+            }
+            let t32 = t as f32;
+            if !(t32 > 0.0) {
+                continue;
+            }
+            if let Some((p, phi)) = self.surface.clip((o + d * t).as_vec3()) {
+                return Some(BasicHit {
+                    t: t32,
+                    p,
+                    phi,
+                    p_error: None,
+                });
+            }
+        }
+        None
+    }
+
+    /// pbrt-v4's style: the object-space ray, the coefficients and the roots
+    /// as intervals (which contain the exact values); a root counts only when
+    /// its whole interval is in `(0, tmax]`. The point is computed from the
+    /// interval midpoints, moved onto the surface where that is cheap, and
+    /// given a certified error bound: the distance to the far side of the box
+    /// `o + [t]·d`, which contains the exact hit point.
+    fn basic_interval(&self, ray: &Ray) -> Option<BasicHit> {
+        let w2o = &self.common.world_to_object;
+        let exact = |v: Vec3| {
+            [
+                Interval::exact(v.x),
+                Interval::exact(v.y),
+                Interval::exact(v.z),
+            ]
+        };
+        let o = w2o.point_interval(exact(ray.o));
+        let d = w2o.vector_interval(exact(ray.d));
+        let (t0, t1) = match self.surface.equation::<Interval>(o, d) {
+            Equation::None => return None,
+            Equation::Linear(t) => (t, t),
+            Equation::Quadratic { a, b, c } => {
+                let disc = self
+                    .surface
+                    .hb_discriminant(o, d, a)
+                    .unwrap_or_else(|| b.sqr() - Interval::exact(4.0) * a * c);
+                qform_interval(a, b, c, disc)?
+            }
+        };
+        if t0.hi > ray.tmax || t1.lo <= 0.0 {
+            return None;
+        }
+        let mid = |v: [Interval; 3]| Vec3::new(v[0].mid(), v[1].mid(), v[2].mid());
+        let (om, dm) = (mid(o), mid(d));
+        let candidates = if t0 == t1 { &[t0][..] } else { &[t0, t1][..] };
+        for &t in candidates {
+            if t.lo <= 0.0 {
+                continue;
+            }
+            if t.hi > ray.tmax || !t.is_finite() {
+                return None;
+            }
+            let tm = t.mid();
+            let p = self.surface.reproject(om + dm * tm);
+            if let Some((p, phi)) = self.surface.clip(p) {
+                let bx: [Interval; 3] = std::array::from_fn(|i| o[i] + t * d[i]);
+                let err = Vec3::from_array(std::array::from_fn(|i| {
+                    crate::numeric::next_up((bx[i].hi - p[i]).max(p[i] - bx[i].lo).max(0.0))
+                }));
+                return Some(BasicHit {
+                    t: tm,
+                    p,
+                    phi,
+                    p_error: Some(err),
+                });
             }
         }
         None
@@ -207,11 +406,29 @@ impl<S: Surface> Shape for Quadric<S> {
     }
 
     fn intersect(&self, ray: &Ray, method: Method) -> Option<Hit> {
-        let (t, p, phi) = self.basic_intersect(ray, method)?;
-        let dg = self
-            .object_geometry(p, phi)
-            .transformed(&self.common.object_to_world);
-        Some(Hit { t, dg })
+        let b = self.basic_intersect(ray, method)?;
+        let o2w = &self.common.object_to_world;
+        let dg = self.object_geometry(b.p, b.phi).transformed(o2w);
+        let p_error = b.p_error.map(|e| {
+            // the world image of the box p ± e, measured from the world point
+            let bx: [Interval; 3] = std::array::from_fn(|i| Interval {
+                lo: crate::numeric::next_down(b.p[i] - e[i]),
+                hi: crate::numeric::next_up(b.p[i] + e[i]),
+            });
+            let w = o2w.point_interval(bx);
+            Vec3::from_array(std::array::from_fn(|i| {
+                crate::numeric::next_up((w[i].hi - dg.p[i]).max(dg.p[i] - w[i].lo).max(0.0))
+            }))
+        });
+        Some(Hit {
+            t: b.t,
+            dg,
+            p_error,
+        })
+    }
+
+    fn params(&self) -> Option<ShapeParams> {
+        Some(self.surface.params())
     }
 
     fn intersect_p(&self, ray: &Ray, method: Method) -> bool {

@@ -1,10 +1,13 @@
 use glam::Vec3;
 
-use super::{azimuth, cos_sin, degenerate, finite, phimax_radians, Local, Surface};
+use super::{azimuth, cos_sin, degenerate, finite, phimax_radians, Equation, Local, Surface};
 use crate::geometry::{Bounds3, Ray};
-use crate::method::Method;
-use crate::numeric::quadratic;
-use crate::shape::ShapeError;
+use crate::numeric::Real;
+use crate::shape::{ShapeError, ShapeParams};
+
+fn dot<T: Real>(u: [T; 3], v: [T; 3]) -> T {
+    u[0] * v[0] + u[1] * v[1] + u[2] * v[2]
+}
 
 /// A sphere of radius `radius` about the origin, clipped to `zmin <= z <= zmax`
 /// and `0 <= φ <= phimax`. `u = φ/phimax`, `v` runs from 0 at `zmin` to 1 at
@@ -63,7 +66,7 @@ impl Sphere {
     ///
     /// Precision: `d² = o·o − tca²` cancels for far origins just as the
     /// textbook discriminant does; it is here to be measured.
-    fn geometric_roots(&self, ray: &Ray) -> Option<(f32, f32)> {
+    fn chord_roots(&self, ray: &Ray) -> Option<(f32, f32)> {
         let len = ray.d.length();
         if !(len > 0.0) || !len.is_finite() {
             return None;
@@ -90,15 +93,44 @@ impl Sphere {
 impl Surface for Sphere {
     const NAME: &'static str = "sphere";
 
-    fn roots(&self, ray: &Ray, method: Method) -> Option<(f32, f32)> {
-        let (o, d) = (ray.o, ray.d);
-        let a = d.dot(d);
-        let b = 2.0 * d.dot(o);
-        let c = o.dot(o) - self.radius * self.radius;
-        match method {
-            Method::Textbook => quadratic::textbook(a, b, c),
-            Method::QForm => quadratic::qform(a, b, c),
-            Method::Geometric => self.geometric_roots(ray),
+    fn equation<T: Real>(&self, o: [T; 3], d: [T; 3]) -> Equation<T> {
+        let r = T::of(self.radius);
+        Equation::Quadratic {
+            a: d[0].sq() + d[1].sq() + d[2].sq(),
+            b: T::of(2.0) * dot(d, o),
+            c: o[0].sq() + o[1].sq() + o[2].sq() - r.sq(),
+        }
+    }
+
+    /// `4a(r + |l|)(r − |l|)` with `l = o − (o·d/a) d` the perpendicular from
+    /// the centre: no `|o|²` is formed, so far origins do not cancel.
+    fn hb_discriminant<T: Real>(&self, o: [T; 3], d: [T; 3], a: T) -> Option<T> {
+        let s = dot(o, d) / a;
+        let l: [T; 3] = std::array::from_fn(|i| o[i] - s * d[i]);
+        let len = (l[0].sq() + l[1].sq() + l[2].sq()).sqrt();
+        let r = T::of(self.radius);
+        Some(T::of(4.0) * a * (r + len) * (r - len))
+    }
+
+    fn geometric_roots(&self, ray: &Ray) -> Option<Option<(f32, f32)>> {
+        Some(self.chord_roots(ray))
+    }
+
+    fn reproject(&self, p: Vec3) -> Vec3 {
+        let len = p.length();
+        if len > 0.0 {
+            p * (self.radius / len)
+        } else {
+            p
+        }
+    }
+
+    fn params(&self) -> ShapeParams {
+        ShapeParams::Sphere {
+            radius: self.radius,
+            zmin: self.zmin,
+            zmax: self.zmax,
+            phimax: self.phimax,
         }
     }
 

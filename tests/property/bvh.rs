@@ -110,7 +110,8 @@ fn same_answer(r: &Ray, only_in_box: bool) -> Result<(), TestCaseError> {
             if let Some((i, h)) = &brute {
                 let b = s.primitives[*i].shape.world_bound();
                 let grow = 1e-4 * b.magnitude().max(1.0);
-                if !b.expand(grow).contains(r.at(h.t)) {
+                let at = (r.o.as_dvec3() + r.d.as_dvec3() * h.t as f64).as_vec3();
+                if !b.expand(grow).contains(at) {
                     continue;
                 }
             }
