@@ -28,6 +28,7 @@ pub mod scene;
 pub mod shape;
 pub mod shapes;
 pub mod trace;
+pub mod verify;
 
 pub use geometry::{Bounds3, Ray, Transform};
 pub use interaction::{DifferentialGeometry, Hit};

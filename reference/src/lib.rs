@@ -32,8 +32,8 @@ use rug::{Float, Rational};
 
 pub use interval::{Iv, Rounded};
 pub use quadric::{
-    intersect, intersect_with, Answer, Classification, HitValues, Miss, Precision, Query, RayIn,
-    Root, ShapeIn,
+    distance_to_surface, intersect, intersect_with, Answer, Classification, HitValues, Miss,
+    Precision, Query, RayIn, Root, ShapeIn,
 };
 pub use surd::Surd;
 pub use transform::Affine;

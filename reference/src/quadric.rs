@@ -163,6 +163,8 @@ pub struct Answer {
     pub class: Classification,
     /// The values, on a hit.
     pub hit: Option<HitValues>,
+    /// Every root of the ray equation (in or out of range), increasing.
+    pub roots: [Option<Rounded>; 2],
     /// The MPFR precision (bits) at which every decision and rounding was certain.
     pub precision: u32,
 }
@@ -527,6 +529,16 @@ fn setup(query: &Query) -> Result<Setup, ReferenceError> {
 
 /// One attempt at `prec` bits: `None` if a decision or a rounding is not yet certain.
 fn attempt(s: &Setup, prec: u32) -> Option<Answer> {
+    let mut roots = [None, None];
+    for (k, t) in s.roots.iter().enumerate() {
+        roots[k] = Some(t.enclose(prec).round()?);
+    }
+    let miss = |m: Miss, prec: u32| Answer {
+        class: Classification::Miss(m),
+        hit: None,
+        roots,
+        precision: prec,
+    };
     let in_range: Vec<(usize, &Surd)> = s
         .roots
         .iter()
@@ -561,6 +573,7 @@ fn attempt(s: &Setup, prec: u32) -> Option<Answer> {
         return Some(Answer {
             class: Classification::Hit { root, near_clipped },
             hit: Some(hit),
+            roots,
             precision: prec,
         });
     }
@@ -571,14 +584,6 @@ fn exact_value(n: i32) -> Rounded {
     Rounded {
         f32: n as f32,
         f64: n as f64,
-    }
-}
-
-fn miss(m: Miss, prec: u32) -> Answer {
-    Answer {
-        class: Classification::Miss(m),
-        hit: None,
-        precision: prec,
     }
 }
 
@@ -765,4 +770,80 @@ fn values(s: &Setup, t: &Surd, p_obj: &[Surd; 3], phi: Iv, prec: u32) -> Option<
         u,
         v,
     })
+}
+
+/// The distance of the world point `p` from the (unclipped) surface of the
+/// placed shape, to first order: `|f(q)| / |∇f(q)|` at the exact object-space
+/// point `q`, with `f` the shape's implicit equation, evaluated exactly in
+/// rationals and rounded once to `f64`. Exact for the disk's plane; for a
+/// point `δ` off a curved surface the second-order term is `O(δ²·κ)`.
+pub fn distance_to_surface(
+    shape: &ShapeIn,
+    object_to_world: &[f32; 16],
+    p: [f32; 3],
+) -> Result<f64, ReferenceError> {
+    let affine = Affine::from_cols(object_to_world)?;
+    let (shape, _) = Shape::new(shape)?;
+    let pw: [Rational; 3] = [q(p[0])?, q(p[1])?, q(p[2])?];
+    let [x, y, z] = affine.to_object_point(&pw);
+    let two = r(2);
+    let (f, g): (Rational, [Rational; 3]) = match &shape {
+        Shape::Sphere { r: rad, .. } => (
+            sq(&x) + sq(&y) + sq(&z) - sq(rad),
+            [
+                Rational::from(&x * &two),
+                Rational::from(&y * &two),
+                Rational::from(&z * &two),
+            ],
+        ),
+        Shape::Cylinder { r: rad, .. } => (
+            sq(&x) + sq(&y) - sq(rad),
+            [
+                Rational::from(&x * &two),
+                Rational::from(&y * &two),
+                Rational::new(),
+            ],
+        ),
+        Shape::Disk { h, .. } => (
+            Rational::from(&z - h),
+            [Rational::new(), Rational::new(), r(1)],
+        ),
+        Shape::Cone { h, k } => {
+            let dz = Rational::from(&z - h);
+            (
+                sq(&x) + sq(&y) - Rational::from(k * &sq(&dz)),
+                [
+                    Rational::from(&x * &two),
+                    Rational::from(&y * &two),
+                    -Rational::from(k * &dz) * &two,
+                ],
+            )
+        }
+        Shape::Paraboloid { k, .. } => (
+            Rational::from(k * &(sq(&x) + sq(&y))) - &z,
+            [
+                Rational::from(k * &x) * &two,
+                Rational::from(k * &y) * &two,
+                r(-1),
+            ],
+        ),
+        Shape::Hyperboloid {
+            alpha, beta, gamma, ..
+        } => (
+            sq(&x) + sq(&y) - Rational::from(alpha * &sq(&z)) - Rational::from(beta * &z) - gamma,
+            [
+                Rational::from(&x * &two),
+                Rational::from(&y * &two),
+                -(Rational::from(alpha * &z) * &two) - beta,
+            ],
+        ),
+    };
+    let g2 = sq(&g[0]) + sq(&g[1]) + sq(&g[2]);
+    if g2.cmp0() == Ordering::Equal {
+        // an apex: the distance to the apex point itself is not first-order; report |f|
+        return Ok(rug::Float::with_val(128, &Rational::from(f.abs_ref())).to_f64());
+    }
+    let num = rug::Float::with_val(128, &Rational::from(f.abs_ref()));
+    let den = rug::Float::with_val(128, &g2).sqrt();
+    Ok((num / den).to_f64())
 }

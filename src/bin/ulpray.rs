@@ -61,6 +61,22 @@ enum Command {
     },
     /// List the intersection methods.
     Methods,
+    /// Measure every method against the reference on the catalog of stiff
+    /// cases; write a markdown table and error-against-time plots.
+    Report {
+        /// Rays per shape and family.
+        #[arg(long, default_value_t = 400, value_parser = clap::value_parser!(u64).range(1..=1_000_000))]
+        rays: u64,
+        /// Seed of the case generators.
+        #[arg(long, default_value_t = 1)]
+        seed: u64,
+        /// Output folder.
+        #[arg(long, default_value = "docs/report")]
+        out: PathBuf,
+        /// Only these families (comma-separated names).
+        #[arg(long, value_delimiter = ',')]
+        families: Vec<String>,
+    },
 }
 
 fn parse_resolution(s: &str) -> Result<(u32, u32), String> {
@@ -92,6 +108,12 @@ fn main() -> ExitCode {
             method,
             output,
         } => run_trace(&scene, &rays, method, output.as_deref()),
+        Command::Report {
+            rays,
+            seed,
+            out,
+            families,
+        } => run_report(rays as usize, seed, &out, &families),
         Command::Methods => {
             for m in Method::ALL {
                 println!("{:<18} {}", m.name(), m.describe());
@@ -261,4 +283,50 @@ fn run_trace(
                 .map_err(|e| format!("cannot write to standard output: {e}"))
         }
     }
+}
+
+fn run_report(rays: usize, seed: u64, out: &Path, families: &[String]) -> Result<(), String> {
+    use ulpray::verify::catalog::Family;
+    use ulpray::verify::report::{run, Config};
+    let mut config = Config {
+        rays,
+        seed,
+        ..Config::default()
+    };
+    if !families.is_empty() {
+        config.families = families
+            .iter()
+            .map(|f| {
+                Family::from_name(f).ok_or_else(|| {
+                    let names: Vec<_> = Family::ALL.iter().map(|f| f.name()).collect();
+                    format!("unknown family '{f}' (known: {})", names.join(", "))
+                })
+            })
+            .collect::<Result<_, _>>()?;
+    }
+    let total = (config.families.len() * config.kinds.len()) as u64;
+    let done = AtomicUsize::new(0);
+    let t = Instant::now();
+    let report = with_progress(total, &done, || {
+        run(&config, &|d, _| {
+            done.store(d, Ordering::Relaxed);
+        })
+    });
+    std::fs::create_dir_all(out).map_err(|e| format!("cannot create '{}': {e}", out.display()))?;
+    let md = out.join("report.md");
+    std::fs::write(&md, report.markdown())
+        .map_err(|e| format!("cannot write '{}': {e}", md.display()))?;
+    for f in &config.families {
+        let svg = out.join(format!("{}.svg", f.name()));
+        std::fs::write(&svg, ulpray::verify::plot::family_svg(&report, *f))
+            .map_err(|e| format!("cannot write '{}': {e}", svg.display()))?;
+    }
+    print!("{}", report.short_table());
+    println!(
+        "wrote {} and {} plots in {:.1} s",
+        md.display(),
+        config.families.len(),
+        t.elapsed().as_secs_f64()
+    );
+    Ok(())
 }

@@ -1,0 +1,480 @@
+//! The catalog of stiff and extreme cases: named, seeded, reproducible
+//! generators of (shape, ray) pairs, shared by the property tests and the
+//! report. Each family says what it stresses and why.
+
+use std::f64::consts::PI;
+use std::sync::Arc;
+
+use glam::{DMat4, DVec3, Vec3};
+
+use crate::geometry::{build, Ray, Transform};
+use crate::shape::{Shape, ShapeCommon, ShapeId};
+use crate::shapes::{Cone, Cylinder, Disk, Hyperboloid, Paraboloid, Quadric, Sphere};
+
+/// The six quadrics, each in a canonical size-`s` form.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, PartialOrd, Ord)]
+pub enum Kind {
+    /// Radius `s`.
+    Sphere,
+    /// Radius `s`, `z ∈ [−s, s]`.
+    Cylinder,
+    /// Radius `s`, inner radius `s/4`, in the plane `z = 0`.
+    Disk,
+    /// Height `1.5 s`, radius `s`.
+    Cone,
+    /// Radius `s` at `zmax = 1.5 s`.
+    Paraboloid,
+    /// The segment `(s, −s/2, −s) → (0.6 s, s, s)` swept about z.
+    Hyperboloid,
+}
+
+impl Kind {
+    /// Every kind.
+    pub const ALL: [Kind; 6] = [
+        Kind::Sphere,
+        Kind::Cylinder,
+        Kind::Disk,
+        Kind::Cone,
+        Kind::Paraboloid,
+        Kind::Hyperboloid,
+    ];
+
+    /// The shape's name in scene files.
+    #[must_use]
+    pub fn name(self) -> &'static str {
+        match self {
+            Kind::Sphere => "sphere",
+            Kind::Cylinder => "cylinder",
+            Kind::Disk => "disk",
+            Kind::Cone => "cone",
+            Kind::Paraboloid => "paraboloid",
+            Kind::Hyperboloid => "hyperboloid",
+        }
+    }
+
+    /// The kind of a shape name.
+    #[must_use]
+    pub fn from_name(s: &str) -> Option<Kind> {
+        Kind::ALL.into_iter().find(|k| k.name() == s)
+    }
+}
+
+/// A family of cases.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, PartialOrd, Ord)]
+pub enum Family {
+    /// The ordinary case: origins 3 to 8 sizes away, aimed into the shape's
+    /// box. Every method's baseline.
+    Random,
+    /// Origins 10² to 10⁷ sizes away: `b²` and `4ac` grow with `|o|²` while
+    /// their difference does not, so the discriminant cancels.
+    FarOrigin,
+    /// Origins on the surface (rounded to `f32`), as spawned shadow and
+    /// reflection rays have: one root is near 0 and the textbook formula
+    /// computes it by subtracting nearly equal numbers.
+    NearSurface,
+    /// Rays passing within `r·10⁻⁷` to `r·10⁻²` of the silhouette, inside or
+    /// outside: the discriminant is near 0 and its sign decides hit or miss.
+    Grazing,
+    /// The random family with shape and rays scaled by 10⁻⁶ to 10⁶: a method
+    /// with absolute epsilons or unscaled constants breaks here.
+    Scale,
+    /// Rays parallel or nearly parallel to the axis (cylinder, paraboloid) or
+    /// to a surface line or asymptote (cone, hyperboloid): `a = 0` or tiny,
+    /// where `q/a` and the textbook `/2a` divide by (almost) zero.
+    AxisParallel,
+    /// Partial shapes hit within a relative 10⁻⁷ to 10⁻² of `zmin`, `zmax`
+    /// or `phimax`, from both sides: the clip decision, and the fall-through
+    /// to the far root, hinge on the last bits of the hit point.
+    ClipBoundary,
+    /// Rays at the cone's tip, the paraboloid's apex, the hyperboloid's waist,
+    /// the sphere's poles, the disk's centre: where the parameterization is
+    /// singular and `dpdu × dpdv` vanishes.
+    Apex,
+    /// Tiny shapes (size 10⁻³⁸ to 10⁻³⁰, squares in the subnormals or zero)
+    /// and origins 10¹⁷ to 10²⁰ away (squares near or past `f32::MAX`).
+    ExtremeValues,
+    /// Shapes under near-singular scales (one axis 10⁻⁴ to 1), rotations and
+    /// translations up to 10⁶: the `f32` inverse transform's error.
+    Transforms,
+}
+
+impl Family {
+    /// Every family.
+    pub const ALL: [Family; 10] = [
+        Family::Random,
+        Family::FarOrigin,
+        Family::NearSurface,
+        Family::Grazing,
+        Family::Scale,
+        Family::AxisParallel,
+        Family::ClipBoundary,
+        Family::Apex,
+        Family::ExtremeValues,
+        Family::Transforms,
+    ];
+
+    /// The family's name.
+    #[must_use]
+    pub fn name(self) -> &'static str {
+        match self {
+            Family::Random => "random",
+            Family::FarOrigin => "far_origin",
+            Family::NearSurface => "near_surface",
+            Family::Grazing => "grazing",
+            Family::Scale => "scale",
+            Family::AxisParallel => "axis_parallel",
+            Family::ClipBoundary => "clip_boundary",
+            Family::Apex => "apex",
+            Family::ExtremeValues => "extreme_values",
+            Family::Transforms => "transforms",
+        }
+    }
+
+    /// The family of a name.
+    #[must_use]
+    pub fn from_name(s: &str) -> Option<Family> {
+        Family::ALL.into_iter().find(|f| f.name() == s)
+    }
+}
+
+/// One case: a placed shape and a world-space ray.
+#[derive(Clone, Debug)]
+pub struct Case {
+    /// The shape.
+    pub shape: Arc<dyn Shape>,
+    /// The ray.
+    pub ray: Ray,
+}
+
+/// A splitmix64 stream: the same seed gives the same cases everywhere.
+#[derive(Clone, Debug)]
+pub struct Rng(u64);
+
+impl Rng {
+    /// A stream from a seed.
+    #[must_use]
+    pub fn new(seed: u64) -> Rng {
+        Rng(seed)
+    }
+
+    fn next_u64(&mut self) -> u64 {
+        self.0 = self.0.wrapping_add(0x9e37_79b9_7f4a_7c15);
+        let mut z = self.0;
+        z = (z ^ (z >> 30)).wrapping_mul(0xbf58_476d_1ce4_e5b9);
+        z = (z ^ (z >> 27)).wrapping_mul(0x94d0_49bb_1331_11eb);
+        z ^ (z >> 31)
+    }
+
+    /// Uniform in [0, 1).
+    pub fn unit(&mut self) -> f64 {
+        (self.next_u64() >> 11) as f64 / (1u64 << 53) as f64
+    }
+
+    /// Uniform in [a, b).
+    pub fn range(&mut self, a: f64, b: f64) -> f64 {
+        a + (b - a) * self.unit()
+    }
+
+    /// `10^x` for `x` uniform in [a, b).
+    pub fn log_range(&mut self, a: f64, b: f64) -> f64 {
+        10f64.powf(self.range(a, b))
+    }
+
+    /// ±1.
+    pub fn sign(&mut self) -> f64 {
+        if self.unit() < 0.5 {
+            -1.0
+        } else {
+            1.0
+        }
+    }
+
+    /// A uniform unit vector.
+    pub fn direction(&mut self) -> DVec3 {
+        let z = self.range(-1.0, 1.0);
+        let phi = self.range(0.0, 2.0 * PI);
+        let s = (1.0 - z * z).max(0.0).sqrt();
+        DVec3::new(s * phi.cos(), s * phi.sin(), z)
+    }
+}
+
+const PARTIAL_PHIMAX: f64 = 270.0;
+
+/// The canonical shape of `kind` at size `s`, placed by `m` (f64, rounded
+/// once); `partial` clips it (`phimax` 270°, and z where the shape has a z range).
+#[must_use]
+pub fn make_shape(kind: Kind, s: f32, partial: bool, m: DMat4) -> Option<Arc<dyn Shape>> {
+    let t = Transform::from_f64(m).ok()?;
+    let c = ShapeCommon::new(t, false, ShapeId(1));
+    let pm = if partial {
+        PARTIAL_PHIMAX as f32
+    } else {
+        360.0
+    };
+    Some(match kind {
+        Kind::Sphere => {
+            let (lo, hi) = if partial {
+                (-0.5 * s, 0.7 * s)
+            } else {
+                (-s, s)
+            };
+            Arc::new(Quadric::new(Sphere::new(s, lo, hi, pm).ok()?, c))
+        }
+        Kind::Cylinder => Arc::new(Quadric::new(Cylinder::new(s, -s, s, pm).ok()?, c)),
+        Kind::Disk => Arc::new(Quadric::new(Disk::new(0.0, s, 0.25 * s, pm).ok()?, c)),
+        Kind::Cone => Arc::new(Quadric::new(Cone::new(1.5 * s, s, pm).ok()?, c)),
+        Kind::Paraboloid => {
+            let lo = if partial { 0.3 * s } else { 0.0 };
+            Arc::new(Quadric::new(Paraboloid::new(s, lo, 1.5 * s, pm).ok()?, c))
+        }
+        Kind::Hyperboloid => {
+            let (p1, p2) = (Vec3::new(s, -0.5 * s, -s), Vec3::new(0.6 * s, s, s));
+            Arc::new(Quadric::new(Hyperboloid::new(p1, p2, pm).ok()?, c))
+        }
+    })
+}
+
+/// A point on the canonical surface (object space, `f64`) at the fractions
+/// `fu` of `phimax` and `fv` along the shape's v, and the outward normal there.
+fn surface_point(kind: Kind, s: f64, partial: bool, fu: f64, fv: f64) -> (DVec3, DVec3) {
+    let pm = if partial { PARTIAL_PHIMAX } else { 360.0 }.to_radians();
+    let phi = fu * pm;
+    let (c, sn) = (phi.cos(), phi.sin());
+    match kind {
+        Kind::Sphere => {
+            let (lo, hi) = if partial {
+                (-0.5 * s, 0.7 * s)
+            } else {
+                (-s, s)
+            };
+            let z = lo + fv * (hi - lo);
+            let rho = (s * s - z * z).max(0.0).sqrt();
+            let p = DVec3::new(rho * c, rho * sn, z);
+            (p, p / s)
+        }
+        Kind::Cylinder => (
+            DVec3::new(s * c, s * sn, -s + 2.0 * s * fv),
+            DVec3::new(c, sn, 0.0),
+        ),
+        Kind::Disk => {
+            let rho = s - fv * 0.75 * s;
+            (DVec3::new(rho * c, rho * sn, 0.0), DVec3::Z)
+        }
+        Kind::Cone => {
+            let (h, z) = (1.5 * s, fv * 1.5 * s);
+            let rho = s * (1.0 - z / h);
+            let k = (s / h) * (s / h);
+            (
+                DVec3::new(rho * c, rho * sn, z),
+                DVec3::new(rho * c, rho * sn, k * (h - z)).normalize_or(DVec3::Z),
+            )
+        }
+        Kind::Paraboloid => {
+            let (zmax, lo) = (1.5 * s, if partial { 0.3 * s } else { 0.0 });
+            let z = lo + fv * (zmax - lo);
+            let k = zmax / (s * s);
+            let rho = (z / k).max(0.0).sqrt();
+            let p = DVec3::new(rho * c, rho * sn, z);
+            (
+                p,
+                DVec3::new(2.0 * k * p.x, 2.0 * k * p.y, -1.0).normalize(),
+            )
+        }
+        Kind::Hyperboloid => {
+            let (p1, p2) = (DVec3::new(s, -0.5 * s, -s), DVec3::new(0.6 * s, s, s));
+            let l = p1 + (p2 - p1) * fv;
+            let p = DVec3::new(l.x * c - l.y * sn, l.x * sn + l.y * c, l.z);
+            let dpdu = DVec3::new(-p.y, p.x, 0.0);
+            let d = p2 - p1;
+            let dpdv = DVec3::new(d.x * c - d.y * sn, d.x * sn + d.y * c, d.z);
+            (p, dpdu.cross(dpdv).normalize())
+        }
+    }
+}
+
+/// The canonical shape's box centre and half-size.
+fn extent(kind: Kind, s: f64) -> (DVec3, f64) {
+    match kind {
+        Kind::Sphere | Kind::Cylinder | Kind::Disk => (DVec3::ZERO, s),
+        Kind::Cone | Kind::Paraboloid => (DVec3::new(0.0, 0.0, 0.75 * s), s),
+        Kind::Hyperboloid => (DVec3::ZERO, 1.2 * s),
+    }
+}
+
+fn ray32(o: DVec3, d: DVec3) -> Option<Ray> {
+    let r = Ray::new(o.as_vec3(), d.as_vec3());
+    r.is_valid().then_some(r)
+}
+
+/// A ray from `dist` away along a random direction, aimed at `target`.
+fn aimed(rng: &mut Rng, target: DVec3, dist: f64) -> (DVec3, DVec3) {
+    let o = target + rng.direction() * dist;
+    (o, (target - o) / dist)
+}
+
+/// `n` cases of `family` on `kind`, from `seed`.
+#[must_use]
+pub fn generate(family: Family, kind: Kind, n: usize, seed: u64) -> Vec<Case> {
+    let mut rng = Rng::new(seed ^ ((family as u64) << 40) ^ ((kind as u64) << 32));
+    let mut out = Vec::with_capacity(n);
+    let mut guard = 0;
+    while out.len() < n && guard < 20 * n + 100 {
+        guard += 1;
+        if let Some(c) = one(family, kind, &mut rng) {
+            out.push(c);
+        }
+    }
+    out
+}
+
+fn one(family: Family, kind: Kind, rng: &mut Rng) -> Option<Case> {
+    let id = DMat4::IDENTITY;
+    let into_box = |rng: &mut Rng, s: f64| {
+        let (c, e) = extent(kind, s);
+        c + DVec3::new(
+            rng.range(-1.2, 1.2),
+            rng.range(-1.2, 1.2),
+            rng.range(-1.2, 1.2),
+        ) * e
+    };
+    let (shape, o, d) = match family {
+        Family::Random | Family::FarOrigin | Family::Scale => {
+            let s = if family == Family::Scale {
+                rng.log_range(-6.0, 6.0)
+            } else {
+                1.0
+            };
+            let dist = match family {
+                Family::FarOrigin => s * rng.log_range(2.0, 7.0),
+                _ => s * rng.range(3.0, 8.0),
+            };
+            let target = into_box(rng, s);
+            let (o, d) = aimed(rng, target, dist);
+            (make_shape(kind, s as f32, false, id)?, o, d)
+        }
+        Family::NearSurface => {
+            let (p, n) = surface_point(kind, 1.0, false, rng.unit(), rng.unit());
+            let mut d = rng.direction();
+            if rng.unit() < 0.5 && d.dot(n) > 0.0 {
+                d = -d;
+            }
+            (make_shape(kind, 1.0, false, id)?, p.as_vec3().as_dvec3(), d)
+        }
+        Family::Grazing => {
+            let (p, n) = surface_point(kind, 1.0, false, rng.unit(), rng.range(0.05, 0.95));
+            let tangent = n.cross(rng.direction()).normalize_or_zero();
+            if tangent == DVec3::ZERO {
+                return None;
+            }
+            let through = p + n * (rng.sign() * rng.log_range(-7.0, -2.0));
+            let o = through - tangent * rng.range(3.0, 8.0);
+            (make_shape(kind, 1.0, false, id)?, o, tangent)
+        }
+        Family::AxisParallel => {
+            let phi = rng.range(0.0, 2.0 * PI);
+            let slope = match kind {
+                Kind::Cone => 1.0 / 1.5,
+                Kind::Hyperboloid => {
+                    // the asymptotic slope sqrt(alpha) of the canonical segment
+                    let d = DVec3::new(-0.4, 1.5, 2.0);
+                    (d.x * d.x + d.y * d.y).sqrt() / d.z
+                }
+                _ => 0.0,
+            };
+            let tiny = if rng.unit() < 0.5 {
+                0.0
+            } else {
+                rng.log_range(-8.0, -2.0)
+            };
+            let d = DVec3::new(
+                slope * phi.cos() + tiny * rng.sign(),
+                slope * phi.sin() + tiny * rng.sign(),
+                1.0,
+            ) * rng.sign();
+            let target = into_box(rng, 1.0);
+            let o = target - d * rng.range(3.0, 8.0);
+            (make_shape(kind, 1.0, false, id)?, o, d)
+        }
+        Family::ClipBoundary => {
+            let eps = rng.sign() * rng.log_range(-7.0, -2.0);
+            let (fu, fv) = match (rng.unit() * 3.0) as u32 {
+                0 => (1.0 + eps, rng.unit()),
+                1 => (rng.unit(), eps.abs()),
+                _ => (rng.unit(), 1.0 - eps.abs()),
+            };
+            let (p, _) = surface_point(kind, 1.0, true, fu, fv.clamp(0.0, 1.0));
+            let dist = rng.range(3.0, 8.0);
+            let (o, d) = aimed(rng, p, dist);
+            (make_shape(kind, 1.0, true, id)?, o, d)
+        }
+        Family::Apex => {
+            let apex = match kind {
+                Kind::Sphere => DVec3::new(0.0, 0.0, rng.sign()),
+                Kind::Cylinder => surface_point(kind, 1.0, false, rng.unit(), 1.0).0,
+                Kind::Disk => DVec3::ZERO,
+                Kind::Cone => DVec3::new(0.0, 0.0, 1.5),
+                Kind::Paraboloid => DVec3::ZERO,
+                Kind::Hyperboloid => {
+                    // the waist: the segment's point nearest the axis
+                    let (p1, d) = (DVec3::new(1.0, -0.5, -1.0), DVec3::new(-0.4, 1.5, 2.0));
+                    let v = (-(p1.x * d.x + p1.y * d.y) / (d.x * d.x + d.y * d.y)).clamp(0.0, 1.0);
+                    surface_point(kind, 1.0, false, rng.unit(), v).0
+                }
+            };
+            let target = apex + rng.direction() * rng.log_range(-7.0, -2.0);
+            let dist = rng.range(3.0, 8.0);
+            let (o, d) = aimed(rng, target, dist);
+            (make_shape(kind, 1.0, false, id)?, o, d)
+        }
+        Family::ExtremeValues => {
+            if rng.unit() < 0.5 {
+                let s = rng.log_range(-38.0, -30.0);
+                let target = into_box(rng, s);
+                let dist = s * rng.range(3.0, 8.0);
+                let (o, d) = aimed(rng, target, dist);
+                (make_shape(kind, s as f32, false, id)?, o, d)
+            } else {
+                let target = into_box(rng, 1.0);
+                let dist = rng.log_range(17.0, 20.0);
+                let (o, d) = aimed(rng, target, dist);
+                (make_shape(kind, 1.0, false, id)?, o, d)
+            }
+        }
+        Family::Transforms => {
+            let mut sc = DVec3::ONE;
+            sc[(rng.unit() * 3.0) as usize % 3] = rng.log_range(-4.0, 0.0);
+            let axis = rng.direction();
+            let tr = rng.direction() * rng.log_range(0.0, 6.0);
+            let m = build::translate(tr)
+                * build::rotate(rng.range(0.0, 360.0), axis)?
+                * build::scale(sc);
+            let target = m.transform_point3(into_box(rng, 1.0));
+            let dist = rng.range(3.0, 8.0);
+            let (o, d) = aimed(rng, target, dist);
+            (make_shape(kind, 1.0, false, m)?, o, d)
+        }
+    };
+    Some(Case {
+        shape,
+        ray: ray32(o, d)?,
+    })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn families_are_reproducible_and_full() {
+        for f in Family::ALL {
+            for k in Kind::ALL {
+                let a = generate(f, k, 50, 7);
+                let b = generate(f, k, 50, 7);
+                assert_eq!(a.len(), 50, "{} {}", f.name(), k.name());
+                for (x, y) in a.iter().zip(&b) {
+                    assert_eq!(x.ray, y.ray);
+                }
+            }
+        }
+    }
+}

@@ -1,0 +1,22 @@
+//! Verification: the catalog of stiff and extreme cases, the adapter from
+//! shapes to the reference path, error metrics, and the report.
+//!
+//! Error is measured against the reference, in the units people use: `t` in
+//! `f32` ulps at the exact `t` (and relative), the hit point's distance from
+//! the exact surface relative to the shape's size, the normal's angle to the
+//! exact normal, and classification disagreements counted by kind.
+
+#[cfg(feature = "reference")]
+mod adapter;
+pub mod catalog;
+#[cfg(feature = "reference")]
+mod metrics;
+#[cfg(feature = "plot")]
+pub mod plot;
+#[cfg(feature = "reference")]
+pub mod report;
+
+#[cfg(feature = "reference")]
+pub use adapter::{query, reference, scene_reference, VerifyError};
+#[cfg(feature = "reference")]
+pub use metrics::{measure, ulp_f32, Measure, Verdict};

@@ -1,0 +1,422 @@
+//! The error-against-time report: for each shape × case family × method, the
+//! median, p99 and max of each metric, the disagreement counts and the
+//! nanoseconds per ray measured in the same run; and what the reference
+//! itself costs at several precisions.
+
+use std::fmt::Write;
+use std::time::Instant;
+
+use ulpray_reference::{intersect_with, Answer, Precision};
+
+use super::catalog::{generate, Case, Family, Kind};
+use super::{measure, query, reference, Measure, Verdict};
+use crate::interaction::Hit;
+use crate::method::Method;
+
+/// What to run.
+#[derive(Clone, Debug)]
+pub struct Config {
+    /// Rays per shape and family.
+    pub rays: usize,
+    /// The catalog's seed.
+    pub seed: u64,
+    /// Families to run.
+    pub families: Vec<Family>,
+    /// Shapes to run.
+    pub kinds: Vec<Kind>,
+    /// Methods to compare.
+    pub methods: Vec<Method>,
+}
+
+impl Default for Config {
+    fn default() -> Self {
+        Self {
+            rays: 400,
+            seed: 1,
+            families: Family::ALL.to_vec(),
+            kinds: Kind::ALL.to_vec(),
+            methods: Method::ALL.to_vec(),
+        }
+    }
+}
+
+/// Median, 99th percentile and maximum of a metric over the cases where it
+/// is defined.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct Summary {
+    /// How many values.
+    pub count: usize,
+    /// The median.
+    pub median: f64,
+    /// The 99th percentile (nearest rank).
+    pub p99: f64,
+    /// The largest.
+    pub max: f64,
+}
+
+impl Summary {
+    fn of(mut v: Vec<f64>) -> Summary {
+        v.retain(|x| x.is_finite());
+        if v.is_empty() {
+            return Summary::default();
+        }
+        v.sort_by(f64::total_cmp);
+        let at = |q: f64| v[((q * v.len() as f64).ceil() as usize).clamp(1, v.len()) - 1];
+        Summary {
+            count: v.len(),
+            median: at(0.5),
+            p99: at(0.99),
+            max: v[v.len() - 1],
+        }
+    }
+}
+
+/// The figures of one shape × family × method.
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct Stats {
+    /// Cases run.
+    pub cases: usize,
+    /// Cases the reference could not decide (left out of everything else).
+    pub undecided: usize,
+    /// Classification agrees.
+    pub agree: usize,
+    /// The `f32` path hit, the exact answer misses.
+    pub false_hits: usize,
+    /// The `f32` path missed, the exact answer hits.
+    pub false_misses: usize,
+    /// Both hit, different roots.
+    pub wrong_root: usize,
+    /// The `f32` path took a root the exact answer clips.
+    pub wrong_clip: usize,
+    /// t error in ulps.
+    pub t_ulps: Summary,
+    /// t relative error.
+    pub t_rel: Summary,
+    /// Hit point distance from the surface over the shape's size.
+    pub p_dist: Summary,
+    /// Normal angle error, radians.
+    pub n_angle: Summary,
+    /// Nanoseconds per `intersect` call, this run.
+    pub ns_per_ray: f64,
+}
+
+impl Stats {
+    /// Every classification disagreement.
+    #[must_use]
+    pub fn disagreements(&self) -> usize {
+        self.false_hits + self.false_misses + self.wrong_root + self.wrong_clip
+    }
+}
+
+/// One row of the report.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Row {
+    /// The family.
+    pub family: Family,
+    /// The shape, or `None` for the family pooled over its shapes.
+    pub kind: Option<Kind>,
+    /// The method.
+    pub method: Method,
+    /// The figures.
+    pub stats: Stats,
+}
+
+/// The reference's cost per ray at a fixed precision.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct ReferenceCost {
+    /// Bits.
+    pub bits: u32,
+    /// Nanoseconds per ray (one attempt at this precision, decided or not).
+    pub ns_per_ray: f64,
+    /// The share of rays decided at this precision alone.
+    pub decided: f64,
+    /// `ns_per_ray` over the f32 q-form's, same rays, same run.
+    pub ratio_to_qform: f64,
+}
+
+/// The whole report.
+#[derive(Clone, Debug, Default)]
+pub struct Report {
+    /// The configuration it ran.
+    pub rays: usize,
+    /// The seed.
+    pub seed: u64,
+    /// One row per shape × family × method, and pooled rows per family × method.
+    pub rows: Vec<Row>,
+    /// The reference's cost.
+    pub reference_cost: Vec<ReferenceCost>,
+}
+
+/// Times `f` over the cases: the best of three runs of at least ~2 ms each
+/// (the best, because preemption only ever adds time).
+fn time_per_ray(cases: &[Case], f: impl Fn(&Case) -> bool) -> f64 {
+    (0..3)
+        .map(|_| time_once(cases, &f))
+        .fold(f64::INFINITY, f64::min)
+}
+
+fn time_once(cases: &[Case], f: &impl Fn(&Case) -> bool) -> f64 {
+    if cases.is_empty() {
+        return 0.0;
+    }
+    let mut reps = 0usize;
+    let start = Instant::now();
+    let mut sink = 0usize;
+    while reps == 0 || start.elapsed().as_secs_f64() < 0.002 {
+        for c in cases {
+            sink += f(std::hint::black_box(c)) as usize;
+        }
+        reps += 1;
+    }
+    std::hint::black_box(sink);
+    start.elapsed().as_secs_f64() * 1e9 / (reps * cases.len()) as f64
+}
+
+fn references(cases: &[Case]) -> Vec<Option<Answer>> {
+    let f = |c: &Case| reference(c.shape.as_ref(), &c.ray).ok();
+    #[cfg(feature = "parallel")]
+    {
+        use rayon::prelude::*;
+        cases.par_iter().map(f).collect()
+    }
+    #[cfg(not(feature = "parallel"))]
+    {
+        cases.iter().map(f).collect()
+    }
+}
+
+fn accumulate(ms: &[Option<Measure>], ns: f64) -> Stats {
+    let mut s = Stats {
+        cases: ms.len(),
+        ns_per_ray: ns,
+        ..Stats::default()
+    };
+    let (mut tu, mut tr, mut pd, mut na) = (vec![], vec![], vec![], vec![]);
+    for m in ms {
+        let Some(m) = m else {
+            s.undecided += 1;
+            continue;
+        };
+        match m.verdict {
+            Verdict::Agree => s.agree += 1,
+            Verdict::HitVsMiss { f32_hit: true } => s.false_hits += 1,
+            Verdict::HitVsMiss { f32_hit: false } => s.false_misses += 1,
+            Verdict::WrongRoot => s.wrong_root += 1,
+            Verdict::WrongClip => s.wrong_clip += 1,
+        }
+        tu.extend(m.t_ulps);
+        tr.extend(m.t_rel);
+        pd.extend(m.p_dist);
+        na.extend(m.n_angle);
+    }
+    s.t_ulps = Summary::of(tu);
+    s.t_rel = Summary::of(tr);
+    s.p_dist = Summary::of(pd);
+    s.n_angle = Summary::of(na);
+    s
+}
+
+/// Runs the report; `progress(done, total)` is called after each shape × family.
+pub fn run(config: &Config, progress: &(dyn Fn(usize, usize) + Sync)) -> Report {
+    let mut report = Report {
+        rays: config.rays,
+        seed: config.seed,
+        ..Report::default()
+    };
+    let total = config.families.len() * config.kinds.len();
+    let mut done = 0;
+    for &family in &config.families {
+        let mut pooled: Vec<Vec<Option<Measure>>> = vec![Vec::new(); config.methods.len()];
+        let mut pooled_ns = vec![0.0f64; config.methods.len()];
+        let mut pooled_n = 0usize;
+        for &kind in &config.kinds {
+            let cases = generate(family, kind, config.rays, config.seed);
+            let exact = references(&cases);
+            for (mi, &method) in config.methods.iter().enumerate() {
+                let hits: Vec<Option<Hit>> = cases
+                    .iter()
+                    .map(|c| c.shape.intersect(&c.ray, method))
+                    .collect();
+                let ms: Vec<Option<Measure>> = cases
+                    .iter()
+                    .zip(&hits)
+                    .zip(&exact)
+                    .map(|((c, h), e)| {
+                        e.as_ref()
+                            .map(|e| measure(c.shape.as_ref(), &c.ray, h.as_ref(), e))
+                    })
+                    .collect();
+                let ns = time_per_ray(&cases, |c| c.shape.intersect(&c.ray, method).is_some());
+                pooled_ns[mi] += ns * cases.len() as f64;
+                pooled[mi].extend(ms.iter().copied());
+                report.rows.push(Row {
+                    family,
+                    kind: Some(kind),
+                    method,
+                    stats: accumulate(&ms, ns),
+                });
+            }
+            pooled_n += cases.len();
+            done += 1;
+            progress(done, total);
+        }
+        for (mi, &method) in config.methods.iter().enumerate() {
+            report.rows.push(Row {
+                family,
+                kind: None,
+                method,
+                stats: accumulate(&pooled[mi], pooled_ns[mi] / pooled_n.max(1) as f64),
+            });
+        }
+    }
+    report.reference_cost = reference_cost(config);
+    report
+}
+
+/// The reference at 64, 128 and 256 bits on the random family, against the
+/// `f32` q-form on the same rays.
+fn reference_cost(config: &Config) -> Vec<ReferenceCost> {
+    let mut cases = Vec::new();
+    for &k in &config.kinds {
+        cases.extend(generate(
+            Family::Random,
+            k,
+            (config.rays / 4).max(20),
+            config.seed,
+        ));
+    }
+    let queries: Vec<_> = cases
+        .iter()
+        .filter_map(|c| query(c.shape.as_ref(), &c.ray))
+        .collect();
+    let qform = time_per_ray(&cases, |c| {
+        c.shape.intersect(&c.ray, Method::QForm).is_some()
+    });
+    [64u32, 128, 256]
+        .into_iter()
+        .map(|bits| {
+            let p = Precision {
+                start: bits,
+                cap: bits,
+            };
+            let start = Instant::now();
+            let decided = queries
+                .iter()
+                .filter(|q| intersect_with(q, p).is_ok())
+                .count();
+            let ns = start.elapsed().as_secs_f64() * 1e9 / queries.len().max(1) as f64;
+            ReferenceCost {
+                bits,
+                ns_per_ray: ns,
+                decided: decided as f64 / queries.len().max(1) as f64,
+                ratio_to_qform: ns / qform.max(1e-9),
+            }
+        })
+        .collect()
+}
+
+fn sci(x: f64) -> String {
+    if x == 0.0 {
+        "0".into()
+    } else if (1e-2..1e4).contains(&x.abs()) {
+        format!("{x:.3}")
+    } else {
+        format!("{x:.2e}")
+    }
+}
+
+impl Report {
+    /// The rows of one family pooled over shapes.
+    pub fn pooled(&self, family: Family) -> impl Iterator<Item = &Row> {
+        self.rows
+            .iter()
+            .filter(move |r| r.family == family && r.kind.is_none())
+    }
+
+    /// The full report as markdown.
+    #[must_use]
+    pub fn markdown(&self) -> String {
+        let mut s = String::new();
+        let _ = writeln!(s, "# Error against time\n");
+        let _ = writeln!(
+            s,
+            "Generated by `ulpray report --rays {} --seed {}`: {} rays per shape and family, every \
+             answer compared with the reference (MPFR and exact rationals). Errors are over the rays \
+             where both paths hit the same root; `t ulps` is `|t − t_exact|` in f32 ulps at `t_exact`, \
+             `p dist` the hit point's distance from the exact surface over the shape's half-diagonal, \
+             `n angle` radians. Disagreements: false hits / false misses / wrong root / wrong clip. \
+             `ns/ray` is one `intersect` call, measured in the same run.\n",
+            self.rays, self.seed, self.rays
+        );
+        let _ = writeln!(s, "## Reference cost\n");
+        let _ = writeln!(s, "| bits | ns per ray | decided at this precision | × f32 q-form |\n| ---: | ---: | ---: | ---: |");
+        for c in &self.reference_cost {
+            let _ = writeln!(
+                s,
+                "| {} | {:.0} | {:.1}% | {:.0} |",
+                c.bits,
+                c.ns_per_ray,
+                100.0 * c.decided,
+                c.ratio_to_qform
+            );
+        }
+        let mut families: Vec<Family> = self.rows.iter().map(|r| r.family).collect();
+        families.dedup();
+        for f in families {
+            let _ = writeln!(s, "\n## {}\n", f.name());
+            let _ = writeln!(
+                s,
+                "| shape | method | t ulps median | p99 | max | p dist p99 | max | n angle max | disagree (fh/fm/root/clip) | undecided | ns/ray |\n| --- | --- | ---: | ---: | ---: | ---: | ---: | ---: | --- | ---: | ---: |"
+            );
+            for r in self.rows.iter().filter(|r| r.family == f) {
+                let st = &r.stats;
+                let _ = writeln!(
+                    s,
+                    "| {} | {} | {} | {} | {} | {} | {} | {} | {}/{}/{}/{} | {} | {:.0} |",
+                    r.kind.map_or("**all**", |k| k.name()),
+                    r.method,
+                    sci(st.t_ulps.median),
+                    sci(st.t_ulps.p99),
+                    sci(st.t_ulps.max),
+                    sci(st.p_dist.p99),
+                    sci(st.p_dist.max),
+                    sci(st.n_angle.max),
+                    st.false_hits,
+                    st.false_misses,
+                    st.wrong_root,
+                    st.wrong_clip,
+                    st.undecided,
+                    st.ns_per_ray
+                );
+            }
+        }
+        s
+    }
+
+    /// A short table: one line per method, pooled over the given shapes, for
+    /// each family run.
+    #[must_use]
+    pub fn short_table(&self) -> String {
+        let mut s = String::new();
+        let _ = writeln!(
+            s,
+            "{:<14} {:<18} {:>10} {:>10} {:>10} {:>9} {:>8}",
+            "family", "method", "t ulps p99", "t ulps max", "p dist max", "disagree", "ns/ray"
+        );
+        for r in self.rows.iter().filter(|r| r.kind.is_none()) {
+            let st = &r.stats;
+            let _ = writeln!(
+                s,
+                "{:<14} {:<18} {:>10} {:>10} {:>10} {:>9} {:>8.0}",
+                r.family.name(),
+                r.method.name(),
+                sci(st.t_ulps.p99),
+                sci(st.t_ulps.max),
+                sci(st.p_dist.max),
+                st.disagreements(),
+                st.ns_per_ray
+            );
+        }
+        s
+    }
+}
