@@ -285,3 +285,85 @@ fn points_on_and_off_the_sphere() {
         None
     );
 }
+
+/// An independent computation: the plain textbook formula at 2000 bits (where
+/// its cancellation costs nothing that matters) for full spheres and
+/// cylinders under the identity; the reference's roundings must equal the
+/// rounding of that value, for f32 and f64, on every ray.
+#[test]
+fn agrees_with_a_plain_high_precision_formula() {
+    use rug::Float;
+    let mut seed = 0x1234_5678_u64;
+    let mut next = || {
+        seed = seed
+            .wrapping_mul(6364136223846793005)
+            .wrapping_add(1442695040888963407);
+        ((seed >> 40) as f32 / (1u64 << 24) as f32) * 2.0 - 1.0
+    };
+    let mut checked = 0;
+    for i in 0..400 {
+        let cylinder = i % 2 == 1;
+        let r = 0.5 + next().abs() * 2.0;
+        let o = [next() * 6.0, next() * 6.0, next() * 6.0];
+        let target = [next() * r, next() * r, next() * r];
+        let d = [target[0] - o[0], target[1] - o[1], target[2] - o[2]];
+        let shape = if cylinder {
+            ShapeIn::Cylinder {
+                radius: r,
+                zmin: -1e30,
+                zmax: 1e30,
+                phimax: TAU32,
+            }
+        } else {
+            ShapeIn::Sphere {
+                radius: r,
+                zmin: -r,
+                zmax: r,
+                phimax: TAU32,
+            }
+        };
+        let a = intersect(&Query {
+            ray: RayIn {
+                o,
+                d,
+                tmax: f32::INFINITY,
+            },
+            shape,
+            object_to_world: ID,
+            reverse_orientation: false,
+        });
+        let Ok(a) = a else { panic!("undecided: {a:?}") };
+        let p = 2000;
+        let f = |x: f32| Float::with_val(p, x);
+        let n = if cylinder { 2 } else { 3 };
+        let dot = |u: &[f32; 3], v: &[f32; 3]| {
+            (0..n).fold(Float::new(p), |acc, k| acc + f(u[k]) * f(v[k]))
+        };
+        let qa = dot(&d, &d);
+        let qb = dot(&o, &d) * 2u32;
+        let qc = dot(&o, &o) - f(r) * f(r);
+        let disc = Float::with_val(p, &qb * &qb) - Float::with_val(p, &qa * &qc) * 4u32;
+        if disc < 0 {
+            assert!(
+                a.hit.is_none(),
+                "ray {i}: hit where the discriminant is negative"
+            );
+            continue;
+        }
+        let s = disc.sqrt();
+        let t0 = (Float::with_val(p, -&qb) - &s) / Float::with_val(p, &qa * 2u32);
+        let t1 = (Float::with_val(p, -&qb) + &s) / Float::with_val(p, &qa * 2u32);
+        let t = if t0 > 0 { t0 } else { t1 };
+        if t <= 0 {
+            assert!(a.hit.is_none());
+            continue;
+        }
+        let h = a
+            .hit
+            .unwrap_or_else(|| panic!("ray {i}: the reference misses"));
+        assert_eq!(h.t.f32, t.to_f32(), "ray {i}");
+        assert_eq!(h.t.f64, t.to_f64(), "ray {i}");
+        checked += 1;
+    }
+    assert!(checked > 100, "only {checked} hits checked");
+}

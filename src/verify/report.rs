@@ -26,6 +26,8 @@ pub struct Config {
     pub kinds: Vec<Kind>,
     /// Methods to compare.
     pub methods: Vec<Method>,
+    /// Whether to time the reference itself.
+    pub reference_cost: bool,
 }
 
 impl Default for Config {
@@ -36,6 +38,7 @@ impl Default for Config {
             families: Family::ALL.to_vec(),
             kinds: Kind::ALL.to_vec(),
             methods: Method::ALL.to_vec(),
+            reference_cost: true,
         }
     }
 }
@@ -269,8 +272,36 @@ pub fn run(config: &Config, progress: &(dyn Fn(usize, usize) + Sync)) -> Report 
             });
         }
     }
-    report.reference_cost = reference_cost(config);
+    if config.reference_cost {
+        report.reference_cost = reference_cost(config);
+    }
     report
+}
+
+/// The figures of `method` on `family`, pooled over `kinds` (no timing of
+/// the reference): what the property tests assert bounds on.
+#[must_use]
+pub fn pooled_stats(
+    family: Family,
+    kinds: &[Kind],
+    method: Method,
+    rays: usize,
+    seed: u64,
+) -> Stats {
+    let config = Config {
+        rays,
+        seed,
+        families: vec![family],
+        kinds: kinds.to_vec(),
+        methods: vec![method],
+        reference_cost: false,
+    };
+    run(&config, &|_, _| {})
+        .rows
+        .into_iter()
+        .find(|r| r.kind.is_none())
+        .map(|r| r.stats)
+        .unwrap_or_default()
 }
 
 /// The reference at 64, 128 and 256 bits on the random family, against the

@@ -3,5 +3,6 @@
 
 mod bvh;
 mod parser;
+mod pitfalls;
 mod quadratic;
 mod sphere;
