@@ -32,9 +32,10 @@ enum Command {
         /// Output PNG (default: the Film's filename with .png, else SCENE.png).
         #[arg(short, long)]
         output: Option<PathBuf>,
-        /// What pixels show: shaded, normal, depth, shape, uv.
+        /// What pixels show: shaded, normal, depth, shape, uv, or error (the t
+        /// error of --method against the reference, as a heat map).
         #[arg(long, default_value = "shaded")]
-        mode: Mode,
+        mode: RenderMode,
         /// Samples per pixel.
         #[arg(long, default_value_t = 4, value_parser = clap::value_parser!(u32).range(1..=4096))]
         spp: u32,
@@ -44,6 +45,9 @@ enum Command {
         /// Resolution as WIDTHxHEIGHT, overriding the scene's Film.
         #[arg(long, value_parser = parse_resolution)]
         res: Option<(u32, u32)>,
+        /// Skip the error-and-time table of the scene's shapes.
+        #[arg(long)]
+        no_table: bool,
     },
     /// Trace the rays of a CSV file against a scene and print one row per ray.
     Trace {
@@ -52,9 +56,10 @@ enum Command {
         /// The rays: header ox,oy,oz,dx,dy,dz[,tmax].
         #[arg(long)]
         rays: PathBuf,
-        /// Intersection method (`ulpray methods` lists them).
+        /// Intersection method (`ulpray methods` lists them), or `reference`
+        /// for the exact answers (correctly rounded to f32).
         #[arg(long, default_value = "qform")]
-        method: Method,
+        method: TraceMethod,
         /// Output CSV (default: standard output).
         #[arg(short, long)]
         output: Option<PathBuf>,
@@ -76,7 +81,49 @@ enum Command {
         /// Only these families (comma-separated names).
         #[arg(long, value_delimiter = ',')]
         families: Vec<String>,
+        /// Also render the pitfalls' error images into docs/images/ and
+        /// rewrite docs/precision-pitfalls.md from this run's numbers.
+        #[arg(long)]
+        docs: bool,
     },
+}
+
+/// `--mode` of render: an output mode, or the error image.
+#[derive(Clone, Copy, Debug, PartialEq)]
+enum RenderMode {
+    Aov(Mode),
+    Error,
+}
+
+impl std::str::FromStr for RenderMode {
+    type Err = String;
+    fn from_str(s: &str) -> Result<Self, Self::Err> {
+        if s == "error" {
+            return Ok(RenderMode::Error);
+        }
+        s.parse::<Mode>()
+            .map(RenderMode::Aov)
+            .map_err(|e| format!("{e}, or error"))
+    }
+}
+
+/// `--method` of trace: an f32 method, or the reference path itself.
+#[derive(Clone, Copy, Debug)]
+enum TraceMethod {
+    F32(Method),
+    Reference,
+}
+
+impl std::str::FromStr for TraceMethod {
+    type Err = String;
+    fn from_str(s: &str) -> Result<Self, Self::Err> {
+        if s == "reference" {
+            return Ok(TraceMethod::Reference);
+        }
+        s.parse::<Method>()
+            .map(TraceMethod::F32)
+            .map_err(|e| format!("{e}, or reference"))
+    }
 }
 
 fn parse_resolution(s: &str) -> Result<(u32, u32), String> {
@@ -101,7 +148,8 @@ fn main() -> ExitCode {
             spp,
             method,
             res,
-        } => run_render(scene.as_deref(), output, mode, spp, method, res),
+            no_table,
+        } => run_render(scene.as_deref(), output, mode, spp, method, res, !no_table),
         Command::Trace {
             scene,
             rays,
@@ -113,7 +161,8 @@ fn main() -> ExitCode {
             seed,
             out,
             families,
-        } => run_report(rays as usize, seed, &out, &families),
+            docs,
+        } => run_report(rays as usize, seed, &out, &families, docs),
         Command::Methods => {
             for m in Method::ALL {
                 println!("{:<18} {}", m.name(), m.describe());
@@ -155,14 +204,19 @@ fn note_method(scene: &Scene, method: Method) {
 fn run_render(
     path: Option<&Path>,
     output: Option<PathBuf>,
-    mode: Mode,
+    mode: RenderMode,
     spp: u32,
     method: Method,
     res: Option<(u32, u32)>,
+    table: bool,
 ) -> Result<(), String> {
     let (scene, load_s) = load(path)?;
     note_method(&scene, method);
     let out = output.unwrap_or_else(|| default_output(path, &scene));
+    let mode = match mode {
+        RenderMode::Aov(m) => m,
+        RenderMode::Error => return run_error_image(&scene, method, res, &out),
+    };
     let opts = Options {
         mode,
         spp,
@@ -205,7 +259,77 @@ fn run_render(
         scene.bvh().node_count(),
         render_s
     );
+    if table {
+        print_scene_table(&scene);
+    }
     Ok(())
+}
+
+fn run_error_image(
+    scene: &Scene,
+    method: Method,
+    res: Option<(u32, u32)>,
+    out: &Path,
+) -> Result<(), String> {
+    let (w, h) = res.unwrap_or((scene.film.xres, scene.film.yres));
+    let t = Instant::now();
+    let done = AtomicUsize::new(0);
+    let (image, stats) = with_progress(1, &done, || {
+        ulpray::verify::error_image::error_image(scene, method, w, h)
+    });
+    render::write_png(&image, false, out)
+        .map_err(|e| format!("cannot write '{}': {e}", out.display()))?;
+    println!("wrote {}", out.display());
+    println!(
+        "error image of method {method} against the reference, {w}x{h}, one ray per pixel centre"
+    );
+    println!(
+        "pixels compared {}, classification differs {} (magenta), undecided {} (grey); t error max {:.3e} ulps, mean log10(1+ulps) {:.3}",
+        stats.compared, stats.differ, stats.undecided, stats.max_ulps, stats.mean_log_ulps
+    );
+    println!("legend (bottom strip): 10^0 ulps at the left to 10^6 at the right, a white tick per decade; black: exact");
+    println!("time: {:.1} s", t.elapsed().as_secs_f64());
+    Ok(())
+}
+
+/// The error-and-time table, in short, for the kinds of shape the scene has.
+fn print_scene_table(scene: &Scene) {
+    use ulpray::verify::catalog::{Family, Kind};
+    use ulpray::verify::report::{run, Config};
+    let mut kinds: Vec<Kind> = scene
+        .primitives
+        .iter()
+        .filter_map(|p| Kind::from_name(p.shape.name()))
+        .collect();
+    kinds.sort();
+    kinds.dedup();
+    if kinds.is_empty() {
+        return;
+    }
+    let config = Config {
+        rays: 100,
+        seed: 1,
+        families: vec![Family::Random, Family::NearSurface, Family::FarOrigin],
+        kinds: kinds.clone(),
+        methods: Method::ALL.to_vec(),
+        reference_cost: false,
+    };
+    let t = Instant::now();
+    let report = run(&config, &|_, _| {});
+    let names: Vec<_> = kinds.iter().map(|k| k.name()).collect();
+    println!();
+    println!(
+        "error against the reference and time, for this scene's shapes ({}), {} rays per shape and family:",
+        names.join(", "),
+        config.rays
+    );
+    print!("{}", report.short_table());
+    println!(
+        "({:.1} s; t ulps: |t - t_exact| in f32 ulps at t_exact; p dist: distance from the exact surface \
+         over the shape's size; disagree: hit/miss, root or clip decisions unlike the exact answer; \
+         ten case families in full: ulpray report)",
+        t.elapsed().as_secs_f64()
+    );
 }
 
 fn default_output(path: Option<&Path>, scene: &Scene) -> PathBuf {
@@ -253,11 +377,13 @@ fn with_progress<T>(total: u64, done: &AtomicUsize, work: impl FnOnce() -> T) ->
 fn run_trace(
     path: &Path,
     rays: &Path,
-    method: Method,
+    method: TraceMethod,
     output: Option<&Path>,
 ) -> Result<(), String> {
     let (scene, _) = load(Some(path))?;
-    note_method(&scene, method);
+    if let TraceMethod::F32(m) = method {
+        note_method(&scene, m);
+    }
     let text = std::fs::read_to_string(rays)
         .map_err(|e| format!("cannot read rays '{}': {e}", rays.display()))?;
     let rays_in = trace::read_rays(&text).map_err(|e| format!("{}: {e}", rays.display()))?;
@@ -265,11 +391,18 @@ fn run_trace(
     out.push_str(trace::OUT_HEADER);
     out.push('\n');
     for (i, r) in rays_in.iter().enumerate() {
-        let hit = scene.intersect(r, method);
-        out.push_str(&trace::format_row(
-            i,
-            hit.as_ref().map(|(_, h)| (h, h.dg.prim)),
-        ));
+        let row = match method {
+            TraceMethod::F32(m) => {
+                let hit = scene.intersect(r, m);
+                trace::format_row(i, hit.as_ref().map(|(_, h)| (h, h.dg.prim)))
+            }
+            TraceMethod::Reference => {
+                let hit = ulpray::verify::scene_reference(&scene, r)
+                    .map_err(|e| format!("ray {i}: {e}"))?;
+                reference_row(i, &scene, hit)
+            }
+        };
+        out.push_str(&row);
         out.push('\n');
     }
     match output {
@@ -285,7 +418,13 @@ fn run_trace(
     }
 }
 
-fn run_report(rays: usize, seed: u64, out: &Path, families: &[String]) -> Result<(), String> {
+fn run_report(
+    rays: usize,
+    seed: u64,
+    out: &Path,
+    families: &[String],
+    docs: bool,
+) -> Result<(), String> {
     use ulpray::verify::catalog::Family;
     use ulpray::verify::report::{run, Config};
     let mut config = Config {
@@ -328,5 +467,83 @@ fn run_report(rays: usize, seed: u64, out: &Path, families: &[String]) -> Result
         config.families.len(),
         t.elapsed().as_secs_f64()
     );
+    if docs {
+        write_docs(&report, out, rays, seed)?;
+    }
     Ok(())
+}
+
+/// The pitfalls' error images and docs/precision-pitfalls.md, beside the report folder.
+fn write_docs(
+    report: &ulpray::verify::report::Report,
+    out: &Path,
+    rays: usize,
+    seed: u64,
+) -> Result<(), String> {
+    use ulpray::verify::docs::{pitfalls_markdown, Figure, PITFALL_SCENES};
+    use ulpray::verify::error_image::error_image;
+    let docs = out.parent().unwrap_or(Path::new("."));
+    let images = docs.join("images");
+    std::fs::create_dir_all(&images)
+        .map_err(|e| format!("cannot create '{}': {e}", images.display()))?;
+    let mut figs = Vec::new();
+    for (key, text, methods, what) in PITFALL_SCENES {
+        let scene = scene::parse_source(text, key, Path::new(".")).map_err(|e| e.to_string())?;
+        for m in methods {
+            let (img, st) = error_image(&scene, m, 160, 120);
+            let file = format!("{key}-{m}.png");
+            render::write_png(&img, false, &images.join(&file))
+                .map_err(|e| format!("cannot write '{file}': {e}"))?;
+            figs.push(Figure {
+                caption: format!(
+                    "{what}, method {m}: t error max {:.2e} ulps, mean log10(1 + ulps) {:.2}, {} pixels classified unlike the exact answer",
+                    st.max_ulps, st.mean_log_ulps, st.differ
+                ),
+                file,
+            });
+        }
+    }
+    let command = format!(
+        "cargo run --release -- report --docs --rays {rays} --seed {seed} --out {}",
+        out.display()
+    );
+    let md = docs.join("precision-pitfalls.md");
+    std::fs::write(&md, pitfalls_markdown(report, &figs, &command))
+        .map_err(|e| format!("cannot write '{}': {e}", md.display()))?;
+    println!(
+        "wrote {} and {} error images in {}",
+        md.display(),
+        figs.len(),
+        images.display()
+    );
+    Ok(())
+}
+
+/// A trace row from the reference's correctly rounded f32 values.
+fn reference_row(
+    i: usize,
+    scene: &Scene,
+    hit: Option<(usize, ulpray_reference::Answer)>,
+) -> String {
+    let Some((prim, Some(h))) = hit.map(|(p, a)| (p, a.hit)) else {
+        return trace::format_row(i, None);
+    };
+    let v = |r: [ulpray_reference::Rounded; 3]| glam::Vec3::new(r[0].f32, r[1].f32, r[2].f32);
+    let hit = ulpray::Hit {
+        t: h.t.f32,
+        dg: ulpray::DifferentialGeometry {
+            p: v(h.p),
+            u: h.u.f32,
+            v: h.v.f32,
+            dpdu: glam::Vec3::ZERO,
+            dpdv: glam::Vec3::ZERO,
+            n: v(h.n),
+            dndu: glam::Vec3::ZERO,
+            dndv: glam::Vec3::ZERO,
+            shape: scene.primitives[prim].shape.id(),
+            prim: 0,
+        },
+        p_error: None,
+    };
+    trace::format_row(i, Some((&hit, 0)))
 }

@@ -10,6 +10,10 @@
 mod adapter;
 pub mod catalog;
 #[cfg(feature = "reference")]
+pub mod docs;
+#[cfg(feature = "reference")]
+pub mod error_image;
+#[cfg(feature = "reference")]
 mod metrics;
 #[cfg(feature = "plot")]
 pub mod plot;

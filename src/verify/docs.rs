@@ -1,0 +1,351 @@
+//! docs/precision-pitfalls.md, generated from a report's numbers (so it
+//! cannot go stale): `ulpray report --docs` runs the report, renders the
+//! error images and writes this text.
+
+use std::fmt::Write;
+
+use super::catalog::{Family, Kind};
+use super::report::{Report, Stats};
+use crate::method::Method;
+
+/// An error image the text refers to.
+#[derive(Clone, Debug)]
+pub struct Figure {
+    /// The file name in docs/images/.
+    pub file: String,
+    /// What it shows.
+    pub caption: String,
+}
+
+fn stat(r: &Report, f: Family, k: Option<Kind>, m: Method) -> Option<&Stats> {
+    r.rows
+        .iter()
+        .find(|row| row.family == f && row.kind == k && row.method == m)
+        .map(|row| &row.stats)
+}
+
+fn num(x: f64) -> String {
+    if x == 0.0 {
+        "0".into()
+    } else if (0.01..10_000.0).contains(&x.abs()) {
+        format!("{x:.3}")
+    } else {
+        format!("{x:.2e}")
+    }
+}
+
+/// "p99 X ulps (max Y), D disagreements of N" for one row.
+fn line(r: &Report, f: Family, k: Option<Kind>, m: Method) -> String {
+    match stat(r, f, k, m) {
+        None => format!("`{m}`: not run"),
+        Some(s) => format!(
+            "`{m}`: t error p99 {} ulps (max {}), hit point within {} of the shape's size, {} disagreements of {}",
+            num(s.t_ulps.p99),
+            num(s.t_ulps.max),
+            num(s.p_dist.max),
+            s.disagreements(),
+            s.cases
+        ),
+    }
+}
+
+fn figures(out: &mut String, figs: &[Figure], key: &str) {
+    for f in figs.iter().filter(|f| f.file.starts_with(key)) {
+        let _ = writeln!(
+            out,
+            "\n![{}](images/{})\n\n*{}*",
+            f.caption, f.file, f.caption
+        );
+    }
+}
+
+/// The whole of docs/precision-pitfalls.md.
+#[must_use]
+pub fn pitfalls_markdown(r: &Report, figs: &[Figure], command: &str) -> String {
+    let mut s = String::new();
+    let sp = Some(Kind::Sphere);
+    let cy = Some(Kind::Cylinder);
+    let _ = writeln!(
+        s,
+        "# Precision pitfalls\n\n\
+         Each pitfall the code avoids (or keeps on purpose, to be measured) has a name here, and the \
+         code links to it. Every figure below comes from one run of the report ({} rays per shape and \
+         case family, seed {}, every answer compared with the MPFR/rational reference), and this whole \
+         file is written by that run: `{command}`. The full tables are in [report/report.md](report/report.md). \
+         In the error images each pixel is one camera ray: black is exact, the heat scale runs from 1 ulp \
+         (blue) to 10⁶ ulps (red) of `t`, magenta marks a classification unlike the exact one.\n",
+        r.rays, r.seed
+    );
+
+    let _ = writeln!(s, "## Cancellation in the discriminant at far origins\n");
+    let _ = writeln!(
+        s,
+        "`disc = b² − 4ac` is formed from two terms that grow with `|o|²` while their difference, \
+         `4a(r² − |l|²)` (`l` the ray's perpendicular from the centre), does not: an origin 10ⁿ radii \
+         away loses about 2n decimal digits of `disc` before any root is taken. The q-form does not help \
+         (its trouble is elsewhere). The fix is to compute the discriminant in the rewritten form \
+         (Hearn & Baker; Ray Tracing Gems ch. 7): `hearn-baker` and `hearn-baker-qform`.\n\n\
+         Measured on the `far_origin` family (origins 10² to 10⁷ sizes away), sphere:\n"
+    );
+    for m in [
+        Method::Textbook,
+        Method::QForm,
+        Method::HearnBakerQForm,
+        Method::F64QForm,
+    ] {
+        let _ = writeln!(s, "- {}", line(r, Family::FarOrigin, sp, m));
+    }
+    let _ = writeln!(s, "\ncylinder (the same rewrite in the xy plane):\n");
+    for m in [Method::QForm, Method::HearnBakerQForm] {
+        let _ = writeln!(s, "- {}", line(r, Family::FarOrigin, cy, m));
+    }
+    figures(&mut s, figs, "far_origin");
+    let _ = writeln!(
+        s,
+        "\nCode: `hb_discriminant` in src/shapes/sphere.rs and cylinder.rs.\n"
+    );
+
+    let _ = writeln!(s, "## Cancellation in the root near the surface\n");
+    let _ = writeln!(
+        s,
+        "A ray spawned on a surface has one root near 0. The textbook formula computes it as \
+         `(−b + √disc)/2a`, two nearly equal numbers subtracted; the q-form computes it as `c/q`, \
+         without that subtraction (for `t² − 10⁴t + 1 = 0` the textbook root in `f32` is 0, the \
+         q-form's is correct to 10⁻⁷: `cargo test --release --lib qform_keeps_the_small_root_that_textbook_loses`). \
+         But on a real spawned ray the q-form is not enough: `c = |o|² − r²` itself cancels when `o` \
+         lies on the surface, and its `f32` rounding decides even the sign of the tiny root — the \
+         self-intersection that renderers hide with offsets. Computing `c` in `f64` from the same `f32` \
+         origin (`f64-qform`) keeps it.\n\n\
+         Measured on the `near_surface` family (origins on the surface, rounded to `f32`), sphere:\n"
+    );
+    for m in [
+        Method::Textbook,
+        Method::QForm,
+        Method::Interval,
+        Method::F64QForm,
+    ] {
+        let _ = writeln!(s, "- {}", line(r, Family::NearSurface, sp, m));
+    }
+    let _ = writeln!(
+        s,
+        "\n(Here the ulps are ulps of the tiny exact `t`, which is why the figures are huge: what \
+         matters is the disagreement count, each one a ray that hits its own surface or misses the \
+         far side.)\n"
+    );
+
+    let _ = writeln!(s, "## The f32 inverse transform\n");
+    let _ = writeln!(
+        s,
+        "A shape is intersected in object space after the ray goes through the `f32` inverse of its \
+         object-to-world matrix (computed in `f64` from the `f32` matrix and rounded once, \
+         src/geometry/transform.rs). Under a near-singular scale and a large translation the ray's \
+         object-space origin carries the translation's rounding magnified by the inverse scale. The \
+         reference inverts the `f32` matrix exactly; `f64-qform` applies the `f64` inverse.\n\n\
+         Measured on the `transforms` family (one axis scaled by 10⁻⁴ to 1, rotations, translations up \
+         to 10⁶), all shapes:\n"
+    );
+    for m in [Method::QForm, Method::HearnBakerQForm, Method::F64QForm] {
+        let _ = writeln!(s, "- {}", line(r, Family::Transforms, None, m));
+    }
+    let _ = writeln!(
+        s,
+        "\nThe hit point's distance stays large even for `f64-qform`: the answer is an `f32` world \
+         point, and a world `f32` point 10⁶ from the origin is 0.06 from its true place, which the \
+         10⁴ inverse scale turns into a large object-space distance. That error is the output format's.\n"
+    );
+    figures(&mut s, figs, "transforms");
+
+    let _ = writeln!(s, "## The ray parallel to the axis (a = 0)\n");
+    let _ = writeln!(
+        s,
+        "For a ray parallel to a cylinder's or paraboloid's axis, or to a cone's surface line or a \
+         hyperboloid's asymptote, `a = 0` or nearly. `(−b ± √disc)/2a` then divides a cancelled \
+         difference by almost nothing; the q-form's `c/q` does not. Every solver treats `a = 0` exactly \
+         as the linear equation `bt + c = 0` (no root when `b = 0`, the cylinder's case).\n\n\
+         Measured on the `axis_parallel` family, paraboloid:\n"
+    );
+    for m in [Method::Textbook, Method::QForm] {
+        let _ = writeln!(
+            s,
+            "- {}",
+            line(r, Family::AxisParallel, Some(Kind::Paraboloid), m)
+        );
+    }
+    let _ = writeln!(s, "\ncone:\n");
+    for m in [Method::Textbook, Method::QForm] {
+        let _ = writeln!(
+            s,
+            "- {}",
+            line(r, Family::AxisParallel, Some(Kind::Cone), m)
+        );
+    }
+    figures(&mut s, figs, "axis_parallel");
+
+    let _ = writeln!(s, "\n## Grazing rays\n");
+    let _ = writeln!(
+        s,
+        "A ray within `r·10⁻⁷` to `r·10⁻²` of the silhouette has a discriminant near 0 whose sign \
+         decides hit or miss. All shapes pooled, `grazing` family:\n"
+    );
+    for m in [
+        Method::Textbook,
+        Method::QForm,
+        Method::HearnBakerQForm,
+        Method::Interval,
+        Method::F64QForm,
+    ] {
+        let _ = writeln!(s, "- {}", line(r, Family::Grazing, None, m));
+    }
+    let _ = writeln!(
+        s,
+        "\nThe interval method's disagreements are of one kind by design: it counts a root only when its \
+         whole interval is in range, and rejects a discriminant whose interval is not certainly \
+         non-negative, so near-tangent rays are reported as misses rather than guessed.\n"
+    );
+
+    let _ = writeln!(s, "## Clip boundaries\n");
+    let _ = writeln!(
+        s,
+        "Hits within a relative 10⁻⁷ to 10⁻² of `zmin`, `zmax` or `phimax` on partial shapes: the \
+         clip decision is made on the computed point, whose last bits decide it. All shapes pooled, \
+         `clip_boundary` family:\n"
+    );
+    for m in [Method::QForm, Method::HearnBakerQForm, Method::F64QForm] {
+        let _ = writeln!(s, "- {}", line(r, Family::ClipBoundary, None, m));
+    }
+
+    let _ = writeln!(s, "\n## Singular points, extreme values, scale\n");
+    let _ = writeln!(
+        s,
+        "At a sphere's pole, a cone's apex and a paraboloid's apex `dpdu × dpdv` is zero or infinite; \
+         there the normal is the limit normal (the implicit gradient, or the axis) and `dpdu`, `dpdv` a \
+         frame about it, rather than NaN. `apex` family, all shapes:\n"
+    );
+    for m in [Method::QForm, Method::F64QForm] {
+        let _ = writeln!(s, "- {}", line(r, Family::Apex, None, m));
+    }
+    let _ = writeln!(
+        s,
+        "\nTiny shapes (10⁻³⁸ to 10⁻³⁰: squares in the subnormals or zero) and origins 10¹⁷ to 10²⁰ away \
+         (squares past `f32::MAX`, where a coefficient overflows and the solvers report no root rather \
+         than NaN). `extreme_values` family, all shapes:\n"
+    );
+    for m in [Method::QForm, Method::F64QForm, Method::Interval] {
+        let _ = writeln!(s, "- {}", line(r, Family::ExtremeValues, None, m));
+    }
+    let _ = writeln!(
+        s,
+        "\nThe same random geometry scaled by 10⁻⁶ to 10⁶ (`scale`), all shapes:\n"
+    );
+    for m in [Method::QForm, Method::F64QForm] {
+        let _ = writeln!(s, "- {}", line(r, Family::Scale, None, m));
+    }
+
+    let _ = writeln!(s, "\n## Every method on ordinary rays\n");
+    let _ = writeln!(s, "The `random` family, all shapes pooled, with the time per `intersect` call in the same run:\n");
+    let _ = writeln!(
+        s,
+        "| method | t ulps median | p99 | max | ns per ray |\n| --- | ---: | ---: | ---: | ---: |"
+    );
+    for m in Method::ALL {
+        if let Some(st) = stat(r, Family::Random, None, m) {
+            let _ = writeln!(
+                s,
+                "| {m} | {} | {} | {} | {:.0} |",
+                num(st.t_ulps.median),
+                num(st.t_ulps.p99),
+                num(st.t_ulps.max),
+                st.ns_per_ray
+            );
+        }
+    }
+    if !r.reference_cost.is_empty() {
+        let _ = writeln!(
+            s,
+            "\nThe reference itself, one attempt at a fixed precision on the same family:\n"
+        );
+        let _ = writeln!(s, "| bits | ns per ray | decided at that precision | × f32 q-form |\n| ---: | ---: | ---: | ---: |");
+        for c in &r.reference_cost {
+            let _ = writeln!(
+                s,
+                "| {} | {:.0} | {:.1}% | {:.0} |",
+                c.bits,
+                c.ns_per_ray,
+                100.0 * c.decided,
+                c.ratio_to_qform
+            );
+        }
+    }
+
+    let _ = writeln!(s, "\n## Overflow of b²\n");
+    let _ = writeln!(
+        s,
+        "`b²` overflows `f32` when `|b| > 1.8·10¹⁹` although the roots may be ordinary. The solvers \
+         rescale `a, b, c` by a power of two (exact) and recompute the discriminant; a coefficient that \
+         has itself overflowed gives no root rather than NaN \
+         (`cargo test --release --lib overflowing_discriminant_is_rescaled`, and the property test \
+         `roots_are_ordered_and_never_nan` over extreme coefficients).\n"
+    );
+    let _ = writeln!(s, "## The box test that loses hits\n");
+    let _ = writeln!(
+        s,
+        "A slab test in `f32` rounds `(b − o)/d`; a tight box can then reject a ray that meets it \
+         exactly. The far distance is widened by `1 + 2γ₃` (pbrt-v3, 3.9.2) and each box grown by its \
+         share of the shape test's transform error (src/accel/mod.rs). The property tests check it: \
+         the `f32` slab test accepts every box an exact rational slab test accepts on rays grazing faces, \
+         edges and corners, and BVH traversal returns what testing every primitive returns, for every \
+         method (`cargo test --release --test property bvh`).\n"
+    );
+    s
+}
+
+/// The scenes of the error images: a file-name key, the scene, the naive
+/// and the fixing method, and what it shows.
+pub const PITFALL_SCENES: [(&str, &str, [Method; 2], &str); 3] = [
+    (
+        "far_origin",
+        r#"LookAt 0 0 -3000  0 0 0  0 1 0
+Camera "perspective" "float fov" [ 0.06 ]
+WorldBegin
+AttributeBegin
+  Translate -0.75 0 0
+  Shape "sphere" "float radius" [ 0.7 ]
+AttributeEnd
+AttributeBegin
+  Translate 0.85 0 0
+  Rotate 90 1 0 0
+  Shape "cylinder" "float radius" [ 0.5 ] "float zmin" [ -0.8 ] "float zmax" [ 0.8 ]
+AttributeEnd
+WorldEnd
+"#,
+        [Method::Textbook, Method::HearnBakerQForm],
+        "a sphere and a cylinder seen from 3000 radii away",
+    ),
+    (
+        "transforms",
+        r#"LookAt 100000 -7 3  100000 0 0  0 0 1
+Camera "perspective" "float fov" [ 28 ]
+WorldBegin
+AttributeBegin
+  Translate 100000 0 0
+  Rotate 25 0 0 1
+  Scale 2.5 2.5 0.0005
+  Shape "sphere"
+AttributeEnd
+WorldEnd
+"#,
+        [Method::QForm, Method::F64QForm],
+        "a sphere flattened 2000:1 and moved 10⁵ from the origin",
+    ),
+    (
+        "axis_parallel",
+        r#"LookAt 0 0 2000  0 0 0  0 1 0
+Camera "perspective" "float fov" [ 0.06 ]
+WorldBegin
+Shape "paraboloid" "float radius" [ 1 ] "float zmax" [ 1.5 ]
+WorldEnd
+"#,
+        [Method::Textbook, Method::QForm],
+        "a paraboloid seen along its axis from 2000 away: every ray nearly parallel to the axis",
+    ),
+];
