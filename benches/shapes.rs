@@ -142,12 +142,38 @@ fn scene(c: &mut Criterion) {
     g.finish();
 }
 
+/// The reference path per ray at 64, 128 and 256 bits (one attempt at a
+/// fixed precision, decided or not) beside the f32 q-form, on the same
+/// hitting rays of each quadric.
+fn reference(c: &mut Criterion) {
+    use ulpray::verify::query;
+    use ulpray_reference::{intersect_with, Precision};
+    let mut g = c.benchmark_group("reference");
+    let mut rays = Vec::new();
+    for s in shapes() {
+        let (hit, _) = batches(s.as_ref());
+        rays.extend(hit.into_iter().take(64).map(|r| (s.clone(), r)));
+    }
+    g.throughput(Throughput::Elements(rays.len() as u64));
+    g.bench_function("f32_qform", |b| {
+        b.iter(|| rays.iter().filter(|(s, r)| s.intersect(black_box(r), Method::QForm).is_some()).count())
+    });
+    let queries: Vec<_> = rays.iter().filter_map(|(s, r)| query(s.as_ref(), r)).collect();
+    for bits in [64u32, 128, 256] {
+        let p = Precision { start: bits, cap: bits };
+        g.bench_function(BenchmarkId::new("mpfr", bits), |b| {
+            b.iter(|| queries.iter().filter(|q| intersect_with(black_box(q), p).is_ok()).count())
+        });
+    }
+    g.finish();
+}
+
 criterion_group! {
     name = benches;
     config = Criterion::default()
         .warm_up_time(Duration::from_millis(300))
         .measurement_time(Duration::from_secs(1))
         .sample_size(20);
-    targets = ray_shape, scene
+    targets = ray_shape, scene, reference
 }
 criterion_main!(benches);

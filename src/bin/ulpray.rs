@@ -85,6 +85,10 @@ enum Command {
         /// rewrite docs/precision-pitfalls.md from this run's numbers.
         #[arg(long)]
         docs: bool,
+        /// Also write every case as DIR/FAMILY/SHAPE-VARIANT.pbrt and .csv, to
+        /// replay through `ulpray trace`.
+        #[arg(long)]
+        export: Option<PathBuf>,
     },
 }
 
@@ -162,7 +166,8 @@ fn main() -> ExitCode {
             out,
             families,
             docs,
-        } => run_report(rays as usize, seed, &out, &families, docs),
+            export,
+        } => run_report(rays as usize, seed, &out, &families, docs, export.as_deref()),
         Command::Methods => {
             for m in Method::ALL {
                 println!("{:<18} {}", m.name(), m.describe());
@@ -424,6 +429,7 @@ fn run_report(
     out: &Path,
     families: &[String],
     docs: bool,
+    export: Option<&Path>,
 ) -> Result<(), String> {
     use ulpray::verify::catalog::Family;
     use ulpray::verify::report::{run, Config};
@@ -470,6 +476,40 @@ fn run_report(
     if docs {
         write_docs(&report, out, rays, seed)?;
     }
+    if let Some(dir) = export {
+        export_cases(&config, dir)?;
+    }
+    Ok(())
+}
+
+/// Every case of the report as scene files and rays files.
+fn export_cases(config: &ulpray::verify::report::Config, dir: &Path) -> Result<(), String> {
+    use ulpray::verify::catalog::{generate, variants};
+    let mut files = 0;
+    for &f in &config.families {
+        let fdir = dir.join(f.name());
+        std::fs::create_dir_all(&fdir).map_err(|e| format!("cannot create '{}': {e}", fdir.display()))?;
+        for &k in &config.kinds {
+            let vs = variants(f, k, config.seed);
+            let cases = generate(f, k, config.rays, config.seed);
+            for (vi, v) in vs.iter().enumerate() {
+                let mut csv = String::from("# ulpray report --export: the cases of this variant, in report order\nox,oy,oz,dx,dy,dz,tmax\n");
+                for c in cases.iter().filter(|c| c.variant == vi) {
+                    let (o, d) = (c.ray.o, c.ray.d);
+                    csv.push_str(&format!("{},{},{},{},{},{},{}\n", o.x, o.y, o.z, d.x, d.y, d.z, c.ray.tmax));
+                }
+                let stem = fdir.join(format!("{}-{vi}", k.name()));
+                let write = |ext: &str, text: &str| {
+                    let p = stem.with_extension(ext);
+                    std::fs::write(&p, text).map_err(|e| format!("cannot write '{}': {e}", p.display()))
+                };
+                write("pbrt", &v.scene)?;
+                write("csv", &csv)?;
+                files += 2;
+            }
+        }
+    }
+    println!("exported {files} files into {}", dir.display());
     Ok(())
 }
 

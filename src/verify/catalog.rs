@@ -144,6 +144,25 @@ pub struct Case {
     pub shape: Arc<dyn Shape>,
     /// The ray.
     pub ray: Ray,
+    /// Which of the family's shape variants (see [`Variant`]) the shape is.
+    pub variant: usize,
+}
+
+/// One shape of a family: most families use one; `scale`, `transforms` and
+/// `extreme_values` cycle through a few, so that every case can be replayed
+/// as a scene file and a rays file (`ulpray report --export`).
+#[derive(Clone, Debug)]
+pub struct Variant {
+    /// The shape.
+    pub shape: Arc<dyn Shape>,
+    /// A pbrt-v3 scene holding exactly this shape: its `f32` parameters
+    /// written so they read back to the same `f32`, its `f32` matrix to nine
+    /// significant digits (which read back to the same `f32`).
+    pub scene: String,
+    /// The size the rays are generated at.
+    size: f64,
+    /// The placement.
+    m: DMat4,
 }
 
 /// A splitmix64 stream: the same seed gives the same cases everywhere.
@@ -201,37 +220,59 @@ impl Rng {
 const PARTIAL_PHIMAX: f64 = 270.0;
 
 /// The canonical shape of `kind` at size `s`, placed by `m` (f64, rounded
-/// once); `partial` clips it (`phimax` 270°, and z where the shape has a z range).
+/// once); `partial` clips it (`phimax` 270°, and z where the shape has a z
+/// range). Returns the shape and a scene file that recreates it exactly.
 #[must_use]
-pub fn make_shape(kind: Kind, s: f32, partial: bool, m: DMat4) -> Option<Arc<dyn Shape>> {
+pub fn make_shape(kind: Kind, s: f32, partial: bool, m: DMat4) -> Option<(Arc<dyn Shape>, String)> {
     let t = Transform::from_f64(m).ok()?;
     let c = ShapeCommon::new(t, false, ShapeId(1));
-    let pm = if partial {
-        PARTIAL_PHIMAX as f32
-    } else {
-        360.0
-    };
-    Some(match kind {
+    let pm = if partial { PARTIAL_PHIMAX as f32 } else { 360.0 };
+    let f = |name: &str, x: f32| format!(" \"float {name}\" [ {x} ]");
+    let (shape, params): (Arc<dyn Shape>, String) = match kind {
         Kind::Sphere => {
-            let (lo, hi) = if partial {
-                (-0.5 * s, 0.7 * s)
-            } else {
-                (-s, s)
-            };
-            Arc::new(Quadric::new(Sphere::new(s, lo, hi, pm).ok()?, c))
+            let (lo, hi) = if partial { (-0.5 * s, 0.7 * s) } else { (-s, s) };
+            (
+                Arc::new(Quadric::new(Sphere::new(s, lo, hi, pm).ok()?, c)),
+                f("radius", s) + &f("zmin", lo) + &f("zmax", hi) + &f("phimax", pm),
+            )
         }
-        Kind::Cylinder => Arc::new(Quadric::new(Cylinder::new(s, -s, s, pm).ok()?, c)),
-        Kind::Disk => Arc::new(Quadric::new(Disk::new(0.0, s, 0.25 * s, pm).ok()?, c)),
-        Kind::Cone => Arc::new(Quadric::new(Cone::new(1.5 * s, s, pm).ok()?, c)),
+        Kind::Cylinder => (
+            Arc::new(Quadric::new(Cylinder::new(s, -s, s, pm).ok()?, c)),
+            f("radius", s) + &f("zmin", -s) + &f("zmax", s) + &f("phimax", pm),
+        ),
+        Kind::Disk => (
+            Arc::new(Quadric::new(Disk::new(0.0, s, 0.25 * s, pm).ok()?, c)),
+            f("height", 0.0) + &f("radius", s) + &f("innerradius", 0.25 * s) + &f("phimax", pm),
+        ),
+        Kind::Cone => (
+            Arc::new(Quadric::new(Cone::new(1.5 * s, s, pm).ok()?, c)),
+            f("height", 1.5 * s) + &f("radius", s) + &f("phimax", pm),
+        ),
         Kind::Paraboloid => {
             let lo = if partial { 0.3 * s } else { 0.0 };
-            Arc::new(Quadric::new(Paraboloid::new(s, lo, 1.5 * s, pm).ok()?, c))
+            (
+                Arc::new(Quadric::new(Paraboloid::new(s, lo, 1.5 * s, pm).ok()?, c)),
+                f("radius", s) + &f("zmin", lo) + &f("zmax", 1.5 * s) + &f("phimax", pm),
+            )
         }
         Kind::Hyperboloid => {
             let (p1, p2) = (Vec3::new(s, -0.5 * s, -s), Vec3::new(0.6 * s, s, s));
-            Arc::new(Quadric::new(Hyperboloid::new(p1, p2, pm).ok()?, c))
+            (
+                Arc::new(Quadric::new(Hyperboloid::new(p1, p2, pm).ok()?, c)),
+                format!(" \"point p1\" [ {} {} {} ] \"point p2\" [ {} {} {} ]", p1.x, p1.y, p1.z, p2.x, p2.y, p2.z)
+                    + &f("phimax", pm),
+            )
         }
-    })
+    };
+    let cols: Vec<String> = t.matrix().to_cols_array().iter().map(|x| format!("{x:.8e}")).collect();
+    let scene = format!(
+        "# ulpray catalog shape: {} (size {s}{})\nWorldBegin\nTransform [ {} ]\nShape \"{}\"{params}\nWorldEnd\n",
+        kind.name(),
+        if partial { ", partial" } else { "" },
+        cols.join(" "),
+        kind.name()
+    );
+    Some((shape, scene))
 }
 
 /// A point on the canonical surface (object space, `f64`) at the fractions
@@ -312,63 +353,92 @@ fn aimed(rng: &mut Rng, target: DVec3, dist: f64) -> (DVec3, DVec3) {
     (o, (target - o) / dist)
 }
 
-/// `n` cases of `family` on `kind`, from `seed`.
+/// The shape variants of `family` on `kind`.
+#[must_use]
+pub fn variants(family: Family, kind: Kind, seed: u64) -> Vec<Variant> {
+    let mut rng = Rng::new(seed ^ 0x5eed ^ ((family as u64) << 40) ^ ((kind as u64) << 32));
+    let id = DMat4::IDENTITY;
+    let specs: Vec<(f64, DMat4)> = match family {
+        Family::Scale => (-6..=6).map(|k| (10f64.powi(k), id)).collect(),
+        Family::ExtremeValues => [1e-38, 1e-36, 1e-34, 1e-32, 1e-30, 1.0].iter().map(|&s| (s, id)).collect(),
+        Family::Transforms => (0..8)
+            .filter_map(|_| {
+                let mut sc = DVec3::ONE;
+                sc[(rng.unit() * 3.0) as usize % 3] = rng.log_range(-4.0, 0.0);
+                let axis = rng.direction();
+                let tr = rng.direction() * rng.log_range(0.0, 6.0);
+                let m = build::translate(tr) * build::rotate(rng.range(0.0, 360.0), axis)? * build::scale(sc);
+                Some((1.0, m))
+            })
+            .collect(),
+        _ => vec![(1.0, id)],
+    };
+    let partial = family == Family::ClipBoundary;
+    specs
+        .into_iter()
+        .filter_map(|(size, m)| {
+            let (shape, scene) = make_shape(kind, size as f32, partial, m)?;
+            Some(Variant { shape, scene, size, m })
+        })
+        .collect()
+}
+
+/// `n` cases of `family` on `kind`, from `seed`; case `i` uses variant
+/// `i mod` the number of variants.
 #[must_use]
 pub fn generate(family: Family, kind: Kind, n: usize, seed: u64) -> Vec<Case> {
+    let vs = variants(family, kind, seed);
+    if vs.is_empty() {
+        return Vec::new();
+    }
     let mut rng = Rng::new(seed ^ ((family as u64) << 40) ^ ((kind as u64) << 32));
     let mut out = Vec::with_capacity(n);
     let mut guard = 0;
     while out.len() < n && guard < 20 * n + 100 {
         guard += 1;
-        if let Some(c) = one(family, kind, &mut rng) {
-            out.push(c);
+        let v = out.len() % vs.len();
+        if let Some(ray) = one(family, kind, &vs[v], &mut rng) {
+            out.push(Case {
+                shape: vs[v].shape.clone(),
+                ray,
+                variant: v,
+            });
         }
     }
     out
 }
 
-fn one(family: Family, kind: Kind, rng: &mut Rng) -> Option<Case> {
-    let id = DMat4::IDENTITY;
+fn one(family: Family, kind: Kind, var: &Variant, rng: &mut Rng) -> Option<Ray> {
+    let s = var.size;
     let into_box = |rng: &mut Rng, s: f64| {
         let (c, e) = extent(kind, s);
-        c + DVec3::new(
-            rng.range(-1.2, 1.2),
-            rng.range(-1.2, 1.2),
-            rng.range(-1.2, 1.2),
-        ) * e
+        c + DVec3::new(rng.range(-1.2, 1.2), rng.range(-1.2, 1.2), rng.range(-1.2, 1.2)) * e
     };
-    let (shape, o, d) = match family {
+    let (o, d) = match family {
         Family::Random | Family::FarOrigin | Family::Scale => {
-            let s = if family == Family::Scale {
-                rng.log_range(-6.0, 6.0)
-            } else {
-                1.0
-            };
             let dist = match family {
                 Family::FarOrigin => s * rng.log_range(2.0, 7.0),
                 _ => s * rng.range(3.0, 8.0),
             };
             let target = into_box(rng, s);
-            let (o, d) = aimed(rng, target, dist);
-            (make_shape(kind, s as f32, false, id)?, o, d)
+            aimed(rng, target, dist)
         }
         Family::NearSurface => {
-            let (p, n) = surface_point(kind, 1.0, false, rng.unit(), rng.unit());
+            let (p, n) = surface_point(kind, s, false, rng.unit(), rng.unit());
             let mut d = rng.direction();
             if rng.unit() < 0.5 && d.dot(n) > 0.0 {
                 d = -d;
             }
-            (make_shape(kind, 1.0, false, id)?, p.as_vec3().as_dvec3(), d)
+            (p.as_vec3().as_dvec3(), d)
         }
         Family::Grazing => {
-            let (p, n) = surface_point(kind, 1.0, false, rng.unit(), rng.range(0.05, 0.95));
+            let (p, n) = surface_point(kind, s, false, rng.unit(), rng.range(0.05, 0.95));
             let tangent = n.cross(rng.direction()).normalize_or_zero();
             if tangent == DVec3::ZERO {
                 return None;
             }
-            let through = p + n * (rng.sign() * rng.log_range(-7.0, -2.0));
-            let o = through - tangent * rng.range(3.0, 8.0);
-            (make_shape(kind, 1.0, false, id)?, o, tangent)
+            let through = p + n * (s * rng.sign() * rng.log_range(-7.0, -2.0));
+            (through - tangent * (s * rng.range(3.0, 8.0)), tangent)
         }
         Family::AxisParallel => {
             let phi = rng.range(0.0, 2.0 * PI);
@@ -381,19 +451,10 @@ fn one(family: Family, kind: Kind, rng: &mut Rng) -> Option<Case> {
                 }
                 _ => 0.0,
             };
-            let tiny = if rng.unit() < 0.5 {
-                0.0
-            } else {
-                rng.log_range(-8.0, -2.0)
-            };
-            let d = DVec3::new(
-                slope * phi.cos() + tiny * rng.sign(),
-                slope * phi.sin() + tiny * rng.sign(),
-                1.0,
-            ) * rng.sign();
-            let target = into_box(rng, 1.0);
-            let o = target - d * rng.range(3.0, 8.0);
-            (make_shape(kind, 1.0, false, id)?, o, d)
+            let tiny = if rng.unit() < 0.5 { 0.0 } else { rng.log_range(-8.0, -2.0) };
+            let d = DVec3::new(slope * phi.cos() + tiny * rng.sign(), slope * phi.sin() + tiny * rng.sign(), 1.0) * rng.sign();
+            let target = into_box(rng, s);
+            (target - d * (s * rng.range(3.0, 8.0)), d)
         }
         Family::ClipBoundary => {
             let eps = rng.sign() * rng.log_range(-7.0, -2.0);
@@ -402,62 +463,39 @@ fn one(family: Family, kind: Kind, rng: &mut Rng) -> Option<Case> {
                 1 => (rng.unit(), eps.abs()),
                 _ => (rng.unit(), 1.0 - eps.abs()),
             };
-            let (p, _) = surface_point(kind, 1.0, true, fu, fv.clamp(0.0, 1.0));
-            let dist = rng.range(3.0, 8.0);
-            let (o, d) = aimed(rng, p, dist);
-            (make_shape(kind, 1.0, true, id)?, o, d)
+            let (p, _) = surface_point(kind, s, true, fu, fv.clamp(0.0, 1.0));
+            let dist = s * rng.range(3.0, 8.0);
+            aimed(rng, p, dist)
         }
         Family::Apex => {
             let apex = match kind {
-                Kind::Sphere => DVec3::new(0.0, 0.0, rng.sign()),
-                Kind::Cylinder => surface_point(kind, 1.0, false, rng.unit(), 1.0).0,
-                Kind::Disk => DVec3::ZERO,
-                Kind::Cone => DVec3::new(0.0, 0.0, 1.5),
-                Kind::Paraboloid => DVec3::ZERO,
+                Kind::Sphere => DVec3::new(0.0, 0.0, rng.sign() * s),
+                Kind::Cylinder => surface_point(kind, s, false, rng.unit(), 1.0).0,
+                Kind::Disk | Kind::Paraboloid => DVec3::ZERO,
+                Kind::Cone => DVec3::new(0.0, 0.0, 1.5 * s),
                 Kind::Hyperboloid => {
                     // the waist: the segment's point nearest the axis
                     let (p1, d) = (DVec3::new(1.0, -0.5, -1.0), DVec3::new(-0.4, 1.5, 2.0));
                     let v = (-(p1.x * d.x + p1.y * d.y) / (d.x * d.x + d.y * d.y)).clamp(0.0, 1.0);
-                    surface_point(kind, 1.0, false, rng.unit(), v).0
+                    surface_point(kind, s, false, rng.unit(), v).0
                 }
             };
-            let target = apex + rng.direction() * rng.log_range(-7.0, -2.0);
-            let dist = rng.range(3.0, 8.0);
-            let (o, d) = aimed(rng, target, dist);
-            (make_shape(kind, 1.0, false, id)?, o, d)
+            let target = apex + rng.direction() * (s * rng.log_range(-7.0, -2.0));
+            let dist = s * rng.range(3.0, 8.0);
+            aimed(rng, target, dist)
         }
         Family::ExtremeValues => {
-            if rng.unit() < 0.5 {
-                let s = rng.log_range(-38.0, -30.0);
-                let target = into_box(rng, s);
-                let dist = s * rng.range(3.0, 8.0);
-                let (o, d) = aimed(rng, target, dist);
-                (make_shape(kind, s as f32, false, id)?, o, d)
-            } else {
-                let target = into_box(rng, 1.0);
-                let dist = rng.log_range(17.0, 20.0);
-                let (o, d) = aimed(rng, target, dist);
-                (make_shape(kind, 1.0, false, id)?, o, d)
-            }
+            let target = into_box(rng, s);
+            let dist = if s < 1e-20 { s * rng.range(3.0, 8.0) } else { rng.log_range(17.0, 20.0) };
+            aimed(rng, target, dist)
         }
         Family::Transforms => {
-            let mut sc = DVec3::ONE;
-            sc[(rng.unit() * 3.0) as usize % 3] = rng.log_range(-4.0, 0.0);
-            let axis = rng.direction();
-            let tr = rng.direction() * rng.log_range(0.0, 6.0);
-            let m = build::translate(tr)
-                * build::rotate(rng.range(0.0, 360.0), axis)?
-                * build::scale(sc);
-            let target = m.transform_point3(into_box(rng, 1.0));
+            let target = var.m.transform_point3(into_box(rng, s));
             let dist = rng.range(3.0, 8.0);
-            let (o, d) = aimed(rng, target, dist);
-            (make_shape(kind, 1.0, false, m)?, o, d)
+            aimed(rng, target, dist)
         }
     };
-    Some(Case {
-        shape,
-        ray: ray32(o, d)?,
-    })
+    ray32(o, d)
 }
 
 #[cfg(test)]
@@ -473,6 +511,13 @@ mod tests {
                 assert_eq!(a.len(), 50, "{} {}", f.name(), k.name());
                 for (x, y) in a.iter().zip(&b) {
                     assert_eq!(x.ray, y.ray);
+                }
+                // every variant's scene file recreates its shape exactly
+                for v in variants(f, k, 7) {
+                    let scene = crate::scene::parse_source(&v.scene, "variant", std::path::Path::new(".")).unwrap();
+                    let s = &scene.primitives[0].shape;
+                    assert_eq!(s.params(), v.shape.params(), "{}", v.scene);
+                    assert_eq!(s.common().object_to_world, v.shape.common().object_to_world, "{}", v.scene);
                 }
             }
         }

@@ -31,6 +31,10 @@ pub enum Verdict {
 pub struct Measure {
     /// The classification verdict.
     pub verdict: Verdict,
+    /// Whether the `f32` path hit.
+    pub f32_hit: bool,
+    /// Whether the exact answer hits.
+    pub exact_hit: bool,
     /// `|t − t_exact|` in `f32` ulps at `t_exact`.
     pub t_ulps: Option<f64>,
     /// `|t − t_exact| / |t_exact|`.
@@ -52,8 +56,12 @@ pub fn ulp_f32(x: f64) -> f64 {
 /// Compares an `f32` answer with the reference answer for the same shape and ray.
 #[must_use]
 pub fn measure(shape: &dyn Shape, ray: &Ray, got: Option<&Hit>, exact: &Answer) -> Measure {
+    let f32_hit = got.is_some();
+    let exact_hit = matches!(exact.class, Classification::Hit { .. });
     let none = |verdict| Measure {
         verdict,
+        f32_hit,
+        exact_hit,
         t_ulps: None,
         t_rel: None,
         p_dist: None,
@@ -105,6 +113,8 @@ pub fn measure(shape: &dyn Shape, ray: &Ray, got: Option<&Hit>, exact: &Answer) 
     let ne = DVec3::new(e.n[0].f64, e.n[1].f64, e.n[2].f64);
     Measure {
         verdict: Verdict::Agree,
+        f32_hit,
+        exact_hit,
         t_ulps: Some(dt / ulp_f32(te)),
         t_rel: Some(if te != 0.0 { dt / te.abs() } else { dt }),
         p_dist,

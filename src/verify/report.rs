@@ -8,7 +8,9 @@ use std::time::Instant;
 
 use ulpray_reference::{intersect_with, Answer, Precision};
 
-use super::catalog::{generate, Case, Family, Kind};
+use super::catalog::{generate, variants, Case, Family, Kind};
+use crate::scene::{CameraDesc, FilmDesc, Scene};
+use crate::shape::{Material, Primitive};
 use super::{measure, query, reference, Measure, Verdict};
 use crate::interaction::Hit;
 use crate::method::Method;
@@ -91,6 +93,9 @@ pub struct Stats {
     pub wrong_root: usize,
     /// The `f32` path took a root the exact answer clips.
     pub wrong_clip: usize,
+    /// Cases where one path hits and the other misses, whatever the reason
+    /// (what two trace outputs show directly).
+    pub hit_miss: usize,
     /// t error in ulps.
     pub t_ulps: Summary,
     /// t relative error.
@@ -200,6 +205,7 @@ fn accumulate(ms: &[Option<Measure>], ns: f64) -> Stats {
             s.undecided += 1;
             continue;
         };
+        s.hit_miss += (m.f32_hit != m.exact_hit) as usize;
         match m.verdict {
             Verdict::Agree => s.agree += 1,
             Verdict::HitVsMiss { f32_hit: true } => s.false_hits += 1,
@@ -234,12 +240,23 @@ pub fn run(config: &Config, progress: &(dyn Fn(usize, usize) + Sync)) -> Report 
         let mut pooled_n = 0usize;
         for &kind in &config.kinds {
             let cases = generate(family, kind, config.rays, config.seed);
+            // Each variant's shape alone in a scene, traced as `ulpray trace`
+            // traces it (BVH and all), so that the figures can be reproduced there.
+            let scenes: Vec<Scene> = variants(family, kind, config.seed)
+                .into_iter()
+                .map(|v| {
+                    let prim = Primitive {
+                        shape: v.shape,
+                        material: Material::default(),
+                        emission: None,
+                    };
+                    Scene::from_parts(vec![prim], vec![], CameraDesc::default(), FilmDesc::default())
+                })
+                .collect();
+            let trace = |c: &Case, m: Method| scenes[c.variant].intersect(&c.ray, m).map(|(_, h)| h);
             let exact = references(&cases);
             for (mi, &method) in config.methods.iter().enumerate() {
-                let hits: Vec<Option<Hit>> = cases
-                    .iter()
-                    .map(|c| c.shape.intersect(&c.ray, method))
-                    .collect();
+                let hits: Vec<Option<Hit>> = cases.iter().map(|c| trace(c, method)).collect();
                 let ms: Vec<Option<Measure>> = cases
                     .iter()
                     .zip(&hits)
@@ -249,7 +266,7 @@ pub fn run(config: &Config, progress: &(dyn Fn(usize, usize) + Sync)) -> Report 
                             .map(|e| measure(c.shape.as_ref(), &c.ray, h.as_ref(), e))
                     })
                     .collect();
-                let ns = time_per_ray(&cases, |c| c.shape.intersect(&c.ray, method).is_some());
+                let ns = time_per_ray(&cases, |c| trace(c, method).is_some());
                 pooled_ns[mi] += ns * cases.len() as f64;
                 pooled[mi].extend(ms.iter().copied());
                 report.rows.push(Row {

@@ -45,7 +45,7 @@ const AXIAL: &[Kind] = &[
 
 // Each figure in the comments is the measured value (seed 11, 300 rays per shape).
 const PITFALLS: [Pitfall; 4] = [
-    // measured: textbook p99 5510.2 ulps, 247 disagreements;
+    // measured: textbook p99 5510.2 ulps, 241 disagreements;
     //           hearn-baker-qform p99 1.92 ulps, 12 disagreements
     Pitfall {
         name: "cancellation in the discriminant at far origins",
@@ -71,8 +71,8 @@ const PITFALLS: [Pitfall; 4] = [
         bound_ulps: 0.75,
         bound_disagreements: 3,
     },
-    // measured: qform p99 1.08e5 ulps, 75 disagreements;
-    //           f64-qform p99 0.495 ulps, 0 disagreements
+    // measured: qform p99 2.48e4 ulps, 72 disagreements;
+    //           f64-qform p99 0.496 ulps, 0 disagreements
     Pitfall {
         name: "the f32 inverse transform",
         family: Family::Transforms,
@@ -84,7 +84,7 @@ const PITFALLS: [Pitfall; 4] = [
         bound_ulps: 0.75,
         bound_disagreements: 3,
     },
-    // measured: textbook p99 1.89e6 ulps, 99 disagreements;
+    // measured: textbook p99 1.89e6 ulps, 90 disagreements;
     //           qform p99 18.8 ulps, 0 disagreements
     Pitfall {
         name: "a = 0 and a tiny",
