@@ -156,13 +156,28 @@ fn reference(c: &mut Criterion) {
     }
     g.throughput(Throughput::Elements(rays.len() as u64));
     g.bench_function("f32_qform", |b| {
-        b.iter(|| rays.iter().filter(|(s, r)| s.intersect(black_box(r), Method::QForm).is_some()).count())
+        b.iter(|| {
+            rays.iter()
+                .filter(|(s, r)| s.intersect(black_box(r), Method::QForm).is_some())
+                .count()
+        })
     });
-    let queries: Vec<_> = rays.iter().filter_map(|(s, r)| query(s.as_ref(), r)).collect();
+    let queries: Vec<_> = rays
+        .iter()
+        .filter_map(|(s, r)| query(s.as_ref(), r))
+        .collect();
     for bits in [64u32, 128, 256] {
-        let p = Precision { start: bits, cap: bits };
+        let p = Precision {
+            start: bits,
+            cap: bits,
+        };
         g.bench_function(BenchmarkId::new("mpfr", bits), |b| {
-            b.iter(|| queries.iter().filter(|q| intersect_with(black_box(q), p).is_ok()).count())
+            b.iter(|| {
+                queries
+                    .iter()
+                    .filter(|q| intersect_with(black_box(q), p).is_ok())
+                    .count()
+            })
         });
     }
     g.finish();

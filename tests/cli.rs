@@ -417,14 +417,28 @@ fn every_real_scene_loads_and_lists_what_it_skips() {
 fn trace_reference_keeps_the_contract_and_rounds_correctly() {
     let d = temp_dir("reference");
     let scene = write(&d, "s.pbrt", "WorldBegin\nShape \"sphere\"\nAttributeBegin\nTranslate 3 0 0\nShape \"cone\"\nAttributeEnd\n");
-    let rays = write(&d, "r.csv", "ox,oy,oz,dx,dy,dz\n0.5,0,-5,0,0,1\n0,3,-5,0,0,1\n3.2,0,5,0,0,-1\n");
-    let o = bin().arg("trace").arg(&scene).arg("--rays").arg(&rays).args(["--method", "reference"]).output().unwrap();
+    let rays = write(
+        &d,
+        "r.csv",
+        "ox,oy,oz,dx,dy,dz\n0.5,0,-5,0,0,1\n0,3,-5,0,0,1\n3.2,0,5,0,0,-1\n",
+    );
+    let o = bin()
+        .arg("trace")
+        .arg(&scene)
+        .arg("--rays")
+        .arg(&rays)
+        .args(["--method", "reference"])
+        .output()
+        .unwrap();
     assert!(o.status.success(), "{}", stderr(&o));
     let out = stdout(&o);
     let lines: Vec<&str> = out.lines().collect();
     assert_eq!(lines[0], "ray,hit,t,px,py,pz,nx,ny,nz,u,v,shape,prim");
     // t = 5 − √3/2 and z = −√3/2, each the nearest f32; v = 1/6 exactly rounded
-    assert_eq!(lines[1], "0,1,4.1339746,0.5,0,-0.8660254,0.5,0,-0.8660254,0,0.16666667,1,0");
+    assert_eq!(
+        lines[1],
+        "0,1,4.1339746,0.5,0,-0.8660254,0.5,0,-0.8660254,0,0.16666667,1,0"
+    );
     assert_eq!(lines[2], "1,0,,,,,,,,,,,");
     // the cone at object x = f32(3.2) − 3 = 0.20000005: z = 1 − x
     let f: Vec<&str> = lines[3].split(',').collect();
@@ -435,16 +449,40 @@ fn trace_reference_keeps_the_contract_and_rounds_correctly() {
 #[test]
 fn error_mode_and_report_run() {
     let d = temp_dir("error");
-    let o = bin().args(["render", "--mode", "error", "--method", "textbook", "--res", "24x16", "-o"]).arg(d.join("e.png")).output().unwrap();
+    let o = bin()
+        .args([
+            "render", "--mode", "error", "--method", "textbook", "--res", "24x16", "-o",
+        ])
+        .arg(d.join("e.png"))
+        .output()
+        .unwrap();
     assert!(o.status.success(), "{}", stderr(&o));
     assert!(stdout(&o).contains("pixels compared"), "{}", stdout(&o));
-    let o = bin().args(["report", "--rays", "5", "--families", "random,grazing", "--out"]).arg(d.join("rep")).output().unwrap();
+    let o = bin()
+        .args([
+            "report",
+            "--rays",
+            "5",
+            "--families",
+            "random,grazing",
+            "--out",
+        ])
+        .arg(d.join("rep"))
+        .output()
+        .unwrap();
     assert!(o.status.success(), "{}", stderr(&o));
     let md = std::fs::read_to_string(d.join("rep/report.md")).unwrap();
-    assert!(md.contains("## random") && md.contains("## grazing") && md.contains("hearn-baker-qform"));
+    assert!(
+        md.contains("## random") && md.contains("## grazing") && md.contains("hearn-baker-qform")
+    );
     let svg = std::fs::read_to_string(d.join("rep/random.svg")).unwrap();
     assert!(svg.starts_with("<svg") && svg.contains("qform"));
-    fails_with(bin().args(["report", "--families", "nope", "--out"]).arg(d.join("x")), "unknown family 'nope'");
+    fails_with(
+        bin()
+            .args(["report", "--families", "nope", "--out"])
+            .arg(d.join("x")),
+        "unknown family 'nope'",
+    );
 }
 
 /// The report's figures, reproduced outside the library: export the cases,
@@ -457,7 +495,16 @@ fn report_figures_are_reproduced_through_trace() {
     let d = temp_dir("export");
     let (rays, seed) = (40usize, 3u64);
     let o = bin()
-        .args(["report", "--rays", &rays.to_string(), "--seed", &seed.to_string(), "--families", "random,far_origin", "--out"])
+        .args([
+            "report",
+            "--rays",
+            &rays.to_string(),
+            "--seed",
+            &seed.to_string(),
+            "--families",
+            "random,far_origin",
+            "--out",
+        ])
         .arg(d.join("rep"))
         .arg("--export")
         .arg(d.join("cases"))
@@ -465,21 +512,40 @@ fn report_figures_are_reproduced_through_trace() {
         .unwrap();
     assert!(o.status.success(), "{}", stderr(&o));
     let rows = |out: &str| -> Vec<Option<f32>> {
-        out.lines().skip(1).map(|l| {
-            let f: Vec<&str> = l.split(',').collect();
-            (f[1] == "1").then(|| f[2].parse().unwrap())
-        }).collect()
+        out.lines()
+            .skip(1)
+            .map(|l| {
+                let f: Vec<&str> = l.split(',').collect();
+                (f[1] == "1").then(|| f[2].parse().unwrap())
+            })
+            .collect()
     };
     let ulp = |x: f32| (f32::from_bits(x.abs().to_bits() + 1) - x.abs()) as f64;
-    for (family, method) in [(Family::Random, "qform"), (Family::Random, "textbook"), (Family::FarOrigin, "qform"), (Family::FarOrigin, "hearn-baker-qform")] {
+    for (family, method) in [
+        (Family::Random, "qform"),
+        (Family::Random, "textbook"),
+        (Family::FarOrigin, "qform"),
+        (Family::FarOrigin, "hearn-baker-qform"),
+    ] {
         let (mut errs, mut hit_miss) = (Vec::new(), 0usize);
         let fdir = d.join("cases").join(family.name());
-        let mut names: Vec<_> = std::fs::read_dir(&fdir).unwrap().map(|e| e.unwrap().path()).filter(|p| p.extension().is_some_and(|e| e == "pbrt")).collect();
+        let mut names: Vec<_> = std::fs::read_dir(&fdir)
+            .unwrap()
+            .map(|e| e.unwrap().path())
+            .filter(|p| p.extension().is_some_and(|e| e == "pbrt"))
+            .collect();
         names.sort();
         for scene in names {
             let csv = scene.with_extension("csv");
             let run = |m: &str| {
-                let o = bin().arg("trace").arg(&scene).arg("--rays").arg(&csv).args(["--method", m]).output().unwrap();
+                let o = bin()
+                    .arg("trace")
+                    .arg(&scene)
+                    .arg("--rays")
+                    .arg(&csv)
+                    .args(["--method", m])
+                    .output()
+                    .unwrap();
                 assert!(o.status.success(), "{}", stderr(&o));
                 rows(&stdout(&o))
             };
@@ -494,12 +560,59 @@ fn report_figures_are_reproduced_through_trace() {
         }
         let m: ulpray::Method = method.parse().unwrap();
         let s = pooled_stats(family, &Kind::ALL, m, rays, seed);
-        assert_eq!(hit_miss, s.hit_miss, "{} {method}: hit/miss disagreements", family.name());
+        assert_eq!(
+            hit_miss,
+            s.hit_miss,
+            "{} {method}: hit/miss disagreements",
+            family.name()
+        );
         if s.disagreements() == 0 {
             errs.sort_by(f64::total_cmp);
             let p99 = errs[((0.99 * errs.len() as f64).ceil() as usize).max(1) - 1];
             // the CSV holds the exact t rounded to f32: at most half an ulp from the library's f64
-            assert!((p99 - s.t_ulps.p99).abs() <= 0.51, "{} {method}: p99 {p99} vs {}", family.name(), s.t_ulps.p99);
+            assert!(
+                (p99 - s.t_ulps.p99).abs() <= 0.51,
+                "{} {method}: p99 {p99} vs {}",
+                family.name(),
+                s.t_ulps.p99
+            );
         }
     }
+}
+
+#[test]
+fn render_with_the_reference_for_small_images() {
+    let d = temp_dir("refrender");
+    let o = bin()
+        .args([
+            "render",
+            "--method",
+            "reference",
+            "--res",
+            "16x9",
+            "--spp",
+            "1",
+            "--no-table",
+            "-o",
+        ])
+        .arg(d.join("r.png"))
+        .output()
+        .unwrap();
+    assert!(o.status.success(), "{}", stderr(&o));
+    assert!(stdout(&o).contains("method reference"), "{}", stdout(&o));
+    fails_with(
+        bin()
+            .args([
+                "render",
+                "--method",
+                "reference",
+                "--mode",
+                "error",
+                "--res",
+                "8x8",
+                "-o",
+            ])
+            .arg(d.join("e.png")),
+        "pick an f32 --method",
+    );
 }

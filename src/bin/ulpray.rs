@@ -39,9 +39,10 @@ enum Command {
         /// Samples per pixel.
         #[arg(long, default_value_t = 4, value_parser = clap::value_parser!(u32).range(1..=4096))]
         spp: u32,
-        /// Intersection method (`ulpray methods` lists them).
+        /// Intersection method (`ulpray methods` lists them), or `reference`
+        /// (every ray answered exactly: slow, for small renders).
         #[arg(long, default_value = "qform")]
-        method: Method,
+        method: MethodArg,
         /// Resolution as WIDTHxHEIGHT, overriding the scene's Film.
         #[arg(long, value_parser = parse_resolution)]
         res: Option<(u32, u32)>,
@@ -59,7 +60,7 @@ enum Command {
         /// Intersection method (`ulpray methods` lists them), or `reference`
         /// for the exact answers (correctly rounded to f32).
         #[arg(long, default_value = "qform")]
-        method: TraceMethod,
+        method: MethodArg,
         /// Output CSV (default: standard output).
         #[arg(short, long)]
         output: Option<PathBuf>,
@@ -111,21 +112,30 @@ impl std::str::FromStr for RenderMode {
     }
 }
 
-/// `--method` of trace: an f32 method, or the reference path itself.
+/// `--method` of render and trace: an f32 method, or the reference path itself.
 #[derive(Clone, Copy, Debug)]
-enum TraceMethod {
+enum MethodArg {
     F32(Method),
     Reference,
 }
 
-impl std::str::FromStr for TraceMethod {
+impl std::fmt::Display for MethodArg {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        match self {
+            MethodArg::F32(m) => write!(f, "{m}"),
+            MethodArg::Reference => f.write_str("reference"),
+        }
+    }
+}
+
+impl std::str::FromStr for MethodArg {
     type Err = String;
     fn from_str(s: &str) -> Result<Self, Self::Err> {
         if s == "reference" {
-            return Ok(TraceMethod::Reference);
+            return Ok(MethodArg::Reference);
         }
         s.parse::<Method>()
-            .map(TraceMethod::F32)
+            .map(MethodArg::F32)
             .map_err(|e| format!("{e}, or reference"))
     }
 }
@@ -167,7 +177,14 @@ fn main() -> ExitCode {
             families,
             docs,
             export,
-        } => run_report(rays as usize, seed, &out, &families, docs, export.as_deref()),
+        } => run_report(
+            rays as usize,
+            seed,
+            &out,
+            &families,
+            docs,
+            export.as_deref(),
+        ),
         Command::Methods => {
             for m in Method::ALL {
                 println!("{:<18} {}", m.name(), m.describe());
@@ -211,28 +228,42 @@ fn run_render(
     output: Option<PathBuf>,
     mode: RenderMode,
     spp: u32,
-    method: Method,
+    method: MethodArg,
     res: Option<(u32, u32)>,
     table: bool,
 ) -> Result<(), String> {
     let (scene, load_s) = load(path)?;
-    note_method(&scene, method);
     let out = output.unwrap_or_else(|| default_output(path, &scene));
+    let f32_method = match method {
+        MethodArg::F32(m) => {
+            note_method(&scene, m);
+            m
+        }
+        MethodArg::Reference if mode == RenderMode::Error => {
+            return Err(
+                "--mode error compares an f32 method with the reference; pick an f32 --method"
+                    .into(),
+            )
+        }
+        MethodArg::Reference => Method::QForm,
+    };
     let mode = match mode {
         RenderMode::Aov(m) => m,
-        RenderMode::Error => return run_error_image(&scene, method, res, &out),
+        RenderMode::Error => return run_error_image(&scene, f32_method, res, &out),
     };
     let opts = Options {
         mode,
         spp,
-        method,
+        method: f32_method,
         resolution: res,
     };
     let (w, h) = res.unwrap_or((scene.film.xres, scene.film.yres));
     let rows = AtomicUsize::new(0);
     let t = Instant::now();
-    let (image, stats) = with_progress(h as u64, &rows, || {
-        render::render(&scene, &opts, Some(&rows))
+    let reference = ulpray::verify::ReferenceTracer::new(&scene);
+    let (image, stats) = with_progress(h as u64, &rows, || match method {
+        MethodArg::F32(_) => render::render(&scene, &opts, Some(&rows)),
+        MethodArg::Reference => render::render_with(&scene, &reference, &opts, Some(&rows)),
     });
     let render_s = t.elapsed().as_secs_f64();
     render::write_png(&image, mode == Mode::Shaded, &out)
@@ -264,6 +295,10 @@ fn run_render(
         scene.bvh().node_count(),
         render_s
     );
+    let undecided = reference.undecided.load(Ordering::Relaxed);
+    if undecided > 0 {
+        println!("rays the reference left undecided (counted as misses): {undecided}");
+    }
     if table {
         print_scene_table(&scene);
     }
@@ -382,11 +417,11 @@ fn with_progress<T>(total: u64, done: &AtomicUsize, work: impl FnOnce() -> T) ->
 fn run_trace(
     path: &Path,
     rays: &Path,
-    method: TraceMethod,
+    method: MethodArg,
     output: Option<&Path>,
 ) -> Result<(), String> {
     let (scene, _) = load(Some(path))?;
-    if let TraceMethod::F32(m) = method {
+    if let MethodArg::F32(m) = method {
         note_method(&scene, m);
     }
     let text = std::fs::read_to_string(rays)
@@ -397,11 +432,11 @@ fn run_trace(
     out.push('\n');
     for (i, r) in rays_in.iter().enumerate() {
         let row = match method {
-            TraceMethod::F32(m) => {
+            MethodArg::F32(m) => {
                 let hit = scene.intersect(r, m);
                 trace::format_row(i, hit.as_ref().map(|(_, h)| (h, h.dg.prim)))
             }
-            TraceMethod::Reference => {
+            MethodArg::Reference => {
                 let hit = ulpray::verify::scene_reference(&scene, r)
                     .map_err(|e| format!("ray {i}: {e}"))?;
                 reference_row(i, &scene, hit)
@@ -488,7 +523,8 @@ fn export_cases(config: &ulpray::verify::report::Config, dir: &Path) -> Result<(
     let mut files = 0;
     for &f in &config.families {
         let fdir = dir.join(f.name());
-        std::fs::create_dir_all(&fdir).map_err(|e| format!("cannot create '{}': {e}", fdir.display()))?;
+        std::fs::create_dir_all(&fdir)
+            .map_err(|e| format!("cannot create '{}': {e}", fdir.display()))?;
         for &k in &config.kinds {
             let vs = variants(f, k, config.seed);
             let cases = generate(f, k, config.rays, config.seed);
@@ -496,12 +532,16 @@ fn export_cases(config: &ulpray::verify::report::Config, dir: &Path) -> Result<(
                 let mut csv = String::from("# ulpray report --export: the cases of this variant, in report order\nox,oy,oz,dx,dy,dz,tmax\n");
                 for c in cases.iter().filter(|c| c.variant == vi) {
                     let (o, d) = (c.ray.o, c.ray.d);
-                    csv.push_str(&format!("{},{},{},{},{},{},{}\n", o.x, o.y, o.z, d.x, d.y, d.z, c.ray.tmax));
+                    csv.push_str(&format!(
+                        "{},{},{},{},{},{},{}\n",
+                        o.x, o.y, o.z, d.x, d.y, d.z, c.ray.tmax
+                    ));
                 }
                 let stem = fdir.join(format!("{}-{vi}", k.name()));
                 let write = |ext: &str, text: &str| {
                     let p = stem.with_extension(ext);
-                    std::fs::write(&p, text).map_err(|e| format!("cannot write '{}': {e}", p.display()))
+                    std::fs::write(&p, text)
+                        .map_err(|e| format!("cannot write '{}': {e}", p.display()))
                 };
                 write("pbrt", &v.scene)?;
                 write("csv", &csv)?;

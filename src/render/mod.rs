@@ -182,9 +182,51 @@ fn unit(h: u64) -> f32 {
     (h >> 40) as f32 / (1u64 << 24) as f32
 }
 
-/// Renders `scene`; `progress`, if given, counts finished rows.
+/// What answers the renderer's rays: the scene's BVH with an `f32` method,
+/// or another path (the reference, for small renders).
+pub trait Tracer: Sync {
+    /// The nearest hit and its primitive's index.
+    fn intersect(&self, ray: &Ray) -> Option<(usize, Hit)>;
+    /// Whether anything but shape `skip` is hit in `(0, tmax]`.
+    fn occluded(&self, ray: &Ray, skip: ShapeId) -> bool;
+}
+
+/// The scene's BVH with one `f32` method.
+#[derive(Clone, Copy, Debug)]
+pub struct F32Tracer<'a> {
+    /// The scene.
+    pub scene: &'a Scene,
+    /// The method.
+    pub method: Method,
+}
+
+impl Tracer for F32Tracer<'_> {
+    fn intersect(&self, ray: &Ray) -> Option<(usize, Hit)> {
+        self.scene.intersect(ray, self.method)
+    }
+    fn occluded(&self, ray: &Ray, skip: ShapeId) -> bool {
+        self.scene.intersect_p(ray, self.method, skip)
+    }
+}
+
+/// Renders `scene` with `opts.method`; `progress`, if given, counts finished rows.
 #[must_use]
 pub fn render(scene: &Scene, opts: &Options, progress: Option<&AtomicUsize>) -> (Image, Stats) {
+    let tracer = F32Tracer {
+        scene,
+        method: opts.method,
+    };
+    render_with(scene, &tracer, opts, progress)
+}
+
+/// Renders `scene` with rays answered by `tracer` (`opts.method` unused).
+#[must_use]
+pub fn render_with(
+    scene: &Scene,
+    tracer: &dyn Tracer,
+    opts: &Options,
+    progress: Option<&AtomicUsize>,
+) -> (Image, Stats) {
     let mut film = scene.film.clone();
     if let Some((w, h)) = opts.resolution {
         film.xres = w;
@@ -206,7 +248,7 @@ pub fn render(scene: &Scene, opts: &Options, progress: Option<&AtomicUsize>) -> 
                     (unit(h), unit(mix(h)))
                 };
                 let ray = cam.ray(x as f32 + jx, y as f32 + jy);
-                sum += shade(scene, &ray, opts, &mut stats);
+                sum += shade(scene, tracer, &ray, opts, &mut stats);
             }
             out.push(sum / spp as f32);
         }
@@ -251,9 +293,9 @@ pub fn render(scene: &Scene, opts: &Options, progress: Option<&AtomicUsize>) -> 
     (image, stats)
 }
 
-fn shade(scene: &Scene, ray: &Ray, opts: &Options, stats: &mut Stats) -> Vec3 {
+fn shade(scene: &Scene, tracer: &dyn Tracer, ray: &Ray, opts: &Options, stats: &mut Stats) -> Vec3 {
     stats.camera_rays += 1;
-    let Some((prim, hit)) = scene.intersect(ray, opts.method) else {
+    let Some((prim, hit)) = tracer.intersect(ray) else {
         stats.misses += 1;
         return Vec3::ZERO;
     };
@@ -269,7 +311,7 @@ fn shade(scene: &Scene, ray: &Ray, opts: &Options, stats: &mut Stats) -> Vec3 {
             let p = &scene.primitives[prim];
             let mut l = p.emission.unwrap_or(Vec3::ZERO);
             if let Material::Diffuse(kd) = p.material {
-                l += direct(scene, ray, &hit, kd, opts.method, stats);
+                l += direct(scene, tracer, ray, &hit, kd, stats);
             }
             l
         }
@@ -280,10 +322,10 @@ fn shade(scene: &Scene, ray: &Ray, opts: &Options, stats: &mut Stats) -> Vec3 {
 /// distance off the surface on the light's side.
 fn direct(
     scene: &Scene,
+    tracer: &dyn Tracer,
     ray: &Ray,
     hit: &Hit,
     kd: Vec3,
-    method: Method,
     stats: &mut Stats,
 ) -> Vec3 {
     let p = hit.dg.p;
@@ -329,7 +371,7 @@ fn direct(
                     continue;
                 }
                 stats.shadow_rays += 1;
-                if !scene.intersect_p(&Ray::new(o, to_light), method, ShapeId::NONE) {
+                if !tracer.occluded(&Ray::new(o, to_light), ShapeId::NONE) {
                     sum += f * radiance * cos;
                 }
                 continue;
@@ -345,7 +387,7 @@ fn direct(
         }
         stats.shadow_rays += 1;
         let shadow = Ray::with_tmax(o, d, 1.0 - 1e-4);
-        if !scene.intersect_p(&shadow, method, skip) {
+        if !tracer.occluded(&shadow, skip) {
             sum += f * li * cos / dist2;
         }
     }

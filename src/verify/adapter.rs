@@ -2,11 +2,16 @@
 
 use std::fmt;
 
-use ulpray_reference::{intersect, Answer, Query, RayIn, ReferenceError, ShapeIn};
+use std::sync::atomic::{AtomicUsize, Ordering};
+
+use glam::Vec3;
+use ulpray_reference::{intersect, Answer, Query, RayIn, ReferenceError, Rounded, ShapeIn};
 
 use crate::geometry::Ray;
+use crate::interaction::{DifferentialGeometry, Hit};
+use crate::render::Tracer;
 use crate::scene::Scene;
-use crate::shape::{Shape, ShapeParams};
+use crate::shape::{Shape, ShapeId, ShapeParams};
 
 /// Why a reference answer could not be had.
 #[derive(Clone, Debug, PartialEq)]
@@ -128,4 +133,76 @@ pub fn scene_reference(scene: &Scene, ray: &Ray) -> Result<Option<(usize, Answer
         }
     }
     Ok(best)
+}
+
+/// A reference answer as a [`Hit`]: `t`, `p`, `n`, `(u, v)` correctly rounded
+/// to `f32`; the derivatives, which the reference does not compute, are zero.
+#[must_use]
+pub fn reference_hit(scene: &Scene, prim: usize, answer: &Answer) -> Option<Hit> {
+    let h = answer.hit?;
+    let v = |r: [Rounded; 3]| Vec3::new(r[0].f32, r[1].f32, r[2].f32);
+    Some(Hit {
+        t: h.t.f32,
+        dg: DifferentialGeometry {
+            p: v(h.p),
+            u: h.u.f32,
+            v: h.v.f32,
+            dpdu: Vec3::ZERO,
+            dpdv: Vec3::ZERO,
+            n: v(h.n),
+            dndu: Vec3::ZERO,
+            dndv: Vec3::ZERO,
+            shape: scene.primitives.get(prim)?.shape.id(),
+            prim: 0,
+        },
+        p_error: None,
+    })
+}
+
+/// Renders with the reference answering every camera and shadow ray (each
+/// shape tested, no BVH): for small renders. Rays it cannot decide count as
+/// misses and are counted in `undecided`.
+#[derive(Debug)]
+pub struct ReferenceTracer<'a> {
+    /// The scene.
+    pub scene: &'a Scene,
+    /// Rays the reference could not decide.
+    pub undecided: AtomicUsize,
+}
+
+impl<'a> ReferenceTracer<'a> {
+    /// A tracer over `scene`.
+    #[must_use]
+    pub fn new(scene: &'a Scene) -> Self {
+        Self {
+            scene,
+            undecided: AtomicUsize::new(0),
+        }
+    }
+}
+
+impl Tracer for ReferenceTracer<'_> {
+    fn intersect(&self, ray: &Ray) -> Option<(usize, Hit)> {
+        match scene_reference(self.scene, ray) {
+            Ok(Some((i, a))) => reference_hit(self.scene, i, &a).map(|h| (i, h)),
+            Ok(None) => None,
+            Err(_) => {
+                self.undecided.fetch_add(1, Ordering::Relaxed);
+                None
+            }
+        }
+    }
+
+    fn occluded(&self, ray: &Ray, skip: ShapeId) -> bool {
+        self.scene.primitives.iter().any(|p| {
+            p.shape.id() != skip
+                && match reference(p.shape.as_ref(), ray) {
+                    Ok(a) => a.hit.is_some(),
+                    Err(_) => {
+                        self.undecided.fetch_add(1, Ordering::Relaxed);
+                        false
+                    }
+                }
+        })
+    }
 }

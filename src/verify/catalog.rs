@@ -226,11 +226,19 @@ const PARTIAL_PHIMAX: f64 = 270.0;
 pub fn make_shape(kind: Kind, s: f32, partial: bool, m: DMat4) -> Option<(Arc<dyn Shape>, String)> {
     let t = Transform::from_f64(m).ok()?;
     let c = ShapeCommon::new(t, false, ShapeId(1));
-    let pm = if partial { PARTIAL_PHIMAX as f32 } else { 360.0 };
+    let pm = if partial {
+        PARTIAL_PHIMAX as f32
+    } else {
+        360.0
+    };
     let f = |name: &str, x: f32| format!(" \"float {name}\" [ {x} ]");
     let (shape, params): (Arc<dyn Shape>, String) = match kind {
         Kind::Sphere => {
-            let (lo, hi) = if partial { (-0.5 * s, 0.7 * s) } else { (-s, s) };
+            let (lo, hi) = if partial {
+                (-0.5 * s, 0.7 * s)
+            } else {
+                (-s, s)
+            };
             (
                 Arc::new(Quadric::new(Sphere::new(s, lo, hi, pm).ok()?, c)),
                 f("radius", s) + &f("zmin", lo) + &f("zmax", hi) + &f("phimax", pm),
@@ -259,12 +267,19 @@ pub fn make_shape(kind: Kind, s: f32, partial: bool, m: DMat4) -> Option<(Arc<dy
             let (p1, p2) = (Vec3::new(s, -0.5 * s, -s), Vec3::new(0.6 * s, s, s));
             (
                 Arc::new(Quadric::new(Hyperboloid::new(p1, p2, pm).ok()?, c)),
-                format!(" \"point p1\" [ {} {} {} ] \"point p2\" [ {} {} {} ]", p1.x, p1.y, p1.z, p2.x, p2.y, p2.z)
-                    + &f("phimax", pm),
+                format!(
+                    " \"point p1\" [ {} {} {} ] \"point p2\" [ {} {} {} ]",
+                    p1.x, p1.y, p1.z, p2.x, p2.y, p2.z
+                ) + &f("phimax", pm),
             )
         }
     };
-    let cols: Vec<String> = t.matrix().to_cols_array().iter().map(|x| format!("{x:.8e}")).collect();
+    let cols: Vec<String> = t
+        .matrix()
+        .to_cols_array()
+        .iter()
+        .map(|x| format!("{x:.8e}"))
+        .collect();
     let scene = format!(
         "# ulpray catalog shape: {} (size {s}{})\nWorldBegin\nTransform [ {} ]\nShape \"{}\"{params}\nWorldEnd\n",
         kind.name(),
@@ -360,14 +375,19 @@ pub fn variants(family: Family, kind: Kind, seed: u64) -> Vec<Variant> {
     let id = DMat4::IDENTITY;
     let specs: Vec<(f64, DMat4)> = match family {
         Family::Scale => (-6..=6).map(|k| (10f64.powi(k), id)).collect(),
-        Family::ExtremeValues => [1e-38, 1e-36, 1e-34, 1e-32, 1e-30, 1.0].iter().map(|&s| (s, id)).collect(),
+        Family::ExtremeValues => [1e-38, 1e-36, 1e-34, 1e-32, 1e-30, 1.0]
+            .iter()
+            .map(|&s| (s, id))
+            .collect(),
         Family::Transforms => (0..8)
             .filter_map(|_| {
                 let mut sc = DVec3::ONE;
                 sc[(rng.unit() * 3.0) as usize % 3] = rng.log_range(-4.0, 0.0);
                 let axis = rng.direction();
                 let tr = rng.direction() * rng.log_range(0.0, 6.0);
-                let m = build::translate(tr) * build::rotate(rng.range(0.0, 360.0), axis)? * build::scale(sc);
+                let m = build::translate(tr)
+                    * build::rotate(rng.range(0.0, 360.0), axis)?
+                    * build::scale(sc);
                 Some((1.0, m))
             })
             .collect(),
@@ -378,7 +398,12 @@ pub fn variants(family: Family, kind: Kind, seed: u64) -> Vec<Variant> {
         .into_iter()
         .filter_map(|(size, m)| {
             let (shape, scene) = make_shape(kind, size as f32, partial, m)?;
-            Some(Variant { shape, scene, size, m })
+            Some(Variant {
+                shape,
+                scene,
+                size,
+                m,
+            })
         })
         .collect()
 }
@@ -412,7 +437,11 @@ fn one(family: Family, kind: Kind, var: &Variant, rng: &mut Rng) -> Option<Ray> 
     let s = var.size;
     let into_box = |rng: &mut Rng, s: f64| {
         let (c, e) = extent(kind, s);
-        c + DVec3::new(rng.range(-1.2, 1.2), rng.range(-1.2, 1.2), rng.range(-1.2, 1.2)) * e
+        c + DVec3::new(
+            rng.range(-1.2, 1.2),
+            rng.range(-1.2, 1.2),
+            rng.range(-1.2, 1.2),
+        ) * e
     };
     let (o, d) = match family {
         Family::Random | Family::FarOrigin | Family::Scale => {
@@ -451,8 +480,16 @@ fn one(family: Family, kind: Kind, var: &Variant, rng: &mut Rng) -> Option<Ray> 
                 }
                 _ => 0.0,
             };
-            let tiny = if rng.unit() < 0.5 { 0.0 } else { rng.log_range(-8.0, -2.0) };
-            let d = DVec3::new(slope * phi.cos() + tiny * rng.sign(), slope * phi.sin() + tiny * rng.sign(), 1.0) * rng.sign();
+            let tiny = if rng.unit() < 0.5 {
+                0.0
+            } else {
+                rng.log_range(-8.0, -2.0)
+            };
+            let d = DVec3::new(
+                slope * phi.cos() + tiny * rng.sign(),
+                slope * phi.sin() + tiny * rng.sign(),
+                1.0,
+            ) * rng.sign();
             let target = into_box(rng, s);
             (target - d * (s * rng.range(3.0, 8.0)), d)
         }
@@ -486,7 +523,11 @@ fn one(family: Family, kind: Kind, var: &Variant, rng: &mut Rng) -> Option<Ray> 
         }
         Family::ExtremeValues => {
             let target = into_box(rng, s);
-            let dist = if s < 1e-20 { s * rng.range(3.0, 8.0) } else { rng.log_range(17.0, 20.0) };
+            let dist = if s < 1e-20 {
+                s * rng.range(3.0, 8.0)
+            } else {
+                rng.log_range(17.0, 20.0)
+            };
             aimed(rng, target, dist)
         }
         Family::Transforms => {
@@ -514,10 +555,17 @@ mod tests {
                 }
                 // every variant's scene file recreates its shape exactly
                 for v in variants(f, k, 7) {
-                    let scene = crate::scene::parse_source(&v.scene, "variant", std::path::Path::new(".")).unwrap();
+                    let scene =
+                        crate::scene::parse_source(&v.scene, "variant", std::path::Path::new("."))
+                            .unwrap();
                     let s = &scene.primitives[0].shape;
                     assert_eq!(s.params(), v.shape.params(), "{}", v.scene);
-                    assert_eq!(s.common().object_to_world, v.shape.common().object_to_world, "{}", v.scene);
+                    assert_eq!(
+                        s.common().object_to_world,
+                        v.shape.common().object_to_world,
+                        "{}",
+                        v.scene
+                    );
                 }
             }
         }

@@ -21,6 +21,6 @@ pub mod plot;
 pub mod report;
 
 #[cfg(feature = "reference")]
-pub use adapter::{query, reference, scene_reference, VerifyError};
+pub use adapter::{query, reference, reference_hit, scene_reference, ReferenceTracer, VerifyError};
 #[cfg(feature = "reference")]
 pub use metrics::{measure, ulp_f32, Measure, Verdict};

@@ -9,11 +9,11 @@ use std::time::Instant;
 use ulpray_reference::{intersect_with, Answer, Precision};
 
 use super::catalog::{generate, variants, Case, Family, Kind};
-use crate::scene::{CameraDesc, FilmDesc, Scene};
-use crate::shape::{Material, Primitive};
 use super::{measure, query, reference, Measure, Verdict};
 use crate::interaction::Hit;
 use crate::method::Method;
+use crate::scene::{CameraDesc, FilmDesc, Scene};
+use crate::shape::{Material, Primitive};
 
 /// What to run.
 #[derive(Clone, Debug)]
@@ -250,10 +250,16 @@ pub fn run(config: &Config, progress: &(dyn Fn(usize, usize) + Sync)) -> Report 
                         material: Material::default(),
                         emission: None,
                     };
-                    Scene::from_parts(vec![prim], vec![], CameraDesc::default(), FilmDesc::default())
+                    Scene::from_parts(
+                        vec![prim],
+                        vec![],
+                        CameraDesc::default(),
+                        FilmDesc::default(),
+                    )
                 })
                 .collect();
-            let trace = |c: &Case, m: Method| scenes[c.variant].intersect(&c.ray, m).map(|(_, h)| h);
+            let trace =
+                |c: &Case, m: Method| scenes[c.variant].intersect(&c.ray, m).map(|(_, h)| h);
             let exact = references(&cases);
             for (mi, &method) in config.methods.iter().enumerate() {
                 let hits: Vec<Option<Hit>> = cases.iter().map(|c| trace(c, method)).collect();
