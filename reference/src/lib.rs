@@ -10,7 +10,11 @@
 //!   inverted exactly; the roots are kept as exact numbers `a + b√D`; whether a
 //!   root is in `(0, tmax]` and whether it is clipped by z or the radii is
 //!   decided exactly; the φ comparison against `phimax`, which involves
-//!   `atan2`, is decided on rigorous MPFR intervals; and `t`, `p`, `n`, `(u, v)`
+//!   `atan2`, is decided on rigorous MPFR intervals — with certainty, and
+//!   always eventually: φ of a point with algebraic coordinates can equal the
+//!   rational `phimax` only if `e^{i·phimax}` were algebraic, which
+//!   Lindemann–Weierstrass rules out for `phimax ≠ 0`, and the axis cases
+//!   (φ exactly 0 or π) are settled by exact signs; and `t`, `p`, `n`, `(u, v)`
 //!   are rounded correctly to `f32` and `f64` by raising the precision until the
 //!   rounding is certain (Ziv), up to a cap past which the answer is
 //!   [`ReferenceError::Undecided`].
