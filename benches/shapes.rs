@@ -84,7 +84,7 @@ fn ray_shape(c: &mut Criterion) {
         let (hit, miss) = batches(s.as_ref());
         let mut g = c.benchmark_group(format!("ray_{}", s.name()));
         g.throughput(Throughput::Elements(BATCH as u64));
-        for m in Method::ALL {
+        for m in Method::QUADRIC {
             if m == Method::Geometric && s.name() != "sphere" {
                 continue;
             }

@@ -70,4 +70,6 @@ pub struct Hit {
     /// Per-axis bound on `|p − p_exact|` in world space, where the method
     /// certifies one (the interval method); `None` otherwise.
     pub p_error: Option<Vec3>,
+    /// The barycentric coordinates of the hit, for a triangle.
+    pub barycentric: Option<[f32; 3]>,
 }

@@ -32,11 +32,37 @@ pub enum Method {
     /// hit point reprojected onto the surface, and a certified bound on its
     /// error ([`Hit::p_error`](crate::Hit)).
     Interval,
+    /// Triangles: the lecture's algebraic method, the ray against the plane,
+    /// then the point inside the three edges.
+    Algebraic,
+    /// Triangles: the parametric method, `o + t d = (1−u−v) p0 + u p1 + v p2`
+    /// solved by Cramer's rule with full determinants.
+    Cramer,
+    /// Triangles: Möller–Trumbore's fast minimum-storage test.
+    MollerTrumbore,
+    /// Triangles: the watertight test of Woop, Benthin and Wald (2013), with
+    /// pbrt-v4's `f64` recomputation of an edge function that is exactly 0.
+    Watertight,
 }
 
 impl Method {
     /// Every method, in the order reports list them.
-    pub const ALL: [Method; 7] = [
+    pub const ALL: [Method; 11] = [
+        Method::Textbook,
+        Method::QForm,
+        Method::Geometric,
+        Method::HearnBaker,
+        Method::HearnBakerQForm,
+        Method::F64QForm,
+        Method::Interval,
+        Method::Algebraic,
+        Method::Cramer,
+        Method::MollerTrumbore,
+        Method::Watertight,
+    ];
+
+    /// The quadric methods (the others are triangle methods).
+    pub const QUADRIC: [Method; 7] = [
         Method::Textbook,
         Method::QForm,
         Method::Geometric,
@@ -45,6 +71,20 @@ impl Method {
         Method::F64QForm,
         Method::Interval,
     ];
+
+    /// The triangle methods.
+    pub const TRIANGLE: [Method; 4] = [
+        Method::Algebraic,
+        Method::Cramer,
+        Method::MollerTrumbore,
+        Method::Watertight,
+    ];
+
+    /// Whether this is a triangle method (quadrics then use the q-form).
+    #[must_use]
+    pub fn is_triangle_method(self) -> bool {
+        Method::TRIANGLE.contains(&self)
+    }
 
     /// The name used on the command line and in reports.
     #[must_use]
@@ -57,6 +97,10 @@ impl Method {
             Method::HearnBakerQForm => "hearn-baker-qform",
             Method::F64QForm => "f64-qform",
             Method::Interval => "interval",
+            Method::Algebraic => "algebraic",
+            Method::Cramer => "cramer",
+            Method::MollerTrumbore => "moller-trumbore",
+            Method::Watertight => "watertight",
         }
     }
 
@@ -73,6 +117,10 @@ impl Method {
             }
             Method::F64QForm => "object-space ray, coefficients and q-form in f64",
             Method::Interval => "f32 intervals, reprojection, certified hit-point bound (pbrt-v4)",
+            Method::Algebraic => "triangles: ray against the plane, then inside the three edges",
+            Method::Cramer => "triangles: barycentric system solved by Cramer's rule",
+            Method::MollerTrumbore => "triangles: Moller-Trumbore fast minimum storage",
+            Method::Watertight => "triangles: watertight (Woop, Benthin, Wald 2013), f64 fallback",
         }
     }
 }

@@ -93,6 +93,14 @@ pub enum ShapeError {
         /// Which parameter and why.
         reason: String,
     },
+    /// Input that does not describe a shape (a mesh index out of range, counts
+    /// that do not match).
+    Invalid {
+        /// The shape's name.
+        shape: &'static str,
+        /// What is wrong.
+        reason: String,
+    },
     /// `refine` on a shape that intersects directly.
     NotRefinable(&'static str),
 }
@@ -101,6 +109,7 @@ impl fmt::Display for ShapeError {
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
         match self {
             ShapeError::Degenerate { shape, reason } => write!(f, "degenerate {shape}: {reason}"),
+            ShapeError::Invalid { shape, reason } => write!(f, "invalid {shape}: {reason}"),
             ShapeError::NotRefinable(s) => write!(f, "{s} cannot be refined"),
         }
     }

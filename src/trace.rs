@@ -6,7 +6,8 @@
 //!
 //! Out: the header [`OUT_HEADER`], one row per ray in input order: `ray` is the
 //! 0-based row index, `hit` 1 or 0, and on a miss every later field is empty.
-//! Floats are printed in the shortest form that reads back to the same `f32`.
+//! Floats are printed in the shortest form that reads back to the same `f32`
+//! (a negative zero as `0`).
 
 use std::fmt::Write;
 
@@ -110,11 +111,23 @@ pub fn format_row(index: usize, hit: Option<(&Hit, u32)>) -> String {
             let _ = write!(s, "{index},0,,,,,,,,,,,");
         }
         Some((h, prim)) => {
+            // −0 is printed as 0: the same number, and what readers expect
+            let z = |x: f32| x + 0.0;
             let (p, n) = (h.dg.p, h.dg.n);
             let _ = write!(
                 s,
                 "{index},1,{},{},{},{},{},{},{},{},{},{},{}",
-                h.t, p.x, p.y, p.z, n.x, n.y, n.z, h.dg.u, h.dg.v, h.dg.shape, prim
+                z(h.t),
+                z(p.x),
+                z(p.y),
+                z(p.z),
+                z(n.x),
+                z(n.y),
+                z(n.z),
+                z(h.dg.u),
+                z(h.dg.v),
+                h.dg.shape,
+                prim
             );
         }
     }

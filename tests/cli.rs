@@ -47,12 +47,12 @@ fn fails_with(cmd: &mut Command, needle: &str) {
     assert!(!err.contains("panicked"), "{err}");
 }
 
-const TRACE_SCENE: &str = r#"# a sphere, a disk under a mirror with ReverseOrientation, and a skipped mesh
+const TRACE_SCENE: &str = r#"# a sphere, a disk under a mirror with ReverseOrientation, and a skipped heightfield
 WorldBegin
 Shape "sphere" "float radius" 1
 AttributeBegin
   Translate 0 0 -3
-  Shape "trianglemesh" "integer indices" [0 1 2] "point P" [0 0 0 1 0 0 0 1 0]
+  Shape "heightfield" "integer nu" [2] "integer nv" [2] "float Pz" [0 0 0 0]
 AttributeEnd
 AttributeBegin
   Translate 5 0 0
@@ -91,7 +91,7 @@ fn trace_keeps_the_contract() {
     assert_eq!(lines[2], "1,0,,,,,,,,,,,");
     // |d| = 2: t = 2 is within tmax 1.5? no: a miss
     assert_eq!(lines[3], "2,0,,,,,,,,,,,");
-    // the disk is shape 3 (the skipped mesh keeps number 2); t = 8 with |d| = 0.5;
+    // the disk is shape 3 (the skipped heightfield keeps number 2); t = 8 with |d| = 0.5;
     // +z, mirrored in y (one flip) and reversed (another): +z
     let f: Vec<&str> = lines[4].split(',').collect();
     assert_eq!(&f[..6], &["3", "1", "8", "5.5", "0", "0"]);
@@ -100,7 +100,7 @@ fn trace_keeps_the_contract() {
     // tmax 3.5 < 4: a miss
     assert_eq!(lines[5], "4,0,,,,,,,,,,,");
     assert!(
-        stderr(&o).contains("skipped: Shape \"trianglemesh\""),
+        stderr(&o).contains("skipped: Shape \"heightfield\""),
         "{}",
         stderr(&o)
     );
@@ -399,7 +399,11 @@ fn every_real_scene_loads_and_lists_what_it_skips() {
             .unwrap();
         assert!(o.status.success(), "{s}: {}", stderr(&o));
         let err = stderr(&o);
-        for ty in ["trianglemesh", "heightfield", "loopsubdiv", "nurbs"] {
+        assert!(
+            !err.contains("skipped: Shape \"trianglemesh\""),
+            "{s}: {err}"
+        );
+        for ty in ["heightfield", "loopsubdiv", "nurbs"] {
             let in_file = std::fs::read_to_string(root.join(s))
                 .unwrap()
                 .contains(&format!("Shape \"{ty}\""));
@@ -615,4 +619,58 @@ fn render_with_the_reference_for_small_images() {
             .arg(d.join("e.png")),
         "pick an f32 --method",
     );
+}
+
+#[test]
+fn plymesh_reads_ascii_and_binary_files() {
+    let d = temp_dir("ply");
+    let ascii = "ply\nformat ascii 1.0\nelement vertex 4\nproperty float x\nproperty float y\nproperty float z\nproperty float nx\nproperty float ny\nproperty float nz\nelement face 1\nproperty list uchar int vertex_indices\nend_header\n0 0 0 0 0 1\n1 0 0 0 0 1\n1 1 0 0 0 1\n0 1 0 0 0 1\n4 0 1 2 3\n";
+    std::fs::write(d.join("quad.ply"), ascii).unwrap();
+    // the same quad in binary little endian
+    let mut bin_ply = b"ply\nformat binary_little_endian 1.0\nelement vertex 4\nproperty float x\nproperty float y\nproperty float z\nelement face 1\nproperty list uchar int vertex_indices\nend_header\n".to_vec();
+    for v in [[0f32, 0., 0.], [1., 0., 0.], [1., 1., 0.], [0., 1., 0.]] {
+        for c in v {
+            bin_ply.extend_from_slice(&c.to_le_bytes());
+        }
+    }
+    bin_ply.push(4);
+    for i in [0i32, 1, 2, 3] {
+        bin_ply.extend_from_slice(&i.to_le_bytes());
+    }
+    std::fs::write(d.join("quad_bin.ply"), bin_ply).unwrap();
+    let rays = write(
+        &d,
+        "r.csv",
+        "ox,oy,oz,dx,dy,dz\n0.25,0.75,1,0,0,-1\n0.75,0.25,1,0,0,-1\n2,2,1,0,0,-1\n",
+    );
+    for file in ["quad.ply", "quad_bin.ply"] {
+        let scene = write(
+            &d,
+            "s.pbrt",
+            &format!("WorldBegin\nShape \"plymesh\" \"string filename\" \"{file}\"\n"),
+        );
+        let o = bin()
+            .arg("trace")
+            .arg(&scene)
+            .arg("--rays")
+            .arg(&rays)
+            .args(["--method", "watertight"])
+            .output()
+            .unwrap();
+        assert!(o.status.success(), "{file}: {}", stderr(&o));
+        let out = stdout(&o);
+        let l: Vec<&str> = out.lines().collect();
+        // the quad is split into triangles 0 (0,1,2) and 1 (0,2,3)
+        assert!(
+            l[1].starts_with("0,1,1,0.25,0.75,0,0,0,1,") && l[1].ends_with(",1,1"),
+            "{file}: {}",
+            l[1]
+        );
+        assert!(
+            l[2].starts_with("1,1,1,0.75,0.25,0,0,0,1,") && l[2].ends_with(",1,0"),
+            "{file}: {}",
+            l[2]
+        );
+        assert_eq!(l[3], "2,0,,,,,,,,,,,");
+    }
 }

@@ -9,6 +9,10 @@
 //! far distance by `1 + 2γ₃` for its own rounding. The property suite checks
 //! the claim against a brute-force loop over all primitives.
 
+mod lazy;
+
+pub use lazy::LazyAggregate;
+
 use crate::geometry::bounds::gamma;
 use crate::geometry::{Bounds3, Ray};
 

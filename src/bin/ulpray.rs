@@ -351,7 +351,7 @@ fn print_scene_table(scene: &Scene) {
         seed: 1,
         families: vec![Family::Random, Family::NearSurface, Family::FarOrigin],
         kinds: kinds.clone(),
-        methods: Method::ALL.to_vec(),
+        methods: Method::QUADRIC.to_vec(),
         reference_cost: false,
     };
     let t = Instant::now();
@@ -624,6 +624,7 @@ fn reference_row(
             prim: 0,
         },
         p_error: None,
+        barycentric: None,
     };
     trace::format_row(i, Some((&hit, 0)))
 }

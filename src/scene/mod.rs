@@ -8,6 +8,8 @@
 mod lexer;
 mod params;
 mod parser;
+#[cfg(feature = "ply")]
+mod ply;
 
 use std::collections::BTreeMap;
 use std::fmt;
@@ -263,8 +265,14 @@ impl Scene {
         s
     }
 
-    /// Builds the BVH and turns emitting primitives into lights.
+    /// Wraps refinable shapes for lazy refinement, builds the BVH and turns
+    /// emitting primitives into lights.
     fn finish(&mut self) {
+        for p in &mut self.primitives {
+            if !p.shape.can_intersect() {
+                p.shape = std::sync::Arc::new(crate::accel::LazyAggregate::new(p.shape.clone()));
+            }
+        }
         for p in &self.primitives {
             if let Some(l) = p.emission {
                 let s = &p.shape;

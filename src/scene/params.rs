@@ -276,6 +276,76 @@ impl ParamSet {
         }
     }
 
+    /// All values of an integer array, if given.
+    pub fn ints(&self, name: &str) -> Result<Option<Vec<i64>>, SceneError> {
+        let Some(p) = self.find(name, &["integer"])? else {
+            return Ok(None);
+        };
+        p.values
+            .iter()
+            .map(|v| match v {
+                Value::Num(n) => n
+                    .parse()
+                    .map_err(|_| SceneError::at(p.loc, format!("malformed integer {n}"))),
+                Value::Str(_) => Err(SceneError::at(p.loc, "expected an integer")),
+            })
+            .collect::<Result<Vec<_>, _>>()
+            .map(Some)
+    }
+
+    /// All values of a 3-vector array (points, normals or vectors, by
+    /// `types`), if given.
+    pub fn vec3s(&self, name: &str, types: &[&str]) -> Result<Option<Vec<Vec3>>, SceneError> {
+        let Some(p) = self.find(name, types)? else {
+            return Ok(None);
+        };
+        let f = p.floats()?;
+        Ok(Some(
+            f.chunks_exact(3)
+                .map(|c| Vec3::new(c[0], c[1], c[2]))
+                .collect(),
+        ))
+    }
+
+    /// Per-vertex (u, v) as pbrt-v3 takes them: `uv` as point2 or float
+    /// pairs, else `st`.
+    pub fn uvs(&self) -> Result<Option<Vec<glam::Vec2>>, SceneError> {
+        for name in ["uv", "st"] {
+            if let Some(p) = self.find(name, &["point2", "float"])? {
+                let f = p.floats()?;
+                if f.len() % 2 != 0 {
+                    return Err(SceneError::at(
+                        p.loc,
+                        format!("\"{}\" has an odd number of values", p.decl()),
+                    ));
+                }
+                return Ok(Some(
+                    f.chunks_exact(2)
+                        .map(|c| glam::Vec2::new(c[0], c[1]))
+                        .collect(),
+                ));
+            }
+        }
+        Ok(None)
+    }
+
+    /// Where the parameter `name` was written, if it was.
+    #[must_use]
+    pub fn loc_of(&self, name: &str) -> Option<Loc> {
+        self.params
+            .iter()
+            .rev()
+            .find(|p| p.name == name)
+            .map(|p| p.loc)
+    }
+
+    /// Marks a parameter used (for one read outside the typed lookups).
+    pub fn mark_used(&self, name: &str) {
+        for p in self.params.iter().filter(|p| p.name == name) {
+            p.used.set(true);
+        }
+    }
+
     /// The parameters no lookup asked for.
     pub fn unused(&self) -> impl Iterator<Item = &Param> {
         self.params.iter().filter(|p| !p.used.get())

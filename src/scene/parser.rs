@@ -12,7 +12,9 @@ use super::{CameraDesc, FilmDesc, Light, Loc, Notes, Scene, SceneError};
 use crate::geometry::build;
 use crate::geometry::Transform;
 use crate::shape::{Material, Primitive, Shape, ShapeCommon, ShapeIds};
-use crate::shapes::{Cone, Cylinder, Disk, Hyperboloid, Paraboloid, Quadric, Sphere};
+use crate::shapes::{
+    Cone, Cylinder, Disk, Hyperboloid, MeshInput, Paraboloid, Quadric, Sphere, TriangleMesh,
+};
 
 /// Directives pbrt-v3 accepts that change nothing here.
 const IGNORED_WITH_NAME_AND_PARAMS: [&str; 5] = [
@@ -24,9 +26,7 @@ const IGNORED_WITH_NAME_AND_PARAMS: [&str; 5] = [
 ];
 
 /// pbrt-v3 shapes that this project does not intersect yet.
-const PBRT_SHAPES_NOT_YET: [&str; 7] = [
-    "trianglemesh",
-    "plymesh",
+const PBRT_SHAPES_NOT_YET: [&str; 5] = [
     "heightfield",
     "loopsubdiv",
     "nurbs",
@@ -44,12 +44,14 @@ struct GraphicsState {
 struct Stream {
     tokens: Vec<Token>,
     pos: usize,
-    dir: PathBuf,
 }
 
 pub(super) struct Parser {
     streams: Vec<Stream>,
     files: Vec<String>,
+    // the directory of each file, by file index (a stream is gone once its
+    // last token is read, so paths resolve through the token's file)
+    dirs: Vec<PathBuf>,
     ctm: DMat4,
     transform_stack: Vec<(DMat4, Loc)>,
     attr_stack: Vec<(GraphicsState, DMat4, Loc)>,
@@ -79,6 +81,7 @@ pub fn parse_source(src: &str, name: &str, dir: &Path) -> Result<Scene, SceneErr
     let mut p = Parser {
         streams: Vec::new(),
         files: vec![name.to_string()],
+        dirs: vec![dir.to_path_buf()],
         ctm: DMat4::IDENTITY,
         transform_stack: Vec::new(),
         attr_stack: Vec::new(),
@@ -100,11 +103,7 @@ pub fn parse_source(src: &str, name: &str, dir: &Path) -> Result<Scene, SceneErr
         },
     };
     let result = lex(src, 0).and_then(|tokens| {
-        p.streams.push(Stream {
-            tokens,
-            pos: 0,
-            dir: dir.to_path_buf(),
-        });
+        p.streams.push(Stream { tokens, pos: 0 });
         p.run()
     });
     match result {
@@ -500,7 +499,8 @@ impl Parser {
                 self.require_world(name, loc, true)?;
                 let (ty, _) = self.expect_str("an area light type", loc)?;
                 let set = self.params()?;
-                if ty == "diffuse" {
+                // pbrt-v3 takes "area" as another name of "diffuse"
+                if ty == "diffuse" || ty == "area" {
                     let l =
                         self.spectrum(&set, "L", Vec3::ONE, "AreaLightSource \"diffuse\"", loc)?;
                     let s = self.spectrum(
@@ -561,11 +561,7 @@ impl Parser {
         if self.streams.len() > 32 {
             return Err(self.err(loc, "Include nested more than 32 deep (a cycle?)"));
         }
-        let dir = self
-            .streams
-            .last()
-            .map(|s| s.dir.clone())
-            .unwrap_or_default();
+        let dir = self.dirs.get(loc.file).cloned().unwrap_or_default();
         let path = dir.join(file);
         let src = std::fs::read_to_string(&path).map_err(|e| {
             self.err(
@@ -575,12 +571,10 @@ impl Parser {
         })?;
         let index = self.files.len();
         self.files.push(path.display().to_string());
+        self.dirs
+            .push(path.parent().map(Path::to_path_buf).unwrap_or_default());
         let tokens = lex(&src, index)?;
-        self.streams.push(Stream {
-            tokens,
-            pos: 0,
-            dir: path.parent().map(Path::to_path_buf).unwrap_or_default(),
-        });
+        self.streams.push(Stream { tokens, pos: 0 });
         Ok(())
     }
 
@@ -816,6 +810,25 @@ impl Parser {
                 .map_err(bad)?;
                 Arc::new(Quadric::new(s, common))
             }
+            "trianglemesh" | "plymesh" => {
+                let input = if ty == "trianglemesh" {
+                    self.mesh_input(set, loc)?
+                } else {
+                    self.ply_input(set, loc)?
+                };
+                let mesh =
+                    TriangleMesh::new(input, o2w, self.gs.reverse_orientation, id).map_err(bad)?;
+                if let Some(&first) = mesh.degenerate.first() {
+                    self.scene.notes.ignore(
+                        format!(
+                            "{} degenerate (zero-area) triangle(s) of Shape \"{ty}\", the first is triangle {first}",
+                            mesh.degenerate.len()
+                        ),
+                        loc,
+                    );
+                }
+                Arc::new(mesh)
+            }
             other => {
                 let why = if PBRT_SHAPES_NOT_YET.contains(&other) {
                     "not supported yet"
@@ -844,4 +857,75 @@ fn describe(t: &Tok) -> String {
         Tok::Open => "'['".into(),
         Tok::Close => "']'".into(),
     }
+}
+
+impl Parser {
+    fn alphas(&mut self, set: &ParamSet, what: &str, loc: Loc) -> Result<(f32, f32), SceneError> {
+        let mut out = [1.0f32; 2];
+        for (k, name) in ["alpha", "shadowalpha"].iter().enumerate() {
+            match set.params.iter().rev().find(|p| p.name == *name) {
+                Some(p) if p.ty == "texture" => {
+                    set.mark_used(name);
+                    self.scene.notes.ignore(
+                        format!("\"texture {name}\" of {what} (only a constant alpha is used)"),
+                        loc,
+                    );
+                }
+                Some(_) => out[k] = set.float(name, 1.0)?,
+                None => {}
+            }
+        }
+        Ok((out[0], out[1]))
+    }
+
+    /// A `trianglemesh`'s parameters, as pbrt-v3 reads them.
+    fn mesh_input(&mut self, set: &ParamSet, loc: Loc) -> Result<MeshInput, SceneError> {
+        let p = set
+            .vec3s("P", &["point3"])?
+            .ok_or_else(|| self.err(loc, "Shape \"trianglemesh\" needs \"point P\""))?;
+        let indices = match set.ints("indices")? {
+            Some(i) => i,
+            None if p.len() == 3 => vec![0, 1, 2],
+            None => return Err(self.err(loc, "Shape \"trianglemesh\" needs \"integer indices\"")),
+        };
+        let (alpha, shadow_alpha) = self.alphas(set, "Shape \"trianglemesh\"", loc)?;
+        Ok(MeshInput {
+            indices,
+            p,
+            n: set.vec3s("N", &["normal3"])?,
+            s: set.vec3s("S", &["vector3"])?,
+            uv: set.uvs()?,
+            face_indices: set
+                .ints("faceIndices")?
+                .map(|v| v.into_iter().map(|x| x as i32).collect()),
+            alpha,
+            shadow_alpha,
+        })
+    }
+
+    /// A `plymesh`: the PLY file named by `filename`, relative to the scene file.
+    fn ply_input(&mut self, set: &ParamSet, loc: Loc) -> Result<MeshInput, SceneError> {
+        let name = set
+            .string("filename")?
+            .ok_or_else(|| self.err(loc, "Shape \"plymesh\" needs \"string filename\""))?;
+        let floc = set.loc_of("filename").unwrap_or(loc);
+        let dir = self.dirs.get(floc.file).cloned().unwrap_or_default();
+        let path = dir.join(&name);
+        let (alpha, shadow_alpha) = self.alphas(set, "Shape \"plymesh\"", loc)?;
+        let mut input = read_ply(&path)
+            .map_err(|e| self.err(floc, format!("plymesh '{}': {e}", path.display())))?;
+        input.alpha = alpha;
+        input.shadow_alpha = shadow_alpha;
+        Ok(input)
+    }
+}
+
+#[cfg(feature = "ply")]
+fn read_ply(path: &Path) -> Result<MeshInput, String> {
+    crate::scene::ply::read(path)
+}
+
+#[cfg(not(feature = "ply"))]
+fn read_ply(_path: &Path) -> Result<MeshInput, String> {
+    Err("this build has no PLY reader (the `ply` feature is off)".into())
 }

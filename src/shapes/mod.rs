@@ -11,17 +11,21 @@ mod cone;
 mod cylinder;
 mod disk;
 mod hyperboloid;
+mod mesh;
 mod paraboloid;
 mod quadric;
 mod sphere;
+mod triangle;
 
 pub use cone::Cone;
 pub use cylinder::Cylinder;
 pub use disk::Disk;
 pub use hyperboloid::Hyperboloid;
+pub use mesh::{MeshData, MeshInput, TriangleMesh};
 pub use paraboloid::Paraboloid;
 pub use quadric::{BasicHit, Equation, Local, Quadric, Surface};
 pub use sphere::Sphere;
+pub use triangle::{Triangle, TriangleHit};
 
 use crate::shape::ShapeError;
 
@@ -75,3 +79,6 @@ pub(crate) fn cos_sin(x: f32, y: f32, phi: f32) -> (f32, f32) {
 
 #[cfg(test)]
 mod tests;
+
+#[cfg(test)]
+mod triangle_tests;

@@ -424,6 +424,7 @@ impl<S: Surface> Shape for Quadric<S> {
             t: b.t,
             dg,
             p_error,
+            barycentric: None,
         })
     }
 

@@ -156,6 +156,7 @@ pub fn reference_hit(scene: &Scene, prim: usize, answer: &Answer) -> Option<Hit>
             prim: 0,
         },
         p_error: None,
+        barycentric: None,
     })
 }
 

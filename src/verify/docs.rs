@@ -247,7 +247,7 @@ pub fn pitfalls_markdown(r: &Report, figs: &[Figure], command: &str) -> String {
         s,
         "| method | t ulps median | p99 | max | ns per ray |\n| --- | ---: | ---: | ---: | ---: |"
     );
-    for m in Method::ALL {
+    for m in Method::QUADRIC {
         if let Some(st) = stat(r, Family::Random, None, m) {
             let _ = writeln!(
                 s,

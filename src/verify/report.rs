@@ -39,7 +39,7 @@ impl Default for Config {
             seed: 1,
             families: Family::ALL.to_vec(),
             kinds: Kind::ALL.to_vec(),
-            methods: Method::ALL.to_vec(),
+            methods: Method::QUADRIC.to_vec(),
             reference_cost: true,
         }
     }

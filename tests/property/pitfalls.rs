@@ -226,7 +226,7 @@ fn measure_pitfall_figures() {
             );
         }
     }
-    for m in Method::ALL {
+    for m in Method::QUADRIC {
         let s = pooled_stats(Family::Random, &Kind::ALL, m, RAYS, SEED);
         println!(
             "random / {m}: p99 {:.4} ulps, max {:.4}, {} disagreements",

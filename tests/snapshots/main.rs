@@ -215,3 +215,40 @@ fn renders_are_deterministic() {
     let b = encode_png(&render(&s, &opts, None).0, true).unwrap();
     assert_eq!(a, b);
 }
+
+fn data_scene(rel: &str) -> Scene {
+    let path = Path::new(env!("CARGO_MANIFEST_DIR"))
+        .join("tests/data")
+        .join(rel);
+    parse_file(&path).expect("scene parses")
+}
+
+#[test]
+fn killeroo_mesh() {
+    check(
+        "killeroo_mesh",
+        &data_scene("derived/killeroo-simple-mesh.pbrt"),
+        96,
+        96,
+    );
+}
+
+#[test]
+fn houdini_trianglemesh() {
+    check(
+        "test_trianglemesh",
+        &data_scene("houdini/test_trianglemesh.pbrt"),
+        80,
+        60,
+    );
+}
+
+#[test]
+fn houdini_trianglemesh_with_normals_and_uvs() {
+    check(
+        "test_trianglemesh_vtxN_vtxUV",
+        &data_scene("houdini/test_trianglemesh_vtxN_vtxUV.pbrt"),
+        80,
+        60,
+    );
+}

@@ -1,0 +1,406 @@
+use std::sync::Arc;
+
+use glam::{DVec3, Vec2, Vec3};
+
+use super::mesh::MeshData;
+use crate::geometry::bounds::gamma;
+use crate::geometry::{coordinate_system, Bounds3, Ray, Transform};
+use crate::interaction::{DifferentialGeometry, Hit};
+use crate::method::Method;
+use crate::shape::{Shape, ShapeCommon};
+
+/// One triangle of a [`TriangleMesh`](super::TriangleMesh): an index into
+/// the mesh's shared data, tested in world space.
+#[derive(Debug, Clone)]
+pub struct Triangle {
+    data: Arc<MeshData>,
+    tri: u32,
+}
+
+/// What a triangle test finds: `t` and the barycentric coordinates of the
+/// hit (weights of `p0`, `p1`, `p2`).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct TriangleHit {
+    /// The ray parameter.
+    pub t: f32,
+    /// Barycentric coordinates.
+    pub b: [f32; 3],
+}
+
+impl Triangle {
+    /// Triangle `tri` (among the mesh's kept triangles).
+    #[must_use]
+    pub fn new(data: Arc<MeshData>, tri: u32) -> Triangle {
+        Triangle { data, tri }
+    }
+
+    /// The three world-space vertices.
+    #[must_use]
+    pub fn vertices(&self) -> [Vec3; 3] {
+        let v = self.data.tris[self.tri as usize];
+        [
+            self.data.p[v[0] as usize],
+            self.data.p[v[1] as usize],
+            self.data.p[v[2] as usize],
+        ]
+    }
+
+    /// The triangle's index in the file's `indices` (what `prim` reports).
+    #[must_use]
+    pub fn file_index(&self) -> u32 {
+        self.data.file_index[self.tri as usize]
+    }
+
+    fn uvs(&self) -> [Vec2; 3] {
+        let v = self.data.tris[self.tri as usize];
+        match &self.data.uv {
+            Some(uv) => [uv[v[0] as usize], uv[v[1] as usize], uv[v[2] as usize]],
+            None => [
+                Vec2::new(0.0, 0.0),
+                Vec2::new(1.0, 0.0),
+                Vec2::new(1.0, 1.0),
+            ],
+        }
+    }
+
+    /// The basic test by `method` (quadric methods mean the watertight test):
+    /// `t` in `(0, tmax]` and the barycentrics, or `None`.
+    #[must_use]
+    pub fn basic_intersect(&self, ray: &Ray, method: Method) -> Option<TriangleHit> {
+        let [p0, p1, p2] = self.vertices();
+        let h = match method {
+            Method::Algebraic => algebraic(ray, p0, p1, p2),
+            Method::Cramer => cramer(ray, p0, p1, p2),
+            Method::MollerTrumbore => moller_trumbore(ray, p0, p1, p2),
+            _ => watertight(ray, p0, p1, p2),
+        }?;
+        (h.t > 0.0 && h.t <= ray.tmax && h.t.is_finite()).then_some(h)
+    }
+
+    /// The differential geometry at barycentrics `b` (pbrt-v3's): `dpdu`,
+    /// `dpdv` from the uv parameterization, or a frame about the normal when
+    /// the uv matrix is degenerate; `n = normalize(dp02 × dp12)`, turned to
+    /// the side of the shading normal when the mesh has normals, else flipped
+    /// for ReverseOrientation and a mirroring transform.
+    #[must_use]
+    pub fn geometry(&self, b: [f32; 3]) -> DifferentialGeometry {
+        let [p0, p1, p2] = self.vertices();
+        let [uv0, uv1, uv2] = self.uvs();
+        let (duv02, duv12) = (uv0 - uv2, uv1 - uv2);
+        let (dp02, dp12) = (p0 - p2, p1 - p2);
+        let det = duv02.x * duv12.y - duv02.y * duv12.x;
+        let mut ng = dp02.cross(dp12).normalize_or_zero();
+        let (mut dpdu, mut dpdv) = (Vec3::ZERO, Vec3::ZERO);
+        let degenerate = det.abs() < 1e-8;
+        if !degenerate {
+            let inv = 1.0 / det;
+            dpdu = (dp02 * duv12.y - dp12 * duv02.y) * inv;
+            dpdv = (dp12 * duv02.x - dp02 * duv12.x) * inv;
+        }
+        if degenerate || dpdu.cross(dpdv).length_squared() == 0.0 {
+            (dpdu, dpdv) = coordinate_system(ng);
+        }
+        let p = p0 * b[0] + p1 * b[1] + p2 * b[2];
+        let uv = uv0 * b[0] + uv1 * b[1] + uv2 * b[2];
+        if let Some(ns) = self.shading_normal(b) {
+            if ng.dot(ns) < 0.0 {
+                ng = -ng;
+            }
+        } else if self.data.common.flips_normal() {
+            ng = -ng;
+        }
+        DifferentialGeometry {
+            p,
+            u: uv.x,
+            v: uv.y,
+            dpdu,
+            dpdv,
+            n: ng,
+            dndu: Vec3::ZERO,
+            dndv: Vec3::ZERO,
+            shape: self.data.common.id,
+            prim: self.file_index(),
+        }
+    }
+
+    fn shading_normal(&self, b: [f32; 3]) -> Option<Vec3> {
+        let n = self.data.n.as_ref()?;
+        let v = self.data.tris[self.tri as usize];
+        let ns = n[v[0] as usize] * b[0] + n[v[1] as usize] * b[1] + n[v[2] as usize] * b[2];
+        ns.try_normalize()
+    }
+
+    /// The barycentrics of a point in the triangle's plane (from the two
+    /// largest components of the normal, where the projection is best).
+    fn barycentrics_of(&self, p: Vec3) -> [f32; 3] {
+        let [p0, p1, p2] = self.vertices();
+        let n = (p1 - p0).cross(p2 - p0);
+        let a = n.abs();
+        let (i, j) = if a.x >= a.y && a.x >= a.z {
+            (1, 2)
+        } else if a.y >= a.z {
+            (2, 0)
+        } else {
+            (0, 1)
+        };
+        let area = |a: Vec3, b: Vec3, c: Vec3| {
+            (b[i] - a[i]) * (c[j] - a[j]) - (b[j] - a[j]) * (c[i] - a[i])
+        };
+        let total = area(p0, p1, p2);
+        if total == 0.0 {
+            return [1.0 / 3.0; 3];
+        }
+        let b1 = area(p0, p, p2) / total;
+        let b2 = area(p0, p1, p) / total;
+        [1.0 - b1 - b2, b1, b2]
+    }
+}
+
+/// The lecture's algebraic method: the plane `n·(x − p0) = 0`, then the
+/// point inside each edge. Precision: `p = o + t d` carries the rounding of
+/// `t`, and the inside tests are made on that rounded point, so points near
+/// an edge can fall on either side: two triangles sharing the edge may both
+/// miss (a crack) or both hit.
+fn algebraic(ray: &Ray, p0: Vec3, p1: Vec3, p2: Vec3) -> Option<TriangleHit> {
+    let n = (p1 - p0).cross(p2 - p0);
+    let denom = n.dot(ray.d);
+    if denom == 0.0 {
+        return None;
+    }
+    let t = n.dot(p0 - ray.o) / denom;
+    if !(t > 0.0 && t <= ray.tmax) {
+        return None;
+    }
+    let p = ray.o + ray.d * t;
+    let c0 = (p1 - p0).cross(p - p0).dot(n);
+    let c1 = (p2 - p1).cross(p - p1).dot(n);
+    let c2 = (p0 - p2).cross(p - p2).dot(n);
+    if c0 < 0.0 || c1 < 0.0 || c2 < 0.0 {
+        return None;
+    }
+    let area = n.dot(n);
+    Some(TriangleHit {
+        t,
+        b: [c1 / area, c2 / area, c0 / area],
+    })
+}
+
+fn det3(a: Vec3, b: Vec3, c: Vec3) -> f32 {
+    a.dot(b.cross(c))
+}
+
+/// The parametric method: `[−d, e1, e2] (t, u, v)ᵀ = o − p0` by Cramer's rule,
+/// four full 3×3 determinants.
+fn cramer(ray: &Ray, p0: Vec3, p1: Vec3, p2: Vec3) -> Option<TriangleHit> {
+    let (e1, e2, s) = (p1 - p0, p2 - p0, ray.o - p0);
+    let md = -ray.d;
+    let det = det3(md, e1, e2);
+    if det == 0.0 {
+        return None;
+    }
+    let t = det3(s, e1, e2) / det;
+    let u = det3(md, s, e2) / det;
+    let v = det3(md, e1, s) / det;
+    if u < 0.0 || v < 0.0 || u + v > 1.0 {
+        return None;
+    }
+    Some(TriangleHit {
+        t,
+        b: [1.0 - u - v, u, v],
+    })
+}
+
+/// Möller–Trumbore (1997): the same system with shared cross products, one
+/// division. No culling; a zero determinant (the ray in the plane) misses.
+fn moller_trumbore(ray: &Ray, p0: Vec3, p1: Vec3, p2: Vec3) -> Option<TriangleHit> {
+    let (e1, e2) = (p1 - p0, p2 - p0);
+    let pv = ray.d.cross(e2);
+    let det = e1.dot(pv);
+    if det == 0.0 {
+        return None;
+    }
+    let inv = 1.0 / det;
+    let tv = ray.o - p0;
+    let u = tv.dot(pv) * inv;
+    if !(0.0..=1.0).contains(&u) {
+        return None;
+    }
+    let qv = tv.cross(e1);
+    let v = ray.d.dot(qv) * inv;
+    if v < 0.0 || u + v > 1.0 {
+        return None;
+    }
+    let t = e2.dot(qv) * inv;
+    Some(TriangleHit {
+        t,
+        b: [1.0 - u - v, u, v],
+    })
+}
+
+fn permute(v: Vec3, x: usize, y: usize, z: usize) -> Vec3 {
+    Vec3::new(v[x], v[y], v[z])
+}
+
+/// The watertight test of Woop, Benthin and Wald (2013), as pbrt-v3 writes
+/// it: vertices moved to the ray's frame (origin at 0, the ray along +z after
+/// a permutation and a shear), the three 2D edge functions, and a hit when
+/// they share a sign. An edge function that comes out exactly 0 is
+/// recomputed in `f64` (pbrt-v4), so a ray through a shared edge is decided
+/// consistently for both triangles: the test is watertight. `t` must be
+/// conservatively positive, beyond the bound on its own rounding error.
+fn watertight(ray: &Ray, p0: Vec3, p1: Vec3, p2: Vec3) -> Option<TriangleHit> {
+    let (mut a, mut b, mut c) = (p0 - ray.o, p1 - ray.o, p2 - ray.o);
+    let ad = ray.d.abs();
+    let kz = if ad.x > ad.y && ad.x > ad.z {
+        0
+    } else if ad.y > ad.z {
+        1
+    } else {
+        2
+    };
+    let kx = (kz + 1) % 3;
+    let ky = (kx + 1) % 3;
+    let d = permute(ray.d, kx, ky, kz);
+    a = permute(a, kx, ky, kz);
+    b = permute(b, kx, ky, kz);
+    c = permute(c, kx, ky, kz);
+    let (sx, sy, sz) = (-d.x / d.z, -d.y / d.z, 1.0 / d.z);
+    for v in [&mut a, &mut b, &mut c] {
+        v.x += sx * v.z;
+        v.y += sy * v.z;
+    }
+    let mut e0 = b.x * c.y - b.y * c.x;
+    let mut e1 = c.x * a.y - c.y * a.x;
+    let mut e2 = a.x * b.y - a.y * b.x;
+    if e0 == 0.0 || e1 == 0.0 || e2 == 0.0 {
+        let f = |p: Vec3, q: Vec3| (p.x as f64 * q.y as f64 - p.y as f64 * q.x as f64) as f32;
+        (e0, e1, e2) = (f(b, c), f(c, a), f(a, b));
+    }
+    if (e0 < 0.0 || e1 < 0.0 || e2 < 0.0) && (e0 > 0.0 || e1 > 0.0 || e2 > 0.0) {
+        return None;
+    }
+    let det = e0 + e1 + e2;
+    if det == 0.0 {
+        return None;
+    }
+    a.z *= sz;
+    b.z *= sz;
+    c.z *= sz;
+    let t_scaled = e0 * a.z + e1 * b.z + e2 * c.z;
+    if det < 0.0 && (t_scaled >= 0.0 || t_scaled < ray.tmax * det) {
+        return None;
+    }
+    if det > 0.0 && (t_scaled <= 0.0 || t_scaled > ray.tmax * det) {
+        return None;
+    }
+    let inv = 1.0 / det;
+    let t = t_scaled * inv;
+    // pbrt-v3 3.9.6: t must exceed the bound on its own rounding error
+    let max_zt = a.z.abs().max(b.z.abs()).max(c.z.abs());
+    let delta_z = gamma(3) * max_zt;
+    let max_xt = a.x.abs().max(b.x.abs()).max(c.x.abs());
+    let max_yt = a.y.abs().max(b.y.abs()).max(c.y.abs());
+    let delta_x = gamma(5) * (max_xt + max_zt);
+    let delta_y = gamma(5) * (max_yt + max_zt);
+    let delta_e = 2.0 * (gamma(2) * max_xt * max_yt + delta_y * max_xt + delta_x * max_yt);
+    let max_e = e0.abs().max(e1.abs()).max(e2.abs());
+    let delta_t =
+        3.0 * (gamma(3) * max_e * max_zt + delta_e * max_zt + delta_z * max_e) * inv.abs();
+    if t <= delta_t {
+        return None;
+    }
+    Some(TriangleHit {
+        t,
+        b: [e0 * inv, e1 * inv, e2 * inv],
+    })
+}
+
+impl Shape for Triangle {
+    fn common(&self) -> &ShapeCommon {
+        &self.data.common
+    }
+
+    fn name(&self) -> &'static str {
+        "triangle"
+    }
+
+    fn object_bound(&self) -> Bounds3 {
+        self.data.common.world_to_object.bounds(&self.world_bound())
+    }
+
+    fn world_bound(&self) -> Bounds3 {
+        let [a, b, c] = self.vertices();
+        Bounds3::new(a, b).union_point(c)
+    }
+
+    fn intersect(&self, ray: &Ray, method: Method) -> Option<Hit> {
+        if self.data.alpha_zero {
+            return None;
+        }
+        let h = self.basic_intersect(ray, method)?;
+        Some(Hit {
+            t: h.t,
+            dg: self.geometry(h.b),
+            p_error: None,
+            barycentric: Some(h.b),
+        })
+    }
+
+    fn intersect_p(&self, ray: &Ray, method: Method) -> bool {
+        !self.data.shadow_alpha_zero && self.basic_intersect(ray, method).is_some()
+    }
+
+    fn area(&self) -> f32 {
+        let [a, b, c] = self.vertices();
+        0.5 * (b - a).cross(c - a).length()
+    }
+
+    /// The interpolated normal `N` and tangent `S` where the mesh has them,
+    /// with `dndu`, `dndv` from the normals' uv derivatives.
+    fn shading_geometry(
+        &self,
+        _object_to_world: &Transform,
+        dg: &DifferentialGeometry,
+    ) -> DifferentialGeometry {
+        let Some(n) = &self.data.n else { return *dg };
+        let b = self.barycentrics_of(dg.p);
+        let Some(ns) = self.shading_normal(b) else {
+            return *dg;
+        };
+        let v = self.data.tris[self.tri as usize];
+        let ss = match &self.data.s {
+            Some(s) => s[v[0] as usize] * b[0] + s[v[1] as usize] * b[1] + s[v[2] as usize] * b[2],
+            None => dg.dpdu,
+        };
+        let ts = ns.cross(ss);
+        let (ss, ts) = if ts.length_squared() > 0.0 {
+            (ts.cross(ns).normalize(), ts.normalize())
+        } else {
+            coordinate_system(ns)
+        };
+        let [uv0, uv1, uv2] = self.uvs();
+        let (duv02, duv12) = (uv0 - uv2, uv1 - uv2);
+        let (dn1, dn2) = (
+            n[v[0] as usize] - n[v[2] as usize],
+            n[v[1] as usize] - n[v[2] as usize],
+        );
+        let det = duv02.x as f64 * duv12.y as f64 - duv02.y as f64 * duv12.x as f64;
+        let (dndu, dndv) = if det.abs() < 1e-16 {
+            (Vec3::ZERO, Vec3::ZERO)
+        } else {
+            let inv = 1.0 / det;
+            let (d1, d2) = (dn1.as_dvec3(), dn2.as_dvec3());
+            let du: DVec3 = (d1 * duv12.y as f64 - d2 * duv02.y as f64) * inv;
+            let dv: DVec3 = (d2 * duv02.x as f64 - d1 * duv12.x as f64) * inv;
+            (du.as_vec3(), dv.as_vec3())
+        };
+        DifferentialGeometry {
+            n: ns,
+            dpdu: ss,
+            dpdv: ts,
+            dndu,
+            dndv,
+            ..*dg
+        }
+    }
+}
