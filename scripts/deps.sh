@@ -1,9 +1,10 @@
 #!/bin/sh
 # Installs the Debian packages that building and testing ulpray needs, and only
 # those that are missing. Runs apt-get as root, or through sudo otherwise.
-#   m4, make   GMP and MPFR are built from rug's bundled sources (crate gmp-mpfr-sys)
+#   m4, make                     GMP and MPFR are built from rug's bundled sources (gmp-mpfr-sys)
+#   libembree-dev, libclang-dev  Embree 3, and the libclang that bindgen reads its header with
 set -eu
-PACKAGES="m4 make"
+PACKAGES="m4 make libembree-dev libclang-dev"
 missing=""
 for p in $PACKAGES; do
     if ! dpkg-query -W -f='${Status}' "$p" 2>/dev/null | grep -q "install ok installed"; then

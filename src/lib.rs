@@ -19,6 +19,8 @@
 #![allow(clippy::neg_cmp_op_on_partial_ord)]
 
 pub mod accel;
+#[cfg(feature = "embree")]
+pub mod embree;
 pub mod geometry;
 pub mod interaction;
 pub mod method;

@@ -173,6 +173,17 @@ pub trait Shape: Send + Sync + fmt::Debug {
         None
     }
 
+    /// The mesh data, for a triangle mesh (what Embree is given).
+    fn mesh(&self) -> Option<&Arc<crate::shapes::MeshData>> {
+        None
+    }
+
+    /// The differential geometry at a world-space point on (or within
+    /// rounding of) the surface, for hits found by another path (Embree).
+    fn surface_geometry(&self, _p: Vec3) -> Option<DifferentialGeometry> {
+        None
+    }
+
     /// The shape's id.
     fn id(&self) -> ShapeId {
         self.common().id

@@ -674,3 +674,85 @@ fn plymesh_reads_ascii_and_binary_files() {
         assert_eq!(l[3], "2,0,,,,,,,,,,,");
     }
 }
+
+#[test]
+fn trace_through_embree_keeps_the_contract_and_lists_what_it_cannot_represent() {
+    let d = temp_dir("embree");
+    let scene = write(
+        &d,
+        "s.pbrt",
+        "WorldBegin\nShape \"sphere\"\nAttributeBegin\nTranslate -5 0 0\nShape \"trianglemesh\" \"integer indices\" [0 1 2] \"point P\" [-1 -1 0 1 -1 0 0 1 0]\nAttributeEnd\nAttributeBegin\nTranslate 4 0 0\nShape \"cone\"\nAttributeEnd\n",
+    );
+    let rays = write(&d, "r.csv", "ox,oy,oz,dx,dy,dz\n0,0,-5,0,0,1\n-5,0,-10,0,0,1\n0.3,0.2,-5,0,0,1\n4,0,-5,0,0,1\n9,9,9,1,0,0\n");
+    let mut outs = Vec::new();
+    for m in ["embree", "embree-robust", "watertight"] {
+        let o = bin()
+            .arg("trace")
+            .arg(&scene)
+            .arg("--rays")
+            .arg(&rays)
+            .args(["--method", m])
+            .output()
+            .unwrap();
+        assert!(o.status.success(), "{m}: {}", stderr(&o));
+        if m.starts_with("embree") {
+            assert!(
+                stderr(&o).contains("embree: cannot represent shape 3 (cone)"),
+                "{}",
+                stderr(&o)
+            );
+        }
+        outs.push(stdout(&o));
+    }
+    let l: Vec<&str> = outs[0].lines().collect();
+    assert_eq!(l[0], "ray,hit,t,px,py,pz,nx,ny,nz,u,v,shape,prim");
+    // the sphere's pole at t = 4 (Embree's t may differ in the last bits)
+    let f: Vec<&str> = l[1].split(',').collect();
+    assert_eq!((f[1], f[11], f[12]), ("1", "1", "0"));
+    assert!((f[2].parse::<f32>().unwrap() - 4.0).abs() < 1e-5);
+    // the triangle (moved to x = -5, in the plane z = 0): shape 2, prim 0, t = 10
+    let f: Vec<&str> = l[2].split(',').collect();
+    assert_eq!((f[1], f[11], f[12]), ("1", "2", "0"));
+    assert!((f[2].parse::<f32>().unwrap() - 10.0).abs() < 1e-5);
+    // the cone is not traced by Embree: a miss there, a hit for our own path
+    assert_eq!(l[4], "3,0,,,,,,,,,,,");
+    assert!(outs[2].lines().nth(4).unwrap().starts_with("3,1,"));
+    assert_eq!(l[5], "4,0,,,,,,,,,,,");
+    // Embree's triangle and sphere answers agree with ours on these rays up to rounding
+    for (a, b) in outs[0].lines().zip(outs[2].lines()).skip(1).take(3) {
+        let (fa, fb): (Vec<&str>, Vec<&str>) = (a.split(',').collect(), b.split(',').collect());
+        assert_eq!((fa[1], fa[11], fa[12]), (fb[1], fb[11], fb[12]));
+        for k in 2..11 {
+            let (x, y): (f32, f32) = (fa[k].parse().unwrap(), fb[k].parse().unwrap());
+            assert!(
+                (x - y).abs() <= 1e-5 * x.abs().max(1.0),
+                "field {k}: {a} vs {b}"
+            );
+        }
+    }
+}
+
+#[test]
+fn render_through_embree() {
+    let d = temp_dir("embree-render");
+    let scene =
+        Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/data/derived/killeroo-simple-mesh.pbrt");
+    let o = bin()
+        .arg("render")
+        .arg(&scene)
+        .args([
+            "--method",
+            "embree",
+            "--res",
+            "32x32",
+            "--spp",
+            "1",
+            "--no-table",
+            "-o",
+        ])
+        .arg(d.join("k.png"))
+        .output()
+        .unwrap();
+    assert!(o.status.success(), "{}", stderr(&o));
+    assert!(stdout(&o).contains("method embree"));
+}

@@ -115,4 +115,12 @@ impl Shape for LazyAggregate {
     fn params(&self) -> Option<crate::shape::ShapeParams> {
         self.shape.params()
     }
+
+    fn mesh(&self) -> Option<&Arc<crate::shapes::MeshData>> {
+        self.shape.mesh()
+    }
+
+    fn surface_geometry(&self, p: glam::Vec3) -> Option<crate::interaction::DifferentialGeometry> {
+        self.shape.surface_geometry(p)
+    }
 }

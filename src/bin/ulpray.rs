@@ -117,6 +117,8 @@ impl std::str::FromStr for RenderMode {
 enum MethodArg {
     F32(Method),
     Reference,
+    /// Embree; `true`: with RTC_SCENE_FLAG_ROBUST.
+    Embree(bool),
 }
 
 impl std::fmt::Display for MethodArg {
@@ -124,6 +126,8 @@ impl std::fmt::Display for MethodArg {
         match self {
             MethodArg::F32(m) => write!(f, "{m}"),
             MethodArg::Reference => f.write_str("reference"),
+            MethodArg::Embree(false) => f.write_str("embree"),
+            MethodArg::Embree(true) => f.write_str("embree-robust"),
         }
     }
 }
@@ -131,12 +135,15 @@ impl std::fmt::Display for MethodArg {
 impl std::str::FromStr for MethodArg {
     type Err = String;
     fn from_str(s: &str) -> Result<Self, Self::Err> {
-        if s == "reference" {
-            return Ok(MethodArg::Reference);
+        match s {
+            "reference" => return Ok(MethodArg::Reference),
+            "embree" => return Ok(MethodArg::Embree(false)),
+            "embree-robust" => return Ok(MethodArg::Embree(true)),
+            _ => {}
         }
         s.parse::<Method>()
             .map(MethodArg::F32)
-            .map_err(|e| format!("{e}, or reference"))
+            .map_err(|e| format!("{e}, reference, embree or embree-robust"))
     }
 }
 
@@ -239,13 +246,13 @@ fn run_render(
             note_method(&scene, m);
             m
         }
-        MethodArg::Reference if mode == RenderMode::Error => {
+        MethodArg::Reference | MethodArg::Embree(_) if mode == RenderMode::Error => {
             return Err(
                 "--mode error compares an f32 method with the reference; pick an f32 --method"
                     .into(),
             )
         }
-        MethodArg::Reference => Method::QForm,
+        MethodArg::Reference | MethodArg::Embree(_) => Method::QForm,
     };
     let mode = match mode {
         RenderMode::Aov(m) => m,
@@ -261,9 +268,14 @@ fn run_render(
     let rows = AtomicUsize::new(0);
     let t = Instant::now();
     let reference = ulpray::verify::ReferenceTracer::new(&scene);
-    let (image, stats) = with_progress(h as u64, &rows, || match method {
-        MethodArg::F32(_) => render::render(&scene, &opts, Some(&rows)),
-        MethodArg::Reference => render::render_with(&scene, &reference, &opts, Some(&rows)),
+    let embree = match method {
+        MethodArg::Embree(robust) => Some(embree_scene(&scene, robust)?),
+        _ => None,
+    };
+    let (image, stats) = with_progress(h as u64, &rows, || match (&embree, method) {
+        (Some(e), _) => render::render_with(&scene, e, &opts, Some(&rows)),
+        (None, MethodArg::Reference) => render::render_with(&scene, &reference, &opts, Some(&rows)),
+        (None, _) => render::render(&scene, &opts, Some(&rows)),
     });
     let render_s = t.elapsed().as_secs_f64();
     render::write_png(&image, mode == Mode::Shaded, &out)
@@ -427,6 +439,10 @@ fn run_trace(
     let text = std::fs::read_to_string(rays)
         .map_err(|e| format!("cannot read rays '{}': {e}", rays.display()))?;
     let rays_in = trace::read_rays(&text).map_err(|e| format!("{}: {e}", rays.display()))?;
+    let embree = match method {
+        MethodArg::Embree(robust) => Some(embree_scene(&scene, robust)?),
+        _ => None,
+    };
     let mut out = String::with_capacity(64 * (rays_in.len() + 1));
     out.push_str(trace::OUT_HEADER);
     out.push('\n');
@@ -440,6 +456,10 @@ fn run_trace(
                 let hit = ulpray::verify::scene_reference(&scene, r)
                     .map_err(|e| format!("ray {i}: {e}"))?;
                 reference_row(i, &scene, hit)
+            }
+            MethodArg::Embree(_) => {
+                let hit = embree.as_ref().and_then(|e| e.intersect(r));
+                trace::format_row(i, hit.as_ref().map(|(_, h)| (h, h.dg.prim)))
             }
         };
         out.push_str(&row);
@@ -627,4 +647,19 @@ fn reference_row(
         barycentric: None,
     };
     trace::format_row(i, Some((&hit, 0)))
+}
+
+/// The scene given to Embree; shapes it cannot represent are listed on stderr.
+fn embree_scene(scene: &Scene, robust: bool) -> Result<ulpray::embree::EmbreeScene<'_>, String> {
+    use ulpray::embree::{Device, EmbreeScene, SceneConfig};
+    let device = Device::new().map_err(|e| e.to_string())?;
+    let config = SceneConfig {
+        robust,
+        ..SceneConfig::default()
+    };
+    let e = EmbreeScene::new(scene, &device, config).map_err(|e| e.to_string())?;
+    for (id, name, why) in &e.unsupported {
+        eprintln!("embree: cannot represent shape {id} ({name}): {why}; it is not traced");
+    }
+    Ok(e)
 }

@@ -91,7 +91,7 @@ impl Param {
             "point3" | "vector3" | "normal3" | "rgb" | "xyz" => 3,
             _ => 1,
         };
-        if values.is_empty() || values.len() % per != 0 {
+        if values.is_empty() || !values.len().is_multiple_of(per) {
             return Err(SceneError::at(
                 loc,
                 format!(

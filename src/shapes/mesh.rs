@@ -85,7 +85,7 @@ impl TriangleMesh {
             reason,
         };
         let nv = input.p.len();
-        if input.indices.is_empty() || input.indices.len() % 3 != 0 {
+        if input.indices.is_empty() || !input.indices.len().is_multiple_of(3) {
             return Err(bad(format!(
                 "\"indices\" has {} values, not a non-zero multiple of 3",
                 input.indices.len()
@@ -218,6 +218,10 @@ impl Shape for TriangleMesh {
     /// A mesh is refined, not intersected: always `false`.
     fn intersect_p(&self, _ray: &Ray, _method: Method) -> bool {
         false
+    }
+
+    fn mesh(&self) -> Option<&Arc<MeshData>> {
+        Some(&self.data)
     }
 
     /// The sum of the triangles' areas (world space).

@@ -432,6 +432,20 @@ impl<S: Surface> Shape for Quadric<S> {
         Some(self.surface.params())
     }
 
+    /// The geometry at the object-space image of `p` (its azimuth from the
+    /// clipping, or the plain azimuth where rounding puts it just outside).
+    fn surface_geometry(&self, p: Vec3) -> Option<DifferentialGeometry> {
+        let q = self.common.world_to_object.point(p);
+        let (q, phi) = self
+            .surface
+            .clip(q)
+            .unwrap_or((q, super::azimuth(q.x, q.y)));
+        Some(
+            self.object_geometry(q, phi)
+                .transformed(&self.common.object_to_world),
+        )
+    }
+
     fn intersect_p(&self, ray: &Ray, method: Method) -> bool {
         self.basic_intersect(ray, method).is_some()
     }

@@ -1,0 +1,457 @@
+//! Intel Embree 3 through our own bindgen bindings (build.rs), and a small
+//! safe wrapper: a device whose error callback becomes Rust errors, scenes
+//! with their flags and build quality, geometries (triangle meshes, sphere
+//! points, oriented disc points) released when the scene is, and the single
+//! ray and 8-wide packet queries.
+//!
+//! Embree answers `t` and the hit's primitive and barycentrics; everything the
+//! trace contract reports beyond that (the point, the oriented normal, the
+//! uv) is computed by this project's own geometry at the hit Embree found,
+//! so the two paths differ only in what Embree decides.
+
+#[allow(
+    non_upper_case_globals,
+    non_camel_case_types,
+    non_snake_case,
+    dead_code,
+    missing_docs,
+    unsafe_op_in_unsafe_fn,
+    clippy::all
+)]
+pub mod ffi {
+    include!(concat!(env!("OUT_DIR"), "/embree3.rs"));
+}
+
+mod scene;
+
+use std::ffi::{c_char, c_void, CStr};
+use std::fmt;
+use std::sync::{Arc, Mutex};
+
+use glam::Vec3;
+
+pub use scene::{EmbreeScene, EmbreeTracer};
+
+use crate::geometry::Ray;
+
+/// `RTC_INVALID_GEOMETRY_ID`, a cast macro bindgen does not emit.
+pub const INVALID_GEOMETRY_ID: u32 = u32::MAX;
+
+/// An error Embree reported (through the device's error callback or
+/// `rtcGetDeviceError`).
+#[derive(Clone, Debug, PartialEq, Eq)]
+pub struct EmbreeError(pub String);
+
+impl fmt::Display for EmbreeError {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        write!(f, "Embree: {}", self.0)
+    }
+}
+
+impl std::error::Error for EmbreeError {}
+
+struct DeviceInner {
+    raw: ffi::RTCDevice,
+    // boxed so that its address, given to Embree as the callback's user
+    // pointer, stays fixed
+    errors: Box<Mutex<Vec<String>>>,
+}
+
+// Embree devices are thread-safe (the Embree 3 API documentation): handles
+// may be shared across threads.
+unsafe impl Send for DeviceInner {}
+unsafe impl Sync for DeviceInner {}
+
+impl Drop for DeviceInner {
+    fn drop(&mut self) {
+        // SAFETY: `raw` came from rtcNewDevice and is released once, here.
+        unsafe { ffi::rtcReleaseDevice(self.raw) };
+    }
+}
+
+unsafe extern "C" fn on_error(user: *mut c_void, code: ffi::RTCError, msg: *const c_char) {
+    if user.is_null() {
+        return;
+    }
+    // SAFETY: `user` is the address of the device's boxed error list, which
+    // lives as long as the device.
+    let errors = unsafe { &*(user as *const Mutex<Vec<String>>) };
+    let text = if msg.is_null() {
+        String::new()
+    } else {
+        // SAFETY: Embree passes a NUL-terminated message.
+        unsafe { CStr::from_ptr(msg) }
+            .to_string_lossy()
+            .into_owned()
+    };
+    if let Ok(mut e) = errors.lock() {
+        e.push(format!("{code:?}: {text}"));
+    }
+}
+
+/// An Embree device.
+#[derive(Clone)]
+pub struct Device {
+    inner: Arc<DeviceInner>,
+}
+
+impl fmt::Debug for Device {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        f.write_str("Device")
+    }
+}
+
+impl Device {
+    /// A device with Embree's default configuration.
+    pub fn new() -> Result<Device, EmbreeError> {
+        // SAFETY: a null configuration string means the defaults.
+        let raw = unsafe { ffi::rtcNewDevice(std::ptr::null()) };
+        if raw.is_null() {
+            // SAFETY: a null device asks for the error of device creation.
+            let code = unsafe { ffi::rtcGetDeviceError(std::ptr::null_mut()) };
+            return Err(EmbreeError(format!("rtcNewDevice failed: {code:?}")));
+        }
+        let inner = DeviceInner {
+            raw,
+            errors: Box::new(Mutex::new(Vec::new())),
+        };
+        let user = &*inner.errors as *const Mutex<Vec<String>> as *mut c_void;
+        // SAFETY: the callback and its user pointer outlive the device.
+        unsafe { ffi::rtcSetDeviceErrorFunction(raw, Some(on_error), user) };
+        Ok(Device {
+            inner: Arc::new(inner),
+        })
+    }
+
+    /// The errors reported since the last check, as one error.
+    fn check(&self) -> Result<(), EmbreeError> {
+        let mut e = self
+            .inner
+            .errors
+            .lock()
+            .map_err(|_| EmbreeError("error list poisoned".into()))?;
+        if e.is_empty() {
+            return Ok(());
+        }
+        let msg = e.join("; ");
+        e.clear();
+        Err(EmbreeError(msg))
+    }
+}
+
+/// How Embree builds the BVH of a scene.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub struct SceneConfig {
+    /// `RTC_SCENE_FLAG_ROBUST`: avoid optimizations that lose hits at edges.
+    pub robust: bool,
+    /// `RTC_SCENE_FLAG_COMPACT`: a smaller BVH, slower to traverse.
+    pub compact: bool,
+    /// `RTC_BUILD_QUALITY_HIGH` rather than the default medium.
+    pub high_quality: bool,
+}
+
+/// A hit as Embree reports it.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct RawHit {
+    /// The ray parameter.
+    pub t: f32,
+    /// The geometry's id in the Embree scene.
+    pub geom: u32,
+    /// The primitive inside the geometry.
+    pub prim: u32,
+    /// Barycentric u, v (weights of the second and third vertex).
+    pub u: f32,
+    /// See `u`.
+    pub v: f32,
+    /// The unnormalized geometric normal.
+    pub ng: Vec3,
+}
+
+/// A scene being built: attach geometries, then commit.
+pub struct SceneBuilder {
+    device: Device,
+    raw: ffi::RTCScene,
+}
+
+/// A committed scene, ready for queries from any thread.
+pub struct Scene {
+    device: Device,
+    raw: ffi::RTCScene,
+}
+
+// Committed Embree scenes may be queried from many threads at once.
+unsafe impl Send for Scene {}
+unsafe impl Sync for Scene {}
+
+impl Drop for SceneBuilder {
+    fn drop(&mut self) {
+        if !self.raw.is_null() {
+            // SAFETY: a scene handle from rtcNewScene, released once.
+            unsafe { ffi::rtcReleaseScene(self.raw) };
+        }
+    }
+}
+
+impl Drop for Scene {
+    fn drop(&mut self) {
+        // SAFETY: a scene handle from rtcNewScene, released once.
+        unsafe { ffi::rtcReleaseScene(self.raw) };
+    }
+}
+
+impl fmt::Debug for Scene {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        f.write_str("embree::Scene")
+    }
+}
+
+fn context() -> ffi::RTCIntersectContext {
+    // rtcInitIntersectContext is a static inline function: written here.
+    ffi::RTCIntersectContext {
+        flags: ffi::RTCIntersectContextFlags_RTC_INTERSECT_CONTEXT_FLAG_INCOHERENT,
+        filter: None,
+        instID: [INVALID_GEOMETRY_ID],
+    }
+}
+
+/// The smallest `tnear` Embree accepts that keeps `t > 0` (Embree's range is
+/// `[tnear, tfar]`, inclusive).
+const TNEAR: f32 = f32::from_bits(1);
+
+impl SceneBuilder {
+    /// A new, empty scene.
+    pub fn new(device: &Device, config: SceneConfig) -> Result<SceneBuilder, EmbreeError> {
+        // SAFETY: a valid device.
+        let raw = unsafe { ffi::rtcNewScene(device.inner.raw) };
+        device.check()?;
+        if raw.is_null() {
+            return Err(EmbreeError("rtcNewScene failed".into()));
+        }
+        let mut flags = ffi::RTCSceneFlags_RTC_SCENE_FLAG_NONE;
+        if config.robust {
+            flags |= ffi::RTCSceneFlags_RTC_SCENE_FLAG_ROBUST;
+        }
+        if config.compact {
+            flags |= ffi::RTCSceneFlags_RTC_SCENE_FLAG_COMPACT;
+        }
+        let quality = if config.high_quality {
+            ffi::RTCBuildQuality_RTC_BUILD_QUALITY_HIGH
+        } else {
+            ffi::RTCBuildQuality_RTC_BUILD_QUALITY_MEDIUM
+        };
+        // SAFETY: a valid scene.
+        unsafe {
+            ffi::rtcSetSceneFlags(raw, flags);
+            ffi::rtcSetSceneBuildQuality(raw, quality);
+        }
+        device.check()?;
+        Ok(SceneBuilder {
+            device: device.clone(),
+            raw,
+        })
+    }
+
+    /// Fills a new buffer of `count` items of `stride` bytes from `data`.
+    fn buffer<T: Copy>(
+        &self,
+        geom: ffi::RTCGeometry,
+        kind: ffi::RTCBufferType,
+        format: ffi::RTCFormat,
+        data: &[T],
+    ) -> Result<(), EmbreeError> {
+        let stride = std::mem::size_of::<T>();
+        // SAFETY: a valid geometry; Embree allocates (with its padding) and
+        // returns a buffer of data.len() items of `stride` bytes.
+        let ptr =
+            unsafe { ffi::rtcSetNewGeometryBuffer(geom, kind, 0, format, stride, data.len()) };
+        self.device.check()?;
+        if ptr.is_null() {
+            return Err(EmbreeError(
+                "rtcSetNewGeometryBuffer returned no buffer".into(),
+            ));
+        }
+        // SAFETY: the buffer holds data.len() items of T's size; the copy is bytewise.
+        unsafe { std::ptr::copy_nonoverlapping(data.as_ptr(), ptr as *mut T, data.len()) };
+        Ok(())
+    }
+
+    fn attach(&mut self, geom: ffi::RTCGeometry) -> Result<u32, EmbreeError> {
+        // SAFETY: a valid geometry and scene; the scene keeps its own
+        // reference, so ours is released at once.
+        let id = unsafe {
+            ffi::rtcCommitGeometry(geom);
+            let id = ffi::rtcAttachGeometry(self.raw, geom);
+            ffi::rtcReleaseGeometry(geom);
+            id
+        };
+        self.device.check()?;
+        Ok(id)
+    }
+
+    fn new_geometry(&self, kind: ffi::RTCGeometryType) -> Result<ffi::RTCGeometry, EmbreeError> {
+        // SAFETY: a valid device.
+        let g = unsafe { ffi::rtcNewGeometry(self.device.inner.raw, kind) };
+        self.device.check()?;
+        if g.is_null() {
+            return Err(EmbreeError("rtcNewGeometry failed".into()));
+        }
+        Ok(g)
+    }
+
+    /// A triangle mesh (world-space vertices); returns its geometry id.
+    pub fn triangles(&mut self, vertices: &[Vec3], tris: &[[u32; 3]]) -> Result<u32, EmbreeError> {
+        let g = self.new_geometry(ffi::RTCGeometryType_RTC_GEOMETRY_TYPE_TRIANGLE)?;
+        let v: Vec<[f32; 3]> = vertices.iter().map(|p| p.to_array()).collect();
+        self.buffer(
+            g,
+            ffi::RTCBufferType_RTC_BUFFER_TYPE_VERTEX,
+            ffi::RTCFormat_RTC_FORMAT_FLOAT3,
+            &v,
+        )?;
+        self.buffer(
+            g,
+            ffi::RTCBufferType_RTC_BUFFER_TYPE_INDEX,
+            ffi::RTCFormat_RTC_FORMAT_UINT3,
+            tris,
+        )?;
+        self.attach(g)
+    }
+
+    /// Spheres given as `[x, y, z, radius]`; returns the geometry id.
+    pub fn spheres(&mut self, spheres: &[[f32; 4]]) -> Result<u32, EmbreeError> {
+        let g = self.new_geometry(ffi::RTCGeometryType_RTC_GEOMETRY_TYPE_SPHERE_POINT)?;
+        self.buffer(
+            g,
+            ffi::RTCBufferType_RTC_BUFFER_TYPE_VERTEX,
+            ffi::RTCFormat_RTC_FORMAT_FLOAT4,
+            spheres,
+        )?;
+        self.attach(g)
+    }
+
+    /// Discs given as `[x, y, z, radius]` and a normal each; returns the geometry id.
+    pub fn discs(&mut self, discs: &[[f32; 4]], normals: &[Vec3]) -> Result<u32, EmbreeError> {
+        let g = self.new_geometry(ffi::RTCGeometryType_RTC_GEOMETRY_TYPE_ORIENTED_DISC_POINT)?;
+        self.buffer(
+            g,
+            ffi::RTCBufferType_RTC_BUFFER_TYPE_VERTEX,
+            ffi::RTCFormat_RTC_FORMAT_FLOAT4,
+            discs,
+        )?;
+        let n: Vec<[f32; 3]> = normals.iter().map(|p| p.to_array()).collect();
+        self.buffer(
+            g,
+            ffi::RTCBufferType_RTC_BUFFER_TYPE_NORMAL,
+            ffi::RTCFormat_RTC_FORMAT_FLOAT3,
+            &n,
+        )?;
+        self.attach(g)
+    }
+
+    /// Builds the BVH.
+    pub fn commit(mut self) -> Result<Scene, EmbreeError> {
+        // SAFETY: a valid scene.
+        unsafe { ffi::rtcCommitScene(self.raw) };
+        self.device.check()?;
+        let raw = std::mem::replace(&mut self.raw, std::ptr::null_mut());
+        Ok(Scene {
+            device: self.device.clone(),
+            raw,
+        })
+    }
+}
+
+fn rtc_ray(r: &Ray) -> ffi::RTCRay {
+    ffi::RTCRay {
+        org_x: r.o.x,
+        org_y: r.o.y,
+        org_z: r.o.z,
+        tnear: TNEAR,
+        dir_x: r.d.x,
+        dir_y: r.d.y,
+        dir_z: r.d.z,
+        time: 0.0,
+        tfar: r.tmax,
+        mask: u32::MAX,
+        id: 0,
+        flags: 0,
+    }
+}
+
+impl Scene {
+    /// The nearest hit in `(0, tmax]` (`rtcIntersect1`).
+    #[must_use]
+    pub fn intersect1(&self, ray: &Ray) -> Option<RawHit> {
+        let mut rh = ffi::RTCRayHit {
+            ray: rtc_ray(ray),
+            hit: ffi::RTCHit {
+                geomID: INVALID_GEOMETRY_ID,
+                primID: INVALID_GEOMETRY_ID,
+                instID: [INVALID_GEOMETRY_ID],
+                ..Default::default()
+            },
+        };
+        let mut ctx = context();
+        // SAFETY: a committed scene; the ray-hit is aligned (repr(align(16))).
+        unsafe { ffi::rtcIntersect1(self.raw, &mut ctx, &mut rh) };
+        (rh.hit.geomID != INVALID_GEOMETRY_ID).then(|| RawHit {
+            t: rh.ray.tfar,
+            geom: rh.hit.geomID,
+            prim: rh.hit.primID,
+            u: rh.hit.u,
+            v: rh.hit.v,
+            ng: Vec3::new(rh.hit.Ng_x, rh.hit.Ng_y, rh.hit.Ng_z),
+        })
+    }
+
+    /// Whether anything is hit in `(0, tmax]` (`rtcOccluded1`).
+    #[must_use]
+    pub fn occluded1(&self, ray: &Ray) -> bool {
+        let mut r = rtc_ray(ray);
+        let mut ctx = context();
+        // SAFETY: a committed scene; the ray is aligned.
+        unsafe { ffi::rtcOccluded1(self.raw, &mut ctx, &mut r) };
+        r.tfar == f32::NEG_INFINITY
+    }
+
+    /// Up to 8 rays at once (`rtcIntersect8`); lanes past `rays.len()` are
+    /// masked off.
+    #[must_use]
+    pub fn intersect8(&self, rays: &[Ray]) -> [Option<RawHit>; 8] {
+        let n = rays.len().min(8);
+        let mut valid = [0i32; 8];
+        let mut rh = ffi::RTCRayHit8::default();
+        for (i, r) in rays.iter().take(n).enumerate() {
+            valid[i] = -1;
+            rh.ray.org_x[i] = r.o.x;
+            rh.ray.org_y[i] = r.o.y;
+            rh.ray.org_z[i] = r.o.z;
+            rh.ray.dir_x[i] = r.d.x;
+            rh.ray.dir_y[i] = r.d.y;
+            rh.ray.dir_z[i] = r.d.z;
+            rh.ray.tnear[i] = TNEAR;
+            rh.ray.tfar[i] = r.tmax;
+            rh.ray.mask[i] = u32::MAX;
+            rh.hit.geomID[i] = INVALID_GEOMETRY_ID;
+        }
+        let mut ctx = context();
+        // SAFETY: a committed scene; the packet is 32-byte aligned
+        // (repr(align(32))) and `valid` masks the unused lanes.
+        unsafe { ffi::rtcIntersect8(valid.as_ptr(), self.raw, &mut ctx, &mut rh) };
+        std::array::from_fn(|i| {
+            (i < n && rh.hit.geomID[i] != INVALID_GEOMETRY_ID).then(|| RawHit {
+                t: rh.ray.tfar[i],
+                geom: rh.hit.geomID[i],
+                prim: rh.hit.primID[i],
+                u: rh.hit.u[i],
+                v: rh.hit.v[i],
+                ng: Vec3::new(rh.hit.Ng_x[i], rh.hit.Ng_y[i], rh.hit.Ng_z[i]),
+            })
+        })
+    }
+
+    /// Errors Embree reported since the last check.
+    pub fn check(&self) -> Result<(), EmbreeError> {
+        self.device.check()
+    }
+}

@@ -1,0 +1,201 @@
+//! A scene of this project given to Embree: meshes as triangle geometries,
+//! full spheres and full disks under similarity transforms as sphere and
+//! oriented disc points; every other shape is listed as not representable.
+
+use std::sync::Arc;
+
+use glam::{Mat3, Vec3};
+
+use super::{Device, EmbreeError, SceneBuilder, SceneConfig};
+use crate::geometry::{Ray, Transform};
+use crate::interaction::Hit;
+use crate::render::Tracer;
+use crate::scene::Scene;
+use crate::shape::{ShapeId, ShapeParams};
+use crate::shapes::{MeshData, Triangle};
+
+#[derive(Debug)]
+enum Geom {
+    Mesh { prim: usize, data: Arc<MeshData> },
+    Quadric { prim: usize },
+}
+
+/// The Embree version of a scene.
+#[derive(Debug)]
+pub struct EmbreeScene<'a> {
+    scene: &'a Scene,
+    embree: super::Scene,
+    geoms: Vec<Geom>,
+    /// Shapes Embree cannot represent: id, name, why. They are not traced.
+    pub unsupported: Vec<(ShapeId, &'static str, String)>,
+}
+
+/// `M = s·R` (a rotation, maybe a mirror, times a uniform scale): the scale.
+fn similarity_scale(t: &Transform) -> Option<f32> {
+    let m = Mat3::from_mat4(*t.matrix());
+    let (a, b, c) = (m.x_axis, m.y_axis, m.z_axis);
+    let (la, lb, lc) = (a.length(), b.length(), c.length());
+    let tol = 1e-5 * la;
+    let orthogonal =
+        a.dot(b).abs() <= tol * la && b.dot(c).abs() <= tol * la && a.dot(c).abs() <= tol * la;
+    ((la - lb).abs() <= tol && (la - lc).abs() <= tol && orthogonal && la > 0.0).then_some(la)
+}
+
+impl<'a> EmbreeScene<'a> {
+    /// Builds the Embree scene (one geometry per mesh, per sphere, per disk).
+    pub fn new(
+        scene: &'a Scene,
+        device: &Device,
+        config: SceneConfig,
+    ) -> Result<Self, EmbreeError> {
+        let mut b = SceneBuilder::new(device, config)?;
+        let mut geoms = Vec::new();
+        let mut unsupported = Vec::new();
+        for (prim, p) in scene.primitives.iter().enumerate() {
+            let s = &p.shape;
+            let full = |phimax: f32| phimax >= std::f32::consts::TAU;
+            if let Some(data) = s.mesh() {
+                let id = b.triangles(&data.p, &data.tris)?;
+                debug_assert_eq!(id as usize, geoms.len());
+                geoms.push(Geom::Mesh {
+                    prim,
+                    data: data.clone(),
+                });
+                continue;
+            }
+            let t = s.common().object_to_world;
+            let why = match (s.params(), similarity_scale(&t)) {
+                (
+                    Some(ShapeParams::Sphere {
+                        radius,
+                        zmin,
+                        zmax,
+                        phimax,
+                    }),
+                    Some(k),
+                ) if zmin <= -radius && zmax >= radius && full(phimax) => {
+                    let c = t.point(Vec3::ZERO);
+                    b.spheres(&[[c.x, c.y, c.z, radius * k]])?;
+                    geoms.push(Geom::Quadric { prim });
+                    continue;
+                }
+                (
+                    Some(ShapeParams::Disk {
+                        height,
+                        radius,
+                        inner_radius,
+                        phimax,
+                    }),
+                    Some(k),
+                ) if inner_radius == 0.0 && full(phimax) => {
+                    let c = t.point(Vec3::new(0.0, 0.0, height));
+                    let n = t.normal(Vec3::Z).normalize();
+                    b.discs(&[[c.x, c.y, c.z, radius * k]], &[n])?;
+                    geoms.push(Geom::Quadric { prim });
+                    continue;
+                }
+                (Some(ShapeParams::Sphere { .. } | ShapeParams::Disk { .. }), None) => {
+                    "its transform is not a similarity (Embree's points are round)".to_string()
+                }
+                (Some(ShapeParams::Sphere { .. }), Some(_)) => "a partial sphere".to_string(),
+                (Some(ShapeParams::Disk { .. }), Some(_)) => {
+                    "a partial disk or an annulus".to_string()
+                }
+                _ => "Embree has no such geometry".to_string(),
+            };
+            unsupported.push((s.id(), s.name(), why));
+        }
+        Ok(EmbreeScene {
+            scene,
+            embree: b.commit()?,
+            geoms,
+            unsupported,
+        })
+    }
+
+    /// The Embree scene itself.
+    #[must_use]
+    pub fn raw(&self) -> &super::Scene {
+        &self.embree
+    }
+
+    /// Embree's nearest hit, with this project's geometry at that hit:
+    /// for a triangle from Embree's barycentrics, for a quadric at `o + t·d`.
+    #[must_use]
+    pub fn intersect(&self, ray: &Ray) -> Option<(usize, Hit)> {
+        let h = self.embree.intersect1(ray)?;
+        self.to_hit(ray, h)
+    }
+
+    fn to_hit(&self, ray: &Ray, h: super::RawHit) -> Option<(usize, Hit)> {
+        match self.geoms.get(h.geom as usize)? {
+            Geom::Mesh { prim, data } => {
+                if (h.prim as usize) >= data.tris.len() {
+                    return None;
+                }
+                let b = [1.0 - h.u - h.v, h.u, h.v];
+                let dg = Triangle::new(data.clone(), h.prim).geometry(b);
+                Some((
+                    *prim,
+                    Hit {
+                        t: h.t,
+                        dg,
+                        p_error: None,
+                        barycentric: Some(b),
+                    },
+                ))
+            }
+            Geom::Quadric { prim } => {
+                let dg = self.scene.primitives[*prim]
+                    .shape
+                    .surface_geometry(ray.at(h.t))?;
+                Some((
+                    *prim,
+                    Hit {
+                        t: h.t,
+                        dg,
+                        p_error: None,
+                        barycentric: None,
+                    },
+                ))
+            }
+        }
+    }
+
+    /// Whether anything but shape `skip` is hit in `(0, tmax]`.
+    #[must_use]
+    pub fn occluded(&self, ray: &Ray, skip: ShapeId) -> bool {
+        if skip == ShapeId::NONE {
+            return self.embree.occluded1(ray);
+        }
+        // step past hits on the skipped shape (a few at most: a closed emitter)
+        let mut r = *ray;
+        for _ in 0..8 {
+            let Some(h) = self.embree.intersect1(&r) else {
+                return false;
+            };
+            let Some((prim, _)) = self.to_hit(&r, h) else {
+                return true;
+            };
+            if self.scene.primitives[prim].shape.id() != skip {
+                return true;
+            }
+            let t = crate::numeric::next_up(h.t);
+            r = Ray::with_tmax(r.at(t), r.d, r.tmax - t);
+        }
+        false
+    }
+}
+
+/// Renders with Embree answering every ray.
+pub type EmbreeTracer<'a> = EmbreeScene<'a>;
+
+impl Tracer for EmbreeScene<'_> {
+    fn intersect(&self, ray: &Ray) -> Option<(usize, Hit)> {
+        EmbreeScene::intersect(self, ray)
+    }
+
+    fn occluded(&self, ray: &Ray, skip: ShapeId) -> bool {
+        EmbreeScene::occluded(self, ray, skip)
+    }
+}
