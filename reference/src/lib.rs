@@ -18,6 +18,8 @@
 //!   are rounded correctly to `f32` and `f64` by raising the precision until the
 //!   rounding is certain (Ziv), up to a cap past which the answer is
 //!   [`ReferenceError::Undecided`].
+//! - [`intersect_triangle`]: a ray against a triangle in rationals: `t` and
+//!   the barycentrics exactly, the inside/edge/vertex classification exactly.
 //! - [`sphere_relative_distance`]: how far a point is from a sphere, for the
 //!   property tests.
 
@@ -29,6 +31,7 @@ mod interval;
 mod quadric;
 mod surd;
 mod transform;
+mod triangle;
 
 use std::fmt;
 
@@ -39,8 +42,11 @@ pub use quadric::{
     distance_to_surface, intersect, intersect_with, Answer, Classification, HitValues, Miss,
     Precision, Query, RayIn, Root, ShapeIn,
 };
+/// The arbitrary-precision crate the answers are computed with.
+pub use rug;
 pub use surd::Surd;
 pub use transform::Affine;
+pub use triangle::{intersect_triangle, TriangleAnswer, TriangleClass, TriangleQuery, Where};
 
 /// A question the reference cannot answer.
 #[derive(Clone, Debug, PartialEq, Eq)]

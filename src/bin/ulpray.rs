@@ -455,7 +455,7 @@ fn run_trace(
             MethodArg::Reference => {
                 let hit = ulpray::verify::scene_reference(&scene, r)
                     .map_err(|e| format!("ray {i}: {e}"))?;
-                reference_row(i, &scene, hit)
+                reference_row(i, hit)
             }
             MethodArg::Embree(_) => {
                 let hit = embree.as_ref().and_then(|e| e.intersect(r));
@@ -620,33 +620,11 @@ fn write_docs(
 }
 
 /// A trace row from the reference's correctly rounded f32 values.
-fn reference_row(
-    i: usize,
-    scene: &Scene,
-    hit: Option<(usize, ulpray_reference::Answer)>,
-) -> String {
-    let Some((prim, Some(h))) = hit.map(|(p, a)| (p, a.hit)) else {
-        return trace::format_row(i, None);
-    };
-    let v = |r: [ulpray_reference::Rounded; 3]| glam::Vec3::new(r[0].f32, r[1].f32, r[2].f32);
-    let hit = ulpray::Hit {
-        t: h.t.f32,
-        dg: ulpray::DifferentialGeometry {
-            p: v(h.p),
-            u: h.u.f32,
-            v: h.v.f32,
-            dpdu: glam::Vec3::ZERO,
-            dpdv: glam::Vec3::ZERO,
-            n: v(h.n),
-            dndu: glam::Vec3::ZERO,
-            dndv: glam::Vec3::ZERO,
-            shape: scene.primitives[prim].shape.id(),
-            prim: 0,
-        },
-        p_error: None,
-        barycentric: None,
-    };
-    trace::format_row(i, Some((&hit, 0)))
+fn reference_row(i: usize, hit: Option<(usize, ulpray::verify::ExactHit)>) -> String {
+    match hit {
+        None => trace::format_row(i, None),
+        Some((_, e)) => trace::format_row(i, Some((&e.hit, e.hit.dg.prim))),
+    }
 }
 
 /// The scene given to Embree; shapes it cannot represent are listed on stderr.

@@ -5,13 +5,19 @@ use std::fmt;
 use std::sync::atomic::{AtomicUsize, Ordering};
 
 use glam::Vec3;
-use ulpray_reference::{intersect, Answer, Query, RayIn, ReferenceError, Rounded, ShapeIn};
+use std::sync::Arc;
+
+use ulpray_reference::{
+    intersect, intersect_triangle, Answer, Query, RayIn, ReferenceError, Rounded, ShapeIn,
+    TriangleAnswer, TriangleClass, TriangleQuery,
+};
 
 use crate::geometry::Ray;
 use crate::interaction::{DifferentialGeometry, Hit};
 use crate::render::Tracer;
 use crate::scene::Scene;
 use crate::shape::{Shape, ShapeId, ShapeParams};
+use crate::shapes::{MeshData, Triangle};
 
 /// Why a reference answer could not be had.
 #[derive(Clone, Debug, PartialEq)]
@@ -115,24 +121,152 @@ pub fn reference(shape: &dyn Shape, ray: &Ray) -> Result<Answer, VerifyError> {
     intersect(&q).map_err(VerifyError::Reference)
 }
 
+/// The reference's nearest hit in a scene: `t` correctly rounded, and the
+/// hit as the trace contract reports it (every value correctly rounded to
+/// `f32`, the normal oriented by the shape's rule).
+#[derive(Clone, Debug)]
+pub struct ExactHit {
+    /// `t` rounded to `f64` (for comparisons).
+    pub t64: f64,
+    /// The hit, from correctly rounded values; derivatives are zero.
+    pub hit: Hit,
+}
+
 /// The nearest reference hit over every primitive of the scene (each shape
-/// tested, no BVH: nothing of the `f32` path is involved), with the
-/// primitive's index. Of hits whose `t` rounds to the same `f64`, the one
-/// with the smaller shape id.
-pub fn scene_reference(scene: &Scene, ray: &Ray) -> Result<Option<(usize, Answer)>, VerifyError> {
-    let mut best: Option<(usize, Answer)> = None;
+/// tested, no BVH: nothing of the `f32` path is involved; a mesh's
+/// triangles are filtered by a conservative `f64` box test before the exact
+/// test), with the primitive's index. Of hits whose `t` rounds to the same
+/// `f64`, the one with the smaller shape id.
+pub fn scene_reference(scene: &Scene, ray: &Ray) -> Result<Option<(usize, ExactHit)>, VerifyError> {
+    let mut best: Option<(usize, ExactHit)> = None;
     for (i, p) in scene.primitives.iter().enumerate() {
-        let a = reference(p.shape.as_ref(), ray)?;
-        let Some(h) = a.hit else { continue };
-        let better = match &best {
-            None => true,
-            Some((_, b)) => b.hit.is_some_and(|bh| h.t.f64 < bh.t.f64),
+        let h = if let Some(data) = p.shape.mesh() {
+            mesh_reference(data, ray)?
+        } else {
+            let a = reference(p.shape.as_ref(), ray)?;
+            reference_hit(scene, i, &a).map(|hit| ExactHit {
+                t64: a.hit.map_or(0.0, |h| h.t.f64),
+                hit,
+            })
         };
-        if better {
-            best = Some((i, a));
+        let Some(h) = h else { continue };
+        if best.as_ref().is_none_or(|(_, b)| h.t64 < b.t64) {
+            best = Some((i, h));
         }
     }
     Ok(best)
+}
+
+/// Whether the ray can meet the box of three `f32` points, in `f64`, with a
+/// margin far above the `f64` rounding of the test: never `false` for a
+/// triangle the ray meets.
+fn may_meet(ray: &Ray, p: [Vec3; 3]) -> bool {
+    let (o, d) = (ray.o.as_dvec3(), ray.d.as_dvec3());
+    let lo = p[0].min(p[1]).min(p[2]).as_dvec3();
+    let hi = p[0].max(p[1]).max(p[2]).as_dvec3();
+    let m = 1e-9 * (lo.abs().max(hi.abs()).max_element() + o.abs().max_element()) + 1e-300;
+    let (mut t0, mut t1) = (0.0f64, ray.tmax as f64);
+    for k in 0..3 {
+        if d[k] == 0.0 {
+            if o[k] < lo[k] - m || o[k] > hi[k] + m {
+                return false;
+            }
+            continue;
+        }
+        let (mut a, mut b) = ((lo[k] - m - o[k]) / d[k], (hi[k] + m - o[k]) / d[k]);
+        if a > b {
+            std::mem::swap(&mut a, &mut b);
+        }
+        t0 = t0.max(a - 1e-12 * a.abs());
+        t1 = t1.min(b + 1e-12 * b.abs());
+        if t0 > t1 {
+            return false;
+        }
+    }
+    true
+}
+
+/// The nearest exact hit on a mesh; of triangles at exactly the same `t`
+/// (a shared edge or vertex), the smaller file index.
+fn mesh_reference(data: &Arc<MeshData>, ray: &Ray) -> Result<Option<ExactHit>, VerifyError> {
+    let mut best: Option<(ulpray_reference::rug::Rational, u32, TriangleAnswer, usize)> = None;
+    for (k, tri) in data.tris.iter().enumerate() {
+        let p = [
+            data.p[tri[0] as usize],
+            data.p[tri[1] as usize],
+            data.p[tri[2] as usize],
+        ];
+        if !may_meet(ray, p) {
+            continue;
+        }
+        let uv = data.uv.as_ref().map(|uv| {
+            [
+                uv[tri[0] as usize].to_array(),
+                uv[tri[1] as usize].to_array(),
+                uv[tri[2] as usize].to_array(),
+            ]
+        });
+        let q = TriangleQuery {
+            o: ray.o.to_array(),
+            d: ray.d.to_array(),
+            tmax: ray.tmax,
+            p: [p[0].to_array(), p[1].to_array(), p[2].to_array()],
+            uv,
+        };
+        let a = intersect_triangle(&q).map_err(VerifyError::Reference)?;
+        if !matches!(a.class, TriangleClass::Hit(_)) {
+            continue;
+        }
+        let Some(t) = a.t_exact.clone() else { continue };
+        let file = data.file_index[k];
+        let better = match &best {
+            None => true,
+            Some((bt, bf, _, _)) => t < *bt || (t == *bt && file < *bf),
+        };
+        if better {
+            best = Some((t, file, a, k));
+        }
+    }
+    let Some((_, file, a, k)) = best else {
+        return Ok(None);
+    };
+    let (Some(t), Some(b), Some(p), Some(n), Some(uv)) = (a.t, a.b, a.p, a.n, a.uv) else {
+        return Ok(None);
+    };
+    let f = |r: [Rounded; 3]| Vec3::new(r[0].f32, r[1].f32, r[2].f32);
+    let mut n = f(n);
+    // the mesh's orientation rule (pbrt-v3): towards the shading normal if
+    // the mesh has normals, else flipped for ReverseOrientation xor a mirror
+    let bs = [b[0].f32, b[1].f32, b[2].f32];
+    let tri = Triangle::new(Arc::clone(data), k as u32);
+    let oriented = tri.geometry(bs).n;
+    if data.n.is_some() {
+        if n.dot(oriented) < 0.0 {
+            n = -n;
+        }
+    } else if data.common.flips_normal() {
+        n = -n;
+    }
+    Ok(Some(ExactHit {
+        t64: t.f64,
+        hit: Hit {
+            t: t.f32,
+            dg: DifferentialGeometry {
+                p: f(p),
+                u: uv[0].f32,
+                v: uv[1].f32,
+                dpdu: Vec3::ZERO,
+                dpdv: Vec3::ZERO,
+                n,
+                dndu: Vec3::ZERO,
+                dndv: Vec3::ZERO,
+                shape: data.common.id,
+                prim: file,
+            },
+            p_error: None,
+            barycentric: Some(bs),
+        },
+    }))
 }
 
 /// A reference answer as a [`Hit`]: `t`, `p`, `n`, `(u, v)` correctly rounded
@@ -185,7 +319,7 @@ impl<'a> ReferenceTracer<'a> {
 impl Tracer for ReferenceTracer<'_> {
     fn intersect(&self, ray: &Ray) -> Option<(usize, Hit)> {
         match scene_reference(self.scene, ray) {
-            Ok(Some((i, a))) => reference_hit(self.scene, i, &a).map(|h| (i, h)),
+            Ok(Some((i, e))) => Some((i, e.hit)),
             Ok(None) => None,
             Err(_) => {
                 self.undecided.fetch_add(1, Ordering::Relaxed);
@@ -197,12 +331,21 @@ impl Tracer for ReferenceTracer<'_> {
     fn occluded(&self, ray: &Ray, skip: ShapeId) -> bool {
         self.scene.primitives.iter().any(|p| {
             p.shape.id() != skip
-                && match reference(p.shape.as_ref(), ray) {
-                    Ok(a) => a.hit.is_some(),
-                    Err(_) => {
-                        self.undecided.fetch_add(1, Ordering::Relaxed);
-                        false
-                    }
+                && match p.shape.mesh() {
+                    Some(data) => match mesh_reference(data, ray) {
+                        Ok(h) => h.is_some(),
+                        Err(_) => {
+                            self.undecided.fetch_add(1, Ordering::Relaxed);
+                            false
+                        }
+                    },
+                    None => match reference(p.shape.as_ref(), ray) {
+                        Ok(a) => a.hit.is_some(),
+                        Err(_) => {
+                            self.undecided.fetch_add(1, Ordering::Relaxed);
+                            false
+                        }
+                    },
                 }
         })
     }

@@ -83,8 +83,8 @@ pub fn error_image(scene: &Scene, method: Method, width: u32, height: u32) -> (I
                     Err(_) => (Vec3::splat(0.5), None, false, true),
                     Ok(exact) => match (got, exact) {
                         (None, None) => (Vec3::ZERO, None, false, false),
-                        (Some((i, h)), Some((j, a))) if i == j => {
-                            let te = a.hit.map_or(0.0, |e| e.t.f64);
+                        (Some((i, h)), Some((j, a))) if i == j && h.dg.prim == a.hit.dg.prim => {
+                            let te = a.t64;
                             let ulps = (h.t as f64 - te).abs() / ulp_f32(te);
                             (heat((1.0 + ulps).log10()), Some(ulps), false, false)
                         }

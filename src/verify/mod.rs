@@ -21,6 +21,8 @@ pub mod plot;
 pub mod report;
 
 #[cfg(feature = "reference")]
-pub use adapter::{query, reference, reference_hit, scene_reference, ReferenceTracer, VerifyError};
+pub use adapter::{
+    query, reference, reference_hit, scene_reference, ExactHit, ReferenceTracer, VerifyError,
+};
 #[cfg(feature = "reference")]
 pub use metrics::{measure, ulp_f32, Measure, Verdict};
