@@ -7,10 +7,12 @@
 pub(crate) mod bounds;
 mod frame;
 mod ray;
+mod spawn;
 mod transform;
 
 pub use bounds::Bounds3;
 pub use frame::coordinate_system;
 pub use glam::{Mat4, Vec3};
 pub use ray::Ray;
+pub use spawn::{offset_ray_origin, spawn_ray};
 pub use transform::{build, SingularTransform, Transform};

@@ -123,6 +123,16 @@ impl Triangle {
         }
     }
 
+    /// pbrt-v3's bound on the rounding error of the point `Σ bᵢ pᵢ` computed
+    /// from barycentrics: `γ₇ Σ |bᵢ pᵢ|` per axis (section 3.9.2). It bounds the
+    /// distance of the computed point from the triangle's plane, which is what
+    /// spawning a ray off the surface needs.
+    #[must_use]
+    pub fn point_error(&self, b: [f32; 3]) -> Vec3 {
+        let [p0, p1, p2] = self.vertices();
+        ((p0 * b[0]).abs() + (p1 * b[1]).abs() + (p2 * b[2]).abs()) * gamma(7)
+    }
+
     fn shading_normal(&self, b: [f32; 3]) -> Option<Vec3> {
         let n = self.data.n.as_ref()?;
         let v = self.data.tris[self.tri as usize];
@@ -338,10 +348,11 @@ impl Shape for Triangle {
             return None;
         }
         let h = self.basic_intersect(ray, method)?;
+        let dg = self.geometry(h.b);
         Some(Hit {
             t: h.t,
-            dg: self.geometry(h.b),
-            p_error: None,
+            p_error: Some(self.point_error(h.b)),
+            dg,
             barycentric: Some(h.b),
         })
     }

@@ -13,6 +13,7 @@ pub mod catalog;
 pub mod docs;
 #[cfg(feature = "reference")]
 pub mod error_image;
+pub mod meshes;
 #[cfg(feature = "reference")]
 mod metrics;
 #[cfg(feature = "plot")]

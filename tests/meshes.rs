@@ -1,0 +1,224 @@
+//! Triangle meshes against themselves, Embree and the exact answer:
+//! watertightness on closed meshes, reintersection of spawned rays, and
+//! agreement with Embree on a real mesh with the reference as the judge.
+
+use std::path::Path;
+use std::sync::Arc;
+
+use glam::{DVec3, Vec3};
+use ulpray::embree::{Device, EmbreeScene, SceneConfig};
+use ulpray::geometry::{spawn_ray, Ray, Transform};
+use ulpray::scene::{parse_file, CameraDesc, FilmDesc, Scene};
+use ulpray::shape::{Material, Primitive, ShapeId};
+use ulpray::shapes::TriangleMesh;
+use ulpray::verify::catalog::Rng;
+use ulpray::verify::meshes::uv_sphere;
+use ulpray::verify::scene_reference;
+use ulpray::Method;
+
+fn mesh_scene(rings: u32, segments: u32, r: f32, centre: Vec3, jitter: f32) -> Scene {
+    let m = TriangleMesh::new(
+        uv_sphere(rings, segments, r, centre, jitter, 5),
+        Transform::IDENTITY,
+        false,
+        ShapeId(1),
+    )
+    .unwrap();
+    let prim = Primitive {
+        shape: Arc::new(m),
+        material: Material::default(),
+        emission: None,
+    };
+    Scene::from_parts(
+        vec![prim],
+        vec![],
+        CameraDesc::default(),
+        FilmDesc::default(),
+    )
+}
+
+/// Rays from random points within `spread·r` of the centre, aimed at the
+/// mesh's edges (a random point of a random triangle's edge) and vertices,
+/// where cracks are: every one must hit the closed mesh.
+fn inside_rays(scene: &Scene, n: usize, centre: Vec3, r: f32, spread: f32) -> Vec<Ray> {
+    let data = scene.primitives[0].shape.mesh().unwrap();
+    let mut rng = Rng::new(77);
+    (0..n)
+        .map(|i| {
+            let o = centre.as_dvec3() + rng.direction() * (rng.unit() * (r * spread) as f64);
+            let tri = data.tris[(rng.unit() * data.tris.len() as f64) as usize % data.tris.len()];
+            let k = i % 3;
+            let (a, b) = (
+                data.p[tri[k] as usize].as_dvec3(),
+                data.p[tri[(k + 1) % 3] as usize].as_dvec3(),
+            );
+            let target = if i % 4 == 0 {
+                a
+            } else {
+                a + (b - a) * rng.unit()
+            };
+            Ray::new(o.as_vec3(), (target - o).as_vec3())
+        })
+        .collect()
+}
+
+/// Misses of each of our methods and of Embree with and without the robust flag.
+fn misses(scene: &Scene, rays: &[Ray]) -> Vec<(&'static str, usize)> {
+    let mut out = Vec::new();
+    for m in Method::TRIANGLE {
+        out.push((
+            m.name(),
+            rays.iter()
+                .filter(|r| scene.intersect(r, m).is_none())
+                .count(),
+        ));
+    }
+    let device = Device::new().unwrap();
+    for (name, robust) in [("embree", false), ("embree-robust", true)] {
+        let e = EmbreeScene::new(
+            scene,
+            &device,
+            SceneConfig {
+                robust,
+                ..SceneConfig::default()
+            },
+        )
+        .unwrap();
+        out.push((
+            name,
+            rays.iter().filter(|r| e.intersect(r).is_none()).count(),
+        ));
+    }
+    out
+}
+
+fn count(v: &[(&str, usize)], name: &str) -> usize {
+    v.iter().find(|(n, _)| *n == name).map(|(_, c)| *c).unwrap()
+}
+
+// The measured levels (200,000 rays each, aimed at the meshes' edges and
+// vertices from inside; `cargo test --release --test meshes -- --nocapture`
+// prints them): the watertight method misses none; the others' levels are
+// asserted as measured, with room for Embree's own run-to-run variation.
+const RAYS: usize = 200_000;
+
+#[test]
+fn closed_jittered_sphere_from_inside() {
+    let scene = mesh_scene(48, 96, 1.0, Vec3::ZERO, 0.02);
+    let rays = inside_rays(&scene, RAYS, Vec3::ZERO, 1.0, 0.5);
+    let m = misses(&scene, &rays);
+    println!("jittered sphere, {RAYS} rays from inside: {m:?}");
+    assert_eq!(count(&m, "watertight"), 0);
+    assert_eq!(count(&m, "algebraic"), MEASURED_NEAR[0]);
+    assert_eq!(count(&m, "cramer"), MEASURED_NEAR[1]);
+    assert_eq!(count(&m, "moller-trumbore"), MEASURED_NEAR[2]);
+    assert!(near(count(&m, "embree"), MEASURED_NEAR[3]), "{m:?}");
+    assert!(near(count(&m, "embree-robust"), MEASURED_NEAR[4]), "{m:?}");
+}
+
+#[test]
+fn fine_sphere_far_from_the_origin() {
+    let c = Vec3::new(5.0e3, -3.0e3, 4.0e3);
+    let scene = mesh_scene(256, 512, 1.0, c, 0.0);
+    let rays = inside_rays(&scene, RAYS, c, 1.0, 0.5);
+    let m = misses(&scene, &rays);
+    println!("fine sphere at |c| = 7.1e3, {RAYS} rays from inside: {m:?}");
+    assert_eq!(count(&m, "watertight"), 0);
+    assert_eq!(count(&m, "algebraic"), MEASURED_FAR[0]);
+    assert_eq!(count(&m, "cramer"), MEASURED_FAR[1]);
+    assert_eq!(count(&m, "moller-trumbore"), MEASURED_FAR[2]);
+    assert!(near(count(&m, "embree"), MEASURED_FAR[3]), "{m:?}");
+    assert!(near(count(&m, "embree-robust"), MEASURED_FAR[4]), "{m:?}");
+}
+
+/// Misses of algebraic, cramer, moller-trumbore, embree, embree-robust on the
+/// jittered sphere (48 × 96, radius 1 at the origin, vertices moved by ±2%).
+const MEASURED_NEAR: [usize; 5] = [30480, 16458, 25665, 22321, 230];
+/// The same on the fine sphere (256 × 512, radius 1, centre 7.1·10³ away).
+const MEASURED_FAR: [usize; 5] = [809, 6, 8, 6826, 0];
+
+/// Within 2% (and 3 rays) of the measured count: Embree's BVH is built by
+/// several threads, and its counts are allowed that much variation.
+fn near(got: usize, measured: usize) -> bool {
+    got.abs_diff(measured) <= measured / 50 + 3
+}
+
+fn killeroo() -> Scene {
+    parse_file(
+        &Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/data/derived/killeroo-simple-mesh.pbrt"),
+    )
+    .unwrap()
+}
+
+#[test]
+fn spawned_rays_never_hit_their_own_triangle() {
+    let scene = killeroo();
+    let mut rng = Rng::new(3);
+    let (mut spawned, mut selfhits) = (0, 0);
+    let centre = Vec3::new(0.0, 0.0, 0.0);
+    for _ in 0..20_000 {
+        let o = (centre.as_dvec3() + rng.direction() * 600.0).as_vec3();
+        let target = DVec3::new(
+            rng.range(-150.0, 150.0),
+            rng.range(-100.0, 200.0),
+            rng.range(-140.0, 0.0),
+        )
+        .as_vec3();
+        let Some((prim, h)) = scene.intersect(&Ray::new(o, target - o), Method::Watertight) else {
+            continue;
+        };
+        let Some(err) = h.p_error else { continue };
+        for _ in 0..4 {
+            let w = rng.direction().as_vec3();
+            let r = spawn_ray(h.dg.p, err, h.dg.n, w);
+            spawned += 1;
+            if let Some((p2, h2)) = scene.intersect(&r, Method::Watertight) {
+                if p2 == prim && h2.dg.prim == h.dg.prim {
+                    selfhits += 1;
+                }
+            }
+        }
+    }
+    println!("spawned {spawned} rays, {selfhits} hit their own triangle");
+    assert!(spawned > 10_000);
+    assert_eq!(selfhits, 0);
+}
+
+#[test]
+fn agreement_with_embree_on_the_killeroo_judged_by_the_exact_answer() {
+    let scene = killeroo();
+    let device = Device::new().unwrap();
+    let e = EmbreeScene::new(&scene, &device, SceneConfig::default()).unwrap();
+    let cam = ulpray::render::Camera::new(&scene.camera.unwrap(), &scene.film);
+    let n = 96u32;
+    let (mut differ, mut ours_right, mut embree_right, mut neither) = (0, 0, 0, 0);
+    let mut rays = 0;
+    for y in 0..n {
+        for x in 0..n {
+            let s = scene.film.xres as f32 / n as f32;
+            let r = cam.ray((x as f32 + 0.5) * s, (y as f32 + 0.5) * s);
+            rays += 1;
+            let ours = scene
+                .intersect(&r, Method::Watertight)
+                .map(|(i, h)| (i, h.dg.prim));
+            let theirs = e.intersect(&r).map(|(i, h)| (i, h.dg.prim));
+            if ours == theirs {
+                continue;
+            }
+            differ += 1;
+            let exact = scene_reference(&scene, &r)
+                .unwrap()
+                .map(|(i, h)| (i, h.hit.dg.prim));
+            match (ours == exact, theirs == exact) {
+                (true, _) => ours_right += 1,
+                (_, true) => embree_right += 1,
+                _ => neither += 1,
+            }
+        }
+    }
+    println!("{rays} camera rays: {differ} differ (ours right {ours_right}, Embree right {embree_right}, neither {neither})");
+    assert!(differ <= MEASURED_DIFFER * 2 + 5, "{differ} disagreements");
+    assert_eq!(neither, 0);
+}
+
+const MEASURED_DIFFER: usize = 0;
