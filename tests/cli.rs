@@ -756,3 +756,23 @@ fn render_through_embree() {
     assert!(o.status.success(), "{}", stderr(&o));
     assert!(stdout(&o).contains("method embree"));
 }
+
+#[test]
+fn diff_tables_disagreements_and_writes_the_rays_that_reproduce_them() {
+    let d = temp_dir("diff");
+    let scene = Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/data/houdini/test_cone_caps.pbrt");
+    let out = d.join("bad.csv");
+    let o = bin().arg("diff").arg(&scene).args(["--res", "24x18", "-o"]).arg(&out).output().unwrap();
+    assert!(o.status.success(), "{}", stderr(&o));
+    let text = stdout(&o);
+    for needle in ["432 rays", "hit/miss", "watertight", "embree-robust", "the exact answer sides with"] {
+        assert!(text.contains(needle), "'{needle}' missing: {text}");
+    }
+    // the cone cannot go to Embree: listed, and its rays disagree by primitive
+    assert!(stderr(&o).contains("embree: cannot represent shape 2 (cone)"), "{}", stderr(&o));
+    let rays = std::fs::read_to_string(&out).unwrap();
+    assert!(rays.lines().nth(1) == Some("ox,oy,oz,dx,dy,dz,tmax"));
+    // the written rays are a valid input of trace, and diff again
+    let o = bin().arg("diff").arg(&scene).arg("--rays").arg(&out).output().unwrap();
+    assert!(o.status.success(), "{}", stderr(&o));
+}

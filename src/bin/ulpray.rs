@@ -65,6 +65,24 @@ enum Command {
         #[arg(short, long)]
         output: Option<PathBuf>,
     },
+    /// The same rays through every method, Embree and the reference: a table
+    /// of disagreements by kind, the exact answer saying who was right.
+    Diff {
+        /// The scene.
+        scene: PathBuf,
+        /// Rays to use (default: the camera's, one per pixel centre at --res).
+        #[arg(long)]
+        rays: Option<PathBuf>,
+        /// Camera-ray resolution as WIDTHxHEIGHT.
+        #[arg(long, value_parser = parse_resolution, default_value = "64x64")]
+        res: (u32, u32),
+        /// A t further than this many f32 ulps from the exact t counts as a disagreement.
+        #[arg(long, default_value_t = 4.0)]
+        ulps: f64,
+        /// Where to write the rays on which anything disagrees (a RAYS.csv).
+        #[arg(short, long)]
+        output: Option<PathBuf>,
+    },
     /// List the intersection methods.
     Methods,
     /// Measure every method against the reference on the catalog of stiff
@@ -192,6 +210,13 @@ fn main() -> ExitCode {
             docs,
             export.as_deref(),
         ),
+        Command::Diff {
+            scene,
+            rays,
+            res,
+            ulps,
+            output,
+        } => run_diff(&scene, rays.as_deref(), res, ulps, output.as_deref()),
         Command::Methods => {
             for m in Method::ALL {
                 println!("{:<18} {}", m.name(), m.describe());
@@ -640,4 +665,110 @@ fn embree_scene(scene: &Scene, robust: bool) -> Result<ulpray::embree::EmbreeSce
         eprintln!("embree: cannot represent shape {id} ({name}): {why}; it is not traced");
     }
     Ok(e)
+}
+
+/// One answer, as diff compares them: the primitive, the triangle, and t.
+type Answer = Option<(usize, u32, f32)>;
+
+fn run_diff(path: &Path, rays: Option<&Path>, res: (u32, u32), ulps: f64, output: Option<&Path>) -> Result<(), String> {
+    use ulpray::verify::{scene_reference, ulp_f32};
+    let (scene, _) = load(Some(path))?;
+    let rays: Vec<ulpray::Ray> = match rays {
+        Some(p) => {
+            let text = std::fs::read_to_string(p).map_err(|e| format!("cannot read rays '{}': {e}", p.display()))?;
+            trace::read_rays(&text).map_err(|e| format!("{}: {e}", p.display()))?
+        }
+        None => {
+            let mut film = scene.film.clone();
+            (film.xres, film.yres) = res;
+            let cam = render::Camera::new(&scene.camera.unwrap_or_default(), &film);
+            (0..res.1)
+                .flat_map(|y| (0..res.0).map(move |x| (x, y)))
+                .map(|(x, y)| cam.ray(x as f32 + 0.5, y as f32 + 0.5))
+                .collect()
+        }
+    };
+    let e_plain = embree_scene(&scene, false)?;
+    let e_robust = embree_scene(&scene, true)?;
+    let mut names: Vec<String> = Method::ALL.iter().map(|m| m.name().to_string()).collect();
+    names.push("embree".into());
+    names.push("embree-robust".into());
+    let answer = |k: usize, r: &ulpray::Ray| -> Answer {
+        let h = if k < Method::ALL.len() {
+            scene.intersect(r, Method::ALL[k])
+        } else if k == Method::ALL.len() {
+            e_plain.intersect(r)
+        } else {
+            e_robust.intersect(r)
+        };
+        h.map(|(i, h)| (i, h.dg.prim, h.t))
+    };
+    // per method: hit/miss, different primitive, t beyond the ulps
+    let mut counts = vec![[0usize; 3]; names.len()];
+    let (mut pair_differ, mut ours_right, mut embree_right, mut neither) = (0, 0, 0, 0);
+    let mut bad_rays = Vec::new();
+    let mut undecided = 0;
+    let t0 = Instant::now();
+    for r in &rays {
+        let exact = match scene_reference(&scene, r) {
+            Ok(e) => e.map(|(i, h)| (i, h.hit.dg.prim, h.t64)),
+            Err(_) => {
+                undecided += 1;
+                continue;
+            }
+        };
+        let mut any = false;
+        let got: Vec<Answer> = (0..names.len()).map(|k| answer(k, r)).collect();
+        for (k, g) in got.iter().enumerate() {
+            let kind = match (g, exact) {
+                (None, None) => None,
+                (Some(_), None) | (None, Some(_)) => Some(0),
+                (Some((i, p, t)), Some((j, q, te))) => {
+                    if (*i, *p) != (j, q) {
+                        Some(1)
+                    } else if (*t as f64 - te).abs() > ulps * ulp_f32(te) {
+                        Some(2)
+                    } else {
+                        None
+                    }
+                }
+            };
+            if let Some(kind) = kind {
+                counts[k][kind] += 1;
+                any = true;
+            }
+        }
+        // our default path (q-form for quadrics, watertight for triangles) against Embree
+        let ours = got[Method::ALL.iter().position(|m| *m == Method::QForm).unwrap_or(0)].map(|(i, p, _)| (i, p));
+        let theirs = got[Method::ALL.len()].map(|(i, p, _)| (i, p));
+        let ex = exact.map(|(i, p, _)| (i, p));
+        if ours != theirs {
+            pair_differ += 1;
+            match (ours == ex, theirs == ex) {
+                (true, _) => ours_right += 1,
+                (_, true) => embree_right += 1,
+                _ => neither += 1,
+            }
+        }
+        if any {
+            bad_rays.push(*r);
+        }
+    }
+    println!("{} rays ({} left undecided by the reference), {:.1} s; disagreements with the exact answer:", rays.len(), undecided, t0.elapsed().as_secs_f64());
+    println!("{:<18} {:>9} {:>10} {:>12}", "method", "hit/miss", "primitive", format!("t > {ulps} ulps"));
+    for (k, n) in names.iter().enumerate() {
+        println!("{:<18} {:>9} {:>10} {:>12}", n, counts[k][0], counts[k][1], counts[k][2]);
+    }
+    println!(
+        "ours (qform / watertight) against embree: {pair_differ} rays differ in hit or primitive; the exact answer sides with ours on {ours_right}, with Embree on {embree_right}, with neither on {neither}"
+    );
+    if let Some(out) = output {
+        let mut csv = String::from("# rays on which some method disagrees with the exact answer (ulpray diff)\nox,oy,oz,dx,dy,dz,tmax\n");
+        for r in &bad_rays {
+            csv.push_str(&format!("{},{},{},{},{},{},{}\n", r.o.x, r.o.y, r.o.z, r.d.x, r.d.y, r.d.z, r.tmax));
+        }
+        std::fs::write(out, csv).map_err(|e| format!("cannot write '{}': {e}", out.display()))?;
+        println!("wrote the {} disagreeing rays to {}", bad_rays.len(), out.display());
+    }
+    Ok(())
 }
