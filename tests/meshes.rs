@@ -3,97 +3,18 @@
 //! agreement with Embree on a real mesh with the reference as the judge.
 
 use std::path::Path;
-use std::sync::Arc;
 
 use glam::{DVec3, Vec3};
 use ulpray::embree::{Device, EmbreeScene, SceneConfig};
-use ulpray::geometry::{spawn_ray, Ray, Transform};
-use ulpray::scene::{parse_file, CameraDesc, FilmDesc, Scene};
-use ulpray::shape::{Material, Primitive, ShapeId};
-use ulpray::shapes::TriangleMesh;
+use ulpray::geometry::{spawn_ray, Ray};
+use ulpray::scene::{parse_file, Scene};
 use ulpray::verify::catalog::Rng;
-use ulpray::verify::meshes::uv_sphere;
+use ulpray::verify::meshes::{misses, watertight_cases};
 use ulpray::verify::scene_reference;
 use ulpray::Method;
 
-fn mesh_scene(rings: u32, segments: u32, r: f32, centre: Vec3, jitter: f32) -> Scene {
-    let m = TriangleMesh::new(
-        uv_sphere(rings, segments, r, centre, jitter, 5),
-        Transform::IDENTITY,
-        false,
-        ShapeId(1),
-    )
-    .unwrap();
-    let prim = Primitive {
-        shape: Arc::new(m),
-        material: Material::default(),
-        emission: None,
-    };
-    Scene::from_parts(
-        vec![prim],
-        vec![],
-        CameraDesc::default(),
-        FilmDesc::default(),
-    )
-}
-
-/// Rays from random points within `spread·r` of the centre, aimed at the
-/// mesh's edges (a random point of a random triangle's edge) and vertices,
-/// where cracks are: every one must hit the closed mesh.
-fn inside_rays(scene: &Scene, n: usize, centre: Vec3, r: f32, spread: f32) -> Vec<Ray> {
-    let data = scene.primitives[0].shape.mesh().unwrap();
-    let mut rng = Rng::new(77);
-    (0..n)
-        .map(|i| {
-            let o = centre.as_dvec3() + rng.direction() * (rng.unit() * (r * spread) as f64);
-            let tri = data.tris[(rng.unit() * data.tris.len() as f64) as usize % data.tris.len()];
-            let k = i % 3;
-            let (a, b) = (
-                data.p[tri[k] as usize].as_dvec3(),
-                data.p[tri[(k + 1) % 3] as usize].as_dvec3(),
-            );
-            let target = if i % 4 == 0 {
-                a
-            } else {
-                a + (b - a) * rng.unit()
-            };
-            Ray::new(o.as_vec3(), (target - o).as_vec3())
-        })
-        .collect()
-}
-
-/// Misses of each of our methods and of Embree with and without the robust flag.
-fn misses(scene: &Scene, rays: &[Ray]) -> Vec<(&'static str, usize)> {
-    let mut out = Vec::new();
-    for m in Method::TRIANGLE {
-        out.push((
-            m.name(),
-            rays.iter()
-                .filter(|r| scene.intersect(r, m).is_none())
-                .count(),
-        ));
-    }
-    let device = Device::new().unwrap();
-    for (name, robust) in [("embree", false), ("embree-robust", true)] {
-        let e = EmbreeScene::new(
-            scene,
-            &device,
-            SceneConfig {
-                robust,
-                ..SceneConfig::default()
-            },
-        )
-        .unwrap();
-        out.push((
-            name,
-            rays.iter().filter(|r| e.intersect(r).is_none()).count(),
-        ));
-    }
-    out
-}
-
 fn count(v: &[(&str, usize)], name: &str) -> usize {
-    v.iter().find(|(n, _)| *n == name).map(|(_, c)| *c).unwrap()
+    v.iter().find(|(n, _)| *n == name).map(|(_, c)| *c).unwrap_or(usize::MAX)
 }
 
 // The measured levels (200,000 rays each, aimed at the meshes' edges and
@@ -104,8 +25,7 @@ const RAYS: usize = 200_000;
 
 #[test]
 fn closed_jittered_sphere_from_inside() {
-    let scene = mesh_scene(48, 96, 1.0, Vec3::ZERO, 0.02);
-    let rays = inside_rays(&scene, RAYS, Vec3::ZERO, 1.0, 0.5);
+    let (_, scene, rays) = watertight_cases(RAYS).remove(0);
     let m = misses(&scene, &rays);
     println!("jittered sphere, {RAYS} rays from inside: {m:?}");
     assert_eq!(count(&m, "watertight"), 0);
@@ -118,9 +38,7 @@ fn closed_jittered_sphere_from_inside() {
 
 #[test]
 fn fine_sphere_far_from_the_origin() {
-    let c = Vec3::new(5.0e3, -3.0e3, 4.0e3);
-    let scene = mesh_scene(256, 512, 1.0, c, 0.0);
-    let rays = inside_rays(&scene, RAYS, c, 1.0, 0.5);
+    let (_, scene, rays) = watertight_cases(RAYS).remove(1);
     let m = misses(&scene, &rays);
     println!("fine sphere at |c| = 7.1e3, {RAYS} rays from inside: {m:?}");
     assert_eq!(count(&m, "watertight"), 0);

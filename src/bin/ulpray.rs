@@ -605,7 +605,8 @@ fn write_docs(
     rays: usize,
     seed: u64,
 ) -> Result<(), String> {
-    use ulpray::verify::docs::{pitfalls_markdown, Figure, PITFALL_SCENES};
+    use ulpray::verify::docs::{pitfalls_markdown, Figure, Watertight, PITFALL_SCENES};
+    use ulpray::verify::meshes::{misses, watertight_cases};
     use ulpray::verify::error_image::error_image;
     let docs = out.parent().unwrap_or(Path::new("."));
     let images = docs.join("images");
@@ -632,8 +633,16 @@ fn write_docs(
         "cargo run --release -- report --docs --rays {rays} --seed {seed} --out {}",
         out.display()
     );
+    let watertight: Vec<Watertight> = watertight_cases(200_000)
+        .into_iter()
+        .map(|(mesh, scene, rays)| Watertight {
+            mesh: mesh.to_string(),
+            rays: rays.len(),
+            misses: misses(&scene, &rays),
+        })
+        .collect();
     let md = docs.join("precision-pitfalls.md");
-    std::fs::write(&md, pitfalls_markdown(report, &figs, &command))
+    std::fs::write(&md, pitfalls_markdown(report, &figs, &watertight, &command))
         .map_err(|e| format!("cannot write '{}': {e}", md.display()))?;
     println!(
         "wrote {} and {} error images in {}",

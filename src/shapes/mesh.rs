@@ -168,6 +168,21 @@ impl TriangleMesh {
         &self.data
     }
 
+    /// The BVH build items of a mesh's triangles (world boxes).
+    #[must_use]
+    pub fn triangles_of(data: &MeshData) -> Vec<crate::accel::BuildItem> {
+        data.tris
+            .iter()
+            .map(|t| {
+                let (a, b, c) = (data.p[t[0] as usize], data.p[t[1] as usize], data.p[t[2] as usize]);
+                crate::accel::BuildItem {
+                    bounds: Bounds3::new(a, b).union_point(c),
+                    condition: 1.0,
+                }
+            })
+            .collect()
+    }
+
     /// The mesh's triangles.
     #[must_use]
     pub fn triangles(&self) -> Vec<Triangle> {

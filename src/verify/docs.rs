@@ -59,9 +59,21 @@ fn figures(out: &mut String, figs: &[Figure], key: &str) {
     }
 }
 
+/// The watertightness experiment's results, for the text: the mesh, the
+/// number of rays, and each method's misses.
+#[derive(Clone, Debug)]
+pub struct Watertight {
+    /// What the mesh is.
+    pub mesh: String,
+    /// Rays shot.
+    pub rays: usize,
+    /// Misses per method.
+    pub misses: Vec<(&'static str, usize)>,
+}
+
 /// The whole of docs/precision-pitfalls.md.
 #[must_use]
-pub fn pitfalls_markdown(r: &Report, figs: &[Figure], command: &str) -> String {
+pub fn pitfalls_markdown(r: &Report, figs: &[Figure], watertight: &[Watertight], command: &str) -> String {
     let mut s = String::new();
     let sp = Some(Kind::Sphere);
     let cy = Some(Kind::Cylinder);
@@ -180,6 +192,32 @@ pub fn pitfalls_markdown(r: &Report, figs: &[Figure], command: &str) -> String {
         );
     }
     figures(&mut s, figs, "axis_parallel");
+
+    if !watertight.is_empty() {
+        let _ = writeln!(s, "\n## Cracks between triangles\n");
+        let _ = writeln!(
+            s,
+            "A ray through the edge two triangles share must hit one of them. A test that decides the \
+             edge by computed barycentrics or cross products, each rounded on its own, can let it \
+             through both (a crack) or count it twice. The watertight test (Woop, Benthin and Wald 2013) \
+             decides every edge by the same 2D edge function for both triangles, and recomputes it in \
+             `f64` when it comes out exactly 0, so no ray passes. Measured with rays from inside closed \
+             meshes, aimed at points on their edges and at their vertices (the test \
+             `cargo test --release --test meshes`, the same cases):\n"
+        );
+        let _ = writeln!(s, "| mesh | rays | {} |", watertight[0].misses.iter().map(|(n, _)| format!("`{n}` misses")).collect::<Vec<_>>().join(" | "));
+        let _ = writeln!(s, "| --- | ---: |{}", " ---: |".repeat(watertight[0].misses.len()));
+        for w in watertight {
+            let _ = writeln!(
+                s,
+                "| {} | {} | {} |",
+                w.mesh,
+                w.rays,
+                w.misses.iter().map(|(_, c)| c.to_string()).collect::<Vec<_>>().join(" | ")
+            );
+        }
+        let _ = writeln!(s);
+    }
 
     let _ = writeln!(s, "\n## Grazing rays\n");
     let _ = writeln!(
