@@ -25,36 +25,75 @@ use ulpray::Method;
 const N: usize = 4096;
 
 fn killeroo() -> Scene {
-    parse_file(&Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/data/derived/killeroo-simple-mesh.pbrt")).unwrap()
+    parse_file(
+        &Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/data/derived/killeroo-simple-mesh.pbrt"),
+    )
+    .unwrap()
 }
 
 fn big_mesh() -> Scene {
-    let m = TriangleMesh::new(uv_sphere(512, 512, 1.0, Vec3::ZERO, 0.01, 9), Transform::IDENTITY, false, ShapeId(1)).unwrap();
-    let prim = Primitive { shape: Arc::new(m), material: Material::default(), emission: None };
+    let m = TriangleMesh::new(
+        uv_sphere(512, 512, 1.0, Vec3::ZERO, 0.01, 9),
+        Transform::IDENTITY,
+        false,
+        ShapeId(1),
+    )
+    .unwrap();
+    let prim = Primitive {
+        shape: Arc::new(m),
+        material: Material::default(),
+        emission: None,
+    };
     let cam = CameraDesc {
-        world_to_camera: Transform::from_f64(ulpray::geometry::build::look_at(
-            glam::DVec3::new(0.0, -3.0, 0.5),
-            glam::DVec3::ZERO,
-            glam::DVec3::Z,
+        world_to_camera: Transform::from_f64(
+            ulpray::geometry::build::look_at(
+                glam::DVec3::new(0.0, -3.0, 0.5),
+                glam::DVec3::ZERO,
+                glam::DVec3::Z,
+            )
+            .unwrap(),
         )
-        .unwrap())
         .unwrap(),
         fov: 45.0,
         ..CameraDesc::default()
     };
-    Scene::from_parts(vec![prim], vec![], cam, FilmDesc { xres: 64, yres: 64, filename: None })
+    Scene::from_parts(
+        vec![prim],
+        vec![],
+        cam,
+        FilmDesc {
+            xres: 64,
+            yres: 64,
+            filename: None,
+        },
+    )
 }
 
 fn camera_rays(s: &Scene) -> Vec<Ray> {
     let cam = Camera::new(&s.camera.unwrap_or_default(), &s.film);
     let side = (N as f32).sqrt() as u32;
-    let (sx, sy) = (s.film.xres as f32 / side as f32, s.film.yres as f32 / side as f32);
-    (0..side * side).map(|i| cam.ray(((i % side) as f32 + 0.5) * sx, ((i / side) as f32 + 0.5) * sy)).collect()
+    let (sx, sy) = (
+        s.film.xres as f32 / side as f32,
+        s.film.yres as f32 / side as f32,
+    );
+    (0..side * side)
+        .map(|i| {
+            cam.ray(
+                ((i % side) as f32 + 0.5) * sx,
+                ((i / side) as f32 + 0.5) * sy,
+            )
+        })
+        .collect()
 }
 
 fn random_rays(s: &Scene) -> Vec<Ray> {
-    let b = s.primitives.iter().fold(ulpray::Bounds3::EMPTY, |b, p| b.union(&p.shape.world_bound()));
-    let (c, r) = (b.centroid().as_dvec3(), (b.diagonal().length() * 0.5) as f64);
+    let b = s.primitives.iter().fold(ulpray::Bounds3::EMPTY, |b, p| {
+        b.union(&p.shape.world_bound())
+    });
+    let (c, r) = (
+        b.centroid().as_dvec3(),
+        (b.diagonal().length() * 0.5) as f64,
+    );
     let mut rng = Rng::new(4);
     (0..N)
         .map(|_| {
@@ -69,24 +108,43 @@ fn throughput(c: &mut Criterion) {
     let device = Device::new().unwrap();
     for (name, scene) in [("killeroo", killeroo()), ("sphere523k", big_mesh())] {
         let e = EmbreeScene::new(&scene, &device, SceneConfig::default()).unwrap();
-        for (kind, rays) in [("camera", camera_rays(&scene)), ("random", random_rays(&scene))] {
+        for (kind, rays) in [
+            ("camera", camera_rays(&scene)),
+            ("random", random_rays(&scene)),
+        ] {
             // refine the meshes before timing
             let _ = scene.intersect(&rays[0], Method::Watertight);
             let mut g = c.benchmark_group(format!("{name}/{kind}"));
             g.throughput(Throughput::Elements(rays.len() as u64));
             for m in Method::TRIANGLE {
                 g.bench_function(BenchmarkId::new("ours", m.name()), |b| {
-                    b.iter(|| rays.iter().filter(|r| scene.intersect(black_box(r), m).is_some()).count())
+                    b.iter(|| {
+                        rays.iter()
+                            .filter(|r| scene.intersect(black_box(r), m).is_some())
+                            .count()
+                    })
                 });
             }
             g.bench_function("embree/intersect1", |b| {
-                b.iter(|| rays.iter().filter(|r| e.raw().intersect1(black_box(r)).is_some()).count())
+                b.iter(|| {
+                    rays.iter()
+                        .filter(|r| e.raw().intersect1(black_box(r)).is_some())
+                        .count()
+                })
             });
             g.bench_function("embree/intersect1+our_geometry", |b| {
-                b.iter(|| rays.iter().filter(|r| e.intersect(black_box(r)).is_some()).count())
+                b.iter(|| {
+                    rays.iter()
+                        .filter(|r| e.intersect(black_box(r)).is_some())
+                        .count()
+                })
             });
             g.bench_function("embree/intersect8", |b| {
-                b.iter(|| rays.chunks(8).map(|ch| e.raw().intersect8(black_box(ch)).iter().flatten().count()).sum::<usize>())
+                b.iter(|| {
+                    rays.chunks(8)
+                        .map(|ch| e.raw().intersect8(black_box(ch)).iter().flatten().count())
+                        .sum::<usize>()
+                })
             });
             g.finish();
         }
@@ -98,7 +156,11 @@ fn build(c: &mut Criterion) {
     let mut g = c.benchmark_group("bvh_build");
     g.sample_size(10);
     for (name, scene) in [("killeroo", killeroo()), ("sphere523k", big_mesh())] {
-        let meshes: Vec<_> = scene.primitives.iter().filter_map(|p| p.shape.mesh().cloned()).collect();
+        let meshes: Vec<_> = scene
+            .primitives
+            .iter()
+            .filter_map(|p| p.shape.mesh().cloned())
+            .collect();
         g.bench_function(BenchmarkId::new("ours", name), |b| {
             b.iter(|| {
                 for m in &meshes {

@@ -760,19 +760,76 @@ fn render_through_embree() {
 #[test]
 fn diff_tables_disagreements_and_writes_the_rays_that_reproduce_them() {
     let d = temp_dir("diff");
-    let scene = Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/data/houdini/test_cone_caps.pbrt");
+    let scene =
+        Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/data/houdini/test_cone_caps.pbrt");
     let out = d.join("bad.csv");
-    let o = bin().arg("diff").arg(&scene).args(["--res", "24x18", "-o"]).arg(&out).output().unwrap();
+    let o = bin()
+        .arg("diff")
+        .arg(&scene)
+        .args(["--res", "24x18", "-o"])
+        .arg(&out)
+        .output()
+        .unwrap();
     assert!(o.status.success(), "{}", stderr(&o));
     let text = stdout(&o);
-    for needle in ["432 rays", "hit/miss", "watertight", "embree-robust", "the exact answer sides with"] {
+    for needle in [
+        "432 rays",
+        "hit/miss",
+        "watertight",
+        "embree-robust",
+        "the exact answer sides with",
+    ] {
         assert!(text.contains(needle), "'{needle}' missing: {text}");
     }
     // the cone cannot go to Embree: listed, and its rays disagree by primitive
-    assert!(stderr(&o).contains("embree: cannot represent shape 2 (cone)"), "{}", stderr(&o));
+    assert!(
+        stderr(&o).contains("embree: cannot represent shape 2 (cone)"),
+        "{}",
+        stderr(&o)
+    );
     let rays = std::fs::read_to_string(&out).unwrap();
     assert!(rays.lines().nth(1) == Some("ox,oy,oz,dx,dy,dz,tmax"));
     // the written rays are a valid input of trace, and diff again
-    let o = bin().arg("diff").arg(&scene).arg("--rays").arg(&out).output().unwrap();
+    let o = bin()
+        .arg("diff")
+        .arg(&scene)
+        .arg("--rays")
+        .arg(&out)
+        .output()
+        .unwrap();
     assert!(o.status.success(), "{}", stderr(&o));
+}
+
+#[test]
+fn embree_takes_ellipsoids_and_ellipses_as_instances() {
+    let d = temp_dir("instances");
+    let scene = write(&d, "s.pbrt", "WorldBegin\nAttributeBegin\nScale 2 1 0.5\nShape \"sphere\"\nAttributeEnd\nAttributeBegin\nTranslate 5 0 0\nScale 1 3 1\nShape \"disk\"\nAttributeEnd\n");
+    let rays = write(
+        &d,
+        "r.csv",
+        "ox,oy,oz,dx,dy,dz\n0,0,-5,0,0,1\n1.5,0,-5,0,0,1\n5,2.5,5,0,0,-1\n5,3.5,5,0,0,-1\n",
+    );
+    let run = |m: &str| {
+        let o = bin()
+            .arg("trace")
+            .arg(&scene)
+            .arg("--rays")
+            .arg(&rays)
+            .args(["--method", m])
+            .output()
+            .unwrap();
+        assert!(o.status.success(), "{m}: {}", stderr(&o));
+        assert!(!stderr(&o).contains("cannot represent"), "{}", stderr(&o));
+        stdout(&o)
+    };
+    let (e, r) = (run("embree"), run("reference"));
+    for (a, b) in e.lines().zip(r.lines()).skip(1) {
+        let (fa, fb): (Vec<&str>, Vec<&str>) = (a.split(',').collect(), b.split(',').collect());
+        assert_eq!((fa[1], fa.get(11)), (fb[1], fb.get(11)), "{a} vs {b}");
+        if fa[1] == "1" {
+            let (x, y): (f32, f32) = (fa[2].parse().unwrap(), fb[2].parse().unwrap());
+            assert!((x - y).abs() <= 1e-5 * y, "{a} vs {b}");
+        }
+    }
+    assert_eq!(e.lines().nth(4), Some("3,0,,,,,,,,,,,"));
 }

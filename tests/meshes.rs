@@ -14,7 +14,10 @@ use ulpray::verify::scene_reference;
 use ulpray::Method;
 
 fn count(v: &[(&str, usize)], name: &str) -> usize {
-    v.iter().find(|(n, _)| *n == name).map(|(_, c)| *c).unwrap_or(usize::MAX)
+    v.iter()
+        .find(|(n, _)| *n == name)
+        .map(|(_, c)| *c)
+        .unwrap_or(usize::MAX)
 }
 
 // The measured levels (200,000 rays each, aimed at the meshes' edges and

@@ -606,8 +606,8 @@ fn write_docs(
     seed: u64,
 ) -> Result<(), String> {
     use ulpray::verify::docs::{pitfalls_markdown, Figure, Watertight, PITFALL_SCENES};
-    use ulpray::verify::meshes::{misses, watertight_cases};
     use ulpray::verify::error_image::error_image;
+    use ulpray::verify::meshes::{misses, watertight_cases};
     let docs = out.parent().unwrap_or(Path::new("."));
     let images = docs.join("images");
     std::fs::create_dir_all(&images)
@@ -679,12 +679,19 @@ fn embree_scene(scene: &Scene, robust: bool) -> Result<ulpray::embree::EmbreeSce
 /// One answer, as diff compares them: the primitive, the triangle, and t.
 type Answer = Option<(usize, u32, f32)>;
 
-fn run_diff(path: &Path, rays: Option<&Path>, res: (u32, u32), ulps: f64, output: Option<&Path>) -> Result<(), String> {
+fn run_diff(
+    path: &Path,
+    rays: Option<&Path>,
+    res: (u32, u32),
+    ulps: f64,
+    output: Option<&Path>,
+) -> Result<(), String> {
     use ulpray::verify::{scene_reference, ulp_f32};
     let (scene, _) = load(Some(path))?;
     let rays: Vec<ulpray::Ray> = match rays {
         Some(p) => {
-            let text = std::fs::read_to_string(p).map_err(|e| format!("cannot read rays '{}': {e}", p.display()))?;
+            let text = std::fs::read_to_string(p)
+                .map_err(|e| format!("cannot read rays '{}': {e}", p.display()))?;
             trace::read_rays(&text).map_err(|e| format!("{}: {e}", p.display()))?
         }
         None => {
@@ -748,7 +755,11 @@ fn run_diff(path: &Path, rays: Option<&Path>, res: (u32, u32), ulps: f64, output
             }
         }
         // our default path (q-form for quadrics, watertight for triangles) against Embree
-        let ours = got[Method::ALL.iter().position(|m| *m == Method::QForm).unwrap_or(0)].map(|(i, p, _)| (i, p));
+        let ours = got[Method::ALL
+            .iter()
+            .position(|m| *m == Method::QForm)
+            .unwrap_or(0)]
+        .map(|(i, p, _)| (i, p));
         let theirs = got[Method::ALL.len()].map(|(i, p, _)| (i, p));
         let ex = exact.map(|(i, p, _)| (i, p));
         if ours != theirs {
@@ -764,9 +775,18 @@ fn run_diff(path: &Path, rays: Option<&Path>, res: (u32, u32), ulps: f64, output
         }
     }
     println!("{} rays ({} left undecided by the reference), {:.1} s; disagreements with the exact answer:", rays.len(), undecided, t0.elapsed().as_secs_f64());
-    println!("{:<18} {:>9} {:>10} {:>12}", "method", "hit/miss", "primitive", format!("t > {ulps} ulps"));
+    println!(
+        "{:<18} {:>9} {:>10} {:>12}",
+        "method",
+        "hit/miss",
+        "primitive",
+        format!("t > {ulps} ulps")
+    );
     for (k, n) in names.iter().enumerate() {
-        println!("{:<18} {:>9} {:>10} {:>12}", n, counts[k][0], counts[k][1], counts[k][2]);
+        println!(
+            "{:<18} {:>9} {:>10} {:>12}",
+            n, counts[k][0], counts[k][1], counts[k][2]
+        );
     }
     println!(
         "ours (qform / watertight) against embree: {pair_differ} rays differ in hit or primitive; the exact answer sides with ours on {ours_right}, with Embree on {embree_right}, with neither on {neither}"
@@ -774,10 +794,17 @@ fn run_diff(path: &Path, rays: Option<&Path>, res: (u32, u32), ulps: f64, output
     if let Some(out) = output {
         let mut csv = String::from("# rays on which some method disagrees with the exact answer (ulpray diff)\nox,oy,oz,dx,dy,dz,tmax\n");
         for r in &bad_rays {
-            csv.push_str(&format!("{},{},{},{},{},{},{}\n", r.o.x, r.o.y, r.o.z, r.d.x, r.d.y, r.d.z, r.tmax));
+            csv.push_str(&format!(
+                "{},{},{},{},{},{},{}\n",
+                r.o.x, r.o.y, r.o.z, r.d.x, r.d.y, r.d.z, r.tmax
+            ));
         }
         std::fs::write(out, csv).map_err(|e| format!("cannot write '{}': {e}", out.display()))?;
-        println!("wrote the {} disagreeing rays to {}", bad_rays.len(), out.display());
+        println!(
+            "wrote the {} disagreeing rays to {}",
+            bad_rays.len(),
+            out.display()
+        );
     }
     Ok(())
 }

@@ -165,6 +165,9 @@ pub struct RawHit {
     pub v: f32,
     /// The unnormalized geometric normal.
     pub ng: Vec3,
+    /// The instance's geometry id in the top scene, for a hit inside an
+    /// instance ([`INVALID_GEOMETRY_ID`] otherwise).
+    pub inst: u32,
 }
 
 /// A scene being built: attach geometries, then commit.
@@ -348,6 +351,25 @@ impl SceneBuilder {
         self.attach(g)
     }
 
+    /// An instance of a committed scene under an affine transform (`m`: the
+    /// 3×4 matrix column by column); returns its geometry id.
+    pub fn instance(&mut self, child: &Scene, m: [f32; 12]) -> Result<u32, EmbreeError> {
+        let g = self.new_geometry(ffi::RTCGeometryType_RTC_GEOMETRY_TYPE_INSTANCE)?;
+        // SAFETY: a valid geometry and committed child scene; Embree copies
+        // the 12 floats.
+        unsafe {
+            ffi::rtcSetGeometryInstancedScene(g, child.raw);
+            ffi::rtcSetGeometryTransform(
+                g,
+                0,
+                ffi::RTCFormat_RTC_FORMAT_FLOAT3X4_COLUMN_MAJOR,
+                m.as_ptr() as *const c_void,
+            );
+        }
+        self.device.check()?;
+        self.attach(g)
+    }
+
     /// Builds the BVH.
     pub fn commit(mut self) -> Result<Scene, EmbreeError> {
         // SAFETY: a valid scene.
@@ -401,6 +423,7 @@ impl Scene {
             u: rh.hit.u,
             v: rh.hit.v,
             ng: Vec3::new(rh.hit.Ng_x, rh.hit.Ng_y, rh.hit.Ng_z),
+            inst: rh.hit.instID[0],
         })
     }
 
@@ -433,6 +456,7 @@ impl Scene {
             rh.ray.tfar[i] = r.tmax;
             rh.ray.mask[i] = u32::MAX;
             rh.hit.geomID[i] = INVALID_GEOMETRY_ID;
+            rh.hit.instID[0][i] = INVALID_GEOMETRY_ID;
         }
         let mut ctx = context();
         // SAFETY: a committed scene; the packet is 32-byte aligned
@@ -446,6 +470,7 @@ impl Scene {
                 u: rh.hit.u[i],
                 v: rh.hit.v[i],
                 ng: Vec3::new(rh.hit.Ng_x[i], rh.hit.Ng_y[i], rh.hit.Ng_z[i]),
+                inst: rh.hit.instID[0][i],
             })
         })
     }

@@ -1,6 +1,8 @@
 //! A scene of this project given to Embree: meshes as triangle geometries,
 //! full spheres and full disks under similarity transforms as sphere and
-//! oriented disc points; every other shape is listed as not representable.
+//! oriented disc points, and under other affine transforms as instances of
+//! the object-space point (an ellipsoid, an ellipse); every other shape
+//! (partial quadrics, cones, cylinders, ...) is listed as not representable.
 
 use std::sync::Arc;
 
@@ -26,6 +28,8 @@ pub struct EmbreeScene<'a> {
     scene: &'a Scene,
     embree: super::Scene,
     geoms: Vec<Geom>,
+    // the instanced object-space scenes, kept alive with the top scene
+    _children: Vec<super::Scene>,
     /// Shapes Embree cannot represent: id, name, why. They are not traced.
     pub unsupported: Vec<(ShapeId, &'static str, String)>,
 }
@@ -50,7 +54,19 @@ impl<'a> EmbreeScene<'a> {
     ) -> Result<Self, EmbreeError> {
         let mut b = SceneBuilder::new(device, config)?;
         let mut geoms = Vec::new();
+        let mut children = Vec::new();
         let mut unsupported = Vec::new();
+        // the 3×4 affine part, column by column
+        let affine = |t: &Transform| -> [f32; 12] {
+            let c = t.matrix().to_cols_array();
+            [
+                c[0], c[1], c[2], c[4], c[5], c[6], c[8], c[9], c[10], c[12], c[13], c[14],
+            ]
+        };
+        let affine_ok = |t: &Transform| {
+            let c = t.matrix().to_cols_array();
+            c[3] == 0.0 && c[7] == 0.0 && c[11] == 0.0 && c[15] == 1.0
+        };
         for (prim, p) in scene.primitives.iter().enumerate() {
             let s = &p.shape;
             let full = |phimax: f32| phimax >= std::f32::consts::TAU;
@@ -94,8 +110,42 @@ impl<'a> EmbreeScene<'a> {
                     geoms.push(Geom::Quadric { prim });
                     continue;
                 }
+                (
+                    Some(ShapeParams::Sphere {
+                        radius,
+                        zmin,
+                        zmax,
+                        phimax,
+                    }),
+                    None,
+                ) if zmin <= -radius && zmax >= radius && full(phimax) && affine_ok(&t) => {
+                    let mut cb = SceneBuilder::new(device, config)?;
+                    cb.spheres(&[[0.0, 0.0, 0.0, radius]])?;
+                    let child = cb.commit()?;
+                    b.instance(&child, affine(&t))?;
+                    children.push(child);
+                    geoms.push(Geom::Quadric { prim });
+                    continue;
+                }
+                (
+                    Some(ShapeParams::Disk {
+                        height,
+                        radius,
+                        inner_radius,
+                        phimax,
+                    }),
+                    None,
+                ) if inner_radius == 0.0 && full(phimax) && affine_ok(&t) => {
+                    let mut cb = SceneBuilder::new(device, config)?;
+                    cb.discs(&[[0.0, 0.0, height, radius]], &[Vec3::Z])?;
+                    let child = cb.commit()?;
+                    b.instance(&child, affine(&t))?;
+                    children.push(child);
+                    geoms.push(Geom::Quadric { prim });
+                    continue;
+                }
                 (Some(ShapeParams::Sphere { .. } | ShapeParams::Disk { .. }), None) => {
-                    "its transform is not a similarity (Embree's points are round)".to_string()
+                    "a projective transform".to_string()
                 }
                 (Some(ShapeParams::Sphere { .. }), Some(_)) => "a partial sphere".to_string(),
                 (Some(ShapeParams::Disk { .. }), Some(_)) => {
@@ -109,6 +159,7 @@ impl<'a> EmbreeScene<'a> {
             scene,
             embree: b.commit()?,
             geoms,
+            _children: children,
             unsupported,
         })
     }
@@ -128,7 +179,12 @@ impl<'a> EmbreeScene<'a> {
     }
 
     fn to_hit(&self, ray: &Ray, h: super::RawHit) -> Option<(usize, Hit)> {
-        match self.geoms.get(h.geom as usize)? {
+        let key = if h.inst != super::INVALID_GEOMETRY_ID {
+            h.inst
+        } else {
+            h.geom
+        };
+        match self.geoms.get(key as usize)? {
             Geom::Mesh { prim, data } => {
                 if (h.prim as usize) >= data.tris.len() {
                     return None;

@@ -174,7 +174,11 @@ impl TriangleMesh {
         data.tris
             .iter()
             .map(|t| {
-                let (a, b, c) = (data.p[t[0] as usize], data.p[t[1] as usize], data.p[t[2] as usize]);
+                let (a, b, c) = (
+                    data.p[t[0] as usize],
+                    data.p[t[1] as usize],
+                    data.p[t[2] as usize],
+                );
                 crate::accel::BuildItem {
                     bounds: Bounds3::new(a, b).union_point(c),
                     condition: 1.0,

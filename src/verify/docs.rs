@@ -73,7 +73,12 @@ pub struct Watertight {
 
 /// The whole of docs/precision-pitfalls.md.
 #[must_use]
-pub fn pitfalls_markdown(r: &Report, figs: &[Figure], watertight: &[Watertight], command: &str) -> String {
+pub fn pitfalls_markdown(
+    r: &Report,
+    figs: &[Figure],
+    watertight: &[Watertight],
+    command: &str,
+) -> String {
     let mut s = String::new();
     let sp = Some(Kind::Sphere);
     let cy = Some(Kind::Cylinder);
@@ -205,15 +210,32 @@ pub fn pitfalls_markdown(r: &Report, figs: &[Figure], watertight: &[Watertight],
              meshes, aimed at points on their edges and at their vertices (the test \
              `cargo test --release --test meshes`, the same cases):\n"
         );
-        let _ = writeln!(s, "| mesh | rays | {} |", watertight[0].misses.iter().map(|(n, _)| format!("`{n}` misses")).collect::<Vec<_>>().join(" | "));
-        let _ = writeln!(s, "| --- | ---: |{}", " ---: |".repeat(watertight[0].misses.len()));
+        let _ = writeln!(
+            s,
+            "| mesh | rays | {} |",
+            watertight[0]
+                .misses
+                .iter()
+                .map(|(n, _)| format!("`{n}` misses"))
+                .collect::<Vec<_>>()
+                .join(" | ")
+        );
+        let _ = writeln!(
+            s,
+            "| --- | ---: |{}",
+            " ---: |".repeat(watertight[0].misses.len())
+        );
         for w in watertight {
             let _ = writeln!(
                 s,
                 "| {} | {} | {} |",
                 w.mesh,
                 w.rays,
-                w.misses.iter().map(|(_, c)| c.to_string()).collect::<Vec<_>>().join(" | ")
+                w.misses
+                    .iter()
+                    .map(|(_, c)| c.to_string())
+                    .collect::<Vec<_>>()
+                    .join(" | ")
             );
         }
         let _ = writeln!(s);

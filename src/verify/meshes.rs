@@ -106,8 +106,15 @@ pub fn rays_at_edges(scene: &Scene, n: usize, centre: Vec3, r: f32, spread: f32)
             let o = centre.as_dvec3() + rng.direction() * (rng.unit() * (r * spread) as f64);
             let tri = data.tris[(rng.unit() * data.tris.len() as f64) as usize % data.tris.len()];
             let k = i % 3;
-            let (a, b) = (data.p[tri[k] as usize].as_dvec3(), data.p[tri[(k + 1) % 3] as usize].as_dvec3());
-            let target = if i % 4 == 0 { a } else { a + (b - a) * rng.unit() };
+            let (a, b) = (
+                data.p[tri[k] as usize].as_dvec3(),
+                data.p[tri[(k + 1) % 3] as usize].as_dvec3(),
+            );
+            let target = if i % 4 == 0 {
+                a
+            } else {
+                a + (b - a) * rng.unit()
+            };
             Ray::new(o.as_vec3(), (target - o).as_vec3())
         })
         .collect()
@@ -120,7 +127,12 @@ pub fn rays_at_edges(scene: &Scene, n: usize, centre: Vec3, r: f32, spread: f32)
 pub fn misses(scene: &Scene, rays: &[Ray]) -> Vec<(&'static str, usize)> {
     let mut out = Vec::new();
     for m in Method::TRIANGLE {
-        out.push((m.name(), rays.iter().filter(|r| scene.intersect(r, m).is_none()).count()));
+        out.push((
+            m.name(),
+            rays.iter()
+                .filter(|r| scene.intersect(r, m).is_none())
+                .count(),
+        ));
     }
     #[cfg(feature = "embree")]
     {
@@ -132,7 +144,10 @@ pub fn misses(scene: &Scene, rays: &[Ray]) -> Vec<(&'static str, usize)> {
                     ..SceneConfig::default()
                 };
                 if let Ok(e) = EmbreeScene::new(scene, &device, config) {
-                    out.push((name, rays.iter().filter(|r| e.intersect(r).is_none()).count()));
+                    out.push((
+                        name,
+                        rays.iter().filter(|r| e.intersect(r).is_none()).count(),
+                    ));
                 }
             }
         }
@@ -150,7 +165,15 @@ pub fn watertight_cases(rays: usize) -> Vec<(&'static str, Scene, Vec<Ray>)> {
     let far = sphere_scene(256, 512, 1.0, c, 0.0);
     let far_rays = rays_at_edges(&far, rays, c, 1.0, 0.5);
     vec![
-        ("a jittered sphere (48 × 96 quads, radius 1 at the origin, vertices moved by ±2%)", near, near_rays),
-        ("a fine sphere (256 × 512 quads, radius 1, centre 7.1·10³ from the origin)", far, far_rays),
+        (
+            "a jittered sphere (48 × 96 quads, radius 1 at the origin, vertices moved by ±2%)",
+            near,
+            near_rays,
+        ),
+        (
+            "a fine sphere (256 × 512 quads, radius 1, centre 7.1·10³ from the origin)",
+            far,
+            far_rays,
+        ),
     ]
 }
