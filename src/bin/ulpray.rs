@@ -378,6 +378,10 @@ fn print_scene_table(scene: &Scene) {
         .iter()
         .filter_map(|p| Kind::from_name(p.shape.name()))
         .collect();
+    let meshes = scene.primitives.iter().any(|p| p.shape.mesh().is_some());
+    if meshes {
+        kinds.push(Kind::Mesh);
+    }
     kinds.sort();
     kinds.dedup();
     if kinds.is_empty() {
@@ -386,9 +390,15 @@ fn print_scene_table(scene: &Scene) {
     let config = Config {
         rays: 100,
         seed: 1,
-        families: vec![Family::Random, Family::NearSurface, Family::FarOrigin],
+        families: vec![
+            Family::Random,
+            Family::NearSurface,
+            Family::FarOrigin,
+            Family::TriRandom,
+            Family::EdgeVertex,
+        ],
         kinds: kinds.clone(),
-        methods: Method::QUADRIC.to_vec(),
+        methods: Method::ALL.to_vec(),
         reference_cost: false,
     };
     let t = Instant::now();

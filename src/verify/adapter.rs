@@ -188,7 +188,10 @@ fn may_meet(ray: &Ray, p: [Vec3; 3]) -> bool {
 
 /// The nearest exact hit on a mesh; of triangles at exactly the same `t`
 /// (a shared edge or vertex), the smaller file index.
-fn mesh_reference(data: &Arc<MeshData>, ray: &Ray) -> Result<Option<ExactHit>, VerifyError> {
+pub(crate) fn mesh_reference(
+    data: &Arc<MeshData>,
+    ray: &Ray,
+) -> Result<Option<ExactHit>, VerifyError> {
     let mut best: Option<(ulpray_reference::rug::Rational, u32, TriangleAnswer, usize)> = None;
     for (k, tri) in data.tris.iter().enumerate() {
         let p = [

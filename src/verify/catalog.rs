@@ -9,7 +9,9 @@ use glam::{DMat4, DVec3, Vec3};
 
 use crate::geometry::{build, Ray, Transform};
 use crate::shape::{Shape, ShapeCommon, ShapeId};
-use crate::shapes::{Cone, Cylinder, Disk, Hyperboloid, Paraboloid, Quadric, Sphere};
+use crate::shapes::{
+    Cone, Cylinder, Disk, Hyperboloid, MeshInput, Paraboloid, Quadric, Sphere, TriangleMesh,
+};
 
 /// The six quadrics, each in a canonical size-`s` form.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, PartialOrd, Ord)]
@@ -26,6 +28,8 @@ pub enum Kind {
     Paraboloid,
     /// The segment `(s, −s/2, −s) → (0.6 s, s, s)` swept about z.
     Hyperboloid,
+    /// A triangle mesh (the triangle families' shapes: a fan, slivers, ...).
+    Mesh,
 }
 
 impl Kind {
@@ -49,6 +53,7 @@ impl Kind {
             Kind::Cone => "cone",
             Kind::Paraboloid => "paraboloid",
             Kind::Hyperboloid => "hyperboloid",
+            Kind::Mesh => "mesh",
         }
     }
 
@@ -56,6 +61,16 @@ impl Kind {
     #[must_use]
     pub fn from_name(s: &str) -> Option<Kind> {
         Kind::ALL.into_iter().find(|k| k.name() == s)
+    }
+
+    /// The methods that apply to this kind of shape.
+    #[must_use]
+    pub fn methods(self) -> &'static [crate::method::Method] {
+        if self == Kind::Mesh {
+            &crate::method::Method::TRIANGLE
+        } else {
+            &crate::method::Method::QUADRIC
+        }
     }
 }
 
@@ -96,10 +111,47 @@ pub enum Family {
     /// Shapes under near-singular scales (one axis 10⁻⁴ to 1), rotations and
     /// translations up to 10⁶: the `f32` inverse transform's error.
     Transforms,
+    /// Meshes: a fan of six triangles about a raised centre, rays from 3 to 8
+    /// sizes away into its box. The triangle methods' baseline.
+    TriRandom,
+    /// Slivers: triangles 10³ to 10⁷ times longer than wide, hit inside. The
+    /// edge functions and the determinant become small and cancel.
+    Sliver,
+    /// Rays through the fan's edges and vertices, where two or six triangles
+    /// meet and a non-watertight test lets rays through (cracks).
+    EdgeVertex,
+    /// The fan 10³ to 10⁶ from the origin, rays from nearby: the vertices'
+    /// magnitude swamps the triangle's size.
+    FarMesh,
+    /// Triangles whose vertex coordinates range from 10⁻⁶ to 10⁶ in
+    /// magnitude within one triangle, in the manner of pbrt's Triangle.BadCases.
+    MixedMagnitude,
 }
 
 impl Family {
-    /// Every family.
+    /// The triangle families (shape kind [`Kind::Mesh`]).
+    pub const TRIANGLE: [Family; 5] = [
+        Family::TriRandom,
+        Family::Sliver,
+        Family::EdgeVertex,
+        Family::FarMesh,
+        Family::MixedMagnitude,
+    ];
+
+    /// Whether this is a triangle family.
+    #[must_use]
+    pub fn is_triangle(self) -> bool {
+        Family::TRIANGLE.contains(&self)
+    }
+
+    /// Whether the family applies to the kind (triangle families to meshes,
+    /// the others to quadrics).
+    #[must_use]
+    pub fn applies_to(self, kind: Kind) -> bool {
+        self.is_triangle() == (kind == Kind::Mesh)
+    }
+
+    /// Every quadric family.
     pub const ALL: [Family; 10] = [
         Family::Random,
         Family::FarOrigin,
@@ -127,13 +179,21 @@ impl Family {
             Family::Apex => "apex",
             Family::ExtremeValues => "extreme_values",
             Family::Transforms => "transforms",
+            Family::TriRandom => "tri_random",
+            Family::Sliver => "sliver",
+            Family::EdgeVertex => "edge_vertex",
+            Family::FarMesh => "far_mesh",
+            Family::MixedMagnitude => "mixed_magnitude",
         }
     }
 
     /// The family of a name.
     #[must_use]
     pub fn from_name(s: &str) -> Option<Family> {
-        Family::ALL.into_iter().find(|f| f.name() == s)
+        Family::ALL
+            .into_iter()
+            .chain(Family::TRIANGLE)
+            .find(|f| f.name() == s)
     }
 }
 
@@ -263,6 +323,7 @@ pub fn make_shape(kind: Kind, s: f32, partial: bool, m: DMat4) -> Option<(Arc<dy
                 f("radius", s) + &f("zmin", lo) + &f("zmax", 1.5 * s) + &f("phimax", pm),
             )
         }
+        Kind::Mesh => return None,
         Kind::Hyperboloid => {
             let (p1, p2) = (Vec3::new(s, -0.5 * s, -s), Vec3::new(0.6 * s, s, s));
             (
@@ -290,6 +351,46 @@ pub fn make_shape(kind: Kind, s: f32, partial: bool, m: DMat4) -> Option<(Arc<dy
     Some((shape, scene))
 }
 
+/// A mesh of `p` and `indices`, and a scene file that recreates it exactly
+/// (positions to nine significant digits, which read back to the same `f32`).
+#[must_use]
+pub fn make_mesh(p: &[Vec3], indices: &[i64], what: &str) -> Option<(Arc<dyn Shape>, String)> {
+    let input = MeshInput {
+        indices: indices.to_vec(),
+        p: p.to_vec(),
+        alpha: 1.0,
+        shadow_alpha: 1.0,
+        ..MeshInput::default()
+    };
+    let mesh = TriangleMesh::new(input, Transform::IDENTITY, false, ShapeId(1)).ok()?;
+    if !mesh.degenerate.is_empty() {
+        return None;
+    }
+    let pts: Vec<String> = p
+        .iter()
+        .map(|v| format!("{:.8e} {:.8e} {:.8e}", v.x, v.y, v.z))
+        .collect();
+    let idx: Vec<String> = indices.iter().map(|i| i.to_string()).collect();
+    let scene = format!(
+        "# ulpray catalog shape: {what}\nWorldBegin\nShape \"trianglemesh\" \"integer indices\" [ {} ]\n  \"point P\" [ {} ]\nWorldEnd\n",
+        idx.join(" "),
+        pts.join("  ")
+    );
+    Some((Arc::new(mesh), scene))
+}
+
+/// The fan: six triangles about the centre `(0, 0, 0.1·s)` of a hexagon of
+/// radius `s` in the plane z = 0, moved by `offset`.
+fn fan(s: f32, offset: Vec3) -> (Vec<Vec3>, Vec<i64>) {
+    let mut p = vec![offset + Vec3::new(0.0, 0.0, 0.1 * s)];
+    for k in 0..6 {
+        let a = k as f32 * std::f32::consts::FRAC_PI_3;
+        p.push(offset + Vec3::new(s * a.cos(), s * a.sin(), 0.0));
+    }
+    let idx = (0..6).flat_map(|k| [0, 1 + k, 1 + (k + 1) % 6]).collect();
+    (p, idx)
+}
+
 /// A point on the canonical surface (object space, `f64`) at the fractions
 /// `fu` of `phimax` and `fv` along the shape's v, and the outward normal there.
 fn surface_point(kind: Kind, s: f64, partial: bool, fu: f64, fv: f64) -> (DVec3, DVec3) {
@@ -297,6 +398,7 @@ fn surface_point(kind: Kind, s: f64, partial: bool, fu: f64, fv: f64) -> (DVec3,
     let phi = fu * pm;
     let (c, sn) = (phi.cos(), phi.sin());
     match kind {
+        Kind::Mesh => (DVec3::ZERO, DVec3::Z),
         Kind::Sphere => {
             let (lo, hi) = if partial {
                 (-0.5 * s, 0.7 * s)
@@ -351,7 +453,7 @@ fn surface_point(kind: Kind, s: f64, partial: bool, fu: f64, fv: f64) -> (DVec3,
 /// The canonical shape's box centre and half-size.
 fn extent(kind: Kind, s: f64) -> (DVec3, f64) {
     match kind {
-        Kind::Sphere | Kind::Cylinder | Kind::Disk => (DVec3::ZERO, s),
+        Kind::Sphere | Kind::Cylinder | Kind::Disk | Kind::Mesh => (DVec3::ZERO, s),
         Kind::Cone | Kind::Paraboloid => (DVec3::new(0.0, 0.0, 0.75 * s), s),
         Kind::Hyperboloid => (DVec3::ZERO, 1.2 * s),
     }
@@ -393,6 +495,9 @@ pub fn variants(family: Family, kind: Kind, seed: u64) -> Vec<Variant> {
             .collect(),
         _ => vec![(1.0, id)],
     };
+    if kind == Kind::Mesh || family.is_triangle() {
+        return mesh_variants(family, kind, &mut rng);
+    }
     let partial = family == Family::ClipBoundary;
     specs
         .into_iter()
@@ -406,6 +511,58 @@ pub fn variants(family: Family, kind: Kind, seed: u64) -> Vec<Variant> {
             })
         })
         .collect()
+}
+
+fn mesh_variants(family: Family, kind: Kind, rng: &mut Rng) -> Vec<Variant> {
+    if kind != Kind::Mesh || !family.is_triangle() {
+        return Vec::new();
+    }
+    let id = DMat4::IDENTITY;
+    let variant = |(p, idx): (Vec<Vec3>, Vec<i64>), what: String, size: f64, m: DMat4| {
+        make_mesh(&p, &idx, &what).map(|(shape, scene)| Variant {
+            shape,
+            scene,
+            size,
+            m,
+        })
+    };
+    match family {
+        Family::TriRandom | Family::EdgeVertex => {
+            variant(fan(1.0, Vec3::ZERO), "fan".into(), 1.0, id)
+                .into_iter()
+                .collect()
+        }
+        Family::FarMesh => (3..=6)
+            .filter_map(|k| {
+                let off = (rng.direction() * 10f64.powi(k)).as_vec3();
+                let m = build::translate(off.as_dvec3());
+                variant(fan(1.0, off), format!("fan 1e{k} from the origin"), 1.0, m)
+            })
+            .collect(),
+        Family::Sliver => (3..=7)
+            .filter_map(|k| {
+                let h = 10f32.powi(-k);
+                let p = vec![
+                    Vec3::ZERO,
+                    Vec3::new(1.0, 0.0, 0.0),
+                    Vec3::new(0.5, h, 0.1 * h),
+                ];
+                variant((p, vec![0, 1, 2]), format!("sliver 1:1e{k}"), 1.0, id)
+            })
+            .collect(),
+        Family::MixedMagnitude => (0..8)
+            .filter_map(|_| {
+                let mut c = || (rng.sign() * rng.log_range(-6.0, 6.0)) as f32;
+                let p = vec![
+                    Vec3::new(c(), c(), c()),
+                    Vec3::new(c(), c(), c()),
+                    Vec3::new(c(), c(), c()),
+                ];
+                variant((p, vec![0, 1, 2]), "mixed magnitudes".into(), 1.0, id)
+            })
+            .collect(),
+        _ => Vec::new(),
+    }
 }
 
 /// `n` cases of `family` on `kind`, from `seed`; case `i` uses variant
@@ -434,6 +591,9 @@ pub fn generate(family: Family, kind: Kind, n: usize, seed: u64) -> Vec<Case> {
 }
 
 fn one(family: Family, kind: Kind, var: &Variant, rng: &mut Rng) -> Option<Ray> {
+    if family.is_triangle() {
+        return one_mesh(family, var, rng);
+    }
     let s = var.size;
     let into_box = |rng: &mut Rng, s: f64| {
         let (c, e) = extent(kind, s);
@@ -508,7 +668,7 @@ fn one(family: Family, kind: Kind, var: &Variant, rng: &mut Rng) -> Option<Ray> 
             let apex = match kind {
                 Kind::Sphere => DVec3::new(0.0, 0.0, rng.sign() * s),
                 Kind::Cylinder => surface_point(kind, s, false, rng.unit(), 1.0).0,
-                Kind::Disk | Kind::Paraboloid => DVec3::ZERO,
+                Kind::Disk | Kind::Paraboloid | Kind::Mesh => DVec3::ZERO,
                 Kind::Cone => DVec3::new(0.0, 0.0, 1.5 * s),
                 Kind::Hyperboloid => {
                     // the waist: the segment's point nearest the axis
@@ -535,7 +695,50 @@ fn one(family: Family, kind: Kind, var: &Variant, rng: &mut Rng) -> Option<Ray> 
             let dist = rng.range(3.0, 8.0);
             aimed(rng, target, dist)
         }
+        _ => return None,
     };
+    ray32(o, d)
+}
+
+/// A ray for a triangle family: into the mesh's box, at a point inside one
+/// of its triangles, or at an edge or vertex.
+fn one_mesh(family: Family, var: &Variant, rng: &mut Rng) -> Option<Ray> {
+    let data = var.shape.mesh()?;
+    let b = var.shape.world_bound();
+    let size = (b.diagonal().as_dvec3().length() * 0.5).max(1e-30);
+    let tri = data.tris[(rng.unit() * data.tris.len() as f64) as usize % data.tris.len()];
+    let v = |k: usize| data.p[tri[k] as usize].as_dvec3();
+    let target = match family {
+        Family::TriRandom | Family::FarMesh => {
+            let (c, e) = (
+                b.centroid().as_dvec3(),
+                (b.diagonal().as_dvec3() * 0.6).max(DVec3::splat(size * 0.05)),
+            );
+            c + DVec3::new(
+                rng.range(-1.0, 1.0),
+                rng.range(-1.0, 1.0),
+                rng.range(-1.0, 1.0),
+            ) * e
+        }
+        Family::EdgeVertex => {
+            let k = (rng.unit() * 3.0) as usize % 3;
+            if rng.unit() < 0.25 {
+                v(k)
+            } else {
+                v(k) + (v((k + 1) % 3) - v(k)) * rng.unit()
+            }
+        }
+        _ => {
+            // a point inside: uniform barycentrics
+            let (mut u, mut w) = (rng.unit(), rng.unit());
+            if u + w > 1.0 {
+                (u, w) = (1.0 - u, 1.0 - w);
+            }
+            v(0) * (1.0 - u - w) + v(1) * u + v(2) * w
+        }
+    };
+    let dist = size * rng.range(3.0, 8.0);
+    let (o, d) = aimed(rng, target, dist);
     ray32(o, d)
 }
 
@@ -545,8 +748,12 @@ mod tests {
 
     #[test]
     fn families_are_reproducible_and_full() {
-        for f in Family::ALL {
-            for k in Kind::ALL {
+        for f in Family::ALL.into_iter().chain(Family::TRIANGLE) {
+            for k in Kind::ALL
+                .into_iter()
+                .chain([Kind::Mesh])
+                .filter(|k| f.applies_to(*k))
+            {
                 let a = generate(f, k, 50, 7);
                 let b = generate(f, k, 50, 7);
                 assert_eq!(a.len(), 50, "{} {}", f.name(), k.name());

@@ -241,6 +241,28 @@ pub fn pitfalls_markdown(
         let _ = writeln!(s);
     }
 
+    if r.rows.iter().any(|row| row.family.is_triangle()) {
+        let _ = writeln!(
+            s,
+            "## Triangles: slivers, edges, far meshes, mixed magnitudes\n"
+        );
+        let _ = writeln!(
+            s,
+            "The triangle families of the catalog, against the exact rational answer (a different \
+             triangle counts as a disagreement: near an edge it is the wrong side of it). On slivers \
+             and on triangles whose coordinates mix magnitudes, the watertight test never reports a \
+             false hit but rejects real ones: its conservative check that `t` exceeds its own error \
+             bound (pbrt-v3 3.9.6) grows like `1/det`, and the determinant of a thin triangle is tiny.\n"
+        );
+        for f in Family::TRIANGLE {
+            let _ = writeln!(s, "`{}`:\n", f.name());
+            for m in Method::TRIANGLE {
+                let _ = writeln!(s, "- {}", line(r, f, None, m));
+            }
+            let _ = writeln!(s);
+        }
+    }
+
     let _ = writeln!(s, "\n## Grazing rays\n");
     let _ = writeln!(
         s,

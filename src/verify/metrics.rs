@@ -128,3 +128,59 @@ fn angle(a: Vec3, b: DVec3) -> f64 {
     let a = a.as_dvec3();
     a.cross(b).length().atan2(a.dot(b))
 }
+
+/// Compares an `f32` answer on a mesh with the exact nearest hit: a
+/// different triangle counts as [`Verdict::WrongRoot`] (the wrong primitive);
+/// the hit point's distance is from the plane of the exact triangle.
+#[must_use]
+pub fn measure_mesh(
+    shape: &dyn Shape,
+    got: Option<&Hit>,
+    exact: Option<&super::ExactHit>,
+) -> Measure {
+    let none = |verdict, f32_hit, exact_hit| Measure {
+        verdict,
+        f32_hit,
+        exact_hit,
+        t_ulps: None,
+        t_rel: None,
+        p_dist: None,
+        n_angle: None,
+    };
+    let (h, e) = match (got, exact) {
+        (None, None) => return none(Verdict::Agree, false, false),
+        (Some(_), None) => return none(Verdict::HitVsMiss { f32_hit: true }, true, false),
+        (None, Some(_)) => return none(Verdict::HitVsMiss { f32_hit: false }, false, true),
+        (Some(h), Some(e)) => (h, e),
+    };
+    if h.dg.prim != e.hit.dg.prim {
+        return none(Verdict::WrongRoot, true, true);
+    }
+    let te = e.t64;
+    let dt = (h.t as f64 - te).abs();
+    let b = shape.world_bound();
+    let size = ((b.max.as_dvec3() - b.min.as_dvec3()).length() * 0.5).max(f64::MIN_POSITIVE);
+    // the exact triangle's plane, through its exact (f32) vertices, in f64
+    let p_dist = shape.mesh().and_then(|data| {
+        let k = data.file_index.iter().position(|&f| f == e.hit.dg.prim)?;
+        let t = data.tris[k];
+        let (a, b, c) = (
+            data.p[t[0] as usize].as_dvec3(),
+            data.p[t[1] as usize].as_dvec3(),
+            data.p[t[2] as usize].as_dvec3(),
+        );
+        let n = (b - a).cross(c - a);
+        let len = n.length();
+        (len > 0.0).then(|| (h.dg.p.as_dvec3() - a).dot(n).abs() / len / size)
+    });
+    let en = e.hit.dg.n.as_dvec3();
+    Measure {
+        verdict: Verdict::Agree,
+        f32_hit: true,
+        exact_hit: true,
+        t_ulps: Some(dt / ulp_f32(te)),
+        t_rel: Some(if te != 0.0 { dt / te.abs() } else { dt }),
+        p_dist,
+        n_angle: Some(angle(h.dg.n, en).min(angle(-h.dg.n, en))),
+    }
+}

@@ -37,9 +37,9 @@ impl Default for Config {
         Self {
             rays: 400,
             seed: 1,
-            families: Family::ALL.to_vec(),
-            kinds: Kind::ALL.to_vec(),
-            methods: Method::QUADRIC.to_vec(),
+            families: Family::ALL.into_iter().chain(Family::TRIANGLE).collect(),
+            kinds: Kind::ALL.into_iter().chain([Kind::Mesh]).collect(),
+            methods: Method::ALL.to_vec(),
             reference_cost: true,
         }
     }
@@ -180,8 +180,20 @@ fn time_once(cases: &[Case], f: &impl Fn(&Case) -> bool) -> f64 {
     start.elapsed().as_secs_f64() * 1e9 / (reps * cases.len()) as f64
 }
 
-fn references(cases: &[Case]) -> Vec<Option<Answer>> {
-    let f = |c: &Case| reference(c.shape.as_ref(), &c.ray).ok();
+/// The reference's answer for a case: a quadric's, or a mesh's nearest
+/// exact hit (`None` inside: an exact miss).
+enum Exact {
+    Quadric(Answer),
+    Mesh(Option<super::ExactHit>),
+}
+
+fn references(cases: &[Case]) -> Vec<Option<Exact>> {
+    let f = |c: &Case| match c.shape.mesh() {
+        Some(data) => super::adapter::mesh_reference(data, &c.ray)
+            .ok()
+            .map(Exact::Mesh),
+        None => reference(c.shape.as_ref(), &c.ray).ok().map(Exact::Quadric),
+    };
     #[cfg(feature = "parallel")]
     {
         use rayon::prelude::*;
@@ -232,13 +244,17 @@ pub fn run(config: &Config, progress: &(dyn Fn(usize, usize) + Sync)) -> Report 
         seed: config.seed,
         ..Report::default()
     };
-    let total = config.families.len() * config.kinds.len();
+    let total = config
+        .families
+        .iter()
+        .map(|f| config.kinds.iter().filter(|k| f.applies_to(**k)).count())
+        .sum();
     let mut done = 0;
     for &family in &config.families {
         let mut pooled: Vec<Vec<Option<Measure>>> = vec![Vec::new(); config.methods.len()];
         let mut pooled_ns = vec![0.0f64; config.methods.len()];
-        let mut pooled_n = 0usize;
-        for &kind in &config.kinds {
+        let mut pooled_n = vec![0usize; config.methods.len()];
+        for &kind in config.kinds.iter().filter(|k| family.applies_to(**k)) {
             let cases = generate(family, kind, config.rays, config.seed);
             // Each variant's shape alone in a scene, traced as `ulpray trace`
             // traces it (BVH and all), so that the figures can be reproduced there.
@@ -262,18 +278,28 @@ pub fn run(config: &Config, progress: &(dyn Fn(usize, usize) + Sync)) -> Report 
                 |c: &Case, m: Method| scenes[c.variant].intersect(&c.ray, m).map(|(_, h)| h);
             let exact = references(&cases);
             for (mi, &method) in config.methods.iter().enumerate() {
+                if !kind.methods().contains(&method) {
+                    continue;
+                }
                 let hits: Vec<Option<Hit>> = cases.iter().map(|c| trace(c, method)).collect();
                 let ms: Vec<Option<Measure>> = cases
                     .iter()
                     .zip(&hits)
                     .zip(&exact)
                     .map(|((c, h), e)| {
-                        e.as_ref()
-                            .map(|e| measure(c.shape.as_ref(), &c.ray, h.as_ref(), e))
+                        e.as_ref().map(|e| match e {
+                            Exact::Quadric(a) => measure(c.shape.as_ref(), &c.ray, h.as_ref(), a),
+                            Exact::Mesh(m) => super::metrics::measure_mesh(
+                                c.shape.as_ref(),
+                                h.as_ref(),
+                                m.as_ref(),
+                            ),
+                        })
                     })
                     .collect();
                 let ns = time_per_ray(&cases, |c| trace(c, method).is_some());
                 pooled_ns[mi] += ns * cases.len() as f64;
+                pooled_n[mi] += cases.len();
                 pooled[mi].extend(ms.iter().copied());
                 report.rows.push(Row {
                     family,
@@ -282,16 +308,18 @@ pub fn run(config: &Config, progress: &(dyn Fn(usize, usize) + Sync)) -> Report 
                     stats: accumulate(&ms, ns),
                 });
             }
-            pooled_n += cases.len();
             done += 1;
             progress(done, total);
         }
         for (mi, &method) in config.methods.iter().enumerate() {
+            if pooled_n[mi] == 0 {
+                continue;
+            }
             report.rows.push(Row {
                 family,
                 kind: None,
                 method,
-                stats: accumulate(&pooled[mi], pooled_ns[mi] / pooled_n.max(1) as f64),
+                stats: accumulate(&pooled[mi], pooled_ns[mi] / pooled_n[mi] as f64),
             });
         }
     }
