@@ -143,3 +143,77 @@ fn agreement_with_embree_on_the_killeroo_judged_by_the_exact_answer() {
 }
 
 const MEASURED_DIFFER: usize = 0;
+
+/// The killeroo rendered through our path and through Embree: the images
+/// agree except at pixels whose camera ray's primary hit differs between the
+/// two (there the exact answer must side with one of them), and at pixels
+/// whose shading differs by one level of 255 (the last bit of Embree's `t`).
+#[test]
+fn killeroo_images_agree_with_embree() {
+    use ulpray::render::{render, render_with, Options};
+    let scene = killeroo();
+    let device = Device::new().unwrap();
+    let e = EmbreeScene::new(&scene, &device, SceneConfig::default()).unwrap();
+    let opts = Options {
+        spp: 1,
+        resolution: Some((350, 350)),
+        method: Method::Watertight,
+        ..Options::default()
+    };
+    let (a, _) = render(&scene, &opts, None);
+    let (b, _) = render_with(&scene, &e, &opts, None);
+    let (pa, pb) = (a.to_rgb8(true), b.to_rgb8(true));
+    let cam = ulpray::render::Camera::new(
+        &scene.camera.unwrap(),
+        &ulpray::scene::FilmDesc {
+            xres: 350,
+            yres: 350,
+            filename: None,
+        },
+    );
+    let (mut differ, mut primary, mut shading) = (0, 0, 0);
+    for i in 0..(350 * 350) {
+        let (x, y) = ((i % 350) as f32, (i / 350) as f32);
+        let ca = &pa[3 * i..3 * i + 3];
+        let cb = &pb[3 * i..3 * i + 3];
+        if ca == cb {
+            continue;
+        }
+        differ += 1;
+        let r = cam.ray(x + 0.5, y + 0.5);
+        let ours = scene
+            .intersect(&r, Method::Watertight)
+            .map(|(i, h)| (i, h.dg.prim));
+        let theirs = e.intersect(&r).map(|(i, h)| (i, h.dg.prim));
+        if ours != theirs {
+            primary += 1;
+            let exact = scene_reference(&scene, &r)
+                .unwrap()
+                .map(|(i, h)| (i, h.hit.dg.prim));
+            assert!(
+                exact == ours || exact == theirs,
+                "pixel {i}: neither path matches the exact answer"
+            );
+        } else {
+            // same primary hit: the shading may differ only in its last bit
+            // (measured: 4 pixels, each by one level of 255)
+            let d = ca
+                .iter()
+                .zip(cb)
+                .map(|(p, q)| p.abs_diff(*q))
+                .max()
+                .unwrap_or(0);
+            assert!(d <= 1, "pixel {i}: {ca:?} vs {cb:?}");
+            shading += 1;
+        }
+    }
+    println!(
+        "{differ} of 122500 pixels differ: {primary} by the primary hit, {shading} in shading only"
+    );
+    assert!(primary <= MEASURED_PRIMARY_PIXELS + 5);
+    assert!(shading <= MEASURED_SHADING_PIXELS * 2 + 5);
+}
+
+/// Measured: at 350 × 350, 1 spp.
+const MEASURED_PRIMARY_PIXELS: usize = 0;
+const MEASURED_SHADING_PIXELS: usize = 4;
