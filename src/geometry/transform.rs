@@ -179,15 +179,19 @@ impl Transform {
         if self.identity {
             return p;
         }
-        let e = |r: usize, c: usize| {
-            let x = self.m.col(c)[r];
-            if self.m_exact {
-                Interval::exact(x)
-            } else {
-                Interval::around(x)
-            }
-        };
+        let e = |r: usize, c: usize| self.entry_interval(r, c);
         std::array::from_fn(|r| e(r, 0) * p[0] + e(r, 1) * p[1] + e(r, 2) * p[2] + e(r, 3))
+    }
+
+    /// Matrix entry (row `r`, column `c`) as an interval: exact for the
+    /// scene's own matrix, one ulp either way for a rounded one.
+    fn entry_interval(&self, r: usize, c: usize) -> Interval {
+        let x = self.m.col(c)[r];
+        if self.m_exact {
+            Interval::exact(x)
+        } else {
+            Interval::around(x)
+        }
     }
 
     /// Applies the linear part to a vector in interval arithmetic.
@@ -196,14 +200,7 @@ impl Transform {
         if self.identity {
             return v;
         }
-        let e = |r: usize, c: usize| {
-            let x = self.m.col(c)[r];
-            if self.m_exact {
-                Interval::exact(x)
-            } else {
-                Interval::around(x)
-            }
-        };
+        let e = |r: usize, c: usize| self.entry_interval(r, c);
         std::array::from_fn(|r| e(r, 0) * v[0] + e(r, 1) * v[1] + e(r, 2) * v[2])
     }
 

@@ -25,14 +25,7 @@ use super::Interval;
 #[must_use]
 pub fn textbook(a: f32, b: f32, c: f32) -> Option<(f32, f32)> {
     let (a, b, c, disc) = prepare(a, b, c)?;
-    if a == 0.0 {
-        return linear(b, c);
-    }
-    let s = disc.sqrt();
-    let two_a = 2.0 * a;
-    let t0 = (-b - s) / two_a;
-    let t1 = (-b + s) / two_a;
-    Some(ordered(t0, t1))
+    with_disc(a, b, c, disc, textbook_roots)
 }
 
 /// The q-form of the lecture (and of pbrt): `q = −½(b + sign(b)·√disc)`,
@@ -46,15 +39,7 @@ pub fn textbook(a: f32, b: f32, c: f32) -> Option<(f32, f32)> {
 #[must_use]
 pub fn qform(a: f32, b: f32, c: f32) -> Option<(f32, f32)> {
     let (a, b, c, disc) = prepare(a, b, c)?;
-    if a == 0.0 {
-        return linear(b, c);
-    }
-    let q = -0.5 * (b + disc.sqrt().copysign(b));
-    if q == 0.0 {
-        // b = 0 and disc = 0, hence c = 0: the double root t = 0.
-        return Some((0.0, 0.0));
-    }
-    Some(ordered(q / a, c / q))
+    with_disc(a, b, c, disc, qform_roots)
 }
 
 /// The textbook formula with a discriminant the caller computed (for
@@ -62,22 +47,24 @@ pub fn qform(a: f32, b: f32, c: f32) -> Option<(f32, f32)> {
 /// discriminant are those of [`textbook`].
 #[must_use]
 pub fn textbook_with(a: f32, b: f32, c: f32, disc: f32) -> Option<(f32, f32)> {
-    if !(a.is_finite() && b.is_finite() && c.is_finite()) {
-        return None;
-    }
-    if a == 0.0 {
-        return linear(b, c);
-    }
-    if !(disc >= 0.0) || !disc.is_finite() {
-        return None;
-    }
-    let s = disc.sqrt();
-    Some(ordered((-b - s) / (2.0 * a), (-b + s) / (2.0 * a)))
+    with_disc(a, b, c, disc, textbook_roots)
 }
 
 /// The q-form with a discriminant the caller computed.
 #[must_use]
 pub fn qform_with(a: f32, b: f32, c: f32, disc: f32) -> Option<(f32, f32)> {
+    with_disc(a, b, c, disc, qform_roots)
+}
+
+/// The shared rules: no root for a non-finite coefficient or a negative or
+/// non-finite discriminant, the linear equation for `a = 0`, else `roots`.
+fn with_disc(
+    a: f32,
+    b: f32,
+    c: f32,
+    disc: f32,
+    roots: fn(f32, f32, f32, f32) -> (f32, f32),
+) -> Option<(f32, f32)> {
     if !(a.is_finite() && b.is_finite() && c.is_finite()) {
         return None;
     }
@@ -87,11 +74,22 @@ pub fn qform_with(a: f32, b: f32, c: f32, disc: f32) -> Option<(f32, f32)> {
     if !(disc >= 0.0) || !disc.is_finite() {
         return None;
     }
+    Some(roots(a, b, c, disc))
+}
+
+fn textbook_roots(a: f32, b: f32, _c: f32, disc: f32) -> (f32, f32) {
+    let s = disc.sqrt();
+    let two_a = 2.0 * a;
+    ordered((-b - s) / two_a, (-b + s) / two_a)
+}
+
+fn qform_roots(a: f32, b: f32, c: f32, disc: f32) -> (f32, f32) {
     let q = -0.5 * (b + disc.sqrt().copysign(b));
     if q == 0.0 {
-        return Some((0.0, 0.0));
+        // b = 0 and disc = 0, hence c = 0: the double root t = 0.
+        return (0.0, 0.0);
     }
-    Some(ordered(q / a, c / q))
+    ordered(q / a, c / q)
 }
 
 /// The q-form in `f64`, with the same rules (no rescaling is needed: `f32`

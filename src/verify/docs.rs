@@ -346,17 +346,7 @@ pub fn pitfalls_markdown(
             s,
             "\nThe reference itself, one attempt at a fixed precision on the same family:\n"
         );
-        let _ = writeln!(s, "| bits | ns per ray | decided at that precision | × f32 q-form |\n| ---: | ---: | ---: | ---: |");
-        for c in &r.reference_cost {
-            let _ = writeln!(
-                s,
-                "| {} | {:.0} | {:.1}% | {:.0} |",
-                c.bits,
-                c.ns_per_ray,
-                100.0 * c.decided,
-                c.ratio_to_qform
-            );
-        }
+        s.push_str(&r.reference_cost_markdown());
     }
 
     let _ = writeln!(s, "\n## Overflow of b²\n");

@@ -415,6 +415,23 @@ impl Report {
             .filter(move |r| r.family == family && r.kind.is_none())
     }
 
+    /// The reference's cost as a markdown table.
+    #[must_use]
+    pub fn reference_cost_markdown(&self) -> String {
+        let mut s = String::from("| bits | ns per ray | decided at this precision | × f32 q-form |\n| ---: | ---: | ---: | ---: |\n");
+        for c in &self.reference_cost {
+            let _ = writeln!(
+                s,
+                "| {} | {:.0} | {:.1}% | {:.0} |",
+                c.bits,
+                c.ns_per_ray,
+                100.0 * c.decided,
+                c.ratio_to_qform
+            );
+        }
+        s
+    }
+
     /// The full report as markdown.
     #[must_use]
     pub fn markdown(&self) -> String {
@@ -431,17 +448,7 @@ impl Report {
             self.rays, self.seed, self.rays
         );
         let _ = writeln!(s, "## Reference cost\n");
-        let _ = writeln!(s, "| bits | ns per ray | decided at this precision | × f32 q-form |\n| ---: | ---: | ---: | ---: |");
-        for c in &self.reference_cost {
-            let _ = writeln!(
-                s,
-                "| {} | {:.0} | {:.1}% | {:.0} |",
-                c.bits,
-                c.ns_per_ray,
-                100.0 * c.decided,
-                c.ratio_to_qform
-            );
-        }
+        s.push_str(&self.reference_cost_markdown());
         let mut families: Vec<Family> = self.rows.iter().map(|r| r.family).collect();
         families.dedup();
         for f in families {
