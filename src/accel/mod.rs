@@ -16,15 +16,25 @@ pub use lazy::LazyAggregate;
 use crate::geometry::bounds::gamma;
 use crate::geometry::{Bounds3, Ray};
 
-/// One flattened node: an interior node's first child follows it, the second
-/// is at `second`; a leaf holds `count` items starting at `first`.
+/// One flattened node, 32 bytes: an interior node's first child follows it,
+/// the second is at `offset`; a leaf holds `count` items starting at
+/// `offset`. `meta` packs the split axis (top 2 bits) and the count.
 #[derive(Clone, Copy, Debug)]
 struct Node {
     bounds: Bounds3,
-    first: u32,
-    second: u32,
-    count: u32,
-    axis: u8,
+    offset: u32,
+    meta: u32,
+}
+
+const COUNT_MASK: u32 = (1 << 30) - 1;
+
+impl Node {
+    fn count(&self) -> u32 {
+        self.meta & COUNT_MASK
+    }
+    fn axis(&self) -> usize {
+        (self.meta >> 30) as usize
+    }
 }
 
 /// A BVH over items known by index (their boxes are given at build time).
@@ -93,10 +103,8 @@ impl Bvh {
         let index = self.nodes.len();
         self.nodes.push(Node {
             bounds,
-            first: lo as u32,
-            second: 0,
-            count: (hi - lo) as u32,
-            axis: 0,
+            offset: lo as u32,
+            meta: ((hi - lo) as u32).min(COUNT_MASK),
         });
         // The depth cap keeps the traversal stack bounded (MAX_DEPTH entries).
         if hi - lo <= LEAF_SIZE || depth >= MAX_DEPTH {
@@ -119,12 +127,10 @@ impl Bvh {
         let Some(mid) = self.sah_split(prep, lo, hi, axis, &cb, &bounds) else {
             return index;
         };
-        let node = &mut self.nodes[index];
-        node.count = 0;
-        node.axis = axis as u8;
+        self.nodes[index].meta = (axis as u32) << 30;
         self.build_node(prep, lo, mid, depth + 1);
         let second = self.build_node(prep, mid, hi, depth + 1);
-        self.nodes[index].second = second as u32;
+        self.nodes[index].offset = second as u32;
         index
     }
 
@@ -196,6 +202,19 @@ impl Bvh {
     /// each split axis. `visit(item, tmax)` tests one item and returns the
     /// new `tmax` (smaller after a hit) or `None` to stop.
     pub fn traverse(&self, ray: &Ray, mut visit: impl FnMut(usize, f32) -> Option<f32>) {
+        self.traverse_positions(ray, |pos, tmax| visit(self.items[pos] as usize, tmax));
+    }
+
+    /// The items in leaf order: `leaf_order()[pos]` is the item at position
+    /// `pos`, which is what [`Bvh::traverse_positions`] visits (for data
+    /// stored in that order, next to its neighbours in the tree).
+    #[must_use]
+    pub fn leaf_order(&self) -> &[u32] {
+        &self.items
+    }
+
+    /// [`Bvh::traverse`], visiting positions in leaf order instead of items.
+    pub fn traverse_positions(&self, ray: &Ray, mut visit: impl FnMut(usize, f32) -> Option<f32>) {
         if self.nodes.is_empty() {
             return;
         }
@@ -209,21 +228,21 @@ impl Bvh {
         loop {
             let node = &self.nodes[at];
             if node.bounds.intersect_p(&r, inv_d, margin).is_some() {
-                if node.count > 0 {
-                    let first = node.first as usize;
-                    for k in first..first + node.count as usize {
-                        match visit(self.items[k] as usize, r.tmax) {
+                if node.count() > 0 {
+                    let first = node.offset as usize;
+                    for k in first..first + node.count() as usize {
+                        match visit(k, r.tmax) {
                             Some(t) => r.tmax = t,
                             None => return,
                         }
                     }
-                } else if neg[node.axis as usize] {
+                } else if neg[node.axis()] {
                     stack[sp] = at + 1;
                     sp += 1;
-                    at = node.second as usize;
+                    at = node.offset as usize;
                     continue;
                 } else {
-                    stack[sp] = node.second as usize;
+                    stack[sp] = node.offset as usize;
                     sp += 1;
                     at += 1;
                     continue;

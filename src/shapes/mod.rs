@@ -15,7 +15,7 @@ mod mesh;
 mod paraboloid;
 mod quadric;
 mod sphere;
-mod triangle;
+pub(crate) mod triangle;
 
 pub use cone::Cone;
 pub use cylinder::Cylinder;

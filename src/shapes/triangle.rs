@@ -68,13 +68,7 @@ impl Triangle {
     #[must_use]
     pub fn basic_intersect(&self, ray: &Ray, method: Method) -> Option<TriangleHit> {
         let [p0, p1, p2] = self.vertices();
-        let h = match method {
-            Method::Algebraic => algebraic(ray, p0, p1, p2),
-            Method::Cramer => cramer(ray, p0, p1, p2),
-            Method::MollerTrumbore => moller_trumbore(ray, p0, p1, p2),
-            _ => watertight(ray, p0, p1, p2),
-        }?;
-        (h.t > 0.0 && h.t <= ray.tmax && h.t.is_finite()).then_some(h)
+        test(ray, method, p0, p1, p2)
     }
 
     /// The differential geometry at barycentrics `b` (pbrt-v3's): `dpdu`,
@@ -164,6 +158,19 @@ impl Triangle {
         let b2 = area(p0, p1, p) / total;
         [1.0 - b1 - b2, b1, b2]
     }
+}
+
+/// The basic test of three vertices by `method` (quadric methods mean the
+/// watertight test): `t` in `(0, tmax]` and the barycentrics, or `None`.
+#[must_use]
+pub fn test(ray: &Ray, method: Method, p0: Vec3, p1: Vec3, p2: Vec3) -> Option<TriangleHit> {
+    let h = match method {
+        Method::Algebraic => algebraic(ray, p0, p1, p2),
+        Method::Cramer => cramer(ray, p0, p1, p2),
+        Method::MollerTrumbore => moller_trumbore(ray, p0, p1, p2),
+        _ => watertight(ray, p0, p1, p2),
+    }?;
+    (h.t > 0.0 && h.t <= ray.tmax && h.t.is_finite()).then_some(h)
 }
 
 /// The lecture's algebraic method: the plane `n·(x − p0) = 0`, then the
