@@ -247,11 +247,27 @@ fn load(path: Option<&Path>) -> Result<(Scene, f64), String> {
 }
 
 fn note_method(scene: &Scene, method: Method) {
-    if method == Method::Geometric {
-        let others = scene.primitives.iter().any(|p| p.shape.name() != "sphere");
-        if others {
-            eprintln!("note: method geometric applies to spheres; the other shapes use qform");
+    let has = |pred: &dyn Fn(&str) -> bool| scene.primitives.iter().any(|p| pred(p.shape.name()));
+    let mesh = |n: &str| n == "trianglemesh" || n == "plymesh";
+    match method {
+        m if m.is_triangle_method() && has(&|n| !mesh(n)) => {
+            eprintln!("note: method {m} applies to triangles; the quadrics use qform")
         }
+        m if !m.is_triangle_method() && m != Method::QForm && has(&mesh) => {
+            eprintln!("note: method {m} applies to quadrics; the meshes use watertight")
+        }
+        _ => {}
+    }
+    match method {
+        Method::Geometric if has(&|n| n != "sphere" && !mesh(n)) => {
+            eprintln!("note: method geometric applies to spheres; the other quadrics use qform")
+        }
+        Method::HearnBaker | Method::HearnBakerQForm
+            if has(&|n| n != "sphere" && n != "cylinder" && !mesh(n)) =>
+        {
+            eprintln!("note: method {method} rewrites the discriminant of spheres and cylinders; the other quadrics use the plain one")
+        }
+        _ => {}
     }
 }
 
