@@ -205,6 +205,23 @@ impl Shape for LazyAggregate {
         self.shape.mesh()
     }
 
+    /// For a mesh, the hit triangle's shading geometry (interpolated N and S).
+    fn shading_geometry(
+        &self,
+        object_to_world: &crate::geometry::Transform,
+        dg: &crate::interaction::DifferentialGeometry,
+    ) -> crate::interaction::DifferentialGeometry {
+        match self.shape.mesh() {
+            Some(data) => match data.file_index.binary_search(&dg.prim) {
+                Ok(k) => {
+                    Triangle::new(data.clone(), k as u32).shading_geometry(object_to_world, dg)
+                }
+                Err(_) => *dg,
+            },
+            None => self.shape.shading_geometry(object_to_world, dg),
+        }
+    }
+
     fn surface_geometry(&self, p: glam::Vec3) -> Option<crate::interaction::DifferentialGeometry> {
         self.shape.surface_geometry(p)
     }

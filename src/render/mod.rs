@@ -311,7 +311,7 @@ fn shade(scene: &Scene, tracer: &dyn Tracer, ray: &Ray, opts: &Options, stats: &
             let p = &scene.primitives[prim];
             let mut l = p.emission.unwrap_or(Vec3::ZERO);
             if let Material::Diffuse(kd) = p.material {
-                l += direct(scene, tracer, ray, &hit, kd, stats);
+                l += direct(scene, tracer, ray, &hit, prim, kd, stats);
             }
             l
         }
@@ -325,15 +325,29 @@ fn direct(
     tracer: &dyn Tracer,
     ray: &Ray,
     hit: &Hit,
+    prim: usize,
     kd: Vec3,
     stats: &mut Stats,
 ) -> Vec3 {
     let p = hit.dg.p;
-    // Shade both sides: face the normal towards the viewer.
+    // Shade both sides: face the normal towards the viewer. Shadow rays leave
+    // along the geometric normal; the cosines use the shading normal (a mesh's
+    // interpolated N, where it has one), turned to the same side.
     let n = if hit.dg.n.dot(ray.d) > 0.0 {
         -hit.dg.n
     } else {
         hit.dg.n
+    };
+    let ns = {
+        let shape = &scene.primitives[prim].shape;
+        let s = shape
+            .shading_geometry(&shape.common().object_to_world, &hit.dg)
+            .n;
+        if s.dot(n) < 0.0 {
+            -s
+        } else {
+            s
+        }
     };
     let eps = 1e-4 * (1.0 + p.abs().max_element());
     let o = p + n * eps;
@@ -366,7 +380,7 @@ fn direct(
                 (Some(pos), intensity * fall, ShapeId::NONE)
             }
             Light::Distant { to_light, radiance } => {
-                let cos = n.dot(to_light);
+                let cos = ns.dot(to_light);
                 if cos <= 0.0 {
                     continue;
                 }
@@ -381,7 +395,7 @@ fn direct(
         let d = pos - o;
         let dist2 = d.length_squared();
         let wi = d / dist2.sqrt();
-        let cos = n.dot(wi);
+        let cos = ns.dot(wi);
         if cos <= 0.0 || li == Vec3::ZERO || !(dist2 > 0.0) {
             continue;
         }
