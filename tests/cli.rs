@@ -833,3 +833,28 @@ fn embree_takes_ellipsoids_and_ellipses_as_instances() {
     }
     assert_eq!(e.lines().nth(4), Some("3,0,,,,,,,,,,,"));
 }
+
+#[test]
+fn plymesh_reads_uvs() {
+    let d = temp_dir("plyuv");
+    let ascii = "ply\nformat ascii 1.0\nelement vertex 3\nproperty float x\nproperty float y\nproperty float z\nproperty float u\nproperty float v\nelement face 1\nproperty list uchar int vertex_indices\nend_header\n0 0 0 0 0\n1 0 0 1 0\n0 1 0 0 1\n3 0 1 2\n";
+    std::fs::write(d.join("t.ply"), ascii).unwrap();
+    let scene = write(
+        &d,
+        "s.pbrt",
+        "WorldBegin\nShape \"plymesh\" \"string filename\" \"t.ply\"\n",
+    );
+    let rays = write(&d, "r.csv", "ox,oy,oz,dx,dy,dz\n0.25,0.5,1,0,0,-1\n");
+    let o = bin()
+        .arg("trace")
+        .arg(&scene)
+        .arg("--rays")
+        .arg(&rays)
+        .output()
+        .unwrap();
+    assert!(o.status.success(), "{}", stderr(&o));
+    // (u, v) interpolated from the file's uvs: at (0.25, 0.5) they are (0.25, 0.5)
+    let out = stdout(&o);
+    let f: Vec<&str> = out.lines().nth(1).unwrap().split(',').collect();
+    assert_eq!((f[9], f[10]), ("0.25", "0.5"), "{out}");
+}
