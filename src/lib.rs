@@ -13,6 +13,20 @@
 //! - [`render`]: camera, direct lighting, output modes.
 //!
 //! With `default-features = false` the library depends on glam alone.
+//!
+//! ```
+//! use ulpray::geometry::{Ray, Transform};
+//! use ulpray::shape::{Shape, ShapeCommon, ShapeId};
+//! use ulpray::shapes::{Quadric, Sphere};
+//! use ulpray::{Method, Vec3};
+//!
+//! let sphere = Sphere::new(1.0, -1.0, 1.0, 360.0).unwrap();
+//! let s = Quadric::new(sphere, ShapeCommon::new(Transform::IDENTITY, false, ShapeId(1)));
+//! let ray = Ray::new(Vec3::new(0.0, 0.0, -5.0), Vec3::Z);
+//! let hit = s.intersect(&ray, Method::QForm).unwrap();
+//! assert_eq!(hit.t, 4.0);
+//! assert_eq!(hit.dg.n, Vec3::new(0.0, 0.0, -1.0));
+//! ```
 
 #![warn(missing_docs)]
 // `!(x > 0.0)` is written on purpose: it is true for NaN, which `x <= 0.0` is not.
@@ -33,6 +47,7 @@ pub mod trace;
 pub mod verify;
 
 pub use geometry::{Bounds3, Ray, Transform};
+pub use glam::Vec3;
 pub use interaction::{DifferentialGeometry, Hit};
 pub use method::Method;
 pub use shape::{Material, Primitive, Shape, ShapeCommon, ShapeError, ShapeId};

@@ -22,6 +22,23 @@
 //!   the barycentrics exactly, the inside/edge/vertex classification exactly.
 //! - [`sphere_relative_distance`]: how far a point is from a sphere, for the
 //!   property tests.
+//!
+//! ```
+//! use ulpray_reference::{intersect, Query, RayIn, ShapeIn};
+//!
+//! let identity = [1., 0., 0., 0., 0., 1., 0., 0., 0., 0., 1., 0., 0., 0., 0., 1.];
+//! let q = Query {
+//!     ray: RayIn { o: [0.5, 0.0, -5.0], d: [0.0, 0.0, 1.0], tmax: f32::INFINITY },
+//!     shape: ShapeIn::Sphere { radius: 1.0, zmin: -1.0, zmax: 1.0, phimax: 6.283_185_5 },
+//!     object_to_world: identity,
+//!     reverse_orientation: false,
+//! };
+//! let hit = intersect(&q).unwrap().hit.unwrap();
+//! // t = 5 − √3/2 = 4.1339745962155613532…, correctly rounded to f32 and to f64
+//! let exact = "4.13397459621556135323627682924706381652";
+//! assert_eq!(hit.t.f32, exact.parse::<f32>().unwrap());
+//! assert_eq!(hit.t.f64, exact.parse::<f64>().unwrap());
+//! ```
 
 #![warn(missing_docs)]
 // `!(x > 0.0)` is written on purpose: it is true for NaN, which `x <= 0.0` is not.
