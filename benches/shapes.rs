@@ -122,10 +122,7 @@ fn scene(c: &mut Criterion) {
     let items: Vec<BuildItem> = scene
         .primitives
         .iter()
-        .map(|p| BuildItem {
-            bounds: p.shape.world_bound(),
-            condition: p.shape.common().object_to_world.condition(),
-        })
+        .map(|p| BuildItem::of(p.shape.as_ref()))
         .collect();
     let mut g = c.benchmark_group("default_scene");
     g.bench_function("parse_and_build", |b| b.iter(|| default_scene().unwrap()));

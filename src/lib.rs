@@ -15,17 +15,20 @@
 //! With `default-features = false` the library depends on glam alone.
 //!
 //! ```
+//! # fn main() -> Result<(), Box<dyn std::error::Error>> {
 //! use ulpray::geometry::{Ray, Transform};
 //! use ulpray::shape::{Shape, ShapeCommon, ShapeId};
 //! use ulpray::shapes::{Quadric, Sphere};
 //! use ulpray::{Method, Vec3};
 //!
-//! let sphere = Sphere::new(1.0, -1.0, 1.0, 360.0).unwrap();
+//! let sphere = Sphere::new(1.0, -1.0, 1.0, 360.0)?;
 //! let s = Quadric::new(sphere, ShapeCommon::new(Transform::IDENTITY, false, ShapeId(1)));
 //! let ray = Ray::new(Vec3::new(0.0, 0.0, -5.0), Vec3::Z);
-//! let hit = s.intersect(&ray, Method::QForm).unwrap();
+//! let hit = s.intersect(&ray, Method::QForm).ok_or("a miss")?;
 //! assert_eq!(hit.t, 4.0);
 //! assert_eq!(hit.dg.n, Vec3::new(0.0, 0.0, -1.0));
+//! # Ok(())
+//! # }
 //! ```
 
 #![warn(missing_docs)]

@@ -24,6 +24,7 @@
 //!   property tests.
 //!
 //! ```
+//! # fn main() -> Result<(), Box<dyn std::error::Error>> {
 //! use ulpray_reference::{intersect, Query, RayIn, ShapeIn};
 //!
 //! let identity = [1., 0., 0., 0., 0., 1., 0., 0., 0., 0., 1., 0., 0., 0., 0., 1.];
@@ -33,11 +34,13 @@
 //!     object_to_world: identity,
 //!     reverse_orientation: false,
 //! };
-//! let hit = intersect(&q).unwrap().hit.unwrap();
+//! let hit = intersect(&q)?.hit.ok_or("a miss")?;
 //! // t = 5 − √3/2 = 4.1339745962155613532…, correctly rounded to f32 and to f64
 //! let exact = "4.13397459621556135323627682924706381652";
-//! assert_eq!(hit.t.f32, exact.parse::<f32>().unwrap());
-//! assert_eq!(hit.t.f64, exact.parse::<f64>().unwrap());
+//! assert_eq!(hit.t.f32, exact.parse::<f32>()?);
+//! assert_eq!(hit.t.f64, exact.parse::<f64>()?);
+//! # Ok(())
+//! # }
 //! ```
 
 #![warn(missing_docs)]

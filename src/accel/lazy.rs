@@ -87,13 +87,7 @@ impl LazyAggregate {
                 }
             }
             out.reverse();
-            let items: Vec<BuildItem> = out
-                .iter()
-                .map(|s| BuildItem {
-                    bounds: s.world_bound(),
-                    condition: s.common().object_to_world.condition(),
-                })
-                .collect();
+            let items: Vec<BuildItem> = out.iter().map(|s| BuildItem::of(s.as_ref())).collect();
             let bvh = Bvh::build(&items);
             (out, bvh)
         })

@@ -55,6 +55,17 @@ pub struct BuildItem {
     pub condition: f32,
 }
 
+impl BuildItem {
+    /// The item of a shape: its world box and its transform's condition number.
+    #[must_use]
+    pub fn of(shape: &dyn crate::shape::Shape) -> BuildItem {
+        BuildItem {
+            bounds: shape.world_bound(),
+            condition: shape.common().object_to_world.condition(),
+        }
+    }
+}
+
 const LEAF_SIZE: usize = 4;
 const BUCKETS: usize = 12;
 const MAX_DEPTH: usize = 60;

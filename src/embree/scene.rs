@@ -34,6 +34,30 @@ pub struct EmbreeScene<'a> {
     pub unsupported: Vec<(ShapeId, &'static str, String)>,
 }
 
+/// The round shapes Embree has: a full sphere or a full disk, in object space.
+#[derive(Clone, Copy, Debug)]
+enum Point {
+    Sphere { radius: f32 },
+    Disk { height: f32, radius: f32 },
+}
+
+impl Point {
+    /// Adds the point placed by `t`, a similarity of scale `k`.
+    fn add(self, b: &mut SceneBuilder, t: &Transform, k: f32) -> Result<u32, EmbreeError> {
+        match self {
+            Point::Sphere { radius } => {
+                let c = t.point(Vec3::ZERO);
+                b.spheres(&[[c.x, c.y, c.z, radius * k]])
+            }
+            Point::Disk { height, radius } => {
+                let c = t.point(Vec3::new(0.0, 0.0, height));
+                let n = t.normal(Vec3::Z).normalize();
+                b.discs(&[[c.x, c.y, c.z, radius * k]], &[n])
+            }
+        }
+    }
+}
+
 /// `M = s·R` (a rotation, maybe a mirror, times a uniform scale): the scale.
 fn similarity_scale(t: &Transform) -> Option<f32> {
     let m = Mat3::from_mat4(*t.matrix());
@@ -80,80 +104,47 @@ impl<'a> EmbreeScene<'a> {
                 continue;
             }
             let t = s.common().object_to_world;
-            let why = match (s.params(), similarity_scale(&t)) {
-                (
-                    Some(ShapeParams::Sphere {
-                        radius,
-                        zmin,
-                        zmax,
-                        phimax,
-                    }),
-                    Some(k),
-                ) if zmin <= -radius && zmax >= radius && full(phimax) => {
-                    let c = t.point(Vec3::ZERO);
-                    b.spheres(&[[c.x, c.y, c.z, radius * k]])?;
-                    geoms.push(Geom::Quadric { prim });
-                    continue;
+            let point = match s.params() {
+                Some(ShapeParams::Sphere {
+                    radius,
+                    zmin,
+                    zmax,
+                    phimax,
+                }) if zmin <= -radius && zmax >= radius && full(phimax) => {
+                    Ok(Point::Sphere { radius })
                 }
-                (
-                    Some(ShapeParams::Disk {
-                        height,
-                        radius,
-                        inner_radius,
-                        phimax,
-                    }),
-                    Some(k),
-                ) if inner_radius == 0.0 && full(phimax) => {
-                    let c = t.point(Vec3::new(0.0, 0.0, height));
-                    let n = t.normal(Vec3::Z).normalize();
-                    b.discs(&[[c.x, c.y, c.z, radius * k]], &[n])?;
-                    geoms.push(Geom::Quadric { prim });
-                    continue;
-                }
-                (
-                    Some(ShapeParams::Sphere {
-                        radius,
-                        zmin,
-                        zmax,
-                        phimax,
-                    }),
-                    None,
-                ) if zmin <= -radius && zmax >= radius && full(phimax) && affine_ok(&t) => {
-                    let mut cb = SceneBuilder::new(device, config)?;
-                    cb.spheres(&[[0.0, 0.0, 0.0, radius]])?;
-                    let child = cb.commit()?;
-                    b.instance(&child, affine(&t))?;
-                    children.push(child);
-                    geoms.push(Geom::Quadric { prim });
-                    continue;
-                }
-                (
-                    Some(ShapeParams::Disk {
-                        height,
-                        radius,
-                        inner_radius,
-                        phimax,
-                    }),
-                    None,
-                ) if inner_radius == 0.0 && full(phimax) && affine_ok(&t) => {
-                    let mut cb = SceneBuilder::new(device, config)?;
-                    cb.discs(&[[0.0, 0.0, height, radius]], &[Vec3::Z])?;
-                    let child = cb.commit()?;
-                    b.instance(&child, affine(&t))?;
-                    children.push(child);
-                    geoms.push(Geom::Quadric { prim });
-                    continue;
-                }
-                (Some(ShapeParams::Sphere { .. } | ShapeParams::Disk { .. }), None) => {
-                    "a projective transform".to_string()
-                }
-                (Some(ShapeParams::Sphere { .. }), Some(_)) => "a partial sphere".to_string(),
-                (Some(ShapeParams::Disk { .. }), Some(_)) => {
-                    "a partial disk or an annulus".to_string()
-                }
-                _ => "Embree has no such geometry".to_string(),
+                Some(ShapeParams::Disk {
+                    height,
+                    radius,
+                    inner_radius,
+                    phimax,
+                }) if inner_radius == 0.0 && full(phimax) => Ok(Point::Disk { height, radius }),
+                Some(ShapeParams::Sphere { .. }) => Err("a partial sphere"),
+                Some(ShapeParams::Disk { .. }) => Err("a partial disk or an annulus"),
+                _ => Err("Embree has no such geometry"),
             };
-            unsupported.push((s.id(), s.name(), why));
+            let why = match point {
+                Err(why) => why,
+                Ok(pt) => {
+                    if let Some(k) = similarity_scale(&t) {
+                        // placed directly: the centre moved, the radius scaled
+                        pt.add(&mut b, &t, k)?;
+                    } else if affine_ok(&t) {
+                        // an instance of the object-space point: an ellipsoid or an ellipse
+                        let mut cb = SceneBuilder::new(device, config)?;
+                        pt.add(&mut cb, &Transform::IDENTITY, 1.0)?;
+                        let child = cb.commit()?;
+                        b.instance(&child, affine(&t))?;
+                        children.push(child);
+                    } else {
+                        unsupported.push((s.id(), s.name(), "a projective transform".to_string()));
+                        continue;
+                    }
+                    geoms.push(Geom::Quadric { prim });
+                    continue;
+                }
+            };
+            unsupported.push((s.id(), s.name(), why.to_string()));
         }
         Ok(EmbreeScene {
             scene,

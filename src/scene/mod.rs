@@ -290,10 +290,7 @@ impl Scene {
         let items: Vec<BuildItem> = self
             .primitives
             .iter()
-            .map(|p| BuildItem {
-                bounds: p.shape.world_bound(),
-                condition: p.shape.common().object_to_world.condition(),
-            })
+            .map(|p| BuildItem::of(p.shape.as_ref()))
             .collect();
         self.bvh = Bvh::build(&items);
     }
