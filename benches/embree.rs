@@ -159,12 +159,12 @@ fn build(c: &mut Criterion) {
         let meshes: Vec<_> = scene
             .primitives
             .iter()
-            .filter_map(|p| p.shape.mesh().cloned())
+            .filter_map(|p| p.shape.refine().ok())
             .collect();
         g.bench_function(BenchmarkId::new("ours", name), |b| {
             b.iter(|| {
                 for m in &meshes {
-                    let tris = TriangleMesh::triangles_of(m);
+                    let tris = ulpray::accel::BuildItem::triangles(m);
                     black_box(ulpray::accel::Bvh::build(&tris));
                 }
             })

@@ -1,9 +1,51 @@
-//! The local differential geometry of a surface at a hit point.
+//! Shape ids, and the local differential geometry of a surface at a hit point.
+//!
+//! A leaf module (it depends on `geometry` only): shapes, accelerators and the
+//! scene all speak of ids and hits, so these live below all of them.
+
+use std::fmt;
 
 use glam::Vec3;
 
 use crate::geometry::Transform;
-use crate::shape::ShapeId;
+
+/// A shape's identity: unique within a scene, starting at 1; 0 means "no shape".
+///
+/// Ids are handed out by the scene in the order its `Shape` directives appear
+/// (see [`ShapeIds`]), not from a process-wide counter, so that the same file
+/// always gives the same ids.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, PartialOrd, Ord, Hash)]
+pub struct ShapeId(pub u32);
+
+impl ShapeId {
+    /// "No shape".
+    pub const NONE: ShapeId = ShapeId(0);
+}
+
+impl fmt::Display for ShapeId {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        write!(f, "{}", self.0)
+    }
+}
+
+/// Hands out shape ids 1, 2, 3, ...
+#[derive(Debug)]
+pub struct ShapeIds(u32);
+
+impl Default for ShapeIds {
+    fn default() -> Self {
+        Self(1)
+    }
+}
+
+impl ShapeIds {
+    /// The next unused id.
+    pub fn next_id(&mut self) -> ShapeId {
+        let id = ShapeId(self.0);
+        self.0 += 1;
+        id
+    }
+}
 
 /// Everything about a surface point that the rest of a renderer needs,
 /// self-contained so that no one has to go back to the shape.

@@ -4,10 +4,13 @@
 //! The tour, in the order data flows:
 //! - [`geometry`]: [`Ray`], [`Bounds3`], [`Transform`] on glam's `f32` vectors.
 //! - [`numeric`]: the quadratic solvers, by name ([`Method`]), and ulp helpers.
-//! - [`shape`]: the [`Shape`] interface (bounds, intersect, intersect_p, area,
-//!   refine, shading geometry), [`ShapeId`], [`Primitive`].
-//! - [`interaction`]: [`DifferentialGeometry`] at a hit.
-//! - [`shapes`]: the six quadrics.
+//! - [`interaction`]: [`ShapeId`] and the [`DifferentialGeometry`] at a hit.
+//! - [`params`]: parameter lists of scene files, with their positions.
+//! - [`shapes`]: the [`Shape`] interface (bounds, intersect, intersect_p, area,
+//!   refine, shading geometry), its typed view [`ShapeKind`], and the shapes:
+//!   the six quadrics and triangle meshes, each built from its parameter list.
+//! - [`shape`]: [`Primitive`] (a shape with its material), and the interface
+//!   re-exported.
 //! - [`accel`]: a BVH whose ray–box test never loses a hit.
 //! - [`scene`]: pbrt-v3 scene files.
 //! - [`render`]: camera, direct lighting, output modes.
@@ -42,6 +45,7 @@ pub mod geometry;
 pub mod interaction;
 pub mod method;
 pub mod numeric;
+pub mod params;
 pub mod render;
 pub mod scene;
 pub mod shape;
@@ -53,4 +57,4 @@ pub use geometry::{Bounds3, Ray, Transform};
 pub use glam::Vec3;
 pub use interaction::{DifferentialGeometry, Hit};
 pub use method::Method;
-pub use shape::{Material, Primitive, Shape, ShapeCommon, ShapeError, ShapeId};
+pub use shape::{Material, Primitive, Shape, ShapeCommon, ShapeError, ShapeId, ShapeKind};

@@ -64,6 +64,21 @@ impl BuildItem {
             condition: shape.common().object_to_world.condition(),
         }
     }
+
+    /// The items of a mesh's triangles: their world boxes (they are tested
+    /// in world space, condition 1).
+    #[must_use]
+    pub fn triangles(data: &crate::shapes::MeshData) -> Vec<BuildItem> {
+        (0..data.tris.len())
+            .map(|k| {
+                let [a, b, c] = data.vertices(k);
+                BuildItem {
+                    bounds: Bounds3::new(a, b).union_point(c),
+                    condition: 1.0,
+                }
+            })
+            .collect()
+    }
 }
 
 const LEAF_SIZE: usize = 4;

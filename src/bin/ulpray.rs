@@ -392,12 +392,8 @@ fn print_scene_table(scene: &Scene) {
     let mut kinds: Vec<Kind> = scene
         .primitives
         .iter()
-        .filter_map(|p| Kind::from_name(p.shape.name()))
+        .map(|p| Kind::of(p.shape.as_ref()))
         .collect();
-    let meshes = scene.primitives.iter().any(|p| p.shape.mesh().is_some());
-    if meshes {
-        kinds.push(Kind::Mesh);
-    }
     kinds.sort();
     kinds.dedup();
     if kinds.is_empty() {

@@ -10,16 +10,17 @@ use glam::{Mat3, Vec3};
 
 use super::{Device, EmbreeError, SceneBuilder, SceneConfig};
 use crate::geometry::{Ray, Transform};
-use crate::interaction::Hit;
+use crate::interaction::{DifferentialGeometry, Hit};
 use crate::render::Tracer;
 use crate::scene::Scene;
-use crate::shape::{ShapeId, ShapeParams};
-use crate::shapes::{MeshData, Triangle};
+use crate::shape::{Shape, ShapeId, ShapeKind};
+use crate::shapes::{Disk, MeshData, Quadric, Sphere, Triangle};
 
 #[derive(Debug)]
-enum Geom {
+enum Geom<'a> {
     Mesh { prim: usize, data: Arc<MeshData> },
-    Quadric { prim: usize },
+    Sphere { prim: usize, q: &'a Quadric<Sphere> },
+    Disk { prim: usize, q: &'a Quadric<Disk> },
 }
 
 /// The Embree version of a scene.
@@ -27,7 +28,7 @@ enum Geom {
 pub struct EmbreeScene<'a> {
     scene: &'a Scene,
     embree: super::Scene,
-    geoms: Vec<Geom>,
+    geoms: Vec<Geom<'a>>,
     // the instanced object-space scenes, kept alive with the top scene
     _children: Vec<super::Scene>,
     /// Shapes Embree cannot represent: id, name, why. They are not traced.
@@ -92,37 +93,48 @@ impl<'a> EmbreeScene<'a> {
             c[3] == 0.0 && c[7] == 0.0 && c[11] == 0.0 && c[15] == 1.0
         };
         for (prim, p) in scene.primitives.iter().enumerate() {
-            let s = &p.shape;
+            let s: &'a dyn Shape = p.shape.as_ref();
             let full = |phimax: f32| phimax >= std::f32::consts::TAU;
-            if let Some(data) = s.mesh() {
-                let id = b.triangles(&data.p, &data.tris)?;
-                debug_assert_eq!(id as usize, geoms.len());
-                geoms.push(Geom::Mesh {
-                    prim,
-                    data: data.clone(),
-                });
-                continue;
-            }
-            let t = s.common().object_to_world;
-            let point = match s.params() {
-                Some(ShapeParams::Sphere {
-                    radius,
-                    zmin,
-                    zmax,
-                    phimax,
-                }) if zmin <= -radius && zmax >= radius && full(phimax) => {
-                    Ok(Point::Sphere { radius })
+            let (point, geom) = match s.kind() {
+                ShapeKind::TriangleMesh(_) => {
+                    match s.refine() {
+                        Ok(data) => {
+                            let id = b.triangles(&data.p, &data.tris)?;
+                            debug_assert_eq!(id as usize, geoms.len());
+                            geoms.push(Geom::Mesh { prim, data });
+                        }
+                        Err(e) => unsupported.push((s.id(), s.name(), e.to_string())),
+                    }
+                    continue;
                 }
-                Some(ShapeParams::Disk {
-                    height,
-                    radius,
-                    inner_radius,
-                    phimax,
-                }) if inner_radius == 0.0 && full(phimax) => Ok(Point::Disk { height, radius }),
-                Some(ShapeParams::Sphere { .. }) => Err("a partial sphere"),
-                Some(ShapeParams::Disk { .. }) => Err("a partial disk or an annulus"),
-                _ => Err("Embree has no such geometry"),
+                ShapeKind::Sphere(q) => {
+                    let sp = q.surface();
+                    if sp.zmin <= -sp.radius && sp.zmax >= sp.radius && full(sp.phimax) {
+                        let point = Point::Sphere { radius: sp.radius };
+                        (Ok(point), Geom::Sphere { prim, q })
+                    } else {
+                        (Err("a partial sphere"), Geom::Sphere { prim, q })
+                    }
+                }
+                ShapeKind::Disk(q) => {
+                    let d = q.surface();
+                    let point = (d.inner_radius == 0.0 && full(d.phimax))
+                        .then_some(Point::Disk {
+                            height: d.height,
+                            radius: d.radius,
+                        })
+                        .ok_or("a partial disk or an annulus");
+                    (point, Geom::Disk { prim, q })
+                }
+                ShapeKind::Cylinder(_)
+                | ShapeKind::Cone(_)
+                | ShapeKind::Paraboloid(_)
+                | ShapeKind::Hyperboloid(_) => {
+                    unsupported.push((s.id(), s.name(), "Embree has no such geometry".into()));
+                    continue;
+                }
             };
+            let t = s.common().object_to_world;
             let why = match point {
                 Err(why) => why,
                 Ok(pt) => {
@@ -140,7 +152,7 @@ impl<'a> EmbreeScene<'a> {
                         unsupported.push((s.id(), s.name(), "a projective transform".to_string()));
                         continue;
                     }
-                    geoms.push(Geom::Quadric { prim });
+                    geoms.push(geom);
                     continue;
                 }
             };
@@ -192,21 +204,22 @@ impl<'a> EmbreeScene<'a> {
                     },
                 ))
             }
-            Geom::Quadric { prim } => {
-                let dg = self.scene.primitives[*prim]
-                    .shape
-                    .surface_geometry(ray.at(h.t))?;
-                Some((
-                    *prim,
-                    Hit {
-                        t: h.t,
-                        dg,
-                        p_error: None,
-                        barycentric: None,
-                    },
-                ))
-            }
+            Geom::Sphere { prim, q } => self.point_hit(*prim, h.t, q.surface_geometry(ray.at(h.t))),
+            Geom::Disk { prim, q } => self.point_hit(*prim, h.t, q.surface_geometry(ray.at(h.t))),
         }
+    }
+
+    /// A hit on a sphere or disc point: this project's geometry at `o + t·d`.
+    fn point_hit(&self, prim: usize, t: f32, dg: DifferentialGeometry) -> Option<(usize, Hit)> {
+        Some((
+            prim,
+            Hit {
+                t,
+                dg,
+                p_error: None,
+                barycentric: None,
+            },
+        ))
     }
 
     /// Whether anything but shape `skip` is hit in `(0, tmax]`.

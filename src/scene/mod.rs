@@ -6,81 +6,23 @@
 //! name and first position, so that nothing is dropped silently.
 
 mod lexer;
-mod params;
 mod parser;
-#[cfg(feature = "ply")]
-mod ply;
 
 use std::collections::BTreeMap;
-use std::fmt;
 
 use glam::Vec3;
 
+pub use crate::params::{Loc, Param, ParamSet, SceneError, Value};
 pub use lexer::{lex, Tok, Token};
-pub use params::{Param, ParamSet, Value};
 pub use parser::{parse_file, parse_source};
 
-use crate::accel::{BuildItem, Bvh};
+use std::sync::Arc;
+
+use crate::accel::{BuildItem, Bvh, LazyAggregate};
 use crate::geometry::{Ray, Transform};
 use crate::interaction::Hit;
 use crate::method::Method;
-use crate::shape::{Primitive, ShapeId};
-
-/// A position in a scene file: the file's index in [`Scene::files`], 1-based
-/// line and column.
-#[derive(Clone, Copy, Debug, PartialEq, Eq, PartialOrd, Ord)]
-pub struct Loc {
-    /// Index into the list of files read.
-    pub file: usize,
-    /// 1-based line.
-    pub line: u32,
-    /// 1-based column (in characters).
-    pub col: u32,
-}
-
-/// A scene that cannot be read: a message with `file:line:column` when it
-/// has a position.
-#[derive(Clone, Debug, PartialEq)]
-pub struct SceneError {
-    /// The file's path, once known.
-    pub path: Option<String>,
-    /// Where, if anywhere.
-    pub loc: Option<Loc>,
-    /// What is wrong.
-    pub msg: String,
-}
-
-impl SceneError {
-    /// An error at a position.
-    pub fn at(loc: Loc, msg: impl Into<String>) -> SceneError {
-        SceneError {
-            path: None,
-            loc: Some(loc),
-            msg: msg.into(),
-        }
-    }
-
-    /// An error with no position (a file that cannot be opened).
-    pub fn plain(msg: impl Into<String>) -> SceneError {
-        SceneError {
-            path: None,
-            loc: None,
-            msg: msg.into(),
-        }
-    }
-}
-
-impl fmt::Display for SceneError {
-    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
-        match (self.loc, &self.path) {
-            (Some(l), Some(p)) => write!(f, "{p}:{}:{}: {}", l.line, l.col, self.msg),
-            (Some(l), None) => write!(f, "{}:{}: {}", l.line, l.col, self.msg),
-            _ => f.write_str(&self.msg),
-        }
-    }
-}
-
-impl std::error::Error for SceneError {}
+use crate::shape::{Primitive, Shape, ShapeId};
 
 /// What a scene asked for that was not used.
 #[derive(Clone, Debug, Default)]
@@ -231,6 +173,10 @@ pub struct Scene {
     /// Whether `WorldEnd` was seen.
     pub world_end: bool,
     bvh: Bvh,
+    // the position of each primitive's `Shape` directive (none for scenes made in code)
+    locs: Vec<Option<Loc>>,
+    // the primitives traced through lazy refinement, by index
+    lazy: Vec<(usize, Arc<LazyAggregate>)>,
 }
 
 impl Scene {
@@ -244,6 +190,8 @@ impl Scene {
             files: Vec::new(),
             world_end: false,
             bvh: Bvh::default(),
+            locs: Vec::new(),
+            lazy: Vec::new(),
         }
     }
 
@@ -268,18 +216,18 @@ impl Scene {
     /// Wraps refinable shapes for lazy refinement, builds the BVH and turns
     /// emitting primitives into lights.
     fn finish(&mut self) {
-        for p in &mut self.primitives {
+        for (i, p) in self.primitives.iter_mut().enumerate() {
             if !p.shape.can_intersect() {
-                p.shape = std::sync::Arc::new(crate::accel::LazyAggregate::new(p.shape.clone()));
+                let lazy = Arc::new(LazyAggregate::new(p.shape.clone()));
+                p.shape = lazy.clone();
+                self.lazy.push((i, lazy));
             }
         }
         for p in &self.primitives {
             if let Some(l) = p.emission {
                 let s = &p.shape;
-                let t = s.common().object_to_world;
-                // Area scales with the square of the transform's mean stretch.
-                let det = glam::Mat3::from_mat4(*t.matrix()).determinant().abs();
-                let area = s.area() * det.cbrt().powi(2);
+                // world-space area (see `Shape::area`)
+                let area = s.area();
                 self.lights.push(Light::Area {
                     pos: s.world_bound().centroid(),
                     intensity: l * area / 4.0,
@@ -293,6 +241,54 @@ impl Scene {
             .map(|p| BuildItem::of(p.shape.as_ref()))
             .collect();
         self.bvh = Bvh::build(&items);
+    }
+
+    /// Where primitive `prim`'s `Shape` directive is, for a scene read from a file.
+    #[must_use]
+    pub fn loc_of(&self, prim: usize) -> Option<Loc> {
+        self.locs.get(prim).copied().flatten()
+    }
+
+    /// An error about primitive `prim`, at its directive (with its file's name)
+    /// when it has one.
+    #[must_use]
+    pub fn error_at(&self, prim: usize, msg: impl Into<String>) -> SceneError {
+        let msg = msg.into();
+        match self.loc_of(prim) {
+            Some(loc) => SceneError {
+                path: self.files.get(loc.file).cloned(),
+                loc: Some(loc),
+                msg,
+            },
+            None => SceneError::plain(msg),
+        }
+    }
+
+    /// The refinements tried so far that failed, each at its shape's
+    /// directive: a shape whose refinement fails is traced as empty, and a
+    /// caller that traced rays must report these.
+    #[must_use]
+    pub fn refinement_errors(&self) -> Vec<SceneError> {
+        self.lazy
+            .iter()
+            .filter_map(|(i, l)| {
+                let e = l.error()?;
+                let name = self.primitives[*i].shape.name();
+                Some(self.error_at(*i, format!("Shape \"{name}\": {e}")))
+            })
+            .collect()
+    }
+
+    /// Refines every shape that refines (what Embree and the reference need
+    /// up front); the first failure, at its shape's directive.
+    pub fn refine_all(&self) -> Result<(), SceneError> {
+        for (i, l) in &self.lazy {
+            if let Err(e) = l.refine() {
+                let name = self.primitives[*i].shape.name();
+                return Err(self.error_at(*i, format!("Shape \"{name}\": {e}")));
+            }
+        }
+        Ok(())
     }
 
     /// The BVH over the primitives.
@@ -367,4 +363,62 @@ pub const DEFAULT_SCENE: &str = include_str!("../../scenes/default.pbrt");
 /// The built-in default scene: the six quadrics, some partial, on a ground.
 pub fn default_scene() -> Result<Scene, SceneError> {
     parse_source(DEFAULT_SCENE, "<default scene>", std::path::Path::new("."))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn area_light(src: &str) -> Vec3 {
+        let scene = parse_source(src, "t", std::path::Path::new(".")).unwrap();
+        match scene.lights.as_slice() {
+            [Light::Area { intensity, .. }] => *intensity,
+            other => panic!("expected one area light, got {other:?}"),
+        }
+    }
+
+    /// `Shape::area` is world-space for every shape, and the scene uses it
+    /// as it is: a mesh scaled by its transform emits as the same mesh with
+    /// its vertices scaled by hand (the transform is not applied twice).
+    #[test]
+    fn a_transformed_emitting_mesh_emits_by_its_world_area() {
+        let mesh = |s: f32| {
+            format!(
+                "Shape \"trianglemesh\" \"point P\" [0 0 0 {s} 0 0 0 {s} 0] \"integer indices\" [0 1 2]"
+            )
+        };
+        let scaled = area_light(&format!(
+            "WorldBegin AreaLightSource \"diffuse\" \"rgb L\" [4 4 4] Scale 2 2 2 {}",
+            mesh(1.0)
+        ));
+        let by_hand = area_light(&format!(
+            "WorldBegin AreaLightSource \"diffuse\" \"rgb L\" [4 4 4] {}",
+            mesh(2.0)
+        ));
+        // world area 2, L = 4: intensity L·A/4 = 2
+        assert_eq!(by_hand, Vec3::splat(2.0));
+        assert_eq!(scaled, by_hand);
+        // and a quadric: a unit sphere scaled by 3 has area 36π
+        let sphere = area_light(
+            "WorldBegin AreaLightSource \"diffuse\" \"rgb L\" [1 1 1] Scale 3 3 3 Shape \"sphere\"",
+        );
+        let want = 36.0 * std::f32::consts::PI / 4.0;
+        assert!((sphere.x - want).abs() <= 1e-5 * want, "{sphere:?}");
+    }
+
+    /// A mesh made from `MeshInput::default()` plus geometry is visible.
+    #[test]
+    fn default_mesh_input_is_visible() {
+        let input = crate::shapes::MeshInput {
+            indices: vec![0, 1, 2],
+            p: vec![Vec3::ZERO, Vec3::X, Vec3::Y],
+            ..crate::shapes::MeshInput::default()
+        };
+        assert_eq!((input.alpha, input.shadow_alpha), (1.0, 1.0));
+        let mesh = crate::shapes::TriangleMesh::new(input, Transform::IDENTITY, false, ShapeId(1))
+            .unwrap();
+        let ray = Ray::new(Vec3::new(0.2, 0.2, -1.0), Vec3::Z);
+        assert!(crate::Shape::intersect(&mesh, &ray, Method::Watertight).is_some());
+        assert!(crate::Shape::intersect_p(&mesh, &ray, Method::Watertight));
+    }
 }

@@ -2,19 +2,16 @@
 
 use std::collections::HashMap;
 use std::path::{Path, PathBuf};
-use std::sync::Arc;
 
 use glam::{DMat4, DVec3, Vec3};
 
 use super::lexer::{lex, Tok, Token};
-use super::params::{Param, ParamSet, Value};
 use super::{CameraDesc, FilmDesc, Light, Loc, Notes, Scene, SceneError};
 use crate::geometry::build;
 use crate::geometry::Transform;
-use crate::shape::{Material, Primitive, Shape, ShapeCommon, ShapeIds};
-use crate::shapes::{
-    Cone, Cylinder, Disk, Hyperboloid, MeshInput, Paraboloid, Quadric, Sphere, TriangleMesh,
-};
+use crate::params::{Param, ParamSet, Value};
+use crate::shape::{Material, Primitive, ShapeCommon, ShapeIds};
+use crate::shapes::ShapeSite;
 
 /// Directives pbrt-v3 accepts that change nothing here.
 const IGNORED_WITH_NAME_AND_PARAMS: [&str; 5] = [
@@ -327,6 +324,34 @@ impl Parser {
 
     fn directive(&mut self, name: &str, loc: Loc) -> Result<(), SceneError> {
         match name {
+            "Translate" | "Scale" | "Rotate" | "LookAt" | "Transform" | "ConcatTransform"
+            | "Identity" => self.transform_directive(name, loc),
+            "CoordinateSystem" | "CoordSysTransform" | "ActiveTransform" | "TransformTimes" => {
+                self.coordinate_directive(name, loc)
+            }
+            "ReverseOrientation" | "TransformBegin" | "TransformEnd" | "AttributeBegin"
+            | "AttributeEnd" | "WorldBegin" | "WorldEnd" => self.block_directive(name, loc),
+            "MakeNamedMedium" | "MediumInterface" | "Texture" | "Material"
+            | "MakeNamedMaterial" | "NamedMaterial" => self.appearance_directive(name, loc),
+            "LightSource" | "AreaLightSource" => self.light_directive(name, loc),
+            "Shape" | "ObjectBegin" | "ObjectEnd" | "ObjectInstance" | "Include" | "Import" => {
+                self.object_directive(name, loc)
+            }
+            "Camera" => self.camera(loc),
+            "Film" => self.film(loc),
+            n if IGNORED_WITH_NAME_AND_PARAMS.contains(&n) => {
+                let (ty, _) = self.expect_str("a type name", loc)?;
+                self.params()?;
+                self.notes().ignore(format!("{n} \"{ty}\""), loc);
+                Ok(())
+            }
+            other => Err(self.err(loc, format!("unknown directive '{other}'"))),
+        }
+    }
+
+    /// The transform directives: each changes the current transform.
+    fn transform_directive(&mut self, name: &str, loc: Loc) -> Result<(), SceneError> {
+        match name {
             "Translate" => {
                 let v = self.numbers(3, name, loc)?;
                 self.concat(build::translate(DVec3::new(v[0], v[1], v[2])));
@@ -367,6 +392,14 @@ impl Parser {
                 }
             }
             "Identity" => self.ctm = DMat4::IDENTITY,
+            other => return Err(self.err(loc, format!("unknown directive '{other}'"))),
+        }
+        Ok(())
+    }
+
+    /// Named coordinate systems, and the motion-blur directives (read and ignored).
+    fn coordinate_directive(&mut self, name: &str, loc: Loc) -> Result<(), SceneError> {
+        match name {
             "CoordinateSystem" => {
                 let (n, _) = self.expect_str("a coordinate system name", loc)?;
                 self.coord_systems.insert(n, self.ctm);
@@ -404,6 +437,14 @@ impl Parser {
                 self.notes()
                     .ignore("TransformTimes (motion blur)".into(), loc);
             }
+            other => return Err(self.err(loc, format!("unknown directive '{other}'"))),
+        }
+        Ok(())
+    }
+
+    /// The directives that open and close blocks and flip the orientation.
+    fn block_directive(&mut self, name: &str, loc: Loc) -> Result<(), SceneError> {
+        match name {
             "ReverseOrientation" => self.gs.reverse_orientation = !self.gs.reverse_orientation,
             "TransformBegin" => self.transform_stack.push((self.ctm, loc)),
             "TransformEnd" => {
@@ -436,13 +477,14 @@ impl Parser {
                 self.in_world = false;
                 self.scene.world_end = true;
             }
-            "Camera" => self.camera(loc)?,
-            "Film" => self.film(loc)?,
-            n if IGNORED_WITH_NAME_AND_PARAMS.contains(&n) => {
-                let (ty, _) = self.expect_str("a type name", loc)?;
-                self.params()?;
-                self.notes().ignore(format!("{n} \"{ty}\""), loc);
-            }
+            other => return Err(self.err(loc, format!("unknown directive '{other}'"))),
+        }
+        Ok(())
+    }
+
+    /// Materials, textures and media.
+    fn appearance_directive(&mut self, name: &str, loc: Loc) -> Result<(), SceneError> {
+        match name {
             "MakeNamedMedium" => {
                 self.expect_str("a medium name", loc)?;
                 self.params()?;
@@ -489,6 +531,14 @@ impl Parser {
                     self.err(nloc, format!("NamedMaterial \"{n}\" was never defined"))
                 })?;
             }
+            other => return Err(self.err(loc, format!("unknown directive '{other}'"))),
+        }
+        Ok(())
+    }
+
+    /// Lights and area lights.
+    fn light_directive(&mut self, name: &str, loc: Loc) -> Result<(), SceneError> {
+        match name {
             "LightSource" => {
                 self.require_world(name, loc, true)?;
                 let (ty, _) = self.expect_str("a light type", loc)?;
@@ -518,6 +568,14 @@ impl Parser {
                         .ignore(format!("AreaLightSource \"{ty}\""), loc);
                 }
             }
+            other => return Err(self.err(loc, format!("unknown directive '{other}'"))),
+        }
+        Ok(())
+    }
+
+    /// Shapes, instancing and included files.
+    fn object_directive(&mut self, name: &str, loc: Loc) -> Result<(), SceneError> {
+        match name {
             "Shape" => {
                 self.require_world(name, loc, true)?;
                 let (ty, _) = self.expect_str("a shape type", loc)?;
@@ -746,105 +804,35 @@ impl Parser {
                 .skip(ty, loc, "inside ObjectBegin (instancing is not supported)");
             return Ok(());
         }
+        let Some(build) = crate::shapes::builder(ty) else {
+            let why = if PBRT_SHAPES_NOT_YET.contains(&ty) {
+                "not supported yet"
+            } else {
+                "unknown shape type"
+            };
+            self.scene.notes.skip(ty, loc, why);
+            return Ok(());
+        };
         let o2w =
             Transform::from_f64(self.ctm).map_err(|e| self.err(loc, format!("{what}: {e}")))?;
-        let common = ShapeCommon::new(o2w, self.gs.reverse_orientation, id);
-        let bad = |e: crate::shape::ShapeError| SceneError::at(loc, format!("{what}: {e}"));
-        let shape: Arc<dyn Shape> = match ty {
-            "sphere" => {
-                let r = set.float("radius", 1.0)?;
-                let s = Sphere::new(
-                    r,
-                    set.float("zmin", -r)?,
-                    set.float("zmax", r)?,
-                    set.float("phimax", 360.0)?,
-                )
-                .map_err(bad)?;
-                Arc::new(Quadric::new(s, common))
-            }
-            "cylinder" => {
-                let s = Cylinder::new(
-                    set.float("radius", 1.0)?,
-                    set.float("zmin", -1.0)?,
-                    set.float("zmax", 1.0)?,
-                    set.float("phimax", 360.0)?,
-                )
-                .map_err(bad)?;
-                Arc::new(Quadric::new(s, common))
-            }
-            "disk" => {
-                let s = Disk::new(
-                    set.float("height", 0.0)?,
-                    set.float("radius", 1.0)?,
-                    set.float("innerradius", 0.0)?,
-                    set.float("phimax", 360.0)?,
-                )
-                .map_err(bad)?;
-                Arc::new(Quadric::new(s, common))
-            }
-            "cone" => {
-                let s = Cone::new(
-                    set.float("height", 1.0)?,
-                    set.float("radius", 1.0)?,
-                    set.float("phimax", 360.0)?,
-                )
-                .map_err(bad)?;
-                Arc::new(Quadric::new(s, common))
-            }
-            "paraboloid" => {
-                let s = Paraboloid::new(
-                    set.float("radius", 1.0)?,
-                    set.float("zmin", 0.0)?,
-                    set.float("zmax", 1.0)?,
-                    set.float("phimax", 360.0)?,
-                )
-                .map_err(bad)?;
-                Arc::new(Quadric::new(s, common))
-            }
-            "hyperboloid" => {
-                let s = Hyperboloid::new(
-                    set.point3("p1", Vec3::ZERO)?,
-                    set.point3("p2", Vec3::ONE)?,
-                    set.float("phimax", 360.0)?,
-                )
-                .map_err(bad)?;
-                Arc::new(Quadric::new(s, common))
-            }
-            "trianglemesh" | "plymesh" => {
-                let input = if ty == "trianglemesh" {
-                    self.mesh_input(set, loc)?
-                } else {
-                    self.ply_input(set, loc)?
-                };
-                let mesh =
-                    TriangleMesh::new(input, o2w, self.gs.reverse_orientation, id).map_err(bad)?;
-                if let Some(&first) = mesh.degenerate.first() {
-                    self.scene.notes.ignore(
-                        format!(
-                            "{} degenerate (zero-area) triangle(s) of Shape \"{ty}\", the first is triangle {first}",
-                            mesh.degenerate.len()
-                        ),
-                        loc,
-                    );
-                }
-                Arc::new(mesh)
-            }
-            other => {
-                let why = if PBRT_SHAPES_NOT_YET.contains(&other) {
-                    "not supported yet"
-                } else {
-                    "unknown shape type"
-                };
-                self.scene.notes.skip(other, loc, why);
-                return Ok(());
-            }
+        let mut site = ShapeSite {
+            name: ty,
+            common: ShapeCommon::new(o2w, self.gs.reverse_orientation, id),
+            loc,
+            dirs: &self.dirs,
+            ignored: Vec::new(),
         };
+        let shape = build(set, &mut site)?;
+        for (what, at) in std::mem::take(&mut site.ignored) {
+            self.scene.notes.ignore(what, at);
+        }
         self.report_unused(&what, set);
         self.scene.primitives.push(Primitive {
             shape,
             material: self.gs.material,
             emission: self.gs.area_light,
         });
+        self.scene.locs.push(Some(loc));
         Ok(())
     }
 }
@@ -857,75 +845,4 @@ fn describe(t: &Tok) -> String {
         Tok::Open => "'['".into(),
         Tok::Close => "']'".into(),
     }
-}
-
-impl Parser {
-    fn alphas(&mut self, set: &ParamSet, what: &str, loc: Loc) -> Result<(f32, f32), SceneError> {
-        let mut out = [1.0f32; 2];
-        for (k, name) in ["alpha", "shadowalpha"].iter().enumerate() {
-            match set.params.iter().rev().find(|p| p.name == *name) {
-                Some(p) if p.ty == "texture" => {
-                    set.mark_used(name);
-                    self.scene.notes.ignore(
-                        format!("\"texture {name}\" of {what} (only a constant alpha is used)"),
-                        loc,
-                    );
-                }
-                Some(_) => out[k] = set.float(name, 1.0)?,
-                None => {}
-            }
-        }
-        Ok((out[0], out[1]))
-    }
-
-    /// A `trianglemesh`'s parameters, as pbrt-v3 reads them.
-    fn mesh_input(&mut self, set: &ParamSet, loc: Loc) -> Result<MeshInput, SceneError> {
-        let p = set
-            .vec3s("P", &["point3"])?
-            .ok_or_else(|| self.err(loc, "Shape \"trianglemesh\" needs \"point P\""))?;
-        let indices = match set.ints("indices")? {
-            Some(i) => i,
-            None if p.len() == 3 => vec![0, 1, 2],
-            None => return Err(self.err(loc, "Shape \"trianglemesh\" needs \"integer indices\"")),
-        };
-        let (alpha, shadow_alpha) = self.alphas(set, "Shape \"trianglemesh\"", loc)?;
-        Ok(MeshInput {
-            indices,
-            p,
-            n: set.vec3s("N", &["normal3"])?,
-            s: set.vec3s("S", &["vector3"])?,
-            uv: set.uvs()?,
-            face_indices: set
-                .ints("faceIndices")?
-                .map(|v| v.into_iter().map(|x| x as i32).collect()),
-            alpha,
-            shadow_alpha,
-        })
-    }
-
-    /// A `plymesh`: the PLY file named by `filename`, relative to the scene file.
-    fn ply_input(&mut self, set: &ParamSet, loc: Loc) -> Result<MeshInput, SceneError> {
-        let name = set
-            .string("filename")?
-            .ok_or_else(|| self.err(loc, "Shape \"plymesh\" needs \"string filename\""))?;
-        let floc = set.loc_of("filename").unwrap_or(loc);
-        let dir = self.dirs.get(floc.file).cloned().unwrap_or_default();
-        let path = dir.join(&name);
-        let (alpha, shadow_alpha) = self.alphas(set, "Shape \"plymesh\"", loc)?;
-        let mut input = read_ply(&path)
-            .map_err(|e| self.err(floc, format!("plymesh '{}': {e}", path.display())))?;
-        input.alpha = alpha;
-        input.shadow_alpha = shadow_alpha;
-        Ok(input)
-    }
-}
-
-#[cfg(feature = "ply")]
-fn read_ply(path: &Path) -> Result<MeshInput, String> {
-    crate::scene::ply::read(path)
-}
-
-#[cfg(not(feature = "ply"))]
-fn read_ply(_path: &Path) -> Result<MeshInput, String> {
-    Err("this build has no PLY reader (the `ply` feature is off)".into())
 }

@@ -1,9 +1,10 @@
 use glam::Vec3;
 
 use super::{azimuth, cos_sin, degenerate, finite, phimax_radians, Equation, Local, Surface};
+use super::{Quadric, ShapeError, ShapeKind, ShapeSite};
 use crate::geometry::Bounds3;
 use crate::numeric::Real;
-use crate::shape::{ShapeError, ShapeParams};
+use crate::params::{ParamSet, SceneError};
 
 /// A cone with its base circle of radius `radius` at z = 0 and its apex at
 /// z = `height`, `0 <= φ <= phimax`. `u = φ/phimax`, `v = z/height`.
@@ -52,12 +53,18 @@ impl Surface for Cone {
         }
     }
 
-    fn params(&self) -> ShapeParams {
-        ShapeParams::Cone {
-            height: self.height,
-            radius: self.radius,
-            phimax: self.phimax,
-        }
+    fn kind(q: &Quadric<Self>) -> ShapeKind<'_> {
+        ShapeKind::Cone(q)
+    }
+
+    /// pbrt-v3's parameters and defaults: `height` (1), `radius` (1), `phimax` (360).
+    fn from_params(set: &ParamSet, site: &ShapeSite) -> Result<Self, SceneError> {
+        Cone::new(
+            set.float("height", 1.0)?,
+            set.float("radius", 1.0)?,
+            set.float("phimax", 360.0)?,
+        )
+        .map_err(|e| site.error(e))
     }
 
     fn clip(&self, p: Vec3) -> Option<(Vec3, f32)> {

@@ -1,9 +1,10 @@
 use glam::Vec3;
 
 use super::{azimuth, degenerate, finite, phimax_radians, Equation, Local, Surface};
+use super::{Quadric, ShapeError, ShapeKind, ShapeSite};
 use crate::geometry::Bounds3;
 use crate::numeric::Real;
-use crate::shape::{ShapeError, ShapeParams};
+use crate::params::{ParamSet, SceneError};
 
 /// A cylinder of radius `radius` about the z axis, `zmin <= z <= zmax`,
 /// `0 <= φ <= phimax`, open at both ends. `u = φ/phimax`,
@@ -81,13 +82,19 @@ impl Surface for Cylinder {
         }
     }
 
-    fn params(&self) -> ShapeParams {
-        ShapeParams::Cylinder {
-            radius: self.radius,
-            zmin: self.zmin,
-            zmax: self.zmax,
-            phimax: self.phimax,
-        }
+    fn kind(q: &Quadric<Self>) -> ShapeKind<'_> {
+        ShapeKind::Cylinder(q)
+    }
+
+    /// pbrt-v3's parameters and defaults: `radius` (1), `zmin` (−1), `zmax` (1), `phimax` (360).
+    fn from_params(set: &ParamSet, site: &ShapeSite) -> Result<Self, SceneError> {
+        Cylinder::new(
+            set.float("radius", 1.0)?,
+            set.float("zmin", -1.0)?,
+            set.float("zmax", 1.0)?,
+            set.float("phimax", 360.0)?,
+        )
+        .map_err(|e| site.error(e))
     }
 
     fn clip(&self, p: Vec3) -> Option<(Vec3, f32)> {

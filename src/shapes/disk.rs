@@ -1,9 +1,10 @@
 use glam::Vec3;
 
 use super::{azimuth, cos_sin, degenerate, finite, phimax_radians, Equation, Local, Surface};
+use super::{Quadric, ShapeError, ShapeKind, ShapeSite};
 use crate::geometry::Bounds3;
 use crate::numeric::Real;
-use crate::shape::{ShapeError, ShapeParams};
+use crate::params::{ParamSet, SceneError};
 
 /// A disk (or annulus) in the plane `z = height`, `innerradius <= ρ <= radius`,
 /// `0 <= φ <= phimax`, facing +z. `u = φ/phimax`, `v` runs from 0 at the rim to
@@ -74,13 +75,19 @@ impl Surface for Disk {
         Vec3::new(p.x, p.y, self.height)
     }
 
-    fn params(&self) -> ShapeParams {
-        ShapeParams::Disk {
-            height: self.height,
-            radius: self.radius,
-            inner_radius: self.inner_radius,
-            phimax: self.phimax,
-        }
+    fn kind(q: &Quadric<Self>) -> ShapeKind<'_> {
+        ShapeKind::Disk(q)
+    }
+
+    /// pbrt-v3's parameters and defaults: `height` (0), `radius` (1), `innerradius` (0), `phimax` (360).
+    fn from_params(set: &ParamSet, site: &ShapeSite) -> Result<Self, SceneError> {
+        Disk::new(
+            set.float("height", 0.0)?,
+            set.float("radius", 1.0)?,
+            set.float("innerradius", 0.0)?,
+            set.float("phimax", 360.0)?,
+        )
+        .map_err(|e| site.error(e))
     }
 
     /// Snaps the point onto the plane (`z = height` exactly), then tests the

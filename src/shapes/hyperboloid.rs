@@ -1,9 +1,10 @@
 use glam::{DVec3, Vec3};
 
 use super::{degenerate, finite, phimax_radians, Equation, Local, Surface};
+use super::{Quadric, ShapeError, ShapeKind, ShapeSite};
 use crate::geometry::Bounds3;
 use crate::numeric::Real;
-use crate::shape::{ShapeError, ShapeParams};
+use crate::params::{ParamSet, SceneError};
 
 /// The surface swept by the segment `p1 → p2` turning about the z axis,
 /// `0 <= φ <= phimax`: a hyperboloid of one sheet (a cylinder when the segment
@@ -119,12 +120,18 @@ impl Surface for Hyperboloid {
         }
     }
 
-    fn params(&self) -> ShapeParams {
-        ShapeParams::Hyperboloid {
-            p1: self.p1,
-            p2: self.p2,
-            phimax: self.phimax,
-        }
+    fn kind(q: &Quadric<Self>) -> ShapeKind<'_> {
+        ShapeKind::Hyperboloid(q)
+    }
+
+    /// pbrt-v3's parameters and defaults: `p1` (0, 0, 0), `p2` (1, 1, 1), `phimax` (360).
+    fn from_params(set: &ParamSet, site: &ShapeSite) -> Result<Self, SceneError> {
+        Hyperboloid::new(
+            set.point3("p1", Vec3::ZERO)?,
+            set.point3("p2", Vec3::ONE)?,
+            set.float("phimax", 360.0)?,
+        )
+        .map_err(|e| site.error(e))
     }
 
     /// φ is the angle from the segment's point at this height to `p`.

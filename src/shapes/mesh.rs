@@ -1,66 +1,17 @@
 use std::sync::Arc;
 
-use glam::{Vec2, Vec3};
-
-use super::triangle::Triangle;
+use super::mesh_data::{MeshData, MeshInput};
+use super::triangle::{Nearest, Triangle};
+use super::{Shape, ShapeCommon, ShapeError, ShapeId, ShapeKind, ShapeSite};
 use crate::geometry::{Bounds3, Ray, Transform};
-use crate::interaction::Hit;
+use crate::interaction::{DifferentialGeometry, Hit};
 use crate::method::Method;
-use crate::shape::{Shape, ShapeCommon, ShapeError, ShapeId};
+use crate::params::{ParamSet, SceneError};
 
-/// The data of a triangle mesh, shared by its triangles. Positions, normals
-/// and tangents are stored in world space (as the lecture says: transformed
-/// once, when the mesh is made).
-#[derive(Debug)]
-pub struct MeshData {
-    /// The mesh's placement (the triangles are tested in world space; the
-    /// transform is kept for its orientation).
-    pub common: ShapeCommon,
-    /// World-space positions.
-    pub p: Vec<Vec3>,
-    /// The kept triangles' vertex indices.
-    pub tris: Vec<[u32; 3]>,
-    /// Each kept triangle's index in the file (degenerate ones are skipped,
-    /// and the file's numbering is what `prim` reports).
-    pub file_index: Vec<u32>,
-    /// World-space shading normals, per vertex.
-    pub n: Option<Vec<Vec3>>,
-    /// World-space shading tangents, per vertex.
-    pub s: Option<Vec<Vec3>>,
-    /// Parametric coordinates, per vertex.
-    pub uv: Option<Vec<Vec2>>,
-    /// A face index per triangle of the file.
-    pub face_indices: Option<Vec<i32>>,
-    /// `alpha` is the constant 0: invisible to `intersect`.
-    pub alpha_zero: bool,
-    /// `shadowalpha` is the constant 0: invisible to `intersect_p`.
-    pub shadow_alpha_zero: bool,
-}
-
-/// What a mesh's input looked like before validation.
-#[derive(Clone, Debug, Default)]
-pub struct MeshInput {
-    /// Vertex indices, three per triangle.
-    pub indices: Vec<i64>,
-    /// Object-space positions.
-    pub p: Vec<Vec3>,
-    /// Object-space normals.
-    pub n: Option<Vec<Vec3>>,
-    /// Object-space tangents.
-    pub s: Option<Vec<Vec3>>,
-    /// Parametric coordinates.
-    pub uv: Option<Vec<Vec2>>,
-    /// Face indices.
-    pub face_indices: Option<Vec<i32>>,
-    /// The constant alpha (1 when not given).
-    pub alpha: f32,
-    /// The constant shadow alpha (1 when not given).
-    pub shadow_alpha: f32,
-}
-
-/// A triangle mesh (pbrt's `trianglemesh`, and `plymesh` once read). It does
-/// not intersect itself: it refines into [`Triangle`]s, which the scene does
-/// lazily, the first time a ray reaches the mesh's box.
+/// A triangle mesh (pbrt's `trianglemesh`, and `plymesh` once read). The
+/// scene traces it through a BVH over its triangles ([`Shape::refine`] gives
+/// its data, which it already is); [`Shape::intersect`] on the mesh itself
+/// tests every triangle, for checking the BVH.
 #[derive(Debug, Clone)]
 pub struct TriangleMesh {
     data: Arc<MeshData>,
@@ -69,122 +20,94 @@ pub struct TriangleMesh {
 }
 
 impl TriangleMesh {
-    /// Validates and places a mesh. Errors: an index count that is not a
-    /// multiple of 3, an index out of range or negative, a per-vertex array
-    /// (N, S, uv) whose length differs from P's, a non-finite value, a
-    /// faceIndices count unlike the triangle count. Triangles of zero area
-    /// are skipped and listed in [`TriangleMesh::degenerate`].
+    /// Validates and places a mesh (see [`MeshData::new`] for the errors).
+    /// Triangles of zero area are skipped and listed in
+    /// [`TriangleMesh::degenerate`].
     pub fn new(
         input: MeshInput,
         object_to_world: Transform,
         reverse_orientation: bool,
         id: ShapeId,
     ) -> Result<TriangleMesh, ShapeError> {
-        let bad = |reason: String| ShapeError::Degenerate {
-            shape: "trianglemesh",
-            reason,
-        };
-        let nv = input.p.len();
-        if input.indices.is_empty() || !input.indices.len().is_multiple_of(3) {
-            return Err(bad(format!(
-                "\"indices\" has {} values, not a non-zero multiple of 3",
-                input.indices.len()
-            )));
-        }
-        if let Some(i) = input.indices.iter().find(|&&i| i < 0 || i as usize >= nv) {
-            return Err(bad(format!("index {i} is out of range for {nv} vertices")));
-        }
-        for (name, len) in [
-            ("N", input.n.as_ref().map(Vec::len)),
-            ("S", input.s.as_ref().map(Vec::len)),
-            ("uv", input.uv.as_ref().map(Vec::len)),
-        ] {
-            if let Some(len) = len {
-                if len != nv {
-                    return Err(bad(format!(
-                        "\"{name}\" has {len} entries for {nv} vertices"
-                    )));
-                }
-            }
-        }
-        let ntri = input.indices.len() / 3;
-        if let Some(f) = &input.face_indices {
-            if f.len() != ntri {
-                return Err(bad(format!(
-                    "\"faceIndices\" has {} entries for {ntri} triangles",
-                    f.len()
-                )));
-            }
-        }
-        if !input.p.iter().all(|p| p.is_finite()) {
-            return Err(bad("a position is not finite".into()));
-        }
-        let p: Vec<Vec3> = input.p.iter().map(|&x| object_to_world.point(x)).collect();
-        if !p.iter().all(|p| p.is_finite()) {
-            return Err(bad("a transformed position is not finite".into()));
-        }
-        let mut tris = Vec::with_capacity(ntri);
-        let mut file_index = Vec::with_capacity(ntri);
-        let mut degenerate = Vec::new();
-        for (k, t) in input.indices.chunks_exact(3).enumerate() {
-            let v = [t[0] as u32, t[1] as u32, t[2] as u32];
-            let (a, b, c) = (p[v[0] as usize], p[v[1] as usize], p[v[2] as usize]);
-            if (b - a).cross(c - a).length_squared() == 0.0 {
-                degenerate.push(k as u32);
-                continue;
-            }
-            tris.push(v);
-            file_index.push(k as u32);
-        }
-        let n = input.n.map(|n| {
-            n.iter()
-                .map(|&x| object_to_world.normal(x).normalize_or_zero())
-                .collect()
-        });
-        let s = input
-            .s
-            .map(|s| s.iter().map(|&x| object_to_world.vector(x)).collect());
-        let data = MeshData {
-            common: ShapeCommon::new(object_to_world, reverse_orientation, id),
-            p,
-            tris,
-            file_index,
-            n,
-            s,
-            uv: input.uv,
-            face_indices: input.face_indices,
-            alpha_zero: input.alpha == 0.0,
-            shadow_alpha_zero: input.shadow_alpha == 0.0,
-        };
+        let (data, degenerate) = MeshData::new(
+            "trianglemesh",
+            input,
+            object_to_world,
+            reverse_orientation,
+            id,
+        )?;
         Ok(TriangleMesh {
             data: Arc::new(data),
             degenerate,
         })
     }
 
+    /// `Shape "trianglemesh"` from its pbrt-v3 parameters: `P`, `indices`
+    /// (optional for a single triangle), `N`, `S`, `uv`, `faceIndices`,
+    /// constant `alpha` and `shadowalpha`.
+    pub fn from_params(set: &ParamSet, site: &mut ShapeSite) -> Result<Arc<dyn Shape>, SceneError> {
+        let p = set
+            .vec3s("P", &["point3"])?
+            .ok_or_else(|| site.err("Shape \"trianglemesh\" needs \"point P\""))?;
+        let indices = match set.ints("indices")? {
+            Some(i) => i,
+            None if p.len() == 3 => vec![0, 1, 2],
+            None => return Err(site.err("Shape \"trianglemesh\" needs \"integer indices\"")),
+        };
+        let (alpha, shadow_alpha) = alphas(set, site)?;
+        let input = MeshInput {
+            indices,
+            p,
+            n: set.vec3s("N", &["normal3"])?,
+            s: set.vec3s("S", &["vector3"])?,
+            uv: set.uvs()?,
+            face_indices: set
+                .ints("faceIndices")?
+                .map(|v| v.into_iter().map(|x| x as i32).collect()),
+            alpha,
+            shadow_alpha,
+        };
+        Self::placed(input, site)
+    }
+
+    /// `Shape "plymesh"`: the PLY file named by `filename`, relative to the
+    /// scene file that names it; constant `alpha` and `shadowalpha`.
+    pub fn from_ply_params(
+        set: &ParamSet,
+        site: &mut ShapeSite,
+    ) -> Result<Arc<dyn Shape>, SceneError> {
+        let name = set
+            .string("filename")?
+            .ok_or_else(|| site.err("Shape \"plymesh\" needs \"string filename\""))?;
+        let floc = set.loc_of("filename").unwrap_or(site.loc);
+        let path = site.dir_of(floc).join(&name);
+        let (alpha, shadow_alpha) = alphas(set, site)?;
+        let mut input = read_ply(&path)
+            .map_err(|e| SceneError::at(floc, format!("plymesh '{}': {e}", path.display())))?;
+        input.alpha = alpha;
+        input.shadow_alpha = shadow_alpha;
+        Self::placed(input, site)
+    }
+
+    fn placed(input: MeshInput, site: &mut ShapeSite) -> Result<Arc<dyn Shape>, SceneError> {
+        let c = site.common;
+        let mesh = TriangleMesh::new(input, c.object_to_world, c.reverse_orientation, c.id)
+            .map_err(|e| site.error(e))?;
+        if let Some(&first) = mesh.degenerate.first() {
+            let what = format!(
+                "{} degenerate (zero-area) triangle(s) of Shape \"{}\", the first is triangle {first}",
+                mesh.degenerate.len(),
+                site.name
+            );
+            site.ignore(what, site.loc);
+        }
+        Ok(Arc::new(mesh))
+    }
+
     /// The shared data.
     #[must_use]
     pub fn data(&self) -> &Arc<MeshData> {
         &self.data
-    }
-
-    /// The BVH build items of a mesh's triangles (world boxes).
-    #[must_use]
-    pub fn triangles_of(data: &MeshData) -> Vec<crate::accel::BuildItem> {
-        data.tris
-            .iter()
-            .map(|t| {
-                let (a, b, c) = (
-                    data.p[t[0] as usize],
-                    data.p[t[1] as usize],
-                    data.p[t[2] as usize],
-                );
-                crate::accel::BuildItem {
-                    bounds: Bounds3::new(a, b).union_point(c),
-                    condition: 1.0,
-                }
-            })
-            .collect()
     }
 
     /// The mesh's triangles.
@@ -196,13 +119,61 @@ impl TriangleMesh {
     }
 }
 
+/// The constant `alpha` and `shadowalpha` (1 when absent); a texture is
+/// listed as ignored.
+fn alphas(set: &ParamSet, site: &mut ShapeSite) -> Result<(f32, f32), SceneError> {
+    let mut out = [1.0f32; 2];
+    for (k, name) in ["alpha", "shadowalpha"].iter().enumerate() {
+        match set.params.iter().rev().find(|p| p.name == *name) {
+            Some(p) if p.ty == "texture" => {
+                set.mark_used(name);
+                let what = format!(
+                    "\"texture {name}\" of Shape \"{}\" (only a constant alpha is used)",
+                    site.name
+                );
+                site.ignore(what, site.loc);
+            }
+            Some(_) => out[k] = set.float(name, 1.0)?,
+            None => {}
+        }
+    }
+    Ok((out[0], out[1]))
+}
+
+#[cfg(feature = "ply")]
+fn read_ply(path: &std::path::Path) -> Result<MeshInput, String> {
+    super::ply::read(path)
+}
+
+#[cfg(not(feature = "ply"))]
+fn read_ply(_path: &std::path::Path) -> Result<MeshInput, String> {
+    Err("this build has no PLY reader (the `ply` feature is off)".into())
+}
+
+/// The nearest hit on `data` among every triangle, by `method`: what a BVH
+/// over the triangles must also answer.
+#[must_use]
+pub fn intersect_all(data: &Arc<MeshData>, ray: &Ray, method: Method) -> Option<Hit> {
+    if data.alpha_zero {
+        return None;
+    }
+    let mut best = Nearest::default();
+    for k in 0..data.tris.len() {
+        let [a, b, c] = data.vertices(k);
+        if let Some(h) = super::triangle::test(ray, method, a, b, c) {
+            best.offer(data, k as u32, h);
+        }
+    }
+    best.hit(data)
+}
+
 impl Shape for TriangleMesh {
     fn common(&self) -> &ShapeCommon {
         &self.data.common
     }
 
-    fn name(&self) -> &'static str {
-        "trianglemesh"
+    fn kind(&self) -> ShapeKind<'_> {
+        ShapeKind::TriangleMesh(self)
     }
 
     /// The box of the world-space vertices, taken back to object space.
@@ -211,40 +182,41 @@ impl Shape for TriangleMesh {
     }
 
     fn world_bound(&self) -> Bounds3 {
-        self.data
-            .p
-            .iter()
-            .fold(Bounds3::EMPTY, |b, &p| b.union_point(p))
+        self.data.bounds()
     }
 
     fn can_intersect(&self) -> bool {
         false
     }
 
-    fn refine(&self) -> Result<Vec<Arc<dyn Shape>>, ShapeError> {
-        Ok(self
-            .triangles()
-            .into_iter()
-            .map(|t| Arc::new(t) as Arc<dyn Shape>)
-            .collect())
+    fn refine(&self) -> Result<Arc<MeshData>, ShapeError> {
+        Ok(self.data.clone())
     }
 
-    /// A mesh is refined, not intersected: always `None`.
-    fn intersect(&self, _ray: &Ray, _method: Method) -> Option<Hit> {
-        None
+    /// Every triangle tested (no BVH): the scene does not call this, it
+    /// traces the mesh through [`crate::accel::LazyAggregate`].
+    fn intersect(&self, ray: &Ray, method: Method) -> Option<Hit> {
+        intersect_all(&self.data, ray, method)
     }
 
-    /// A mesh is refined, not intersected: always `false`.
-    fn intersect_p(&self, _ray: &Ray, _method: Method) -> bool {
-        false
+    fn intersect_p(&self, ray: &Ray, method: Method) -> bool {
+        !self.data.shadow_alpha_zero
+            && (0..self.data.tris.len()).any(|k| {
+                let [a, b, c] = self.data.vertices(k);
+                super::triangle::test(ray, method, a, b, c).is_some()
+            })
     }
 
-    fn mesh(&self) -> Option<&Arc<MeshData>> {
-        Some(&self.data)
-    }
-
-    /// The sum of the triangles' areas (world space).
+    /// The sum of the triangles' areas, in world space (where the vertices are).
     fn area(&self) -> f32 {
-        self.triangles().iter().map(Shape::area).sum()
+        self.data.area()
+    }
+
+    fn shading_geometry(
+        &self,
+        object_to_world: &Transform,
+        dg: &DifferentialGeometry,
+    ) -> DifferentialGeometry {
+        super::triangle::shading_at(&self.data, object_to_world, dg)
     }
 }

@@ -6,13 +6,22 @@
 //! against the clipping (z range, `phimax`, radii): a clipped near root falls
 //! through to the far root. Only then, and only for [`Shape::intersect`](crate::Shape::intersect),
 //! is the differential geometry built.
+//!
+//! The [`Shape`] interface, its typed view [`ShapeKind`] and the state every
+//! shape carries ([`ShapeCommon`]) live here, beside the shapes that
+//! implement them: each shape's file imports only its parent and the leaf
+//! modules (`geometry`, `numeric`, `interaction`, `params`), never the
+//! scene, the accelerators or `crate::shape`.
 
 mod cone;
 mod cylinder;
 mod disk;
 mod hyperboloid;
 mod mesh;
+mod mesh_data;
 mod paraboloid;
+#[cfg(feature = "ply")]
+mod ply;
 mod quadric;
 mod sphere;
 pub(crate) mod triangle;
@@ -21,13 +30,282 @@ pub use cone::Cone;
 pub use cylinder::Cylinder;
 pub use disk::Disk;
 pub use hyperboloid::Hyperboloid;
-pub use mesh::{MeshData, MeshInput, TriangleMesh};
+pub use mesh::TriangleMesh;
+pub use mesh_data::{MeshData, MeshInput};
 pub use paraboloid::Paraboloid;
 pub use quadric::{BasicHit, Equation, Local, Quadric, Surface};
 pub use sphere::Sphere;
 pub use triangle::{Triangle, TriangleHit};
 
-use crate::shape::ShapeError;
+use std::fmt;
+use std::path::PathBuf;
+use std::sync::Arc;
+
+use crate::geometry::{Bounds3, Ray, Transform};
+pub use crate::interaction::ShapeId;
+use crate::interaction::{DifferentialGeometry, Hit};
+use crate::method::Method;
+use crate::params::{Loc, ParamSet, SceneError};
+
+/// What every shape carries: its placement, orientation and id.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct ShapeCommon {
+    /// Object space to world space.
+    pub object_to_world: Transform,
+    /// World space to object space (the inverse of `object_to_world`).
+    pub world_to_object: Transform,
+    /// `ReverseOrientation` was in effect: the normal is flipped.
+    pub reverse_orientation: bool,
+    /// `object_to_world` is a mirror: the normal is flipped (again).
+    pub transform_swaps_handedness: bool,
+    /// The shape's id.
+    pub id: ShapeId,
+}
+
+impl ShapeCommon {
+    /// The shared state of a shape placed by `object_to_world`.
+    #[must_use]
+    pub fn new(object_to_world: Transform, reverse_orientation: bool, id: ShapeId) -> Self {
+        Self {
+            object_to_world,
+            world_to_object: object_to_world.inverse(),
+            reverse_orientation,
+            transform_swaps_handedness: object_to_world.swaps_handedness(),
+            id,
+        }
+    }
+
+    /// Whether the geometric normal is flipped: once for each of
+    /// `ReverseOrientation` and a mirroring transform, so two flips cancel.
+    #[must_use]
+    pub fn flips_normal(&self) -> bool {
+        self.reverse_orientation ^ self.transform_swaps_handedness
+    }
+}
+
+/// A shape that cannot be built, or an operation a shape does not have.
+#[derive(Clone, Debug, PartialEq)]
+pub enum ShapeError {
+    /// Parameters that describe an empty or degenerate surface.
+    Degenerate {
+        /// The shape's name.
+        shape: &'static str,
+        /// Which parameter and why.
+        reason: String,
+    },
+    /// Input that does not describe a shape (a mesh index out of range, counts
+    /// that do not match).
+    Invalid {
+        /// The shape's name.
+        shape: &'static str,
+        /// What is wrong.
+        reason: String,
+    },
+    /// `refine` on a shape that intersects directly.
+    NotRefinable(&'static str),
+    /// Refinement produced geometry that cannot be traced (a vertex that is
+    /// not finite once transformed, for example).
+    Refinement {
+        /// The shape's name.
+        shape: &'static str,
+        /// What went wrong.
+        reason: String,
+    },
+}
+
+impl fmt::Display for ShapeError {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        match self {
+            ShapeError::Degenerate { shape, reason } => write!(f, "degenerate {shape}: {reason}"),
+            ShapeError::Invalid { shape, reason } => write!(f, "invalid {shape}: {reason}"),
+            ShapeError::NotRefinable(s) => write!(f, "{s} cannot be refined"),
+            ShapeError::Refinement { shape, reason } => {
+                write!(f, "refining {shape} failed: {reason}")
+            }
+        }
+    }
+}
+
+impl std::error::Error for ShapeError {}
+
+/// What a shape is: one variant per shape, matched without a wildcard by
+/// every consumer that must know (Embree, the reference adapter, the report),
+/// so that a new shape makes the compiler list each place that handles it.
+/// In the spirit of parry's `TypedShape`.
+///
+/// Shapes that refine ([`TriangleMesh`], [`Heightfield`]) are traced as the
+/// triangle mesh [`Shape::refine`] gives: a consumer that handles meshes
+/// handles them by that one path.
+#[derive(Clone, Copy, Debug)]
+pub enum ShapeKind<'a> {
+    /// `Shape "sphere"`.
+    Sphere(&'a Quadric<Sphere>),
+    /// `Shape "cylinder"`.
+    Cylinder(&'a Quadric<Cylinder>),
+    /// `Shape "disk"`.
+    Disk(&'a Quadric<Disk>),
+    /// `Shape "cone"`.
+    Cone(&'a Quadric<Cone>),
+    /// `Shape "paraboloid"`.
+    Paraboloid(&'a Quadric<Paraboloid>),
+    /// `Shape "hyperboloid"`.
+    Hyperboloid(&'a Quadric<Hyperboloid>),
+    /// `Shape "trianglemesh"` and `Shape "plymesh"`.
+    TriangleMesh(&'a TriangleMesh),
+}
+
+impl ShapeKind<'_> {
+    /// The shape's name in scene files (a PLY mesh is a `trianglemesh`).
+    #[must_use]
+    pub fn name(&self) -> &'static str {
+        match self {
+            ShapeKind::Sphere(_) => "sphere",
+            ShapeKind::Cylinder(_) => "cylinder",
+            ShapeKind::Disk(_) => "disk",
+            ShapeKind::Cone(_) => "cone",
+            ShapeKind::Paraboloid(_) => "paraboloid",
+            ShapeKind::Hyperboloid(_) => "hyperboloid",
+            ShapeKind::TriangleMesh(_) => "trianglemesh",
+        }
+    }
+}
+
+/// The interface every shape implements (the lecture's `Shape`).
+///
+/// Intersection is in two steps, as in pbrt-v4: a basic step that finds `t`
+/// (and that [`Shape::intersect_p`] stops at), and a second step, paid only by
+/// [`Shape::intersect`], that builds the differential geometry.
+///
+/// A shape that refines (its [`Shape::can_intersect`] is false) turns into a
+/// triangle mesh ([`MeshData`]) once, on the first call of [`Shape::refine`],
+/// and keeps it; a scene wraps it in an
+/// [`accel::LazyAggregate`](crate::accel::LazyAggregate), which refines it and
+/// builds its BVH the first time a ray reaches its box.
+pub trait Shape: Send + Sync + fmt::Debug {
+    /// The shared state: transforms, orientation, id.
+    fn common(&self) -> &ShapeCommon;
+
+    /// What the shape is (see [`ShapeKind`]).
+    fn kind(&self) -> ShapeKind<'_>;
+
+    /// The shape's name in scene files ("sphere", "cone", ...).
+    fn name(&self) -> &'static str {
+        self.kind().name()
+    }
+
+    /// A box around the shape in object space.
+    fn object_bound(&self) -> Bounds3;
+
+    /// A box around the shape in world space: by default the transformed
+    /// object box (which may be loose under rotation).
+    fn world_bound(&self) -> Bounds3 {
+        self.common().object_to_world.bounds(&self.object_bound())
+    }
+
+    /// Whether the scene should intersect the shape itself; if not, it is
+    /// traced as the mesh [`Shape::refine`] gives, through a BVH.
+    fn can_intersect(&self) -> bool {
+        true
+    }
+
+    /// The triangle mesh this shape is traced as, in world space: made on the
+    /// first call and shared after it. An error for a shape that does not
+    /// refine, or whose refinement fails.
+    fn refine(&self) -> Result<Arc<MeshData>, ShapeError> {
+        Err(ShapeError::NotRefinable(self.name()))
+    }
+
+    /// The nearest hit with `0 < t <= ray.tmax`, in world space, by `method`.
+    fn intersect(&self, ray: &Ray, method: Method) -> Option<Hit>;
+
+    /// Whether there is any hit with `0 < t <= ray.tmax`; never builds
+    /// differential geometry.
+    fn intersect_p(&self, ray: &Ray, method: Method) -> bool;
+
+    /// Surface area in world space (what an area light emits from). Exact for
+    /// meshes and for quadrics under a similarity; see each shape for others.
+    fn area(&self) -> f32;
+
+    /// The shading geometry at `dg` (perturbed normals, for meshes); by
+    /// default the geometry itself.
+    fn shading_geometry(
+        &self,
+        _object_to_world: &Transform,
+        dg: &DifferentialGeometry,
+    ) -> DifferentialGeometry {
+        *dg
+    }
+
+    /// The shape's id.
+    fn id(&self) -> ShapeId {
+        self.common().id
+    }
+}
+
+/// Where a shape is being made from a scene file: what a shape's
+/// `from_params` needs besides its parameter list.
+#[derive(Debug)]
+pub struct ShapeSite<'a> {
+    /// The shape's type as written ("sphere", "plymesh", ...).
+    pub name: &'a str,
+    /// Its placement, orientation and id.
+    pub common: ShapeCommon,
+    /// The position of its `Shape` directive.
+    pub loc: Loc,
+    /// The directory of each file read so far, by file index (a file a shape
+    /// names is relative to the file that names it).
+    pub dirs: &'a [PathBuf],
+    /// Things the shape's parameters asked for that are not used: what and
+    /// where, for the scene's notes.
+    pub ignored: Vec<(String, Loc)>,
+}
+
+impl ShapeSite<'_> {
+    /// A shape error at the directive, named as `Shape "name": ...`.
+    #[must_use]
+    pub fn error(&self, e: ShapeError) -> SceneError {
+        self.err(format!("Shape \"{}\": {e}", self.name))
+    }
+
+    /// An error at the directive.
+    #[must_use]
+    pub fn err(&self, msg: impl Into<String>) -> SceneError {
+        SceneError::at(self.loc, msg)
+    }
+
+    /// Lists `what` as ignored, at `loc`.
+    pub fn ignore(&mut self, what: String, loc: Loc) {
+        self.ignored.push((what, loc));
+    }
+
+    /// The directory of the file `loc` is in.
+    #[must_use]
+    pub fn dir_of(&self, loc: Loc) -> PathBuf {
+        self.dirs.get(loc.file).cloned().unwrap_or_default()
+    }
+}
+
+/// Builds a shape from its parameter list.
+pub type Builder = fn(&ParamSet, &mut ShapeSite) -> Result<Arc<dyn Shape>, SceneError>;
+
+/// Every shape type a scene file can name, with its builder: the parser
+/// dispatches on this table and knows no shape's parameters.
+pub const BUILDERS: [(&str, Builder); 8] = [
+    ("sphere", Quadric::<Sphere>::from_params),
+    ("cylinder", Quadric::<Cylinder>::from_params),
+    ("disk", Quadric::<Disk>::from_params),
+    ("cone", Quadric::<Cone>::from_params),
+    ("paraboloid", Quadric::<Paraboloid>::from_params),
+    ("hyperboloid", Quadric::<Hyperboloid>::from_params),
+    ("trianglemesh", TriangleMesh::from_params),
+    ("plymesh", TriangleMesh::from_ply_params),
+];
+
+/// The builder of shape type `name`, if there is one.
+#[must_use]
+pub fn builder(name: &str) -> Option<Builder> {
+    BUILDERS.iter().find(|(n, _)| *n == name).map(|(_, b)| *b)
+}
 
 /// `phimax` in degrees as pbrt-v3 takes it: clamped to [0, 360], in radians;
 /// an error when it is not finite or clamps to 0 (an empty surface).

@@ -1,9 +1,10 @@
 use glam::Vec3;
 
 use super::{azimuth, degenerate, finite, phimax_radians, Equation, Local, Surface};
+use super::{Quadric, ShapeError, ShapeKind, ShapeSite};
 use crate::geometry::Bounds3;
 use crate::numeric::Real;
-use crate::shape::{ShapeError, ShapeParams};
+use crate::params::{ParamSet, SceneError};
 
 /// The paraboloid `z = zmax·(x² + y²)/radius²` (radius `radius` at
 /// `z = zmax`), clipped to `zmin <= z <= zmax` and `0 <= φ <= phimax`.
@@ -70,13 +71,19 @@ impl Surface for Paraboloid {
         }
     }
 
-    fn params(&self) -> ShapeParams {
-        ShapeParams::Paraboloid {
-            radius: self.radius,
-            zmin: self.zmin,
-            zmax: self.zmax,
-            phimax: self.phimax,
-        }
+    fn kind(q: &Quadric<Self>) -> ShapeKind<'_> {
+        ShapeKind::Paraboloid(q)
+    }
+
+    /// pbrt-v3's parameters and defaults: `radius` (1), `zmin` (0), `zmax` (1), `phimax` (360).
+    fn from_params(set: &ParamSet, site: &ShapeSite) -> Result<Self, SceneError> {
+        Paraboloid::new(
+            set.float("radius", 1.0)?,
+            set.float("zmin", 0.0)?,
+            set.float("zmax", 1.0)?,
+            set.float("phimax", 360.0)?,
+        )
+        .map_err(|e| site.error(e))
     }
 
     fn clip(&self, p: Vec3) -> Option<(Vec3, f32)> {

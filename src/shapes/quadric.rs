@@ -2,6 +2,7 @@ use std::fmt;
 
 use glam::{DVec3, Vec3};
 
+use super::{Shape, ShapeCommon, ShapeKind, ShapeSite};
 use crate::geometry::{coordinate_system, Bounds3, Ray};
 use crate::interaction::{DifferentialGeometry, Hit};
 use crate::method::Method;
@@ -9,7 +10,8 @@ use crate::numeric::quadratic::{
     qform, qform_f64, qform_interval, qform_with, textbook, textbook_with,
 };
 use crate::numeric::{Interval, Real};
-use crate::shape::{Shape, ShapeCommon, ShapeParams};
+use crate::params::{ParamSet, SceneError};
+use std::sync::Arc;
 
 /// A ray equation: a quadratic, a plane's single root, or nothing to solve.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -91,8 +93,16 @@ pub trait Surface: Send + Sync + fmt::Debug {
         p
     }
 
-    /// The stored parameters, for the reference path.
-    fn params(&self) -> ShapeParams;
+    /// The typed view of a quadric of this surface.
+    fn kind(q: &Quadric<Self>) -> ShapeKind<'_>
+    where
+        Self: Sized;
+
+    /// The surface from its pbrt-v3 parameter list, with pbrt-v3's defaults;
+    /// errors at the parameter or the directive.
+    fn from_params(set: &ParamSet, site: &ShapeSite) -> Result<Self, SceneError>
+    where
+        Self: Sized;
 
     /// Whether the surface point `p` (found by a root) survives the clipping;
     /// returns the point (which a shape may snap onto its plane) and its
@@ -133,6 +143,29 @@ impl<S: Surface> Quadric<S> {
     #[must_use]
     pub fn surface(&self) -> &S {
         &self.surface
+    }
+
+    /// The quadric from its parameter list, placed as `site` says.
+    pub fn from_params(set: &ParamSet, site: &mut ShapeSite) -> Result<Arc<dyn Shape>, SceneError>
+    where
+        S: 'static,
+    {
+        let surface = S::from_params(set, site)?;
+        Ok(Arc::new(Quadric::new(surface, site.common)))
+    }
+
+    /// The geometry at the object-space image of the world point `p` (its
+    /// azimuth from the clipping, or the plain azimuth where rounding puts it
+    /// just outside), for hits found by another path (Embree).
+    #[must_use]
+    pub fn surface_geometry(&self, p: Vec3) -> DifferentialGeometry {
+        let q = self.common.world_to_object.point(p);
+        let (q, phi) = self
+            .surface
+            .clip(q)
+            .unwrap_or((q, super::azimuth(q.x, q.y)));
+        self.object_geometry(q, phi)
+            .transformed(&self.common.object_to_world)
     }
 
     /// The basic intersection: `t`, the object-space point and φ of the
@@ -397,6 +430,10 @@ impl<S: Surface> Shape for Quadric<S> {
         &self.common
     }
 
+    fn kind(&self) -> ShapeKind<'_> {
+        S::kind(self)
+    }
+
     fn name(&self) -> &'static str {
         S::NAME
     }
@@ -428,29 +465,18 @@ impl<S: Surface> Shape for Quadric<S> {
         })
     }
 
-    fn params(&self) -> Option<ShapeParams> {
-        Some(self.surface.params())
-    }
-
-    /// The geometry at the object-space image of `p` (its azimuth from the
-    /// clipping, or the plain azimuth where rounding puts it just outside).
-    fn surface_geometry(&self, p: Vec3) -> Option<DifferentialGeometry> {
-        let q = self.common.world_to_object.point(p);
-        let (q, phi) = self
-            .surface
-            .clip(q)
-            .unwrap_or((q, super::azimuth(q.x, q.y)));
-        Some(
-            self.object_geometry(q, phi)
-                .transformed(&self.common.object_to_world),
-        )
-    }
-
     fn intersect_p(&self, ray: &Ray, method: Method) -> bool {
         self.basic_intersect(ray, method).is_some()
     }
 
+    /// The object-space area in closed form times `|det M|^(2/3)` for the
+    /// linear part `M` of the transform: exact under a similarity (a scale
+    /// `s` multiplies area by `s²`); under a non-uniform scale it is the area
+    /// scaled by the mean stretch, an approximation (an ellipsoid's area has
+    /// no closed form).
     fn area(&self) -> f32 {
-        self.surface.area()
+        let m = glam::Mat3::from_mat4(*self.common.object_to_world.matrix());
+        let det = (m.determinant() as f64).abs();
+        (self.surface.area() as f64 * det.cbrt().powi(2)) as f32
     }
 }

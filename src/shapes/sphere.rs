@@ -1,9 +1,10 @@
 use glam::Vec3;
 
 use super::{azimuth, cos_sin, degenerate, finite, phimax_radians, Equation, Local, Surface};
+use super::{Quadric, ShapeError, ShapeKind, ShapeSite};
 use crate::geometry::{Bounds3, Ray};
 use crate::numeric::Real;
-use crate::shape::{ShapeError, ShapeParams};
+use crate::params::{ParamSet, SceneError};
 
 fn dot<T: Real>(u: [T; 3], v: [T; 3]) -> T {
     u[0] * v[0] + u[1] * v[1] + u[2] * v[2]
@@ -125,13 +126,20 @@ impl Surface for Sphere {
         }
     }
 
-    fn params(&self) -> ShapeParams {
-        ShapeParams::Sphere {
-            radius: self.radius,
-            zmin: self.zmin,
-            zmax: self.zmax,
-            phimax: self.phimax,
-        }
+    fn kind(q: &Quadric<Self>) -> ShapeKind<'_> {
+        ShapeKind::Sphere(q)
+    }
+
+    /// pbrt-v3's parameters and defaults: `radius` (1), `zmin` (−radius), `zmax` (radius), `phimax` (360).
+    fn from_params(set: &ParamSet, site: &ShapeSite) -> Result<Self, SceneError> {
+        let r = set.float("radius", 1.0)?;
+        Sphere::new(
+            r,
+            set.float("zmin", -r)?,
+            set.float("zmax", r)?,
+            set.float("phimax", 360.0)?,
+        )
+        .map_err(|e| site.error(e))
     }
 
     fn clip(&self, p: Vec3) -> Option<(Vec3, f32)> {

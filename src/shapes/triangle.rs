@@ -2,12 +2,11 @@ use std::sync::Arc;
 
 use glam::{DVec3, Vec2, Vec3};
 
-use super::mesh::MeshData;
+use super::mesh_data::MeshData;
 use crate::geometry::bounds::gamma;
 use crate::geometry::{coordinate_system, Bounds3, Ray, Transform};
 use crate::interaction::{DifferentialGeometry, Hit};
 use crate::method::Method;
-use crate::shape::{Shape, ShapeCommon};
 
 /// One triangle of a [`TriangleMesh`](super::TriangleMesh): an index into
 /// the mesh's shared data, tested in world space.
@@ -332,25 +331,20 @@ fn watertight(ray: &Ray, p0: Vec3, p1: Vec3, p2: Vec3) -> Option<TriangleHit> {
     })
 }
 
-impl Shape for Triangle {
-    fn common(&self) -> &ShapeCommon {
-        &self.data.common
-    }
-
-    fn name(&self) -> &'static str {
-        "triangle"
-    }
-
-    fn object_bound(&self) -> Bounds3 {
-        self.data.common.world_to_object.bounds(&self.world_bound())
-    }
-
-    fn world_bound(&self) -> Bounds3 {
+/// A triangle is not a shape of its own: it is tested as part of its mesh
+/// (see [`super::TriangleMesh`]). These are its single-triangle answers.
+impl Triangle {
+    /// The box of the three vertices.
+    #[must_use]
+    pub fn world_bound(&self) -> Bounds3 {
         let [a, b, c] = self.vertices();
         Bounds3::new(a, b).union_point(c)
     }
 
-    fn intersect(&self, ray: &Ray, method: Method) -> Option<Hit> {
+    /// The hit by `method`, with its differential geometry (none when the
+    /// mesh's alpha is 0).
+    #[must_use]
+    pub fn intersect(&self, ray: &Ray, method: Method) -> Option<Hit> {
         if self.data.alpha_zero {
             return None;
         }
@@ -364,18 +358,23 @@ impl Shape for Triangle {
         })
     }
 
-    fn intersect_p(&self, ray: &Ray, method: Method) -> bool {
+    /// Whether the ray hits (never, when the mesh's shadow alpha is 0).
+    #[must_use]
+    pub fn intersect_p(&self, ray: &Ray, method: Method) -> bool {
         !self.data.shadow_alpha_zero && self.basic_intersect(ray, method).is_some()
     }
 
-    fn area(&self) -> f32 {
+    /// The area, in world space.
+    #[must_use]
+    pub fn area(&self) -> f32 {
         let [a, b, c] = self.vertices();
         0.5 * (b - a).cross(c - a).length()
     }
 
     /// The interpolated normal `N` and tangent `S` where the mesh has them,
     /// with `dndu`, `dndv` from the normals' uv derivatives.
-    fn shading_geometry(
+    #[must_use]
+    pub fn shading_geometry(
         &self,
         _object_to_world: &Transform,
         dg: &DifferentialGeometry,
@@ -420,5 +419,59 @@ impl Shape for Triangle {
             dndv,
             ..*dg
         }
+    }
+}
+
+/// The shading geometry at a hit `dg` on the mesh `data` (the interpolated
+/// `N` and `S` of the triangle `dg.prim` names); `dg` itself when the mesh has
+/// no normals or `dg.prim` is not one of its triangles.
+#[must_use]
+pub fn shading_at(
+    data: &Arc<MeshData>,
+    object_to_world: &Transform,
+    dg: &DifferentialGeometry,
+) -> DifferentialGeometry {
+    match data.file_index.binary_search(&dg.prim) {
+        Ok(k) => Triangle::new(data.clone(), k as u32).shading_geometry(object_to_world, dg),
+        Err(_) => *dg,
+    }
+}
+
+/// The one nearest-hit rule over a mesh's triangles: the smaller `t`, and of
+/// equal `t` (a shared edge or vertex) the smaller index in the file, so the
+/// answer does not depend on the order triangles are visited in.
+#[derive(Clone, Copy, Debug, Default)]
+pub struct Nearest {
+    best: Option<(f32, u32, [f32; 3])>,
+}
+
+impl Nearest {
+    /// Considers the hit `h` on kept triangle `k` of `data`.
+    pub fn offer(&mut self, data: &MeshData, k: u32, h: TriangleHit) {
+        let better = self.best.is_none_or(|(t, bk, _)| {
+            h.t < t || (h.t == t && data.file_index[k as usize] < data.file_index[bk as usize])
+        });
+        if better {
+            self.best = Some((h.t, k, h.b));
+        }
+    }
+
+    /// The nearest `t` so far.
+    #[must_use]
+    pub fn t(&self) -> Option<f32> {
+        self.best.map(|(t, _, _)| t)
+    }
+
+    /// The winner's hit, its differential geometry built once, here.
+    #[must_use]
+    pub fn hit(&self, data: &Arc<MeshData>) -> Option<Hit> {
+        let (t, k, b) = self.best?;
+        let tri = Triangle::new(data.clone(), k);
+        Some(Hit {
+            t,
+            dg: tri.geometry(b),
+            p_error: Some(tri.point_error(b)),
+            barycentric: Some(b),
+        })
     }
 }

@@ -6,7 +6,7 @@ use glam::{DVec3, Vec2, Vec3};
 use super::{MeshInput, TriangleMesh};
 use crate::geometry::{build, Ray, Transform};
 use crate::method::Method;
-use crate::shape::{Shape, ShapeId};
+use crate::shape::ShapeId;
 
 fn mesh(p: &[[f32; 3]], idx: &[i64]) -> MeshInput {
     MeshInput {

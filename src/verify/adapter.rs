@@ -16,7 +16,7 @@ use crate::geometry::Ray;
 use crate::interaction::{DifferentialGeometry, Hit};
 use crate::render::Tracer;
 use crate::scene::Scene;
-use crate::shape::{Shape, ShapeId, ShapeParams};
+use crate::shape::{Shape, ShapeError, ShapeId, ShapeKind};
 use crate::shapes::{MeshData, Triangle};
 
 /// Why a reference answer could not be had.
@@ -26,6 +26,8 @@ pub enum VerifyError {
     Unsupported(&'static str),
     /// The reference could not decide or refused the input.
     Reference(ReferenceError),
+    /// The shape's refinement into a mesh failed.
+    Refinement(ShapeError),
 }
 
 impl fmt::Display for VerifyError {
@@ -33,77 +35,93 @@ impl fmt::Display for VerifyError {
         match self {
             VerifyError::Unsupported(s) => write!(f, "the reference path has no {s}"),
             VerifyError::Reference(e) => write!(f, "reference: {e}"),
+            VerifyError::Refinement(e) => write!(f, "{e}"),
         }
     }
 }
 
 impl std::error::Error for VerifyError {}
 
-/// The reference's question for `shape` and `ray`: the shape's stored `f32`
-/// parameters, its `f32` object-to-world matrix, the ray's `f32` numbers.
+/// How the reference judges a shape: by a quadric's exact roots, or by the
+/// exact triangle answers on the mesh the shape is traced as. Every shape
+/// that refines into a mesh is judged by that one path.
+#[derive(Clone, Debug)]
+pub enum Judge {
+    /// A quadric: its stored `f32` parameters.
+    Quadric(ShapeIn),
+    /// A mesh, or the mesh a shape refines into.
+    Mesh(Arc<MeshData>),
+}
+
+/// The judge of `shape` (refining it if it refines). Errors: a refinement
+/// that fails.
+pub fn judge(shape: &dyn Shape) -> Result<Judge, VerifyError> {
+    let q = |s: ShapeIn| Ok(Judge::Quadric(s));
+    match shape.kind() {
+        ShapeKind::Sphere(s) => {
+            let s = s.surface();
+            q(ShapeIn::Sphere {
+                radius: s.radius,
+                zmin: s.zmin,
+                zmax: s.zmax,
+                phimax: s.phimax,
+            })
+        }
+        ShapeKind::Cylinder(s) => {
+            let s = s.surface();
+            q(ShapeIn::Cylinder {
+                radius: s.radius,
+                zmin: s.zmin,
+                zmax: s.zmax,
+                phimax: s.phimax,
+            })
+        }
+        ShapeKind::Disk(s) => {
+            let s = s.surface();
+            q(ShapeIn::Disk {
+                height: s.height,
+                radius: s.radius,
+                inner_radius: s.inner_radius,
+                phimax: s.phimax,
+            })
+        }
+        ShapeKind::Cone(s) => {
+            let s = s.surface();
+            q(ShapeIn::Cone {
+                height: s.height,
+                radius: s.radius,
+                phimax: s.phimax,
+            })
+        }
+        ShapeKind::Paraboloid(s) => {
+            let s = s.surface();
+            q(ShapeIn::Paraboloid {
+                radius: s.radius,
+                zmin: s.zmin,
+                zmax: s.zmax,
+                phimax: s.phimax,
+            })
+        }
+        ShapeKind::Hyperboloid(s) => {
+            let s = s.surface();
+            q(ShapeIn::Hyperboloid {
+                p1: s.p1.to_array(),
+                p2: s.p2.to_array(),
+                phimax: s.phimax,
+            })
+        }
+        ShapeKind::TriangleMesh(_) => shape
+            .refine()
+            .map(Judge::Mesh)
+            .map_err(VerifyError::Refinement),
+    }
+}
+
+/// The reference's question for a quadric and a ray: the shape's stored
+/// `f32` parameters, its `f32` object-to-world matrix, the ray's `f32` numbers.
 #[must_use]
-pub fn query(shape: &dyn Shape, ray: &Ray) -> Option<Query> {
-    let shape_in = match shape.params()? {
-        ShapeParams::Sphere {
-            radius,
-            zmin,
-            zmax,
-            phimax,
-        } => ShapeIn::Sphere {
-            radius,
-            zmin,
-            zmax,
-            phimax,
-        },
-        ShapeParams::Cylinder {
-            radius,
-            zmin,
-            zmax,
-            phimax,
-        } => ShapeIn::Cylinder {
-            radius,
-            zmin,
-            zmax,
-            phimax,
-        },
-        ShapeParams::Disk {
-            height,
-            radius,
-            inner_radius,
-            phimax,
-        } => ShapeIn::Disk {
-            height,
-            radius,
-            inner_radius,
-            phimax,
-        },
-        ShapeParams::Cone {
-            height,
-            radius,
-            phimax,
-        } => ShapeIn::Cone {
-            height,
-            radius,
-            phimax,
-        },
-        ShapeParams::Paraboloid {
-            radius,
-            zmin,
-            zmax,
-            phimax,
-        } => ShapeIn::Paraboloid {
-            radius,
-            zmin,
-            zmax,
-            phimax,
-        },
-        ShapeParams::Hyperboloid { p1, p2, phimax } => ShapeIn::Hyperboloid {
-            p1: p1.to_array(),
-            p2: p2.to_array(),
-            phimax,
-        },
-    };
-    Some(Query {
+pub fn quadric_query(shape: &dyn Shape, shape_in: ShapeIn, ray: &Ray) -> Query {
+    Query {
         ray: RayIn {
             o: ray.o.to_array(),
             d: ray.d.to_array(),
@@ -112,13 +130,27 @@ pub fn query(shape: &dyn Shape, ray: &Ray) -> Option<Query> {
         shape: shape_in,
         object_to_world: shape.common().object_to_world.matrix().to_cols_array(),
         reverse_orientation: shape.common().reverse_orientation,
-    })
+    }
 }
 
-/// The reference answer for one shape.
+/// The reference's question for `shape` and `ray`, for a quadric; `None` for
+/// a shape judged as a mesh (see [`mesh_reference`]) or one that fails to refine.
+#[must_use]
+pub fn query(shape: &dyn Shape, ray: &Ray) -> Option<Query> {
+    match judge(shape).ok()? {
+        Judge::Quadric(s) => Some(quadric_query(shape, s, ray)),
+        Judge::Mesh(_) => None,
+    }
+}
+
+/// The reference answer for one quadric.
 pub fn reference(shape: &dyn Shape, ray: &Ray) -> Result<Answer, VerifyError> {
-    let q = query(shape, ray).ok_or(VerifyError::Unsupported(shape.name()))?;
-    intersect(&q).map_err(VerifyError::Reference)
+    match judge(shape)? {
+        Judge::Quadric(s) => {
+            intersect(&quadric_query(shape, s, ray)).map_err(VerifyError::Reference)
+        }
+        Judge::Mesh(_) => Err(VerifyError::Unsupported(shape.name())),
+    }
 }
 
 /// The reference's nearest hit in a scene: `t` correctly rounded, and the
@@ -140,14 +172,16 @@ pub struct ExactHit {
 pub fn scene_reference(scene: &Scene, ray: &Ray) -> Result<Option<(usize, ExactHit)>, VerifyError> {
     let mut best: Option<(usize, ExactHit)> = None;
     for (i, p) in scene.primitives.iter().enumerate() {
-        let h = if let Some(data) = p.shape.mesh() {
-            mesh_reference(data, ray)?
-        } else {
-            let a = reference(p.shape.as_ref(), ray)?;
-            reference_hit(scene, i, &a).map(|hit| ExactHit {
-                t64: a.hit.map_or(0.0, |h| h.t.f64),
-                hit,
-            })
+        let h = match judge(p.shape.as_ref())? {
+            Judge::Mesh(data) => mesh_reference(&data, ray)?,
+            Judge::Quadric(s) => {
+                let q = quadric_query(p.shape.as_ref(), s, ray);
+                let a = intersect(&q).map_err(VerifyError::Reference)?;
+                reference_hit(scene, i, &a).map(|hit| ExactHit {
+                    t64: a.hit.map_or(0.0, |h| h.t.f64),
+                    hit,
+                })
+            }
         };
         let Some(h) = h else { continue };
         if best.as_ref().is_none_or(|(_, b)| h.t64 < b.t64) {
@@ -333,23 +367,20 @@ impl Tracer for ReferenceTracer<'_> {
 
     fn occluded(&self, ray: &Ray, skip: ShapeId) -> bool {
         self.scene.primitives.iter().any(|p| {
-            p.shape.id() != skip
-                && match p.shape.mesh() {
-                    Some(data) => match mesh_reference(data, ray) {
-                        Ok(h) => h.is_some(),
-                        Err(_) => {
-                            self.undecided.fetch_add(1, Ordering::Relaxed);
-                            false
-                        }
-                    },
-                    None => match reference(p.shape.as_ref(), ray) {
-                        Ok(a) => a.hit.is_some(),
-                        Err(_) => {
-                            self.undecided.fetch_add(1, Ordering::Relaxed);
-                            false
-                        }
-                    },
-                }
+            let s = p.shape.as_ref();
+            let hit = || {
+                judge(s).and_then(|j| match j {
+                    Judge::Mesh(data) => Ok(mesh_reference(&data, ray)?.is_some()),
+                    Judge::Quadric(q) => intersect(&quadric_query(s, q, ray))
+                        .map(|a| a.hit.is_some())
+                        .map_err(VerifyError::Reference),
+                })
+            };
+            s.id() != skip
+                && hit().unwrap_or_else(|_| {
+                    self.undecided.fetch_add(1, Ordering::Relaxed);
+                    false
+                })
         })
     }
 }

@@ -8,7 +8,7 @@ use std::sync::Arc;
 use glam::{DMat4, DVec3, Vec3};
 
 use crate::geometry::{build, Ray, Transform};
-use crate::shape::{Shape, ShapeCommon, ShapeId};
+use crate::shape::{Shape, ShapeCommon, ShapeId, ShapeKind};
 use crate::shapes::{
     Cone, Cylinder, Disk, Hyperboloid, MeshInput, Paraboloid, Quadric, Sphere, TriangleMesh,
 };
@@ -61,6 +61,21 @@ impl Kind {
     #[must_use]
     pub fn from_name(s: &str) -> Option<Kind> {
         Kind::ALL.into_iter().find(|k| k.name() == s)
+    }
+
+    /// The kind a placed shape is measured as: its quadric, or `Mesh` for
+    /// every shape traced as a triangle mesh.
+    #[must_use]
+    pub fn of(shape: &dyn Shape) -> Kind {
+        match shape.kind() {
+            ShapeKind::Sphere(_) => Kind::Sphere,
+            ShapeKind::Cylinder(_) => Kind::Cylinder,
+            ShapeKind::Disk(_) => Kind::Disk,
+            ShapeKind::Cone(_) => Kind::Cone,
+            ShapeKind::Paraboloid(_) => Kind::Paraboloid,
+            ShapeKind::Hyperboloid(_) => Kind::Hyperboloid,
+            ShapeKind::TriangleMesh(_) => Kind::Mesh,
+        }
     }
 
     /// The methods that apply to this kind of shape.
@@ -703,7 +718,7 @@ fn one(family: Family, kind: Kind, var: &Variant, rng: &mut Rng) -> Option<Ray> 
 /// A ray for a triangle family: into the mesh's box, at a point inside one
 /// of its triangles, or at an edge or vertex.
 fn one_mesh(family: Family, var: &Variant, rng: &mut Rng) -> Option<Ray> {
-    let data = var.shape.mesh()?;
+    let data = var.shape.refine().ok()?;
     let b = var.shape.world_bound();
     let size = (b.diagonal().as_dvec3().length() * 0.5).max(1e-30);
     let tri = data.tris[(rng.unit() * data.tris.len() as f64) as usize % data.tris.len()];
@@ -746,6 +761,20 @@ fn one_mesh(family: Family, var: &Variant, rng: &mut Rng) -> Option<Ray> {
 mod tests {
     use super::*;
 
+    /// A shape's plain numbers: a quadric's surface, a mesh's world-space
+    /// vertices and triangles.
+    fn numbers(s: &dyn Shape) -> String {
+        match s.kind() {
+            ShapeKind::TriangleMesh(m) => format!("{:?} {:?}", m.data().p, m.data().tris),
+            ShapeKind::Sphere(q) => format!("{:?}", q.surface()),
+            ShapeKind::Cylinder(q) => format!("{:?}", q.surface()),
+            ShapeKind::Disk(q) => format!("{:?}", q.surface()),
+            ShapeKind::Cone(q) => format!("{:?}", q.surface()),
+            ShapeKind::Paraboloid(q) => format!("{:?}", q.surface()),
+            ShapeKind::Hyperboloid(q) => format!("{:?}", q.surface()),
+        }
+    }
+
     #[test]
     fn families_are_reproducible_and_full() {
         for f in Family::ALL.into_iter().chain(Family::TRIANGLE) {
@@ -766,7 +795,12 @@ mod tests {
                         crate::scene::parse_source(&v.scene, "variant", std::path::Path::new("."))
                             .unwrap();
                     let s = &scene.primitives[0].shape;
-                    assert_eq!(s.params(), v.shape.params(), "{}", v.scene);
+                    assert_eq!(
+                        numbers(s.as_ref()),
+                        numbers(v.shape.as_ref()),
+                        "{}",
+                        v.scene
+                    );
                     assert_eq!(
                         s.common().object_to_world,
                         v.shape.common().object_to_world,

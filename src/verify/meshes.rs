@@ -97,7 +97,7 @@ pub fn sphere_scene(rings: u32, segments: u32, r: f32, centre: Vec3, jitter: f32
 /// and vertices, where cracks are: every one must hit a closed mesh (seed 77).
 #[must_use]
 pub fn rays_at_edges(scene: &Scene, n: usize, centre: Vec3, r: f32, spread: f32) -> Vec<Ray> {
-    let Some(data) = scene.primitives.first().and_then(|p| p.shape.mesh()) else {
+    let Some(Ok(data)) = scene.primitives.first().map(|p| p.shape.refine()) else {
         return Vec::new();
     };
     let mut rng = Rng::new(77);

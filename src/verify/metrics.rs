@@ -161,7 +161,11 @@ pub fn measure_mesh(
     let b = shape.world_bound();
     let size = ((b.max.as_dvec3() - b.min.as_dvec3()).length() * 0.5).max(f64::MIN_POSITIVE);
     // the exact triangle's plane, through its exact (f32) vertices, in f64
-    let p_dist = shape.mesh().and_then(|data| {
+    let mesh = match super::adapter::judge(shape) {
+        Ok(super::adapter::Judge::Mesh(data)) => Some(data),
+        Ok(super::adapter::Judge::Quadric(_)) | Err(_) => None,
+    };
+    let p_dist = mesh.and_then(|data| {
         let k = data.file_index.iter().position(|&f| f == e.hit.dg.prim)?;
         let t = data.tris[k];
         let (a, b, c) = (

@@ -8,6 +8,7 @@ use std::time::Instant;
 
 use ulpray_reference::{intersect_with, Answer, Precision};
 
+use super::adapter::Judge;
 use super::catalog::{generate, variants, Case, Family, Kind};
 use super::{measure, query, reference, Measure, Verdict};
 use crate::interaction::Hit;
@@ -188,11 +189,11 @@ enum Exact {
 }
 
 fn references(cases: &[Case]) -> Vec<Option<Exact>> {
-    let f = |c: &Case| match c.shape.mesh() {
-        Some(data) => super::adapter::mesh_reference(data, &c.ray)
+    let f = |c: &Case| match super::adapter::judge(c.shape.as_ref()).ok()? {
+        Judge::Mesh(data) => super::adapter::mesh_reference(&data, &c.ray)
             .ok()
             .map(Exact::Mesh),
-        None => reference(c.shape.as_ref(), &c.ray).ok().map(Exact::Quadric),
+        Judge::Quadric(_) => reference(c.shape.as_ref(), &c.ray).ok().map(Exact::Quadric),
     };
     #[cfg(feature = "parallel")]
     {

@@ -1,10 +1,69 @@
-//! Parameter lists: `"type name" value` or `"type name" [ values ]`.
+//! Parameter lists (`"type name" value` or `"type name" [ values ]`), and
+//! the positions and errors of the scene files they come from.
+//!
+//! A leaf module: the scene parser reads parameter lists, and each shape builds
+//! itself from one, so both depend on it and neither on the other.
 
 use std::cell::Cell;
+use std::fmt;
 
 use glam::Vec3;
 
-use super::{Loc, SceneError};
+/// A position in a scene file: the file's index in [`Scene::files`], 1-based
+/// line and column.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, PartialOrd, Ord)]
+pub struct Loc {
+    /// Index into the list of files read.
+    pub file: usize,
+    /// 1-based line.
+    pub line: u32,
+    /// 1-based column (in characters).
+    pub col: u32,
+}
+
+/// A scene that cannot be read: a message with `file:line:column` when it
+/// has a position.
+#[derive(Clone, Debug, PartialEq)]
+pub struct SceneError {
+    /// The file's path, once known.
+    pub path: Option<String>,
+    /// Where, if anywhere.
+    pub loc: Option<Loc>,
+    /// What is wrong.
+    pub msg: String,
+}
+
+impl SceneError {
+    /// An error at a position.
+    pub fn at(loc: Loc, msg: impl Into<String>) -> SceneError {
+        SceneError {
+            path: None,
+            loc: Some(loc),
+            msg: msg.into(),
+        }
+    }
+
+    /// An error with no position (a file that cannot be opened).
+    pub fn plain(msg: impl Into<String>) -> SceneError {
+        SceneError {
+            path: None,
+            loc: None,
+            msg: msg.into(),
+        }
+    }
+}
+
+impl fmt::Display for SceneError {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        match (self.loc, &self.path) {
+            (Some(l), Some(p)) => write!(f, "{p}:{}:{}: {}", l.line, l.col, self.msg),
+            (Some(l), None) => write!(f, "{}:{}: {}", l.line, l.col, self.msg),
+            _ => f.write_str(&self.msg),
+        }
+    }
+}
+
+impl std::error::Error for SceneError {}
 
 /// One value of a parameter, as written.
 #[derive(Clone, Debug, PartialEq)]

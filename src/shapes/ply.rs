@@ -7,7 +7,7 @@ use glam::{Vec2, Vec3};
 use ply_rs_bw::parser::Parser;
 use ply_rs_bw::ply::{DefaultElement, Property};
 
-use crate::shapes::MeshInput;
+use super::MeshInput;
 
 fn scalar(p: &Property) -> Option<f64> {
     Some(match *p {
