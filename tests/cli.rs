@@ -47,12 +47,12 @@ fn fails_with(cmd: &mut Command, needle: &str) {
     assert!(!err.contains("panicked"), "{err}");
 }
 
-const TRACE_SCENE: &str = r#"# a sphere, a disk under a mirror with ReverseOrientation, and a skipped heightfield
+const TRACE_SCENE: &str = r#"# a sphere, a disk under a mirror with ReverseOrientation, and a skipped curve
 WorldBegin
 Shape "sphere" "float radius" 1
 AttributeBegin
   Translate 0 0 -3
-  Shape "heightfield" "integer nu" [2] "integer nv" [2] "float Pz" [0 0 0 0]
+  Shape "curve" "point P" [0 0 0 1 0 0 2 0 0 3 0 0]
 AttributeEnd
 AttributeBegin
   Translate 5 0 0
@@ -91,7 +91,7 @@ fn trace_keeps_the_contract() {
     assert_eq!(lines[2], "1,0,,,,,,,,,,,");
     // |d| = 2: t = 2 is within tmax 1.5? no: a miss
     assert_eq!(lines[3], "2,0,,,,,,,,,,,");
-    // the disk is shape 3 (the skipped heightfield keeps number 2); t = 8 with |d| = 0.5;
+    // the disk is shape 3 (the skipped curve keeps number 2); t = 8 with |d| = 0.5;
     // +z, mirrored in y (one flip) and reversed (another): +z
     let f: Vec<&str> = lines[4].split(',').collect();
     assert_eq!(&f[..6], &["3", "1", "8", "5.5", "0", "0"]);
@@ -100,7 +100,7 @@ fn trace_keeps_the_contract() {
     // tmax 3.5 < 4: a miss
     assert_eq!(lines[5], "4,0,,,,,,,,,,,");
     assert!(
-        stderr(&o).contains("skipped: Shape \"heightfield\""),
+        stderr(&o).contains("skipped: Shape \"curve\""),
         "{}",
         stderr(&o)
     );
@@ -403,7 +403,11 @@ fn every_real_scene_loads_and_lists_what_it_skips() {
             !err.contains("skipped: Shape \"trianglemesh\""),
             "{s}: {err}"
         );
-        for ty in ["heightfield", "loopsubdiv", "nurbs"] {
+        assert!(
+            !err.contains("skipped: Shape \"heightfield\""),
+            "{s}: {err}"
+        );
+        for ty in ["loopsubdiv", "nurbs"] {
             let in_file = std::fs::read_to_string(root.join(s))
                 .unwrap()
                 .contains(&format!("Shape \"{ty}\""));
@@ -857,4 +861,98 @@ fn plymesh_reads_uvs() {
     let out = stdout(&o);
     let f: Vec<&str> = out.lines().nth(1).unwrap().split(',').collect();
     assert_eq!((f[9], f[10]), ("0.25", "0.5"), "{out}");
+}
+
+/// A height field traces through every triangle method, the walk over
+/// cells, the reference and Embree (its grid), all agreeing on easy rays;
+/// `diff` and `render` take it too.
+#[test]
+fn heightfields_trace_by_every_method_reference_and_embree() {
+    let d = temp_dir("heightfield");
+    let terrain = "WorldBegin\nTranslate -0.5 -0.5 0\nShape \"heightfield\" \"integer nu\" 3 \"integer nv\" 3 \"float Pz\" [0 0.1 0  0.1 0.4 0.1  0 0.1 0]";
+    let mesh = write(&d, "mesh.pbrt", terrain);
+    let cells = write(
+        &d,
+        "cells.pbrt",
+        &terrain.replace(
+            "\"float Pz\"",
+            "\"string intersector\" \"cells\" \"float Pz\"",
+        ),
+    );
+    // straight down onto cell (1, 1)'s lower triangle (file index 6) at
+    // object (0.6, 0.55): there z = 0.4 − 0.3·0.2 − 0.1·0.1 = 0.33, so t = 4.67;
+    // onto cell (0, 0)'s upper triangle (index 1) at (0.1, 0.3): z = 0.12,
+    // t = 4.88; and a miss beside the grid
+    let rays = write(
+        &d,
+        "r.csv",
+        "ox,oy,oz,dx,dy,dz,tmax\n0.1,0.05,5,0,0,-1,inf\n-0.4,-0.2,5,0,0,-1,inf\n2,2,5,0,0,-1,inf\n",
+    );
+    let trace = |scene: &Path, method: &str| {
+        let o = bin()
+            .arg("trace")
+            .arg(scene)
+            .arg("--rays")
+            .arg(&rays)
+            .args(["--method", method])
+            .output()
+            .unwrap();
+        assert!(o.status.success(), "{method}: {}", stderr(&o));
+        stdout(&o)
+            .lines()
+            .skip(1)
+            .map(|l| {
+                let f: Vec<&str> = l.split(',').collect();
+                (f[1] == "1", f[2].parse::<f32>().ok(), f[12].to_string())
+            })
+            .collect::<Vec<_>>()
+    };
+    let check = |got: Vec<(bool, Option<f32>, String)>, what: &str| {
+        for (k, (t, prim)) in [(4.67f32, "6"), (4.88, "1")].into_iter().enumerate() {
+            assert!(got[k].0, "{what}: ray {k} missed");
+            assert!((got[k].1.unwrap() - t).abs() < 1e-5, "{what}: {got:?}");
+            assert_eq!(got[k].2, prim, "{what}: {got:?}");
+        }
+        assert!(!got[2].0, "{what}: {got:?}");
+    };
+    for m in [
+        "algebraic",
+        "cramer",
+        "moller-trumbore",
+        "watertight",
+        "reference",
+        "embree",
+        "embree-robust",
+    ] {
+        check(trace(&mesh, m), m);
+    }
+    check(trace(&cells, "watertight"), "cells");
+    let o = bin()
+        .arg("diff")
+        .arg(&mesh)
+        .args(["--res", "8x6"])
+        .output()
+        .unwrap();
+    assert!(o.status.success(), "{}", stderr(&o));
+}
+
+/// A refinement that fails (heights that overflow once scaled) is an error
+/// at the shape's directive and exit status 1, not a silent miss.
+#[test]
+fn a_failing_refinement_is_an_error_of_the_run() {
+    let d = temp_dir("refine");
+    let scene = write(
+        &d,
+        "s.pbrt",
+        "WorldBegin\nScale 1 1 1e10\nShape \"heightfield\" \"integer nu\" 2 \"integer nv\" 2 \"float Pz\" [0 0 0 3e30]\n",
+    );
+    let rays = write(
+        &d,
+        "r.csv",
+        "ox,oy,oz,dx,dy,dz,tmax\n0.5,0.5,-1,0,0,1,inf\n",
+    );
+    fails_with(
+        bin().arg("trace").arg(&scene).arg("--rays").arg(&rays),
+        "s.pbrt:3:1: Shape \"heightfield\": refining heightfield failed",
+    );
 }

@@ -9,6 +9,7 @@ use std::sync::{Arc, OnceLock};
 use glam::Vec3;
 
 use super::{BuildItem, Bvh};
+use crate::geometry::bounds::gamma;
 use crate::geometry::{Bounds3, Ray, Transform};
 use crate::interaction::{DifferentialGeometry, Hit};
 use crate::method::Method;
@@ -78,6 +79,27 @@ impl LazyAggregate {
         self.mesh.get_or_init(|| self.shape.refine()).as_ref()
     }
 
+    /// Whether the ray reaches the shape's world box (grown as the BVH grows
+    /// boxes, so never `false` for a ray that would hit): before refining,
+    /// so that a ray a scene's leaf hands to every shape in it does not
+    /// refine shapes it passes far from.
+    fn reaches(&self, ray: &Ray) -> bool {
+        let b = self.shape.world_bound();
+        let b = b.expand(gamma(8) * b.magnitude());
+        let margin = gamma(8) * 2.0 * ray.o.abs().max_element();
+        b.intersect_p(ray, ray.d.recip(), margin).is_some()
+    }
+
+    /// The mesh's BVH for `ray`: built when the first ray reaches the box;
+    /// `None` if the ray does not reach it (and no ray has before) or the
+    /// refinement failed.
+    fn accel_for(&self, ray: &Ray) -> Option<&MeshAccel> {
+        if self.accel.get().is_none() && !self.reaches(ray) {
+            return None;
+        }
+        self.accel()
+    }
+
     /// The mesh's BVH, built on first use; `None` if the refinement failed.
     fn accel(&self) -> Option<&MeshAccel> {
         self.accel
@@ -115,7 +137,7 @@ impl Shape for LazyAggregate {
     /// The nearest triangle's hit (see [`Nearest`] for ties): only the basic
     /// test during traversal, the differential geometry once, for the winner.
     fn intersect(&self, ray: &Ray, method: Method) -> Option<Hit> {
-        let m = self.accel()?;
+        let m = self.accel_for(ray)?;
         if m.data.alpha_zero {
             return None;
         }
@@ -131,7 +153,7 @@ impl Shape for LazyAggregate {
     }
 
     fn intersect_p(&self, ray: &Ray, method: Method) -> bool {
-        let Some(m) = self.accel() else {
+        let Some(m) = self.accel_for(ray) else {
             return false;
         };
         if m.data.shadow_alpha_zero {

@@ -246,6 +246,17 @@ fn load(path: Option<&Path>) -> Result<(Scene, f64), String> {
     Ok((scene, t.elapsed().as_secs_f64()))
 }
 
+/// A shape whose refinement failed was traced as empty: that is an error of
+/// the run, named at each shape's directive, never a silent miss.
+fn refinements_ok(scene: &Scene) -> Result<(), String> {
+    let errors = scene.refinement_errors();
+    if errors.is_empty() {
+        return Ok(());
+    }
+    let lines: Vec<String> = errors.iter().map(ToString::to_string).collect();
+    Err(lines.join("\nerror: "))
+}
+
 fn note_method(scene: &Scene, method: Method) {
     let has = |pred: &dyn Fn(&str) -> bool| scene.primitives.iter().any(|p| pred(p.shape.name()));
     let mesh = |n: &str| n == "trianglemesh" || n == "plymesh";
@@ -319,6 +330,7 @@ fn run_render(
         (None, _) => render::render(&scene, &opts, Some(&rows)),
     });
     let render_s = t.elapsed().as_secs_f64();
+    refinements_ok(&scene)?;
     render::write_png(&image, mode == Mode::Shaded, &out)
         .map_err(|e| format!("cannot write '{}': {e}", out.display()))?;
     println!("wrote {}", out.display());
@@ -512,6 +524,7 @@ fn run_trace(
         out.push_str(&row);
         out.push('\n');
     }
+    refinements_ok(&scene)?;
     match output {
         Some(p) => {
             std::fs::write(p, out).map_err(|e| format!("cannot write '{}': {e}", p.display()))
@@ -813,6 +826,7 @@ fn run_diff(
     println!(
         "ours (qform / watertight) against embree: {pair_differ} rays differ in hit or primitive; the exact answer sides with ours on {ours_right}, with Embree on {embree_right}, with neither on {neither}"
     );
+    refinements_ok(&scene)?;
     if let Some(out) = output {
         let mut csv = String::from("# rays on which some method disagrees with the exact answer (ulpray diff)\nox,oy,oz,dx,dy,dz,tmax\n");
         for r in &bad_rays {

@@ -148,6 +148,9 @@ pub struct SceneConfig {
     pub compact: bool,
     /// `RTC_BUILD_QUALITY_HIGH` rather than the default medium.
     pub high_quality: bool,
+    /// Height fields as triangle meshes rather than `RTC_GEOMETRY_TYPE_GRID`
+    /// (see [`scene::EmbreeScene`]).
+    pub heightfields_as_triangles: bool,
 }
 
 /// A hit as Embree reports it.
@@ -316,6 +319,49 @@ impl SceneBuilder {
             ffi::RTCBufferType_RTC_BUFFER_TYPE_INDEX,
             ffi::RTCFormat_RTC_FORMAT_UINT3,
             tris,
+        )?;
+        self.attach(g)
+    }
+
+    /// The largest width or height of one Embree grid, in vertices.
+    pub const GRID_MAX: usize = 32767;
+
+    /// A grid of `width × height` world-space vertices, row by row
+    /// (`RTC_GEOMETRY_TYPE_GRID`, one grid primitive): Embree splits each cell
+    /// along its `(x+1, y)–(x, y+1)` diagonal. Errors: a side below 2 or above
+    /// [`SceneBuilder::GRID_MAX`], or a vertex count other than `width·height`.
+    pub fn grid(
+        &mut self,
+        vertices: &[Vec3],
+        width: usize,
+        height: usize,
+    ) -> Result<u32, EmbreeError> {
+        let side = 2..=Self::GRID_MAX;
+        if !side.contains(&width) || !side.contains(&height) || vertices.len() != width * height {
+            return Err(EmbreeError(format!(
+                "a grid of {width} × {height} vertices ({} given) is not one Embree grid",
+                vertices.len()
+            )));
+        }
+        let g = self.new_geometry(ffi::RTCGeometryType_RTC_GEOMETRY_TYPE_GRID)?;
+        let v: Vec<[f32; 3]> = vertices.iter().map(|p| p.to_array()).collect();
+        self.buffer(
+            g,
+            ffi::RTCBufferType_RTC_BUFFER_TYPE_VERTEX,
+            ffi::RTCFormat_RTC_FORMAT_FLOAT3,
+            &v,
+        )?;
+        let grid = ffi::RTCGrid {
+            startVertexID: 0,
+            stride: width as u32,
+            width: width as u16,
+            height: height as u16,
+        };
+        self.buffer(
+            g,
+            ffi::RTCBufferType_RTC_BUFFER_TYPE_GRID,
+            ffi::RTCFormat_RTC_FORMAT_GRID,
+            &[grid],
         )?;
         self.attach(g)
     }

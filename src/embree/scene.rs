@@ -14,13 +14,27 @@ use crate::interaction::{DifferentialGeometry, Hit};
 use crate::render::Tracer;
 use crate::scene::Scene;
 use crate::shape::{Shape, ShapeId, ShapeKind};
-use crate::shapes::{Disk, MeshData, Quadric, Sphere, Triangle};
+use crate::shapes::{Disk, Heightfield, MeshData, Quadric, Sphere, Triangle};
 
 #[derive(Debug)]
 enum Geom<'a> {
-    Mesh { prim: usize, data: Arc<MeshData> },
-    Sphere { prim: usize, q: &'a Quadric<Sphere> },
-    Disk { prim: usize, q: &'a Quadric<Disk> },
+    Mesh {
+        prim: usize,
+        data: Arc<MeshData>,
+    },
+    Grid {
+        prim: usize,
+        data: Arc<MeshData>,
+        h: &'a Heightfield,
+    },
+    Sphere {
+        prim: usize,
+        q: &'a Quadric<Sphere>,
+    },
+    Disk {
+        prim: usize,
+        q: &'a Quadric<Disk>,
+    },
 }
 
 /// The Embree version of a scene.
@@ -57,6 +71,38 @@ impl Point {
             }
         }
     }
+}
+
+/// Whether a height field is one Embree grid.
+fn fits_grid(h: &Heightfield) -> bool {
+    let (nu, nv) = h.size();
+    nu <= SceneBuilder::GRID_MAX && nv <= SceneBuilder::GRID_MAX
+}
+
+/// The grid's vertices mirrored in `x` (row by row, each row reversed).
+///
+/// Embree splits each cell along its `(x+1, y)–(x, y+1)` diagonal and pbrt
+/// along `(x, y)–(x+1, y+1)`: mirrored, Embree's cell `i` of a row is our
+/// cell `nu − 2 − i`, and its diagonal from `(i+1, y)` to `(i, y+1)` is our
+/// `(x, y)–(x+1, y+1)`, so both split every cell into the same two triangles.
+fn mirrored(p: &[Vec3], nu: usize, nv: usize) -> Vec<Vec3> {
+    (0..nv)
+        .flat_map(|y| (0..nu).rev().map(move |x| p[x + y * nu]))
+        .collect()
+}
+
+/// Our kept triangle for Embree's grid coordinates `(u, v)` (each in [0, 1]
+/// over the whole mirrored grid): the cell from their integer parts, the
+/// triangle from which side of the diagonal the fractions are on.
+fn grid_triangle(h: &Heightfield, data: &MeshData, u: f32, v: f32) -> Option<u32> {
+    let (nu, nv) = h.size();
+    let ex = u.clamp(0.0, 1.0) * (nu - 1) as f32;
+    let ey = v.clamp(0.0, 1.0) * (nv - 1) as f32;
+    let (ie, j) = ((ex as usize).min(nu - 2), (ey as usize).min(nv - 2));
+    let (fu, fv) = (ex - ie as f32, ey - j as f32);
+    // in our cell, x runs the other way: the lower triangle is where 1 − fu ≥ fv
+    let file = h.triangle(nu - 2 - ie, j, 1.0 - fu < fv);
+    data.file_index.binary_search(&file).ok().map(|k| k as u32)
 }
 
 /// `M = s·R` (a rotation, maybe a mirror, times a uniform scale): the scale.
@@ -96,7 +142,18 @@ impl<'a> EmbreeScene<'a> {
             let s: &'a dyn Shape = p.shape.as_ref();
             let full = |phimax: f32| phimax >= std::f32::consts::TAU;
             let (point, geom) = match s.kind() {
-                ShapeKind::TriangleMesh(_) => {
+                ShapeKind::Heightfield(h) if !config.heightfields_as_triangles && fits_grid(h) => {
+                    match s.refine() {
+                        Ok(data) => {
+                            let (nu, nv) = h.size();
+                            b.grid(&mirrored(&data.p, nu, nv), nu, nv)?;
+                            geoms.push(Geom::Grid { prim, data, h });
+                        }
+                        Err(e) => unsupported.push((s.id(), s.name(), e.to_string())),
+                    }
+                    continue;
+                }
+                ShapeKind::TriangleMesh(_) | ShapeKind::Heightfield(_) => {
                     match s.refine() {
                         Ok(data) => {
                             let id = b.triangles(&data.p, &data.tris)?;
@@ -199,6 +256,20 @@ impl<'a> EmbreeScene<'a> {
                     Hit {
                         t: h.t,
                         dg,
+                        p_error: None,
+                        barycentric: Some(b),
+                    },
+                ))
+            }
+            Geom::Grid { prim, data, h: hf } => {
+                let k = grid_triangle(hf, data, h.u, h.v)?;
+                let tri = Triangle::new(data.clone(), k);
+                let b = tri.barycentrics_of(ray.at(h.t));
+                Some((
+                    *prim,
+                    Hit {
+                        t: h.t,
+                        dg: tri.geometry(b),
                         p_error: None,
                         barycentric: Some(b),
                     },

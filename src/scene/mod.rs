@@ -264,6 +264,12 @@ impl Scene {
         }
     }
 
+    /// The primitives traced through lazy refinement, by index, with their
+    /// aggregates (which say whether they have been refined yet).
+    pub fn lazy_primitives(&self) -> impl Iterator<Item = (usize, &LazyAggregate)> {
+        self.lazy.iter().map(|(i, l)| (*i, l.as_ref()))
+    }
+
     /// The refinements tried so far that failed, each at its shape's
     /// directive: a shape whose refinement fails is traced as empty, and a
     /// caller that traced rays must report these.

@@ -16,6 +16,7 @@
 mod cone;
 mod cylinder;
 mod disk;
+mod heightfield;
 mod hyperboloid;
 mod mesh;
 mod mesh_data;
@@ -29,6 +30,7 @@ pub(crate) mod triangle;
 pub use cone::Cone;
 pub use cylinder::Cylinder;
 pub use disk::Disk;
+pub use heightfield::{Heightfield, HeightfieldIntersector};
 pub use hyperboloid::Hyperboloid;
 pub use mesh::TriangleMesh;
 pub use mesh_data::{MeshData, MeshInput};
@@ -152,6 +154,8 @@ pub enum ShapeKind<'a> {
     Hyperboloid(&'a Quadric<Hyperboloid>),
     /// `Shape "trianglemesh"` and `Shape "plymesh"`.
     TriangleMesh(&'a TriangleMesh),
+    /// `Shape "heightfield"`.
+    Heightfield(&'a Heightfield),
 }
 
 impl ShapeKind<'_> {
@@ -166,6 +170,7 @@ impl ShapeKind<'_> {
             ShapeKind::Paraboloid(_) => "paraboloid",
             ShapeKind::Hyperboloid(_) => "hyperboloid",
             ShapeKind::TriangleMesh(_) => "trianglemesh",
+            ShapeKind::Heightfield(_) => "heightfield",
         }
     }
 }
@@ -290,7 +295,7 @@ pub type Builder = fn(&ParamSet, &mut ShapeSite) -> Result<Arc<dyn Shape>, Scene
 
 /// Every shape type a scene file can name, with its builder: the parser
 /// dispatches on this table and knows no shape's parameters.
-pub const BUILDERS: [(&str, Builder); 8] = [
+pub const BUILDERS: [(&str, Builder); 9] = [
     ("sphere", Quadric::<Sphere>::from_params),
     ("cylinder", Quadric::<Cylinder>::from_params),
     ("disk", Quadric::<Disk>::from_params),
@@ -299,6 +304,7 @@ pub const BUILDERS: [(&str, Builder); 8] = [
     ("hyperboloid", Quadric::<Hyperboloid>::from_params),
     ("trianglemesh", TriangleMesh::from_params),
     ("plymesh", TriangleMesh::from_ply_params),
+    ("heightfield", Heightfield::from_params),
 ];
 
 /// The builder of shape type `name`, if there is one.

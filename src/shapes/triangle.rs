@@ -135,7 +135,8 @@ impl Triangle {
 
     /// The barycentrics of a point in the triangle's plane (from the two
     /// largest components of the normal, where the projection is best).
-    fn barycentrics_of(&self, p: Vec3) -> [f32; 3] {
+    #[must_use]
+    pub fn barycentrics_of(&self, p: Vec3) -> [f32; 3] {
         let [p0, p1, p2] = self.vertices();
         let n = (p1 - p0).cross(p2 - p0);
         let a = n.abs();

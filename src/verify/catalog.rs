@@ -74,7 +74,7 @@ impl Kind {
             ShapeKind::Cone(_) => Kind::Cone,
             ShapeKind::Paraboloid(_) => Kind::Paraboloid,
             ShapeKind::Hyperboloid(_) => Kind::Hyperboloid,
-            ShapeKind::TriangleMesh(_) => Kind::Mesh,
+            ShapeKind::TriangleMesh(_) | ShapeKind::Heightfield(_) => Kind::Mesh,
         }
     }
 
@@ -766,6 +766,7 @@ mod tests {
     fn numbers(s: &dyn Shape) -> String {
         match s.kind() {
             ShapeKind::TriangleMesh(m) => format!("{:?} {:?}", m.data().p, m.data().tris),
+            ShapeKind::Heightfield(h) => format!("{:?} {:?}", h.size(), h.heights()),
             ShapeKind::Sphere(q) => format!("{:?}", q.surface()),
             ShapeKind::Cylinder(q) => format!("{:?}", q.surface()),
             ShapeKind::Disk(q) => format!("{:?}", q.surface()),

@@ -252,3 +252,13 @@ fn houdini_trianglemesh_with_normals_and_uvs() {
         60,
     );
 }
+
+#[test]
+fn houdini_heightfield() {
+    check(
+        "test_heightfield",
+        &data_scene("houdini/test_heightfield.pbrt"),
+        80,
+        60,
+    );
+}
