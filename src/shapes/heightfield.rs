@@ -334,7 +334,16 @@ impl Heightfield {
             let (xa, xb) = (o.x + ra * d.x, o.x + rb * d.x);
             let (ilo, ihi) = (cell(xa.min(xb) - m, hx), cell(xa.max(xb) + m, hx));
             let mut step = |i: usize| -> bool {
-                if !self.cell_may_meet(i, j, za.min(zb) - m, za.max(zb) + m) {
+                // the ray's heights over this cell (its widened x range)
+                let (ca, cb) = if d.x == 0.0 {
+                    (ra, rb)
+                } else {
+                    let (xlo, xhi) = (i as f64 / hx - m, (i + 1) as f64 / hx + m);
+                    let (a, b) = ((xlo - o.x) / d.x, (xhi - o.x) / d.x);
+                    (a.min(b).max(ra), a.max(b).min(rb))
+                };
+                let (zc, zd) = (o.z + ca * d.z, o.z + cb * d.z);
+                if ca > cb || !self.cell_may_meet(i, j, zc.min(zd) - m, zc.max(zd) + m) {
                     return true;
                 }
                 match visit(i, j) {
