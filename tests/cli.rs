@@ -403,20 +403,21 @@ fn every_real_scene_loads_and_lists_what_it_skips() {
             !err.contains("skipped: Shape \"trianglemesh\""),
             "{s}: {err}"
         );
-        assert!(
-            !err.contains("skipped: Shape \"heightfield\""),
-            "{s}: {err}"
-        );
-        for ty in ["loopsubdiv", "nurbs"] {
-            let in_file = std::fs::read_to_string(root.join(s))
-                .unwrap()
-                .contains(&format!("Shape \"{ty}\""));
-            if in_file {
-                assert!(
-                    err.contains(&format!("skipped: Shape \"{ty}\" at ")),
-                    "{s}: {err}"
-                );
-            }
+        for ty in ["heightfield", "nurbs"] {
+            assert!(
+                !err.contains(&format!("skipped: Shape \"{ty}\"")),
+                "{s}: {err}"
+            );
+        }
+        let ty = "loopsubdiv";
+        let in_file = std::fs::read_to_string(root.join(s))
+            .unwrap()
+            .contains(&format!("Shape \"{ty}\""));
+        if in_file {
+            assert!(
+                err.contains(&format!("skipped: Shape \"{ty}\" at ")),
+                "{s}: {err}"
+            );
         }
     }
 }
@@ -955,4 +956,52 @@ fn a_failing_refinement_is_an_error_of_the_run() {
         bin().arg("trace").arg(&scene).arg("--rays").arg(&rays),
         "s.pbrt:3:1: Shape \"heightfield\": refining heightfield failed",
     );
+}
+
+/// A NURBS patch traces through every triangle method, the true-surface
+/// intersector, the reference and Embree, all agreeing on an easy ray.
+#[test]
+fn nurbs_trace_by_every_method_reference_and_embree() {
+    let d = temp_dir("nurbs");
+    // a bilinear patch: the plane z = 0 over [0, 1]², so every path agrees
+    // exactly: t = 5 at (0.3, 0.6)
+    let patch = "WorldBegin\nShape \"nurbs\" \"integer nu\" 2 \"integer nv\" 2 \"integer uorder\" 2 \"integer vorder\" 2 \"float uknots\" [0 0 1 1] \"float vknots\" [0 0 1 1] \"point3 P\" [0 0 0 1 0 0 0 1 0 1 1 0]";
+    let mesh = write(&d, "mesh.pbrt", patch);
+    let surface = write(
+        &d,
+        "surface.pbrt",
+        &format!("{patch} \"string intersector\" \"surface\""),
+    );
+    let rays = write(
+        &d,
+        "r.csv",
+        "ox,oy,oz,dx,dy,dz,tmax\n0.3,0.6,5,0,0,-1,inf\n2,2,5,0,0,-1,inf\n",
+    );
+    for (scene, m) in [
+        (&mesh, "algebraic"),
+        (&mesh, "cramer"),
+        (&mesh, "moller-trumbore"),
+        (&mesh, "watertight"),
+        (&mesh, "reference"),
+        (&mesh, "embree"),
+        (&surface, "watertight"),
+    ] {
+        let o = bin()
+            .arg("trace")
+            .arg(scene)
+            .arg("--rays")
+            .arg(&rays)
+            .args(["--method", m])
+            .output()
+            .unwrap();
+        assert!(o.status.success(), "{m}: {}", stderr(&o));
+        let out = stdout(&o);
+        let lines: Vec<&str> = out.lines().collect();
+        let f: Vec<f32> = lines[1].split(',').map(|x| x.parse().unwrap()).collect();
+        let want = [0.0, 1.0, 5.0, 0.3, 0.6, 0.0, 0.0, 0.0, 1.0, 0.3, 0.6, 1.0];
+        for (k, (g, w)) in f.iter().zip(want).enumerate() {
+            assert!((g - w).abs() <= 1e-6, "{m}: field {k}: {out}");
+        }
+        assert_eq!(lines[2], "1,0,,,,,,,,,,,", "{m}");
+    }
 }

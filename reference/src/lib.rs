@@ -20,6 +20,9 @@
 //!   [`ReferenceError::Undecided`].
 //! - [`intersect_triangle`]: a ray against a triangle in rationals: `t` and
 //!   the barycentrics exactly, the inside/edge/vertex classification exactly.
+//! - [`nurbs_point`]: a NURBS surface's point and partial derivatives at
+//!   given `f32` parameters, exactly in rationals (Cox–de Boor), and its
+//!   world-space image.
 //! - [`sphere_relative_distance`]: how far a point is from a sphere, for the
 //!   property tests.
 //!
@@ -48,6 +51,7 @@
 #![allow(clippy::neg_cmp_op_on_partial_ord)]
 
 mod interval;
+mod nurbs;
 mod quadric;
 mod surd;
 mod transform;
@@ -58,11 +62,12 @@ use std::fmt;
 use rug::{Float, Rational};
 
 pub use interval::{Iv, Rounded};
+/// The arbitrary-precision crate the answers are computed with.
+pub use nurbs::{nurbs_point, NurbsPoint, NurbsQuery};
 pub use quadric::{
     distance_to_surface, intersect, intersect_with, Answer, Classification, HitValues, Miss,
     Precision, Query, RayIn, Root, ShapeIn,
 };
-/// The arbitrary-precision crate the answers are computed with.
 pub use rug;
 pub use surd::Surd;
 pub use transform::Affine;

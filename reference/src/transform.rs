@@ -81,4 +81,14 @@ impl Affine {
                 + Rational::from(&self.inv[i][2] * &v[2])
         })
     }
+
+    /// `L p + t`: an object point in world space, exactly.
+    pub fn to_world_point(&self, p: &[Rational; 3]) -> [Rational; 3] {
+        std::array::from_fn(|i| {
+            Rational::from(&self.l[i][0] * &p[0])
+                + Rational::from(&self.l[i][1] * &p[1])
+                + Rational::from(&self.l[i][2] * &p[2])
+                + &self.t[i]
+        })
+    }
 }

@@ -13,7 +13,7 @@ use crate::geometry::bounds::gamma;
 use crate::geometry::{Bounds3, Ray, Transform};
 use crate::interaction::{DifferentialGeometry, Hit};
 use crate::method::Method;
-use crate::shapes::triangle::{shading_at, test, Nearest};
+use crate::shapes::triangle::{test, Nearest};
 use crate::shapes::{MeshData, Shape, ShapeCommon, ShapeError, ShapeKind};
 
 /// A refinable shape and, once a ray has reached it, its mesh in a BVH.
@@ -149,7 +149,7 @@ impl Shape for LazyAggregate {
             }
             Some(best.t().unwrap_or(tmax))
         });
-        best.hit(&m.data)
+        best.hit(&m.data).map(|h| self.shape.on_surface(ray, h))
     }
 
     fn intersect_p(&self, ray: &Ray, method: Method) -> bool {
@@ -175,15 +175,13 @@ impl Shape for LazyAggregate {
         self.shape.area()
     }
 
-    /// The hit triangle's shading geometry (interpolated N and S).
+    /// The shape's shading geometry (for a mesh, the hit triangle's
+    /// interpolated N and S).
     fn shading_geometry(
         &self,
         object_to_world: &Transform,
         dg: &DifferentialGeometry,
     ) -> DifferentialGeometry {
-        match self.mesh() {
-            Ok(data) => shading_at(data, object_to_world, dg),
-            Err(_) => *dg,
-        }
+        self.shape.shading_geometry(object_to_world, dg)
     }
 }

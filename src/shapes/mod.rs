@@ -20,6 +20,7 @@ mod heightfield;
 mod hyperboloid;
 mod mesh;
 mod mesh_data;
+mod nurbs;
 mod paraboloid;
 #[cfg(feature = "ply")]
 mod ply;
@@ -34,6 +35,10 @@ pub use heightfield::{Heightfield, HeightfieldIntersector};
 pub use hyperboloid::Hyperboloid;
 pub use mesh::TriangleMesh;
 pub use mesh_data::{MeshData, MeshInput};
+pub use nurbs::{
+    Dicing, KnotVector, Nurbs, NurbsIntersector, SurfaceHit, SurfacePoint, MAX_DICE, MAX_ORDER,
+    PBRT_DICE,
+};
 pub use paraboloid::Paraboloid;
 pub use quadric::{BasicHit, Equation, Local, Quadric, Surface};
 pub use sphere::Sphere;
@@ -135,7 +140,7 @@ impl std::error::Error for ShapeError {}
 /// so that a new shape makes the compiler list each place that handles it.
 /// In the spirit of parry's `TypedShape`.
 ///
-/// Shapes that refine ([`TriangleMesh`], [`Heightfield`]) are traced as the
+/// Shapes that refine ([`TriangleMesh`], [`Heightfield`], [`Nurbs`]) are traced as the
 /// triangle mesh [`Shape::refine`] gives: a consumer that handles meshes
 /// handles them by that one path.
 #[derive(Clone, Copy, Debug)]
@@ -156,6 +161,8 @@ pub enum ShapeKind<'a> {
     TriangleMesh(&'a TriangleMesh),
     /// `Shape "heightfield"`.
     Heightfield(&'a Heightfield),
+    /// `Shape "nurbs"`.
+    Nurbs(&'a Nurbs),
 }
 
 impl ShapeKind<'_> {
@@ -171,6 +178,7 @@ impl ShapeKind<'_> {
             ShapeKind::Hyperboloid(_) => "hyperboloid",
             ShapeKind::TriangleMesh(_) => "trianglemesh",
             ShapeKind::Heightfield(_) => "heightfield",
+            ShapeKind::Nurbs(_) => "nurbs",
         }
     }
 }
@@ -218,6 +226,13 @@ pub trait Shape: Send + Sync + fmt::Debug {
     /// refine, or whose refinement fails.
     fn refine(&self) -> Result<Arc<MeshData>, ShapeError> {
         Err(ShapeError::NotRefinable(self.name()))
+    }
+
+    /// A hit on the mesh [`Shape::refine`] gives, moved onto the shape's
+    /// true surface where the shape does that (a NURBS surface with the
+    /// `"surface"` intersector); by default the hit itself.
+    fn on_surface(&self, _ray: &Ray, hit: Hit) -> Hit {
+        hit
     }
 
     /// The nearest hit with `0 < t <= ray.tmax`, in world space, by `method`.
@@ -295,7 +310,7 @@ pub type Builder = fn(&ParamSet, &mut ShapeSite) -> Result<Arc<dyn Shape>, Scene
 
 /// Every shape type a scene file can name, with its builder: the parser
 /// dispatches on this table and knows no shape's parameters.
-pub const BUILDERS: [(&str, Builder); 9] = [
+pub const BUILDERS: [(&str, Builder); 10] = [
     ("sphere", Quadric::<Sphere>::from_params),
     ("cylinder", Quadric::<Cylinder>::from_params),
     ("disk", Quadric::<Disk>::from_params),
@@ -305,6 +320,7 @@ pub const BUILDERS: [(&str, Builder); 9] = [
     ("trianglemesh", TriangleMesh::from_params),
     ("plymesh", TriangleMesh::from_ply_params),
     ("heightfield", Heightfield::from_params),
+    ("nurbs", Nurbs::from_params),
 ];
 
 /// The builder of shape type `name`, if there is one.

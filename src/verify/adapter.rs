@@ -110,7 +110,7 @@ pub fn judge(shape: &dyn Shape) -> Result<Judge, VerifyError> {
                 phimax: s.phimax,
             })
         }
-        ShapeKind::TriangleMesh(_) | ShapeKind::Heightfield(_) => shape
+        ShapeKind::TriangleMesh(_) | ShapeKind::Heightfield(_) | ShapeKind::Nurbs(_) => shape
             .refine()
             .map(Judge::Mesh)
             .map_err(VerifyError::Refinement),

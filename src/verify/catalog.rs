@@ -74,7 +74,9 @@ impl Kind {
             ShapeKind::Cone(_) => Kind::Cone,
             ShapeKind::Paraboloid(_) => Kind::Paraboloid,
             ShapeKind::Hyperboloid(_) => Kind::Hyperboloid,
-            ShapeKind::TriangleMesh(_) | ShapeKind::Heightfield(_) => Kind::Mesh,
+            ShapeKind::TriangleMesh(_) | ShapeKind::Heightfield(_) | ShapeKind::Nurbs(_) => {
+                Kind::Mesh
+            }
         }
     }
 
@@ -767,6 +769,7 @@ mod tests {
         match s.kind() {
             ShapeKind::TriangleMesh(m) => format!("{:?} {:?}", m.data().p, m.data().tris),
             ShapeKind::Heightfield(h) => format!("{:?} {:?}", h.size(), h.heights()),
+            ShapeKind::Nurbs(n) => format!("{:?} {:?} {:?}", n.u, n.v, n.cp),
             ShapeKind::Sphere(q) => format!("{:?}", q.surface()),
             ShapeKind::Cylinder(q) => format!("{:?}", q.surface()),
             ShapeKind::Disk(q) => format!("{:?}", q.surface()),

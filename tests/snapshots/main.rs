@@ -262,3 +262,8 @@ fn houdini_heightfield() {
         60,
     );
 }
+
+#[test]
+fn houdini_nurbs() {
+    check("test_nurbs", &data_scene("houdini/test_nurbs.pbrt"), 80, 60);
+}
