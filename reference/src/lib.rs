@@ -63,7 +63,7 @@ use rug::{Float, Rational};
 
 pub use interval::{Iv, Rounded};
 /// The arbitrary-precision crate the answers are computed with.
-pub use nurbs::{nurbs_point, NurbsPoint, NurbsQuery};
+pub use nurbs::{correctly_rounded, nurbs_point, NurbsPoint, NurbsQuery};
 pub use quadric::{
     distance_to_surface, intersect, intersect_with, Answer, Classification, HitValues, Miss,
     Precision, Query, RayIn, Root, ShapeIn,

@@ -52,13 +52,14 @@ pub struct NurbsPoint {
 impl NurbsPoint {
     /// The world point correctly rounded to `f32` and `f64`.
     pub fn world_rounded(&self) -> Result<[Rounded; 3], ReferenceError> {
-        let r = |x: &Rational| round(x);
+        let r = |x: &Rational| correctly_rounded(x);
         Ok([r(&self.world[0])?, r(&self.world[1])?, r(&self.world[2])?])
     }
 }
 
-/// The correct rounding of a rational, by enclosures of rising precision.
-fn round(x: &Rational) -> Result<Rounded, ReferenceError> {
+/// The correct rounding of a rational to `f32` and `f64`, by enclosures of
+/// rising precision (64 to 4096 bits).
+pub fn correctly_rounded(x: &Rational) -> Result<Rounded, ReferenceError> {
     let mut prec = 64;
     while prec <= 4096 {
         if let Some(r) = Iv::rational(x, prec).round() {

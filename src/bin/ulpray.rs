@@ -679,6 +679,12 @@ fn write_docs(
     let md = docs.join("precision-pitfalls.md");
     std::fs::write(&md, pitfalls_markdown(report, &figs, &watertight, &command))
         .map_err(|e| format!("cannot write '{}': {e}", md.display()))?;
+    let refined = out.join("refined.md");
+    std::fs::write(
+        &refined,
+        ulpray::verify::refined::markdown(rays, seed, &command),
+    )
+    .map_err(|e| format!("cannot write '{}': {e}", refined.display()))?;
     println!(
         "wrote {} and {} error images in {}",
         md.display(),

@@ -143,16 +143,26 @@ pub enum Family {
     /// Triangles whose vertex coordinates range from 10⁻⁶ to 10⁶ in
     /// magnitude within one triangle, in the manner of pbrt's Triangle.BadCases.
     MixedMagnitude,
+    /// Height fields (a smooth terrain, one with spikes, a flat one 10⁴ from
+    /// the origin), rays 0.05° to 2° above the local plane aimed at cell
+    /// edges and diagonals: cells seen edge-on.
+    Terrain,
+    /// NURBS surfaces refined by pbrt-v3's dicing (a bicubic bump, a rational
+    /// quarter cylinder, a patch with a pole), rays into their box: the
+    /// tessellation's triangles as the exact answer sees them.
+    Patch,
 }
 
 impl Family {
     /// The triangle families (shape kind [`Kind::Mesh`]).
-    pub const TRIANGLE: [Family; 5] = [
+    pub const TRIANGLE: [Family; 7] = [
         Family::TriRandom,
         Family::Sliver,
         Family::EdgeVertex,
         Family::FarMesh,
         Family::MixedMagnitude,
+        Family::Terrain,
+        Family::Patch,
     ];
 
     /// Whether this is a triangle family.
@@ -201,6 +211,8 @@ impl Family {
             Family::EdgeVertex => "edge_vertex",
             Family::FarMesh => "far_mesh",
             Family::MixedMagnitude => "mixed_magnitude",
+            Family::Terrain => "terrain",
+            Family::Patch => "patch",
         }
     }
 
@@ -567,6 +579,24 @@ fn mesh_variants(family: Family, kind: Kind, rng: &mut Rng) -> Vec<Variant> {
                 variant((p, vec![0, 1, 2]), format!("sliver 1:1e{k}"), 1.0, id)
             })
             .collect(),
+        Family::Terrain => terrains(rng)
+            .into_iter()
+            .map(|(shape, scene, m)| Variant {
+                shape,
+                scene,
+                size: 1.0,
+                m,
+            })
+            .collect(),
+        Family::Patch => patches()
+            .into_iter()
+            .map(|(shape, scene)| Variant {
+                shape,
+                scene,
+                size: 1.0,
+                m: id,
+            })
+            .collect(),
         Family::MixedMagnitude => (0..8)
             .filter_map(|_| {
                 let mut c = || (rng.sign() * rng.log_range(-6.0, 6.0)) as f32;
@@ -717,16 +747,159 @@ fn one(family: Family, kind: Kind, var: &Variant, rng: &mut Rng) -> Option<Ray> 
     ray32(o, d)
 }
 
+/// Numbers as a scene file writes them: nine significant digits, which read
+/// back to the same `f32`.
+fn exact_list(xs: impl IntoIterator<Item = f32>) -> String {
+    xs.into_iter()
+        .map(|x| format!("{x:.8e}"))
+        .collect::<Vec<_>>()
+        .join(" ")
+}
+
+/// The `terrain` family's height fields and their scene files: a smooth
+/// 16 × 16 terrain, an 8 × 8 one with spikes, and a flat 12 × 12 one placed
+/// 10⁴ from the origin (scaled 4 × 4 × 1 in each case).
+pub(crate) fn terrains(rng: &mut Rng) -> Vec<(Arc<dyn Shape>, String, DMat4)> {
+    // the grid's side, its height at (x, y) in [0, 1)², and where it is
+    type Terrain = (usize, Box<dyn Fn(&mut Rng, f64, f64) -> f32>, DVec3);
+    let grids: [Terrain; 3] = [
+        (
+            16,
+            Box::new(|_, x, y| (0.1 * (6.0 * x).sin() * (4.0 * y).cos()) as f32),
+            DVec3::ZERO,
+        ),
+        (
+            8,
+            Box::new(|r, _, _| {
+                if r.unit() < 0.2 {
+                    r.range(0.2, 1.0) as f32
+                } else {
+                    0.0
+                }
+            }),
+            DVec3::ZERO,
+        ),
+        (12, Box::new(|_, _, _| 0.25), DVec3::new(1e4, -3e3, 2e3)),
+    ];
+    grids
+        .into_iter()
+        .filter_map(|(n, h, at)| {
+            let z: Vec<f32> = (0..n * n)
+                .map(|k| h(rng, (k % n) as f64 / n as f64, (k / n) as f64 / n as f64))
+                .collect();
+            let m = build::translate(at) * build::scale(DVec3::new(4.0, 4.0, 1.0));
+            let t = Transform::from_f64(m).ok()?;
+            let c = ShapeCommon::new(t, false, ShapeId(1));
+            let shape = crate::shapes::Heightfield::new(
+                n,
+                n,
+                z.clone(),
+                c,
+                crate::shapes::HeightfieldIntersector::Mesh,
+            )
+            .ok()?;
+            let scene = format!(
+                "# ulpray catalog shape: heightfield {n} x {n}\nWorldBegin\nTransform [ {} ]\nShape \"heightfield\" \"integer nu\" [ {n} ] \"integer nv\" [ {n} ]\n  \"float Pz\" [ {} ]\nWorldEnd\n",
+                exact_list(t.matrix().to_cols_array()),
+                exact_list(z)
+            );
+            Some((Arc::new(shape) as Arc<dyn Shape>, scene, m))
+        })
+        .collect()
+}
+
+/// The `patch` family's NURBS surfaces and their scene files: a clamped
+/// bicubic bump, a rational quadratic quarter cylinder (weights 1, √2/2, 1),
+/// and a biquadratic patch whose first row collapses to a pole.
+pub(crate) fn patches() -> Vec<(Arc<dyn Shape>, String)> {
+    let bump: Vec<[f32; 4]> = (0..16)
+        .map(|k| {
+            let (i, j) = ((k % 4) as f32, (k / 4) as f32);
+            let z = if (1.0..3.0).contains(&i) && (1.0..3.0).contains(&j) {
+                1.5
+            } else {
+                0.0
+            };
+            [i / 3.0, j / 3.0, z, 1.0]
+        })
+        .collect();
+    let w = std::f32::consts::FRAC_1_SQRT_2;
+    let cylinder: Vec<[f32; 4]> = (0..6)
+        .map(|k| {
+            let (i, j) = (k % 3, (k / 3) as f32);
+            let (x, y, wt) = [(1.0, 0.0, 1.0), (1.0, 1.0, w), (0.0, 1.0, 1.0)][i];
+            [x * wt, y * wt, j * wt, wt]
+        })
+        .collect();
+    let pole: Vec<[f32; 4]> = (0..9)
+        .map(|k| {
+            let (i, j) = ((k % 3) as f32, (k / 3) as f32);
+            if j == 0.0 {
+                [0.0, 0.0, 1.0, 1.0]
+            } else {
+                [i - 1.0, j, 1.0 - 0.5 * j * j, 1.0]
+            }
+        })
+        .collect();
+    let clamped = |n: usize, order: usize| -> Vec<f32> {
+        let inner = n - order;
+        let mut k = vec![0.0; order];
+        k.extend((1..=inner).map(|i| i as f32 / (inner + 1) as f32));
+        k.extend(vec![1.0; order]);
+        k
+    };
+    let specs = [
+        ("bicubic bump", 4, 4, 4, 4, bump),
+        ("rational quarter cylinder", 3, 2, 3, 2, cylinder),
+        ("biquadratic patch with a pole", 3, 3, 3, 3, pole),
+    ];
+    specs
+        .into_iter()
+        .filter_map(|(what, nu, nv, uo, vo, cp)| {
+            let (uk, vk) = (clamped(nu, uo), clamped(nv, vo));
+            let scene = format!(
+                "# ulpray catalog shape: nurbs, {what}\nWorldBegin\nShape \"nurbs\" \"integer nu\" [ {nu} ] \"integer nv\" [ {nv} ] \"integer uorder\" [ {uo} ] \"integer vorder\" [ {vo} ]\n  \"float uknots\" [ {} ] \"float vknots\" [ {} ]\n  \"float Pw\" [ {} ]\nWorldEnd\n",
+                exact_list(uk.iter().copied()),
+                exact_list(vk.iter().copied()),
+                exact_list(cp.iter().flatten().copied())
+            );
+            let scene_obj = crate::scene::parse_source(&scene, what, std::path::Path::new(".")).ok()?;
+            let shape = scene_obj.primitives.first()?.shape.clone();
+            Some((shape, scene))
+        })
+        .collect()
+}
+
+/// A ray at a height field's cell, nearly parallel to the terrain: 0.05° to
+/// 2° above the object-space plane, at a point on one of the cell's edges or
+/// its diagonal.
+fn terrain_ray(var: &Variant, rng: &mut Rng) -> Option<Ray> {
+    let data = var.shape.refine().ok()?;
+    let tri = data.tris[(rng.unit() * data.tris.len() as f64) as usize % data.tris.len()];
+    let v = |k: usize| data.p[tri[k] as usize].as_dvec3();
+    let k = (rng.unit() * 3.0) as usize % 3;
+    let target = v(k) + (v((k + 1) % 3) - v(k)) * rng.unit();
+    let el = rng.range(0.05, 2.0).to_radians();
+    let az = rng.range(0.0, 2.0 * PI);
+    let local = DVec3::new(el.cos() * az.cos(), el.cos() * az.sin(), el.sin());
+    let dir = var.m.transform_vector3(local).normalize();
+    let o = target + dir * rng.range(2.0, 6.0);
+    ray32(o, -dir)
+}
+
 /// A ray for a triangle family: into the mesh's box, at a point inside one
 /// of its triangles, or at an edge or vertex.
 fn one_mesh(family: Family, var: &Variant, rng: &mut Rng) -> Option<Ray> {
+    if family == Family::Terrain {
+        return terrain_ray(var, rng);
+    }
     let data = var.shape.refine().ok()?;
     let b = var.shape.world_bound();
     let size = (b.diagonal().as_dvec3().length() * 0.5).max(1e-30);
     let tri = data.tris[(rng.unit() * data.tris.len() as f64) as usize % data.tris.len()];
     let v = |k: usize| data.p[tri[k] as usize].as_dvec3();
     let target = match family {
-        Family::TriRandom | Family::FarMesh => {
+        Family::TriRandom | Family::FarMesh | Family::Patch => {
             let (c, e) = (
                 b.centroid().as_dvec3(),
                 (b.diagonal().as_dvec3() * 0.6).max(DVec3::splat(size * 0.05)),

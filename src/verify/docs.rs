@@ -254,13 +254,52 @@ pub fn pitfalls_markdown(
              false hit but rejects real ones: its conservative check that `t` exceeds its own error \
              bound (pbrt-v3 3.9.6) grows like `1/det`, and the determinant of a thin triangle is tiny.\n"
         );
-        for f in Family::TRIANGLE {
+        for f in Family::TRIANGLE
+            .into_iter()
+            .filter(|f| ![Family::Terrain, Family::Patch].contains(f))
+        {
             let _ = writeln!(s, "`{}`:\n", f.name());
             for m in Method::TRIANGLE {
                 let _ = writeln!(s, "- {}", line(r, f, None, m));
             }
             let _ = writeln!(s);
         }
+    }
+
+    let _ = writeln!(
+        s,
+        "\n## Shapes that refine: cells seen edge-on, poles, knots of high multiplicity\n"
+    );
+    let _ = writeln!(
+        s,
+        "A height field or a NURBS surface is traced as the triangles it refines into, so its \
+         answers carry the triangles' pitfalls and add their own; the vertices against the exact \
+         evaluation and a NURBS tessellation against the true surface, as the dicing grows, are in \
+         [report/refined.md](report/refined.md).\n\n\
+         - Cells seen edge-on (`terrain`: rays 0.05° to 2° above the terrain at cell edges and \
+         diagonals): a ray that skims a terrain crosses many cells at a shallow angle and meets their \
+         shared edges; which of two triangles it hits there is decided by the last bits of the edge \
+         functions, and a flat terrain 10⁴ from the origin adds the far-mesh loss. The walk over cells \
+         (`\"string intersector\" \"cells\"`) tests the same triangles and gives the same answers \
+         (tests/heightfield.rs); Embree's grid splits cells the other way unless mirrored \
+         (src/embree/scene.rs).\n\
+         - Poles: where a NURBS surface's edge collapses to a point, `∂p/∂u × ∂p/∂v` is 0 and \
+         pbrt-v3's normal `Normalize(Cross(dpdu, dpdv))` is NaN; here the normal is taken a little \
+         way into the patch (the limit normal, up to that step), never NaN (`patch` family: the \
+         biquadratic patch with a pole).\n\
+         - Knots of high multiplicity: a knot repeated `order − 1` times leaves a kink, which an even \
+         dicing across it smooths over (the chord tolerance puts a vertex on every knot); repeated \
+         `order` times or more inside the range it can make the surface jump, and no tessellation \
+         bridges a jump within a tolerance: the chord dicing then fails with an error at the \
+         shape's directive rather than dicing without end. A repeated knot that pbrt-v3's span \
+         search lands on divides by a zero-length span; the span search here skips empty spans.\n"
+    );
+    for f in [Family::Terrain, Family::Patch] {
+        let _ = writeln!(s, "`{}`:\n", f.name());
+        for m in Method::TRIANGLE {
+            let _ = writeln!(s, "- {}", line(r, f, None, m));
+        }
+        let _ = writeln!(s);
     }
 
     let _ = writeln!(s, "\n## Grazing rays\n");

@@ -19,11 +19,14 @@ mod metrics;
 #[cfg(feature = "plot")]
 pub mod plot;
 #[cfg(feature = "reference")]
+pub mod refined;
+#[cfg(feature = "reference")]
 pub mod report;
 
 #[cfg(feature = "reference")]
 pub use adapter::{
-    query, reference, reference_hit, scene_reference, ExactHit, ReferenceTracer, VerifyError,
+    judge, query, reference, reference_hit, scene_reference, ExactHit, Judge, ReferenceTracer,
+    VerifyError,
 };
 #[cfg(feature = "reference")]
 pub use metrics::{measure, ulp_f32, Measure, Verdict};

@@ -61,7 +61,7 @@ pub struct Summary {
 }
 
 impl Summary {
-    fn of(mut v: Vec<f64>) -> Summary {
+    pub(crate) fn of(mut v: Vec<f64>) -> Summary {
         v.retain(|x| x.is_finite());
         if v.is_empty() {
             return Summary::default();
