@@ -1005,3 +1005,18 @@ fn nurbs_trace_by_every_method_reference_and_embree() {
         assert_eq!(lines[2], "1,0,,,,,,,,,,,", "{m}");
     }
 }
+
+/// `diff` and `trace --method reference` take the houdini NURBS cube.
+#[test]
+fn diff_takes_nurbs() {
+    let scene = Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/data/houdini/test_nurbs.pbrt");
+    let o = bin()
+        .arg("diff")
+        .arg(&scene)
+        .args(["--res", "16x12"])
+        .output()
+        .unwrap();
+    assert!(o.status.success(), "{}", stderr(&o));
+    assert!(stdout(&o).contains("192 rays"), "{}", stdout(&o));
+    assert!(!stderr(&o).contains("cannot represent"), "{}", stderr(&o));
+}
