@@ -403,19 +403,9 @@ fn every_real_scene_loads_and_lists_what_it_skips() {
             !err.contains("skipped: Shape \"trianglemesh\""),
             "{s}: {err}"
         );
-        for ty in ["heightfield", "nurbs"] {
+        for ty in ["heightfield", "nurbs", "loopsubdiv"] {
             assert!(
                 !err.contains(&format!("skipped: Shape \"{ty}\"")),
-                "{s}: {err}"
-            );
-        }
-        let ty = "loopsubdiv";
-        let in_file = std::fs::read_to_string(root.join(s))
-            .unwrap()
-            .contains(&format!("Shape \"{ty}\""));
-        if in_file {
-            assert!(
-                err.contains(&format!("skipped: Shape \"{ty}\" at ")),
                 "{s}: {err}"
             );
         }

@@ -153,7 +153,10 @@ impl<'a> EmbreeScene<'a> {
                     }
                     continue;
                 }
-                ShapeKind::TriangleMesh(_) | ShapeKind::Heightfield(_) | ShapeKind::Nurbs(_) => {
+                ShapeKind::TriangleMesh(_)
+                | ShapeKind::Heightfield(_)
+                | ShapeKind::Nurbs(_)
+                | ShapeKind::LoopSubdiv(_) => {
                     match s.refine() {
                         Ok(data) => {
                             let id = b.triangles(&data.p, &data.tris)?;

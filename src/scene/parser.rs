@@ -23,7 +23,7 @@ const IGNORED_WITH_NAME_AND_PARAMS: [&str; 5] = [
 ];
 
 /// pbrt-v3 shapes that this project does not intersect yet.
-const PBRT_SHAPES_NOT_YET: [&str; 4] = ["loopsubdiv", "nurbs", "curve", "bilinearmesh"];
+const PBRT_SHAPES_NOT_YET: [&str; 2] = ["curve", "bilinearmesh"];
 
 #[derive(Clone)]
 struct GraphicsState {

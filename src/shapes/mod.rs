@@ -26,6 +26,7 @@ mod paraboloid;
 mod ply;
 mod quadric;
 mod sphere;
+pub mod subdiv;
 pub(crate) mod triangle;
 
 pub use cone::Cone;
@@ -42,6 +43,7 @@ pub use nurbs::{
 pub use paraboloid::Paraboloid;
 pub use quadric::{BasicHit, Equation, Local, Quadric, Surface};
 pub use sphere::Sphere;
+pub use subdiv::LoopSubdiv;
 pub use triangle::{Triangle, TriangleHit};
 
 use std::fmt;
@@ -140,7 +142,8 @@ impl std::error::Error for ShapeError {}
 /// so that a new shape makes the compiler list each place that handles it.
 /// In the spirit of parry's `TypedShape`.
 ///
-/// Shapes that refine ([`TriangleMesh`], [`Heightfield`], [`Nurbs`]) are traced as the
+/// Shapes that refine ([`TriangleMesh`], [`Heightfield`], [`Nurbs`],
+/// [`LoopSubdiv`]) are traced as the
 /// triangle mesh [`Shape::refine`] gives: a consumer that handles meshes
 /// handles them by that one path.
 #[derive(Clone, Copy, Debug)]
@@ -163,6 +166,8 @@ pub enum ShapeKind<'a> {
     Heightfield(&'a Heightfield),
     /// `Shape "nurbs"`.
     Nurbs(&'a Nurbs),
+    /// `Shape "loopsubdiv"`.
+    LoopSubdiv(&'a LoopSubdiv),
 }
 
 impl ShapeKind<'_> {
@@ -179,6 +184,7 @@ impl ShapeKind<'_> {
             ShapeKind::TriangleMesh(_) => "trianglemesh",
             ShapeKind::Heightfield(_) => "heightfield",
             ShapeKind::Nurbs(_) => "nurbs",
+            ShapeKind::LoopSubdiv(_) => "loopsubdiv",
         }
     }
 }
@@ -310,7 +316,7 @@ pub type Builder = fn(&ParamSet, &mut ShapeSite) -> Result<Arc<dyn Shape>, Scene
 
 /// Every shape type a scene file can name, with its builder: the parser
 /// dispatches on this table and knows no shape's parameters.
-pub const BUILDERS: [(&str, Builder); 10] = [
+pub const BUILDERS: [(&str, Builder); 11] = [
     ("sphere", Quadric::<Sphere>::from_params),
     ("cylinder", Quadric::<Cylinder>::from_params),
     ("disk", Quadric::<Disk>::from_params),
@@ -321,6 +327,7 @@ pub const BUILDERS: [(&str, Builder); 10] = [
     ("plymesh", TriangleMesh::from_ply_params),
     ("heightfield", Heightfield::from_params),
     ("nurbs", Nurbs::from_params),
+    ("loopsubdiv", LoopSubdiv::from_params),
 ];
 
 /// The builder of shape type `name`, if there is one.

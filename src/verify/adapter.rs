@@ -110,7 +110,10 @@ pub fn judge(shape: &dyn Shape) -> Result<Judge, VerifyError> {
                 phimax: s.phimax,
             })
         }
-        ShapeKind::TriangleMesh(_) | ShapeKind::Heightfield(_) | ShapeKind::Nurbs(_) => shape
+        ShapeKind::TriangleMesh(_)
+        | ShapeKind::Heightfield(_)
+        | ShapeKind::Nurbs(_)
+        | ShapeKind::LoopSubdiv(_) => shape
             .refine()
             .map(Judge::Mesh)
             .map_err(VerifyError::Refinement),

@@ -74,9 +74,10 @@ impl Kind {
             ShapeKind::Cone(_) => Kind::Cone,
             ShapeKind::Paraboloid(_) => Kind::Paraboloid,
             ShapeKind::Hyperboloid(_) => Kind::Hyperboloid,
-            ShapeKind::TriangleMesh(_) | ShapeKind::Heightfield(_) | ShapeKind::Nurbs(_) => {
-                Kind::Mesh
-            }
+            ShapeKind::TriangleMesh(_)
+            | ShapeKind::Heightfield(_)
+            | ShapeKind::Nurbs(_)
+            | ShapeKind::LoopSubdiv(_) => Kind::Mesh,
         }
     }
 
@@ -943,6 +944,7 @@ mod tests {
             ShapeKind::TriangleMesh(m) => format!("{:?} {:?}", m.data().p, m.data().tris),
             ShapeKind::Heightfield(h) => format!("{:?} {:?}", h.size(), h.heights()),
             ShapeKind::Nurbs(n) => format!("{:?} {:?} {:?}", n.u, n.v, n.cp),
+            ShapeKind::LoopSubdiv(l) => format!("{:?} {:?} {}", l.faces, l.p, l.levels),
             ShapeKind::Sphere(q) => format!("{:?}", q.surface()),
             ShapeKind::Cylinder(q) => format!("{:?}", q.surface()),
             ShapeKind::Disk(q) => format!("{:?}", q.surface()),

@@ -267,3 +267,23 @@ fn houdini_heightfield() {
 fn houdini_nurbs() {
     check("test_nurbs", &data_scene("houdini/test_nurbs.pbrt"), 80, 60);
 }
+
+#[test]
+fn houdini_loopsubdiv() {
+    check(
+        "test_loopsubdiv",
+        &data_scene("houdini/test_loopsubdiv.pbrt"),
+        80,
+        60,
+    );
+}
+
+#[test]
+fn killeroo_simple_with_its_killeroos() {
+    check(
+        "killeroo_simple",
+        &data_scene("pbrt-v3/killeroo-simple.pbrt"),
+        96,
+        96,
+    );
+}

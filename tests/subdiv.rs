@@ -1,0 +1,345 @@
+//! Loop subdivision: pbrt-v3's rules checked on hand-derived meshes, the
+//! boundary limit that the rules converge to, orientation, topology errors,
+//! and the real scenes that need it.
+
+use std::path::Path;
+
+use glam::Vec3;
+use ulpray::geometry::Transform;
+use ulpray::scene::{parse_file, parse_source};
+use ulpray::shapes::subdiv::topology::{Ring, Topology};
+use ulpray::shapes::subdiv::{BoundaryLimit, Level, LoopBeta, LoopSubdiv};
+use ulpray::{Method, Ray, ShapeCommon, ShapeId, ShapeKind};
+
+fn loop_of(indices: &[i64], p: Vec<Vec3>, levels: u32, boundary: BoundaryLimit) -> LoopSubdiv {
+    let c = ShapeCommon::new(Transform::IDENTITY, false, ShapeId(1));
+    LoopSubdiv::new(indices, p, levels, LoopBeta::Warren, boundary, c)
+        .unwrap()
+        .0
+}
+
+/// The corner tetrahedron, faces wound outward.
+fn tetrahedron() -> (Vec<i64>, Vec<Vec3>) {
+    (
+        vec![0, 2, 1, 0, 1, 3, 0, 3, 2, 1, 2, 3],
+        vec![Vec3::ZERO, Vec3::X, Vec3::Y, Vec3::Z],
+    )
+}
+
+/// One step on the tetrahedron, by hand: every vertex has valence 3, so
+/// β = 3/16 and an even vertex is `7/16 v + 3/16 Σ`; the odd vertex of edge
+/// (0, 1) is `3/8 (p0 + p1) + 1/8 (p2 + p3)`. All exact in `f32`.
+#[test]
+fn interior_rules_match_the_hand_derived_step() {
+    let (idx, p) = tetrahedron();
+    let s = loop_of(&idx, p, 1, BoundaryLimit::BSpline);
+    let l = s.level(1).unwrap();
+    assert_eq!(l.faces.len(), 16);
+    assert_eq!(l.p[0], Vec3::splat(3.0 / 16.0));
+    assert_eq!(l.p[1], Vec3::new(7.0 / 16.0, 3.0 / 16.0, 3.0 / 16.0));
+    // find the odd vertex made for edge (0, 1): the one with x = 3/8
+    let want = Vec3::new(3.0 / 8.0, 1.0 / 8.0, 1.0 / 8.0);
+    assert!(l.p[4..].contains(&want), "{:?}", &l.p[4..]);
+    // the limit of vertex 0 at level 0: γ(3) = 1/(3 + 3/(8·3/16)) = 1/5
+    let l0 = s.level(0).unwrap();
+    let topo = Topology::new(l0.faces.clone(), 4).unwrap();
+    let (pos, _) = s.limit(&l0, &topo);
+    assert_eq!(pos[0], Vec3::splat(0.2));
+}
+
+/// On a boundary the rules are ¾ ⅛ ⅛ (even) and ½ ½ (odd), whatever the
+/// interior does: one triangle, all boundary, by hand.
+#[test]
+fn boundary_rules_match_the_hand_derived_step() {
+    let p = vec![
+        Vec3::ZERO,
+        Vec3::new(4.0, 0.0, 0.0),
+        Vec3::new(0.0, 8.0, 0.0),
+    ];
+    let s = loop_of(&[0, 1, 2], p, 1, BoundaryLimit::BSpline);
+    let l = s.level(1).unwrap();
+    // even vertex 0: 3/4·0 + 1/8·(4, 0, 0) + 1/8·(0, 8, 0)
+    assert_eq!(l.p[0], Vec3::new(0.5, 1.0, 0.0));
+    // the odd vertices are the edge midpoints
+    for m in [
+        Vec3::new(2.0, 0.0, 0.0),
+        Vec3::new(2.0, 4.0, 0.0),
+        Vec3::new(0.0, 4.0, 0.0),
+    ] {
+        assert!(l.p[3..].contains(&m), "{m:?} in {:?}", &l.p[3..]);
+    }
+}
+
+/// The boundary rules subdivide the boundary as a uniform cubic B-spline, so
+/// a boundary vertex converges to `⅔ v + ⅙ (a + b)`, not to pbrt-v3's
+/// `⅗ v + ⅕ (a + b)`: on a fan with a curved boundary, the vertex after 7
+/// steps (no limit step) against both limits of the control mesh.
+#[test]
+fn the_boundary_converges_to_the_b_spline_limit_not_pbrt_v3s() {
+    // a fan of 4 triangles about an interior-less centre: boundary polyline
+    // 1-2-3-4-5 bent in the plane
+    let p = vec![
+        Vec3::new(0.0, -1.0, 0.0),
+        Vec3::new(-2.0, 0.0, 0.0),
+        Vec3::new(-1.0, 1.5, 0.0),
+        Vec3::new(0.0, 2.0, 0.0),
+        Vec3::new(1.0, 1.5, 0.0),
+        Vec3::new(2.0, 0.0, 0.0),
+    ];
+    let idx = [0, 2, 1, 0, 3, 2, 0, 4, 3, 0, 5, 4];
+    let fine = loop_of(&idx, p.clone(), 7, BoundaryLimit::BSpline)
+        .level(7)
+        .unwrap();
+    let base = Level {
+        p: p.clone(),
+        faces: vec![[0, 2, 1], [0, 3, 2], [0, 4, 3], [0, 5, 4]],
+    };
+    let topo = Topology::new(base.faces.clone(), p.len()).unwrap();
+    assert!(matches!(&topo.rings[3], Ring::Boundary(r) if r.len() == 3));
+    let (bspline, _) = loop_of(&idx, p.clone(), 0, BoundaryLimit::BSpline).limit(&base, &topo);
+    let (pbrt, _) = loop_of(&idx, p.clone(), 0, BoundaryLimit::Pbrt).limit(&base, &topo);
+    let d = |a: Vec3, b: Vec3| (a - b).length();
+    // vertex 3 keeps its index through the levels (even vertices come first)
+    let (eb, ep) = (d(fine.p[3], bspline[3]), d(fine.p[3], pbrt[3]));
+    println!(
+        "after 7 steps, vertex 3 is {eb:.2e} from the B-spline limit and {ep:.2e} from pbrt-v3's"
+    );
+    assert!(eb < 1e-4, "{eb}");
+    assert!(ep > 100.0 * eb, "{ep} vs {eb}");
+}
+
+/// The signed volume of a closed control mesh: positive when its faces are
+/// wound counter-clockwise seen from outside.
+fn signed_volume(l: &LoopSubdiv) -> f64 {
+    l.faces
+        .iter()
+        .map(|t| {
+            let [a, b, c] = t.map(|i| l.p[i as usize].as_dvec3());
+            a.dot(b.cross(c)) / 6.0
+        })
+        .sum()
+}
+
+/// Normals follow the faces' winding, as for every mesh here (pbrt-v3's
+/// ring order gives the opposite): the houdini cube is wound clockwise seen
+/// from outside (negative signed volume), so its refined normals point in,
+/// and a ray from outside meets a geometric normal along the ray; the
+/// killeroo is wound counter-clockwise, and its normals point out.
+#[test]
+fn normals_follow_the_winding() {
+    let scene = parse_file(
+        &Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/data/houdini/test_loopsubdiv.pbrt"),
+    )
+    .unwrap();
+    let (i, s) = scene
+        .primitives
+        .iter()
+        .enumerate()
+        .find(|(_, p)| p.shape.name() == "loopsubdiv")
+        .unwrap();
+    let ShapeKind::LoopSubdiv(l) = s.shape.kind() else {
+        panic!("not a Loop surface")
+    };
+    assert_eq!(l.levels, 3);
+    assert!(signed_volume(l) < 0.0);
+    let data = scene.primitives[i].shape.refine().unwrap();
+    assert_eq!(data.tris.len(), 12 * 64);
+    let c = data.bounds().centroid();
+    let n = data.n.as_ref().unwrap();
+    for (k, p) in data.p.iter().enumerate() {
+        assert!(n[k].dot(*p - c) < 0.0, "vertex {k}: {:?} at {p:?}", n[k]);
+    }
+    // the geometric normal of a hit from outside points into the cube
+    let r = Ray::new(c + Vec3::new(0.1, 0.2, 5.0), -Vec3::Z);
+    let h = scene.intersect(&r, Method::Watertight).unwrap().1;
+    assert!(h.dg.n.z < -0.9, "{:?}", h.dg.n);
+    // the killeroo: wound the other way, normals out (on its closed parts,
+    // most vertices; its 270 boundary vertices sit at open ends)
+    let dir = Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/data/pbrt-v3");
+    let k = parse_source("WorldBegin Include \"geometry/killeroo.pbrt\"", "k", &dir).unwrap();
+    let ShapeKind::LoopSubdiv(kl) = k.primitives[0].shape.kind() else {
+        panic!("not a Loop surface")
+    };
+    assert!(signed_volume(kl) > 0.0);
+    // rays from outside: the first hit's shading normal faces the ray
+    let b = k.primitives[0].shape.world_bound();
+    let mut rng = ulpray::verify::catalog::Rng::new(2);
+    let (mut hits, mut facing) = (0, 0);
+    for _ in 0..2000 {
+        let c = b.centroid().as_dvec3();
+        let t = c
+            + (b.diagonal().as_dvec3() * 0.3)
+                * glam::DVec3::new(
+                    rng.range(-1.0, 1.0),
+                    rng.range(-1.0, 1.0),
+                    rng.range(-1.0, 1.0),
+                );
+        let o = c + rng.direction() * b.diagonal().length() as f64 * 2.0;
+        let r = Ray::new(o.as_vec3(), (t - o).as_vec3());
+        let Some((i, h)) = k.intersect(&r, Method::Watertight) else {
+            continue;
+        };
+        let sh = k.primitives[i]
+            .shape
+            .shading_geometry(&Transform::IDENTITY, &h.dg);
+        hits += 1;
+        facing += usize::from(sh.n.dot(r.d) < 0.0);
+    }
+    println!("killeroo: {facing} of {hits} first hits from outside have a normal facing the ray");
+    assert!(hits > 1000);
+    assert!(facing * 100 >= hits * 99, "{facing} of {hits}");
+}
+
+fn error_of(src: &str) -> String {
+    parse_source(src, "t.pbrt", Path::new("."))
+        .map(|_| String::from("no error"))
+        .unwrap_or_else(|e| e.to_string())
+}
+
+#[test]
+fn bad_topology_and_parameters_are_positioned_errors() {
+    let p6 = "\"point P\" [0 0 0 1 0 0 0 1 0 1 1 0 2 0 0 0 2 0]";
+    let shape = |idx: &str, rest: &str| {
+        format!("WorldBegin\nShape \"loopsubdiv\" \"integer indices\" [{idx}] {p6} {rest}")
+    };
+    let cases = [
+        (shape("0 1 2 1 2 3", ""), "invalid loopsubdiv: faces 0 and 1 both run from vertex 1 to 2: their orientations disagree"),
+        (shape("0 1 2 2 1 3 1 2 4", ""), "invalid loopsubdiv: the edge between vertices 1 and 2 is shared by more than two faces"),
+        (shape("0 1 2 0 4 5", ""), "invalid loopsubdiv: vertex 0 joins faces that form more than one fan (a non-manifold vertex)"),
+        (shape("0 1 9", ""), "invalid loopsubdiv: face 0 has vertex index 9, out of range for 6 vertices"),
+        (shape("0 1 1", ""), "invalid loopsubdiv: face 0 names a vertex twice"),
+        (shape("0 1", ""), "invalid loopsubdiv: \"indices\" has 2 values, not a non-zero multiple of 3"),
+        (shape("0 1 2", "\"integer levels\" 11"), "invalid loopsubdiv: 11 levels: at most 10"),
+        (shape("0 1 2", "\"integer levels\" -1"), "Shape \"loopsubdiv\": \"levels\" is -1"),
+        (shape("0 1 2", "\"string beta\" \"catmull\""), "Shape \"loopsubdiv\": \"beta\" is \"catmull\", not one of warren, loop"),
+    ];
+    for (src, want) in cases {
+        let got = error_of(&src);
+        assert!(
+            got.starts_with("t.pbrt:2:") && got.ends_with(want),
+            "{src}\n got: {got}\nwant: {want}"
+        );
+    }
+    // unused vertices are left out and listed, not an error
+    let scene = parse_source(&shape("0 1 2", ""), "t.pbrt", Path::new(".")).unwrap();
+    let notes = scene.notes.lines(&scene.files).join("\n");
+    assert!(
+        notes.contains("3 vertices of Shape \"loopsubdiv\" that no face uses"),
+        "{notes}"
+    );
+    let data = scene.primitives[0].shape.refine().unwrap();
+    assert!(
+        data.tris.iter().flatten().all(|&v| !(3..6).contains(&v)),
+        "a face uses an unused vertex"
+    );
+}
+
+/// The killeroo scene renders whole: both killeroos are Loop surfaces now,
+/// nothing is skipped, and every camera ray that hits one agrees with the
+/// exact answer on the refined mesh.
+#[test]
+fn killeroo_simple_renders_with_its_killeroos() {
+    let scene = parse_file(
+        &Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/data/pbrt-v3/killeroo-simple.pbrt"),
+    )
+    .unwrap();
+    assert!(scene.notes.skipped.is_empty(), "{:?}", scene.notes.skipped);
+    let loops: Vec<_> = scene
+        .primitives
+        .iter()
+        .filter(|p| p.shape.name() == "loopsubdiv")
+        .collect();
+    assert_eq!(loops.len(), 2);
+    for l in &loops {
+        assert_eq!(l.shape.refine().unwrap().tris.len(), 8316 * 4);
+    }
+    let cam = ulpray::render::Camera::new(&scene.camera.unwrap(), &scene.film);
+    let (mut on_killeroo, mut differ) = (0, 0);
+    for k in 0..40 * 40 {
+        let r = cam.ray((k % 40) as f32 * 17.5 + 5.0, (k / 40) as f32 * 17.5 + 5.0);
+        let ours = scene
+            .intersect(&r, Method::Watertight)
+            .map(|(i, h)| (i, h.dg.prim));
+        if ours.is_none_or(|(i, _)| scene.primitives[i].shape.name() != "loopsubdiv") {
+            continue;
+        }
+        on_killeroo += 1;
+        let exact = ulpray::verify::scene_reference(&scene, &r)
+            .unwrap()
+            .map(|(i, h)| (i, h.hit.dg.prim));
+        differ += usize::from(ours != exact);
+    }
+    println!("{on_killeroo} camera rays on the killeroos, {differ} unlike the exact answer");
+    assert!(on_killeroo > 100);
+    assert_eq!(differ, 0);
+}
+
+/// Loop's original β (with its cosine) behind `"string beta" "loop"`:
+/// Warren's at valence 3 and 6 (the cosines are rational there), different
+/// elsewhere.
+#[test]
+fn loops_original_beta_is_available() {
+    for n in [3, 6] {
+        assert!((LoopBeta::Loop.at(n) - LoopBeta::Warren.at(n)).abs() < 1e-15);
+    }
+    for n in [4, 5, 7, 10] {
+        assert!(
+            (LoopBeta::Loop.at(n) - LoopBeta::Warren.at(n)).abs() > 1e-3,
+            "{n}"
+        );
+    }
+    let src = "WorldBegin\nShape \"loopsubdiv\" \"string beta\" \"loop\" \"integer levels\" 2 \"integer indices\" [0 2 1 0 1 3 0 3 2 1 2 3] \"point P\" [0 0 0 1 0 0 0 1 0 0 0 1]";
+    let scene = parse_source(src, "t.pbrt", Path::new(".")).unwrap();
+    let ShapeKind::LoopSubdiv(l) = scene.primitives[0].shape.kind() else {
+        panic!()
+    };
+    assert_eq!(l.beta, LoopBeta::Loop);
+    assert_eq!(scene.primitives[0].shape.refine().unwrap().tris.len(), 64);
+}
+
+/// How far apart the two boundary limits put the killeroo's boundary (its
+/// 270 boundary control vertices, at its own level 1): measured, and in the
+/// README.
+#[test]
+fn the_two_boundary_limits_on_the_killeroo() {
+    let dir = Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/data/pbrt-v3");
+    let k = parse_source("WorldBegin Include \"geometry/killeroo.pbrt\"", "k", &dir).unwrap();
+    let ShapeKind::LoopSubdiv(l) = k.primitives[0].shape.kind() else {
+        panic!("not a Loop surface")
+    };
+    let m = l.level(l.levels).unwrap();
+    let topo = Topology::new(m.faces.clone(), m.p.len()).unwrap();
+    let other = loop_of(
+        &l.faces
+            .iter()
+            .flatten()
+            .map(|&i| i as i64)
+            .collect::<Vec<_>>(),
+        l.p.clone(),
+        l.levels,
+        BoundaryLimit::Pbrt,
+    );
+    let (a, _) = l.limit(&m, &topo);
+    let (b, _) = other.limit(&m, &topo);
+    let size = k.primitives[0].shape.world_bound().diagonal().length();
+    let (mut n, mut worst, mut sum) = (0, 0.0f32, 0.0f32);
+    for (i, r) in topo.rings.iter().enumerate() {
+        let d = (a[i] - b[i]).length();
+        match r {
+            Ring::Boundary(_) => {
+                n += 1;
+                worst = worst.max(d);
+                sum += d;
+            }
+            _ => assert_eq!(d, 0.0, "an interior vertex moved"),
+        }
+    }
+    println!(
+        "killeroo, level {}: {n} boundary vertices; the two limits differ by {:.2e} of the size at most, {:.2e} on average",
+        l.levels,
+        worst / size,
+        sum / n as f32 / size
+    );
+    assert!(n > 270);
+    assert!(worst > 0.0);
+}
