@@ -9,7 +9,7 @@ use ulpray::geometry::Transform;
 use ulpray::scene::{parse_file, parse_source};
 use ulpray::shapes::subdiv::topology::{Ring, Topology};
 use ulpray::shapes::subdiv::{BoundaryLimit, Level, LoopBeta, LoopSubdiv};
-use ulpray::{Method, Ray, ShapeCommon, ShapeId, ShapeKind};
+use ulpray::{Method, Ray, Shape, ShapeCommon, ShapeId, ShapeKind};
 
 fn loop_of(indices: &[i64], p: Vec<Vec3>, levels: u32, boundary: BoundaryLimit) -> LoopSubdiv {
     let c = ShapeCommon::new(Transform::IDENTITY, false, ShapeId(1));
@@ -342,4 +342,153 @@ fn the_two_boundary_limits_on_the_killeroo() {
     );
     assert!(n > 270);
     assert!(worst > 0.0);
+}
+
+/// The largest error, in ulps of each vertex's largest coordinate, of the
+/// `f32` path against the exact subdivision: every level's control points
+/// (object space) and the limit positions of the last level (world space),
+/// compared corner by corner of the faces (both number the faces alike).
+fn exact_ulps(l: &LoopSubdiv) -> (f64, f64) {
+    use ulpray::verify::ulp_f32;
+    use ulpray_reference::rug::Rational;
+    let q = ulpray_reference::LoopQuery {
+        faces: l.faces.clone(),
+        p: l.p.iter().map(|v| v.to_array()).collect(),
+        levels: l.levels,
+        pbrt_boundary: l.boundary == BoundaryLimit::Pbrt,
+        object_to_world: l.common().object_to_world.matrix().to_cols_array(),
+    };
+    let ulps = |got: Vec3, exact: &[Rational; 3]| {
+        let e: Vec<f64> = exact.iter().map(|c| c.to_f64()).collect();
+        let scale = e.iter().fold(0.0f64, |a, x| a.max(x.abs()));
+        (0..3)
+            .map(|k| (got[k] as f64 - e[k]).abs() / ulp_f32(scale))
+            .fold(0.0, f64::max)
+    };
+    let mut levels = 0.0f64;
+    for (k, (ep, ef)) in ulpray_reference::loop_levels(&q)
+        .unwrap()
+        .iter()
+        .enumerate()
+    {
+        let m = l.level(k as u32).unwrap();
+        assert_eq!(&m.faces.len(), &ef.len());
+        for (a, b) in m.faces.iter().zip(ef) {
+            for j in 0..3 {
+                levels = levels.max(ulps(m.p[a[j] as usize], &ep[b[j] as usize]));
+            }
+        }
+    }
+    let exact = ulpray_reference::loop_limit(&q).unwrap();
+    let data = l.refine().unwrap();
+    let mut limit = 0.0f64;
+    for (a, b) in data.tris.iter().zip(&exact.faces) {
+        for j in 0..3 {
+            limit = limit.max(ulps(data.p[a[j] as usize], &exact.world[b[j] as usize]));
+        }
+    }
+    (levels, limit)
+}
+
+/// An open fan of `n` triangles about a raised centre (interior, valence
+/// `n`; the rim on the boundary) and a closed bipyramid over an `n`-gon
+/// (apexes of valence `n`, the equator of valence 4), jittered (seed `n`).
+fn fans(n: usize) -> Vec<(Vec<i64>, Vec<Vec3>)> {
+    let mut rng = ulpray::verify::catalog::Rng::new(n as u64);
+    let mut rim = |rng: &mut ulpray::verify::catalog::Rng| {
+        (0..n)
+            .map(|k| {
+                let a = 2.0 * std::f64::consts::PI * k as f64 / n as f64 + rng.range(-0.1, 0.1);
+                let r = rng.range(0.8, 1.2);
+                Vec3::new(
+                    (r * a.cos()) as f32,
+                    (r * a.sin()) as f32,
+                    rng.range(-0.1, 0.1) as f32,
+                )
+            })
+            .collect::<Vec<_>>()
+    };
+    let mut fan = vec![Vec3::new(0.0, 0.0, 0.3)];
+    fan.extend(rim(&mut rng));
+    let fi: Vec<i64> = (0..n as i64)
+        .flat_map(|k| [0, 1 + k, 1 + (k + 1) % n as i64])
+        .collect();
+    let mut bi = vec![Vec3::new(0.0, 0.0, 1.0), Vec3::new(0.0, 0.0, -1.0)];
+    bi.extend(rim(&mut rng));
+    let bpi: Vec<i64> = (0..n as i64)
+        .flat_map(|k| {
+            let (a, b) = (2 + k, 2 + (k + 1) % n as i64);
+            [0, a, b, 1, b, a]
+        })
+        .collect();
+    vec![(fi, fan), (bpi, bi)]
+}
+
+/// Measured: at most 2.86 ulps on the control points of levels 0–3 and 2.35
+/// on the limit positions (both on the killeroo at level 3: 1.50, 2.34, 2.86
+/// on the levels and 1.40, 1.85, 2.35 on the limit at levels 1, 2, 3), over
+/// fans and bipyramids of every valence 3..10 (with boundaries) and the
+/// killeroo's control mesh at levels 1–3.
+const SUBDIV_ULPS: f64 = 4.0;
+
+#[test]
+fn every_f32_vertex_is_within_a_measured_bound_of_the_exact_subdivision() {
+    let c = ShapeCommon::new(Transform::IDENTITY, false, ShapeId(1));
+    let mut rows = Vec::new();
+    for n in 3..=10 {
+        for (idx, p) in fans(n) {
+            for levels in 1..=3 {
+                let (l, _) = LoopSubdiv::new(
+                    &idx,
+                    p.clone(),
+                    levels,
+                    LoopBeta::Warren,
+                    BoundaryLimit::BSpline,
+                    c,
+                )
+                .unwrap();
+                let (a, b) = exact_ulps(&l);
+                rows.push((
+                    format!("valence {n}, {} faces, level {levels}", idx.len() / 3),
+                    a,
+                    b,
+                ));
+            }
+        }
+    }
+    let dir = Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/data/pbrt-v3");
+    let k = parse_source("WorldBegin Include \"geometry/killeroo.pbrt\"", "k", &dir).unwrap();
+    let ShapeKind::LoopSubdiv(kl) = k.primitives[0].shape.kind() else {
+        panic!("not a Loop surface")
+    };
+    let idx: Vec<i64> = kl.faces.iter().flatten().map(|&i| i as i64).collect();
+    for levels in 1..=3 {
+        let (l, _) = LoopSubdiv::new(
+            &idx,
+            kl.p.clone(),
+            levels,
+            LoopBeta::Warren,
+            BoundaryLimit::BSpline,
+            *kl.common(),
+        )
+        .unwrap();
+        let (a, b) = exact_ulps(&l);
+        rows.push((format!("killeroo, level {levels}"), a, b));
+    }
+    let worst = rows
+        .iter()
+        .fold((0.0f64, 0.0f64), |w, r| (w.0.max(r.1), w.1.max(r.2)));
+    for r in rows.iter().filter(|r| r.0.starts_with("killeroo")) {
+        println!("{}: levels {:.2} ulps, limit {:.2} ulps", r.0, r.1, r.2);
+    }
+    println!(
+        "worst over {} meshes: levels {:.2} ulps, limit {:.2} ulps",
+        rows.len(),
+        worst.0,
+        worst.1
+    );
+    assert!(
+        worst.0 <= SUBDIV_ULPS && worst.1 <= SUBDIV_ULPS,
+        "{worst:?}"
+    );
 }

@@ -23,6 +23,8 @@
 //! - [`nurbs_point`]: a NURBS surface's point and partial derivatives at
 //!   given `f32` parameters, exactly in rationals (Cox–de Boor), and its
 //!   world-space image.
+//! - [`loop_limit`]: Loop subdivision (Warren's β) run exactly in rationals,
+//!   every level, and the limit positions.
 //! - [`sphere_relative_distance`]: how far a point is from a sphere, for the
 //!   property tests.
 //!
@@ -53,6 +55,7 @@
 mod interval;
 mod nurbs;
 mod quadric;
+mod subdiv;
 mod surd;
 mod transform;
 mod triangle;
@@ -69,6 +72,7 @@ pub use quadric::{
     Precision, Query, RayIn, Root, ShapeIn,
 };
 pub use rug;
+pub use subdiv::{loop_levels, loop_limit, LoopMesh, LoopQuery};
 pub use surd::Surd;
 pub use transform::Affine;
 pub use triangle::{intersect_triangle, TriangleAnswer, TriangleClass, TriangleQuery, Where};
