@@ -47,6 +47,9 @@ pub struct LoopMesh {
 
 type P = [Rational; 3];
 
+/// One exact level: its control points (object space) and its faces.
+pub type ExactLevel = (Vec<[Rational; 3]>, Vec<[u32; 3]>);
+
 fn add(a: &mut P, b: &P, w: &Rational) {
     for k in 0..3 {
         a[k] += Rational::from(&b[k] * w);
@@ -117,7 +120,7 @@ fn beta(n: usize) -> Rational {
 }
 
 /// One exact step; faces numbered as the `f32` path numbers them.
-fn step(p: &[P], faces: &[[u32; 3]]) -> Result<(Vec<P>, Vec<[u32; 3]>), ReferenceError> {
+fn step(p: &[P], faces: &[[u32; 3]]) -> Result<ExactLevel, ReferenceError> {
     let adj = adjacency(faces, p.len())?;
     let mut out: Vec<P> = Vec::with_capacity(p.len() + adj.edges.len());
     for (i, v) in p.iter().enumerate() {
@@ -172,7 +175,7 @@ fn step(p: &[P], faces: &[[u32; 3]]) -> Result<(Vec<P>, Vec<[u32; 3]>), Referenc
 
 /// The exact control points of every level up to `q.levels` (before the
 /// limit step), object space, with each level's faces.
-pub fn loop_levels(q: &LoopQuery) -> Result<Vec<(Vec<P>, Vec<[u32; 3]>)>, ReferenceError> {
+pub fn loop_levels(q: &LoopQuery) -> Result<Vec<ExactLevel>, ReferenceError> {
     let mut p: Vec<P> =
         q.p.iter()
             .map(|v| Ok([crate::q(v[0])?, crate::q(v[1])?, crate::q(v[2])?]))
