@@ -395,7 +395,7 @@ fn exact_ulps(l: &LoopSubdiv) -> (f64, f64) {
 /// (apexes of valence `n`, the equator of valence 4), jittered (seed `n`).
 fn fans(n: usize) -> Vec<(Vec<i64>, Vec<Vec3>)> {
     let mut rng = ulpray::verify::catalog::Rng::new(n as u64);
-    let mut rim = |rng: &mut ulpray::verify::catalog::Rng| {
+    let rim = |rng: &mut ulpray::verify::catalog::Rng| {
         (0..n)
             .map(|k| {
                 let a = 2.0 * std::f64::consts::PI * k as f64 / n as f64 + rng.range(-0.1, 0.1);
