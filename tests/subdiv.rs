@@ -297,9 +297,8 @@ fn loops_original_beta_is_available() {
     assert_eq!(scene.primitives[0].shape.refine().unwrap().tris.len(), 64);
 }
 
-/// How far apart the two boundary limits put the killeroo's boundary (its
-/// 270 boundary control vertices, at its own level 1): measured, and in the
-/// README.
+/// How far apart the two boundary limits put the killeroo's boundary (at
+/// its own level 1): measured, and in docs/precision-pitfalls.md.
 #[test]
 fn the_two_boundary_limits_on_the_killeroo() {
     let dir = Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/data/pbrt-v3");
@@ -307,87 +306,17 @@ fn the_two_boundary_limits_on_the_killeroo() {
     let ShapeKind::LoopSubdiv(l) = k.primitives[0].shape.kind() else {
         panic!("not a Loop surface")
     };
-    let m = l.level(l.levels).unwrap();
-    let topo = Topology::new(m.faces.clone(), m.p.len()).unwrap();
-    let other = loop_of(
-        &l.faces
-            .iter()
-            .flatten()
-            .map(|&i| i as i64)
-            .collect::<Vec<_>>(),
-        l.p.clone(),
-        l.levels,
-        BoundaryLimit::Pbrt,
-    );
-    let (a, _) = l.limit(&m, &topo);
-    let (b, _) = other.limit(&m, &topo);
-    let size = k.primitives[0].shape.world_bound().diagonal().length();
-    let (mut n, mut worst, mut sum) = (0, 0.0f32, 0.0f32);
-    for (i, r) in topo.rings.iter().enumerate() {
-        let d = (a[i] - b[i]).length();
-        match r {
-            Ring::Boundary(_) => {
-                n += 1;
-                worst = worst.max(d);
-                sum += d;
-            }
-            _ => assert_eq!(d, 0.0, "an interior vertex moved"),
-        }
-    }
+    let (n, max, mean) = ulpray::verify::refined::boundary_limit_difference(l).unwrap();
     println!(
-        "killeroo, level {}: {n} boundary vertices; the two limits differ by {:.2e} of the size at most, {:.2e} on average",
-        l.levels,
-        worst / size,
-        sum / n as f32 / size
+        "killeroo, level {}: {n} boundary vertices; the two limits differ by {max:.2e} of the size at most, {mean:.2e} on average",
+        l.levels
     );
-    assert!(n > 270);
-    assert!(worst > 0.0);
+    assert_eq!(n, 540);
+    assert!(max > 1e-5, "{max}");
 }
 
-/// The largest error, in ulps of each vertex's largest coordinate, of the
-/// `f32` path against the exact subdivision: every level's control points
-/// (object space) and the limit positions of the last level (world space),
-/// compared corner by corner of the faces (both number the faces alike).
 fn exact_ulps(l: &LoopSubdiv) -> (f64, f64) {
-    use ulpray::verify::ulp_f32;
-    use ulpray_reference::rug::Rational;
-    let q = ulpray_reference::LoopQuery {
-        faces: l.faces.clone(),
-        p: l.p.iter().map(|v| v.to_array()).collect(),
-        levels: l.levels,
-        pbrt_boundary: l.boundary == BoundaryLimit::Pbrt,
-        object_to_world: l.common().object_to_world.matrix().to_cols_array(),
-    };
-    let ulps = |got: Vec3, exact: &[Rational; 3]| {
-        let e: Vec<f64> = exact.iter().map(|c| c.to_f64()).collect();
-        let scale = e.iter().fold(0.0f64, |a, x| a.max(x.abs()));
-        (0..3)
-            .map(|k| (got[k] as f64 - e[k]).abs() / ulp_f32(scale))
-            .fold(0.0, f64::max)
-    };
-    let mut levels = 0.0f64;
-    for (k, (ep, ef)) in ulpray_reference::loop_levels(&q)
-        .unwrap()
-        .iter()
-        .enumerate()
-    {
-        let m = l.level(k as u32).unwrap();
-        assert_eq!(&m.faces.len(), &ef.len());
-        for (a, b) in m.faces.iter().zip(ef) {
-            for j in 0..3 {
-                levels = levels.max(ulps(m.p[a[j] as usize], &ep[b[j] as usize]));
-            }
-        }
-    }
-    let exact = ulpray_reference::loop_limit(&q).unwrap();
-    let data = l.refine().unwrap();
-    let mut limit = 0.0f64;
-    for (a, b) in data.tris.iter().zip(&exact.faces) {
-        for j in 0..3 {
-            limit = limit.max(ulps(data.p[a[j] as usize], &exact.world[b[j] as usize]));
-        }
-    }
-    (levels, limit)
+    ulpray::verify::refined::loop_vertex_ulps(l).expect("both paths take the mesh")
 }
 
 /// An open fan of `n` triangles about a raised centre (interior, valence

@@ -676,13 +676,29 @@ fn write_docs(
             misses: misses(&scene, &rays),
         })
         .collect();
+    let killeroo = scene::parse_source(
+        "WorldBegin Include \"geometry/killeroo.pbrt\"",
+        "killeroo",
+        &Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/data/pbrt-v3"),
+    )
+    .ok();
+    let kl = killeroo
+        .as_ref()
+        .and_then(|k| match k.primitives.first()?.shape.kind() {
+            ulpray::ShapeKind::LoopSubdiv(l) => Some(l),
+            _ => None,
+        });
+    let boundary = kl.and_then(ulpray::verify::refined::boundary_limit_difference);
     let md = docs.join("precision-pitfalls.md");
-    std::fs::write(&md, pitfalls_markdown(report, &figs, &watertight, &command))
-        .map_err(|e| format!("cannot write '{}': {e}", md.display()))?;
+    std::fs::write(
+        &md,
+        pitfalls_markdown(report, &figs, &watertight, boundary, &command),
+    )
+    .map_err(|e| format!("cannot write '{}': {e}", md.display()))?;
     let refined = out.join("refined.md");
     std::fs::write(
         &refined,
-        ulpray::verify::refined::markdown(rays, seed, &command),
+        ulpray::verify::refined::markdown(rays, seed, &command, kl),
     )
     .map_err(|e| format!("cannot write '{}': {e}", refined.display()))?;
     println!(

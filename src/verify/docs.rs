@@ -77,6 +77,7 @@ pub fn pitfalls_markdown(
     r: &Report,
     figs: &[Figure],
     watertight: &[Watertight],
+    loop_boundary: Option<(usize, f64, f64)>,
     command: &str,
 ) -> String {
     let mut s = String::new();
@@ -301,6 +302,43 @@ pub fn pitfalls_markdown(
         }
         let _ = writeln!(s);
     }
+
+    let _ = writeln!(
+        s,
+        "\n## Loop subdivision: which boundary limit, extraordinary vertices, error growth\n"
+    );
+    let _ = writeln!(
+        s,
+        "Loop's boundary rules are the cubic B-spline curve's: an even boundary vertex `v` with \
+         boundary neighbours `a`, `b` becomes `⅛ a + ¾ v + ⅛ b`, the new vertex on the edge `(a, v)` \
+         `½ a + ½ v`. On the local control points `(a, v, b)` one step is the matrix with rows \
+         `(½, ½, 0)`, `(⅛, ¾, ⅛)`, `(0, ½, ½)`, and the limit of `v` is `l·(a, v, b)` for the left \
+         eigenvector `l` of eigenvalue 1 with weights summing to 1: by symmetry `l = (x, y, x)`, the \
+         first column gives `x/2 + y/8 = x`, so `y = 4x`, and `6x = 1`: `l = (⅙, ⅔, ⅙)`. pbrt-v3's \
+         `(⅕, ⅗, ⅕)` is not a fixed point (its first column gives `1/10 + 3/40 = 7/40 ≠ ⅕`), so it \
+         puts boundary vertices off the limit curve; the B-spline weights are the default here, \
+         pbrt-v3's behind `\"string boundarylimit\" \"pbrt\"` (tests/subdiv.rs: after 7 steps a \
+         boundary vertex is 10⁻⁵ from the B-spline limit and 3·10⁻² from pbrt-v3's)."
+    );
+    if let Some((n, max, mean)) = loop_boundary {
+        let _ = writeln!(
+            s,
+            "On pbrt-v3's killeroo at its level 1 ({n} boundary vertices), the two limits are \
+             {} of the killeroo's size apart at most and {} on average.",
+            num(max),
+            num(mean)
+        );
+    }
+    let _ = writeln!(
+        s,
+        "\nExtraordinary vertices (interior valence other than 6, boundary valence other than 4) \
+         keep their valence through the levels and get β = 3/16 (valence 3) or 3/(8n) (Warren), \
+         whose limit weight `γ = 1/(n + 3/(8β))` is 1/5 at valence 3 and 1/(2n) elsewhere; Loop's \
+         original β equals Warren's at valences 3 and 6 only. Every mask is a convex combination, \
+         so the `f32` error of a vertex stays at a few ulps and grows slowly with the level: \
+         [report/refined.md](report/refined.md) has it, level by level on the killeroo, against the \
+         exact rational subdivision, from this run (tests/subdiv.rs asserts the bound).\n"
+    );
 
     let _ = writeln!(s, "\n## Grazing rays\n");
     let _ = writeln!(

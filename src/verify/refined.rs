@@ -11,7 +11,9 @@ use std::sync::Arc;
 use std::time::Instant;
 
 use ulpray_reference::rug::Rational;
-use ulpray_reference::{correctly_rounded, nurbs_point, Affine, NurbsQuery};
+use ulpray_reference::{
+    correctly_rounded, loop_levels, loop_limit, nurbs_point, Affine, LoopQuery, NurbsQuery,
+};
 
 use super::catalog::{patches, terrains, Rng};
 use super::report::Summary;
@@ -20,7 +22,8 @@ use crate::accel::LazyAggregate;
 use crate::geometry::Ray;
 use crate::method::Method;
 use crate::shape::{Shape, ShapeKind};
-use crate::shapes::{Dicing, Heightfield, Nurbs};
+use crate::shapes::subdiv::BoundaryLimit;
+use crate::shapes::{Dicing, Heightfield, LoopSubdiv, Nurbs};
 
 /// The largest error of a height field's world-space vertices, in ulps of
 /// each vertex's largest coordinate, against `M·(x/(nu−1), y/(nv−1), z)`
@@ -57,6 +60,99 @@ fn ulps(got: glam::Vec3, exact: &[Rational; 3]) -> Option<f64> {
             .map(|k| (got[k] as f64 - r[k]).abs() / ulp_f32(scale))
             .fold(0.0, f64::max),
     )
+}
+
+/// The largest error, in ulps of each vertex's largest coordinate, of a Loop
+/// surface's `f32` vertices against the exact subdivision: every level's
+/// control points (object space), and the limit positions of the last level
+/// (world space), compared corner by corner of the faces (both paths number
+/// the faces of a level alike). `None` if either path refuses the mesh.
+#[must_use]
+pub fn loop_vertex_ulps(l: &LoopSubdiv) -> Option<(f64, f64)> {
+    let q = LoopQuery {
+        faces: l.faces.clone(),
+        p: l.p.iter().map(|v| v.to_array()).collect(),
+        levels: l.levels,
+        pbrt_boundary: l.boundary == BoundaryLimit::Pbrt,
+        object_to_world: l.common().object_to_world.matrix().to_cols_array(),
+    };
+    let mut levels = 0.0f64;
+    for (k, (ep, ef)) in loop_levels(&q).ok()?.iter().enumerate() {
+        let m = l.level(k as u32).ok()?;
+        if m.faces.len() != ef.len() {
+            return None;
+        }
+        for (a, b) in m.faces.iter().zip(ef) {
+            for j in 0..3 {
+                levels = levels.max(ulps(m.p[a[j] as usize], &ep[b[j] as usize])?);
+            }
+        }
+    }
+    let exact = loop_limit(&q).ok()?;
+    let data = l.refine().ok()?;
+    let mut limit = 0.0f64;
+    for (a, b) in data.tris.iter().zip(&exact.faces) {
+        for j in 0..3 {
+            limit = limit.max(ulps(data.p[a[j] as usize], &exact.world[b[j] as usize])?);
+        }
+    }
+    Some((levels, limit))
+}
+
+/// How far apart the B-spline boundary limit (`⅔ ⅙ ⅙`) and pbrt-v3's
+/// (`⅗ ⅕ ⅕`) put a Loop surface's boundary at its level: the number of
+/// boundary vertices, and the largest and the mean distance between the two
+/// limit positions over the surface's size (interior vertices do not move).
+#[must_use]
+pub fn boundary_limit_difference(l: &LoopSubdiv) -> Option<(usize, f64, f64)> {
+    use crate::shapes::subdiv::topology::{Ring, Topology};
+    let m = l.level(l.levels).ok()?;
+    let topo = Topology::new(m.faces.clone(), m.p.len()).ok()?;
+    let idx: Vec<i64> = l.faces.iter().flatten().map(|&i| i as i64).collect();
+    let other = |b| {
+        LoopSubdiv::new(&idx, l.p.clone(), l.levels, l.beta, b, *l.common())
+            .ok()
+            .map(|(s, _)| s)
+    };
+    let (a, _) = other(BoundaryLimit::BSpline)?.limit(&m, &topo);
+    let (b, _) = other(BoundaryLimit::Pbrt)?.limit(&m, &topo);
+    let size = l.world_bound().diagonal().length() as f64;
+    let d: Vec<f64> = topo
+        .rings
+        .iter()
+        .enumerate()
+        .filter(|(_, r)| matches!(r, Ring::Boundary(_)))
+        .map(|(i, _)| (a[i] - b[i]).length() as f64 / size)
+        .collect();
+    let max = d.iter().copied().fold(0.0, f64::max);
+    let mean = d.iter().sum::<f64>() / d.len().max(1) as f64;
+    Some((d.len(), max, mean))
+}
+
+/// The killeroo's control mesh refined at levels 1 to `max`: triangles,
+/// refinement time (ms, this run) and the vertex errors of
+/// [`loop_vertex_ulps`].
+#[must_use]
+pub fn loop_rows(killeroo: &LoopSubdiv, max: u32) -> Vec<(u32, usize, f64, f64, f64)> {
+    let idx: Vec<i64> = killeroo.faces.iter().flatten().map(|&i| i as i64).collect();
+    (1..=max)
+        .filter_map(|levels| {
+            let (l, _) = LoopSubdiv::new(
+                &idx,
+                killeroo.p.clone(),
+                levels,
+                killeroo.beta,
+                killeroo.boundary,
+                *killeroo.common(),
+            )
+            .ok()?;
+            let t = Instant::now();
+            let tris = l.refine().ok()?.tris.len();
+            let ms = t.elapsed().as_secs_f64() * 1e3;
+            let (a, b) = loop_vertex_ulps(&l)?;
+            Some((levels, tris, ms, a, b))
+        })
+        .collect()
 }
 
 /// The reference's question for a NURBS surface: its stored `f32` numbers.
@@ -268,9 +364,10 @@ pub fn vertex_rows() -> Vec<(String, f64)> {
     out
 }
 
-/// The markdown of docs/report/refined.md, with the command that wrote it.
+/// The markdown of docs/report/refined.md, with the command that wrote it;
+/// `killeroo` is pbrt-v3's killeroo control mesh, when the caller has it.
 #[must_use]
-pub fn markdown(rays: usize, seed: u64, command: &str) -> String {
+pub fn markdown(rays: usize, seed: u64, command: &str, killeroo: Option<&LoopSubdiv>) -> String {
     let mut s = String::new();
     let _ = writeln!(
         s,
@@ -287,6 +384,24 @@ pub fn markdown(rays: usize, seed: u64, command: &str) -> String {
     );
     for (name, u) in vertex_rows() {
         let _ = writeln!(s, "| {name} | {u:.2} |");
+    }
+    if let Some(k) = killeroo {
+        let _ = writeln!(
+            s,
+            "\n## Loop subdivision: the error as the levels grow\n\n\
+             pbrt-v3's killeroo control mesh ({} triangles, {} vertices) subdivided in `f32` by \
+             Loop's rules with Warren's β, against the same subdivision run exactly in rationals \
+             (reference/src/subdiv.rs): the largest error over every level's control points, and \
+             over the limit positions of the last level, in ulps of each vertex's largest \
+             coordinate; the refinement's time in this run.\n\n\
+             | levels | triangles | refinement ms | control points, ulps | limit positions, ulps |\n\
+             | ---: | ---: | ---: | ---: | ---: |",
+            k.faces.len(),
+            k.p.len()
+        );
+        for (levels, tris, ms, a, b) in loop_rows(k, 3) {
+            let _ = writeln!(s, "| {levels} | {tris} | {ms:.1} | {a:.2} | {b:.2} |");
+        }
     }
     let _ = writeln!(
         s,
