@@ -421,3 +421,160 @@ fn every_f32_vertex_is_within_a_measured_bound_of_the_exact_subdivision() {
         "{worst:?}"
     );
 }
+
+fn butterfly(indices: &[i64], p: Vec<Vec3>, levels: u32) -> LoopSubdiv {
+    use ulpray::shapes::subdiv::Scheme;
+    loop_of(indices, p, levels, BoundaryLimit::BSpline).with_scheme(Scheme::Butterfly {
+        tension: 1.0 / 16.0,
+    })
+}
+
+/// The butterfly interpolates: every old vertex keeps its exact `f32`
+/// position at every level (the killeroo's control mesh, levels 1 and 2,
+/// every bit; and the refined surface passes through them).
+#[test]
+fn butterfly_keeps_the_original_vertices_exactly() {
+    let dir = Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/data/pbrt-v3");
+    let k = parse_source("WorldBegin Include \"geometry/killeroo.pbrt\"", "k", &dir).unwrap();
+    let ShapeKind::LoopSubdiv(kl) = k.primitives[0].shape.kind() else {
+        panic!("not a Loop surface")
+    };
+    let idx: Vec<i64> = kl.faces.iter().flatten().map(|&i| i as i64).collect();
+    let b = butterfly(&idx, kl.p.clone(), 2);
+    for level in 1..=2 {
+        let m = b.level(level).unwrap();
+        for (i, p) in kl.p.iter().enumerate() {
+            assert_eq!(
+                m.p[i].to_array().map(f32::to_bits),
+                p.to_array().map(f32::to_bits),
+                "vertex {i} at level {level}"
+            );
+        }
+    }
+    assert_eq!(b.refine().unwrap().tris.len(), 8316 * 16);
+}
+
+/// A flat regular lattice (every vertex near the middle of valence 6): the
+/// new vertex of the middle edge takes ½ of an end's height, 2w = ⅛ of a
+/// face's third vertex, −w = −1/16 of a wing, 0 of anything else.
+#[test]
+fn butterfly_regular_stencil_by_hand() {
+    // rows of a triangular lattice, 7 × 7, each vertex (i + j/2, j·√3/2)
+    let n = 7i64;
+    let at = |i: i64, j: i64| i + j * n;
+    let mut idx = Vec::new();
+    for j in 0..n - 1 {
+        for i in 0..n - 1 {
+            idx.extend([at(i, j), at(i + 1, j), at(i, j + 1)]);
+            idx.extend([at(i + 1, j), at(i + 1, j + 1), at(i, j + 1)]);
+        }
+    }
+    let pos = |i: i64, j: i64| Vec3::new(i as f32 + 0.5 * j as f32, j as f32 * 0.866, 0.0);
+    let flat: Vec<Vec3> = (0..n * n).map(|k| pos(k % n, k / n)).collect();
+    // the middle edge (3,3)-(4,3): faces (3,3),(4,3),(3,4) and (4,3),(3,3),(3,2)+...
+    let (a, b) = (at(3, 3), at(4, 3));
+    let new_vertex = |bump: i64| {
+        let mut p = flat.clone();
+        p[bump as usize].z = 1.0;
+        let s = butterfly(&idx, p, 1);
+        let m = s.level(1).unwrap();
+        // the new vertex of (a, b): the middle of the one face holding a, b as corners 0, 1
+        let f = idx.chunks(3).position(|t| t[0] == a && t[1] == b).unwrap();
+        m.p[m.faces[4 * f][1] as usize]
+    };
+    let mid = (flat[a as usize] + flat[b as usize]) * 0.5;
+    assert_eq!(new_vertex(a).z, 0.5);
+    assert_eq!(new_vertex(b).z, 0.5);
+    // the faces' third vertices: (3,4) above, (4,2) below
+    assert_eq!(new_vertex(at(3, 4)).z, 0.125);
+    assert_eq!(new_vertex(at(4, 2)).z, 0.125);
+    // the wings: (2,4), (4,4) above and (3,2), (5,2) below
+    for w in [at(2, 4), at(4, 4), at(3, 2), at(5, 2)] {
+        assert_eq!(new_vertex(w).z, -1.0 / 16.0, "wing {w}");
+    }
+    // outside the stencil: nothing
+    assert_eq!(new_vertex(at(0, 0)).z, 0.0);
+    let v = new_vertex(at(0, 0));
+    assert!((v - mid).length() < 1e-6, "{v:?} {mid:?}");
+}
+
+/// The extraordinary rules: on the tetrahedron (valence 3) the new vertex of
+/// edge (0, 1) is the mean of two valence-3 stencils, each giving −1/12 to
+/// the two other vertices; on the octahedron (valence 4) −⅛ goes to the ring
+/// vertex opposite the other end, 0 to the two beside it.
+#[test]
+fn butterfly_extraordinary_rules_by_hand() {
+    let (idx, p) = tetrahedron();
+    let h = |bump: usize, idx: &[i64], p: &[Vec3]| {
+        let mut p = p.to_vec();
+        p[bump].z += 1.0;
+        let base = butterfly(idx, p.to_vec(), 1).level(1).unwrap();
+        let mut q = p.clone();
+        q[bump].z -= 1.0;
+        let flat = butterfly(idx, q, 1).level(1).unwrap();
+        let f = idx
+            .chunks(3)
+            .position(|t| t.contains(&0) && t.contains(&1))
+            .unwrap();
+        let t = &idx[3 * f..3 * f + 3];
+        // the corner-0 child's edge vertex towards the other end of (0, 1)
+        let k = 4 * f + t.iter().position(|&v| v == 0).unwrap();
+        let child = base.faces[k];
+        let e = if t[(t.iter().position(|&v| v == 0).unwrap() + 1) % 3] == 1 {
+            child[1]
+        } else {
+            child[2]
+        };
+        base.p[e as usize].z - flat.p[e as usize].z
+    };
+    for other in [2, 3] {
+        assert!(
+            (h(other, &idx, &p) + 1.0 / 12.0).abs() < 1e-6,
+            "{}",
+            h(other, &idx, &p)
+        );
+    }
+    assert!((h(0, &idx, &p) - (0.75 + 5.0 / 12.0) / 2.0).abs() < 1e-6);
+    // octahedron: 0 = +x, 1 = +y, 2 = -x, 3 = -y, 4 = +z, 5 = -z
+    let oct = vec![Vec3::X, Vec3::Y, -Vec3::X, -Vec3::Y, Vec3::Z, -Vec3::Z];
+    let oi = vec![
+        0, 1, 4, 1, 2, 4, 2, 3, 4, 3, 0, 4, 1, 0, 5, 2, 1, 5, 3, 2, 5, 0, 3, 5,
+    ];
+    // edge (0, 1): from 0, the ring from 1 is 1, 4 (or 5), 3, 5 (or 4): −⅛ on 3; from 1, −⅛ on 2
+    assert!(
+        (h(3, &oi, &oct) + 1.0 / 16.0).abs() < 1e-6,
+        "{}",
+        h(3, &oi, &oct)
+    );
+    assert!((h(2, &oi, &oct) + 1.0 / 16.0).abs() < 1e-6);
+    assert!(h(4, &oi, &oct).abs() < 1e-6);
+}
+
+/// The 4-point rule on a boundary edge: 9/16 to its ends, −1/16 to the next
+/// boundary vertex on each side.
+#[test]
+fn butterfly_boundary_four_point_rule_by_hand() {
+    // the fan of the boundary test: rim 1-2-3-4-5 on the boundary
+    let p = vec![
+        Vec3::new(0.0, -1.0, 0.0),
+        Vec3::new(-2.0, 0.0, 0.0),
+        Vec3::new(-1.0, 1.5, 0.0),
+        Vec3::new(0.0, 2.0, 0.0),
+        Vec3::new(1.0, 1.5, 0.0),
+        Vec3::new(2.0, 0.0, 0.0),
+    ];
+    let idx = [0, 2, 1, 0, 3, 2, 0, 4, 3, 0, 5, 4];
+    // the boundary edge (3, 4) of face (0, 4, 3): its new vertex
+    let z = |bump: usize| {
+        let mut q = p.clone();
+        q[bump].z = 1.0;
+        let m = butterfly(&idx, q, 1).level(1).unwrap();
+        // face 2 = (0, 4, 3): child 1 starts at corner 4 with edge vertex e(4,3)
+        m.p[m.faces[4 * 2 + 1][1] as usize].z
+    };
+    assert_eq!(z(3), 9.0 / 16.0);
+    assert_eq!(z(4), 9.0 / 16.0);
+    assert_eq!(z(2), -1.0 / 16.0);
+    assert_eq!(z(5), -1.0 / 16.0);
+    assert_eq!(z(0), 0.0);
+}

@@ -287,3 +287,13 @@ fn killeroo_simple_with_its_killeroos() {
         96,
     );
 }
+
+#[test]
+fn butterfly_and_loop_side_by_side() {
+    check(
+        "butterfly_icosahedron",
+        &data_scene("derived/butterfly-icosahedron.pbrt"),
+        80,
+        60,
+    );
+}

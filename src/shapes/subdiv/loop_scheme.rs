@@ -42,6 +42,21 @@ impl LoopBeta {
     }
 }
 
+/// Which rules subdivide the control mesh.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum Scheme {
+    /// Loop's approximating scheme (pbrt-v3's), then the limit positions.
+    Loop,
+    /// The modified butterfly (an extension, `"string scheme" "butterfly"`):
+    /// interpolating, with this tension `w` (1/16 by default; see
+    /// [`super::butterfly`]). No limit step: the last level is the surface,
+    /// with normals from its faces.
+    Butterfly {
+        /// The tension `w`.
+        tension: f32,
+    },
+}
+
 /// Where a boundary vertex's limit is.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum BoundaryLimit {
@@ -80,6 +95,8 @@ pub struct LoopSubdiv {
     pub beta: LoopBeta,
     /// The boundary limit rule.
     pub boundary: BoundaryLimit,
+    /// The scheme.
+    pub scheme: Scheme,
     bound: Bounds3,
     mesh: OnceLock<Result<Arc<MeshData>, ShapeError>>,
 }
@@ -161,6 +178,7 @@ impl LoopSubdiv {
                 p,
                 beta,
                 boundary,
+                scheme: Scheme::Loop,
                 bound,
                 mesh: OnceLock::new(),
             },
@@ -168,10 +186,20 @@ impl LoopSubdiv {
         ))
     }
 
+    /// The same control mesh subdivided by `scheme`.
+    #[must_use]
+    pub fn with_scheme(mut self, scheme: Scheme) -> LoopSubdiv {
+        self.scheme = scheme;
+        self.mesh = OnceLock::new();
+        self
+    }
+
     /// `Shape "loopsubdiv"` from pbrt-v3's parameters: `levels` (falling back
     /// to `nlevels`, default 3), `indices`, `P`; and the extensions
-    /// `"string beta"` (`"warren"`, the default, or `"loop"`) and
-    /// `"string boundarylimit"` (`"bspline"`, the default, or `"pbrt"`).
+    /// `"string beta"` (`"warren"`, the default, or `"loop"`),
+    /// `"string boundarylimit"` (`"bspline"`, the default, or `"pbrt"`),
+    /// `"string scheme"` (`"loop"`, the default, or `"butterfly"`) and, for
+    /// the butterfly, `"float tension"` (1/16).
     pub fn from_params(set: &ParamSet, site: &mut ShapeSite) -> Result<Arc<dyn Shape>, SceneError> {
         let at = |name: &str| set.loc_of(name).unwrap_or(site.loc);
         let err = |name: &str, msg: String| {
@@ -205,8 +233,19 @@ impl LoopSubdiv {
         let beta = [LoopBeta::Warren, LoopBeta::Loop][pick("beta", &["warren", "loop"])?];
         let boundary = [BoundaryLimit::BSpline, BoundaryLimit::Pbrt]
             [pick("boundarylimit", &["bspline", "pbrt"])?];
+        let scheme = match pick("scheme", &["loop", "butterfly"])? {
+            0 => Scheme::Loop,
+            _ => {
+                let tension = set.float("tension", 1.0 / 16.0)?;
+                if !tension.is_finite() {
+                    return Err(err("tension", format!("\"tension\" is {tension}")));
+                }
+                Scheme::Butterfly { tension }
+            }
+        };
         let (s, unused) = LoopSubdiv::new(&indices, p, levels, beta, boundary, site.common)
             .map_err(|e| site.error(e))?;
+        let s = s.with_scheme(scheme);
         if let Some(first) = unused.first() {
             let what = format!(
                 "{} vertices of Shape \"loopsubdiv\" that no face uses (left out of the surface), the first is {first}",
@@ -235,6 +274,9 @@ impl LoopSubdiv {
     /// on the boundary), each triangle split in four with its orientation.
     pub fn subdivide(&self, m: &Level) -> Result<Level, ShapeError> {
         let topo = Topology::new(m.faces.clone(), m.p.len()).map_err(topology_error)?;
+        if let Scheme::Butterfly { tension } = self.scheme {
+            return Ok(super::butterfly::step(m, &topo, tension));
+        }
         let mut p: Vec<Vec3> = topo
             .rings
             .iter()
@@ -267,9 +309,14 @@ impl LoopSubdiv {
         Ok(Level { p, faces })
     }
 
-    /// The limit positions and normals of a level's vertices.
+    /// The limit positions and normals of a level's vertices (for the
+    /// butterfly, which interpolates, the level itself and its faces'
+    /// normals).
     #[must_use]
     pub fn limit(&self, m: &Level, topo: &Topology) -> (Vec<Vec3>, Vec<Vec3>) {
+        if let Scheme::Butterfly { .. } = self.scheme {
+            return (m.p.clone(), super::butterfly::face_normals(m));
+        }
         // the faces' winding, summed at each vertex, to orient the normals
         let mut winding = vec![DVec3::ZERO; m.p.len()];
         for t in &m.faces {
@@ -331,6 +378,22 @@ impl LoopSubdiv {
                 let m = self.level(self.levels)?;
                 let topo = Topology::new(m.faces.clone(), m.p.len()).map_err(topology_error)?;
                 let (p, n) = self.limit(&m, &topo);
+                let b = self.object_bound();
+                let outside = m
+                    .faces
+                    .iter()
+                    .flatten()
+                    .find(|&&k| !b.contains(p[k as usize]));
+                if let Some(&k) = outside {
+                    let k = k as usize;
+                    return Err(ShapeError::Refinement {
+                        shape: "loopsubdiv",
+                        reason: format!(
+                            "refined vertex {k} at {:?} is outside the bound {b:?}",
+                            p[k]
+                        ),
+                    });
+                }
                 let input = MeshInput {
                     indices: m.faces.iter().flatten().map(|&i| i as i64).collect(),
                     p,
@@ -408,13 +471,22 @@ impl Shape for LoopSubdiv {
         ShapeKind::LoopSubdiv(self)
     }
 
-    /// The control mesh's box, grown by 10⁻⁴ of its size: the limit surface
-    /// lies in the convex hull of the control points (every rule is a convex
-    /// combination for the weights used: Warren's and Loop's β are in
-    /// (0, 1/n)), and the growth covers the `f32` rounding of the levels.
+    /// The control mesh's box, grown. Loop's surface lies in the convex hull
+    /// of the control points (every rule is a convex combination: Warren's
+    /// and Loop's β are in (0, 1/n)), and 10⁻⁴ of the box covers the `f32`
+    /// rounding of the levels. The butterfly's stencils have negative
+    /// weights, summing to at most `N = max(4|w|, ¼)` in magnitude, so each
+    /// level may leave the hull of the last by `N` times its edges' length,
+    /// which halves with each level: the box grows by `2N` of its diagonal.
+    /// The refinement checks every vertex against this box and fails, with
+    /// an error, rather than lose hits outside it.
     fn object_bound(&self) -> Bounds3 {
-        self.bound
-            .expand(1e-4 * self.bound.diagonal().length().max(f32::MIN_POSITIVE))
+        let d = self.bound.diagonal().length().max(f32::MIN_POSITIVE);
+        let grow = match self.scheme {
+            Scheme::Loop => 1e-4,
+            Scheme::Butterfly { tension } => 2.0 * (4.0 * tension.abs()).max(0.25) + 1e-4,
+        };
+        self.bound.expand(grow * d)
     }
 
     fn can_intersect(&self) -> bool {

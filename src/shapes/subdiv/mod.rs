@@ -3,7 +3,8 @@
 //! so every mesh path (the BVH, Embree's triangles, the exact triangle
 //! answers) traces it with nothing written for it.
 
+pub mod butterfly;
 mod loop_scheme;
 pub mod topology;
 
-pub use loop_scheme::{BoundaryLimit, Level, LoopBeta, LoopSubdiv, MAX_LEVELS};
+pub use loop_scheme::{BoundaryLimit, Level, LoopBeta, LoopSubdiv, Scheme, MAX_LEVELS};
