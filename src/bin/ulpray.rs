@@ -696,9 +696,13 @@ fn write_docs(
     )
     .map_err(|e| format!("cannot write '{}': {e}", md.display()))?;
     let refined = out.join("refined.md");
+    let (cc, series) = ulpray::verify::refined::convergence_markdown(rays.min(400), seed);
+    let svg = out.join("catmull-clark.svg");
+    std::fs::write(&svg, ulpray::verify::plot::convergence_svg(&series))
+        .map_err(|e| format!("cannot write '{}': {e}", svg.display()))?;
     std::fs::write(
         &refined,
-        ulpray::verify::refined::markdown(rays, seed, &command, kl),
+        ulpray::verify::refined::markdown(rays, seed, &command, kl, &cc),
     )
     .map_err(|e| format!("cannot write '{}': {e}", refined.display()))?;
     println!(

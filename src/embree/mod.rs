@@ -366,6 +366,76 @@ impl SceneBuilder {
         self.attach(g)
     }
 
+    /// A Catmull–Clark subdivision surface (`RTC_GEOMETRY_TYPE_SUBDIVISION`):
+    /// vertices, a vertex count per face, the faces' indices, creases as
+    /// vertex pairs with a sharpness each, the boundary mode
+    /// `RTC_SUBDIVISION_MODE_PIN_CORNERS` (boundaries as B-spline curves,
+    /// boundary vertices with one face pinned, as this project's
+    /// Catmull–Clark does), and the tessellation rate set on every edge
+    /// explicitly (Embree's default is 2 in the code, 1 in its docs).
+    pub fn subdivision(
+        &mut self,
+        vertices: &[Vec3],
+        face_counts: &[u32],
+        indices: &[u32],
+        creases: &[([u32; 2], f32)],
+        rate: f32,
+    ) -> Result<u32, EmbreeError> {
+        let g = self.new_geometry(ffi::RTCGeometryType_RTC_GEOMETRY_TYPE_SUBDIVISION)?;
+        let v: Vec<[f32; 3]> = vertices.iter().map(|p| p.to_array()).collect();
+        self.buffer(
+            g,
+            ffi::RTCBufferType_RTC_BUFFER_TYPE_VERTEX,
+            ffi::RTCFormat_RTC_FORMAT_FLOAT3,
+            &v,
+        )?;
+        self.buffer(
+            g,
+            ffi::RTCBufferType_RTC_BUFFER_TYPE_FACE,
+            ffi::RTCFormat_RTC_FORMAT_UINT,
+            face_counts,
+        )?;
+        self.buffer(
+            g,
+            ffi::RTCBufferType_RTC_BUFFER_TYPE_INDEX,
+            ffi::RTCFormat_RTC_FORMAT_UINT,
+            indices,
+        )?;
+        let levels = vec![rate; indices.len()];
+        self.buffer(
+            g,
+            ffi::RTCBufferType_RTC_BUFFER_TYPE_LEVEL,
+            ffi::RTCFormat_RTC_FORMAT_FLOAT,
+            &levels,
+        )?;
+        if !creases.is_empty() {
+            let e: Vec<[u32; 2]> = creases.iter().map(|c| c.0).collect();
+            let w: Vec<f32> = creases.iter().map(|c| c.1).collect();
+            self.buffer(
+                g,
+                ffi::RTCBufferType_RTC_BUFFER_TYPE_EDGE_CREASE_INDEX,
+                ffi::RTCFormat_RTC_FORMAT_UINT2,
+                &e,
+            )?;
+            self.buffer(
+                g,
+                ffi::RTCBufferType_RTC_BUFFER_TYPE_EDGE_CREASE_WEIGHT,
+                ffi::RTCFormat_RTC_FORMAT_FLOAT,
+                &w,
+            )?;
+        }
+        // SAFETY: a valid subdivision geometry; topology 0 is its only one.
+        unsafe {
+            ffi::rtcSetGeometrySubdivisionMode(
+                g,
+                0,
+                ffi::RTCSubdivisionMode_RTC_SUBDIVISION_MODE_PIN_CORNERS,
+            );
+        }
+        self.device.check()?;
+        self.attach(g)
+    }
+
     /// Spheres given as `[x, y, z, radius]`; returns the geometry id.
     pub fn spheres(&mut self, spheres: &[[f32; 4]]) -> Result<u32, EmbreeError> {
         let g = self.new_geometry(ffi::RTCGeometryType_RTC_GEOMETRY_TYPE_SPHERE_POINT)?;

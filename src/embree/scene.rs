@@ -156,7 +156,8 @@ impl<'a> EmbreeScene<'a> {
                 ShapeKind::TriangleMesh(_)
                 | ShapeKind::Heightfield(_)
                 | ShapeKind::Nurbs(_)
-                | ShapeKind::LoopSubdiv(_) => {
+                | ShapeKind::LoopSubdiv(_)
+                | ShapeKind::CatmullClark(_) => {
                     match s.refine() {
                         Ok(data) => {
                             let id = b.triangles(&data.p, &data.tris)?;

@@ -43,7 +43,7 @@ pub use nurbs::{
 pub use paraboloid::Paraboloid;
 pub use quadric::{BasicHit, Equation, Local, Quadric, Surface};
 pub use sphere::Sphere;
-pub use subdiv::LoopSubdiv;
+pub use subdiv::{CatmullClark, LoopSubdiv};
 pub use triangle::{Triangle, TriangleHit};
 
 use std::fmt;
@@ -168,6 +168,8 @@ pub enum ShapeKind<'a> {
     Nurbs(&'a Nurbs),
     /// `Shape "loopsubdiv"`.
     LoopSubdiv(&'a LoopSubdiv),
+    /// `Shape "catmullclark"` (an extension).
+    CatmullClark(&'a CatmullClark),
 }
 
 impl ShapeKind<'_> {
@@ -185,6 +187,7 @@ impl ShapeKind<'_> {
             ShapeKind::Heightfield(_) => "heightfield",
             ShapeKind::Nurbs(_) => "nurbs",
             ShapeKind::LoopSubdiv(_) => "loopsubdiv",
+            ShapeKind::CatmullClark(_) => "catmullclark",
         }
     }
 }
@@ -316,7 +319,7 @@ pub type Builder = fn(&ParamSet, &mut ShapeSite) -> Result<Arc<dyn Shape>, Scene
 
 /// Every shape type a scene file can name, with its builder: the parser
 /// dispatches on this table and knows no shape's parameters.
-pub const BUILDERS: [(&str, Builder); 11] = [
+pub const BUILDERS: [(&str, Builder); 12] = [
     ("sphere", Quadric::<Sphere>::from_params),
     ("cylinder", Quadric::<Cylinder>::from_params),
     ("disk", Quadric::<Disk>::from_params),
@@ -328,6 +331,7 @@ pub const BUILDERS: [(&str, Builder); 11] = [
     ("heightfield", Heightfield::from_params),
     ("nurbs", Nurbs::from_params),
     ("loopsubdiv", LoopSubdiv::from_params),
+    ("catmullclark", CatmullClark::from_params),
 ];
 
 /// The builder of shape type `name`, if there is one.

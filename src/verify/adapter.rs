@@ -113,7 +113,8 @@ pub fn judge(shape: &dyn Shape) -> Result<Judge, VerifyError> {
         ShapeKind::TriangleMesh(_)
         | ShapeKind::Heightfield(_)
         | ShapeKind::Nurbs(_)
-        | ShapeKind::LoopSubdiv(_) => shape
+        | ShapeKind::LoopSubdiv(_)
+        | ShapeKind::CatmullClark(_) => shape
             .refine()
             .map(Judge::Mesh)
             .map_err(VerifyError::Refinement),

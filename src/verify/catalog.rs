@@ -77,7 +77,8 @@ impl Kind {
             ShapeKind::TriangleMesh(_)
             | ShapeKind::Heightfield(_)
             | ShapeKind::Nurbs(_)
-            | ShapeKind::LoopSubdiv(_) => Kind::Mesh,
+            | ShapeKind::LoopSubdiv(_)
+            | ShapeKind::CatmullClark(_) => Kind::Mesh,
         }
     }
 
@@ -945,6 +946,7 @@ mod tests {
             ShapeKind::Heightfield(h) => format!("{:?} {:?}", h.size(), h.heights()),
             ShapeKind::Nurbs(n) => format!("{:?} {:?} {:?}", n.u, n.v, n.cp),
             ShapeKind::LoopSubdiv(l) => format!("{:?} {:?} {}", l.faces, l.p, l.levels),
+            ShapeKind::CatmullClark(c) => format!("{:?} {}", c.control, c.levels),
             ShapeKind::Sphere(q) => format!("{:?}", q.surface()),
             ShapeKind::Cylinder(q) => format!("{:?}", q.surface()),
             ShapeKind::Disk(q) => format!("{:?}", q.surface()),

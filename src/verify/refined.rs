@@ -365,9 +365,17 @@ pub fn vertex_rows() -> Vec<(String, f64)> {
 }
 
 /// The markdown of docs/report/refined.md, with the command that wrote it;
-/// `killeroo` is pbrt-v3's killeroo control mesh, when the caller has it.
+/// `killeroo` is pbrt-v3's killeroo control mesh, when the caller has it,
+/// and `catmull_clark` the section [`convergence_markdown`] wrote (empty
+/// without Embree).
 #[must_use]
-pub fn markdown(rays: usize, seed: u64, command: &str, killeroo: Option<&LoopSubdiv>) -> String {
+pub fn markdown(
+    rays: usize,
+    seed: u64,
+    command: &str,
+    killeroo: Option<&LoopSubdiv>,
+    catmull_clark: &str,
+) -> String {
     let mut s = String::new();
     let _ = writeln!(
         s,
@@ -385,6 +393,7 @@ pub fn markdown(rays: usize, seed: u64, command: &str, killeroo: Option<&LoopSub
     for (name, u) in vertex_rows() {
         let _ = writeln!(s, "| {name} | {u:.2} |");
     }
+    s.push_str(catmull_clark);
     if let Some(k) = killeroo {
         let _ = writeln!(
             s,
@@ -436,4 +445,204 @@ pub fn markdown(rays: usize, seed: u64, command: &str, killeroo: Option<&LoopSub
         );
     }
     s
+}
+
+/// One level of a Catmull–Clark surface against Embree's own surface of the
+/// same control mesh, on the same rays.
+#[cfg(feature = "embree")]
+#[derive(Clone, Debug)]
+pub struct ConvergenceRow {
+    /// Our level.
+    pub level: u32,
+    /// Our triangles.
+    pub triangles: usize,
+    /// Rays both hit.
+    pub both: usize,
+    /// Rays one of the two hits.
+    pub one: usize,
+    /// `|t_ours − t_embree|` times the ray's length, over the surface's size.
+    pub dt: Summary,
+}
+
+/// Our Catmull–Clark surface of `control` at levels 1 to `max` against
+/// Embree's `RTC_GEOMETRY_TYPE_SUBDIVISION` of the same control mesh
+/// (tessellation rate `rate` on every edge, corners pinned), on `rays` rays
+/// from 2 to 4 sizes away aimed into the box (seed `seed`).
+#[cfg(feature = "embree")]
+pub fn catmull_clark_convergence(
+    control: &crate::shapes::CatmullClark,
+    max: u32,
+    rate: f32,
+    rays: usize,
+    seed: u64,
+) -> Result<Vec<ConvergenceRow>, String> {
+    use crate::embree::{Device, SceneBuilder, SceneConfig};
+    let c = &control.control;
+    let o2w = control.common().object_to_world;
+    let world: Vec<glam::Vec3> = c.p.iter().map(|&p| o2w.point(p)).collect();
+    let counts: Vec<u32> = c.faces.iter().map(|f| f.len() as u32).collect();
+    let indices: Vec<u32> = c.faces.iter().flatten().copied().collect();
+    let creases: Vec<([u32; 2], f32)> = c.creases.iter().map(|(&(a, b), &s)| ([a, b], s)).collect();
+    let device = Device::new().map_err(|e| e.to_string())?;
+    let mut b = SceneBuilder::new(&device, SceneConfig::default()).map_err(|e| e.to_string())?;
+    b.subdivision(&world, &counts, &indices, &creases, rate)
+        .map_err(|e| e.to_string())?;
+    let embree = b.commit().map_err(|e| e.to_string())?;
+    let bound = control.world_bound();
+    let size = bound.diagonal().as_dvec3().length();
+    let mut rng = Rng::new(seed);
+    let batch: Vec<Ray> = (0..rays)
+        .map(|_| {
+            let ctr = bound.centroid().as_dvec3();
+            let t = ctr
+                + (bound.diagonal().as_dvec3() * 0.4)
+                    * glam::DVec3::new(
+                        rng.range(-1.0, 1.0),
+                        rng.range(-1.0, 1.0),
+                        rng.range(-1.0, 1.0),
+                    );
+            let o = t + rng.direction() * size * rng.range(2.0, 4.0);
+            Ray::new(o.as_vec3(), (t - o).as_vec3())
+        })
+        .collect();
+    let theirs: Vec<Option<f32>> = batch
+        .iter()
+        .map(|r| embree.intersect1(r).map(|h| h.t))
+        .collect();
+    let mut out = Vec::new();
+    for level in 1..=max {
+        let s = crate::shapes::CatmullClark::new(c.clone(), level, *control.common())
+            .map_err(|e| e.to_string())?;
+        let s = Arc::new(s);
+        let lazy = LazyAggregate::new(s);
+        let data = lazy.refine().map_err(|e| e.to_string())?;
+        let (mut both, mut one, mut dt) = (0, 0, Vec::new());
+        for (r, th) in batch.iter().zip(&theirs) {
+            match (lazy.intersect(r, Method::Watertight).map(|h| h.t), th) {
+                (Some(a), Some(b)) => {
+                    both += 1;
+                    dt.push((a - b).abs() as f64 * r.d.as_dvec3().length() / size);
+                }
+                (None, None) => {}
+                _ => one += 1,
+            }
+        }
+        out.push(ConvergenceRow {
+            level,
+            triangles: data.tris.len(),
+            both,
+            one,
+            dt: Summary::of(dt),
+        });
+    }
+    Ok(out)
+}
+
+/// A torus of 8 × 8 quads (radii 2 and 0.8): every vertex regular, so
+/// Embree's bicubic patches are the exact Catmull–Clark limit surface.
+#[must_use]
+pub fn torus_control() -> crate::shapes::subdiv::PolyMesh {
+    let (n, m) = (8u32, 8u32);
+    let at = |i: u32, j: u32| (i % n) + (j % m) * n;
+    let p = (0..n * m)
+        .map(|k| {
+            let (i, j) = (k % n, k / n);
+            let a = i as f32 * std::f32::consts::TAU / n as f32;
+            let b = j as f32 * std::f32::consts::TAU / m as f32;
+            let r = 2.0 + 0.8 * b.cos();
+            glam::Vec3::new(r * a.cos(), r * a.sin(), 0.8 * b.sin())
+        })
+        .collect();
+    let faces = (0..m)
+        .flat_map(|j| {
+            (0..n).map(move |i| vec![at(i, j), at(i + 1, j), at(i + 1, j + 1), at(i, j + 1)])
+        })
+        .collect();
+    crate::shapes::subdiv::PolyMesh {
+        p,
+        faces,
+        creases: Default::default(),
+    }
+}
+
+/// The cube [−1, 1]³ as six quads wound outward: every vertex of valence 3
+/// (extraordinary), where Embree fills with Gregory patches.
+#[must_use]
+pub fn cube_control() -> crate::shapes::subdiv::PolyMesh {
+    let p = (0..8)
+        .map(|k| {
+            let s = |b: u32| if k & b != 0 { 1.0 } else { -1.0 };
+            glam::Vec3::new(s(1), s(2), s(4))
+        })
+        .collect();
+    let faces = vec![
+        vec![0, 2, 3, 1],
+        vec![4, 5, 7, 6],
+        vec![0, 1, 5, 4],
+        vec![2, 6, 7, 3],
+        vec![0, 4, 6, 2],
+        vec![1, 3, 7, 5],
+    ];
+    crate::shapes::subdiv::PolyMesh {
+        p,
+        faces,
+        creases: Default::default(),
+    }
+}
+
+/// Points of a plot, by series: a name and `(level, value)` pairs.
+pub type Series = Vec<(String, Vec<(u32, f64)>)>;
+
+/// The Catmull–Clark section of refined.md: the torus and the cube against
+/// Embree's surface, levels 1 to 6, and the series for the plot.
+#[cfg(feature = "embree")]
+#[must_use]
+pub fn convergence_markdown(rays: usize, seed: u64) -> (String, Series) {
+    let mut s = String::new();
+    let mut series = Vec::new();
+    let _ = writeln!(
+        s,
+        "\n## Catmull–Clark against Embree's subdivision surface\n\n\
+         The same control mesh given to Embree as `RTC_GEOMETRY_TYPE_SUBDIVISION` (corners pinned, \
+         tessellation rate 128 on every edge, set explicitly) and refined here to level k \
+         (limit positions, each quad split in two): on {rays} rays into its box (seed {seed}), \
+         `|t_ours − t_embree|·|d|` over the surface's size, and how much the median fell from the \
+         level before. On the torus every vertex is regular and Embree's bicubic patches are the \
+         exact limit surface, so the difference is our refinement's alone (about 4⁻ᵏ is expected). \
+         On the cube every vertex has valence 3, where Embree fills with Gregory patches, which are \
+         not Catmull–Clark's limit: a floor under the difference, where the median would stop \
+         falling, would be their distance from it. Plot: [catmull-clark.svg](catmull-clark.svg).\n\n\
+         | control mesh | level | triangles | rays both hit | hit by one | median | ÷ | p99 | max |\n\
+         | --- | ---: | ---: | ---: | ---: | ---: | ---: | ---: | ---: |"
+    );
+    let c = crate::shapes::ShapeCommon::new(
+        crate::geometry::Transform::IDENTITY,
+        false,
+        crate::interaction::ShapeId(1),
+    );
+    for (name, mesh) in [
+        ("torus, 8 × 8 quads", torus_control()),
+        ("cube", cube_control()),
+    ] {
+        let Ok(cc) = crate::shapes::CatmullClark::new(mesh, 1, c) else {
+            continue;
+        };
+        let Ok(rows) = catmull_clark_convergence(&cc, 6, 128.0, rays, seed) else {
+            continue;
+        };
+        let mut pts: Vec<(u32, f64)> = Vec::new();
+        for r in rows {
+            let fell = pts
+                .last()
+                .map_or(String::new(), |&(_, m)| format!("{:.2}", m / r.dt.median));
+            let _ = writeln!(
+                s,
+                "| {name} | {} | {} | {} | {} | {:.2e} | {fell} | {:.2e} | {:.2e} |",
+                r.level, r.triangles, r.both, r.one, r.dt.median, r.dt.p99, r.dt.max
+            );
+            pts.push((r.level, r.dt.median));
+        }
+        series.push((name.to_string(), pts));
+    }
+    (s, series)
 }

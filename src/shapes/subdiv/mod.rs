@@ -4,7 +4,9 @@
 //! answers) traces it with nothing written for it.
 
 pub mod butterfly;
+pub mod catmull_clark;
 mod loop_scheme;
 pub mod topology;
 
+pub use catmull_clark::{CatmullClark, PolyMesh};
 pub use loop_scheme::{BoundaryLimit, Level, LoopBeta, LoopSubdiv, Scheme, MAX_LEVELS};
