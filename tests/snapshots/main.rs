@@ -297,3 +297,13 @@ fn butterfly_and_loop_side_by_side() {
         60,
     );
 }
+
+#[test]
+fn catmull_clark_shapes() {
+    check(
+        "catmull_clark_shapes",
+        &data_scene("derived/catmull-clark-shapes.pbrt"),
+        80,
+        60,
+    );
+}
