@@ -317,6 +317,19 @@ fn run_render(
         resolution: res,
     };
     let (w, h) = res.unwrap_or((scene.film.xres, scene.film.yres));
+    let film = ulpray::scene::FilmDesc {
+        xres: w,
+        yres: h,
+        ..scene.film.clone()
+    };
+    for (i, level, px) in scene.choose_levels(&film) {
+        let p = &scene.primitives[i].shape;
+        eprintln!(
+            "level of detail: shape {} ({}) at level {level} (its longest control edge spans {px:.1} pixels)",
+            p.id(),
+            p.name()
+        );
+    }
     let rows = AtomicUsize::new(0);
     let t = Instant::now();
     let reference = ulpray::verify::ReferenceTracer::new(&scene);

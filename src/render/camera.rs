@@ -8,6 +8,7 @@ use crate::scene::{CameraDesc, FilmDesc};
 #[derive(Clone, Copy, Debug)]
 pub struct Camera {
     camera_to_world: Transform,
+    world_to_camera: Transform,
     tan_half: f32,
     screen: [f32; 4],
     xres: u32,
@@ -28,11 +29,27 @@ impl Camera {
         });
         Camera {
             camera_to_world: desc.world_to_camera.inverse(),
+            world_to_camera: desc.world_to_camera,
             tan_half: (desc.fov.to_radians() * 0.5).tan(),
             screen,
             xres: film.xres,
             yres: film.yres,
         }
+    }
+
+    /// How many pixels a world-space length at `p`, seen face-on, spans on
+    /// the image: the shorter image side over the screen window's extent
+    /// along it, over `z·tan(fov/2)` for `p`'s depth `z`; `None` behind the
+    /// camera.
+    #[must_use]
+    pub fn pixels_per_unit(&self, p: Vec3) -> Option<f32> {
+        let z = self.world_to_camera.point(p).z;
+        if !(z > 0.0) {
+            return None;
+        }
+        let [x0, x1, y0, y1] = self.screen;
+        let per_screen = (self.xres as f32 / (x1 - x0)).max(self.yres as f32 / (y1 - y0));
+        Some(per_screen / (z * self.tan_half))
     }
 
     /// The ray through raster position `(x, y)` (pixel corners at integers),

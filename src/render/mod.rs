@@ -233,6 +233,8 @@ pub fn render_with(
         film.yres = h;
     }
     let cam = Camera::new(&scene.camera.unwrap_or_default(), &film);
+    // subdivision surfaces with levels "auto" take their level from this view
+    let _ = scene.choose_levels(&film);
     let spp = opts.spp.max(1);
     let row = |y: u32| -> (Vec<Vec3>, Stats) {
         let mut stats = Stats::default();

@@ -22,7 +22,7 @@ use crate::accel::{BuildItem, Bvh, LazyAggregate};
 use crate::geometry::{Ray, Transform};
 use crate::interaction::Hit;
 use crate::method::Method;
-use crate::shape::{Primitive, Shape, ShapeId};
+use crate::shape::{Primitive, Shape, ShapeId, ShapeKind};
 
 /// What a scene asked for that was not used.
 #[derive(Clone, Debug, Default)]
@@ -295,6 +295,73 @@ impl Scene {
             }
         }
         Ok(())
+    }
+
+    /// Chooses the level of every subdivision surface whose `levels` is
+    /// `"auto"`, for the camera and `film`: the level at which its longest
+    /// control edge (projected at the depth of its nearer end) is under a
+    /// pixel, capped. Once per shape, before its refinement; returns, per
+    /// such shape, its primitive index, the level and that edge in pixels.
+    /// A scene without a camera chooses nothing (the fixed level is used).
+    pub fn choose_levels(&self, film: &FilmDesc) -> Vec<(usize, u32, f32)> {
+        let Some(cam) = self.camera else {
+            return Vec::new();
+        };
+        let cam = crate::render::Camera::new(&cam, film);
+        let mut out = Vec::new();
+        for (i, prim) in self.primitives.iter().enumerate() {
+            let s = prim.shape.as_ref();
+            let (lod, edges): (_, Vec<(Vec3, Vec3)>) = match s.kind() {
+                ShapeKind::LoopSubdiv(l) => (
+                    &l.lod,
+                    l.faces
+                        .iter()
+                        .flat_map(|t| {
+                            (0..3).map(move |k| (l.p[t[k] as usize], l.p[t[(k + 1) % 3] as usize]))
+                        })
+                        .collect(),
+                ),
+                ShapeKind::CatmullClark(c) => (
+                    &c.lod,
+                    c.control
+                        .faces
+                        .iter()
+                        .flat_map(|f| {
+                            (0..f.len()).map(move |k| {
+                                (
+                                    c.control.p[f[k] as usize],
+                                    c.control.p[f[(k + 1) % f.len()] as usize],
+                                )
+                            })
+                        })
+                        .collect(),
+                ),
+                ShapeKind::Sphere(_)
+                | ShapeKind::Cylinder(_)
+                | ShapeKind::Disk(_)
+                | ShapeKind::Cone(_)
+                | ShapeKind::Paraboloid(_)
+                | ShapeKind::Hyperboloid(_)
+                | ShapeKind::TriangleMesh(_)
+                | ShapeKind::Heightfield(_)
+                | ShapeKind::Nurbs(_) => continue,
+            };
+            if lod.cap().is_none() {
+                continue;
+            }
+            let o2w = s.common().object_to_world;
+            let longest = edges
+                .iter()
+                .filter_map(|&(a, b)| {
+                    let (a, b) = (o2w.point(a), o2w.point(b));
+                    let k = cam.pixels_per_unit(a)?.max(cam.pixels_per_unit(b)?);
+                    Some((a - b).length() * k)
+                })
+                .fold(0.0f32, f32::max);
+            let level = lod.choose(crate::shapes::subdiv::level_for(longest));
+            out.push((i, level, longest));
+        }
+        out
     }
 
     /// The BVH over the primitives.

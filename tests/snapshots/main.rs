@@ -307,3 +307,69 @@ fn catmull_clark_shapes() {
         60,
     );
 }
+
+/// killeroo-simple with its killeroos at `nlevels`: "auto" (an extension)
+/// or the file's fixed level replaced by 3.
+fn killeroo_levels(levels: &str) -> Scene {
+    let dir = Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/data/pbrt-v3");
+    let main = std::fs::read_to_string(dir.join("killeroo-simple.pbrt")).unwrap();
+    let geo = std::fs::read_to_string(dir.join("geometry/killeroo.pbrt")).unwrap();
+    let geo = geo.replace("\"integer nlevels\" [1 ]", levels);
+    let text = main.replace("Include \"geometry/killeroo.pbrt\"", &geo);
+    parse_source(&text, "killeroo-levels", &dir).unwrap()
+}
+
+/// Level of detail: at 48 × 48 the killeroos' longest control edge spans
+/// under 4 pixels, so "auto" picks level 2 where the fixed level is 3; both
+/// images are locked, and they differ only in a few pixels (measured: see
+/// the printed count; asserted: under 3% of the pixels).
+#[test]
+fn killeroo_level_of_detail() {
+    let auto = killeroo_levels("\"string nlevels\" \"auto\"");
+    let fixed = killeroo_levels("\"integer nlevels\" [3]");
+    let film = ulpray::scene::FilmDesc {
+        xres: 48,
+        yres: 48,
+        ..auto.film.clone()
+    };
+    let chosen = auto.choose_levels(&film);
+    println!("auto levels at 48 × 48: {chosen:?}");
+    assert_eq!(chosen.len(), 2);
+    assert!(
+        chosen
+            .iter()
+            .all(|&(_, l, px)| l == 2 && px > 2.0 && px <= 4.0),
+        "{chosen:?}"
+    );
+    check("killeroo_lod_auto", &auto, 48, 48);
+    check("killeroo_lod_fixed3", &fixed, 48, 48);
+    let opts = Options {
+        mode: Mode::Shaded,
+        spp: 2,
+        method: Method::QForm,
+        resolution: Some((48, 48)),
+    };
+    let (a, _) = render(&auto, &opts, None);
+    let (b, _) = render(&fixed, &opts, None);
+    let differ = a
+        .pixels
+        .iter()
+        .zip(&b.pixels)
+        .filter(|(x, y)| (**x - **y).abs().max_element() > 1.0 / 255.0)
+        .count();
+    let tris = |s: &Scene| -> usize {
+        s.primitives
+            .iter()
+            .map(|p| p.shape.refine().map_or(0, |d| d.tris.len()))
+            .filter(|&n| n > 100)
+            .sum()
+    };
+    println!(
+        "48 × 48: {differ} of {} pixels differ; killeroo triangles auto {} against fixed {}",
+        a.pixels.len(),
+        tris(&auto),
+        tris(&fixed)
+    );
+    assert!(differ * 100 < a.pixels.len() * 3, "{differ}");
+    assert_eq!(tris(&auto) * 4, tris(&fixed));
+}

@@ -278,6 +278,8 @@ pub struct CatmullClark {
     pub control: PolyMesh,
     /// Subdivision levels.
     pub levels: u32,
+    /// The level chosen from the camera, for `levels "auto"`.
+    pub lod: super::LevelOfDetail,
     bound: Bounds3,
     mesh: OnceLock<Result<Arc<MeshData>, ShapeError>>,
 }
@@ -318,6 +320,7 @@ impl CatmullClark {
             common,
             control,
             levels,
+            lod: super::LevelOfDetail::fixed(),
             bound,
             mesh: OnceLock::new(),
         })
@@ -383,11 +386,10 @@ impl CatmullClark {
                 creases.insert(key(pair[0] as u32, pair[1] as u32), s);
             }
         }
-        let levels = set.int("levels", 3)?;
-        let levels =
-            u32::try_from(levels).map_err(|_| err("levels", format!("\"levels\" is {levels}")))?;
+        let (levels, lod) = super::levels_param(set, site, &["levels"])?;
         let control = PolyMesh { p, faces, creases };
-        let s = CatmullClark::new(control, levels, site.common).map_err(|e| site.error(e))?;
+        let mut s = CatmullClark::new(control, levels, site.common).map_err(|e| site.error(e))?;
+        s.lod = lod;
         Ok(Arc::new(s))
     }
 
@@ -417,7 +419,7 @@ impl CatmullClark {
     fn refined(&self) -> Result<&Arc<MeshData>, &ShapeError> {
         self.mesh
             .get_or_init(|| {
-                let l = self.triangles(self.levels)?;
+                let l = self.triangles(self.lod.effective(self.levels))?;
                 let n = face_normals(&l);
                 let input = MeshInput {
                     indices: l.faces.iter().flatten().map(|&i| i as i64).collect(),

@@ -97,6 +97,8 @@ pub struct LoopSubdiv {
     pub boundary: BoundaryLimit,
     /// The scheme.
     pub scheme: Scheme,
+    /// The level chosen from the camera, for `levels "auto"`.
+    pub lod: super::LevelOfDetail,
     bound: Bounds3,
     mesh: OnceLock<Result<Arc<MeshData>, ShapeError>>,
 }
@@ -179,6 +181,7 @@ impl LoopSubdiv {
                 beta,
                 boundary,
                 scheme: Scheme::Loop,
+                lod: super::LevelOfDetail::fixed(),
                 bound,
                 mesh: OnceLock::new(),
             },
@@ -205,14 +208,7 @@ impl LoopSubdiv {
         let err = |name: &str, msg: String| {
             SceneError::at(at(name), format!("Shape \"loopsubdiv\": {msg}"))
         };
-        let levels = match set.params.iter().any(|p| p.name == "levels") {
-            true => ("levels", set.int("levels", 3)?),
-            false => ("nlevels", set.int("nlevels", 3)?),
-        };
-        let levels = match u32::try_from(levels.1) {
-            Ok(l) => l,
-            Err(_) => return Err(err(levels.0, format!("\"{}\" is {}", levels.0, levels.1))),
-        };
+        let (levels, lod) = super::levels_param(set, site, &["levels", "nlevels"])?;
         let indices = set
             .ints("indices")?
             .ok_or_else(|| site.err("Shape \"loopsubdiv\" needs \"integer indices\""))?;
@@ -245,7 +241,8 @@ impl LoopSubdiv {
         };
         let (s, unused) = LoopSubdiv::new(&indices, p, levels, beta, boundary, site.common)
             .map_err(|e| site.error(e))?;
-        let s = s.with_scheme(scheme);
+        let mut s = s.with_scheme(scheme);
+        s.lod = lod;
         if let Some(first) = unused.first() {
             let what = format!(
                 "{} vertices of Shape \"loopsubdiv\" that no face uses (left out of the surface), the first is {first}",
@@ -375,7 +372,7 @@ impl LoopSubdiv {
     fn refined(&self) -> Result<&Arc<MeshData>, &ShapeError> {
         self.mesh
             .get_or_init(|| {
-                let m = self.level(self.levels)?;
+                let m = self.level(self.lod.effective(self.levels))?;
                 let topo = Topology::new(m.faces.clone(), m.p.len()).map_err(topology_error)?;
                 let (p, n) = self.limit(&m, &topo);
                 let b = self.object_bound();

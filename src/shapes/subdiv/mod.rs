@@ -10,3 +10,124 @@ pub mod topology;
 
 pub use catmull_clark::{CatmullClark, PolyMesh};
 pub use loop_scheme::{BoundaryLimit, Level, LoopBeta, LoopSubdiv, Scheme, MAX_LEVELS};
+
+use std::sync::OnceLock;
+
+use crate::params::{ParamSet, SceneError};
+use crate::shapes::ShapeSite;
+
+/// The level a subdivision surface is refined at when `levels` is
+/// `"auto"` (an extension): chosen once, from the camera, before the first
+/// refinement (see [`crate::scene::Scene::choose_levels`]); until then, and
+/// for a scene with no camera, the fixed level.
+#[derive(Debug, Default)]
+pub struct LevelOfDetail {
+    cap: Option<u32>,
+    chosen: OnceLock<u32>,
+}
+
+/// The most levels `"auto"` chooses, unless `"integer maxlevels"` says.
+pub const AUTO_CAP: u32 = 4;
+
+impl LevelOfDetail {
+    /// A fixed level (no choice to make).
+    #[must_use]
+    pub fn fixed() -> LevelOfDetail {
+        LevelOfDetail::default()
+    }
+
+    /// Chosen from the camera, at most `cap`.
+    #[must_use]
+    pub fn auto(cap: u32) -> LevelOfDetail {
+        LevelOfDetail {
+            cap: Some(cap),
+            chosen: OnceLock::new(),
+        }
+    }
+
+    /// The cap, when the level is chosen from the camera.
+    #[must_use]
+    pub fn cap(&self) -> Option<u32> {
+        self.cap
+    }
+
+    /// Chooses `level` (capped), the first time; returns the level in force.
+    pub fn choose(&self, level: u32) -> u32 {
+        let cap = self.cap.unwrap_or(level);
+        *self.chosen.get_or_init(|| level.min(cap))
+    }
+
+    /// The level to refine at: the chosen one, else `fixed`.
+    #[must_use]
+    pub fn effective(&self, fixed: u32) -> u32 {
+        self.chosen.get().copied().unwrap_or(fixed)
+    }
+}
+
+/// The level at which the longest control edge, `longest` pixels on the
+/// image at level 0, is under a pixel: each level halves the edges, so
+/// `⌈log₂ longest⌉` (0 for an edge already under a pixel).
+#[must_use]
+pub fn level_for(longest: f32) -> u32 {
+    if !(longest > 1.0) {
+        return 0;
+    }
+    (longest.log2().ceil() as u32).min(MAX_LEVELS)
+}
+
+/// A subdivision surface's `levels` (falling back to `nlevels` for
+/// pbrt-v3's Loop surfaces), default 3: an integer, or `"auto"` with
+/// `"integer maxlevels"` (default [`AUTO_CAP`]) as its cap, in which case the
+/// integer returned is the level used without a camera (3).
+pub(crate) fn levels_param(
+    set: &ParamSet,
+    site: &ShapeSite,
+    names: &[&str],
+) -> Result<(u32, LevelOfDetail), SceneError> {
+    let shape = site.name;
+    let err = |name: &str, msg: String| {
+        SceneError::at(
+            set.loc_of(name).unwrap_or(site.loc),
+            format!("Shape \"{shape}\": {msg}"),
+        )
+    };
+    let Some(&name) = names
+        .iter()
+        .find(|n| set.params.iter().any(|p| p.name == **n))
+    else {
+        return Ok((3, LevelOfDetail::fixed()));
+    };
+    let is_string = set
+        .params
+        .iter()
+        .rev()
+        .find(|p| p.name == name)
+        .is_some_and(|p| p.ty == "string");
+    if is_string {
+        return match set.string(name)?.as_deref() {
+            Some("auto") => {
+                let cap = set.int("maxlevels", AUTO_CAP as i64)?;
+                let cap = u32::try_from(cap)
+                    .ok()
+                    .filter(|c| *c <= MAX_LEVELS)
+                    .ok_or_else(|| {
+                        err(
+                            "maxlevels",
+                            format!("\"maxlevels\" is {cap}: 0 to {MAX_LEVELS}"),
+                        )
+                    })?;
+                Ok((3.min(cap), LevelOfDetail::auto(cap)))
+            }
+            other => Err(err(
+                name,
+                format!(
+                    "\"{name}\" is \"{}\": an integer or \"auto\"",
+                    other.unwrap_or("")
+                ),
+            )),
+        };
+    }
+    let l = set.int(name, 3)?;
+    let l = u32::try_from(l).map_err(|_| err(name, format!("\"{name}\" is {l}")))?;
+    Ok((l, LevelOfDetail::fixed()))
+}
