@@ -205,3 +205,63 @@ fn traces_as_a_mesh() {
         6 * 64 * 2
     );
 }
+
+/// Every `f32` control point at every level against the exact Catmull–Clark
+/// subdivision (reference/src/subdiv.rs, rationals): the cube (valence 3),
+/// the torus (valence 4), a pentagonal prism (n-gons), a cube with a
+/// sharpness-2.5 and a sharpness-0.5 crease, and a 3 × 3 grid with its
+/// boundary; levels 1 to 3. Measured: at most 1.14 ulps (the torus at level
+/// 3); asserted: 2.
+#[test]
+fn every_f32_vertex_is_within_a_measured_bound_of_the_exact_subdivision() {
+    let c = ShapeCommon::new(Transform::IDENTITY, false, ShapeId(1));
+    let mut prism = PolyMesh {
+        p: Vec::new(),
+        faces: vec![vec![4, 3, 2, 1, 0], vec![5, 6, 7, 8, 9]],
+        creases: HashMap::new(),
+    };
+    for z in [-1.0f32, 1.0] {
+        for k in 0..5 {
+            let a = k as f32 * std::f32::consts::TAU / 5.0;
+            prism.p.push(Vec3::new(a.cos(), a.sin(), z));
+        }
+    }
+    for k in 0..5u32 {
+        let n = (k + 1) % 5;
+        prism.faces.push(vec![k, n, 5 + n, 5 + k]);
+    }
+    let grid = {
+        let at = |i: u32, j: u32| i + 4 * j;
+        PolyMesh {
+            p: (0..16)
+                .map(|k| Vec3::new((k % 4) as f32, (k / 4) as f32, ((k * 7) % 5) as f32 * 0.1))
+                .collect(),
+            faces: (0..3)
+                .flat_map(|j| {
+                    (0..3)
+                        .map(move |i| vec![at(i, j), at(i + 1, j), at(i + 1, j + 1), at(i, j + 1)])
+                })
+                .collect(),
+            creases: HashMap::new(),
+        }
+    };
+    let creased: HashMap<_, _> = [((0, 1), 2.5), ((0, 2), 0.5)].into_iter().collect();
+    let meshes = [
+        ("cube", cube(HashMap::new())),
+        ("torus", ulpray::verify::refined::torus_control()),
+        ("prism", prism),
+        ("creased cube", cube(creased)),
+        ("grid", grid),
+    ];
+    let mut worst = 0.0f64;
+    for (name, m) in meshes {
+        for levels in 1..=3 {
+            let s = CatmullClark::new(m.clone(), levels, c).unwrap();
+            let u =
+                ulpray::verify::refined::catmull_clark_vertex_ulps(&s).expect("both paths take it");
+            println!("{name}, level {levels}: {u:.2} ulps");
+            worst = worst.max(u);
+        }
+    }
+    assert!(worst <= 2.0, "{worst}");
+}

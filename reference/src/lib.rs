@@ -72,7 +72,10 @@ pub use quadric::{
     Precision, Query, RayIn, Root, ShapeIn,
 };
 pub use rug;
-pub use subdiv::{loop_levels, loop_limit, ExactLevel, LoopMesh, LoopQuery};
+pub use subdiv::{
+    catmull_clark_levels, loop_levels, loop_limit, CatmullClarkQuery, ExactLevel, ExactPolyLevel,
+    LoopMesh, LoopQuery,
+};
 pub use surd::Surd;
 pub use transform::Affine;
 pub use triangle::{intersect_triangle, TriangleAnswer, TriangleClass, TriangleQuery, Where};

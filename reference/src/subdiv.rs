@@ -239,3 +239,198 @@ pub fn loop_limit(q: &LoopQuery) -> Result<LoopMesh, ReferenceError> {
     }
     Ok(LoopMesh { world, faces })
 }
+
+/// A polygon control mesh for Catmull–Clark, as the `f32` path stores it.
+#[derive(Clone, Debug, PartialEq)]
+pub struct CatmullClarkQuery {
+    /// Faces, each 3 or more vertex indices.
+    pub faces: Vec<Vec<u32>>,
+    /// Object-space control points.
+    pub p: Vec<[f32; 3]>,
+    /// Crease sharpness by edge (smaller index first).
+    pub creases: Vec<((u32, u32), f32)>,
+    /// Levels (at least 1 for the limit step, which needs quads).
+    pub levels: u32,
+    /// Object to world, column-major.
+    pub object_to_world: [f32; 16],
+}
+
+/// One exact polygon level: control points and faces.
+pub type ExactPolyLevel = (Vec<[Rational; 3]>, Vec<Vec<u32>>);
+
+fn scale(p: &P, w: &Rational) -> P {
+    std::array::from_fn(|k| Rational::from(&p[k] * w))
+}
+
+fn sum<'a>(ps: impl Iterator<Item = &'a P>) -> P {
+    let mut s = zero();
+    for p in ps {
+        for k in 0..3 {
+            s[k] += &p[k];
+        }
+    }
+    s
+}
+
+/// One exact Catmull–Clark step, with semi-sharp creases; children numbered
+/// as the `f32` path numbers them (face `f` of `n` corners gives `n` quads
+/// in corner order: the corner, its next edge's point, the face point, its
+/// previous edge's point).
+fn cc_step(
+    p: &[P],
+    faces: &[Vec<u32>],
+    creases: &BTreeMap<(u32, u32), Rational>,
+) -> Result<(Vec<P>, Vec<Vec<u32>>, BTreeMap<(u32, u32), Rational>), ReferenceError> {
+    let n = p.len();
+    let key = |a: u32, b: u32| (a.min(b), a.max(b));
+    let mut edge_faces: BTreeMap<(u32, u32), Vec<usize>> = BTreeMap::new();
+    let mut vfaces = vec![Vec::new(); n];
+    for (f, face) in faces.iter().enumerate() {
+        for k in 0..face.len() {
+            let (a, b) = (face[k], face[(k + 1) % face.len()]);
+            edge_faces.entry(key(a, b)).or_default().push(f);
+            vfaces[a as usize].push(f);
+        }
+    }
+    let mut vnb = vec![Vec::new(); n];
+    for &(a, b) in edge_faces.keys() {
+        vnb[a as usize].push(b);
+        vnb[b as usize].push(a);
+    }
+    let sharp = |a: u32, b: u32| -> Option<Rational> {
+        match edge_faces.get(&key(a, b)).map(Vec::len) {
+            Some(1) => None, // a boundary: infinitely sharp
+            _ => Some(creases.get(&key(a, b)).cloned().unwrap_or_default()),
+        }
+    };
+    let is_sharp = |a: u32, b: u32| sharp(a, b).is_none_or(|s| s > 0);
+    let fp: Vec<P> = faces
+        .iter()
+        .map(|f| {
+            scale(
+                &sum(f.iter().map(|&i| &p[i as usize])),
+                &r(1, f.len() as i64),
+            )
+        })
+        .collect();
+    let mut out = Vec::with_capacity(n + edge_faces.len() + faces.len());
+    for v in 0..n {
+        let nb = &vnb[v];
+        let fs = &vfaces[v];
+        let sh: Vec<u32> = nb
+            .iter()
+            .copied()
+            .filter(|&w| is_sharp(v as u32, w))
+            .collect();
+        let smooth = || {
+            let k = nb.len() as i64;
+            let f = scale(&sum(fs.iter().map(|&f| &fp[f])), &r(1, fs.len() as i64));
+            let mut rr = zero();
+            for &w in nb {
+                add(&mut rr, &p[v], &r(1, 2 * k));
+                add(&mut rr, &p[w as usize], &r(1, 2 * k));
+            }
+            let mut q = scale(&f, &r(1, k));
+            add(&mut q, &rr, &r(2, k));
+            add(&mut q, &p[v], &r(k - 3, k));
+            q
+        };
+        let q = if fs.is_empty() {
+            p[v].clone()
+        } else if sh.len() <= 1 {
+            smooth()
+        } else if sh.len() == 2 && fs.len() > 1 {
+            let mut crease = scale(&p[v], &r(3, 4));
+            add(&mut crease, &p[sh[0] as usize], &r(1, 8));
+            add(&mut crease, &p[sh[1] as usize], &r(1, 8));
+            let s = match (sharp(v as u32, sh[0]), sharp(v as u32, sh[1])) {
+                (Some(a), Some(b)) => {
+                    let m = Rational::from(&a + &b) / 2;
+                    if m > 1 {
+                        Rational::from(1)
+                    } else {
+                        m
+                    }
+                }
+                _ => Rational::from(1),
+            };
+            let mut q = scale(&smooth(), &(Rational::from(1) - &s));
+            add(&mut q, &crease, &s);
+            q
+        } else {
+            p[v].clone()
+        };
+        out.push(q);
+    }
+    let mut index: BTreeMap<(u32, u32), u32> = BTreeMap::new();
+    let mut next_creases = BTreeMap::new();
+    for face in faces {
+        for k in 0..face.len() {
+            let (a, b) = (face[k], face[(k + 1) % face.len()]);
+            if index.contains_key(&key(a, b)) {
+                continue;
+            }
+            let fs = &edge_faces[&key(a, b)];
+            let mut mid = scale(&p[a as usize], &r(1, 2));
+            add(&mut mid, &p[b as usize], &r(1, 2));
+            let s = sharp(a, b);
+            let q = match &s {
+                None => mid,
+                Some(s) if *s >= 1 => mid,
+                Some(s) => {
+                    let mut sm = scale(&p[a as usize], &r(1, 4));
+                    add(&mut sm, &p[b as usize], &r(1, 4));
+                    add(&mut sm, &fp[fs[0]], &r(1, 4));
+                    add(&mut sm, &fp[fs[1]], &r(1, 4));
+                    let mut q = scale(&sm, &(Rational::from(1) - s));
+                    add(&mut q, &mid, s);
+                    q
+                }
+            };
+            let e = out.len() as u32;
+            index.insert(key(a, b), e);
+            if let Some(s) = s {
+                if s > 1 {
+                    let c = Rational::from(&s - 1);
+                    next_creases.insert(key(a, e), c.clone());
+                    next_creases.insert(key(e, b), c);
+                }
+            }
+            out.push(q);
+        }
+    }
+    let mut next = Vec::with_capacity(4 * faces.len());
+    for (f, face) in faces.iter().enumerate() {
+        let c = out.len() as u32;
+        out.push(fp[f].clone());
+        let m = face.len();
+        for k in 0..m {
+            let (prev, v, nx) = (face[(k + m - 1) % m], face[k], face[(k + 1) % m]);
+            next.push(vec![v, index[&key(v, nx)], c, index[&key(prev, v)]]);
+        }
+    }
+    Ok((out, next, next_creases))
+}
+
+/// The exact Catmull–Clark levels 0 to `q.levels`, object space.
+pub fn catmull_clark_levels(q: &CatmullClarkQuery) -> Result<Vec<ExactPolyLevel>, ReferenceError> {
+    let mut p: Vec<P> =
+        q.p.iter()
+            .map(|v| Ok([crate::q(v[0])?, crate::q(v[1])?, crate::q(v[2])?]))
+            .collect::<Result<_, ReferenceError>>()?;
+    let mut faces = q.faces.clone();
+    let mut creases: BTreeMap<(u32, u32), Rational> = q
+        .creases
+        .iter()
+        .map(|&(e, s)| Ok((e, crate::q(s)?)))
+        .collect::<Result<_, ReferenceError>>()?;
+    let mut out = vec![(p.clone(), faces.clone())];
+    for _ in 0..q.levels {
+        let (np, nf, nc) = cc_step(&p, &faces, &creases)?;
+        p = np;
+        faces = nf;
+        creases = nc;
+        out.push((p.clone(), faces.clone()));
+    }
+    Ok(out)
+}

@@ -129,6 +129,41 @@ pub fn boundary_limit_difference(l: &LoopSubdiv) -> Option<(usize, f64, f64)> {
     Some((d.len(), max, mean))
 }
 
+/// The largest error, in ulps of each vertex's largest coordinate, of a
+/// Catmull–Clark surface's `f32` control points at every level up to its
+/// own against the exact subdivision (object space), compared corner by
+/// corner of the faces. `None` if either path refuses the mesh.
+#[must_use]
+pub fn catmull_clark_vertex_ulps(c: &crate::shapes::CatmullClark) -> Option<f64> {
+    let q = ulpray_reference::CatmullClarkQuery {
+        faces: c.control.faces.clone(),
+        p: c.control.p.iter().map(|v| v.to_array()).collect(),
+        creases: c.control.creases.iter().map(|(&e, &s)| (e, s)).collect(),
+        levels: c.levels,
+        object_to_world: c.common().object_to_world.matrix().to_cols_array(),
+    };
+    let mut worst = 0.0f64;
+    for (k, (ep, ef)) in ulpray_reference::catmull_clark_levels(&q)
+        .ok()?
+        .iter()
+        .enumerate()
+    {
+        let m = c.level(k as u32).ok()?;
+        if m.faces.len() != ef.len() {
+            return None;
+        }
+        for (a, b) in m.faces.iter().zip(ef) {
+            if a.len() != b.len() {
+                return None;
+            }
+            for j in 0..a.len() {
+                worst = worst.max(ulps(m.p[a[j] as usize], &ep[b[j] as usize])?);
+            }
+        }
+    }
+    Some(worst)
+}
+
 /// The killeroo's control mesh refined at levels 1 to `max`: triangles,
 /// refinement time (ms, this run) and the vertex errors of
 /// [`loop_vertex_ulps`].
