@@ -255,6 +255,9 @@ pub struct CatmullClarkQuery {
     pub object_to_world: [f32; 16],
 }
 
+/// Crease sharpness by edge, exact.
+type Creases = BTreeMap<(u32, u32), Rational>;
+
 /// One exact polygon level: control points and faces.
 pub type ExactPolyLevel = (Vec<[Rational; 3]>, Vec<Vec<u32>>);
 
@@ -280,7 +283,7 @@ fn cc_step(
     p: &[P],
     faces: &[Vec<u32>],
     creases: &BTreeMap<(u32, u32), Rational>,
-) -> Result<(Vec<P>, Vec<Vec<u32>>, BTreeMap<(u32, u32), Rational>), ReferenceError> {
+) -> Result<(Vec<P>, Vec<Vec<u32>>, Creases), ReferenceError> {
     let n = p.len();
     let key = |a: u32, b: u32| (a.min(b), a.max(b));
     let mut edge_faces: BTreeMap<(u32, u32), Vec<usize>> = BTreeMap::new();
