@@ -283,7 +283,7 @@ fn cc_step(
     p: &[P],
     faces: &[Vec<u32>],
     creases: &BTreeMap<(u32, u32), Rational>,
-) -> Result<(Vec<P>, Vec<Vec<u32>>, Creases), ReferenceError> {
+) -> Result<(ExactPolyLevel, Creases), ReferenceError> {
     let n = p.len();
     let key = |a: u32, b: u32| (a.min(b), a.max(b));
     let mut edge_faces: BTreeMap<(u32, u32), Vec<usize>> = BTreeMap::new();
@@ -412,7 +412,7 @@ fn cc_step(
             next.push(vec![v, index[&key(v, nx)], c, index[&key(prev, v)]]);
         }
     }
-    Ok((out, next, next_creases))
+    Ok(((out, next), next_creases))
 }
 
 /// The exact Catmull–Clark levels 0 to `q.levels`, object space.
@@ -429,7 +429,7 @@ pub fn catmull_clark_levels(q: &CatmullClarkQuery) -> Result<Vec<ExactPolyLevel>
         .collect::<Result<_, ReferenceError>>()?;
     let mut out = vec![(p.clone(), faces.clone())];
     for _ in 0..q.levels {
-        let (np, nf, nc) = cc_step(&p, &faces, &creases)?;
+        let ((np, nf), nc) = cc_step(&p, &faces, &creases)?;
         p = np;
         faces = nf;
         creases = nc;
