@@ -578,3 +578,37 @@ fn butterfly_boundary_four_point_rule_by_hand() {
     assert_eq!(z(5), -1.0 / 16.0);
     assert_eq!(z(0), 0.0);
 }
+
+/// Every `f32` butterfly vertex at every level against the exact butterfly
+/// subdivision (rationals; its weights are rational at valences 3, 4 and 6
+/// and on boundaries): the tetrahedron, the octahedron, fans of valence 3,
+/// 4 and 6 with their rims on the boundary, levels 1 to 3. Measured: at most
+/// 3.13 ulps (the fan of 4 at level 3); asserted: 5. (Valences 5 and 7 or
+/// more have irrational weights, which the reference does not take yet.)
+#[test]
+fn every_butterfly_vertex_is_within_a_measured_bound_of_the_exact_subdivision() {
+    let (ti, tp) = tetrahedron();
+    let oct = vec![Vec3::X, Vec3::Y, -Vec3::X, -Vec3::Y, Vec3::Z, -Vec3::Z];
+    let oi = vec![
+        0, 1, 4, 1, 2, 4, 2, 3, 4, 3, 0, 4, 1, 0, 5, 2, 1, 5, 3, 2, 5, 0, 3, 5,
+    ];
+    let mut meshes = vec![
+        ("tetrahedron".to_string(), ti, tp),
+        ("octahedron".to_string(), oi, oct),
+    ];
+    for n in [3, 4, 6] {
+        let (fi, fp) = fans(n).remove(0);
+        meshes.push((format!("fan of {n}"), fi, fp));
+    }
+    let mut worst = 0.0f64;
+    for (name, idx, p) in meshes {
+        for levels in 1..=3 {
+            let u =
+                ulpray::verify::refined::butterfly_vertex_ulps(&butterfly(&idx, p.clone(), levels))
+                    .expect("both paths take it");
+            println!("{name}, level {levels}: {u:.2} ulps");
+            worst = worst.max(u);
+        }
+    }
+    assert!(worst <= 5.0, "{worst}");
+}

@@ -73,8 +73,8 @@ pub use quadric::{
 };
 pub use rug;
 pub use subdiv::{
-    catmull_clark_levels, loop_levels, loop_limit, CatmullClarkQuery, ExactLevel, ExactPolyLevel,
-    LoopMesh, LoopQuery,
+    butterfly_levels, catmull_clark_levels, loop_levels, loop_limit, CatmullClarkQuery, ExactLevel,
+    ExactPolyLevel, LoopMesh, LoopQuery,
 };
 pub use surd::Surd;
 pub use transform::Affine;

@@ -437,3 +437,152 @@ pub fn catmull_clark_levels(q: &CatmullClarkQuery) -> Result<Vec<ExactPolyLevel>
     }
     Ok(out)
 }
+
+/// The modified butterfly's valence-`k` weights on the ring from the other
+/// end, where they are rational (`k` = 3, 4, 6); `None` for the others,
+/// whose weights `(¼ + cos 2πj/k + ½ cos 4πj/k)/k` involve cosines.
+fn butterfly_weights(k: usize) -> Option<Vec<Rational>> {
+    Some(match k {
+        3 => vec![r(5, 12), r(-1, 12), r(-1, 12)],
+        4 => vec![r(3, 8), r(0, 1), r(-1, 8), r(0, 1)],
+        // cos(πj/3) and cos(2πj/3) are ±1, ±½
+        6 => vec![
+            r(7, 24),
+            r(1, 12),
+            r(-1, 12),
+            r(-1, 24),
+            r(-1, 12),
+            r(1, 12),
+        ],
+        _ => return None,
+    })
+}
+
+/// The butterfly subdivision run exactly, where its weights are rational:
+/// every level of `q` (tension `w`, given as an `f32`), object space.
+/// Errors for an interior vertex of valence other than 3, 4 or 6 that a
+/// rule needs, and for what [`loop_levels`] refuses.
+pub fn butterfly_levels(q: &LoopQuery, w: f32) -> Result<Vec<ExactLevel>, ReferenceError> {
+    let w = crate::q(w)?;
+    let mut p: Vec<P> =
+        q.p.iter()
+            .map(|v| Ok([crate::q(v[0])?, crate::q(v[1])?, crate::q(v[2])?]))
+            .collect::<Result<_, ReferenceError>>()?;
+    let mut faces = q.faces.clone();
+    let mut out = vec![(p.clone(), faces.clone())];
+    for _ in 0..q.levels {
+        let (np, nf) = butterfly_step(&p, &faces, &w)?;
+        p = np;
+        faces = nf;
+        out.push((p.clone(), faces.clone()));
+    }
+    Ok(out)
+}
+
+fn butterfly_step(p: &[P], faces: &[[u32; 3]], w: &Rational) -> Result<ExactLevel, ReferenceError> {
+    let adj = adjacency(faces, p.len())?;
+    // next around each vertex: face (v, a, b) gives a → b
+    let mut next: Vec<BTreeMap<u32, u32>> = vec![BTreeMap::new(); p.len()];
+    for t in faces {
+        for k in 0..3 {
+            next[t[k] as usize].insert(t[(k + 1) % 3], t[(k + 2) % 3]);
+        }
+    }
+    let ring_from = |v: u32, start: u32| -> Vec<u32> {
+        let mut ring = vec![start];
+        let mut cur = start;
+        while let Some(&n) = next[v as usize].get(&cur) {
+            if n == start {
+                break;
+            }
+            ring.push(n);
+            cur = n;
+        }
+        ring
+    };
+    let interior = |v: u32| adj.boundary[v as usize].is_empty();
+    let valence = |v: u32| adj.neighbours[v as usize].len();
+    // the third vertex of the face on edge {x, y} other than `not`
+    let beyond = |x: u32, y: u32, not: u32| -> Option<u32> {
+        adj.edges[&(x.min(y), x.max(y))]
+            .iter()
+            .copied()
+            .find(|&z| z != not)
+    };
+    let from_vertex = |v: u32, other: u32| -> Result<P, ReferenceError> {
+        let ring = ring_from(v, other);
+        let ws = butterfly_weights(ring.len()).ok_or_else(|| {
+            ReferenceError::Degenerate(format!(
+                "valence {} has irrational butterfly weights",
+                ring.len()
+            ))
+        })?;
+        let mut q = scale(&p[v as usize], &r(3, 4));
+        for (j, wj) in ws.iter().enumerate() {
+            add(&mut q, &p[ring[j] as usize], wj);
+        }
+        Ok(q)
+    };
+    let mut out: Vec<P> = p.to_vec();
+    let mut index = BTreeMap::new();
+    for (&(a, b), opp) in &adj.edges {
+        let q = if opp.len() == 1 {
+            let x = adj.boundary[a as usize].iter().copied().find(|&z| z != b);
+            let y = adj.boundary[b as usize].iter().copied().find(|&z| z != a);
+            let mut q = zero();
+            add(&mut q, &p[a as usize], &r(9, 16));
+            add(&mut q, &p[b as usize], &r(9, 16));
+            for z in [x, y].into_iter().flatten() {
+                add(&mut q, &p[z as usize], &r(-1, 16));
+            }
+            q
+        } else {
+            let (ia, ib) = (interior(a), interior(b));
+            let (ka, kb) = (valence(a), valence(b));
+            if ia && ib && ka == 6 && kb == 6 {
+                let (c, d) = (opp[0], opp[1]);
+                let mut q = zero();
+                add(&mut q, &p[a as usize], &r(1, 2));
+                add(&mut q, &p[b as usize], &r(1, 2));
+                let two_w = Rational::from(w * 2u32);
+                add(&mut q, &p[c as usize], &two_w);
+                add(&mut q, &p[d as usize], &two_w);
+                let mw = Rational::from(-w);
+                for (x, y, not) in [(a, c, b), (b, c, a), (a, d, b), (b, d, a)] {
+                    if let Some(e) = beyond(x, y, not) {
+                        add(&mut q, &p[e as usize], &mw);
+                    }
+                }
+                q
+            } else if ia && ib && ka != 6 && kb != 6 {
+                let (qa, qb) = (from_vertex(a, b)?, from_vertex(b, a)?);
+                let mut q = scale(&qa, &r(1, 2));
+                add(&mut q, &qb, &r(1, 2));
+                q
+            } else if ia && (ka != 6 || !ib) {
+                from_vertex(a, b)?
+            } else if ib {
+                from_vertex(b, a)?
+            } else {
+                let mut q = zero();
+                add(&mut q, &p[a as usize], &r(3, 8));
+                add(&mut q, &p[b as usize], &r(3, 8));
+                add(&mut q, &p[opp[0] as usize], &r(1, 8));
+                add(&mut q, &p[opp[1] as usize], &r(1, 8));
+                q
+            }
+        };
+        index.insert((a, b), out.len() as u32);
+        out.push(q);
+    }
+    let e = |a: u32, b: u32| index[&(a.min(b), a.max(b))];
+    let mut next_faces = Vec::with_capacity(4 * faces.len());
+    for t in faces {
+        let (e01, e12, e20) = (e(t[0], t[1]), e(t[1], t[2]), e(t[2], t[0]));
+        next_faces.push([t[0], e01, e20]);
+        next_faces.push([t[1], e12, e01]);
+        next_faces.push([t[2], e20, e12]);
+        next_faces.push([e01, e12, e20]);
+    }
+    Ok((out, next_faces))
+}

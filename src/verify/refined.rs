@@ -164,6 +164,39 @@ pub fn catmull_clark_vertex_ulps(c: &crate::shapes::CatmullClark) -> Option<f64>
     Some(worst)
 }
 
+/// The largest error, in ulps of each vertex's largest coordinate, of a
+/// butterfly surface's `f32` vertices at every level against the exact
+/// butterfly subdivision (rational where its weights are: every interior
+/// vertex of valence 3, 4 or 6), compared corner by corner of the faces.
+/// `None` if either path refuses the mesh.
+#[must_use]
+pub fn butterfly_vertex_ulps(l: &LoopSubdiv) -> Option<f64> {
+    let crate::shapes::subdiv::Scheme::Butterfly { tension } = l.scheme else {
+        return None;
+    };
+    let q = LoopQuery {
+        faces: l.faces.clone(),
+        p: l.p.iter().map(|v| v.to_array()).collect(),
+        levels: l.levels,
+        pbrt_boundary: false,
+        object_to_world: l.common().object_to_world.matrix().to_cols_array(),
+    };
+    let mut worst = 0.0f64;
+    for (k, (ep, ef)) in ulpray_reference::butterfly_levels(&q, tension)
+        .ok()?
+        .iter()
+        .enumerate()
+    {
+        let m = l.level(k as u32).ok()?;
+        for (a, b) in m.faces.iter().zip(ef) {
+            for j in 0..3 {
+                worst = worst.max(ulps(m.p[a[j] as usize], &ep[b[j] as usize])?);
+            }
+        }
+    }
+    Some(worst)
+}
+
 /// The killeroo's control mesh refined at levels 1 to `max`: triangles,
 /// refinement time (ms, this run) and the vertex errors of
 /// [`loop_vertex_ulps`].
