@@ -1010,3 +1010,67 @@ fn diff_takes_nurbs() {
     assert!(stdout(&o).contains("192 rays"), "{}", stdout(&o));
     assert!(!stderr(&o).contains("cannot represent"), "{}", stderr(&o));
 }
+
+/// Subdivision surfaces through the CLI: every triangle method, the
+/// reference and Embree agree on rays through the middle of a face (the
+/// houdini Loop cube, the butterfly and Catmull–Clark scene of this
+/// project), and `diff` takes them.
+#[test]
+fn subdivision_surfaces_trace_by_every_method_reference_and_embree() {
+    let d = temp_dir("subdiv");
+    let root = Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/data");
+    let rays = write(
+        &d,
+        "r.csv",
+        "ox,oy,oz,dx,dy,dz,tmax\n0.013,0.021,5,0,0,-1,inf\n-1.597,0.011,5,0,0,-1,inf\n2.403,0.017,5,0,0,-1,inf\n",
+    );
+    for scene in [
+        "houdini/test_loopsubdiv.pbrt",
+        "derived/butterfly-icosahedron.pbrt",
+        "derived/catmull-clark-shapes.pbrt",
+    ] {
+        let mut answers = Vec::new();
+        for m in [
+            "algebraic",
+            "cramer",
+            "moller-trumbore",
+            "watertight",
+            "reference",
+            "embree",
+        ] {
+            let o = bin()
+                .arg("trace")
+                .arg(root.join(scene))
+                .arg("--rays")
+                .arg(&rays)
+                .args(["--method", m])
+                .output()
+                .unwrap();
+            assert!(o.status.success(), "{scene} {m}: {}", stderr(&o));
+            // hit, shape and primitive of each ray
+            let rows: Vec<String> = stdout(&o)
+                .lines()
+                .skip(1)
+                .map(|l| {
+                    let f: Vec<&str> = l.split(',').collect();
+                    format!("{},{},{}", f[1], f[11], f[12])
+                })
+                .collect();
+            answers.push((m, rows));
+        }
+        assert!(
+            answers[3].1.iter().any(|r| r.starts_with('1')),
+            "{scene}: no hit"
+        );
+        for (m, rows) in &answers {
+            assert_eq!(rows, &answers[4].1, "{scene}: {m} against the reference");
+        }
+        let o = bin()
+            .arg("diff")
+            .arg(root.join(scene))
+            .args(["--res", "12x9"])
+            .output()
+            .unwrap();
+        assert!(o.status.success(), "{scene}: {}", stderr(&o));
+    }
+}

@@ -337,7 +337,17 @@ pub fn pitfalls_markdown(
          original β equals Warren's at valences 3 and 6 only. Every mask is a convex combination, \
          so the `f32` error of a vertex stays at a few ulps and grows slowly with the level: \
          [report/refined.md](report/refined.md) has it, level by level on the killeroo, against the \
-         exact rational subdivision, from this run (tests/subdiv.rs asserts the bound).\n"
+         exact rational subdivision, from this run (tests/subdiv.rs asserts the bound).\n\n\
+         The modified butterfly interpolates (old vertices keep their bits) but its stencils have \
+         negative weights, so its surface leaves the control points' convex hull: the box a BVH \
+         gives it must grow (by twice the weights' negative sum per unit of edge, summed over the \
+         halving levels), and the refinement checks every vertex against that box rather than \
+         lose hits outside it. Its weights are rational at valences 3, 4 and 6 and on boundaries \
+         (the reference checks those exactly), and involve cosines elsewhere.\n\n\
+         Catmull–Clark's masks are all rational (creases too, for `f32` sharpness): the reference \
+         runs it exactly. Against Embree's own subdivision surface (Gregory patches around \
+         extraordinary vertices, a tessellation of its patches at the rate it is given) level k \
+         approaches at about 4⁻ᵏ: [report/refined.md](report/refined.md).\n"
     );
 
     let _ = writeln!(s, "\n## Grazing rays\n");
