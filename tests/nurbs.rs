@@ -25,16 +25,7 @@ fn houdini() -> Scene {
 }
 
 fn query(n: &Nurbs) -> NurbsQuery {
-    NurbsQuery {
-        uorder: n.u.order,
-        vorder: n.v.order,
-        uknots: n.u.knots.clone(),
-        vknots: n.v.knots.clone(),
-        nu: n.u.n,
-        nv: n.v.n,
-        cp: n.cp.iter().map(|c| c.to_array()).collect(),
-        object_to_world: n.common().object_to_world.matrix().to_cols_array(),
-    }
+    ulpray::verify::refined::nurbs_query(n)
 }
 
 /// A random surface: orders 2 to 4, knots with repeats and unclamped ends,

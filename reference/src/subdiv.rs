@@ -106,6 +106,13 @@ fn adjacency(faces: &[[u32; 3]], n: usize) -> Result<Adjacency, ReferenceError> 
     })
 }
 
+/// The exact values of `f32` points.
+fn exact_points(p: &[[f32; 3]]) -> Result<Vec<P>, ReferenceError> {
+    p.iter()
+        .map(|v| Ok([crate::q(v[0])?, crate::q(v[1])?, crate::q(v[2])?]))
+        .collect()
+}
+
 fn r(n: i64, d: i64) -> Rational {
     Rational::from((n, d))
 }
@@ -176,10 +183,7 @@ fn step(p: &[P], faces: &[[u32; 3]]) -> Result<ExactLevel, ReferenceError> {
 /// The exact control points of every level up to `q.levels` (before the
 /// limit step), object space, with each level's faces.
 pub fn loop_levels(q: &LoopQuery) -> Result<Vec<ExactLevel>, ReferenceError> {
-    let mut p: Vec<P> =
-        q.p.iter()
-            .map(|v| Ok([crate::q(v[0])?, crate::q(v[1])?, crate::q(v[2])?]))
-            .collect::<Result<_, ReferenceError>>()?;
+    let mut p = exact_points(&q.p)?;
     if let Some(t) = q
         .faces
         .iter()
@@ -417,10 +421,7 @@ fn cc_step(
 
 /// The exact Catmull–Clark levels 0 to `q.levels`, object space.
 pub fn catmull_clark_levels(q: &CatmullClarkQuery) -> Result<Vec<ExactPolyLevel>, ReferenceError> {
-    let mut p: Vec<P> =
-        q.p.iter()
-            .map(|v| Ok([crate::q(v[0])?, crate::q(v[1])?, crate::q(v[2])?]))
-            .collect::<Result<_, ReferenceError>>()?;
+    let mut p = exact_points(&q.p)?;
     let mut faces = q.faces.clone();
     let mut creases: BTreeMap<(u32, u32), Rational> = q
         .creases
@@ -464,10 +465,7 @@ fn butterfly_weights(k: usize) -> Option<Vec<Rational>> {
 /// rule needs, and for what [`loop_levels`] refuses.
 pub fn butterfly_levels(q: &LoopQuery, w: f32) -> Result<Vec<ExactLevel>, ReferenceError> {
     let w = crate::q(w)?;
-    let mut p: Vec<P> =
-        q.p.iter()
-            .map(|v| Ok([crate::q(v[0])?, crate::q(v[1])?, crate::q(v[2])?]))
-            .collect::<Result<_, ReferenceError>>()?;
+    let mut p = exact_points(&q.p)?;
     let mut faces = q.faces.clone();
     let mut out = vec![(p.clone(), faces.clone())];
     for _ in 0..q.levels {

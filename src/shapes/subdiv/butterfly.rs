@@ -153,15 +153,7 @@ pub fn step(m: &Level, topo: &Topology, w: f32) -> Level {
         index.insert((e.0.min(e.1), e.0.max(e.1)), p.len() as u32);
         p.push(edge_vertex(topo, &m.p, e, fg, w));
     }
-    let e = |a: u32, b: u32| index[&(a.min(b), a.max(b))];
-    let mut faces = Vec::with_capacity(4 * m.faces.len());
-    for t in &m.faces {
-        let (e01, e12, e20) = (e(t[0], t[1]), e(t[1], t[2]), e(t[2], t[0]));
-        faces.push([t[0], e01, e20]);
-        faces.push([t[1], e12, e01]);
-        faces.push([t[2], e20, e12]);
-        faces.push([e01, e12, e20]);
-    }
+    let faces = super::split_faces(&m.faces, |a, b| index[&(a.min(b), a.max(b))]);
     Level { p, faces }
 }
 

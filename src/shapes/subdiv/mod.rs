@@ -64,6 +64,28 @@ impl LevelOfDetail {
     }
 }
 
+/// Each triangle split in four by its edges' new vertices (`vertex_of(a, b)`
+/// for the edge from `a` to `b`): the corners' triangles in corner order,
+/// then the middle one — the numbering the exact reference follows too.
+pub(crate) fn split_faces(
+    faces: &[[u32; 3]],
+    vertex_of: impl Fn(u32, u32) -> u32,
+) -> Vec<[u32; 3]> {
+    let mut out = Vec::with_capacity(4 * faces.len());
+    for t in faces {
+        let (e01, e12, e20) = (
+            vertex_of(t[0], t[1]),
+            vertex_of(t[1], t[2]),
+            vertex_of(t[2], t[0]),
+        );
+        out.push([t[0], e01, e20]);
+        out.push([t[1], e12, e01]);
+        out.push([t[2], e20, e12]);
+        out.push([e01, e12, e20]);
+    }
+    out
+}
+
 /// The level at which the longest control edge, `longest` pixels on the
 /// image at level 0, is under a pixel: each level halves the edges, so
 /// `⌈log₂ longest⌉` (0 for an edge already under a pixel).
