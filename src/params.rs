@@ -9,7 +9,7 @@ use std::fmt;
 
 use glam::Vec3;
 
-/// A position in a scene file: the file's index in [`Scene::files`], 1-based
+/// A position in a scene file: the file's index in [`crate::scene::Scene::files`], 1-based
 /// line and column.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, PartialOrd, Ord)]
 pub struct Loc {

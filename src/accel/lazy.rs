@@ -134,7 +134,7 @@ impl Shape for LazyAggregate {
         self.mesh().cloned().map_err(Clone::clone)
     }
 
-    /// The nearest triangle's hit (see [`Nearest`] for ties): only the basic
+    /// The nearest triangle's hit (the smaller file index on ties): only the basic
     /// test during traversal, the differential geometry once, for the winner.
     fn intersect(&self, ray: &Ray, method: Method) -> Option<Hit> {
         let m = self.accel_for(ray)?;

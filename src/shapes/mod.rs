@@ -2,9 +2,9 @@
 //!
 //! The six quadrics share one intersection procedure ([`Quadric`]): the ray is
 //! moved to object space, the surface's equation is solved by the chosen
-//! [`Method`](crate::Method), and each root in turn, nearest first, is tested
+//! [`Method`](crate::method::Method), and each root in turn, nearest first, is tested
 //! against the clipping (z range, `phimax`, radii): a clipped near root falls
-//! through to the far root. Only then, and only for [`Shape::intersect`](crate::Shape::intersect),
+//! through to the far root. Only then, and only for [`Shape::intersect`],
 //! is the differential geometry built.
 //!
 //! The [`Shape`] interface, its typed view [`ShapeKind`] and the state every

@@ -138,7 +138,7 @@ pub fn quadric_query(shape: &dyn Shape, shape_in: ShapeIn, ray: &Ray) -> Query {
 }
 
 /// The reference's question for `shape` and `ray`, for a quadric; `None` for
-/// a shape judged as a mesh (see [`mesh_reference`]) or one that fails to refine.
+/// a shape judged as a mesh (its triangles' exact answers) or one that fails to refine.
 #[must_use]
 pub fn query(shape: &dyn Shape, ray: &Ray) -> Option<Query> {
     match judge(shape).ok()? {
