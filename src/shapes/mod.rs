@@ -2,7 +2,7 @@
 //!
 //! The six quadrics share one intersection procedure ([`Quadric`]): the ray is
 //! moved to object space, the surface's equation is solved by the chosen
-//! [`Method`](crate::method::Method), and each root in turn, nearest first, is tested
+//! [`Method`], and each root in turn, nearest first, is tested
 //! against the clipping (z range, `phimax`, radii): a clipped near root falls
 //! through to the far root. Only then, and only for [`Shape::intersect`],
 //! is the differential geometry built.
