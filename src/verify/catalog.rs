@@ -153,11 +153,16 @@ pub enum Family {
     /// quarter cylinder, a patch with a pole), rays into their box: the
     /// tessellation's triangles as the exact answer sees them.
     Patch,
+    /// Subdivision surfaces (Loop on an icosahedron, valence 5, and on a fan
+    /// of valence 9 with its rim on the boundary; the butterfly on an
+    /// octahedron; Catmull–Clark on a cube, valence 3), three levels, rays
+    /// into their box: the refined meshes around extraordinary vertices.
+    Subdiv,
 }
 
 impl Family {
     /// The triangle families (shape kind [`Kind::Mesh`]).
-    pub const TRIANGLE: [Family; 7] = [
+    pub const TRIANGLE: [Family; 8] = [
         Family::TriRandom,
         Family::Sliver,
         Family::EdgeVertex,
@@ -165,6 +170,7 @@ impl Family {
         Family::MixedMagnitude,
         Family::Terrain,
         Family::Patch,
+        Family::Subdiv,
     ];
 
     /// Whether this is a triangle family.
@@ -215,6 +221,7 @@ impl Family {
             Family::MixedMagnitude => "mixed_magnitude",
             Family::Terrain => "terrain",
             Family::Patch => "patch",
+            Family::Subdiv => "subdiv",
         }
     }
 
@@ -590,6 +597,15 @@ fn mesh_variants(family: Family, kind: Kind, rng: &mut Rng) -> Vec<Variant> {
                 m,
             })
             .collect(),
+        Family::Subdiv => subdivision_surfaces()
+            .into_iter()
+            .map(|(shape, scene)| Variant {
+                shape,
+                scene,
+                size: 1.0,
+                m: id,
+            })
+            .collect(),
         Family::Patch => patches()
             .into_iter()
             .map(|(shape, scene)| Variant {
@@ -872,6 +888,57 @@ pub(crate) fn patches() -> Vec<(Arc<dyn Shape>, String)> {
         .collect()
 }
 
+/// The `subdiv` family's surfaces and their scene files.
+pub(crate) fn subdivision_surfaces() -> Vec<(Arc<dyn Shape>, String)> {
+    let ico = "\"point P\" [ 0 -0.5257 0.8507  0 0.5257 0.8507  0 -0.5257 -0.8507  0 0.5257 -0.8507  0.8507 0 0.5257  0.8507 0 -0.5257  -0.8507 0 0.5257  -0.8507 0 -0.5257  0.5257 0.8507 0  -0.5257 0.8507 0  0.5257 -0.8507 0  -0.5257 -0.8507 0 ] \"integer indices\" [ 0 4 1  0 1 6  0 6 11  0 11 10  0 10 4  1 4 8  1 8 9  1 9 6  6 9 7  6 7 11  11 7 2  11 2 10  10 2 5  10 5 4  4 5 8  3 8 5  3 9 8  3 7 9  3 2 7  3 5 2 ]";
+    let n = 9;
+    let rim: Vec<String> = (0..n)
+        .map(|k| {
+            let a = k as f64 * 2.0 * PI / n as f64;
+            format!("{:.6} {:.6} {:.3}", a.cos(), a.sin(), 0.1 * (3.0 * a).sin())
+        })
+        .collect();
+    let fan_idx: Vec<String> = (0..n)
+        .map(|k| format!("0 {} {}", 1 + k, 1 + (k + 1) % n))
+        .collect();
+    let fan = format!(
+        "\"point P\" [ 0 0 0.3  {} ] \"integer indices\" [ {} ]",
+        rim.join("  "),
+        fan_idx.join("  ")
+    );
+    let oct = "\"point P\" [ 1 0 0  0 1 0  -1 0 0  0 -1 0  0 0 1  0 0 -1 ] \"integer indices\" [ 0 1 4  1 2 4  2 3 4  3 0 4  1 0 5  2 1 5  3 2 5  0 3 5 ]";
+    let cube = "\"integer nverts\" [ 4 4 4 4 4 4 ] \"integer indices\" [ 0 2 3 1  4 5 7 6  0 1 5 4  2 6 7 3  0 4 6 2  1 3 7 5 ] \"point P\" [ -1 -1 -1  1 -1 -1  -1 1 -1  1 1 -1  -1 -1 1  1 -1 1  -1 1 1  1 1 1 ]";
+    let specs = [
+        (
+            "Loop, icosahedron",
+            format!("\"loopsubdiv\" \"integer levels\" [ 3 ] {ico}"),
+        ),
+        (
+            "Loop, fan of valence 9",
+            format!("\"loopsubdiv\" \"integer levels\" [ 3 ] {fan}"),
+        ),
+        (
+            "butterfly, octahedron",
+            format!(
+                "\"loopsubdiv\" \"string scheme\" \"butterfly\" \"integer levels\" [ 3 ] {oct}"
+            ),
+        ),
+        (
+            "Catmull-Clark, cube",
+            format!("\"catmullclark\" \"integer levels\" [ 3 ] {cube}"),
+        ),
+    ];
+    specs
+        .into_iter()
+        .filter_map(|(what, shape)| {
+            let scene =
+                format!("# ulpray catalog shape: {what}\nWorldBegin\nShape {shape}\nWorldEnd\n");
+            let s = crate::scene::parse_source(&scene, what, std::path::Path::new(".")).ok()?;
+            Some((s.primitives.first()?.shape.clone(), scene))
+        })
+        .collect()
+}
+
 /// A ray at a height field's cell, nearly parallel to the terrain: 0.05° to
 /// 2° above the object-space plane, at a point on one of the cell's edges or
 /// its diagonal.
@@ -901,7 +968,7 @@ fn one_mesh(family: Family, var: &Variant, rng: &mut Rng) -> Option<Ray> {
     let tri = data.tris[(rng.unit() * data.tris.len() as f64) as usize % data.tris.len()];
     let v = |k: usize| data.p[tri[k] as usize].as_dvec3();
     let target = match family {
-        Family::TriRandom | Family::FarMesh | Family::Patch => {
+        Family::TriRandom | Family::FarMesh | Family::Patch | Family::Subdiv => {
             let (c, e) = (
                 b.centroid().as_dvec3(),
                 (b.diagonal().as_dvec3() * 0.6).max(DVec3::splat(size * 0.05)),

@@ -257,7 +257,7 @@ pub fn pitfalls_markdown(
         );
         for f in Family::TRIANGLE
             .into_iter()
-            .filter(|f| ![Family::Terrain, Family::Patch].contains(f))
+            .filter(|f| ![Family::Terrain, Family::Patch, Family::Subdiv].contains(f))
         {
             let _ = writeln!(s, "`{}`:\n", f.name());
             for m in Method::TRIANGLE {
@@ -349,6 +349,15 @@ pub fn pitfalls_markdown(
          extraordinary vertices, a tessellation of its patches at the rate it is given) level k \
          approaches at about 4⁻ᵏ: [report/refined.md](report/refined.md).\n"
     );
+    let _ = writeln!(
+        s,
+        "The `subdiv` family (Loop around valence 5 and 9 with a boundary, the butterfly at valence \
+         4, Catmull–Clark at valence 3; three levels), every triangle method against the exact \
+         answer on the refined mesh:\n"
+    );
+    for m in Method::TRIANGLE {
+        let _ = writeln!(s, "- {}", line(r, Family::Subdiv, None, m));
+    }
 
     let _ = writeln!(s, "\n## Grazing rays\n");
     let _ = writeln!(
