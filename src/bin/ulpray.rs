@@ -451,7 +451,7 @@ fn print_scene_table(scene: &Scene) {
     println!(
         "({:.1} s; t ulps: |t - t_exact| in f32 ulps at t_exact; p dist: distance from the exact surface \
          over the shape's size; disagree: hit/miss, root or clip decisions unlike the exact answer; \
-         ten case families in full: ulpray report)",
+         every case family in full: ulpray report)",
         t.elapsed().as_secs_f64()
     );
 }
