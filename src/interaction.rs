@@ -86,7 +86,7 @@ impl DifferentialGeometry {
     /// applied in object space, before this).
     #[must_use]
     pub fn transformed(&self, t: &Transform) -> DifferentialGeometry {
-        let n = t.normal(self.n).normalize_or_zero();
+        let n = unit(t.normal(self.n));
         DifferentialGeometry {
             p: t.point(self.p),
             u: self.u,
@@ -100,6 +100,19 @@ impl DifferentialGeometry {
             prim: self.prim,
         }
     }
+}
+
+/// `v` over its length, for any finite `v`: divided by its largest
+/// component first, so that a normal scaled by 10²² or 10⁻²² (whose squared
+/// length overflows or falls into the subnormals) still comes out of unit
+/// length; zero for a zero or non-finite `v`.
+#[must_use]
+pub fn unit(v: Vec3) -> Vec3 {
+    let m = v.abs().max_element();
+    if !(m > 0.0) || !m.is_finite() {
+        return Vec3::ZERO;
+    }
+    (v / m).normalize_or_zero()
 }
 
 /// A hit: the ray parameter and the geometry there, in world space.

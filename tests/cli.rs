@@ -1074,3 +1074,67 @@ fn subdivision_surfaces_trace_by_every_method_reference_and_embree() {
         assert!(o.status.success(), "{scene}: {}", stderr(&o));
     }
 }
+
+/// A `Transform` or `ConcatTransform` whose bottom row is not 0 0 0 1 is an
+/// error at its directive (a projective matrix made every path answer a
+/// different question).
+#[test]
+fn projective_transforms_are_errors_at_the_directive() {
+    let d = temp_dir("projective");
+    for directive in ["Transform", "ConcatTransform"] {
+        let scene = write(
+            &d,
+            &format!("{directive}.pbrt"),
+            &format!("WorldBegin\n{directive} [1 0 0 0  0 1 0 0  0 0 1 0.5  0 0 0 1]\nShape \"sphere\"\n"),
+        );
+        let rays = write(&d, "r.csv", "ox,oy,oz,dx,dy,dz\n0,0,-5,0,0,1\n");
+        fails_with(
+            bin().arg("trace").arg(&scene).arg("--rays").arg(&rays),
+            &format!("{directive}.pbrt:2:1: {directive}: the matrix is not affine (its bottom row is 0 0 0.5 1, not 0 0 0 1)"),
+        );
+    }
+}
+
+/// The geometric normal is unit length under huge and tiny scales: a disk
+/// under `Scale 1e22` (|n| was 1.0097) and `Scale 1e-22`, and a sphere under
+/// `Scale 1e22`.
+#[test]
+fn normals_are_unit_under_extreme_scales() {
+    let d = temp_dir("unit-normals");
+    let cases = [
+        (
+            "Scale 1e22 1e22 1e22\nShape \"disk\"",
+            "0.1e22,0.2e22,5e22,0,0,-1",
+        ),
+        (
+            "Scale 1e-22 1e-22 1e-22\nShape \"disk\"",
+            "0.1e-22,0.2e-22,5e-22,0,0,-1",
+        ),
+        (
+            "Scale 1e22 1e22 1e22\nShape \"sphere\"",
+            "0.1e22,0.2e22,5e22,0,0,-1",
+        ),
+    ];
+    for (k, (shape, ray)) in cases.iter().enumerate() {
+        let scene = write(&d, &format!("s{k}.pbrt"), &format!("WorldBegin\n{shape}\n"));
+        let rays = write(
+            &d,
+            &format!("r{k}.csv"),
+            &format!("ox,oy,oz,dx,dy,dz\n{ray}\n"),
+        );
+        let o = bin()
+            .arg("trace")
+            .arg(&scene)
+            .arg("--rays")
+            .arg(&rays)
+            .output()
+            .unwrap();
+        assert!(o.status.success(), "{shape}: {}", stderr(&o));
+        let out = stdout(&o);
+        let f: Vec<&str> = out.lines().nth(1).unwrap().split(',').collect();
+        assert_eq!(f[1], "1", "{shape}: {out}");
+        let n: Vec<f64> = f[6..9].iter().map(|x| x.parse().unwrap()).collect();
+        let len = (n[0] * n[0] + n[1] * n[1] + n[2] * n[2]).sqrt();
+        assert!((len - 1.0).abs() < 1e-6, "{shape}: |n| = {len} ({out})");
+    }
+}

@@ -379,6 +379,18 @@ impl Parser {
                 let v = self.numbers(16, name, loc)?;
                 // pbrt-v3 reads the 16 numbers as the columns of the matrix.
                 let m = DMat4::from_cols_slice(&v);
+                // a projective matrix would make every path answer a different
+                // question (the f32 path, Embree and the reference disagree)
+                let bottom = [v[3], v[7], v[11], v[15]];
+                if bottom != [0.0, 0.0, 0.0, 1.0] {
+                    return Err(self.err(
+                        loc,
+                        format!(
+                            "{name}: the matrix is not affine (its bottom row is {} {} {} {}, not 0 0 0 1)",
+                            bottom[0], bottom[1], bottom[2], bottom[3]
+                        ),
+                    ));
+                }
                 if name == "Transform" {
                     self.ctm = m;
                 } else {

@@ -140,7 +140,7 @@ impl MeshData {
         }
         let n = input.n.map(|n| {
             n.iter()
-                .map(|&x| object_to_world.normal(x).normalize_or_zero())
+                .map(|&x| crate::interaction::unit(object_to_world.normal(x)))
                 .collect()
         });
         let s = input

@@ -82,7 +82,12 @@ impl Triangle {
         let (duv02, duv12) = (uv0 - uv2, uv1 - uv2);
         let (dp02, dp12) = (p0 - p2, p1 - p2);
         let det = duv02.x * duv12.y - duv02.y * duv12.x;
-        let mut ng = dp02.cross(dp12).normalize_or_zero();
+        // in f64: the cross product of edges near 10²⁰ overflows f32
+        let mut ng = dp02
+            .as_dvec3()
+            .cross(dp12.as_dvec3())
+            .normalize_or_zero()
+            .as_vec3();
         let (mut dpdu, mut dpdv) = (Vec3::ZERO, Vec3::ZERO);
         let degenerate = det.abs() < 1e-8;
         if !degenerate {
