@@ -200,9 +200,20 @@ impl Param {
         self.values
             .iter()
             .map(|v| match v {
-                Value::Num(n) => n
-                    .parse::<f32>()
-                    .map_err(|_| SceneError::at(self.loc, format!("malformed number {n}"))),
+                Value::Num(n) => match n.parse::<f32>() {
+                    // a finite number past f32's range would silently become inf
+                    Ok(x) if x.is_infinite() && !n.to_ascii_lowercase().contains("inf") => {
+                        Err(SceneError::at(
+                            self.loc,
+                            format!(
+                                "the number {n} of \"{}\" is out of the range of f32",
+                                self.decl()
+                            ),
+                        ))
+                    }
+                    Ok(x) => Ok(x),
+                    Err(_) => Err(SceneError::at(self.loc, format!("malformed number {n}"))),
+                },
                 Value::Str(_) => Err(SceneError::at(self.loc, "expected a number")),
             })
             .collect()

@@ -1138,3 +1138,59 @@ fn normals_are_unit_under_extreme_scales() {
         assert!((len - 1.0).abs() < 1e-6, "{shape}: |n| = {len} ({out})");
     }
 }
+
+/// A float parameter past f32's range is an error at the parameter (it was
+/// read as inf); `diff --ulps nan` is a usage error; an unknown report family
+/// lists every family; and "alpha" 0 hides a mesh from the reference too.
+#[test]
+fn more_bad_input_and_alpha_in_every_path() {
+    let d = temp_dir("more-bad");
+    let rays = write(&d, "r.csv", "ox,oy,oz,dx,dy,dz\n0.2,0.2,-5,0,0,1\n");
+    let uv = write(
+        &d,
+        "uv.pbrt",
+        "WorldBegin\nShape \"trianglemesh\" \"point P\" [0 0 0 1 0 0 0 1 0] \"float uv\" [ 0 0 1 0 1e39 1 ]\n",
+    );
+    fails_with(
+        bin().arg("trace").arg(&uv).arg("--rays").arg(&rays),
+        "uv.pbrt:2:52: the number 1e39 of \"float uv\" is out of the range of f32",
+    );
+    let o = bin()
+        .arg("diff")
+        .arg(&uv)
+        .args(["--ulps", "nan"])
+        .output()
+        .unwrap();
+    assert!(
+        !o.status.success() && stderr(&o).contains("'nan' is not a finite number of ulps"),
+        "{}",
+        stderr(&o)
+    );
+    let o = bin()
+        .arg("report")
+        .args(["--families", "nope"])
+        .output()
+        .unwrap();
+    assert!(
+        !o.status.success() && stderr(&o).contains("subdiv"),
+        "{}",
+        stderr(&o)
+    );
+    let hidden = write(
+        &d,
+        "alpha.pbrt",
+        "WorldBegin\nShape \"trianglemesh\" \"point P\" [0 0 0 1 0 0 0 1 0] \"float alpha\" [ 0 ]\n",
+    );
+    for m in ["watertight", "reference"] {
+        let o = bin()
+            .arg("trace")
+            .arg(&hidden)
+            .arg("--rays")
+            .arg(&rays)
+            .args(["--method", m])
+            .output()
+            .unwrap();
+        assert!(o.status.success(), "{m}: {}", stderr(&o));
+        assert_eq!(stdout(&o).lines().nth(1), Some("0,0,,,,,,,,,,,"), "{m}");
+    }
+}

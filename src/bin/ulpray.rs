@@ -77,7 +77,7 @@ enum Command {
         #[arg(long, value_parser = parse_resolution, default_value = "64x64")]
         res: (u32, u32),
         /// A t further than this many f32 ulps from the exact t counts as a disagreement.
-        #[arg(long, default_value_t = 4.0)]
+        #[arg(long, default_value_t = 4.0, value_parser = parse_ulps)]
         ulps: f64,
         /// Where to write the rays on which anything disagrees (a RAYS.csv).
         #[arg(short, long)]
@@ -162,6 +162,13 @@ impl std::str::FromStr for MethodArg {
         s.parse::<Method>()
             .map(MethodArg::F32)
             .map_err(|e| format!("{e}, reference, embree or embree-robust"))
+    }
+}
+
+fn parse_ulps(s: &str) -> Result<f64, String> {
+    match s.parse::<f64>() {
+        Ok(u) if u >= 0.0 && u.is_finite() => Ok(u),
+        _ => Err(format!("'{s}' is not a finite number of ulps, 0 or more")),
     }
 }
 
@@ -571,7 +578,11 @@ fn run_report(
             .iter()
             .map(|f| {
                 Family::from_name(f).ok_or_else(|| {
-                    let names: Vec<_> = Family::ALL.iter().map(|f| f.name()).collect();
+                    let names: Vec<_> = Family::ALL
+                        .iter()
+                        .chain(Family::TRIANGLE.iter())
+                        .map(|f| f.name())
+                        .collect();
                     format!("unknown family '{f}' (known: {})", names.join(", "))
                 })
             })

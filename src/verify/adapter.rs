@@ -177,6 +177,8 @@ pub fn scene_reference(scene: &Scene, ray: &Ray) -> Result<Option<(usize, ExactH
     let mut best: Option<(usize, ExactHit)> = None;
     for (i, p) in scene.primitives.iter().enumerate() {
         let h = match judge(p.shape.as_ref())? {
+            // "alpha" 0 hides a mesh from camera rays in every path
+            Judge::Mesh(data) if data.alpha_zero => None,
             Judge::Mesh(data) => mesh_reference(&data, ray)?,
             Judge::Quadric(s) => {
                 let q = quadric_query(p.shape.as_ref(), s, ray);
@@ -374,6 +376,8 @@ impl Tracer for ReferenceTracer<'_> {
             let s = p.shape.as_ref();
             let hit = || {
                 judge(s).and_then(|j| match j {
+                    // "shadowalpha" 0 hides a mesh from shadow rays in every path
+                    Judge::Mesh(data) if data.shadow_alpha_zero => Ok(false),
                     Judge::Mesh(data) => Ok(mesh_reference(&data, ray)?.is_some()),
                     Judge::Quadric(q) => intersect(&quadric_query(s, q, ray))
                         .map(|a| a.hit.is_some())
