@@ -1194,3 +1194,27 @@ fn more_bad_input_and_alpha_in_every_path() {
         assert_eq!(stdout(&o).lines().nth(1), Some("0,0,,,,,,,,,,,"), "{m}");
     }
 }
+
+/// A transform past f32's range is an error at the directive that made it
+/// (it was reported as "singular" at the next Shape).
+#[test]
+fn a_transform_past_f32_is_an_error_where_it_is_made() {
+    let d = temp_dir("big-transform");
+    let rays = write(&d, "r.csv", "ox,oy,oz,dx,dy,dz\n0,0,-5,0,0,1\n");
+    for (k, t) in ["Translate 1e39 0 0", "Scale 1e20 1 1\nScale 1e20 1 1"]
+        .iter()
+        .enumerate()
+    {
+        let scene = write(
+            &d,
+            &format!("s{k}.pbrt"),
+            &format!("WorldBegin\n{t}\nShape \"sphere\"\n"),
+        );
+        let line = 1 + t.lines().count();
+        let name = t.lines().last().unwrap().split(' ').next().unwrap();
+        fails_with(
+            bin().arg("trace").arg(&scene).arg("--rays").arg(&rays),
+            &format!("s{k}.pbrt:{line}:1: {name}: the current transform leaves the range of f32"),
+        );
+    }
+}

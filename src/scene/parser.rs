@@ -319,7 +319,22 @@ impl Parser {
     fn directive(&mut self, name: &str, loc: Loc) -> Result<(), SceneError> {
         match name {
             "Translate" | "Scale" | "Rotate" | "LookAt" | "Transform" | "ConcatTransform"
-            | "Identity" => self.transform_directive(name, loc),
+            | "Identity" => {
+                self.transform_directive(name, loc)?;
+                // said here, not at the next Shape as "singular"
+                if self
+                    .ctm
+                    .to_cols_array()
+                    .iter()
+                    .any(|x| !(x.abs() <= f32::MAX as f64))
+                {
+                    return Err(self.err(
+                        loc,
+                        format!("{name}: the current transform leaves the range of f32"),
+                    ));
+                }
+                Ok(())
+            }
             "CoordinateSystem" | "CoordSysTransform" | "ActiveTransform" | "TransformTimes" => {
                 self.coordinate_directive(name, loc)
             }
