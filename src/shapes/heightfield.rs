@@ -255,23 +255,25 @@ impl Heightfield {
     }
 
     /// The margin, in object units, by which the walk widens every cell and
-    /// the height range, for the world ray `o + t d` on `[0, t₁]`:
-    /// `64·ε·(‖M⁻¹‖·(|o| + t₁|d| + |V|) + |o'| + t₁|d'| + 1)`, with `M⁻¹` the
-    /// linear part of world-to-object, `|V|` the largest world coordinate of
-    /// the grid's box and `o' + t d'` the object-space ray (∞-norms). The
-    /// first term covers the rounding of the world-space vertices and of the
-    /// world point at a hit's `t`, taken back to object space by `M⁻¹`; the
-    /// second the rounding of the object-space ray itself and of the `f32`
-    /// vertices on the unit square. Each is a few `ε` of those magnitudes
-    /// (`γ₃` per transformed component), well inside the factor 64.
-    fn margin(&self, ray: &Ray, o: DVec3, d: DVec3, t1: f64) -> f64 {
+    /// the height range, for the world ray `o + t d` (object space
+    /// `o' + t d'`): `64·ε·(‖M⁻¹‖·2(|o| + |V|) + 2|o'| + |B| + 1)`, with `M⁻¹`
+    /// the linear part of world-to-object, `|V|` the largest world coordinate
+    /// of the grid's box and `|B|` of its object box (∞-norms). A hit that
+    /// matters lies in the box, so there `t|d| ≤ |o| + |V|` and
+    /// `t|d'| ≤ |o'| + |B|`: the margin holds at every such `t` without
+    /// knowing it. The first term covers the rounding of the world-space
+    /// vertices and of the world point at a hit's `t`, taken back to object
+    /// space by `M⁻¹`; the others the rounding of the object-space ray and of
+    /// the `f32` vertices. Each is a few `ε` of those magnitudes (`γ₃` per
+    /// transformed component), well inside the factor 64.
+    fn margin(&self, ray: &Ray, o: DVec3) -> f64 {
         let m = self.common.world_to_object.matrix().as_dmat4();
         let inv_norm = (0..3)
             .map(|r| (0..3).map(|c| m.col(c)[r].abs()).sum::<f64>())
             .fold(0.0, f64::max);
-        let (ow, dw) = (ray.o.as_dvec3(), ray.d.as_dvec3());
-        let world = ow.abs().max_element() + t1 * dw.abs().max_element() + self.world_mag;
-        let object = o.abs().max_element() + t1 * d.abs().max_element() + 1.0;
+        let world = 2.0 * (ray.o.as_dvec3().abs().max_element() + self.world_mag);
+        let b = f64::from(self.zmin.abs().max(self.zmax.abs())).max(1.0);
+        let object = 2.0 * o.abs().max_element() + b + 1.0;
         64.0 * f64::from(f32::EPSILON) * (inv_norm * world + object)
     }
 
@@ -285,15 +287,14 @@ impl Heightfield {
             return;
         }
         let tmax = f64::from(ray.tmax);
-        let mut t1 = if tmax.is_finite() { tmax } else { f64::MAX };
-        // clip to the box first without a margin to bound t₁ for the margin
+        let t1 = if tmax.is_finite() {
+            tmax * (1.0 + 1e-9)
+        } else {
+            f64::MAX
+        };
         let lo0 = DVec3::new(0.0, 0.0, f64::from(self.zmin));
         let hi0 = DVec3::new(1.0, 1.0, f64::from(self.zmax));
-        let Some((_, tb)) = slab(o, d, lo0 - 1e-3, hi0 + 1e-3, 0.0, t1) else {
-            return;
-        };
-        t1 = t1.min(tb * (1.0 + 1e-9));
-        let m = self.margin(ray, o, d, t1);
+        let m = self.margin(ray, o);
         let Some((t0, t1)) = slab(o, d, lo0 - m, hi0 + m, 0.0, t1) else {
             return;
         };

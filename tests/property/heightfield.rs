@@ -116,7 +116,7 @@ fn object_ray(c: Case, nu: usize, nv: usize, z: &[f32], u: [f64; 6]) -> (DVec3, 
 }
 
 proptest! {
-    #![proptest_config(ProptestConfig::with_cases(2000))]
+    #![proptest_config(ProptestConfig::with_cases(5000))]
 
     #[test]
     fn cells_walk_finds_what_the_mesh_finds(
