@@ -265,3 +265,20 @@ fn every_f32_vertex_is_within_a_measured_bound_of_the_exact_subdivision() {
     }
     assert!(worst <= 2.0, "{worst}");
 }
+
+/// Levels past 2²⁶ triangles are an error at the directive, not an abort.
+#[test]
+fn too_many_levels_are_an_error_not_an_abort() {
+    let t = ulpray::verify::refined::torus_control();
+    let e = CatmullClark::new(
+        t,
+        10,
+        ShapeCommon::new(Transform::IDENTITY, false, ShapeId(1)),
+    )
+    .unwrap_err();
+    assert!(
+        e.to_string()
+            .contains("10 levels make 134217728 triangles: at most 67108864"),
+        "{e}"
+    );
+}

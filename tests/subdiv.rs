@@ -612,3 +612,31 @@ fn every_butterfly_vertex_is_within_a_measured_bound_of_the_exact_subdivision() 
     }
     assert!(worst <= 5.0, "{worst}");
 }
+
+/// Levels that would make more than 2²⁶ triangles are an error at the
+/// directive (the killeroo at level 10 is 8.7·10⁹ triangles: the refinement
+/// would abort the process allocating them), for a fixed level and for the
+/// cap of "auto".
+#[test]
+fn too_many_levels_are_an_error_not_an_abort() {
+    let dir = Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/data/pbrt-v3");
+    let geo = std::fs::read_to_string(dir.join("geometry/killeroo.pbrt")).unwrap();
+    for levels in [
+        "\"integer nlevels\" [10]",
+        "\"string nlevels\" \"auto\" \"integer maxlevels\" [9]",
+    ] {
+        let src = format!(
+            "WorldBegin\n{}",
+            geo.replace("\"integer nlevels\" [1 ]", levels)
+        );
+        let e = parse_source(&src, "k.pbrt", &dir)
+            .map(|_| ())
+            .unwrap_err()
+            .to_string();
+        assert!(
+            e.starts_with("k.pbrt:2:5: Shape \"loopsubdiv\": invalid loopsubdiv:")
+                && e.contains("triangles: at most 67108864"),
+            "{e}"
+        );
+    }
+}

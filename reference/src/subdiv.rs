@@ -183,7 +183,16 @@ fn step(p: &[P], faces: &[[u32; 3]]) -> Result<ExactLevel, ReferenceError> {
 /// The exact control points of every level up to `q.levels` (before the
 /// limit step), object space, with each level's faces.
 pub fn loop_levels(q: &LoopQuery) -> Result<Vec<ExactLevel>, ReferenceError> {
-    let mut p = exact_points(&q.p)?;
+    run_levels(q, step)
+}
+
+/// Levels 0 to `q.levels` of the control mesh of `q`, one `step` each.
+/// Errors: a face out of range, and whatever `step` refuses.
+fn run_levels(
+    q: &LoopQuery,
+    step: impl Fn(&[P], &[[u32; 3]]) -> Result<ExactLevel, ReferenceError>,
+) -> Result<Vec<ExactLevel>, ReferenceError> {
+    let p = exact_points(&q.p)?;
     if let Some(t) = q
         .faces
         .iter()
@@ -193,13 +202,11 @@ pub fn loop_levels(q: &LoopQuery) -> Result<Vec<ExactLevel>, ReferenceError> {
             "face {t:?} is out of range"
         )));
     }
-    let mut faces = q.faces.clone();
-    let mut out = vec![(p.clone(), faces.clone())];
+    let mut out = vec![(p, q.faces.clone())];
     for _ in 0..q.levels {
-        let (np, nf) = step(&p, &faces)?;
-        p = np;
-        faces = nf;
-        out.push((p.clone(), faces.clone()));
+        let (p, faces) = out.last().ok_or(ReferenceError::NonFinite)?;
+        let next = step(p, faces)?;
+        out.push(next);
     }
     Ok(out)
 }
@@ -465,16 +472,7 @@ fn butterfly_weights(k: usize) -> Option<Vec<Rational>> {
 /// rule needs, and for what [`loop_levels`] refuses.
 pub fn butterfly_levels(q: &LoopQuery, w: f32) -> Result<Vec<ExactLevel>, ReferenceError> {
     let w = crate::q(w)?;
-    let mut p = exact_points(&q.p)?;
-    let mut faces = q.faces.clone();
-    let mut out = vec![(p.clone(), faces.clone())];
-    for _ in 0..q.levels {
-        let (np, nf) = butterfly_step(&p, &faces, &w)?;
-        p = np;
-        faces = nf;
-        out.push((p.clone(), faces.clone()));
-    }
-    Ok(out)
+    run_levels(q, |p, faces| butterfly_step(p, faces, &w))
 }
 
 fn butterfly_step(p: &[P], faces: &[[u32; 3]], w: &Rational) -> Result<ExactLevel, ReferenceError> {

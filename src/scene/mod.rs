@@ -22,7 +22,7 @@ use crate::accel::{BuildItem, Bvh, LazyAggregate};
 use crate::geometry::{Ray, Transform};
 use crate::interaction::Hit;
 use crate::method::Method;
-use crate::shape::{Primitive, Shape, ShapeId, ShapeKind};
+use crate::shape::{Primitive, ShapeId, ShapeKind};
 
 /// What a scene asked for that was not used.
 #[derive(Clone, Debug, Default)]
@@ -283,18 +283,6 @@ impl Scene {
                 Some(self.error_at(*i, format!("Shape \"{name}\": {e}")))
             })
             .collect()
-    }
-
-    /// Refines every shape that refines (what Embree and the reference need
-    /// up front); the first failure, at its shape's directive.
-    pub fn refine_all(&self) -> Result<(), SceneError> {
-        for (i, l) in &self.lazy {
-            if let Err(e) = l.refine() {
-                let name = self.primitives[*i].shape.name();
-                return Err(self.error_at(*i, format!("Shape \"{name}\": {e}")));
-            }
-        }
-        Ok(())
     }
 
     /// Chooses the level of every subdivision surface whose `levels` is

@@ -231,17 +231,7 @@ impl Heightfield {
         self.mesh
             .get_or_init(|| {
                 let c = &self.common;
-                let (data, _) = MeshData::new(
-                    "heightfield",
-                    self.mesh_input(),
-                    c.object_to_world,
-                    c.reverse_orientation,
-                    c.id,
-                )
-                .map_err(|e| ShapeError::Refinement {
-                    shape: "heightfield",
-                    reason: e.to_string(),
-                })?;
+                let data = MeshData::refined("heightfield", self.mesh_input(), c)?;
                 let mut kept = vec![u32::MAX; 2 * (self.nu - 1) * (self.nv - 1)];
                 for (k, &f) in data.file_index.iter().enumerate() {
                     kept[f as usize] = k as u32;

@@ -167,6 +167,18 @@ pub fn intersect_all(data: &Arc<MeshData>, ray: &Ray, method: Method) -> Option<
     best.hit(data)
 }
 
+/// Whether the ray hits any triangle of `data` by `method` (never, when the
+/// mesh's shadow alpha is 0): the shadow-ray test, with no differential
+/// geometry built.
+#[must_use]
+pub fn any_hit(data: &MeshData, ray: &Ray, method: Method) -> bool {
+    !data.shadow_alpha_zero
+        && (0..data.tris.len()).any(|k| {
+            let [a, b, c] = data.vertices(k);
+            super::triangle::test(ray, method, a, b, c).is_some()
+        })
+}
+
 impl Shape for TriangleMesh {
     fn common(&self) -> &ShapeCommon {
         &self.data.common
@@ -200,11 +212,7 @@ impl Shape for TriangleMesh {
     }
 
     fn intersect_p(&self, ray: &Ray, method: Method) -> bool {
-        !self.data.shadow_alpha_zero
-            && (0..self.data.tris.len()).any(|k| {
-                let [a, b, c] = self.data.vertices(k);
-                super::triangle::test(ray, method, a, b, c).is_some()
-            })
+        any_hit(&self.data, ray, method)
     }
 
     /// The sum of the triangles' areas, in world space (where the vertices are).

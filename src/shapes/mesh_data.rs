@@ -161,6 +161,28 @@ impl MeshData {
         Ok((data, degenerate))
     }
 
+    /// The mesh a shape refines into: [`MeshData::new`] for the shape placed
+    /// by `common`, its errors as refinement errors of `shape` (degenerate
+    /// triangles are skipped as for any mesh).
+    pub fn refined(
+        shape: &'static str,
+        input: MeshInput,
+        common: &ShapeCommon,
+    ) -> Result<MeshData, ShapeError> {
+        MeshData::new(
+            shape,
+            input,
+            common.object_to_world,
+            common.reverse_orientation,
+            common.id,
+        )
+        .map(|(data, _)| data)
+        .map_err(|e| ShapeError::Refinement {
+            shape,
+            reason: e.to_string(),
+        })
+    }
+
     /// The three world-space vertices of kept triangle `k`.
     #[must_use]
     pub fn vertices(&self, k: usize) -> [Vec3; 3] {

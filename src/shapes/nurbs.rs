@@ -616,17 +616,7 @@ impl Nurbs {
                         reason: "a tessellation vertex is not finite".into(),
                     });
                 }
-                let (data, _) = MeshData::new(
-                    "nurbs",
-                    input,
-                    c.object_to_world,
-                    c.reverse_orientation,
-                    c.id,
-                )
-                .map_err(|e| ShapeError::Refinement {
-                    shape: "nurbs",
-                    reason: e.to_string(),
-                })?;
+                let data = MeshData::refined("nurbs", input, c)?;
                 Ok(Tessellation {
                     data: Arc::new(data),
                     us,
@@ -767,13 +757,8 @@ impl Shape for Nurbs {
     }
 
     fn intersect_p(&self, ray: &Ray, method: Method) -> bool {
-        let Ok(t) = self.tessellation() else {
-            return false;
-        };
-        (0..t.data.tris.len()).any(|k| {
-            let [a, b, c] = t.data.vertices(k);
-            super::triangle::test(ray, method, a, b, c).is_some()
-        })
+        self.tessellation()
+            .is_ok_and(|t| super::mesh::any_hit(&t.data, ray, method))
     }
 
     /// The tessellation's world-space area (refining it, if no ray has yet).

@@ -302,6 +302,7 @@ impl CatmullClark {
         if let Some(k) = control.p.iter().position(|v| !v.is_finite()) {
             return Err(invalid(format!("P[{k}] is not finite")));
         }
+        super::check_size("catmullclark", Self::triangles_at(&control, levels), levels)?;
         let topo = PolyTopology::new(&control)?;
         for (&(a, b), &s) in &control.creases {
             if !topo.edges.contains_key(&(a, b)) {
@@ -324,6 +325,14 @@ impl CatmullClark {
             bound,
             mesh: OnceLock::new(),
         })
+    }
+
+    /// How many triangles `control` makes at `levels` (at least one step):
+    /// an `n`-gon gives `n` quads, each quad 4 a level after that, 2 triangles
+    /// a quad.
+    fn triangles_at(control: &PolyMesh, levels: u32) -> u128 {
+        let quads: u128 = control.faces.iter().map(|f| f.len() as u128).sum();
+        2 * quads * 4u128.pow(levels.max(1) - 1)
     }
 
     /// `Shape "catmullclark"` from its parameters (see [`CatmullClark`]).
@@ -389,6 +398,10 @@ impl CatmullClark {
         let (levels, lod) = super::levels_param(set, site, &["levels"])?;
         let control = PolyMesh { p, faces, creases };
         let mut s = CatmullClark::new(control, levels, site.common).map_err(|e| site.error(e))?;
+        if let Some(cap) = lod.cap() {
+            super::check_size("catmullclark", Self::triangles_at(&s.control, cap), cap)
+                .map_err(|e| site.error(e))?;
+        }
         s.lod = lod;
         Ok(Arc::new(s))
     }
@@ -428,17 +441,7 @@ impl CatmullClark {
                     ..MeshInput::default()
                 };
                 let c = &self.common;
-                let (data, _) = MeshData::new(
-                    "catmullclark",
-                    input,
-                    c.object_to_world,
-                    c.reverse_orientation,
-                    c.id,
-                )
-                .map_err(|e| ShapeError::Refinement {
-                    shape: "catmullclark",
-                    reason: e.to_string(),
-                })?;
+                let data = MeshData::refined("catmullclark", input, c)?;
                 Ok(Arc::new(data))
             })
             .as_ref()
@@ -475,8 +478,10 @@ impl Shape for CatmullClark {
         crate::shapes::mesh::intersect_all(self.refined().ok()?, ray, method)
     }
 
+    /// Any refined triangle hit; no differential geometry built.
     fn intersect_p(&self, ray: &Ray, method: Method) -> bool {
-        self.intersect(ray, method).is_some()
+        self.refined()
+            .is_ok_and(|d| crate::shapes::mesh::any_hit(d, ray, method))
     }
 
     /// The refined mesh's world-space area (refining it, if no ray has yet).

@@ -160,6 +160,11 @@ impl LoopSubdiv {
             }
             faces.push([t[0] as u32, t[1] as u32, t[2] as u32]);
         }
+        super::check_size(
+            "loopsubdiv",
+            Self::triangles_at(faces.len(), levels),
+            levels,
+        )?;
         let topo = Topology::new(faces.clone(), n).map_err(topology_error)?;
         let unused: Vec<u32> = topo
             .rings
@@ -187,6 +192,11 @@ impl LoopSubdiv {
             },
             unused,
         ))
+    }
+
+    /// How many triangles `faces` control triangles make at `levels`.
+    fn triangles_at(faces: usize, levels: u32) -> u128 {
+        faces as u128 * 4u128.pow(levels)
     }
 
     /// The same control mesh subdivided by `scheme`.
@@ -241,6 +251,10 @@ impl LoopSubdiv {
         };
         let (s, unused) = LoopSubdiv::new(&indices, p, levels, beta, boundary, site.common)
             .map_err(|e| site.error(e))?;
+        if let Some(cap) = lod.cap() {
+            super::check_size("loopsubdiv", Self::triangles_at(s.faces.len(), cap), cap)
+                .map_err(|e| site.error(e))?;
+        }
         let mut s = s.with_scheme(scheme);
         s.lod = lod;
         if let Some(first) = unused.first() {
@@ -390,17 +404,7 @@ impl LoopSubdiv {
                     ..MeshInput::default()
                 };
                 let c = &self.common;
-                let (data, _) = MeshData::new(
-                    "loopsubdiv",
-                    input,
-                    c.object_to_world,
-                    c.reverse_orientation,
-                    c.id,
-                )
-                .map_err(|e| ShapeError::Refinement {
-                    shape: "loopsubdiv",
-                    reason: e.to_string(),
-                })?;
+                let data = MeshData::refined("loopsubdiv", input, c)?;
                 Ok(Arc::new(data))
             })
             .as_ref()
@@ -491,8 +495,10 @@ impl Shape for LoopSubdiv {
         crate::shapes::mesh::intersect_all(self.refined().ok()?, ray, method)
     }
 
+    /// Any refined triangle hit; no differential geometry built.
     fn intersect_p(&self, ray: &Ray, method: Method) -> bool {
-        self.intersect(ray, method).is_some()
+        self.refined()
+            .is_ok_and(|d| crate::shapes::mesh::any_hit(d, ray, method))
     }
 
     /// The refined mesh's world-space area (refining it, if no ray has yet).

@@ -26,6 +26,26 @@ pub struct LevelOfDetail {
     chosen: OnceLock<u32>,
 }
 
+/// The most triangles a subdivision surface may refine into (2²⁶, about 6 GB
+/// with its BVH at 88 bytes a triangle): more levels are an error at the
+/// directive, not an allocation that aborts the process.
+pub const MAX_TRIANGLES: u64 = 1 << 26;
+
+/// Checks that `triangles` (what `levels` make) is within [`MAX_TRIANGLES`].
+pub(crate) fn check_size(
+    shape: &'static str,
+    triangles: u128,
+    levels: u32,
+) -> Result<(), crate::shapes::ShapeError> {
+    if triangles > u128::from(MAX_TRIANGLES) {
+        return Err(crate::shapes::ShapeError::Invalid {
+            shape,
+            reason: format!("{levels} levels make {triangles} triangles: at most {MAX_TRIANGLES}"),
+        });
+    }
+    Ok(())
+}
+
 /// The most levels `"auto"` chooses, unless `"integer maxlevels"` says.
 pub const AUTO_CAP: u32 = 4;
 
