@@ -159,8 +159,9 @@ fn torus() -> CatmullClark {
 /// patches are the exact limit surface (up to its tessellation at rate 128).
 /// Measured (400 rays, seed 3): the median `|Δt|` over the size falls from
 /// level to level by 3.87, 4.40, 4.05, 4.33 and 5.05 (levels 1→2 … 5→6), to
-/// 2.7·10⁻⁶ at level 6; asserted: at least 3 for each step from level 2 on,
-/// and the level-6 median below 10⁻⁴.
+/// 2.7·10⁻⁶ at level 6 (max 3.1·10⁻⁵); asserted: at least 3 for each step
+/// from level 2 on, and at level 6 a median of at most 4·10⁻⁶ and a max of at
+/// most 5·10⁻⁵.
 #[test]
 fn converges_to_embrees_surface_at_about_four_to_the_minus_k() {
     let rows = catmull_clark_convergence(&torus(), 6, 128.0, 400, 3).unwrap();
@@ -176,7 +177,10 @@ fn converges_to_embrees_surface_at_about_four_to_the_minus_k() {
         println!("level {} → {}: the median falls {ratio:.2}×", k + 1, k + 2);
         assert!(ratio >= 3.0, "level {} to {}: {ratio}", k + 1, k + 2);
     }
-    assert!(rows[5].dt.median < 1e-4, "{}", rows[5].dt.median);
+    // the limit positions matter: without them (the level's control points
+    // as the mesh) the level-6 median is 5.1e-6 and the max 7.2e-5
+    assert!(rows[5].dt.median <= 4e-6, "{}", rows[5].dt.median);
+    assert!(rows[5].dt.max <= 5e-5, "{}", rows[5].dt.max);
 }
 
 /// The refined surface traces as a mesh through every path: one ray, the
