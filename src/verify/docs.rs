@@ -317,14 +317,15 @@ pub fn pitfalls_markdown(
          first column gives `x/2 + y/8 = x`, so `y = 4x`, and `6x = 1`: `l = (⅙, ⅔, ⅙)`. pbrt-v3's \
          `(⅕, ⅗, ⅕)` is not a fixed point (its first column gives `1/10 + 3/40 = 7/40 ≠ ⅕`), so it \
          puts boundary vertices off the limit curve; the B-spline weights are the default here, \
-         pbrt-v3's behind `\"string boundarylimit\" \"pbrt\"` (tests/subdiv.rs: after 7 steps a \
-         boundary vertex is 10⁻⁵ from the B-spline limit and 3·10⁻² from pbrt-v3's)."
+         pbrt-v3's behind `\"string boundarylimit\" \"pbrt\"` (after 7 steps a boundary vertex is \
+         10⁻⁵ from the B-spline limit and 3·10⁻² from pbrt-v3's: `cargo test --release --test subdiv \
+         -- --nocapture boundary_converges`)."
     );
     if let Some((n, max, mean)) = loop_boundary {
         let _ = writeln!(
             s,
             "On pbrt-v3's killeroo at its level 1 ({n} boundary vertices), the two limits are \
-             {} of the killeroo's size apart at most and {} on average.",
+             {} of the killeroo's size apart at most and {} on average (this run).",
             num(max),
             num(mean)
         );
