@@ -128,21 +128,25 @@ fn throughput(c: &mut Criterion) {
             g.bench_function("embree/intersect1", |b| {
                 b.iter(|| {
                     rays.iter()
-                        .filter(|r| e.raw().intersect1(black_box(r)).is_some())
+                        .filter(|r| matches!(e.raw().intersect1(black_box(r)), Ok(Some(_))))
                         .count()
                 })
             });
             g.bench_function("embree/intersect1+our_geometry", |b| {
                 b.iter(|| {
                     rays.iter()
-                        .filter(|r| e.intersect(black_box(r)).is_some())
+                        .filter(|r| matches!(e.intersect(black_box(r)), Ok(Some(_))))
                         .count()
                 })
             });
             g.bench_function("embree/intersect8", |b| {
                 b.iter(|| {
                     rays.chunks(8)
-                        .map(|ch| e.raw().intersect8(black_box(ch)).iter().flatten().count())
+                        .map(|ch| {
+                            e.raw()
+                                .intersect8(black_box(ch))
+                                .map_or(0, |h| h.iter().flatten().count())
+                        })
                         .sum::<usize>()
                 })
             });

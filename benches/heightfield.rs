@@ -105,7 +105,7 @@ fn bench(c: &mut Criterion) {
             g.bench_function(id("embree-grid"), |b| {
                 b.iter(|| {
                     for r in &rays {
-                        black_box(embree.raw().intersect1(r));
+                        let _ = black_box(embree.raw().intersect1(r));
                     }
                 })
             });

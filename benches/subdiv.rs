@@ -116,7 +116,7 @@ fn throughput(c: &mut Criterion) {
         g.bench_function("embree/intersect1", |b| {
             b.iter(|| {
                 rays.iter()
-                    .filter(|r| e.raw().intersect1(black_box(r)).is_some())
+                    .filter(|r| matches!(e.raw().intersect1(black_box(r)), Ok(Some(_))))
                     .count()
             })
         });

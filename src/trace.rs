@@ -6,6 +6,8 @@
 //!
 //! Out: the header [`OUT_HEADER`], one row per ray in input order: `ray` is the
 //! 0-based row index, `hit` 1 or 0, and on a miss every later field is empty.
+//! A method that cannot answer a ray (Embree, for a ray beyond its range)
+//! leaves `hit` empty too ([`format_unavailable`]).
 //! Floats are printed in the shortest form that reads back to the same `f32`
 //! (a negative zero as `0`).
 
@@ -40,6 +42,15 @@ impl std::error::Error for RaysError {}
 /// of fields, a malformed number, a NaN or infinite origin or direction, a
 /// zero direction, a NaN or negative-infinite `tmax`.
 pub fn read_rays(text: &str) -> Result<Vec<Ray>, RaysError> {
+    Ok(read_rays_numbered(text)?
+        .into_iter()
+        .map(|(_, r)| r)
+        .collect())
+}
+
+/// [`read_rays`], each ray with its 1-based line number (for messages about
+/// one ray).
+pub fn read_rays_numbered(text: &str) -> Result<Vec<(usize, Ray)>, RaysError> {
     let err = |line: usize, msg: String| RaysError { line, msg };
     let mut lines = text
         .lines()
@@ -96,9 +107,16 @@ pub fn read_rays(text: &str) -> Result<Vec<Ray>, RaysError> {
         if tmax.is_nan() || tmax == f32::NEG_INFINITY {
             return Err(err(line, format!("tmax {tmax} is not a number or +inf")));
         }
-        rays.push(Ray::with_tmax(o, d, tmax));
+        rays.push((line, Ray::with_tmax(o, d, tmax)));
     }
     Ok(rays)
+}
+
+/// The row of ray `index` for a method that could not answer it (Embree, for
+/// a ray outside its range): the `hit` field and every later one empty.
+#[must_use]
+pub fn format_unavailable(index: usize) -> String {
+    format!("{index}{}", ",".repeat(OUT_HEADER.split(',').count() - 1))
 }
 
 /// One output row for ray `index`: `hit` is the hit and the primitive's index

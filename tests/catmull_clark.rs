@@ -203,7 +203,10 @@ fn traces_as_a_mesh() {
     assert_eq!(ours.1.dg.prim, exact.1.hit.dg.prim);
     let device = ulpray::embree::Device::new().unwrap();
     let e = ulpray::embree::EmbreeScene::new(&scene, &device, Default::default()).unwrap();
-    assert_eq!(e.intersect(&r).map(|h| h.1.dg.prim), Some(ours.1.dg.prim));
+    assert_eq!(
+        e.intersect(&r).unwrap().map(|h| h.1.dg.prim),
+        Some(ours.1.dg.prim)
+    );
     assert_eq!(
         scene.primitives[0].shape.refine().unwrap().tris.len(),
         6 * 64 * 2

@@ -1181,7 +1181,7 @@ fn more_bad_input_and_alpha_in_every_path() {
         "alpha.pbrt",
         "WorldBegin\nShape \"trianglemesh\" \"point P\" [0 0 0 1 0 0 0 1 0] \"float alpha\" [ 0 ]\n",
     );
-    for m in ["watertight", "reference"] {
+    for m in ["watertight", "reference", "embree", "embree-robust"] {
         let o = bin()
             .arg("trace")
             .arg(&hidden)
@@ -1217,4 +1217,138 @@ fn a_transform_past_f32_is_an_error_where_it_is_made() {
             &format!("s{k}.pbrt:{line}:1: {name}: the current transform leaves the range of f32"),
         );
     }
+}
+
+/// A ray beyond Embree's range (|component| > 1.844e18, its `FLT_LARGE`)
+/// aborted the process inside Embree (exit 134). It is refused before it
+/// reaches Embree, named by its line, its row left with an empty hit field,
+/// and the rest of the run goes on; in the object space of an ellipsoid
+/// (an Embree instance) the same; `diff` counts it as refused.
+#[test]
+fn rays_beyond_embrees_range_are_refused_by_line_and_the_run_goes_on() {
+    let d = temp_dir("embree-range");
+    let rays = write(
+        &d,
+        "r.csv",
+        "ox,oy,oz,dx,dy,dz\n1.85e18,0,0,-1,0,0\n# a comment\n0,0,-5,0,0,1\n0,0,-5,0,0,2e18\n",
+    );
+    for m in ["embree", "embree-robust"] {
+        let o = bin()
+            .arg("trace")
+            .arg("scenes/default.pbrt")
+            .arg("--rays")
+            .arg(&rays)
+            .args(["--method", m])
+            .output()
+            .unwrap();
+        let err = stderr(&o);
+        assert_eq!(o.status.code(), Some(1), "{m}: {err}");
+        assert!(
+            err.contains("r.csv:2: ray 0:") && err.contains("origin"),
+            "{err}"
+        );
+        assert!(
+            err.contains("r.csv:5: ray 2:") && err.contains("direction"),
+            "{err}"
+        );
+        assert!(err.contains("Embree refused 2 of 3 rays"), "{err}");
+        let out = stdout(&o);
+        let lines: Vec<&str> = out.lines().collect();
+        assert_eq!(lines.len(), 4, "{out}");
+        assert_eq!(lines[1], "0,,,,,,,,,,,,");
+        assert!(lines[2].starts_with("1,1,5,"), "{out}");
+        assert_eq!(lines[3], "2,,,,,,,,,,,,");
+    }
+    // an ellipsoid 1e-20 across goes to Embree as an instance: the ray in
+    // its object space is 2.5e20 from the origin
+    let scene = write(
+        &d,
+        "ellipsoid.pbrt",
+        "WorldBegin\nScale 1e-20 1e-20 2e-20\nShape \"sphere\"\n",
+    );
+    let o = bin()
+        .arg("trace")
+        .arg(&scene)
+        .arg("--rays")
+        .arg(&rays)
+        .args(["--method", "embree"])
+        .output()
+        .unwrap();
+    assert_eq!(o.status.code(), Some(1), "{}", stderr(&o));
+    assert!(
+        stderr(&o).contains("r.csv:4: ray 1: Embree: in the object space of shape 1"),
+        "{}",
+        stderr(&o)
+    );
+    // diff goes on: Embree's two refusals counted, every other method answered
+    let o = bin()
+        .arg("diff")
+        .arg("scenes/default.pbrt")
+        .arg("--rays")
+        .arg(&rays)
+        .output()
+        .unwrap();
+    assert!(o.status.success(), "{}", stderr(&o));
+    let out = stdout(&o);
+    let row = |name: &str| -> Vec<String> {
+        out.lines()
+            .find(|l| l.split_whitespace().next() == Some(name))
+            .unwrap_or_else(|| panic!("no row {name}: {out}"))
+            .split_whitespace()
+            .map(String::from)
+            .collect()
+    };
+    assert_eq!(row("embree").last().map(String::as_str), Some("2"), "{out}");
+    assert_eq!(row("qform").last().map(String::as_str), Some("0"), "{out}");
+}
+
+/// A shape whose coordinates Embree cannot build (it would drop them
+/// without a word) is listed as not representable, and `render --method
+/// embree` with a camera beyond Embree's range writes its image, says how
+/// many rays were refused and exits 1 instead of aborting.
+#[test]
+fn shapes_and_cameras_beyond_embrees_range_are_named() {
+    let d = temp_dir("embree-range-scene");
+    let scene = write(
+        &d,
+        "s.pbrt",
+        "WorldBegin\nShape \"sphere\"\nShape \"trianglemesh\" \"point P\" [0 0 0 3e18 0 0 0 1 0] \"integer indices\" [0 1 2]\n",
+    );
+    let rays = write(&d, "r.csv", "ox,oy,oz,dx,dy,dz\n0,0,-5,0,0,1\n");
+    let o = bin()
+        .arg("trace")
+        .arg(&scene)
+        .arg("--rays")
+        .arg(&rays)
+        .args(["--method", "embree"])
+        .output()
+        .unwrap();
+    assert!(o.status.success(), "{}", stderr(&o));
+    assert!(
+        stderr(&o).contains(
+            "cannot represent shape 2 (trianglemesh): its world box has the coordinate 3e18"
+        ),
+        "{}",
+        stderr(&o)
+    );
+    let far = write(
+        &d,
+        "far.pbrt",
+        "LookAt 0 0 -3e18  0 0 0  0 1 0\nCamera \"perspective\"\nWorldBegin\nShape \"sphere\"\n",
+    );
+    let png = d.join("far.png");
+    let o = bin()
+        .arg("render")
+        .arg(&far)
+        .args(["--method", "embree", "--res", "8x8", "--spp", "1", "-o"])
+        .arg(&png)
+        .output()
+        .unwrap();
+    assert_eq!(o.status.code(), Some(1), "{}", stderr(&o));
+    assert!(
+        stderr(&o).contains("Embree refused 64 rays"),
+        "{}",
+        stderr(&o)
+    );
+    assert!(png.exists());
 }

@@ -160,7 +160,7 @@ fn embree_grid_and_triangles_hit_the_cells_ours_hit() {
     for r in &rays {
         let ours = key(scene.intersect(r, Method::Watertight));
         for (k, e) in [&grid, &tris].iter().enumerate() {
-            let theirs = key(e.intersect(r));
+            let theirs = key(e.intersect(r).unwrap());
             if ours == theirs {
                 tally[k][0] += 1;
                 continue;

@@ -11,7 +11,7 @@ use ulpray::scene::{parse_file, Scene};
 use ulpray::verify::catalog::Rng;
 use ulpray::verify::meshes::{misses, watertight_cases};
 use ulpray::verify::scene_reference;
-use ulpray::Method;
+use ulpray::{Method, ShapeId};
 
 fn count(v: &[(&str, usize)], name: &str) -> usize {
     v.iter()
@@ -122,7 +122,7 @@ fn agreement_with_embree_on_the_killeroo_judged_by_the_exact_answer() {
             let ours = scene
                 .intersect(&r, Method::Watertight)
                 .map(|(i, h)| (i, h.dg.prim));
-            let theirs = e.intersect(&r).map(|(i, h)| (i, h.dg.prim));
+            let theirs = e.intersect(&r).unwrap().map(|(i, h)| (i, h.dg.prim));
             if ours == theirs {
                 continue;
             }
@@ -184,7 +184,7 @@ fn killeroo_images_agree_with_embree() {
         let ours = scene
             .intersect(&r, Method::Watertight)
             .map(|(i, h)| (i, h.dg.prim));
-        let theirs = e.intersect(&r).map(|(i, h)| (i, h.dg.prim));
+        let theirs = e.intersect(&r).unwrap().map(|(i, h)| (i, h.dg.prim));
         if ours != theirs {
             primary += 1;
             let exact = scene_reference(&scene, &r)
@@ -217,3 +217,46 @@ fn killeroo_images_agree_with_embree() {
 /// Measured: at 350 × 350, 1 spp.
 const MEASURED_PRIMARY_PIXELS: usize = 0;
 const MEASURED_SHADING_PIXELS: usize = 4;
+
+/// Alpha means the same to Embree as to this project's path: `"float
+/// alpha" 0` hides a mesh from camera rays, `"float shadowalpha" 0` from
+/// shadow rays (through Embree's ray masks), each without the other.
+#[test]
+fn embree_honours_alpha_and_shadowalpha() {
+    let mesh = |extra: &str| {
+        format!("Shape \"trianglemesh\" \"point P\" [-1 -1 0 1 -1 0 0 1 0] \"integer indices\" [0 1 2] {extra}\n")
+    };
+    let r = Ray::new(Vec3::new(0.0, 0.0, -5.0), Vec3::Z);
+    let device = Device::new().unwrap();
+    for (extra, camera, shadow) in [
+        ("", true, true),
+        ("\"float alpha\" [ 0 ]", false, true),
+        ("\"float shadowalpha\" [ 0 ]", true, false),
+        (
+            "\"float alpha\" [ 0 ] \"float shadowalpha\" [ 0 ]",
+            false,
+            false,
+        ),
+    ] {
+        let text = format!("WorldBegin\n{}", mesh(extra));
+        let scene = ulpray::scene::parse_source(&text, "alpha.pbrt", Path::new(".")).unwrap();
+        let e = EmbreeScene::new(&scene, &device, SceneConfig::default()).unwrap();
+        let ours = (
+            scene.intersect(&r, Method::Watertight).is_some(),
+            scene.intersect_p(&r, Method::Watertight, ShapeId::NONE),
+        );
+        assert_eq!(ours, (camera, shadow), "{extra}");
+        let theirs = (
+            e.intersect(&r).unwrap().is_some(),
+            e.occluded(&r, ShapeId::NONE).unwrap(),
+        );
+        assert_eq!(theirs, (camera, shadow), "embree: {extra}");
+        // the loop that steps past a skipped shape uses shadow rays too
+        let skip = ShapeId(99);
+        assert_eq!(
+            e.occluded(&r, skip).unwrap(),
+            shadow,
+            "embree, skipping: {extra}"
+        );
+    }
+}

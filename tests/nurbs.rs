@@ -306,7 +306,7 @@ fn the_houdini_cube_through_every_path() {
             .map(|(i, h)| (i, h.hit.dg.prim));
         hits += usize::from(exact.is_some());
         differ_exact += usize::from(ours != exact);
-        differ_embree += usize::from(ours != key(e.intersect(&r)));
+        differ_embree += usize::from(ours != key(e.intersect(&r).unwrap()));
     }
     println!("1728 camera rays: {hits} exact hits; watertight differs on {differ_exact}, Embree on {differ_embree}");
     assert!(hits > 100);

@@ -387,6 +387,12 @@ fn run_render(
     if table {
         print_scene_table(&scene);
     }
+    if let Some(n) = embree.as_ref().map(|e| e.refused()).filter(|&n| n > 0) {
+        return Err(format!(
+            "Embree refused {n} rays outside its range (±{:e}); they were answered as misses, so the image is not Embree's",
+            ulpray::embree::FLT_LARGE
+        ));
+    }
     Ok(())
 }
 
@@ -517,7 +523,9 @@ fn run_trace(
     }
     let text = std::fs::read_to_string(rays)
         .map_err(|e| format!("cannot read rays '{}': {e}", rays.display()))?;
-    let rays_in = trace::read_rays(&text).map_err(|e| format!("{}: {e}", rays.display()))?;
+    let numbered =
+        trace::read_rays_numbered(&text).map_err(|e| format!("{}: {e}", rays.display()))?;
+    let (lines, rays_in): (Vec<usize>, Vec<ulpray::Ray>) = numbered.into_iter().unzip();
     let embree = match method {
         MethodArg::Embree(robust) => Some(embree_scene(&scene, robust)?),
         _ => None,
@@ -525,6 +533,7 @@ fn run_trace(
     let mut out = String::with_capacity(64 * (rays_in.len() + 1));
     out.push_str(trace::OUT_HEADER);
     out.push('\n');
+    let mut refused = 0usize;
     for (i, r) in rays_in.iter().enumerate() {
         let row = match method {
             MethodArg::F32(m) => {
@@ -536,10 +545,21 @@ fn run_trace(
                     .map_err(|e| format!("ray {i}: {e}"))?;
                 reference_row(i, hit)
             }
-            MethodArg::Embree(_) => {
-                let hit = embree.as_ref().and_then(|e| e.intersect(r));
-                trace::format_row(i, hit.as_ref().map(|(_, h)| (h, h.dg.prim)))
-            }
+            MethodArg::Embree(_) => match embree.as_ref().map(|e| e.intersect(r)) {
+                Some(Err(e)) => {
+                    refused += 1;
+                    if refused <= REFUSED_SHOWN {
+                        eprintln!(
+                            "{}:{}: ray {i}: {e}; its row has an empty hit field",
+                            rays.display(),
+                            lines[i]
+                        );
+                    }
+                    trace::format_unavailable(i)
+                }
+                Some(Ok(hit)) => trace::format_row(i, hit.as_ref().map(|(_, h)| (h, h.dg.prim))),
+                None => trace::format_row(i, None),
+            },
         };
         out.push_str(&row);
         out.push('\n');
@@ -547,16 +567,28 @@ fn run_trace(
     refinements_ok(&scene)?;
     match output {
         Some(p) => {
-            std::fs::write(p, out).map_err(|e| format!("cannot write '{}': {e}", p.display()))
+            std::fs::write(p, out).map_err(|e| format!("cannot write '{}': {e}", p.display()))?;
         }
         None => {
             let mut so = std::io::stdout().lock();
             so.write_all(out.as_bytes())
                 .and_then(|()| so.flush())
-                .map_err(|e| format!("cannot write to standard output: {e}"))
+                .map_err(|e| format!("cannot write to standard output: {e}"))?;
         }
     }
+    if refused > 0 {
+        return Err(format!(
+            "Embree refused {refused} of {} rays (outside its range of ±{:e}{}); their rows have an empty hit field, every other row is Embree's answer",
+            rays_in.len(),
+            ulpray::embree::FLT_LARGE,
+            if refused > REFUSED_SHOWN { format!("; the first {REFUSED_SHOWN} are listed above") } else { String::new() }
+        ));
+    }
+    Ok(())
 }
+
+/// How many refused rays are named one by one before only the count is given.
+const REFUSED_SHOWN: usize = 10;
 
 fn run_report(
     rays: usize,
@@ -794,18 +826,19 @@ fn run_diff(
     let mut names: Vec<String> = Method::ALL.iter().map(|m| m.name().to_string()).collect();
     names.push("embree".into());
     names.push("embree-robust".into());
-    let answer = |k: usize, r: &ulpray::Ray| -> Answer {
+    // `None`: Embree refused the ray (outside its range)
+    let answer = |k: usize, r: &ulpray::Ray| -> Option<Answer> {
         let h = if k < Method::ALL.len() {
             scene.intersect(r, Method::ALL[k])
         } else if k == Method::ALL.len() {
-            e_plain.intersect(r)
+            e_plain.intersect(r).ok()?
         } else {
-            e_robust.intersect(r)
+            e_robust.intersect(r).ok()?
         };
-        h.map(|(i, h)| (i, h.dg.prim, h.t))
+        Some(h.map(|(i, h)| (i, h.dg.prim, h.t)))
     };
-    // per method: hit/miss, different primitive, t beyond the ulps
-    let mut counts = vec![[0usize; 3]; names.len()];
+    // per method: hit/miss, different primitive, t beyond the ulps, refused
+    let mut counts = vec![[0usize; 4]; names.len()];
     let (mut pair_differ, mut ours_right, mut embree_right, mut neither) = (0, 0, 0, 0);
     let mut bad_rays = Vec::new();
     let mut undecided = 0;
@@ -819,8 +852,12 @@ fn run_diff(
             }
         };
         let mut any = false;
-        let got: Vec<Answer> = (0..names.len()).map(|k| answer(k, r)).collect();
+        let got: Vec<Option<Answer>> = (0..names.len()).map(|k| answer(k, r)).collect();
         for (k, g) in got.iter().enumerate() {
+            let Some(g) = g else {
+                counts[k][3] += 1;
+                continue;
+            };
             let kind = match (g, exact) {
                 (None, None) => None,
                 (Some(_), None) | (None, Some(_)) => Some(0),
@@ -839,20 +876,22 @@ fn run_diff(
                 any = true;
             }
         }
-        // our default path (q-form for quadrics, watertight for triangles) against Embree
-        let ours = got[Method::ALL
+        // our default path (q-form for quadrics, watertight for triangles)
+        // against Embree, where Embree answered
+        let key = |a: &Option<Answer>| a.map(|a| a.map(|(i, p, _)| (i, p)));
+        let ours = key(&got[Method::ALL
             .iter()
             .position(|m| *m == Method::QForm)
-            .unwrap_or(0)]
-        .map(|(i, p, _)| (i, p));
-        let theirs = got[Method::ALL.len()].map(|(i, p, _)| (i, p));
+            .unwrap_or(0)]);
         let ex = exact.map(|(i, p, _)| (i, p));
-        if ours != theirs {
-            pair_differ += 1;
-            match (ours == ex, theirs == ex) {
-                (true, _) => ours_right += 1,
-                (_, true) => embree_right += 1,
-                _ => neither += 1,
+        if let (Some(ours), Some(theirs)) = (ours, key(&got[Method::ALL.len()])) {
+            if ours != theirs {
+                pair_differ += 1;
+                match (ours == ex, theirs == ex) {
+                    (true, _) => ours_right += 1,
+                    (_, true) => embree_right += 1,
+                    _ => neither += 1,
+                }
             }
         }
         if any {
@@ -861,16 +900,24 @@ fn run_diff(
     }
     println!("{} rays ({} left undecided by the reference), {:.1} s; disagreements with the exact answer:", rays.len(), undecided, t0.elapsed().as_secs_f64());
     println!(
-        "{:<18} {:>9} {:>10} {:>12}",
+        "{:<18} {:>9} {:>10} {:>12} {:>9}",
         "method",
         "hit/miss",
         "primitive",
-        format!("t > {ulps} ulps")
+        format!("t > {ulps} ulps"),
+        "refused"
     );
     for (k, n) in names.iter().enumerate() {
         println!(
-            "{:<18} {:>9} {:>10} {:>12}",
-            n, counts[k][0], counts[k][1], counts[k][2]
+            "{:<18} {:>9} {:>10} {:>12} {:>9}",
+            n, counts[k][0], counts[k][1], counts[k][2], counts[k][3]
+        );
+    }
+    let refused = counts[Method::ALL.len()][3].max(counts[Method::ALL.len() + 1][3]);
+    if refused > 0 {
+        println!(
+            "refused: rays outside Embree's range (±{:e}), not given to it and not compared; the other methods answered them",
+            ulpray::embree::FLT_LARGE
         );
     }
     println!(

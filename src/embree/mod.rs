@@ -37,6 +37,59 @@ use crate::geometry::Ray;
 /// `RTC_INVALID_GEOMETRY_ID`, a cast macro bindgen does not emit.
 pub const INVALID_GEOMETRY_ID: u32 = u32::MAX;
 
+/// The ray mask bit of camera rays ([`Scene::intersect1`]): a geometry
+/// whose mask lacks it (a mesh with `"float alpha" 0`) is not hit by them.
+pub const CAMERA_RAYS: u32 = 1;
+
+/// The ray mask bit of shadow rays ([`Scene::occluded1`],
+/// [`Scene::intersect1_shadow`]): a geometry whose mask lacks it (a mesh
+/// with `"float shadowalpha" 0`) casts no shadow.
+pub const SHADOW_RAYS: u32 = 2;
+
+/// The largest coordinate Embree 3 takes (its `FLT_LARGE`, `1.844e18`, about
+/// `2^60.7`). A ray with an origin or direction component beyond it fails
+/// Embree's `ray.valid()` assertion, which aborts the process; a vertex or a
+/// sphere beyond it is dropped from the build without a word. Both are
+/// refused here before they reach Embree.
+pub const FLT_LARGE: f32 = 1.844e18;
+
+/// Whether Embree takes `ray` (the check of Embree's `RayK::valid`: every
+/// origin and direction component at most [`FLT_LARGE`] in magnitude, and
+/// `tmax` not NaN); an error saying which component is out of range.
+pub fn check_ray(ray: &Ray) -> Result<(), EmbreeError> {
+    let parts = [("origin", ray.o), ("direction", ray.d)];
+    for (what, v) in parts {
+        // each component by itself: `max_element` would pass over a NaN
+        if !v.to_array().iter().all(|x| x.abs() <= FLT_LARGE) {
+            return Err(EmbreeError(format!(
+                "the ray's {what} {v} is beyond Embree's range of ±{FLT_LARGE:e}; \
+                 it is not given to Embree"
+            )));
+        }
+    }
+    if ray.tmax.is_nan() {
+        return Err(EmbreeError("the ray's tmax is NaN".into()));
+    }
+    Ok(())
+}
+
+/// Whether Embree builds every one of `coords` (Embree's `isvalid`: each
+/// strictly inside ±[`FLT_LARGE`]); an error naming `what` and the first
+/// coordinate that is not.
+pub fn check_coords(what: &str, coords: impl IntoIterator<Item = f32>) -> Result<(), EmbreeError> {
+    match coords.into_iter().find(|x| !(x.abs() < FLT_LARGE)) {
+        None => Ok(()),
+        Some(x) => Err(EmbreeError(format!(
+            "{what} has the coordinate {x:e}, beyond Embree's range of ±{FLT_LARGE:e} \
+             (Embree would drop it without a word)"
+        ))),
+    }
+}
+
+fn vec_coords(v: &[Vec3]) -> impl Iterator<Item = f32> + '_ {
+    v.iter().flat_map(|p| p.to_array())
+}
+
 /// An error Embree reported (through the device's error callback or
 /// `rtcGetDeviceError`).
 #[derive(Clone, Debug, PartialEq, Eq)]
@@ -123,6 +176,18 @@ impl Device {
         })
     }
 
+    /// Whether this Embree was built with ray masks.
+    fn ray_masks(&self) -> bool {
+        // SAFETY: a valid device and a property Embree 3 defines.
+        let p = unsafe {
+            ffi::rtcGetDeviceProperty(
+                self.inner.raw,
+                ffi::RTCDeviceProperty::RTC_DEVICE_PROPERTY_RAY_MASK_SUPPORTED,
+            )
+        };
+        p != 0
+    }
+
     /// The errors reported since the last check, as one error.
     fn check(&self) -> Result<(), EmbreeError> {
         let mut e = self
@@ -177,6 +242,8 @@ pub struct RawHit {
 pub struct SceneBuilder {
     device: Device,
     raw: ffi::RTCScene,
+    // the mask of the next geometry attached
+    mask: u32,
 }
 
 /// A committed scene, ready for queries from any thread.
@@ -254,7 +321,19 @@ impl SceneBuilder {
         Ok(SceneBuilder {
             device: device.clone(),
             raw,
+            mask: u32::MAX,
         })
+    }
+
+    /// The mask of the next geometry added (only that one; then back to
+    /// every bit): a ray hits a geometry only where its own mask
+    /// ([`CAMERA_RAYS`], [`SHADOW_RAYS`]) and the geometry's share a bit.
+    /// Debian's Embree is built with ray masks
+    /// (`RTC_DEVICE_PROPERTY_RAY_MASK_SUPPORTED` is 1); with an Embree
+    /// built without them, adding a geometry with a narrower mask is an
+    /// error rather than a mask silently ignored.
+    pub fn mask_next(&mut self, mask: u32) {
+        self.mask = mask;
     }
 
     /// Fills a new buffer of `count` items of `stride` bytes from `data`.
@@ -282,9 +361,18 @@ impl SceneBuilder {
     }
 
     fn attach(&mut self, geom: ffi::RTCGeometry) -> Result<u32, EmbreeError> {
+        let mask = std::mem::replace(&mut self.mask, u32::MAX);
+        if mask != u32::MAX && !self.device.ray_masks() {
+            // SAFETY: a geometry of ours, not attached: released once.
+            unsafe { ffi::rtcReleaseGeometry(geom) };
+            return Err(EmbreeError(
+                "this Embree is built without ray masks, so a geometry cannot be hidden from some rays".into(),
+            ));
+        }
         // SAFETY: a valid geometry and scene; the scene keeps its own
         // reference, so ours is released at once.
         let id = unsafe {
+            ffi::rtcSetGeometryMask(geom, mask);
             ffi::rtcCommitGeometry(geom);
             let id = ffi::rtcAttachGeometry(self.raw, geom);
             ffi::rtcReleaseGeometry(geom);
@@ -304,8 +392,10 @@ impl SceneBuilder {
         Ok(g)
     }
 
-    /// A triangle mesh (world-space vertices); returns its geometry id.
+    /// A triangle mesh (world-space vertices); returns its geometry id. An
+    /// error for a vertex beyond [`FLT_LARGE`].
     pub fn triangles(&mut self, vertices: &[Vec3], tris: &[[u32; 3]]) -> Result<u32, EmbreeError> {
+        check_coords("a triangle mesh", vec_coords(vertices))?;
         let g = self.new_geometry(ffi::RTCGeometryType_RTC_GEOMETRY_TYPE_TRIANGLE)?;
         let v: Vec<[f32; 3]> = vertices.iter().map(|p| p.to_array()).collect();
         self.buffer(
@@ -343,6 +433,7 @@ impl SceneBuilder {
                 vertices.len()
             )));
         }
+        check_coords("a grid", vec_coords(vertices))?;
         let g = self.new_geometry(ffi::RTCGeometryType_RTC_GEOMETRY_TYPE_GRID)?;
         let v: Vec<[f32; 3]> = vertices.iter().map(|p| p.to_array()).collect();
         self.buffer(
@@ -381,6 +472,7 @@ impl SceneBuilder {
         creases: &[([u32; 2], f32)],
         rate: f32,
     ) -> Result<u32, EmbreeError> {
+        check_coords("a subdivision surface", vec_coords(vertices))?;
         let g = self.new_geometry(ffi::RTCGeometryType_RTC_GEOMETRY_TYPE_SUBDIVISION)?;
         let v: Vec<[f32; 3]> = vertices.iter().map(|p| p.to_array()).collect();
         self.buffer(
@@ -436,8 +528,10 @@ impl SceneBuilder {
         self.attach(g)
     }
 
-    /// Spheres given as `[x, y, z, radius]`; returns the geometry id.
+    /// Spheres given as `[x, y, z, radius]`; returns the geometry id. An
+    /// error for a centre or radius beyond [`FLT_LARGE`].
     pub fn spheres(&mut self, spheres: &[[f32; 4]]) -> Result<u32, EmbreeError> {
+        check_coords("a sphere", spheres.iter().flatten().copied())?;
         let g = self.new_geometry(ffi::RTCGeometryType_RTC_GEOMETRY_TYPE_SPHERE_POINT)?;
         self.buffer(
             g,
@@ -448,8 +542,10 @@ impl SceneBuilder {
         self.attach(g)
     }
 
-    /// Discs given as `[x, y, z, radius]` and a normal each; returns the geometry id.
+    /// Discs given as `[x, y, z, radius]` and a normal each; returns the
+    /// geometry id. An error for a centre or radius beyond [`FLT_LARGE`].
     pub fn discs(&mut self, discs: &[[f32; 4]], normals: &[Vec3]) -> Result<u32, EmbreeError> {
+        check_coords("a disc", discs.iter().flatten().copied())?;
         let g = self.new_geometry(ffi::RTCGeometryType_RTC_GEOMETRY_TYPE_ORIENTED_DISC_POINT)?;
         self.buffer(
             g,
@@ -470,6 +566,7 @@ impl SceneBuilder {
     /// An instance of a committed scene under an affine transform (`m`: the
     /// 3×4 matrix column by column); returns its geometry id.
     pub fn instance(&mut self, child: &Scene, m: [f32; 12]) -> Result<u32, EmbreeError> {
+        check_coords("an instance transform", m)?;
         let g = self.new_geometry(ffi::RTCGeometryType_RTC_GEOMETRY_TYPE_INSTANCE)?;
         // SAFETY: a valid geometry and committed child scene; Embree copies
         // the 12 floats.
@@ -499,7 +596,7 @@ impl SceneBuilder {
     }
 }
 
-fn rtc_ray(r: &Ray) -> ffi::RTCRay {
+fn rtc_ray(r: &Ray, mask: u32) -> ffi::RTCRay {
     ffi::RTCRay {
         org_x: r.o.x,
         org_y: r.o.y,
@@ -510,18 +607,29 @@ fn rtc_ray(r: &Ray) -> ffi::RTCRay {
         dir_z: r.d.z,
         time: 0.0,
         tfar: r.tmax,
-        mask: u32::MAX,
+        mask,
         id: 0,
         flags: 0,
     }
 }
 
 impl Scene {
-    /// The nearest hit in `(0, tmax]` (`rtcIntersect1`).
-    #[must_use]
-    pub fn intersect1(&self, ray: &Ray) -> Option<RawHit> {
+    /// The nearest hit in `(0, tmax]` of a camera ray (`rtcIntersect1`,
+    /// mask [`CAMERA_RAYS`]); an error, before Embree sees it, for a ray
+    /// Embree does not take ([`check_ray`]).
+    pub fn intersect1(&self, ray: &Ray) -> Result<Option<RawHit>, EmbreeError> {
+        self.intersect1_masked(ray, CAMERA_RAYS)
+    }
+
+    /// [`Scene::intersect1`] for a shadow ray (mask [`SHADOW_RAYS`]).
+    pub fn intersect1_shadow(&self, ray: &Ray) -> Result<Option<RawHit>, EmbreeError> {
+        self.intersect1_masked(ray, SHADOW_RAYS)
+    }
+
+    fn intersect1_masked(&self, ray: &Ray, mask: u32) -> Result<Option<RawHit>, EmbreeError> {
+        check_ray(ray)?;
         let mut rh = ffi::RTCRayHit {
-            ray: rtc_ray(ray),
+            ray: rtc_ray(ray, mask),
             hit: ffi::RTCHit {
                 geomID: INVALID_GEOMETRY_ID,
                 primID: INVALID_GEOMETRY_ID,
@@ -532,7 +640,7 @@ impl Scene {
         let mut ctx = context();
         // SAFETY: a committed scene; the ray-hit is aligned (repr(align(16))).
         unsafe { ffi::rtcIntersect1(self.raw, &mut ctx, &mut rh) };
-        (rh.hit.geomID != INVALID_GEOMETRY_ID).then(|| RawHit {
+        Ok((rh.hit.geomID != INVALID_GEOMETRY_ID).then(|| RawHit {
             t: rh.ray.tfar,
             geom: rh.hit.geomID,
             prim: rh.hit.primID,
@@ -540,24 +648,29 @@ impl Scene {
             v: rh.hit.v,
             ng: Vec3::new(rh.hit.Ng_x, rh.hit.Ng_y, rh.hit.Ng_z),
             inst: rh.hit.instID[0],
-        })
+        }))
     }
 
-    /// Whether anything is hit in `(0, tmax]` (`rtcOccluded1`).
-    #[must_use]
-    pub fn occluded1(&self, ray: &Ray) -> bool {
-        let mut r = rtc_ray(ray);
+    /// Whether anything is hit in `(0, tmax]` by a shadow ray
+    /// (`rtcOccluded1`, mask [`SHADOW_RAYS`]); an error for a ray Embree
+    /// does not take ([`check_ray`]).
+    pub fn occluded1(&self, ray: &Ray) -> Result<bool, EmbreeError> {
+        check_ray(ray)?;
+        let mut r = rtc_ray(ray, SHADOW_RAYS);
         let mut ctx = context();
         // SAFETY: a committed scene; the ray is aligned.
         unsafe { ffi::rtcOccluded1(self.raw, &mut ctx, &mut r) };
-        r.tfar == f32::NEG_INFINITY
+        Ok(r.tfar == f32::NEG_INFINITY)
     }
 
-    /// Up to 8 rays at once (`rtcIntersect8`); lanes past `rays.len()` are
-    /// masked off.
-    #[must_use]
-    pub fn intersect8(&self, rays: &[Ray]) -> [Option<RawHit>; 8] {
+    /// Up to 8 camera rays at once (`rtcIntersect8`); lanes past `rays.len()` are
+    /// masked off. An error if any of the rays is one Embree does not take
+    /// ([`check_ray`]).
+    pub fn intersect8(&self, rays: &[Ray]) -> Result<[Option<RawHit>; 8], EmbreeError> {
         let n = rays.len().min(8);
+        for r in rays.iter().take(n) {
+            check_ray(r)?;
+        }
         let mut valid = [0i32; 8];
         let mut rh = ffi::RTCRayHit8::default();
         for (i, r) in rays.iter().take(n).enumerate() {
@@ -570,7 +683,7 @@ impl Scene {
             rh.ray.dir_z[i] = r.d.z;
             rh.ray.tnear[i] = TNEAR;
             rh.ray.tfar[i] = r.tmax;
-            rh.ray.mask[i] = u32::MAX;
+            rh.ray.mask[i] = CAMERA_RAYS;
             rh.hit.geomID[i] = INVALID_GEOMETRY_ID;
             rh.hit.instID[0][i] = INVALID_GEOMETRY_ID;
         }
@@ -578,7 +691,7 @@ impl Scene {
         // SAFETY: a committed scene; the packet is 32-byte aligned
         // (repr(align(32))) and `valid` masks the unused lanes.
         unsafe { ffi::rtcIntersect8(valid.as_ptr(), self.raw, &mut ctx, &mut rh) };
-        std::array::from_fn(|i| {
+        Ok(std::array::from_fn(|i| {
             (i < n && rh.hit.geomID[i] != INVALID_GEOMETRY_ID).then(|| RawHit {
                 t: rh.ray.tfar[i],
                 geom: rh.hit.geomID[i],
@@ -588,11 +701,53 @@ impl Scene {
                 ng: Vec3::new(rh.hit.Ng_x[i], rh.hit.Ng_y[i], rh.hit.Ng_z[i]),
                 inst: rh.hit.instID[0][i],
             })
-        })
+        }))
     }
 
     /// Errors Embree reported since the last check.
     pub fn check(&self) -> Result<(), EmbreeError> {
         self.device.check()
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::numeric::next_up;
+
+    /// The check is Embree's own boundary: a ray at exactly `FLT_LARGE`
+    /// goes to Embree and comes back (a check one ulp too loose would let
+    /// Embree's assertion abort this test process), one ulp beyond it is
+    /// refused, and so are NaN components.
+    #[test]
+    fn check_ray_is_embrees_valid_to_the_ulp() {
+        let device = Device::new().unwrap();
+        let mut b = SceneBuilder::new(&device, SceneConfig::default()).unwrap();
+        b.spheres(&[[0.0, 0.0, 0.0, 1.0]]).unwrap();
+        let scene = b.commit().unwrap();
+        let edge = Ray::new(Vec3::new(0.0, 0.0, -5.0), Vec3::new(0.0, 0.0, FLT_LARGE));
+        assert!(scene.intersect1(&edge).unwrap().is_some());
+        assert!(scene.occluded1(&edge).unwrap());
+        // from 1.8e18 away the unit sphere is lost in Embree's rounding; what
+        // matters is that Embree takes the ray
+        let far = Ray::new(Vec3::new(FLT_LARGE, 0.0, 0.0), -Vec3::X);
+        assert!(scene.intersect1(&far).is_ok());
+        assert!(scene.intersect8(&[edge, far]).is_ok());
+        let beyond = next_up(FLT_LARGE);
+        let bad = [
+            Ray::new(Vec3::new(0.0, 0.0, -beyond), Vec3::Z),
+            Ray::new(Vec3::new(0.0, 0.0, -5.0), Vec3::new(0.0, 0.0, beyond)),
+            Ray::new(Vec3::new(f32::NAN, 0.0, -5.0), Vec3::Z),
+            Ray::with_tmax(Vec3::new(0.0, 0.0, -5.0), Vec3::Z, f32::NAN),
+        ];
+        for r in &bad {
+            assert!(check_ray(r).is_err(), "{r:?}");
+            assert!(scene.intersect1(r).is_err());
+            assert!(scene.occluded1(r).is_err());
+            assert!(scene.intersect8(&[edge, *r]).is_err());
+        }
+        assert!(check_coords("v", [-beyond]).is_err());
+        assert!(check_coords("v", [FLT_LARGE]).is_err());
+        assert!(check_coords("v", [crate::numeric::next_down(FLT_LARGE)]).is_ok());
     }
 }

@@ -4,11 +4,12 @@
 //! the object-space point (an ellipsoid, an ellipse); every other shape
 //! (partial quadrics, cones, cylinders, ...) is listed as not representable.
 
+use std::sync::atomic::{AtomicUsize, Ordering};
 use std::sync::Arc;
 
 use glam::{Mat3, Vec3};
 
-use super::{Device, EmbreeError, SceneBuilder, SceneConfig};
+use super::{check_coords, check_ray, Device, EmbreeError, SceneBuilder, SceneConfig};
 use crate::geometry::{Ray, Transform};
 use crate::interaction::{DifferentialGeometry, Hit};
 use crate::render::Tracer;
@@ -45,6 +46,11 @@ pub struct EmbreeScene<'a> {
     geoms: Vec<Geom<'a>>,
     // the instanced object-space scenes, kept alive with the top scene
     _children: Vec<super::Scene>,
+    // each instance's shape and world-to-object transform: Embree moves a
+    // ray into the instance's space, where it must be in range too
+    instanced: Vec<(ShapeId, Transform)>,
+    // rays refused through the `Tracer` interface, which has no error path
+    refused: AtomicUsize,
     /// Shapes Embree cannot represent: id, name, why. They are not traced.
     pub unsupported: Vec<(ShapeId, &'static str, String)>,
 }
@@ -71,6 +77,19 @@ impl Point {
             }
         }
     }
+}
+
+/// The Embree mask of a mesh: hidden from camera rays by `"float alpha" 0`,
+/// from shadow rays by `"float shadowalpha" 0`, as in this project's own path.
+fn alpha_mask(data: &MeshData) -> u32 {
+    let mut m = u32::MAX;
+    if data.alpha_zero {
+        m &= !super::CAMERA_RAYS;
+    }
+    if data.shadow_alpha_zero {
+        m &= !super::SHADOW_RAYS;
+    }
+    m
 }
 
 /// Whether a height field is one Embree grid.
@@ -127,6 +146,7 @@ impl<'a> EmbreeScene<'a> {
         let mut geoms = Vec::new();
         let mut children = Vec::new();
         let mut unsupported = Vec::new();
+        let mut instanced = Vec::new();
         // the 3×4 affine part, column by column
         let affine = |t: &Transform| -> [f32; 12] {
             let c = t.matrix().to_cols_array();
@@ -140,14 +160,23 @@ impl<'a> EmbreeScene<'a> {
         };
         for (prim, p) in scene.primitives.iter().enumerate() {
             let s: &'a dyn Shape = p.shape.as_ref();
+            let b_world = s.world_bound();
+            let corners = [b_world.min, b_world.max];
+            if let Err(e) = check_coords("its world box", super::vec_coords(&corners)) {
+                unsupported.push((s.id(), s.name(), e.0));
+                continue;
+            }
             let full = |phimax: f32| phimax >= std::f32::consts::TAU;
             let (point, geom) = match s.kind() {
                 ShapeKind::Heightfield(h) if !config.heightfields_as_triangles && fits_grid(h) => {
                     match s.refine() {
                         Ok(data) => {
                             let (nu, nv) = h.size();
-                            b.grid(&mirrored(&data.p, nu, nv), nu, nv)?;
-                            geoms.push(Geom::Grid { prim, data, h });
+                            b.mask_next(alpha_mask(&data));
+                            match b.grid(&mirrored(&data.p, nu, nv), nu, nv) {
+                                Ok(_) => geoms.push(Geom::Grid { prim, data, h }),
+                                Err(e) => unsupported.push((s.id(), s.name(), e.0)),
+                            }
                         }
                         Err(e) => unsupported.push((s.id(), s.name(), e.to_string())),
                     }
@@ -160,9 +189,14 @@ impl<'a> EmbreeScene<'a> {
                 | ShapeKind::CatmullClark(_) => {
                     match s.refine() {
                         Ok(data) => {
-                            let id = b.triangles(&data.p, &data.tris)?;
-                            debug_assert_eq!(id as usize, geoms.len());
-                            geoms.push(Geom::Mesh { prim, data });
+                            b.mask_next(alpha_mask(&data));
+                            match b.triangles(&data.p, &data.tris) {
+                                Ok(id) => {
+                                    debug_assert_eq!(id as usize, geoms.len());
+                                    geoms.push(Geom::Mesh { prim, data });
+                                }
+                                Err(e) => unsupported.push((s.id(), s.name(), e.0)),
+                            }
                         }
                         Err(e) => unsupported.push((s.id(), s.name(), e.to_string())),
                     }
@@ -209,6 +243,7 @@ impl<'a> EmbreeScene<'a> {
                         let child = cb.commit()?;
                         b.instance(&child, affine(&t))?;
                         children.push(child);
+                        instanced.push((s.id(), s.common().world_to_object));
                     } else {
                         unsupported.push((s.id(), s.name(), "a projective transform".to_string()));
                         continue;
@@ -224,8 +259,48 @@ impl<'a> EmbreeScene<'a> {
             embree: b.commit()?,
             geoms,
             _children: children,
+            instanced,
+            refused: AtomicUsize::new(0),
             unsupported,
         })
+    }
+
+    /// Whether Embree takes `ray`: in range in world space
+    /// ([`check_ray`]) and in the object space of every instanced shape
+    /// (an ellipsoid or an ellipse), into which Embree moves it with its own
+    /// `f32` inverse: there the test keeps a factor of 2 in hand for the
+    /// difference between that inverse and ours.
+    pub fn check(&self, ray: &Ray) -> Result<(), EmbreeError> {
+        check_ray(ray)?;
+        for (id, w2o) in &self.instanced {
+            let (o, d) = (w2o.point(ray.o), w2o.vector(ray.d));
+            let coords = o.to_array().into_iter().chain(d.to_array());
+            // the largest magnitude, a NaN winning (`f32::max` would drop it)
+            let big = coords.fold(0f32, |m, x| {
+                if x.abs() > m || x.is_nan() {
+                    x.abs()
+                } else {
+                    m
+                }
+            });
+            if !(big <= super::FLT_LARGE / 2.0) {
+                return Err(EmbreeError(format!(
+                    "in the object space of shape {id}, which Embree traces as an instance, \
+                     the ray has the coordinate {big:e}, beyond Embree's range of ±{:e}; \
+                     it is not given to Embree",
+                    super::FLT_LARGE
+                )));
+            }
+        }
+        Ok(())
+    }
+
+    /// How many rays the [`Tracer`] interface (which has no error path) has
+    /// refused so far: they were answered as misses, and the caller should
+    /// say so.
+    #[must_use]
+    pub fn refused(&self) -> usize {
+        self.refused.load(Ordering::Relaxed)
     }
 
     /// The Embree scene itself.
@@ -236,10 +311,14 @@ impl<'a> EmbreeScene<'a> {
 
     /// Embree's nearest hit, with this project's geometry at that hit:
     /// for a triangle from Embree's barycentrics, for a quadric at `o + t·d`.
-    #[must_use]
-    pub fn intersect(&self, ray: &Ray) -> Option<(usize, Hit)> {
-        let h = self.embree.intersect1(ray)?;
-        self.to_hit(ray, h)
+    /// An error, and nothing given to Embree, for a ray it does not take
+    /// ([`EmbreeScene::check`]).
+    pub fn intersect(&self, ray: &Ray) -> Result<Option<(usize, Hit)>, EmbreeError> {
+        self.check(ray)?;
+        Ok(self
+            .embree
+            .intersect1(ray)?
+            .and_then(|h| self.to_hit(ray, h)))
     }
 
     fn to_hit(&self, ray: &Ray, h: super::RawHit) -> Option<(usize, Hit)> {
@@ -297,40 +376,50 @@ impl<'a> EmbreeScene<'a> {
         ))
     }
 
-    /// Whether anything but shape `skip` is hit in `(0, tmax]`.
-    #[must_use]
-    pub fn occluded(&self, ray: &Ray, skip: ShapeId) -> bool {
+    /// Whether anything but shape `skip` is hit in `(0, tmax]`; an error for
+    /// a ray Embree does not take ([`EmbreeScene::check`]).
+    pub fn occluded(&self, ray: &Ray, skip: ShapeId) -> Result<bool, EmbreeError> {
+        self.check(ray)?;
         if skip == ShapeId::NONE {
             return self.embree.occluded1(ray);
         }
         // step past hits on the skipped shape (a few at most: a closed emitter)
         let mut r = *ray;
         for _ in 0..8 {
-            let Some(h) = self.embree.intersect1(&r) else {
-                return false;
+            let Some(h) = self.embree.intersect1_shadow(&r)? else {
+                return Ok(false);
             };
             let Some((prim, _)) = self.to_hit(&r, h) else {
-                return true;
+                return Ok(true);
             };
             if self.scene.primitives[prim].shape.id() != skip {
-                return true;
+                return Ok(true);
             }
             let t = crate::numeric::next_up(h.t);
             r = Ray::with_tmax(r.at(t), r.d, r.tmax - t);
+            self.check(&r)?;
         }
-        false
+        Ok(false)
     }
 }
 
 /// Renders with Embree answering every ray.
 pub type EmbreeTracer<'a> = EmbreeScene<'a>;
 
+/// A ray Embree does not take is answered as a miss (not occluded) and
+/// counted in [`EmbreeScene::refused`].
 impl Tracer for EmbreeScene<'_> {
     fn intersect(&self, ray: &Ray) -> Option<(usize, Hit)> {
-        EmbreeScene::intersect(self, ray)
+        EmbreeScene::intersect(self, ray).unwrap_or_else(|_| {
+            self.refused.fetch_add(1, Ordering::Relaxed);
+            None
+        })
     }
 
     fn occluded(&self, ray: &Ray, skip: ShapeId) -> bool {
-        EmbreeScene::occluded(self, ray, skip)
+        EmbreeScene::occluded(self, ray, skip).unwrap_or_else(|_| {
+            self.refused.fetch_add(1, Ordering::Relaxed);
+            false
+        })
     }
 }

@@ -146,7 +146,10 @@ pub fn misses(scene: &Scene, rays: &[Ray]) -> Vec<(&'static str, usize)> {
                 if let Ok(e) = EmbreeScene::new(scene, &device, config) {
                     out.push((
                         name,
-                        rays.iter().filter(|r| e.intersect(r).is_none()).count(),
+                        // a ray Embree refuses counts as missed
+                        rays.iter()
+                            .filter(|r| !matches!(e.intersect(r), Ok(Some(_))))
+                            .count(),
                     ));
                 }
             }

@@ -575,8 +575,9 @@ pub fn catmull_clark_convergence(
         .collect();
     let theirs: Vec<Option<f32>> = batch
         .iter()
-        .map(|r| embree.intersect1(r).map(|h| h.t))
-        .collect();
+        .map(|r| embree.intersect1(r).map(|h| h.map(|h| h.t)))
+        .collect::<Result<_, _>>()
+        .map_err(|e| e.to_string())?;
     let mut out = Vec::new();
     for level in 1..=max {
         let s = crate::shapes::CatmullClark::new(c.clone(), level, *control.common())
