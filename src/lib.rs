@@ -42,6 +42,7 @@ pub mod accel;
 #[cfg(feature = "embree")]
 pub mod embree;
 pub mod geometry;
+pub mod input;
 pub mod interaction;
 pub mod method;
 pub mod numeric;

@@ -51,6 +51,14 @@ pub fn read_rays(text: &str) -> Result<Vec<Ray>, RaysError> {
 /// [`read_rays`], each ray with its 1-based line number (for messages about
 /// one ray).
 pub fn read_rays_numbered(text: &str) -> Result<Vec<(usize, Ray)>, RaysError> {
+    // lone CR line endings and a byte-order mark, as every text reader takes them
+    let owned;
+    let text = if text.contains('\r') || text.starts_with('\u{feff}') {
+        owned = crate::input::normalize(text.to_string());
+        owned.as_str()
+    } else {
+        text
+    };
     let err = |line: usize, msg: String| RaysError { line, msg };
     let mut lines = text
         .lines()

@@ -1352,3 +1352,260 @@ fn shapes_and_cameras_beyond_embrees_range_are_named() {
     );
     assert!(png.exists());
 }
+
+/// The watertight test missed tiny triangles (its bound on `t` rejected
+/// every hit on an octahedron 10⁻⁵ across seen from 5 away) and triangles
+/// near 10²⁰ (its edge functions overflowed `f32`): it now hits every one,
+/// as the reference does (and Möller–Trumbore and Embree the tiny ones).
+#[test]
+fn watertight_hits_tiny_and_huge_triangles() {
+    let d = temp_dir("scales");
+    let r = 1e-5f32;
+    let p: Vec<String> = [
+        [r, 0.0, 0.0],
+        [-r, 0.0, 0.0],
+        [0.0, r, 0.0],
+        [0.0, -r, 0.0],
+        [0.0, 0.0, r],
+        [0.0, 0.0, -r],
+    ]
+    .iter()
+    .flatten()
+    .map(|x| x.to_string())
+    .collect();
+    let mut idx = Vec::new();
+    for x in [0, 1] {
+        for y in [2, 3] {
+            for z in [4, 5] {
+                idx.extend([x, y, z].map(|i: i32| i.to_string()));
+            }
+        }
+    }
+    let octa = write(
+        &d,
+        "octa.pbrt",
+        &format!(
+            "WorldBegin\nShape \"trianglemesh\" \"point P\" [{}] \"integer indices\" [{}]\n",
+            p.join(" "),
+            idx.join(" ")
+        ),
+    );
+    let mut rays = String::from("ox,oy,oz,dx,dy,dz\n");
+    for k in 0..1000 {
+        // a 32 × 32 grid over the middle of the octahedron's shadow
+        let (i, j) = ((k % 32) as f32, (k / 32) as f32);
+        let x = (i / 31.0 - 0.5) * 0.8 * r;
+        let y = (j / 31.0 - 0.5) * 0.8 * r;
+        rays.push_str(&format!("{x},{y},-5,0,0,1\n"));
+    }
+    let rays = write(&d, "octa.csv", &rays);
+    let huge = write(
+        &d,
+        "huge.pbrt",
+        "WorldBegin\nShape \"trianglemesh\" \"point P\" [-1e20 -1e20 1e20  1e20 -1e20 1e20  0 1e20 1.5e20] \"integer indices\" [0 1 2]\n",
+    );
+    let huge_rays = write(
+        &d,
+        "huge.csv",
+        "ox,oy,oz,dx,dy,dz\n0,0,0,0,0,1\n1e19,-3e19,-1e20,0,0,1\n",
+    );
+    // Möller–Trumbore's products overflow near 10²⁰, and Embree takes no
+    // coordinate past 1.8·10¹⁸: the huge triangle is for the other two
+    let all = ["watertight", "moller-trumbore", "embree", "reference"];
+    let cases = [
+        (&octa, &rays, 1000, &all[..]),
+        (&huge, &huge_rays, 2, &["watertight", "reference"][..]),
+    ];
+    for (scene, rays, n, methods) in cases {
+        for &m in methods {
+            let o = bin()
+                .arg("trace")
+                .arg(scene)
+                .arg("--rays")
+                .arg(rays)
+                .args(["--method", m])
+                .output()
+                .unwrap();
+            assert!(o.status.success(), "{m}: {}", stderr(&o));
+            let hits = stdout(&o)
+                .lines()
+                .skip(1)
+                .filter(|l| l.split(',').nth(1) == Some("1"))
+                .count();
+            assert_eq!(hits, n, "{m} on {}", scene.display());
+        }
+    }
+}
+
+/// q-form took an underflowed `a = d·d` for an exact 0: a direction of
+/// 10⁻²³ against the unit sphere gave t = 2.4·10²³ and p = (0, 0, −2.6),
+/// and a unit sphere under `Scale 1e23` was missed. Every method now gives
+/// the same point for `d` and `2⁻⁷⁶·d`, with `t` exactly 2⁷⁶ times larger,
+/// and hits the scaled sphere where the reference does.
+#[test]
+fn every_method_is_invariant_under_a_power_of_two_direction() {
+    let d = temp_dir("dir-scale");
+    let sphere = write(&d, "s.pbrt", "WorldBegin\nShape \"sphere\"\n");
+    let tiny = 2f32.powi(-76);
+    let rays = write(
+        &d,
+        "r.csv",
+        &format!(
+            "ox,oy,oz,dx,dy,dz\n0.25,0.5,-5,0,0,1\n0.25,0.5,-5,0,0,{tiny:e}\n0,0,-5,0,0,1e-23\n"
+        ),
+    );
+    let big = write(
+        &d,
+        "big.pbrt",
+        "WorldBegin\nScale 1e23 1e23 1e23\nShape \"sphere\"\n",
+    );
+    let big_rays = write(&d, "big.csv", "ox,oy,oz,dx,dy,dz\n0.5,0.3,-5,0.1,0.2,1\n");
+    let methods = [
+        "textbook",
+        "qform",
+        "geometric",
+        "hearn-baker",
+        "hearn-baker-qform",
+        "f64-qform",
+        "interval",
+        "reference",
+    ];
+    let fields = |o: &Output, row: usize| -> Vec<String> {
+        stdout(o)
+            .lines()
+            .nth(row + 1)
+            .unwrap()
+            .split(',')
+            .map(String::from)
+            .collect()
+    };
+    let trace = |scene: &Path, rays: &Path, m: &str| {
+        let o = bin()
+            .arg("trace")
+            .arg(scene)
+            .arg("--rays")
+            .arg(rays)
+            .args(["--method", m])
+            .output()
+            .unwrap();
+        assert!(o.status.success(), "{m}: {}", stderr(&o));
+        o
+    };
+    for m in methods {
+        let o = trace(&sphere, &rays, m);
+        let (a, b) = (fields(&o, 0), fields(&o, 1));
+        assert_eq!((a[1].as_str(), b[1].as_str()), ("1", "1"), "{m}");
+        let (ta, tb): (f32, f32) = (a[2].parse().unwrap(), b[2].parse().unwrap());
+        assert_eq!(tb, ta / tiny, "{m}: t");
+        assert_eq!(a[3..], b[3..], "{m}: the point, normal and uv");
+        // t = 4·10²³ within a few ulps, the point on the sphere
+        let c = fields(&o, 2);
+        let t: f32 = c[2].parse().unwrap();
+        assert!((t / 4e23 - 1.0).abs() < 1e-6, "{m}: t = {t}");
+        let z: f32 = c[5].parse().unwrap();
+        assert!((z + 1.0).abs() < 1e-6, "{m}: z = {z}");
+        let o = trace(&big, &big_rays, m);
+        assert_eq!(fields(&o, 0)[1], "1", "{m}: the sphere under Scale 1e23");
+    }
+}
+
+/// Every reader bounds what it reads: a `plymesh`, a scene, an `Include`
+/// and a rays file that are `/dev/zero` (which allocated until the process
+/// aborted) are positioned errors at once, as is a PLY header that promises
+/// more elements than its file holds. Text that is not UTF-8 is an error at
+/// its line and column; a byte-order mark is accepted and a NUL shown
+/// escaped; lone CR line endings count lines.
+#[test]
+fn readers_are_bounded_and_positioned() {
+    let d = temp_dir("readers");
+    let rays = write(&d, "r.csv", "ox,oy,oz,dx,dy,dz\n0,0,-5,0,0,1\n");
+    let ply_zero = write(
+        &d,
+        "plyzero.pbrt",
+        "WorldBegin\nShape \"plymesh\" \"string filename\" \"/dev/zero\"\n",
+    );
+    fails_with(
+        bin().arg("trace").arg(&ply_zero).arg("--rays").arg(&rays),
+        "plyzero.pbrt:2:17: plymesh '/dev/zero': not a PLY file: no end_header in its first 1 MiB",
+    );
+    let lying = "ply\nformat binary_little_endian 1.0\nelement vertex 4000000000\nproperty float x\nproperty float y\nproperty float z\nelement face 1\nproperty list uchar int vertex_indices\nend_header\n";
+    std::fs::write(d.join("lying.ply"), lying).unwrap();
+    let ply_lying = write(
+        &d,
+        "lying.pbrt",
+        "WorldBegin\nShape \"plymesh\" \"string filename\" \"lying.ply\"\n",
+    );
+    fails_with(
+        bin().arg("trace").arg(&ply_lying).arg("--rays").arg(&rays),
+        "the header promises 4000000000 \"vertex\" elements",
+    );
+    fails_with(
+        bin().arg("trace").arg("/dev/zero").arg("--rays").arg(&rays),
+        "/dev/zero:1:1: the line is longer than 64 MiB",
+    );
+    let inc = write(&d, "inc.pbrt", "WorldBegin\nInclude \"/dev/zero\"\n");
+    fails_with(
+        bin().arg("trace").arg(&inc).arg("--rays").arg(&rays),
+        "inc.pbrt:2:9: cannot read included file: /dev/zero:1: the line is longer",
+    );
+    fails_with(
+        bin().arg("trace").arg(&inc).arg("--rays").arg("/dev/zero"),
+        "/dev/zero:1:",
+    );
+    // not UTF-8: the line and column of the bad byte
+    let p = d.join("latin1.pbrt");
+    std::fs::write(&p, b"WorldBegin\nShape \"sph\xe8re\"\n").unwrap();
+    fails_with(
+        bin().arg("trace").arg(&p).arg("--rays").arg(&rays),
+        "latin1.pbrt:2:11: not UTF-8 text (the byte 0xe8)",
+    );
+    let p = d.join("bad-rays.csv");
+    std::fs::write(&p, b"ox,oy,oz,dx,dy,dz\n0,0,\xff5,0,0,1\n").unwrap();
+    fails_with(
+        bin()
+            .arg("trace")
+            .arg("scenes/default.pbrt")
+            .arg("--rays")
+            .arg(&p),
+        "bad-rays.csv:2:5: not UTF-8 text",
+    );
+    // a byte-order mark is accepted; a NUL is shown escaped, where it is
+    let p = d.join("bom.pbrt");
+    std::fs::write(&p, "\u{feff}WorldBegin\nShape \"sphere\"\n").unwrap();
+    let o = bin()
+        .arg("trace")
+        .arg(&p)
+        .arg("--rays")
+        .arg(&rays)
+        .output()
+        .unwrap();
+    assert!(o.status.success(), "{}", stderr(&o));
+    assert!(stdout(&o).lines().nth(1).unwrap().starts_with("0,1,4,"));
+    let p = d.join("nul.pbrt");
+    std::fs::write(&p, "WorldBegin\nShape \u{0} \"sphere\"\n").unwrap();
+    fails_with(
+        bin().arg("trace").arg(&p).arg("--rays").arg(&rays),
+        "nul.pbrt:2:7: unexpected character '\\0'",
+    );
+    // lone CR line endings: the error is on line 3, not line 1
+    let p = d.join("cr.pbrt");
+    std::fs::write(
+        &p,
+        "WorldBegin\r# a comment\rShape \"sphere\" \"float radius\" [ oops ]\r",
+    )
+    .unwrap();
+    fails_with(
+        bin().arg("trace").arg(&p).arg("--rays").arg(&rays),
+        "cr.pbrt:3:",
+    );
+    let p = d.join("cr.csv");
+    std::fs::write(&p, "ox,oy,oz,dx,dy,dz\r0,0,-5,0,0,1\r0,0,-5,0,0\r").unwrap();
+    fails_with(
+        bin()
+            .arg("trace")
+            .arg("scenes/default.pbrt")
+            .arg("--rays")
+            .arg(&p),
+        "line 3: expected 6 fields",
+    );
+}

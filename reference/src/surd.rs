@@ -109,9 +109,17 @@ impl Surd {
     /// A rigorous enclosure at `prec` bits. When `a` and `b√d` have opposite
     /// signs the value is evaluated as `(a² − b²d)/(a − b√d)`, which does not
     /// cancel, so the enclosure is tight relative to the value.
+    ///
+    /// When `d` is the square of a rational (a ray through a sphere's pole,
+    /// for example), the value is rational and enclosed as such: an
+    /// enclosure of `√d` would never shrink to a point, so a value exactly
+    /// halfway between two `f32`s could never be rounded.
     pub fn enclose(&self, prec: u32) -> Iv {
         if self.b.cmp0() == Ordering::Equal || self.d.cmp0() == Ordering::Equal {
             return Iv::rational(&self.a, prec);
+        }
+        if let Some(root) = rational_sqrt(&self.d) {
+            return Iv::rational(&(Rational::from(&self.b * &root) + &self.a), prec);
         }
         let root = Iv::rational(&self.d, prec).sqrt();
         let bs = Iv::rational(&self.b, prec).mul(&root);
@@ -124,6 +132,13 @@ impl Surd {
     }
 }
 
+/// `√q` when it is rational (numerator and denominator perfect squares).
+fn rational_sqrt(q: &Rational) -> Option<Rational> {
+    let (n, m) = (q.numer(), q.denom());
+    (n.cmp0() != Ordering::Less && n.is_perfect_square() && m.is_perfect_square())
+        .then(|| Rational::from((n.clone().sqrt(), m.clone().sqrt())))
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -131,6 +146,23 @@ mod tests {
 
     fn q(n: i64, m: i64) -> Rational {
         Rational::from((n, m))
+    }
+
+    /// `(2²⁴ − 2) + 7·√(9/49) = 2²⁴ + 1`, halfway between two `f32`s:
+    /// rounded (to even), where an enclosure of `√(9/49)` (not a binary
+    /// fraction) would never shrink to the point that decides it.
+    #[test]
+    fn a_rational_value_with_a_square_radicand_rounds_at_a_tie() {
+        let x = Surd {
+            a: q((1 << 24) - 2, 1),
+            b: q(7, 1),
+            d: q(9, 49),
+        };
+        for prec in [64, 4096] {
+            let r = x.enclose(prec).round().expect("decided");
+            assert_eq!(r.f32, 16_777_216.0);
+            assert_eq!(r.f64, 16_777_217.0);
+        }
     }
 
     #[test]

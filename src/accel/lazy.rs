@@ -13,7 +13,7 @@ use crate::geometry::bounds::gamma;
 use crate::geometry::{Bounds3, Ray, Transform};
 use crate::interaction::{DifferentialGeometry, Hit};
 use crate::method::Method;
-use crate::shapes::triangle::{test, Nearest};
+use crate::shapes::triangle::{test, unit_scaled_search, Nearest};
 use crate::shapes::{MeshData, Shape, ShapeCommon, ShapeError, ShapeKind};
 
 /// A refinable shape and, once a ray has reached it, its mesh in a BVH.
@@ -141,15 +141,18 @@ impl Shape for LazyAggregate {
         if m.data.alpha_zero {
             return None;
         }
-        let mut best = Nearest::default();
-        m.bvh.traverse_positions(ray, |pos, tmax| {
-            let [a, b, c] = m.verts[pos];
-            if let Some(h) = test(ray, method, a, b, c) {
-                best.offer(&m.data, m.tri[pos], h);
-            }
-            Some(best.t().unwrap_or(tmax))
-        });
-        best.hit(&m.data).map(|h| self.shape.on_surface(ray, h))
+        unit_scaled_search(ray, |ray| {
+            let mut best = Nearest::default();
+            m.bvh.traverse_positions(ray, |pos, tmax| {
+                let [a, b, c] = m.verts[pos];
+                if let Some(h) = test(ray, method, a, b, c) {
+                    best.offer(&m.data, m.tri[pos], h);
+                }
+                Some(best.t().unwrap_or(tmax))
+            });
+            best.hit(&m.data)
+        })
+        .map(|h| self.shape.on_surface(ray, h))
     }
 
     fn intersect_p(&self, ray: &Ray, method: Method) -> bool {
@@ -159,6 +162,8 @@ impl Shape for LazyAggregate {
         if m.data.shadow_alpha_zero {
             return false;
         }
+        let (ray, _) = ray.unit_scaled();
+        let ray = &ray;
         let mut hit = false;
         m.bvh.traverse_positions(ray, |pos, tmax| {
             let [a, b, c] = m.verts[pos];

@@ -521,8 +521,7 @@ fn run_trace(
     if let MethodArg::F32(m) = method {
         note_method(&scene, m);
     }
-    let text = std::fs::read_to_string(rays)
-        .map_err(|e| format!("cannot read rays '{}': {e}", rays.display()))?;
+    let text = read_rays_text(rays)?;
     let numbered =
         trace::read_rays_numbered(&text).map_err(|e| format!("{}: {e}", rays.display()))?;
     let (lines, rays_in): (Vec<usize>, Vec<ulpray::Ray>) = numbered.into_iter().unzip();
@@ -585,6 +584,15 @@ fn run_trace(
         ));
     }
     Ok(())
+}
+
+/// The text of a rays file, read within the input bounds; an error at the
+/// line (and column) where the file stops being readable text.
+fn read_rays_text(p: &Path) -> Result<String, String> {
+    ulpray::input::read_text(p).map_err(|e| match e.line {
+        Some(_) => format!("{}:{e}", p.display()),
+        None => format!("cannot read rays '{}': {e}", p.display()),
+    })
 }
 
 /// How many refused rays are named one by one before only the count is given.
@@ -807,8 +815,7 @@ fn run_diff(
     let (scene, _) = load(Some(path))?;
     let rays: Vec<ulpray::Ray> = match rays {
         Some(p) => {
-            let text = std::fs::read_to_string(p)
-                .map_err(|e| format!("cannot read rays '{}': {e}", p.display()))?;
+            let text = read_rays_text(p)?;
             trace::read_rays(&text).map_err(|e| format!("{}: {e}", p.display()))?
         }
         None => {

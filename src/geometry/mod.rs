@@ -13,6 +13,6 @@ mod transform;
 pub use bounds::Bounds3;
 pub use frame::coordinate_system;
 pub use glam::{Mat4, Vec3};
-pub use ray::Ray;
+pub use ray::{DirScale, Ray};
 pub use spawn::{offset_ray_origin, spawn_ray};
 pub use transform::{build, SingularTransform, Transform};

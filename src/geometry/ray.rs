@@ -37,10 +37,85 @@ impl Ray {
         self.o + self.d * t
     }
 
+    /// The same ray with its direction scaled by a power of two, `2^−e`,
+    /// so that its largest component's magnitude is in `[1, 2)`, and `tmax`
+    /// by `2^e` (rounded up where it must round), with the [`DirScale`]
+    /// that turns a `t` of the scaled ray back into a `t` of this one
+    /// (multiplying by `2^−e`).
+    ///
+    /// Scaling by a power of two is exact in binary floating point, short of
+    /// overflow and underflow, so a method run on the scaled ray does what it
+    /// would do on this one, only without the overflow and underflow that a
+    /// very long or very short direction causes (`d·d` of a direction of
+    /// 10⁻²³ is 0 in `f32`): every method's answer is then the same for `d`
+    /// and for `2^k·d`, `t` scaled by `2^−k`. A zero or non-finite direction
+    /// is left as it is.
+    #[must_use]
+    pub fn unit_scaled(&self) -> (Ray, DirScale) {
+        let m = self.d.abs().max_element();
+        if !(m > 0.0 && m.is_finite()) {
+            return (*self, DirScale(0));
+        }
+        // the exponent of an f32 in f64, where every f32 is normal
+        let e = ((f64::from(m).to_bits() >> 52) & 0x7ff) as i32 - 1023;
+        // exact: the same significands, the largest now between 1 and 2
+        let d = (self.d.as_dvec3() * pow2(-e)).as_vec3();
+        let tmax = if self.tmax.is_finite() {
+            let exact = f64::from(self.tmax) * pow2(e);
+            let t = exact as f32;
+            if f64::from(t) < exact {
+                crate::numeric::next_up(t)
+            } else {
+                t
+            }
+        } else {
+            self.tmax
+        };
+        (Ray { o: self.o, d, tmax }, DirScale(-e))
+    }
+
     /// Whether the ray can be traced: a finite origin, a finite non-zero
     /// direction, and a `tmax` that is not NaN (it may be `+inf`).
     #[must_use]
     pub fn is_valid(&self) -> bool {
         self.o.is_finite() && self.d.is_finite() && self.d != Vec3::ZERO && !self.tmax.is_nan()
+    }
+}
+
+/// `2^e` in `f64` (for `e` in `−1022..=1023`).
+fn pow2(e: i32) -> f64 {
+    f64::from_bits(((1023 + e) as u64) << 52)
+}
+
+/// A power of two, `2^s`, by which a `t` of a ray scaled by
+/// [`Ray::unit_scaled`] multiplies into a `t` of the ray it came from.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct DirScale(pub i32);
+
+impl DirScale {
+    /// The scale that follows `self` and then `then` (a ray scaled twice).
+    #[must_use]
+    pub fn then(self, then: DirScale) -> DirScale {
+        DirScale(self.0 + then.0)
+    }
+
+    /// `t` of the scaled ray as a `t` of the original: `t·2^s`, exact unless
+    /// it leaves the range of `f32` (then correctly rounded: to 0, to a
+    /// subnormal, or to infinity).
+    #[must_use]
+    pub fn t(self, t: f32) -> f32 {
+        if self.0 == 0 {
+            return t;
+        }
+        // two steps, each within f64's exponent range for any f32 t and e
+        let half = self.0 / 2;
+        (f64::from(t) * pow2(half) * pow2(self.0 - half)) as f32
+    }
+
+    /// [`DirScale::t`] for an `f64` parameter.
+    #[must_use]
+    pub fn t64(self, t: f64) -> f64 {
+        let half = self.0 / 2;
+        t * pow2(half) * pow2(self.0 - half)
     }
 }

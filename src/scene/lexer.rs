@@ -30,11 +30,18 @@ pub struct Token {
 /// line. `file` is the index of the file for locations.
 pub fn lex(src: &str, file: usize) -> Result<Vec<Token>, SceneError> {
     let mut out = Vec::new();
-    let mut it = src.chars().peekable();
+    // a leading byte-order mark is not part of the text
+    let mut it = src
+        .strip_prefix('\u{feff}')
+        .unwrap_or(src)
+        .chars()
+        .peekable();
     let (mut line, mut col) = (1u32, 1u32);
+    // a line ends at LF, CR LF or a lone CR (old Mac files)
     macro_rules! bump {
         ($c:expr) => {{
-            if $c == '\n' {
+            let lone_cr = $c == '\r' && it.peek() != Some(&'\n');
+            if $c == '\n' || lone_cr {
                 line += 1;
                 col = 1;
             } else {
@@ -49,7 +56,7 @@ pub fn lex(src: &str, file: usize) -> Result<Vec<Token>, SceneError> {
             bump!(c);
         } else if c == '#' {
             while let Some(&c) = it.peek() {
-                if c == '\n' {
+                if c == '\n' || c == '\r' {
                     break;
                 }
                 it.next();
@@ -70,7 +77,7 @@ pub fn lex(src: &str, file: usize) -> Result<Vec<Token>, SceneError> {
                 let Some(c) = it.next() else {
                     return Err(SceneError::at(loc, "unterminated string"));
                 };
-                if c == '\n' {
+                if c == '\n' || c == '\r' {
                     return Err(SceneError::at(
                         loc,
                         "unterminated string (newline inside quotes)",
@@ -134,7 +141,11 @@ pub fn lex(src: &str, file: usize) -> Result<Vec<Token>, SceneError> {
                 loc,
             });
         } else {
-            return Err(SceneError::at(loc, format!("unexpected character '{c}'")));
+            // escaped, so that a NUL or a byte-order mark is visible
+            return Err(SceneError::at(
+                loc,
+                format!("unexpected character '{}'", c.escape_debug()),
+            ));
         }
     }
     Ok(out)

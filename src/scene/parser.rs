@@ -58,8 +58,19 @@ pub(super) struct Parser {
 
 /// Parses the file at `path` (and what it includes).
 pub fn parse_file(path: &Path) -> Result<Scene, SceneError> {
-    let src = std::fs::read_to_string(path)
-        .map_err(|e| SceneError::plain(format!("cannot read scene '{}': {e}", path.display())))?;
+    let src = crate::input::read_text(path).map_err(|e| match e.line {
+        // a position inside the file: reported as every scene error is
+        Some(line) => SceneError {
+            path: Some(path.display().to_string()),
+            loc: Some(Loc {
+                file: 0,
+                line: line as u32,
+                col: e.col.unwrap_or(1) as u32,
+            }),
+            msg: e.msg,
+        },
+        None => SceneError::plain(format!("cannot read scene '{}': {e}", path.display())),
+    })?;
     parse_source(
         &src,
         &path.display().to_string(),
@@ -642,11 +653,12 @@ impl Parser {
         }
         let dir = self.dirs.get(loc.file).cloned().unwrap_or_default();
         let path = dir.join(file);
-        let src = std::fs::read_to_string(&path).map_err(|e| {
-            self.err(
-                loc,
-                format!("cannot read included file '{}': {e}", path.display()),
-            )
+        let src = crate::input::read_text(&path).map_err(|e| {
+            let msg = match e.line {
+                Some(_) => format!("cannot read included file: {}:{e}", path.display()),
+                None => format!("cannot read included file '{}': {e}", path.display()),
+            };
+            self.err(loc, msg)
         })?;
         let index = self.files.len();
         self.files.push(path.display().to_string());

@@ -3,7 +3,7 @@ use std::sync::{Arc, OnceLock};
 use glam::{DVec3, Vec2, Vec3};
 
 use super::mesh_data::{MeshData, MeshInput};
-use super::triangle::{shading_at, test, Nearest};
+use super::triangle::{shading_at, test, unit_scaled_search, Nearest};
 use super::{Shape, ShapeCommon, ShapeError, ShapeKind, ShapeSite};
 use crate::geometry::{Bounds3, Ray, Transform};
 use crate::interaction::{DifferentialGeometry, Hit};
@@ -430,20 +430,22 @@ impl Shape for Heightfield {
     fn intersect(&self, ray: &Ray, method: Method) -> Option<Hit> {
         let refined = self.refined().ok()?;
         let data = &refined.data;
-        let mut best = Nearest::default();
-        self.walk(ray, |i, j| {
-            for k in self.cell_triangles(refined, i, j) {
-                if k == u32::MAX {
-                    continue;
+        unit_scaled_search(ray, |ray| {
+            let mut best = Nearest::default();
+            self.walk(ray, |i, j| {
+                for k in self.cell_triangles(refined, i, j) {
+                    if k == u32::MAX {
+                        continue;
+                    }
+                    let [a, b, c] = data.vertices(k as usize);
+                    if let Some(h) = test(ray, method, a, b, c) {
+                        best.offer(data, k, h);
+                    }
                 }
-                let [a, b, c] = data.vertices(k as usize);
-                if let Some(h) = test(ray, method, a, b, c) {
-                    best.offer(data, k, h);
-                }
-            }
-            Some(best.t().map_or(f64::MAX, f64::from))
-        });
-        best.hit(data)
+                Some(best.t().map_or(f64::MAX, f64::from))
+            });
+            best.hit(data)
+        })
     }
 
     fn intersect_p(&self, ray: &Ray, method: Method) -> bool {
@@ -451,6 +453,8 @@ impl Shape for Heightfield {
             return false;
         };
         let data = &refined.data;
+        let (ray, _) = ray.unit_scaled();
+        let ray = &ray;
         let mut hit = false;
         self.walk(ray, |i, j| {
             hit = self.cell_triangles(refined, i, j).iter().any(|&k| {

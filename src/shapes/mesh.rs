@@ -157,14 +157,16 @@ pub fn intersect_all(data: &Arc<MeshData>, ray: &Ray, method: Method) -> Option<
     if data.alpha_zero {
         return None;
     }
-    let mut best = Nearest::default();
-    for k in 0..data.tris.len() {
-        let [a, b, c] = data.vertices(k);
-        if let Some(h) = super::triangle::test(ray, method, a, b, c) {
-            best.offer(data, k as u32, h);
+    super::triangle::unit_scaled_search(ray, |ray| {
+        let mut best = Nearest::default();
+        for k in 0..data.tris.len() {
+            let [a, b, c] = data.vertices(k);
+            if let Some(h) = super::triangle::test(ray, method, a, b, c) {
+                best.offer(data, k as u32, h);
+            }
         }
-    }
-    best.hit(data)
+        best.hit(data)
+    })
 }
 
 /// Whether the ray hits any triangle of `data` by `method` (never, when the
@@ -172,10 +174,11 @@ pub fn intersect_all(data: &Arc<MeshData>, ray: &Ray, method: Method) -> Option<
 /// geometry built.
 #[must_use]
 pub fn any_hit(data: &MeshData, ray: &Ray, method: Method) -> bool {
+    let (ray, _) = ray.unit_scaled();
     !data.shadow_alpha_zero
         && (0..data.tris.len()).any(|k| {
             let [a, b, c] = data.vertices(k);
-            super::triangle::test(ray, method, a, b, c).is_some()
+            super::triangle::test(&ray, method, a, b, c).is_some()
         })
 }
 

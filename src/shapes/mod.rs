@@ -44,7 +44,7 @@ pub use paraboloid::Paraboloid;
 pub use quadric::{BasicHit, Equation, Local, Quadric, Surface};
 pub use sphere::Sphere;
 pub use subdiv::{CatmullClark, LoopSubdiv};
-pub use triangle::{Triangle, TriangleHit};
+pub use triangle::{test_triangle, Triangle, TriangleHit};
 
 use std::fmt;
 use std::path::PathBuf;

@@ -42,10 +42,85 @@ fn get(e: &DefaultElement, names: &[&str]) -> Option<f32> {
         .map(|x| x as f32)
 }
 
-/// Reads a PLY file into a mesh's input (alpha 1).
+/// The longest PLY header read (1 MiB): the header is text up to
+/// `end_header`, and a file without one is not a PLY file.
+const MAX_HEADER: usize = 1 << 20;
+
+/// Checks what the header promises against the bytes that follow it, before
+/// the parser allocates for it: each element's count times the fewest bytes
+/// one element can take (its fixed-size properties, or two characters a
+/// property in ASCII) must fit in the file. An error names the element.
+fn check_header(bytes: &[u8]) -> Result<(), String> {
+    let end = bytes
+        .windows(10)
+        .take(MAX_HEADER)
+        .position(|w| w == b"end_header")
+        .ok_or("not a PLY file: no end_header in its first 1 MiB")?;
+    // the header ends with its line
+    let end = end
+        + bytes[end..]
+            .iter()
+            .position(|&b| b == b'\n')
+            .map_or(10, |k| k + 1);
+    let header = std::str::from_utf8(&bytes[..end])
+        .map_err(|_| "not a PLY file: its header is not text".to_string())?;
+    let body = (bytes.len() - end) as u128;
+    let ascii = header.contains("format ascii");
+    let size = |ty: &str| -> u128 {
+        match ty {
+            "char" | "uchar" | "int8" | "uint8" => 1,
+            "short" | "ushort" | "int16" | "uint16" => 2,
+            "double" | "float64" => 8,
+            _ => 4,
+        }
+    };
+    let mut elements: Vec<(String, u128, u128)> = Vec::new();
+    for line in header.lines() {
+        let w: Vec<&str> = line.split_whitespace().collect();
+        match w.as_slice() {
+            ["element", name, count] => {
+                let n = count
+                    .parse::<u128>()
+                    .map_err(|_| format!("element \"{name}\": count '{count}' is not a number"))?;
+                elements.push((name.to_string(), n, 0));
+            }
+            ["property", "list", count_ty, ..] => {
+                if let Some(e) = elements.last_mut() {
+                    e.2 += if ascii { 2 } else { size(count_ty) };
+                }
+            }
+            ["property", ty, _] => {
+                if let Some(e) = elements.last_mut() {
+                    e.2 += if ascii { 2 } else { size(ty) };
+                }
+            }
+            _ => {}
+        }
+    }
+    let mut need = 0u128;
+    for (name, n, each) in &elements {
+        need += n * each.max(&1);
+        if need > body {
+            return Err(format!(
+                "the header promises {n} \"{name}\" elements, more than the {body} bytes after it can hold"
+            ));
+        }
+    }
+    Ok(())
+}
+
+/// Reads a PLY file into a mesh's input (alpha 1): at most
+/// [`crate::input::MAX_FILE_BYTES`], its header checked against its size.
 pub fn read(path: &Path) -> Result<MeshInput, String> {
-    let f = std::fs::File::open(path).map_err(|e| e.to_string())?;
-    let mut r = std::io::BufReader::new(f);
+    let has_end = |b: &[u8]| {
+        b.windows(10)
+            .any(|w| w == b"end_header")
+            .then_some(())
+            .ok_or_else(|| "not a PLY file: no end_header in its first 1 MiB".to_string())
+    };
+    let bytes = crate::input::read_bytes(path, MAX_HEADER, has_end).map_err(|e| e.to_string())?;
+    check_header(&bytes)?;
+    let mut r = std::io::Cursor::new(bytes);
     let ply = Parser::<DefaultElement>::new()
         .read_ply(&mut r)
         .map_err(|e| format!("not a readable PLY file: {e}"))?;

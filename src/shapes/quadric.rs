@@ -3,7 +3,7 @@ use std::fmt;
 use glam::{DVec3, Vec3};
 
 use super::{Shape, ShapeCommon, ShapeKind, ShapeSite};
-use crate::geometry::{coordinate_system, Bounds3, Ray};
+use crate::geometry::{coordinate_system, Bounds3, DirScale, Ray};
 use crate::interaction::{DifferentialGeometry, Hit};
 use crate::method::Method;
 use crate::numeric::quadratic::{
@@ -171,17 +171,30 @@ impl<S: Surface> Quadric<S> {
     /// The basic intersection: `t`, the object-space point and φ of the
     /// nearest unclipped root in `(0, tmax]`, by `method`. The second root is
     /// tried when the first is behind the origin or clipped.
+    ///
+    /// Every method works on the ray with its direction scaled by a power of
+    /// two to a largest component in `[1, 2)` ([`Ray::unit_scaled`]), in
+    /// world space and, for the `f32` methods, again in object space, and
+    /// `t` is scaled back: exact, so the answer does not depend on the
+    /// length of the direction, and a direction of 10⁻²³ (or a unit sphere
+    /// under `Scale 1e23`) no longer makes `a = d·d` underflow to 0.
     #[must_use]
     pub fn basic_intersect(&self, ray: &Ray, method: Method) -> Option<BasicHit> {
-        match method {
-            Method::F64QForm => self.basic_f64(ray),
-            Method::Interval => self.basic_interval(ray),
-            _ => {
-                let r = self.common.world_to_object.ray(ray);
-                let roots = self.roots_f32(&r, method)?;
-                self.select(roots, r.tmax, |t| r.at(t))
+        let (world, k) = ray.unit_scaled();
+        let (mut hit, k) = match method {
+            Method::F64QForm => (self.basic_f64(&world)?, k),
+            Method::Interval => {
+                let (h, k2) = self.basic_interval(&world)?;
+                (h, k.then(k2))
             }
-        }
+            _ => {
+                let (r, k2) = self.common.world_to_object.ray(&world).unit_scaled();
+                let roots = self.roots_f32(&r, method)?;
+                (self.select(roots, r.tmax, |t| r.at(t))?, k.then(k2))
+            }
+        };
+        hit.t = k.t(hit.t);
+        (hit.t > 0.0 && hit.t <= ray.tmax).then_some(hit)
     }
 
     fn roots_f32(&self, r: &Ray, method: Method) -> Option<(f32, f32)> {
@@ -279,7 +292,11 @@ impl<S: Surface> Quadric<S> {
     /// interval midpoints, moved onto the surface where that is cheap, and
     /// given a certified error bound: the distance to the far side of the box
     /// `o + [t]·d`, which contains the exact hit point.
-    fn basic_interval(&self, ray: &Ray) -> Option<BasicHit> {
+    ///
+    /// The object-space direction's intervals are scaled by a power of two
+    /// as [`Ray::unit_scaled`] scales a direction (exactly, both ends), and
+    /// the `t` returned is in the units of the scaled ray, with the scale.
+    fn basic_interval(&self, ray: &Ray) -> Option<(BasicHit, DirScale)> {
         let w2o = &self.common.world_to_object;
         let exact = |v: Vec3| {
             [
@@ -290,6 +307,24 @@ impl<S: Surface> Quadric<S> {
         };
         let o = w2o.point_interval(exact(ray.o));
         let d = w2o.vector_interval(exact(ray.d));
+        // the midpoint direction's scale, by which a direction scales as
+        // its t does: applied to every bound, rounded outward where it rounds
+        let mid = Vec3::new(d[0].mid(), d[1].mid(), d[2].mid());
+        let (scaled, k) = Ray::with_tmax(Vec3::ZERO, mid, ray.tmax).unit_scaled();
+        let out = |x: f32, up: bool| {
+            let exact = k.t64(f64::from(x));
+            let r = exact as f32;
+            match (f64::from(r).partial_cmp(&exact), up) {
+                (Some(std::cmp::Ordering::Less), true) => crate::numeric::next_up(r),
+                (Some(std::cmp::Ordering::Greater), false) => crate::numeric::next_down(r),
+                _ => r,
+            }
+        };
+        let d = d.map(|i| Interval {
+            lo: out(i.lo, false),
+            hi: out(i.hi, true),
+        });
+        let ray = &Ray::with_tmax(ray.o, ray.d, scaled.tmax);
         let (t0, t1) = match self.surface.equation::<Interval>(o, d) {
             Equation::None => return None,
             Equation::Linear(t) => (t, t),
@@ -321,12 +356,13 @@ impl<S: Surface> Quadric<S> {
                 let err = Vec3::from_array(std::array::from_fn(|i| {
                     crate::numeric::next_up((bx[i].hi - p[i]).max(p[i] - bx[i].lo).max(0.0))
                 }));
-                return Some(BasicHit {
+                let hit = BasicHit {
                     t: tm,
                     p,
                     phi,
                     p_error: Some(err),
-                });
+                };
+                return Some((hit, k));
             }
         }
         None

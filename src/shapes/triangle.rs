@@ -67,7 +67,7 @@ impl Triangle {
     #[must_use]
     pub fn basic_intersect(&self, ray: &Ray, method: Method) -> Option<TriangleHit> {
         let [p0, p1, p2] = self.vertices();
-        test(ray, method, p0, p1, p2)
+        test_triangle(ray, method, p0, p1, p2)
     }
 
     /// The differential geometry at barycentrics `b` (pbrt-v3's): `dpdu`,
@@ -165,8 +165,43 @@ impl Triangle {
     }
 }
 
+/// Runs a triangle search on `ray` with its direction scaled to a largest
+/// component in `[1, 2)` by a power of two ([`Ray::unit_scaled`]) and scales
+/// the hit's `t` back: exact, so every triangle method's answer is the same
+/// for `d` and `2^k·d`, and no method's products overflow or underflow for a
+/// very long or very short direction. The entry of every mesh search.
+pub(crate) fn unit_scaled_search(
+    ray: &Ray,
+    search: impl FnOnce(&Ray) -> Option<Hit>,
+) -> Option<Hit> {
+    let (r, k) = ray.unit_scaled();
+    let mut h = search(&r)?;
+    h.t = k.t(h.t);
+    (h.t > 0.0 && h.t <= ray.tmax).then_some(h)
+}
+
+/// One triangle, given by its three vertices, by `method` (quadric methods
+/// mean the watertight test), on any ray: `t` in `(0, tmax]` and the
+/// barycentrics, or `None`. The direction is scaled as every mesh search
+/// scales it ([`Ray::unit_scaled`]), so the answer is the one a mesh of this
+/// one triangle gives.
+#[must_use]
+pub fn test_triangle(
+    ray: &Ray,
+    method: Method,
+    p0: Vec3,
+    p1: Vec3,
+    p2: Vec3,
+) -> Option<TriangleHit> {
+    let (r, k) = ray.unit_scaled();
+    let mut h = test(&r, method, p0, p1, p2)?;
+    h.t = k.t(h.t);
+    (h.t > 0.0 && h.t <= ray.tmax).then_some(h)
+}
+
 /// The basic test of three vertices by `method` (quadric methods mean the
 /// watertight test): `t` in `(0, tmax]` and the barycentrics, or `None`.
+/// `ray`'s direction should be scaled as [`unit_scaled_search`] does.
 #[must_use]
 pub fn test(ray: &Ray, method: Method, p0: Vec3, p1: Vec3, p2: Vec3) -> Option<TriangleHit> {
     let h = match method {
@@ -175,7 +210,9 @@ pub fn test(ray: &Ray, method: Method, p0: Vec3, p1: Vec3, p2: Vec3) -> Option<T
         Method::MollerTrumbore => moller_trumbore(ray, p0, p1, p2),
         _ => watertight(ray, p0, p1, p2),
     }?;
-    (h.t > 0.0 && h.t <= ray.tmax && h.t.is_finite()).then_some(h)
+    // a method whose arithmetic overflowed gives no hit rather than a NaN one
+    (h.t > 0.0 && h.t <= ray.tmax && h.t.is_finite() && h.b.iter().all(|b| b.is_finite()))
+        .then_some(h)
 }
 
 /// The lecture's algebraic method: the plane `n·(x − p0) = 0`, then the
@@ -185,8 +222,36 @@ pub fn test(ray: &Ray, method: Method, p0: Vec3, p1: Vec3, p2: Vec3) -> Option<T
 /// miss (a crack) or both hit.
 fn algebraic(ray: &Ray, p0: Vec3, p1: Vec3, p2: Vec3) -> Option<TriangleHit> {
     let n = (p1 - p0).cross(p2 - p0);
+    match algebraic_with(ray, p0, p1, p2, n, n.dot(n)) {
+        // n·n and the inside tests overflow f32 for coordinates past 10⁹:
+        // then again with the unit normal (its length taken in f64)
+        None if !n.dot(n).is_finite() => {
+            let len = n.as_dvec3().length() as f32;
+            if !(len > 0.0 && len.is_finite()) {
+                return None;
+            }
+            let h = algebraic_with(ray, p0, p1, p2, n / len, 1.0)?;
+            Some(TriangleHit {
+                t: h.t,
+                b: h.b.map(|b| b / len),
+            })
+        }
+        h => h,
+    }
+}
+
+/// The algebraic method with the normal `n` and the inside tests divided by
+/// `area` (`n·n`, or 1 for a unit `n`, whose barycentrics the caller scales).
+fn algebraic_with(
+    ray: &Ray,
+    p0: Vec3,
+    p1: Vec3,
+    p2: Vec3,
+    n: Vec3,
+    area: f32,
+) -> Option<TriangleHit> {
     let denom = n.dot(ray.d);
-    if denom == 0.0 {
+    if denom == 0.0 || !area.is_finite() {
         return None;
     }
     let t = n.dot(p0 - ray.o) / denom;
@@ -200,7 +265,6 @@ fn algebraic(ray: &Ray, p0: Vec3, p1: Vec3, p2: Vec3) -> Option<TriangleHit> {
     if c0 < 0.0 || c1 < 0.0 || c2 < 0.0 {
         return None;
     }
-    let area = n.dot(n);
     Some(TriangleHit {
         t,
         b: [c1 / area, c2 / area, c0 / area],
@@ -263,13 +327,27 @@ fn permute(v: Vec3, x: usize, y: usize, z: usize) -> Vec3 {
     Vec3::new(v[x], v[y], v[z])
 }
 
-/// The watertight test of Woop, Benthin and Wald (2013), as pbrt-v3 writes
-/// it: vertices moved to the ray's frame (origin at 0, the ray along +z after
-/// a permutation and a shear), the three 2D edge functions, and a hit when
-/// they share a sign. An edge function that comes out exactly 0 is
-/// recomputed in `f64` (pbrt-v4), so a ray through a shared edge is decided
-/// consistently for both triangles: the test is watertight. `t` must be
-/// conservatively positive, beyond the bound on its own rounding error.
+/// The watertight test of Woop, Benthin and Wald (2013), after pbrt-v3:
+/// vertices moved to the ray's frame (origin at 0, the ray along +z after a
+/// permutation and a shear), the three 2D edge functions, and a hit when
+/// they share a sign.
+///
+/// The translation and the shear are the only roundings that decide a hit:
+/// the edge functions `x₁y₂ − y₁x₂` of the sheared `f32` coordinates are
+/// computed in `f64`, where each product of two `f32` is exact, so each
+/// sign is the exact sign for those coordinates. An edge is then decided
+/// the same way in both triangles that share it (the test is watertight),
+/// and products that would overflow `f32` (coordinates near 10²⁰) or
+/// underflow it (triangles of 10⁻²⁰) cannot turn a hit into a miss. The
+/// determinant and `t` follow in `f64`, rounded once to `f32`.
+///
+/// `t` must be certainly positive. When every vertex is ahead of the origin
+/// by more than the rounding of its depth, it is: the hit's `t` is a convex
+/// combination of the vertices' depths. Otherwise (a vertex behind the
+/// origin or near it, as for a ray leaving a surface) `t` must exceed
+/// pbrt-v3's bound on its rounding error (section 3.9.6), with the shear's
+/// error taken as `|sx|·max z` rather than `max z`: pbrt-v3's form rejected
+/// every hit on a triangle 10⁻⁵ across seen from 5 away.
 fn watertight(ray: &Ray, p0: Vec3, p1: Vec3, p2: Vec3) -> Option<TriangleHit> {
     let (mut a, mut b, mut c) = (p0 - ray.o, p1 - ray.o, p2 - ray.o);
     let ad = ray.d.abs();
@@ -287,17 +365,14 @@ fn watertight(ray: &Ray, p0: Vec3, p1: Vec3, p2: Vec3) -> Option<TriangleHit> {
     b = permute(b, kx, ky, kz);
     c = permute(c, kx, ky, kz);
     let (sx, sy, sz) = (-d.x / d.z, -d.y / d.z, 1.0 / d.z);
+    // the depths before scaling, for the shear's error
+    let max_z0 = f64::from(a.z.abs().max(b.z.abs()).max(c.z.abs()));
     for v in [&mut a, &mut b, &mut c] {
         v.x += sx * v.z;
         v.y += sy * v.z;
     }
-    let mut e0 = b.x * c.y - b.y * c.x;
-    let mut e1 = c.x * a.y - c.y * a.x;
-    let mut e2 = a.x * b.y - a.y * b.x;
-    if e0 == 0.0 || e1 == 0.0 || e2 == 0.0 {
-        let f = |p: Vec3, q: Vec3| (p.x as f64 * q.y as f64 - p.y as f64 * q.x as f64) as f32;
-        (e0, e1, e2) = (f(b, c), f(c, a), f(a, b));
-    }
+    let f = |p: Vec3, q: Vec3| f64::from(p.x) * f64::from(q.y) - f64::from(p.y) * f64::from(q.x);
+    let (e0, e1, e2) = (f(b, c), f(c, a), f(a, b));
     if (e0 < 0.0 || e1 < 0.0 || e2 < 0.0) && (e0 > 0.0 || e1 > 0.0 || e2 > 0.0) {
         return None;
     }
@@ -305,35 +380,40 @@ fn watertight(ray: &Ray, p0: Vec3, p1: Vec3, p2: Vec3) -> Option<TriangleHit> {
     if det == 0.0 {
         return None;
     }
-    a.z *= sz;
-    b.z *= sz;
-    c.z *= sz;
-    let t_scaled = e0 * a.z + e1 * b.z + e2 * c.z;
-    if det < 0.0 && (t_scaled >= 0.0 || t_scaled < ray.tmax * det) {
+    let z = [a.z * sz, b.z * sz, c.z * sz].map(f64::from);
+    let t_scaled = e0 * z[0] + e1 * z[1] + e2 * z[2];
+    let tmax = f64::from(ray.tmax);
+    if det < 0.0 && (t_scaled >= 0.0 || t_scaled < tmax * det) {
         return None;
     }
-    if det > 0.0 && (t_scaled <= 0.0 || t_scaled > ray.tmax * det) {
+    if det > 0.0 && (t_scaled <= 0.0 || t_scaled > tmax * det) {
         return None;
     }
-    let inv = 1.0 / det;
-    let t = t_scaled * inv;
-    // pbrt-v3 3.9.6: t must exceed the bound on its own rounding error
-    let max_zt = a.z.abs().max(b.z.abs()).max(c.z.abs());
-    let delta_z = gamma(3) * max_zt;
-    let max_xt = a.x.abs().max(b.x.abs()).max(c.x.abs());
-    let max_yt = a.y.abs().max(b.y.abs()).max(c.y.abs());
-    let delta_x = gamma(5) * (max_xt + max_zt);
-    let delta_y = gamma(5) * (max_yt + max_zt);
-    let delta_e = 2.0 * (gamma(2) * max_xt * max_yt + delta_y * max_xt + delta_x * max_yt);
-    let max_e = e0.abs().max(e1.abs()).max(e2.abs());
-    let delta_t =
-        3.0 * (gamma(3) * max_e * max_zt + delta_e * max_zt + delta_z * max_e) * inv.abs();
-    if t <= delta_t {
+    let t = t_scaled / det;
+    let g = |n: i32| f64::from(gamma(n));
+    let max_zt = z[0].abs().max(z[1].abs()).max(z[2].abs());
+    let delta_z = g(3) * max_zt;
+    let ahead = z[0].min(z[1]).min(z[2]) > delta_z;
+    if !ahead {
+        let max_xt = f64::from(a.x.abs().max(b.x.abs()).max(c.x.abs()));
+        let max_yt = f64::from(a.y.abs().max(b.y.abs()).max(c.y.abs()));
+        let delta_x = g(5) * (max_xt + f64::from(sx.abs()) * max_z0);
+        let delta_y = g(5) * (max_yt + f64::from(sy.abs()) * max_z0);
+        let delta_e = 2.0 * (delta_y * max_xt + delta_x * max_yt);
+        let max_e = e0.abs().max(e1.abs()).max(e2.abs());
+        let delta_t =
+            3.0 * (g(3) * max_e * max_zt + delta_e * max_zt + delta_z * max_e) / det.abs();
+        if t <= delta_t {
+            return None;
+        }
+    }
+    let t32 = t as f32;
+    if !(t32 > 0.0) {
         return None;
     }
     Some(TriangleHit {
-        t,
-        b: [e0 * inv, e1 * inv, e2 * inv],
+        t: t32,
+        b: [(e0 / det) as f32, (e1 / det) as f32, (e2 / det) as f32],
     })
 }
 

@@ -419,6 +419,39 @@ pub fn pitfalls_markdown(
     for m in [Method::QForm, Method::F64QForm] {
         let _ = writeln!(s, "- {}", line(r, Family::Scale, None, m));
     }
+    let _ = writeln!(
+        s,
+        "\nThe length of the direction is a scale too. `t` is measured in units of `|d|`, so a direction \
+         of 10⁻²³ makes `a = d·d` 10⁻⁴⁶, which is 0 in `f32`: q-form then solved a linear equation \
+         and put the hit at t = 2.4·10²³, p = (0, 0, −2.6) for a unit sphere the reference hits at \
+         4·10²³, (0, 0, −1); a unit sphere under `Scale 1e23` was missed outright (its object-space \
+         direction is 10⁻²³). Every method now scales the direction by a power of two to a largest \
+         component in [1, 2) before it starts (in world space, and for the `f32` quadric methods again \
+         in object space) and scales `t` back. A power of two changes no rounding, so the answer for \
+         `2^k·d` is the answer for `d` with `t` times `2^−k`, bit for bit: \
+         `tests/property/scale.rs` checks this for every method on all six quadrics and a mesh under \
+         scales of 10⁻²⁰ to 10²⁰ and `k` from −60 to 60 (`cargo test --release --test property \
+         every_method_is_invariant`).\n"
+    );
+    let _ = writeln!(
+        s,
+        "The watertight triangle test had two scale failures of its own. Its bound on `t` (pbrt-v3's \
+         3.9.6) charges the shear with `max |z|` whatever the ray's slope, which on a triangle 10⁻⁵ \
+         across seen from 5 away exceeds `t` itself: it missed every one of 1,000 rays that \
+         Möller–Trumbore, Embree and the reference hit. And its edge functions overflowed `f32` for \
+         coordinates near 10²⁰. The edge functions are now computed in `f64` from the sheared `f32` \
+         coordinates, where each product is exact, so each sign is exact for those coordinates (an \
+         edge is still decided alike in both its triangles); `t` is certainly positive without a bound \
+         when every vertex is ahead of the origin by more than its depth's rounding (`t` is then a \
+         convex combination of the depths), and otherwise the bound charges the shear `|sx|·max |z|`. \
+         Judged by the exact rational answer on triangles 10⁻¹⁵ to 10¹⁵ across, up to 10⁷ of their \
+         sizes from the origin, seen from 0.5 to 10⁶ sizes away (`cargo test --release --test \
+         property measure_watertight_scale -- --ignored --nocapture`, seed 7): 16,543 cases judged, \
+         0 disagreements, `t` within 2.56 ulps over the cosine of the angle of incidence (a grazing \
+         ray's `t` is that much worse conditioned); 3,454 rays closer to an edge than 10⁻⁶ (in \
+         barycentric units) times the distance in sizes over that cosine are left out, as `f32` \
+         cannot call them: there the disagreements reach 4.3·10⁻⁷ of that margin.\n"
+    );
 
     let _ = writeln!(s, "\n## Every method on ordinary rays\n");
     let _ = writeln!(s, "The `random` family, all shapes pooled, with the time per `intersect` call in the same run:\n");

@@ -6,4 +6,5 @@ mod heightfield;
 mod parser;
 mod pitfalls;
 mod quadratic;
+mod scale;
 mod sphere;
