@@ -86,6 +86,44 @@ impl Method {
         Method::TRIANGLE.contains(&self)
     }
 
+    /// The method a quadric is intersected by when `self` is asked for:
+    /// `self` for a quadric method, [`Method::QForm`] for a triangle method.
+    /// Every quadric goes through this one mapping, and
+    /// [`crate::scene::Scene::method_notes`] says where it applies.
+    #[must_use]
+    pub fn on_quadric(self) -> Method {
+        match self {
+            Method::Textbook
+            | Method::QForm
+            | Method::Geometric
+            | Method::HearnBaker
+            | Method::HearnBakerQForm
+            | Method::F64QForm
+            | Method::Interval => self,
+            Method::Algebraic | Method::Cramer | Method::MollerTrumbore | Method::Watertight => {
+                Method::QForm
+            }
+        }
+    }
+
+    /// The method a triangle is tested by when `self` is asked for: `self`
+    /// for a triangle method, [`Method::Watertight`] for a quadric method.
+    #[must_use]
+    pub fn on_triangle(self) -> Method {
+        match self {
+            Method::Algebraic | Method::Cramer | Method::MollerTrumbore | Method::Watertight => {
+                self
+            }
+            Method::Textbook
+            | Method::QForm
+            | Method::Geometric
+            | Method::HearnBaker
+            | Method::HearnBakerQForm
+            | Method::F64QForm
+            | Method::Interval => Method::Watertight,
+        }
+    }
+
     /// The name used on the command line and in reports.
     #[must_use]
     pub fn name(self) -> &'static str {
@@ -120,7 +158,9 @@ impl Method {
             Method::Algebraic => "triangles: ray against the plane, then inside the three edges",
             Method::Cramer => "triangles: barycentric system solved by Cramer's rule",
             Method::MollerTrumbore => "triangles: Moller-Trumbore fast minimum storage",
-            Method::Watertight => "triangles: watertight (Woop, Benthin, Wald 2013), f64 fallback",
+            Method::Watertight => {
+                "triangles: watertight (Woop, Benthin, Wald 2013), edge functions in f64"
+            }
         }
     }
 }

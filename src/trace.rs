@@ -2,7 +2,7 @@
 //!
 //! In: a header `ox,oy,oz,dx,dy,dz` with an optional seventh column `tmax`;
 //! lines starting with `#` (and blank lines) are skipped; each number is read
-//! as the nearest `f32`; `tmax` defaults to `+inf`.
+//! as the nearest `f32`; `tmax` defaults to `+inf` and must be positive.
 //!
 //! Out: the header [`OUT_HEADER`], one row per ray in input order: `ray` is the
 //! 0-based row index, `hit` 1 or 0, and on a miss every later field is empty.
@@ -40,7 +40,7 @@ impl std::error::Error for RaysError {}
 
 /// Reads a rays file. Errors name the line: a wrong header, a wrong number
 /// of fields, a malformed number, a NaN or infinite origin or direction, a
-/// zero direction, a NaN or negative-infinite `tmax`.
+/// zero direction, a `tmax` that is not positive (NaN, 0, −1, −inf alike).
 pub fn read_rays(text: &str) -> Result<Vec<Ray>, RaysError> {
     Ok(read_rays_numbered(text)?
         .into_iter()
@@ -112,8 +112,14 @@ pub fn read_rays_numbered(text: &str) -> Result<Vec<(usize, Ray)>, RaysError> {
             return Err(err(line, "the direction is zero".into()));
         }
         let tmax = if with_tmax { v[6] } else { f32::INFINITY };
-        if tmax.is_nan() || tmax == f32::NEG_INFINITY {
-            return Err(err(line, format!("tmax {tmax} is not a number or +inf")));
+        // one rule: a ray hits in (0, tmax], so tmax must be positive
+        if !(tmax > 0.0) {
+            return Err(err(
+                line,
+                format!(
+                    "tmax {tmax} is not positive (a ray hits at 0 < t <= tmax; +inf for no limit)"
+                ),
+            ));
         }
         rays.push((line, Ray::with_tmax(o, d, tmax)));
     }

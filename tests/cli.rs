@@ -273,6 +273,19 @@ fn bad_rays_are_errors_naming_the_line() {
             "line 3: expected 6 fields",
         ),
         ("ox,oy,oz,dx,dy,dz,tmax\n0,0,-5,0,0,1,nan\n", "line 2: tmax"),
+        // one rule for every tmax that is not positive
+        (
+            "ox,oy,oz,dx,dy,dz,tmax\n0,0,-5,0,0,1,-1\n",
+            "line 2: tmax -1 is not positive",
+        ),
+        (
+            "ox,oy,oz,dx,dy,dz,tmax\n0,0,-5,0,0,1,1\n0,0,-5,0,0,1,0\n",
+            "line 3: tmax 0 is not positive",
+        ),
+        (
+            "ox,oy,oz,dx,dy,dz,tmax\n0,0,-5,0,0,1,-inf\n",
+            "line 2: tmax -inf is not positive",
+        ),
         ("x,y,z\n", "line 1: expected the header"),
         (
             "ox,oy,oz,dx,dy,dz\n0,zero,-5,0,0,1\n",
@@ -1608,4 +1621,85 @@ fn readers_are_bounded_and_positioned() {
             .arg(&p),
         "line 3: expected 6 fields",
     );
+}
+
+/// What can be checked before a long run is: an image past `--max-pixels`
+/// (a 65536×65536 Film grew past 4 GB before writing anything), a report
+/// past `--max-rays`, a report folder that is a file; every `tmax` that is
+/// not positive is one error. A method that does not apply to a shape says
+/// what is used instead, for every shape that refines too.
+#[test]
+fn limits_are_checked_before_the_work() {
+    let d = temp_dir("limits");
+    let big = write(
+        &d,
+        "big.pbrt",
+        "Film \"image\" \"integer xresolution\" 65536 \"integer yresolution\" 65536\nWorldBegin\nShape \"sphere\"\n",
+    );
+    fails_with(
+        bin()
+            .arg("render")
+            .arg(&big)
+            .arg("-o")
+            .arg(d.join("big.png")),
+        "the image is 65536x65536, 4294967296 pixels, past the limit of 33554432",
+    );
+    assert!(!d.join("big.png").exists());
+    let o = bin()
+        .arg("render")
+        .arg(&big)
+        .args(["--res", "8x8", "--spp", "1", "-o"])
+        .arg(d.join("small.png"))
+        .output()
+        .unwrap();
+    assert!(o.status.success(), "{}", stderr(&o));
+    fails_with(
+        bin()
+            .arg("render")
+            .args(["--res", "9000x9000", "--max-pixels", "1000"]),
+        "pass --max-pixels 81000000",
+    );
+    fails_with(
+        bin().arg("report").args(["--rays", "1000000"]),
+        "--rays 1000000 is past the limit of 20000",
+    );
+    let file = write(&d, "afile", "x");
+    let t = std::time::Instant::now();
+    fails_with(
+        bin()
+            .arg("report")
+            .args(["--rays", "5"])
+            .arg("--out")
+            .arg(&file),
+        "exists and is not a folder",
+    );
+    assert!(t.elapsed().as_secs() < 5, "checked before the run");
+    // notes name what a method means for shapes it does not apply to
+    let hf = write(
+        &d,
+        "hf.pbrt",
+        "WorldBegin\nShape \"heightfield\" \"integer nu\" 2 \"integer nv\" 2 \"float Pz\" [0 0 0 0]\nShape \"sphere\"\n",
+    );
+    let rays = write(&d, "r.csv", "ox,oy,oz,dx,dy,dz\n0.5,0.5,5,0,0,-1\n");
+    for (m, note) in [
+        (
+            "textbook",
+            "method textbook applies to quadrics; the meshes use watertight",
+        ),
+        (
+            "cramer",
+            "method cramer applies to triangles; the quadrics use qform",
+        ),
+    ] {
+        let o = bin()
+            .arg("trace")
+            .arg(&hf)
+            .arg("--rays")
+            .arg(&rays)
+            .args(["--method", m])
+            .output()
+            .unwrap();
+        assert!(o.status.success(), "{}", stderr(&o));
+        assert!(stderr(&o).contains(note), "{m}: {}", stderr(&o));
+    }
 }

@@ -171,7 +171,7 @@ fn killeroo_images_agree_with_embree() {
             filename: None,
         },
     );
-    let (mut differ, mut primary, mut shading) = (0, 0, 0);
+    let (mut differ, mut primary, mut shading, mut shadow_edge) = (0, 0, 0, 0);
     for i in 0..(350 * 350) {
         let (x, y) = ((i % 350) as f32, (i / 350) as f32);
         let ca = &pa[3 * i..3 * i + 3];
@@ -195,28 +195,77 @@ fn killeroo_images_agree_with_embree() {
                 "pixel {i}: neither path matches the exact answer"
             );
         } else {
-            // same primary hit: the shading may differ only in its last bit
-            // (measured: 4 pixels, each by one level of 255)
+            // same primary hit: the shading may differ in its last bit, or
+            // across a shadow's edge, where the two hit points (their
+            // barycentrics rounded differently: 10⁻⁴ apart on the 2,000-wide
+            // floor) are on its two sides
             let d = ca
                 .iter()
                 .zip(cb)
                 .map(|(p, q)| p.abs_diff(*q))
                 .max()
                 .unwrap_or(0);
-            assert!(d <= 1, "pixel {i}: {ca:?} vs {cb:?}");
-            shading += 1;
+            if d <= 1 {
+                shading += 1;
+            } else {
+                assert!(
+                    across_a_shadow_edge(&scene, &e, &r),
+                    "pixel {i}: {ca:?} vs {cb:?}, not at a shadow's edge"
+                );
+                shadow_edge += 1;
+            }
         }
     }
     println!(
-        "{differ} of 122500 pixels differ: {primary} by the primary hit, {shading} in shading only"
+        "{differ} of 122500 pixels differ: {primary} by the primary hit, {shading} in shading only, {shadow_edge} across a shadow's edge"
     );
     assert!(primary <= MEASURED_PRIMARY_PIXELS + 5);
     assert!(shading <= MEASURED_SHADING_PIXELS * 2 + 5);
+    assert!(shadow_edge <= MEASURED_SHADOW_EDGE_PIXELS * 2 + 5);
 }
 
-/// Measured: at 350 × 350, 1 spp.
+/// Whether the shadow rays from the two paths' hit points for camera ray
+/// `r` (spawned as the renderer spawns them, toward the area light) get
+/// different exact answers: the two points are on the two sides of a
+/// shadow's edge, and the images may rightly differ there.
+fn across_a_shadow_edge(scene: &Scene, e: &EmbreeScene, r: &Ray) -> bool {
+    let (_, ours) = scene.intersect(r, Method::Watertight).unwrap();
+    let (_, theirs) = e.intersect(r).unwrap().unwrap();
+    let n = if ours.dg.n.dot(r.d) > 0.0 {
+        -ours.dg.n
+    } else {
+        ours.dg.n
+    };
+    let perr = ours.p_error.unwrap();
+    scene.lights.iter().any(|l| {
+        let ulpray::scene::Light::Area { pos, shape, .. } = *l else {
+            return false;
+        };
+        let occluded = |p: Vec3, err: Vec3| {
+            let o = ulpray::geometry::offset_ray_origin(p, err, n, pos - p);
+            let s = Ray::with_tmax(o, pos - o, 1.0 - 1e-4);
+            // the exact first hit that is not the light's own sphere
+            let mut hit = scene_reference(scene, &s).unwrap();
+            if let Some((i, h)) = &hit {
+                if scene.primitives[*i].shape.id() == shape {
+                    let t = h.hit.t;
+                    let s2 = Ray::with_tmax(s.at(t), s.d, s.tmax - t);
+                    hit = scene_reference(scene, &s2)
+                        .unwrap()
+                        .filter(|(j, _)| scene.primitives[*j].shape.id() != shape);
+                }
+            }
+            hit.is_some()
+        };
+        occluded(ours.dg.p, perr) != occluded(theirs.dg.p, perr + (theirs.dg.p - ours.dg.p).abs())
+    })
+}
+
+/// Measured: at 350 × 350, 1 spp (`cargo test --release --test meshes
+/// killeroo_images -- --nocapture` prints them).
 const MEASURED_PRIMARY_PIXELS: usize = 0;
 const MEASURED_SHADING_PIXELS: usize = 4;
+const MEASURED_SHADOW_EDGE_PIXELS: usize = 1;
 
 /// Alpha means the same to Embree as to this project's path: `"float
 /// alpha" 0` hides a mesh from camera rays, `"float shadowalpha" 0` from

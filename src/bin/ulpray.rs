@@ -49,6 +49,10 @@ enum Command {
         /// Skip the error-and-time table of the scene's shapes.
         #[arg(long)]
         no_table: bool,
+        /// The most pixels an image may have (width × height), checked
+        /// before anything is traced; raise it for a larger image.
+        #[arg(long, default_value_t = DEFAULT_MAX_PIXELS)]
+        max_pixels: u64,
     },
     /// Trace the rays of a CSV file against a scene and print one row per ray.
     Trace {
@@ -89,8 +93,13 @@ enum Command {
     /// cases; write a markdown table and error-against-time plots.
     Report {
         /// Rays per shape and family.
-        #[arg(long, default_value_t = 400, value_parser = clap::value_parser!(u64).range(1..=1_000_000))]
+        #[arg(long, default_value_t = 400, value_parser = clap::value_parser!(u64).range(1..))]
         rays: u64,
+        /// The most rays per shape and family a run may take (each is
+        /// answered exactly, at about a thousand times an f32 answer's
+        /// cost); raise it for a longer run.
+        #[arg(long, default_value_t = DEFAULT_MAX_REPORT_RAYS)]
+        max_rays: u64,
         /// Seed of the case generators.
         #[arg(long, default_value_t = 1)]
         seed: u64,
@@ -195,7 +204,16 @@ fn main() -> ExitCode {
             method,
             res,
             no_table,
-        } => run_render(scene.as_deref(), output, mode, spp, method, res, !no_table),
+            max_pixels,
+        } => run_render(
+            scene.as_deref(),
+            output,
+            mode,
+            spp,
+            method,
+            (res, max_pixels),
+            !no_table,
+        ),
         Command::Trace {
             scene,
             rays,
@@ -204,19 +222,22 @@ fn main() -> ExitCode {
         } => run_trace(&scene, &rays, method, output.as_deref()),
         Command::Report {
             rays,
+            max_rays,
             seed,
             out,
             families,
             docs,
             export,
-        } => run_report(
-            rays as usize,
-            seed,
-            &out,
-            &families,
-            docs,
-            export.as_deref(),
-        ),
+        } => check_report_rays(rays, max_rays).and_then(|()| {
+            run_report(
+                rays as usize,
+                seed,
+                &out,
+                &families,
+                docs,
+                export.as_deref(),
+            )
+        }),
         Command::Diff {
             scene,
             rays,
@@ -238,6 +259,59 @@ fn main() -> ExitCode {
             ExitCode::FAILURE
         }
     }
+}
+
+/// Where `report --docs` writes docs/precision-pitfalls.md and docs/images:
+/// the parent of the report folder.
+fn docs_dir(out: &Path) -> PathBuf {
+    out.parent().unwrap_or(Path::new(".")).to_path_buf()
+}
+
+/// A folder that exists (made if need be) and takes a new file: checked
+/// before a long run that writes into it at its end.
+fn writable_dir(dir: &Path) -> Result<(), String> {
+    if dir.exists() && !dir.is_dir() {
+        return Err(format!("'{}' exists and is not a folder", dir.display()));
+    }
+    std::fs::create_dir_all(dir).map_err(|e| format!("cannot create '{}': {e}", dir.display()))?;
+    let probe = dir.join(format!(".ulpray-write-test-{}", std::process::id()));
+    std::fs::write(&probe, b"")
+        .and_then(|()| std::fs::remove_file(&probe))
+        .map_err(|e| format!("cannot write into '{}': {e}", dir.display()))
+}
+
+/// The default of render's `--max-pixels`: 2²⁵ (an 8K-by-4K image).
+const DEFAULT_MAX_PIXELS: u64 = 1 << 25;
+
+/// The default of report's `--max-rays`.
+const DEFAULT_MAX_REPORT_RAYS: u64 = 20_000;
+
+/// An image of `w × h` within `max` pixels and not empty, checked before
+/// any work.
+fn check_pixels(w: u32, h: u32, max: u64) -> Result<(), String> {
+    let n = u64::from(w) * u64::from(h);
+    if n == 0 {
+        return Err(format!("the image is {w}x{h}: no pixels"));
+    }
+    if n > max {
+        return Err(format!(
+            "the image is {w}x{h}, {n} pixels, past the limit of {max} (about {} MB of film); pass --max-pixels {n} to render it anyway",
+            max * 16 / 1_000_000
+        ));
+    }
+    Ok(())
+}
+
+/// A report of `rays` rays per shape and family within `max`, checked
+/// before any work.
+fn check_report_rays(rays: u64, max: u64) -> Result<(), String> {
+    if rays > max {
+        return Err(format!(
+            "--rays {rays} is past the limit of {max} rays per shape and family (each ray is answered exactly, at about a thousand times an f32 answer's cost: {rays} rays is about {:.0} minutes per family here); pass --max-rays {rays} to run it anyway",
+            rays as f64 / 400.0 * 0.3 / 60.0
+        ));
+    }
+    Ok(())
 }
 
 fn load(path: Option<&Path>) -> Result<(Scene, f64), String> {
@@ -264,28 +338,14 @@ fn refinements_ok(scene: &Scene) -> Result<(), String> {
     Err(lines.join("\nerror: "))
 }
 
+/// The scene's method notes on stderr; not the meshes' watertight under the
+/// default q-form, which the README documents as what the default means.
 fn note_method(scene: &Scene, method: Method) {
-    let has = |pred: &dyn Fn(&str) -> bool| scene.primitives.iter().any(|p| pred(p.shape.name()));
-    let mesh = |n: &str| n == "trianglemesh" || n == "plymesh";
-    match method {
-        m if m.is_triangle_method() && has(&|n| !mesh(n)) => {
-            eprintln!("note: method {m} applies to triangles; the quadrics use qform")
+    use ulpray::scene::MethodNote;
+    for n in scene.method_notes(method) {
+        if n != MethodNote::Meshes(Method::QForm) {
+            eprintln!("note: {n}");
         }
-        m if !m.is_triangle_method() && m != Method::QForm && has(&mesh) => {
-            eprintln!("note: method {m} applies to quadrics; the meshes use watertight")
-        }
-        _ => {}
-    }
-    match method {
-        Method::Geometric if has(&|n| n != "sphere" && !mesh(n)) => {
-            eprintln!("note: method geometric applies to spheres; the other quadrics use qform")
-        }
-        Method::HearnBaker | Method::HearnBakerQForm
-            if has(&|n| n != "sphere" && n != "cylinder" && !mesh(n)) =>
-        {
-            eprintln!("note: method {method} rewrites the discriminant of spheres and cylinders; the other quadrics use the plain one")
-        }
-        _ => {}
     }
 }
 
@@ -295,10 +355,17 @@ fn run_render(
     mode: RenderMode,
     spp: u32,
     method: MethodArg,
-    res: Option<(u32, u32)>,
+    (res, max_pixels): (Option<(u32, u32)>, u64),
     table: bool,
 ) -> Result<(), String> {
+    if let Some((w, h)) = res {
+        check_pixels(w, h, max_pixels)?;
+    }
     let (scene, load_s) = load(path)?;
+    {
+        let (w, h) = res.unwrap_or((scene.film.xres, scene.film.yres));
+        check_pixels(w, h, max_pixels)?;
+    }
     let out = output.unwrap_or_else(|| default_output(path, &scene));
     let f32_method = match method {
         MethodArg::F32(m) => {
@@ -608,6 +675,14 @@ fn run_report(
 ) -> Result<(), String> {
     use ulpray::verify::catalog::Family;
     use ulpray::verify::report::{run, Config};
+    // what can fail at the end is checked before the run
+    writable_dir(out)?;
+    if docs {
+        writable_dir(&docs_dir(out))?;
+    }
+    if let Some(dir) = export {
+        writable_dir(dir)?;
+    }
     let mut config = Config {
         rays,
         seed,
@@ -707,7 +782,7 @@ fn write_docs(
     use ulpray::verify::docs::{pitfalls_markdown, Figure, Watertight, PITFALL_SCENES};
     use ulpray::verify::error_image::error_image;
     use ulpray::verify::meshes::{misses, watertight_cases};
-    let docs = out.parent().unwrap_or(Path::new("."));
+    let docs = docs_dir(out);
     let images = docs.join("images");
     std::fs::create_dir_all(&images)
         .map_err(|e| format!("cannot create '{}': {e}", images.display()))?;

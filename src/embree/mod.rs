@@ -618,18 +618,26 @@ impl Scene {
     /// mask [`CAMERA_RAYS`]); an error, before Embree sees it, for a ray
     /// Embree does not take ([`check_ray`]).
     pub fn intersect1(&self, ray: &Ray) -> Result<Option<RawHit>, EmbreeError> {
-        self.intersect1_masked(ray, CAMERA_RAYS)
+        self.intersect1_masked(ray, CAMERA_RAYS, TNEAR)
     }
 
-    /// [`Scene::intersect1`] for a shadow ray (mask [`SHADOW_RAYS`]).
-    pub fn intersect1_shadow(&self, ray: &Ray) -> Result<Option<RawHit>, EmbreeError> {
-        self.intersect1_masked(ray, SHADOW_RAYS)
+    /// [`Scene::intersect1`] for a shadow ray (mask [`SHADOW_RAYS`]), hits
+    /// at `t >= tnear` only (see [`Scene::occluded1_from`]).
+    pub fn intersect1_shadow(&self, ray: &Ray, tnear: f32) -> Result<Option<RawHit>, EmbreeError> {
+        self.intersect1_masked(ray, SHADOW_RAYS, tnear)
     }
 
-    fn intersect1_masked(&self, ray: &Ray, mask: u32) -> Result<Option<RawHit>, EmbreeError> {
+    fn intersect1_masked(
+        &self,
+        ray: &Ray,
+        mask: u32,
+        tnear: f32,
+    ) -> Result<Option<RawHit>, EmbreeError> {
         check_ray(ray)?;
+        let mut ray_in = rtc_ray(ray, mask);
+        ray_in.tnear = tnear.max(TNEAR);
         let mut rh = ffi::RTCRayHit {
-            ray: rtc_ray(ray, mask),
+            ray: ray_in,
             hit: ffi::RTCHit {
                 geomID: INVALID_GEOMETRY_ID,
                 primID: INVALID_GEOMETRY_ID,
@@ -655,8 +663,16 @@ impl Scene {
     /// (`rtcOccluded1`, mask [`SHADOW_RAYS`]); an error for a ray Embree
     /// does not take ([`check_ray`]).
     pub fn occluded1(&self, ray: &Ray) -> Result<bool, EmbreeError> {
+        self.occluded1_from(ray, TNEAR)
+    }
+
+    /// [`Scene::occluded1`] counting only hits at `t >= tnear` (a shadow
+    /// ray leaving a surface: Embree does not promise that a ray started a
+    /// few ulps off a triangle misses it).
+    pub fn occluded1_from(&self, ray: &Ray, tnear: f32) -> Result<bool, EmbreeError> {
         check_ray(ray)?;
         let mut r = rtc_ray(ray, SHADOW_RAYS);
+        r.tnear = tnear.max(TNEAR);
         let mut ctx = context();
         // SAFETY: a committed scene; the ray is aligned.
         unsafe { ffi::rtcOccluded1(self.raw, &mut ctx, &mut r) };

@@ -378,15 +378,22 @@ impl<'a> EmbreeScene<'a> {
 
     /// Whether anything but shape `skip` is hit in `(0, tmax]`; an error for
     /// a ray Embree does not take ([`EmbreeScene::check`]).
+    ///
+    /// A shadow ray leaves a surface from a point moved off it by a bound on
+    /// the point's error, which keeps this project's own tests from hitting
+    /// that surface again (their `t > 0` is certified); Embree's is not, so
+    /// here hits count only from `t = 2⁻¹⁶·(1 + |o|)/|d|` (largest
+    /// components), Embree's own epsilon.
     pub fn occluded(&self, ray: &Ray, skip: ShapeId) -> Result<bool, EmbreeError> {
         self.check(ray)?;
+        let tnear = 2f32.powi(-16) * (1.0 + ray.o.abs().max_element()) / ray.d.abs().max_element();
         if skip == ShapeId::NONE {
-            return self.embree.occluded1(ray);
+            return self.embree.occluded1_from(ray, tnear);
         }
         // step past hits on the skipped shape (a few at most: a closed emitter)
         let mut r = *ray;
         for _ in 0..8 {
-            let Some(h) = self.embree.intersect1_shadow(&r)? else {
+            let Some(h) = self.embree.intersect1_shadow(&r, tnear)? else {
                 return Ok(false);
             };
             let Some((prim, _)) = self.to_hit(&r, h) else {

@@ -20,7 +20,7 @@ pub use camera::Camera;
 #[cfg(feature = "png")]
 pub use png_out::{encode_png, write_png};
 
-use crate::geometry::Ray;
+use crate::geometry::{offset_ray_origin, Ray};
 use crate::interaction::Hit;
 use crate::method::Method;
 use crate::scene::{Light, Scene};
@@ -320,8 +320,34 @@ fn shade(scene: &Scene, tracer: &dyn Tracer, ray: &Ray, opts: &Options, stats: &
     }
 }
 
-/// Direct light from every light at a diffuse hit; shadow rays start a small
-/// distance off the surface on the light's side.
+/// A bound on how far the hit point is from the true surface, per axis:
+/// the hit's own where its path certifies one (triangles, the interval
+/// method); otherwise the interval method's certified bound at its own hit on
+/// the same shape, plus the distance between the two points. Where the
+/// interval method finds no hit (it counts only roots it is sure of: a
+/// grazing ray), `2⁻¹⁰` of the point's magnitude, a bound measured rather
+/// than certified (the q-form's hit points lie within 10⁻⁴ of a shape's size
+/// on every ordinary family of the report).
+fn point_error(scene: &Scene, prim: usize, ray: &Ray, hit: &Hit) -> Vec3 {
+    if let Some(e) = hit.p_error {
+        return e;
+    }
+    let p = hit.dg.p;
+    match scene.primitives[prim]
+        .shape
+        .intersect(ray, Method::Interval)
+    {
+        Some(h) => {
+            let e = h.p_error.unwrap_or(Vec3::ZERO);
+            e + (h.dg.p - p).abs()
+        }
+        None => Vec3::splat(p.abs().max_element() * 2f32.powi(-10)),
+    }
+}
+
+/// Direct light from every light at a diffuse hit; shadow rays start off
+/// the surface by a bound on the hit point's error, on the light's side
+/// ([`offset_ray_origin`]).
 fn direct(
     scene: &Scene,
     tracer: &dyn Tracer,
@@ -351,8 +377,10 @@ fn direct(
             s
         }
     };
-    let eps = 1e-4 * (1.0 + p.abs().max_element());
-    let o = p + n * eps;
+    // shadow rays leave from the hit point moved off the surface by a
+    // certified bound on its error (pbrt-v3's spawn), to the light's side
+    let p_error = point_error(scene, prim, ray, hit);
+    let origin = |w: Vec3| offset_ray_origin(p, p_error, n, w);
     let f = kd / std::f32::consts::PI;
     let mut sum = Vec3::ZERO;
     for light in &scene.lights {
@@ -387,13 +415,14 @@ fn direct(
                     continue;
                 }
                 stats.shadow_rays += 1;
-                if !tracer.occluded(&Ray::new(o, to_light), ShapeId::NONE) {
+                if !tracer.occluded(&Ray::new(origin(to_light), to_light), ShapeId::NONE) {
                     sum += f * radiance * cos;
                 }
                 continue;
             }
         };
         let Some(pos) = to else { continue };
+        let o = origin(pos - p);
         let d = pos - o;
         let dist2 = d.length_squared();
         let wi = d / dist2.sqrt();

@@ -9,6 +9,7 @@ mod lexer;
 mod parser;
 
 use std::collections::BTreeMap;
+use std::fmt;
 
 use glam::Vec3;
 
@@ -179,6 +180,45 @@ pub struct Scene {
     lazy: Vec<(usize, Arc<LazyAggregate>)>,
 }
 
+/// Where a method does not apply to some of a scene's shapes as named, and
+/// what those shapes use instead ([`Scene::method_notes`]).
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum MethodNote {
+    /// A triangle method: the quadrics use the q-form.
+    Quadrics(Method),
+    /// A quadric method: the meshes use the watertight test.
+    Meshes(Method),
+    /// The geometric method: quadrics other than the sphere use the q-form.
+    GeometricOffSpheres,
+    /// A Hearn–Baker method: quadrics other than the sphere and the
+    /// cylinder use the plain discriminant.
+    HearnBakerOffSpheresAndCylinders(Method),
+}
+
+impl fmt::Display for MethodNote {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        match self {
+            MethodNote::Quadrics(m) => write!(
+                f,
+                "method {m} applies to triangles; the quadrics use {}",
+                m.on_quadric()
+            ),
+            MethodNote::Meshes(m) => write!(
+                f,
+                "method {m} applies to quadrics; the meshes use {}",
+                m.on_triangle()
+            ),
+            MethodNote::GeometricOffSpheres => {
+                f.write_str("method geometric applies to spheres; the other quadrics use qform")
+            }
+            MethodNote::HearnBakerOffSpheresAndCylinders(m) => write!(
+                f,
+                "method {m} rewrites the discriminant of spheres and cylinders; the other quadrics use the plain one"
+            ),
+        }
+    }
+}
+
 impl Scene {
     fn empty() -> Scene {
         Scene {
@@ -193,6 +233,50 @@ impl Scene {
             locs: Vec::new(),
             lazy: Vec::new(),
         }
+    }
+
+    /// Where `method` does not apply to this scene's shapes as named, what
+    /// is used instead, one note each: a triangle method on a quadric is the
+    /// q-form ([`Method::on_quadric`]), a quadric method on a mesh (and on
+    /// every shape that refines into one) is the watertight test
+    /// ([`Method::on_triangle`]), the geometric method on a quadric other
+    /// than the sphere is the q-form, and the Hearn–Baker discriminant on a
+    /// quadric other than the sphere and the cylinder is the plain one.
+    /// Empty when every shape is intersected by `method` itself.
+    #[must_use]
+    pub fn method_notes(&self, method: Method) -> Vec<MethodNote> {
+        // (a quadric, a sphere, a cylinder) per shape
+        let class = |p: &Primitive| match p.shape.kind() {
+            ShapeKind::Sphere(_) => (true, true, false),
+            ShapeKind::Cylinder(_) => (true, false, true),
+            ShapeKind::Disk(_)
+            | ShapeKind::Cone(_)
+            | ShapeKind::Paraboloid(_)
+            | ShapeKind::Hyperboloid(_) => (true, false, false),
+            ShapeKind::TriangleMesh(_)
+            | ShapeKind::Heightfield(_)
+            | ShapeKind::Nurbs(_)
+            | ShapeKind::LoopSubdiv(_)
+            | ShapeKind::CatmullClark(_) => (false, false, false),
+        };
+        let has =
+            |f: &dyn Fn((bool, bool, bool)) -> bool| self.primitives.iter().any(|p| f(class(p)));
+        let mut out = Vec::new();
+        if method.on_quadric() != method && has(&|c| c.0) {
+            out.push(MethodNote::Quadrics(method));
+        }
+        if method.on_triangle() != method && has(&|c| !c.0) {
+            out.push(MethodNote::Meshes(method));
+        }
+        if method == Method::Geometric && has(&|c| c.0 && !c.1) {
+            out.push(MethodNote::GeometricOffSpheres);
+        }
+        if matches!(method, Method::HearnBaker | Method::HearnBakerQForm)
+            && has(&|c| c.0 && !c.1 && !c.2)
+        {
+            out.push(MethodNote::HearnBakerOffSpheresAndCylinders(method));
+        }
+        out
     }
 
     /// A scene made in code from primitives and lights.

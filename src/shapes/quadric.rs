@@ -179,15 +179,26 @@ impl<S: Surface> Quadric<S> {
     /// length of the direction, and a direction of 10⁻²³ (or a unit sphere
     /// under `Scale 1e23`) no longer makes `a = d·d` underflow to 0.
     #[must_use]
+    ///
+    /// A triangle method means [`Method::QForm`] here ([`Method::on_quadric`]).
     pub fn basic_intersect(&self, ray: &Ray, method: Method) -> Option<BasicHit> {
         let (world, k) = ray.unit_scaled();
+        let method = method.on_quadric();
         let (mut hit, k) = match method {
             Method::F64QForm => (self.basic_f64(&world)?, k),
             Method::Interval => {
                 let (h, k2) = self.basic_interval(&world)?;
                 (h, k.then(k2))
             }
-            _ => {
+            Method::Textbook
+            | Method::QForm
+            | Method::Geometric
+            | Method::HearnBaker
+            | Method::HearnBakerQForm
+            | Method::Algebraic
+            | Method::Cramer
+            | Method::MollerTrumbore
+            | Method::Watertight => {
                 let (r, k2) = self.common.world_to_object.ray(&world).unit_scaled();
                 let roots = self.roots_f32(&r, method)?;
                 (self.select(roots, r.tmax, |t| r.at(t))?, k.then(k2))
@@ -217,7 +228,17 @@ impl<S: Surface> Quadric<S> {
                     Some(disc) => qform_with(a, b, c, disc),
                     None => qform(a, b, c),
                 },
-                _ => qform(a, b, c),
+                // the geometric method past its construction (shapes other
+                // than the sphere) and, after `on_quadric`, never a triangle
+                // method: the q-form
+                Method::QForm
+                | Method::Geometric
+                | Method::F64QForm
+                | Method::Interval
+                | Method::Algebraic
+                | Method::Cramer
+                | Method::MollerTrumbore
+                | Method::Watertight => qform(a, b, c),
             },
         }
     }

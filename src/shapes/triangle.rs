@@ -199,16 +199,25 @@ pub fn test_triangle(
     (h.t > 0.0 && h.t <= ray.tmax).then_some(h)
 }
 
-/// The basic test of three vertices by `method` (quadric methods mean the
-/// watertight test): `t` in `(0, tmax]` and the barycentrics, or `None`.
-/// `ray`'s direction should be scaled as [`unit_scaled_search`] does.
+/// The basic test of three vertices by `method` (a quadric method means the
+/// watertight test: [`Method::on_triangle`]): `t` in `(0, tmax]` and the
+/// barycentrics, or `None`. `ray`'s direction should be scaled as
+/// [`unit_scaled_search`] does.
 #[must_use]
 pub fn test(ray: &Ray, method: Method, p0: Vec3, p1: Vec3, p2: Vec3) -> Option<TriangleHit> {
-    let h = match method {
+    let h = match method.on_triangle() {
         Method::Algebraic => algebraic(ray, p0, p1, p2),
         Method::Cramer => cramer(ray, p0, p1, p2),
         Method::MollerTrumbore => moller_trumbore(ray, p0, p1, p2),
-        _ => watertight(ray, p0, p1, p2),
+        // after `on_triangle`, a quadric method is never seen here
+        Method::Watertight
+        | Method::Textbook
+        | Method::QForm
+        | Method::Geometric
+        | Method::HearnBaker
+        | Method::HearnBakerQForm
+        | Method::F64QForm
+        | Method::Interval => watertight(ray, p0, p1, p2),
     }?;
     // a method whose arithmetic overflowed gives no hit rather than a NaN one
     (h.t > 0.0 && h.t <= ray.tmax && h.t.is_finite() && h.b.iter().all(|b| b.is_finite()))

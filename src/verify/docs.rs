@@ -251,9 +251,13 @@ pub fn pitfalls_markdown(
             s,
             "The triangle families of the catalog, against the exact rational answer (a different \
              triangle counts as a disagreement: near an edge it is the wrong side of it). On slivers \
-             and on triangles whose coordinates mix magnitudes, the watertight test never reports a \
-             false hit but rejects real ones: its conservative check that `t` exceeds its own error \
-             bound (pbrt-v3 3.9.6) grows like `1/det`, and the determinant of a thin triangle is tiny.\n"
+             and on triangles whose coordinates mix magnitudes, pbrt-v3's watertight test rejects \
+             real hits: its check that `t` exceeds its own error bound (3.9.6) grows like `1/det`, \
+             and the determinant of a thin triangle is tiny. This project's watertight test needs \
+             that bound only when a vertex is behind the ray's origin or near it (see the scale \
+             section below), so the misses are gone; what disagreements are left, for every method, \
+             are rays within rounding of an edge (a sliver is nearly all edge) put on the wrong side \
+             of it, hits and misses alike.\n"
         );
         for f in Family::TRIANGLE
             .into_iter()
