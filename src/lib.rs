@@ -51,6 +51,7 @@ pub mod render;
 pub mod scene;
 pub mod shape;
 pub mod shapes;
+pub mod shard;
 pub mod trace;
 pub mod verify;
 

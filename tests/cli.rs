@@ -1703,3 +1703,130 @@ fn limits_are_checked_before_the_work() {
         assert!(stderr(&o).contains(note), "{m}: {}", stderr(&o));
     }
 }
+
+/// A sweep split with `--shard K/N` and joined with `ulpray merge` gives
+/// exactly the unsharded result: the same trace rows byte for byte, the
+/// same diff table, the same report (all but the columns that are times).
+#[test]
+fn sharded_sweeps_merge_into_the_unsharded_result() {
+    let d = temp_dir("shards");
+    let mut rays = String::from("ox,oy,oz,dx,dy,dz\n");
+    for i in 0..50 {
+        let x = (i as f32 * 0.37).sin() * 3.0;
+        let y = (i as f32 * 0.71).cos() * 2.0;
+        rays.push_str(&format!("{x},{y},-8,{},{},1\n", -x * 0.1, -y * 0.1));
+    }
+    let rays = write(&d, "r.csv", &rays);
+    let run = |args: &[&str]| {
+        let o = bin().args(args).output().unwrap();
+        assert!(o.status.success(), "{args:?}: {}", stderr(&o));
+        o
+    };
+    let rays_s = rays.to_str().unwrap();
+    let full = stdout(&run(&["trace", "scenes/default.pbrt", "--rays", rays_s]));
+    let mut parts = Vec::new();
+    for k in [2, 0, 1] {
+        let out = d.join(format!("t{k}.csv"));
+        run(&[
+            "trace",
+            "scenes/default.pbrt",
+            "--rays",
+            rays_s,
+            "--shard",
+            &format!("{k}/3"),
+            "-o",
+            out.to_str().unwrap(),
+        ]);
+        parts.push(out);
+    }
+    let mut merge = vec!["merge", "trace"];
+    merge.extend(parts.iter().map(|p| p.to_str().unwrap()));
+    assert_eq!(stdout(&run(&merge)), full);
+    // a shard missing is an error that names it
+    fails_with(
+        bin().args(["merge", "trace"]).arg(&parts[0]).arg(&parts[1]),
+        "missing shards: 1/3",
+    );
+    // diff: the tallies add up to the unsharded table
+    let table = |o: &Output| -> String {
+        stdout(o)
+            .lines()
+            .filter(|l| !l.starts_with("time:"))
+            .map(|l| format!("{l}\n"))
+            .collect()
+    };
+    let full = table(&run(&["diff", "scenes/default.pbrt", "--rays", rays_s]));
+    let mut merge = vec!["merge".to_string(), "diff".to_string()];
+    for k in 0..2 {
+        let t = d.join(format!("d{k}.csv"));
+        run(&[
+            "diff",
+            "scenes/default.pbrt",
+            "--rays",
+            rays_s,
+            "--shard",
+            &format!("{k}/2"),
+            "--tally",
+            t.to_str().unwrap(),
+        ]);
+        merge.push(t.to_str().unwrap().to_string());
+    }
+    assert_eq!(
+        stdout(&run(&merge.iter().map(String::as_str).collect::<Vec<_>>())),
+        full
+    );
+    // report: the merged report is the unsharded one, times aside
+    let whole = d.join("whole");
+    run(&[
+        "report",
+        "--rays",
+        "24",
+        "--families",
+        "random,sliver",
+        "--out",
+        whole.to_str().unwrap(),
+    ]);
+    let mut merge = vec!["merge".to_string(), "report".to_string()];
+    for k in 0..3 {
+        let s = d.join(format!("s{k}.txt"));
+        run(&[
+            "report",
+            "--rays",
+            "24",
+            "--families",
+            "random,sliver",
+            "--shard",
+            &format!("{k}/3"),
+            "--samples",
+            s.to_str().unwrap(),
+        ]);
+        merge.push(s.to_str().unwrap().to_string());
+    }
+    let joined = d.join("joined");
+    merge.extend(["-o".to_string(), joined.to_str().unwrap().to_string()]);
+    run(&merge.iter().map(String::as_str).collect::<Vec<_>>());
+    // the last column of every table row is a time (ns/ray, × q-form), and
+    // the reference-cost table is all times
+    let untimed = |p: &Path| -> Vec<String> {
+        let text = std::fs::read_to_string(p).unwrap();
+        text.lines()
+            .filter(|l| {
+                !l.starts_with("| 64 ") && !l.starts_with("| 128 ") && !l.starts_with("| 256 ")
+            })
+            .map(
+                |l| match (l.starts_with("| "), l.trim_end().strip_suffix(" |")) {
+                    (true, Some(body)) => body
+                        .rsplit_once(" | ")
+                        .map_or(l.to_string(), |(a, _)| a.to_string()),
+                    _ => l.to_string(),
+                },
+            )
+            .collect()
+    };
+    let (a, b) = (
+        untimed(&whole.join("report.md")),
+        untimed(&joined.join("report.md")),
+    );
+    assert!(a.len() > 40);
+    assert_eq!(a, b);
+}

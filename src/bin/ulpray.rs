@@ -12,6 +12,7 @@ use indicatif::{ProgressBar, ProgressStyle};
 
 use ulpray::render::{self, Mode, Options};
 use ulpray::scene::{self, Scene};
+use ulpray::shard::{DiffTally, Shard};
 use ulpray::trace;
 use ulpray::Method;
 
@@ -68,6 +69,10 @@ enum Command {
         /// Output CSV (default: standard output).
         #[arg(short, long)]
         output: Option<PathBuf>,
+        /// Trace only block K of N (0-based) of the rays, for a sweep split
+        /// across machines; `ulpray merge trace` joins the shards' outputs.
+        #[arg(long)]
+        shard: Option<Shard>,
     },
     /// The same rays through every method, Embree and the reference: a table
     /// of disagreements by kind, the exact answer saying who was right.
@@ -84,6 +89,26 @@ enum Command {
         #[arg(long, default_value_t = 4.0, value_parser = parse_ulps)]
         ulps: f64,
         /// Where to write the rays on which anything disagrees (a RAYS.csv).
+        #[arg(short, long)]
+        output: Option<PathBuf>,
+        /// Judge only block K of N (0-based) of the rays, for a sweep split
+        /// across machines.
+        #[arg(long)]
+        shard: Option<Shard>,
+        /// Also write the counts as a tally file, which `ulpray merge diff`
+        /// adds up over shards into the unsharded table.
+        #[arg(long)]
+        tally: Option<PathBuf>,
+    },
+    /// Join the outputs of a sharded sweep (`--shard K/N`, one shard a task
+    /// of a batch engine's array job) into exactly the unsharded result.
+    Merge {
+        /// What the shards are: `trace` outputs or `diff` tallies.
+        what: MergeWhat,
+        /// The shards' files, in any order; every shard exactly once.
+        #[arg(required = true)]
+        files: Vec<PathBuf>,
+        /// Where to write the result (default: standard output).
         #[arg(short, long)]
         output: Option<PathBuf>,
     },
@@ -117,7 +142,28 @@ enum Command {
         /// replay through `ulpray trace`.
         #[arg(long)]
         export: Option<PathBuf>,
+        /// Run only block K of N (0-based) of each shape and family's rays,
+        /// for a sweep split across machines; needs --samples, and writes no
+        /// report folder (`ulpray merge report` does, from every shard).
+        #[arg(long, requires = "samples")]
+        shard: Option<Shard>,
+        /// Write every measure of the run to this file, which `ulpray merge
+        /// report` joins over shards.
+        #[arg(long)]
+        samples: Option<PathBuf>,
     },
+}
+
+/// What `ulpray merge` joins.
+#[derive(Clone, Copy, Debug, clap::ValueEnum)]
+enum MergeWhat {
+    /// `trace --shard` outputs.
+    Trace,
+    /// `diff --shard --tally` tallies.
+    Diff,
+    /// `report --shard --samples` samples: writes the report folder (-o,
+    /// default docs/report).
+    Report,
 }
 
 /// `--mode` of render: an output mode, or the error image.
@@ -219,7 +265,14 @@ fn main() -> ExitCode {
             rays,
             method,
             output,
-        } => run_trace(&scene, &rays, method, output.as_deref()),
+            shard,
+        } => run_trace(
+            &scene,
+            &rays,
+            method,
+            output.as_deref(),
+            shard.unwrap_or(Shard::ALL),
+        ),
         Command::Report {
             rays,
             max_rays,
@@ -228,14 +281,16 @@ fn main() -> ExitCode {
             families,
             docs,
             export,
+            shard,
+            samples,
         } => check_report_rays(rays, max_rays).and_then(|()| {
             run_report(
                 rays as usize,
                 seed,
                 &out,
                 &families,
-                docs,
-                export.as_deref(),
+                (docs, export.as_deref()),
+                (shard.unwrap_or(Shard::ALL), samples.as_deref()),
             )
         }),
         Command::Diff {
@@ -244,7 +299,21 @@ fn main() -> ExitCode {
             res,
             ulps,
             output,
-        } => run_diff(&scene, rays.as_deref(), res, ulps, output.as_deref()),
+            shard,
+            tally,
+        } => run_diff(
+            &scene,
+            rays.as_deref(),
+            res,
+            ulps,
+            (output.as_deref(), tally.as_deref()),
+            shard,
+        ),
+        Command::Merge {
+            what,
+            files,
+            output,
+        } => run_merge(what, &files, output.as_deref()),
         Command::Methods => {
             for m in Method::ALL {
                 println!("{:<18} {}", m.name(), m.describe());
@@ -517,6 +586,7 @@ fn print_scene_table(scene: &Scene) {
         kinds: kinds.clone(),
         methods: Method::ALL.to_vec(),
         reference_cost: false,
+        shard: Shard::ALL,
     };
     let t = Instant::now();
     let report = run(&config, &|_, _| {});
@@ -583,6 +653,7 @@ fn run_trace(
     rays: &Path,
     method: MethodArg,
     output: Option<&Path>,
+    shard: Shard,
 ) -> Result<(), String> {
     let (scene, _) = load(Some(path))?;
     if let MethodArg::F32(m) = method {
@@ -592,15 +663,25 @@ fn run_trace(
     let numbered =
         trace::read_rays_numbered(&text).map_err(|e| format!("{}: {e}", rays.display()))?;
     let (lines, rays_in): (Vec<usize>, Vec<ulpray::Ray>) = numbered.into_iter().unzip();
+    let range = shard.range(rays_in.len());
     let embree = match method {
         MethodArg::Embree(robust) => Some(embree_scene(&scene, robust)?),
         _ => None,
     };
-    let mut out = String::with_capacity(64 * (rays_in.len() + 1));
+    let mut out = String::with_capacity(64 * (range.len() + 2));
+    if !shard.is_all() {
+        out.push_str(&ulpray::shard::shard_comment(shard, &range, rays_in.len()));
+        out.push('\n');
+    }
     out.push_str(trace::OUT_HEADER);
     out.push('\n');
     let mut refused = 0usize;
-    for (i, r) in rays_in.iter().enumerate() {
+    for (i, r) in rays_in
+        .iter()
+        .enumerate()
+        .skip(range.start)
+        .take(range.len())
+    {
         let row = match method {
             MethodArg::F32(m) => {
                 let hit = scene.intersect(r, m);
@@ -645,12 +726,63 @@ fn run_trace(
     if refused > 0 {
         return Err(format!(
             "Embree refused {refused} of {} rays (outside its range of ±{:e}{}); their rows have an empty hit field, every other row is Embree's answer",
-            rays_in.len(),
+            range.len(),
             ulpray::embree::FLT_LARGE,
             if refused > REFUSED_SHOWN { format!("; the first {REFUSED_SHOWN} are listed above") } else { String::new() }
         ));
     }
     Ok(())
+}
+
+fn run_merge(what: MergeWhat, files: &[PathBuf], output: Option<&Path>) -> Result<(), String> {
+    let mut parts = Vec::new();
+    for f in files {
+        let text = ulpray::input::read_text(f)
+            .map_err(|e| format!("cannot read '{}': {e}", f.display()))?;
+        parts.push((f.display().to_string(), text));
+    }
+    let out = match what {
+        MergeWhat::Report => {
+            use ulpray::verify::report::Report;
+            let reports = parts
+                .iter()
+                .map(|(n, t)| {
+                    Report::from_samples_text(t)
+                        .map(|r| (n.clone(), r))
+                        .map_err(|e| format!("{n}: {e}"))
+                })
+                .collect::<Result<Vec<_>, _>>()?;
+            let report = Report::merge(&reports)?;
+            let dir = output.unwrap_or(Path::new("docs/report"));
+            let (md, plots) = write_report(&report, dir)?;
+            print!("{}", report.short_table());
+            println!("wrote {} and {plots} plots", md.display());
+            return Ok(());
+        }
+        MergeWhat::Trace => ulpray::shard::merge_trace(&parts, trace::OUT_HEADER)?,
+        MergeWhat::Diff => {
+            let tallies = parts
+                .iter()
+                .map(|(n, t)| {
+                    DiffTally::from_csv(t)
+                        .map(|t| (n.clone(), t))
+                        .map_err(|e| format!("{n}: {e}"))
+                })
+                .collect::<Result<Vec<_>, _>>()?;
+            DiffTally::merge(&tallies)?.table()
+        }
+    };
+    match output {
+        Some(p) => {
+            std::fs::write(p, out).map_err(|e| format!("cannot write '{}': {e}", p.display()))
+        }
+        None => {
+            let mut so = std::io::stdout().lock();
+            so.write_all(out.as_bytes())
+                .and_then(|()| so.flush())
+                .map_err(|e| format!("cannot write to standard output: {e}"))
+        }
+    }
 }
 
 /// The text of a rays file, read within the input bounds; an error at the
@@ -670,22 +802,37 @@ fn run_report(
     seed: u64,
     out: &Path,
     families: &[String],
-    docs: bool,
-    export: Option<&Path>,
+    (docs, export): (bool, Option<&Path>),
+    (shard, samples): (Shard, Option<&Path>),
 ) -> Result<(), String> {
     use ulpray::verify::catalog::Family;
     use ulpray::verify::report::{run, Config};
+    if !shard.is_all() && (docs || export.is_some()) {
+        return Err(
+            "a shard writes only its samples: --docs and --export are for the whole run".into(),
+        );
+    }
     // what can fail at the end is checked before the run
-    writable_dir(out)?;
+    if shard.is_all() {
+        writable_dir(out)?;
+    }
     if docs {
         writable_dir(&docs_dir(out))?;
     }
     if let Some(dir) = export {
         writable_dir(dir)?;
     }
+    if let Some(p) = samples {
+        writable_dir(
+            p.parent()
+                .filter(|d| !d.as_os_str().is_empty())
+                .unwrap_or(Path::new(".")),
+        )?;
+    }
     let mut config = Config {
         rays,
         seed,
+        shard,
         ..Config::default()
     };
     if !families.is_empty() {
@@ -711,20 +858,19 @@ fn run_report(
             done.store(d, Ordering::Relaxed);
         })
     });
-    std::fs::create_dir_all(out).map_err(|e| format!("cannot create '{}': {e}", out.display()))?;
-    let md = out.join("report.md");
-    std::fs::write(&md, report.markdown())
-        .map_err(|e| format!("cannot write '{}': {e}", md.display()))?;
-    for f in &config.families {
-        let svg = out.join(format!("{}.svg", f.name()));
-        std::fs::write(&svg, ulpray::verify::plot::family_svg(&report, *f))
-            .map_err(|e| format!("cannot write '{}': {e}", svg.display()))?;
+    if let Some(p) = samples {
+        std::fs::write(p, report.samples_text())
+            .map_err(|e| format!("cannot write '{}': {e}", p.display()))?;
+        println!("wrote the samples of shard {shard} to {}", p.display());
     }
+    if !shard.is_all() {
+        return Ok(());
+    }
+    let (md, plots) = write_report(&report, out)?;
     print!("{}", report.short_table());
     println!(
-        "wrote {} and {} plots in {:.1} s",
+        "wrote {} and {plots} plots in {:.1} s",
         md.display(),
-        config.families.len(),
         t.elapsed().as_secs_f64()
     );
     if docs {
@@ -734,6 +880,30 @@ fn run_report(
         export_cases(&config, dir)?;
     }
     Ok(())
+}
+
+/// report.md and a plot per family into `out`; the markdown's path and the
+/// number of plots.
+fn write_report(
+    report: &ulpray::verify::report::Report,
+    out: &Path,
+) -> Result<(PathBuf, usize), String> {
+    std::fs::create_dir_all(out).map_err(|e| format!("cannot create '{}': {e}", out.display()))?;
+    let md = out.join("report.md");
+    std::fs::write(&md, report.markdown())
+        .map_err(|e| format!("cannot write '{}': {e}", md.display()))?;
+    let mut families = Vec::new();
+    for r in &report.rows {
+        if !families.contains(&r.family) {
+            families.push(r.family);
+        }
+    }
+    for f in &families {
+        let svg = out.join(format!("{}.svg", f.name()));
+        std::fs::write(&svg, ulpray::verify::plot::family_svg(report, *f))
+            .map_err(|e| format!("cannot write '{}': {e}", svg.display()))?;
+    }
+    Ok((md, families.len()))
 }
 
 /// Every case of the report as scene files and rays files.
@@ -884,7 +1054,8 @@ fn run_diff(
     rays: Option<&Path>,
     res: (u32, u32),
     ulps: f64,
-    output: Option<&Path>,
+    (output, tally_out): (Option<&Path>, Option<&Path>),
+    shard: Option<Shard>,
 ) -> Result<(), String> {
     use ulpray::verify::{scene_reference, ulp_f32};
     let (scene, _) = load(Some(path))?;
@@ -903,6 +1074,9 @@ fn run_diff(
                 .collect()
         }
     };
+    let count = rays.len();
+    let range = shard.unwrap_or(Shard::ALL).range(count);
+    let rays = &rays[range];
     let e_plain = embree_scene(&scene, false)?;
     let e_robust = embree_scene(&scene, true)?;
     let mut names: Vec<String> = Method::ALL.iter().map(|m| m.name().to_string()).collect();
@@ -925,7 +1099,7 @@ fn run_diff(
     let mut bad_rays = Vec::new();
     let mut undecided = 0;
     let t0 = Instant::now();
-    for r in &rays {
+    for r in rays {
         let exact = match scene_reference(&scene, r) {
             Ok(e) => e.map(|(i, h)| (i, h.hit.dg.prim, h.t64)),
             Err(_) => {
@@ -980,31 +1154,23 @@ fn run_diff(
             bad_rays.push(*r);
         }
     }
-    println!("{} rays ({} left undecided by the reference), {:.1} s; disagreements with the exact answer:", rays.len(), undecided, t0.elapsed().as_secs_f64());
-    println!(
-        "{:<18} {:>9} {:>10} {:>12} {:>9}",
-        "method",
-        "hit/miss",
-        "primitive",
-        format!("t > {ulps} ulps"),
-        "refused"
-    );
-    for (k, n) in names.iter().enumerate() {
-        println!(
-            "{:<18} {:>9} {:>10} {:>12} {:>9}",
-            n, counts[k][0], counts[k][1], counts[k][2], counts[k][3]
-        );
+    let tally = DiffTally {
+        shard: shard.map(|s| (s, count)),
+        rays: rays.len(),
+        undecided,
+        ulps,
+        methods: names.iter().cloned().zip(counts).collect(),
+        pair_differ,
+        ours_right,
+        embree_right,
+        neither,
+    };
+    print!("{}", tally.table());
+    println!("time: {:.1} s", t0.elapsed().as_secs_f64());
+    if let Some(p) = tally_out {
+        std::fs::write(p, tally.to_csv())
+            .map_err(|e| format!("cannot write '{}': {e}", p.display()))?;
     }
-    let refused = counts[Method::ALL.len()][3].max(counts[Method::ALL.len() + 1][3]);
-    if refused > 0 {
-        println!(
-            "refused: rays outside Embree's range (±{:e}), not given to it and not compared; the other methods answered them",
-            ulpray::embree::FLT_LARGE
-        );
-    }
-    println!(
-        "ours (qform / watertight) against embree: {pair_differ} rays differ in hit or primitive; the exact answer sides with ours on {ours_right}, with Embree on {embree_right}, with neither on {neither}"
-    );
     refinements_ok(&scene)?;
     if let Some(out) = output {
         let mut csv = String::from("# rays on which some method disagrees with the exact answer (ulpray diff)\nox,oy,oz,dx,dy,dz,tmax\n");

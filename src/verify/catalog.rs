@@ -60,7 +60,10 @@ impl Kind {
     /// The kind of a shape name.
     #[must_use]
     pub fn from_name(s: &str) -> Option<Kind> {
-        Kind::ALL.into_iter().find(|k| k.name() == s)
+        Kind::ALL
+            .into_iter()
+            .chain([Kind::Mesh])
+            .find(|k| k.name() == s)
     }
 
     /// The kind a placed shape is measured as: its quadric, or `Mesh` for

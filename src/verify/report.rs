@@ -15,6 +15,7 @@ use crate::interaction::Hit;
 use crate::method::Method;
 use crate::scene::{CameraDesc, FilmDesc, Scene};
 use crate::shape::{Material, Primitive};
+use crate::shard::Shard;
 
 /// What to run.
 #[derive(Clone, Debug)]
@@ -31,6 +32,10 @@ pub struct Config {
     pub methods: Vec<Method>,
     /// Whether to time the reference itself.
     pub reference_cost: bool,
+    /// Which block of each shape × family's rays to run (all of them by
+    /// default): a shard's report keeps its [`Report::samples`], which
+    /// [`Report::merge`] joins into the unsharded report.
+    pub shard: Shard,
 }
 
 impl Default for Config {
@@ -42,6 +47,7 @@ impl Default for Config {
             kinds: Kind::ALL.into_iter().chain([Kind::Mesh]).collect(),
             methods: Method::ALL.to_vec(),
             reference_cost: true,
+            shard: Shard::ALL,
         }
     }
 }
@@ -143,6 +149,25 @@ pub struct ReferenceCost {
     pub ratio_to_qform: f64,
 }
 
+/// The raw measures of one shape × family × method, each case's (`None`:
+/// the reference left it undecided), and the time per ray: what the
+/// statistics of a [`Row`] are computed from, and what a shard keeps.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Samples {
+    /// The family.
+    pub family: Family,
+    /// The shape.
+    pub kind: Kind,
+    /// The method.
+    pub method: Method,
+    /// The index of the first case among the family's cases for the shape.
+    pub first: usize,
+    /// One per case, in case order.
+    pub measures: Vec<Option<Measure>>,
+    /// Nanoseconds per `intersect` call, in the run that measured these.
+    pub ns_per_ray: f64,
+}
+
 /// The whole report.
 #[derive(Clone, Debug, Default)]
 pub struct Report {
@@ -154,6 +179,10 @@ pub struct Report {
     pub rows: Vec<Row>,
     /// The reference's cost.
     pub reference_cost: Vec<ReferenceCost>,
+    /// The measures the rows are computed from, in the order they ran.
+    pub samples: Vec<Samples>,
+    /// The shard this report is, if it is one.
+    pub shard: Option<Shard>,
 }
 
 /// Times `f` over the cases: the best of three runs of at least ~2 ms each
@@ -243,6 +272,7 @@ pub fn run(config: &Config, progress: &(dyn Fn(usize, usize) + Sync)) -> Report 
     let mut report = Report {
         rays: config.rays,
         seed: config.seed,
+        shard: (!config.shard.is_all()).then_some(config.shard),
         ..Report::default()
     };
     let total = config
@@ -252,11 +282,11 @@ pub fn run(config: &Config, progress: &(dyn Fn(usize, usize) + Sync)) -> Report 
         .sum();
     let mut done = 0;
     for &family in &config.families {
-        let mut pooled: Vec<Vec<Option<Measure>>> = vec![Vec::new(); config.methods.len()];
-        let mut pooled_ns = vec![0.0f64; config.methods.len()];
-        let mut pooled_n = vec![0usize; config.methods.len()];
         for &kind in config.kinds.iter().filter(|k| family.applies_to(**k)) {
-            let cases = generate(family, kind, config.rays, config.seed);
+            let all = generate(family, kind, config.rays, config.seed);
+            let range = config.shard.range(all.len());
+            let first = range.start;
+            let cases = &all[range];
             // Each variant's shape alone in a scene, traced as `ulpray trace`
             // traces it (BVH and all), so that the figures can be reproduced there.
             let scenes: Vec<Scene> = variants(family, kind, config.seed)
@@ -277,13 +307,13 @@ pub fn run(config: &Config, progress: &(dyn Fn(usize, usize) + Sync)) -> Report 
                 .collect();
             let trace =
                 |c: &Case, m: Method| scenes[c.variant].intersect(&c.ray, m).map(|(_, h)| h);
-            let exact = references(&cases);
-            for (mi, &method) in config.methods.iter().enumerate() {
+            let exact = references(cases);
+            for &method in &config.methods {
                 if !kind.methods().contains(&method) {
                     continue;
                 }
                 let hits: Vec<Option<Hit>> = cases.iter().map(|c| trace(c, method)).collect();
-                let ms: Vec<Option<Measure>> = cases
+                let measures: Vec<Option<Measure>> = cases
                     .iter()
                     .zip(&hits)
                     .zip(&exact)
@@ -298,36 +328,82 @@ pub fn run(config: &Config, progress: &(dyn Fn(usize, usize) + Sync)) -> Report 
                         })
                     })
                     .collect();
-                let ns = time_per_ray(&cases, |c| trace(c, method).is_some());
-                pooled_ns[mi] += ns * cases.len() as f64;
-                pooled_n[mi] += cases.len();
-                pooled[mi].extend(ms.iter().copied());
-                report.rows.push(Row {
+                let ns_per_ray = if cases.is_empty() {
+                    0.0
+                } else {
+                    time_per_ray(cases, |c| trace(c, method).is_some())
+                };
+                report.samples.push(Samples {
                     family,
-                    kind: Some(kind),
+                    kind,
                     method,
-                    stats: accumulate(&ms, ns),
+                    first,
+                    measures,
+                    ns_per_ray,
                 });
             }
             done += 1;
             progress(done, total);
         }
-        for (mi, &method) in config.methods.iter().enumerate() {
-            if pooled_n[mi] == 0 {
-                continue;
-            }
-            report.rows.push(Row {
-                family,
-                kind: None,
-                method,
-                stats: accumulate(&pooled[mi], pooled_ns[mi] / pooled_n[mi] as f64),
-            });
-        }
     }
-    if config.reference_cost {
+    report.rows = rows_of(&report.samples);
+    if config.reference_cost && config.shard.k == 0 {
         report.reference_cost = reference_cost(config);
     }
     report
+}
+
+/// The rows from the samples, in their order: per family, a row per shape
+/// and method, then the family's methods pooled over its shapes (`ns/ray`
+/// the mean over every case).
+fn rows_of(samples: &[Samples]) -> Vec<Row> {
+    let mut rows = Vec::new();
+    let mut families: Vec<Family> = Vec::new();
+    for s in samples {
+        if !families.contains(&s.family) {
+            families.push(s.family);
+        }
+    }
+    for family in families {
+        let of: Vec<&Samples> = samples.iter().filter(|s| s.family == family).collect();
+        let mut methods: Vec<Method> = Vec::new();
+        for s in &of {
+            rows.push(Row {
+                family,
+                kind: Some(s.kind),
+                method: s.method,
+                stats: accumulate(&s.measures, s.ns_per_ray),
+            });
+            if !methods.contains(&s.method) {
+                methods.push(s.method);
+            }
+        }
+        // pooled rows in the order of Method::ALL, as the methods were run
+        methods.sort_by_key(|m| Method::ALL.iter().position(|x| x == m));
+        for method in methods {
+            let parts: Vec<&&Samples> = of.iter().filter(|s| s.method == method).collect();
+            let n: usize = parts.iter().map(|s| s.measures.len()).sum();
+            if n == 0 {
+                continue;
+            }
+            let ns = parts
+                .iter()
+                .map(|s| s.ns_per_ray * s.measures.len() as f64)
+                .sum::<f64>()
+                / n as f64;
+            let ms: Vec<Option<Measure>> = parts
+                .iter()
+                .flat_map(|s| s.measures.iter().copied())
+                .collect();
+            rows.push(Row {
+                family,
+                kind: None,
+                method,
+                stats: accumulate(&ms, ns),
+            });
+        }
+    }
+    rows
 }
 
 /// The figures of `method` on `family`, pooled over `kinds` (no timing of
@@ -347,6 +423,7 @@ pub fn pooled_stats(
         kinds: kinds.to_vec(),
         methods: vec![method],
         reference_cost: false,
+        shard: Shard::ALL,
     };
     run(&config, &|_, _| {})
         .rows
@@ -396,6 +473,259 @@ fn reference_cost(config: &Config) -> Vec<ReferenceCost> {
             }
         })
         .collect()
+}
+
+fn verdict_code(v: Verdict) -> &'static str {
+    match v {
+        Verdict::Agree => "agree",
+        Verdict::HitVsMiss { f32_hit: true } => "fh",
+        Verdict::HitVsMiss { f32_hit: false } => "fm",
+        Verdict::WrongRoot => "root",
+        Verdict::WrongClip => "clip",
+    }
+}
+
+fn verdict_of(code: &str) -> Option<Verdict> {
+    Some(match code {
+        "agree" => Verdict::Agree,
+        "fh" => Verdict::HitVsMiss { f32_hit: true },
+        "fm" => Verdict::HitVsMiss { f32_hit: false },
+        "root" => Verdict::WrongRoot,
+        "clip" => Verdict::WrongClip,
+        _ => return None,
+    })
+}
+
+impl Report {
+    /// The samples (and the reference's cost, if timed) as text: what
+    /// `report --shard K/N --samples FILE` writes and [`Report::merge`]
+    /// reads. Every number is written in the shortest form that reads back
+    /// to the same `f64`, so a merge computes the same statistics.
+    #[must_use]
+    pub fn samples_text(&self) -> String {
+        let opt = |x: Option<f64>| x.map_or(String::new(), |x| x.to_string());
+        let shard = self.shard.unwrap_or(Shard::ALL);
+        let mut t = format!(
+            "# ulpray report samples\nreport,{},{},{shard}\n",
+            self.rays, self.seed
+        );
+        for c in &self.reference_cost {
+            let _ = writeln!(
+                t,
+                "refcost,{},{},{},{}",
+                c.bits, c.ns_per_ray, c.decided, c.ratio_to_qform
+            );
+        }
+        for s in &self.samples {
+            let _ = writeln!(
+                t,
+                "set,{},{},{},{},{},{}",
+                s.family.name(),
+                s.kind.name(),
+                s.method.name(),
+                s.first,
+                s.measures.len(),
+                s.ns_per_ray
+            );
+            for m in &s.measures {
+                match m {
+                    None => t.push_str("u\n"),
+                    Some(m) => {
+                        let _ = writeln!(
+                            t,
+                            "m,{},{},{},{},{},{},{}",
+                            verdict_code(m.verdict),
+                            u8::from(m.f32_hit),
+                            u8::from(m.exact_hit),
+                            opt(m.t_ulps),
+                            opt(m.t_rel),
+                            opt(m.p_dist),
+                            opt(m.n_angle)
+                        );
+                    }
+                }
+            }
+        }
+        t
+    }
+
+    /// Reads [`Report::samples_text`] back (the rows computed again from
+    /// the samples); an error names the line.
+    pub fn from_samples_text(text: &str) -> Result<Report, String> {
+        let mut r = Report::default();
+        let mut header = false;
+        for (i, line) in text.lines().enumerate() {
+            let bad = |what: &str| format!("line {}: {what}: '{line}'", i + 1);
+            if line.starts_with('#') || line.is_empty() {
+                continue;
+            }
+            let f: Vec<&str> = line.split(',').collect();
+            let num = |k: usize| -> Result<f64, String> {
+                f.get(k)
+                    .and_then(|x| x.parse().ok())
+                    .ok_or_else(|| bad("not a number"))
+            };
+            let opt = |k: usize| -> Result<Option<f64>, String> {
+                match f.get(k) {
+                    Some(&"") => Ok(None),
+                    Some(x) => x.parse().map(Some).map_err(|_| bad("not a number")),
+                    None => Err(bad("too few fields")),
+                }
+            };
+            match f[0] {
+                "report" => {
+                    r.rays = num(1)? as usize;
+                    r.seed = f
+                        .get(2)
+                        .and_then(|x| x.parse().ok())
+                        .ok_or_else(|| bad("no seed"))?;
+                    let shard: Shard = f
+                        .get(3)
+                        .and_then(|x| x.parse().ok())
+                        .ok_or_else(|| bad("no shard"))?;
+                    r.shard = (!shard.is_all()).then_some(shard);
+                    header = true;
+                }
+                "refcost" => r.reference_cost.push(ReferenceCost {
+                    bits: num(1)? as u32,
+                    ns_per_ray: num(2)?,
+                    decided: num(3)?,
+                    ratio_to_qform: num(4)?,
+                }),
+                "set" => {
+                    let family = f
+                        .get(1)
+                        .and_then(|x| Family::from_name(x))
+                        .ok_or_else(|| bad("unknown family"))?;
+                    let kind = f
+                        .get(2)
+                        .and_then(|x| Kind::from_name(x))
+                        .ok_or_else(|| bad("unknown shape"))?;
+                    let method = f
+                        .get(3)
+                        .and_then(|x| x.parse().ok())
+                        .ok_or_else(|| bad("unknown method"))?;
+                    r.samples.push(Samples {
+                        family,
+                        kind,
+                        method,
+                        first: num(4)? as usize,
+                        measures: Vec::with_capacity(num(5)? as usize),
+                        ns_per_ray: num(6)?,
+                    });
+                }
+                "u" | "m" => {
+                    let s = r
+                        .samples
+                        .last_mut()
+                        .ok_or_else(|| bad("a measure before its set"))?;
+                    s.measures.push(if f[0] == "u" {
+                        None
+                    } else {
+                        let b = |k: usize| f.get(k) == Some(&"1");
+                        Some(Measure {
+                            verdict: f
+                                .get(1)
+                                .and_then(|x| verdict_of(x))
+                                .ok_or_else(|| bad("unknown verdict"))?,
+                            f32_hit: b(2),
+                            exact_hit: b(3),
+                            t_ulps: opt(4)?,
+                            t_rel: opt(5)?,
+                            p_dist: opt(6)?,
+                            n_angle: opt(7)?,
+                        })
+                    });
+                }
+                _ => return Err(bad("not a samples line")),
+            }
+        }
+        if !header {
+            return Err("not a samples file of `ulpray report` (no report line)".into());
+        }
+        r.rows = rows_of(&r.samples);
+        Ok(r)
+    }
+
+    /// Joins the reports of the shards of one run (each `(name, report)`)
+    /// into the unsharded report: the same rows, every statistic computed
+    /// from the same measures; `ns/ray` is each shard's own timing, averaged
+    /// over the cases, and the reference's cost is shard 0's. Errors: shards
+    /// of different runs or splits, a shard missing or given twice, sets
+    /// that do not line up.
+    pub fn merge(parts: &[(String, Report)]) -> Result<Report, String> {
+        let Some((_, first)) = parts.first() else {
+            return Err("no shards to merge".into());
+        };
+        let Some(s0) = first.shard else {
+            return Err(format!("{}: not the samples of a shard", parts[0].0));
+        };
+        let mut by_k: Vec<Option<&Report>> = vec![None; s0.n as usize];
+        for (name, r) in parts {
+            let Some(s) = r.shard else {
+                return Err(format!("{name}: not the samples of a shard"));
+            };
+            if s.n != s0.n || (r.rays, r.seed) != (first.rays, first.seed) {
+                return Err(format!(
+                    "{name}: shard {s} of a run of {} rays, seed {}, where the first is of {} shards of {} rays, seed {}",
+                    r.rays, r.seed, s0.n, first.rays, first.seed
+                ));
+            }
+            if by_k[s.k as usize].replace(r).is_some() {
+                return Err(format!("{name}: shard {s} given twice"));
+            }
+        }
+        let missing: Vec<String> = (0..s0.n)
+            .filter(|k| by_k[*k as usize].is_none())
+            .map(|k| format!("{k}/{}", s0.n))
+            .collect();
+        if !missing.is_empty() {
+            return Err(format!("missing shards: {}", missing.join(", ")));
+        }
+        let shards: Vec<&Report> = by_k.into_iter().flatten().collect();
+        let mut out = Report {
+            rays: first.rays,
+            seed: first.seed,
+            ..Report::default()
+        };
+        out.reference_cost = shards[0].reference_cost.clone();
+        let key = |s: &Samples| (s.family, s.kind, s.method);
+        for (i, set) in shards[0].samples.iter().enumerate() {
+            let mut merged = Samples {
+                measures: Vec::new(),
+                ns_per_ray: 0.0,
+                first: 0,
+                ..set.clone()
+            };
+            let mut ns = 0.0;
+            for (k, sh) in shards.iter().enumerate() {
+                let s = sh
+                    .samples
+                    .get(i)
+                    .filter(|s| key(s) == key(set))
+                    .ok_or_else(|| {
+                        format!("shard {k}/{}: its sets do not line up with shard 0's", s0.n)
+                    })?;
+                if s.first != merged.measures.len() {
+                    return Err(format!(
+                        "shard {k}/{}: {} {} {} starts at case {}, after {} cases",
+                        s0.n,
+                        set.family.name(),
+                        set.kind.name(),
+                        set.method.name(),
+                        s.first,
+                        merged.measures.len()
+                    ));
+                }
+                ns += s.ns_per_ray * s.measures.len() as f64;
+                merged.measures.extend(s.measures.iter().copied());
+            }
+            merged.ns_per_ray = ns / merged.measures.len().max(1) as f64;
+            out.samples.push(merged);
+        }
+        out.rows = rows_of(&out.samples);
+        Ok(out)
+    }
 }
 
 fn sci(x: f64) -> String {

@@ -1,0 +1,396 @@
+//! Sweeps larger than one machine: `--shard K/N` splits a run's rays into
+//! `N` contiguous blocks by index and runs block `K` (0-based, as a Slurm
+//! job array's or a Kubernetes Indexed Job's index is); `ulpray merge`
+//! combines the shards' outputs into exactly what the unsharded run gives.
+//!
+//! What each command's shard writes:
+//! - `trace`: its rows, with their global ray indices, after a comment line
+//!   `# ulpray trace shard K/N: rays A..B of M` ([`shard_comment`]);
+//! - `diff`: its tally ([`DiffTally`], a small CSV, with `--tally`), from
+//!   which the merge prints the table the unsharded `diff` prints;
+//! - `report`: the raw per-ray samples (`--samples`), from which the merge
+//!   computes the same statistics.
+
+use std::fmt;
+use std::fmt::Write as _;
+use std::ops::Range;
+use std::str::FromStr;
+
+/// Block `k` of `n` (0-based).
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct Shard {
+    /// Which block, `0..n`.
+    pub k: u64,
+    /// How many blocks.
+    pub n: u64,
+}
+
+impl Shard {
+    /// The whole run, unsharded.
+    pub const ALL: Shard = Shard { k: 0, n: 1 };
+
+    /// The indices of this shard's items among `count`: the `k`-th of `n`
+    /// contiguous blocks, their sizes differing by at most one.
+    #[must_use]
+    pub fn range(self, count: usize) -> Range<usize> {
+        let at = |k: u64| (u128::from(k) * count as u128 / u128::from(self.n)) as usize;
+        at(self.k)..at(self.k + 1)
+    }
+
+    /// Whether this is the whole run.
+    #[must_use]
+    pub fn is_all(self) -> bool {
+        self.n == 1
+    }
+}
+
+impl fmt::Display for Shard {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        write!(f, "{}/{}", self.k, self.n)
+    }
+}
+
+impl FromStr for Shard {
+    type Err = String;
+
+    /// `K/N` with `0 <= K < N`.
+    fn from_str(s: &str) -> Result<Self, Self::Err> {
+        let bad = || format!("'{s}' is not a shard K/N (0 <= K < N, e.g. 0/4)");
+        let (k, n) = s.split_once('/').ok_or_else(bad)?;
+        let (k, n): (u64, u64) = (
+            k.trim().parse().map_err(|_| bad())?,
+            n.trim().parse().map_err(|_| bad())?,
+        );
+        if n == 0 || k >= n {
+            return Err(bad());
+        }
+        Ok(Shard { k, n })
+    }
+}
+
+/// The comment line that opens a sharded `trace` output.
+#[must_use]
+pub fn shard_comment(shard: Shard, range: &Range<usize>, count: usize) -> String {
+    format!(
+        "# ulpray trace shard {shard}: rays {}..{} of {count}",
+        range.start, range.end
+    )
+}
+
+/// Reads [`shard_comment`]'s line back: the shard, its range, the count.
+fn parse_comment(line: &str) -> Option<(Shard, Range<usize>, usize)> {
+    let rest = line.strip_prefix("# ulpray trace shard ")?;
+    let (shard, rest) = rest.split_once(": rays ")?;
+    let (range, count) = rest.split_once(" of ")?;
+    let (a, b) = range.split_once("..")?;
+    Some((
+        shard.parse().ok()?,
+        a.parse().ok()?..b.parse().ok()?,
+        count.parse().ok()?,
+    ))
+}
+
+/// Merges sharded `trace` outputs (each `(name, text)`) into the unsharded
+/// output: the header once and every row in ray order. Errors: a file that
+/// is not a shard's output, shards of different splits or counts, a shard
+/// missing or given twice, rows that are not the shard's.
+pub fn merge_trace(parts: &[(String, String)], header: &str) -> Result<String, String> {
+    let mut shards: Vec<(u64, Range<usize>, Vec<&str>)> = Vec::new();
+    let mut split: Option<(u64, usize)> = None;
+    for (name, text) in parts {
+        let mut lines = text.lines();
+        let (shard, range, count) = lines
+            .next()
+            .and_then(parse_comment)
+            .ok_or_else(|| format!("{name}: not the output of `ulpray trace --shard`"))?;
+        match split {
+            None => split = Some((shard.n, count)),
+            Some(s) if s != (shard.n, count) => {
+                return Err(format!(
+                    "{name}: shard {shard} of {count} rays, where the others are of {} shards of {} rays",
+                    s.0, s.1
+                ))
+            }
+            Some(_) => {}
+        }
+        if lines.next() != Some(header) {
+            return Err(format!("{name}: line 2 is not the header {header}"));
+        }
+        let rows: Vec<&str> = lines.collect();
+        for (k, row) in rows.iter().enumerate() {
+            let index: Option<usize> = row.split(',').next().and_then(|f| f.parse().ok());
+            if index != Some(range.start + k) {
+                return Err(format!(
+                    "{name}:{}: expected the row of ray {}",
+                    k + 3,
+                    range.start + k
+                ));
+            }
+        }
+        if rows.len() != range.len() {
+            return Err(format!(
+                "{name}: {} rows for rays {}..{}",
+                rows.len(),
+                range.start,
+                range.end
+            ));
+        }
+        if shards.iter().any(|s| s.0 == shard.k) {
+            return Err(format!("{name}: shard {shard} given twice"));
+        }
+        shards.push((shard.k, range, rows));
+    }
+    let Some((n, count)) = split else {
+        return Err("no shards to merge".into());
+    };
+    shards.sort_by_key(|s| s.0);
+    let missing: Vec<String> = (0..n)
+        .filter(|k| !shards.iter().any(|s| s.0 == *k))
+        .map(|k| format!("{k}/{n}"))
+        .collect();
+    if !missing.is_empty() {
+        return Err(format!("missing shards: {}", missing.join(", ")));
+    }
+    let mut out = String::with_capacity(64 * (count + 1));
+    out.push_str(header);
+    out.push('\n');
+    for (_, _, rows) in &shards {
+        for r in rows {
+            out.push_str(r);
+            out.push('\n');
+        }
+    }
+    Ok(out)
+}
+
+/// What `diff` counts over its rays, and prints as its table; shards'
+/// tallies add up to the unsharded run's.
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct DiffTally {
+    /// Which shard this is, and how many rays in all.
+    pub shard: Option<(Shard, usize)>,
+    /// The rays judged.
+    pub rays: usize,
+    /// Rays the reference could not decide (not compared).
+    pub undecided: usize,
+    /// The ulps beyond which a `t` is a disagreement.
+    pub ulps: f64,
+    /// Per method: its name and the rays where it differs from the exact
+    /// answer in hit or miss, in the primitive, in `t`, and those it refused.
+    pub methods: Vec<(String, [usize; 4])>,
+    /// Rays where our default path and Embree differ in hit or primitive.
+    pub pair_differ: usize,
+    /// Of those, where the exact answer sides with ours.
+    pub ours_right: usize,
+    /// Of those, where it sides with Embree.
+    pub embree_right: usize,
+    /// Of those, where it sides with neither.
+    pub neither: usize,
+}
+
+impl DiffTally {
+    /// The table `diff` prints.
+    #[must_use]
+    pub fn table(&self) -> String {
+        let mut s = String::new();
+        let _ = writeln!(
+            s,
+            "{} rays ({} left undecided by the reference); disagreements with the exact answer:",
+            self.rays, self.undecided
+        );
+        let _ = writeln!(
+            s,
+            "{:<18} {:>9} {:>10} {:>12} {:>9}",
+            "method",
+            "hit/miss",
+            "primitive",
+            format!("t > {} ulps", self.ulps),
+            "refused"
+        );
+        for (n, c) in &self.methods {
+            let _ = writeln!(
+                s,
+                "{:<18} {:>9} {:>10} {:>12} {:>9}",
+                n, c[0], c[1], c[2], c[3]
+            );
+        }
+        if self.methods.iter().any(|(_, c)| c[3] > 0) {
+            let _ = writeln!(
+                s,
+                "refused: rays outside Embree's range (±1.844e18), not given to it and not compared; the other methods answered them"
+            );
+        }
+        let _ = writeln!(
+            s,
+            "ours (qform / watertight) against embree: {} rays differ in hit or primitive; the exact answer sides with ours on {}, with Embree on {}, with neither on {}",
+            self.pair_differ, self.ours_right, self.embree_right, self.neither
+        );
+        s
+    }
+
+    /// The tally as a small CSV (what `diff --tally` writes).
+    #[must_use]
+    pub fn to_csv(&self) -> String {
+        let mut s = String::from("# ulpray diff tally\n");
+        if let Some((shard, count)) = self.shard {
+            let _ = writeln!(s, "shard,{shard},{count}");
+        }
+        let _ = writeln!(s, "rays,{}", self.rays);
+        let _ = writeln!(s, "undecided,{}", self.undecided);
+        let _ = writeln!(s, "ulps,{}", self.ulps);
+        let _ = writeln!(
+            s,
+            "pair,{},{},{},{}",
+            self.pair_differ, self.ours_right, self.embree_right, self.neither
+        );
+        for (n, c) in &self.methods {
+            let _ = writeln!(s, "method,{n},{},{},{},{}", c[0], c[1], c[2], c[3]);
+        }
+        s
+    }
+
+    /// Reads [`DiffTally::to_csv`] back; an error names the line.
+    pub fn from_csv(text: &str) -> Result<DiffTally, String> {
+        let mut t = DiffTally::default();
+        for (i, line) in text.lines().enumerate() {
+            if line.starts_with('#') || line.is_empty() {
+                continue;
+            }
+            let f: Vec<&str> = line.split(',').collect();
+            let bad = || format!("line {}: '{line}' is not a tally line", i + 1);
+            let num = |k: usize| -> Result<usize, String> {
+                f.get(k).and_then(|x| x.parse().ok()).ok_or_else(bad)
+            };
+            match f[0] {
+                "shard" => {
+                    let shard = f.get(1).and_then(|x| x.parse().ok()).ok_or_else(bad)?;
+                    t.shard = Some((shard, num(2)?));
+                }
+                "rays" => t.rays = num(1)?,
+                "undecided" => t.undecided = num(1)?,
+                "ulps" => t.ulps = f.get(1).and_then(|x| x.parse().ok()).ok_or_else(bad)?,
+                "pair" => {
+                    (t.pair_differ, t.ours_right, t.embree_right, t.neither) =
+                        (num(1)?, num(2)?, num(3)?, num(4)?);
+                }
+                "method" => {
+                    let name = f.get(1).ok_or_else(bad)?.to_string();
+                    t.methods.push((name, [num(2)?, num(3)?, num(4)?, num(5)?]));
+                }
+                _ => return Err(bad()),
+            }
+        }
+        Ok(t)
+    }
+
+    /// Merges shards' tallies (each `(name, tally)`) into the unsharded
+    /// run's. Errors: shards of different splits, runs or thresholds, a
+    /// shard missing or given twice.
+    pub fn merge(parts: &[(String, DiffTally)]) -> Result<DiffTally, String> {
+        let Some((_, first)) = parts.first() else {
+            return Err("no tallies to merge".into());
+        };
+        let Some((s0, count)) = first.shard else {
+            return Err(format!("{}: not the tally of a shard", parts[0].0));
+        };
+        let mut seen = vec![false; s0.n as usize];
+        let mut out = DiffTally {
+            shard: None,
+            ulps: first.ulps,
+            methods: first
+                .methods
+                .iter()
+                .map(|(n, _)| (n.clone(), [0; 4]))
+                .collect(),
+            ..DiffTally::default()
+        };
+        for (name, t) in parts {
+            let Some((s, c)) = t.shard else {
+                return Err(format!("{name}: not the tally of a shard"));
+            };
+            if s.n != s0.n || c != count {
+                return Err(format!("{name}: shard {s} of {c} rays, where the first is of {} shards of {count} rays", s0.n));
+            }
+            if t.ulps != first.ulps
+                || t.methods
+                    .iter()
+                    .map(|m| &m.0)
+                    .ne(first.methods.iter().map(|m| &m.0))
+            {
+                return Err(format!("{name}: a different --ulps or method list"));
+            }
+            if std::mem::replace(&mut seen[s.k as usize], true) {
+                return Err(format!("{name}: shard {s} given twice"));
+            }
+            out.rays += t.rays;
+            out.undecided += t.undecided;
+            out.pair_differ += t.pair_differ;
+            out.ours_right += t.ours_right;
+            out.embree_right += t.embree_right;
+            out.neither += t.neither;
+            for (o, (_, c)) in out.methods.iter_mut().zip(&t.methods) {
+                for (x, y) in o.1.iter_mut().zip(c) {
+                    *x += y;
+                }
+            }
+        }
+        let missing: Vec<String> = (0..s0.n)
+            .filter(|k| !seen[*k as usize])
+            .map(|k| format!("{k}/{}", s0.n))
+            .collect();
+        if !missing.is_empty() {
+            return Err(format!("missing shards: {}", missing.join(", ")));
+        }
+        Ok(out)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn shards_cover_every_index_once() {
+        for count in [0, 1, 7, 100, 1001] {
+            for n in [1, 2, 3, 8, 13] {
+                let mut next = 0;
+                for k in 0..n {
+                    let r = Shard { k, n }.range(count);
+                    assert_eq!(r.start, next);
+                    next = r.end;
+                }
+                assert_eq!(next, count);
+            }
+        }
+        assert_eq!("3/4".parse::<Shard>(), Ok(Shard { k: 3, n: 4 }));
+        for bad in ["4/4", "1/0", "x/2", "1", "-1/2"] {
+            assert!(bad.parse::<Shard>().is_err(), "{bad}");
+        }
+    }
+
+    #[test]
+    fn trace_merge_checks_what_it_is_given() {
+        let h = "ray,hit";
+        let part = |k: u64, rows: &str| {
+            let s = Shard { k, n: 2 };
+            let r = s.range(3);
+            (
+                format!("p{k}"),
+                format!("{}\n{h}\n{rows}", shard_comment(s, &r, 3)),
+            )
+        };
+        let a = part(0, "0,1\n");
+        let b = part(1, "1,0\n2,1\n");
+        assert_eq!(
+            merge_trace(&[b.clone(), a.clone()], h).unwrap(),
+            "ray,hit\n0,1\n1,0\n2,1\n"
+        );
+        assert!(merge_trace(std::slice::from_ref(&a), h)
+            .unwrap_err()
+            .contains("missing shards: 1/2"));
+        assert!(merge_trace(&[a.clone(), a.clone(), b.clone()], h).is_err());
+        assert!(merge_trace(&[a, part(1, "1,0\n")], h)
+            .unwrap_err()
+            .contains("1 rows"));
+    }
+}
