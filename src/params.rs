@@ -65,11 +65,82 @@ impl fmt::Display for SceneError {
 
 impl std::error::Error for SceneError {}
 
+/// A number as written in a scene file, kept as text (so that it is parsed
+/// once, to the precision it is used at), stored without a heap allocation
+/// when it is short, as nearly every number is: 24 bytes, where a `String`
+/// is 24 bytes and an allocation.
+#[derive(Clone, PartialEq, Eq)]
+pub enum NumText {
+    /// Up to 22 bytes in place.
+    Short {
+        /// How many of `bytes` are the text.
+        len: u8,
+        /// The text, ASCII.
+        bytes: [u8; 22],
+    },
+    /// Longer text.
+    Long(Box<str>),
+}
+
+impl NumText {
+    /// The number `s` as written.
+    #[must_use]
+    pub fn new(s: &str) -> NumText {
+        if s.len() <= 22 {
+            let mut bytes = [0u8; 22];
+            bytes[..s.len()].copy_from_slice(s.as_bytes());
+            NumText::Short {
+                len: s.len() as u8,
+                bytes,
+            }
+        } else {
+            NumText::Long(s.into())
+        }
+    }
+
+    /// The text.
+    #[must_use]
+    pub fn as_str(&self) -> &str {
+        match self {
+            // the bytes came from a &str and are cut where it ended
+            NumText::Short { len, bytes } => {
+                std::str::from_utf8(&bytes[..*len as usize]).unwrap_or_default()
+            }
+            NumText::Long(s) => s,
+        }
+    }
+}
+
+impl std::ops::Deref for NumText {
+    type Target = str;
+    fn deref(&self) -> &str {
+        self.as_str()
+    }
+}
+
+impl fmt::Debug for NumText {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        fmt::Debug::fmt(self.as_str(), f)
+    }
+}
+
+impl fmt::Display for NumText {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        f.write_str(self.as_str())
+    }
+}
+
+impl From<&str> for NumText {
+    fn from(s: &str) -> NumText {
+        NumText::new(s)
+    }
+}
+
 /// One value of a parameter, as written.
 #[derive(Clone, Debug, PartialEq)]
 pub enum Value {
     /// A number (kept as text, parsed to the precision it is used at).
-    Num(String),
+    Num(NumText),
     /// A string (also `true` / `false` for bools).
     Str(String),
 }

@@ -1805,28 +1805,88 @@ fn sharded_sweeps_merge_into_the_unsharded_result() {
     let joined = d.join("joined");
     merge.extend(["-o".to_string(), joined.to_str().unwrap().to_string()]);
     run(&merge.iter().map(String::as_str).collect::<Vec<_>>());
-    // the last column of every table row is a time (ns/ray, × q-form), and
-    // the reference-cost table is all times
-    let untimed = |p: &Path| -> Vec<String> {
-        let text = std::fs::read_to_string(p).unwrap();
-        text.lines()
-            .filter(|l| {
-                !l.starts_with("| 64 ") && !l.starts_with("| 128 ") && !l.starts_with("| 256 ")
-            })
-            .map(
-                |l| match (l.starts_with("| "), l.trim_end().strip_suffix(" |")) {
-                    (true, Some(body)) => body
-                        .rsplit_once(" | ")
-                        .map_or(l.to_string(), |(a, _)| a.to_string()),
-                    _ => l.to_string(),
-                },
-            )
-            .collect()
-    };
     let (a, b) = (
         untimed(&whole.join("report.md")),
         untimed(&joined.join("report.md")),
     );
     assert!(a.len() > 40);
     assert_eq!(a, b);
+}
+
+/// A report's markdown without its times: the last column of every table
+/// row (ns/ray) and the reference-cost table, which are all times.
+fn untimed(p: &Path) -> Vec<String> {
+    let text = std::fs::read_to_string(p).unwrap();
+    text.lines()
+        .filter(|l| !l.starts_with("| 64 ") && !l.starts_with("| 128 ") && !l.starts_with("| 256 "))
+        .map(
+            |l| match (l.starts_with("| "), l.trim_end().strip_suffix(" |")) {
+                (true, Some(body)) => body
+                    .rsplit_once(" | ")
+                    .map_or(l.to_string(), |(a, _)| a.to_string()),
+                _ => l.to_string(),
+            },
+        )
+        .collect()
+}
+
+/// Renders, `trace` output and the report's tables are bit-identical across
+/// runs and across thread counts (`RAYON_NUM_THREADS` 1 and 2).
+#[test]
+fn outputs_are_identical_across_runs_and_thread_counts() {
+    let d = temp_dir("determinism");
+    let mut rays = String::from("ox,oy,oz,dx,dy,dz\n");
+    for i in 0..200 {
+        let x = (i as f32 * 0.13).sin() * 4.0;
+        let y = (i as f32 * 0.29).cos() * 2.0;
+        rays.push_str(&format!("{x},{y},-8,{},{},1\n", -x * 0.05, -y * 0.07));
+    }
+    let rays = write(&d, "r.csv", &rays);
+    let mut outputs: Vec<(Vec<u8>, String, Vec<String>)> = Vec::new();
+    for (run, threads) in [(0, "1"), (1, "2"), (2, "2")] {
+        let png = d.join(format!("img{run}.png"));
+        let o = bin()
+            .env("RAYON_NUM_THREADS", threads)
+            .arg("render")
+            .args(["--res", "64x36", "--no-table", "-o"])
+            .arg(&png)
+            .output()
+            .unwrap();
+        assert!(o.status.success(), "{}", stderr(&o));
+        let o = bin()
+            .env("RAYON_NUM_THREADS", threads)
+            .arg("trace")
+            .arg("tests/data/derived/catmull-clark-shapes.pbrt")
+            .arg("--rays")
+            .arg(&rays)
+            .output()
+            .unwrap();
+        assert!(o.status.success(), "{}", stderr(&o));
+        let trace = stdout(&o);
+        let rep = d.join(format!("rep{run}"));
+        let o = bin()
+            .env("RAYON_NUM_THREADS", threads)
+            .arg("report")
+            .args([
+                "--rays",
+                "16",
+                "--families",
+                "random,grazing,tri_random",
+                "--out",
+            ])
+            .arg(&rep)
+            .output()
+            .unwrap();
+        assert!(o.status.success(), "{}", stderr(&o));
+        outputs.push((
+            std::fs::read(&png).unwrap(),
+            trace,
+            untimed(&rep.join("report.md")),
+        ));
+    }
+    for (k, o) in outputs.iter().enumerate().skip(1) {
+        assert!(o.0 == outputs[0].0, "the render of run {k} differs");
+        assert_eq!(o.1, outputs[0].1, "the trace of run {k} differs");
+        assert_eq!(o.2, outputs[0].2, "the report of run {k} differs");
+    }
 }

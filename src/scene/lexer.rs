@@ -1,6 +1,7 @@
 //! Tokens of the pbrt-v3 scene language, each with its position.
 
 use super::{Loc, SceneError};
+pub use crate::params::NumText;
 
 /// One token.
 #[derive(Clone, Debug, PartialEq)]
@@ -8,7 +9,7 @@ pub enum Tok {
     /// A directive name or a bare word (`true`, `false`).
     Ident(String),
     /// A number, kept as written (parsed later to the precision it is used at).
-    Num(String),
+    Num(NumText),
     /// A quoted string, escapes resolved.
     Str(String),
     /// `[`
@@ -29,126 +30,157 @@ pub struct Token {
 /// Splits `src` into tokens; `#` starts a comment that runs to the end of the
 /// line. `file` is the index of the file for locations.
 pub fn lex(src: &str, file: usize) -> Result<Vec<Token>, SceneError> {
+    let mut lexer = Lexer::new(src.to_string(), file);
     let mut out = Vec::new();
-    // a leading byte-order mark is not part of the text
-    let mut it = src
-        .strip_prefix('\u{feff}')
-        .unwrap_or(src)
-        .chars()
-        .peekable();
-    let (mut line, mut col) = (1u32, 1u32);
-    // a line ends at LF, CR LF or a lone CR (old Mac files)
-    macro_rules! bump {
-        ($c:expr) => {{
-            let lone_cr = $c == '\r' && it.peek() != Some(&'\n');
-            if $c == '\n' || lone_cr {
-                line += 1;
-                col = 1;
-            } else {
-                col += 1;
-            }
-        }};
-    }
-    while let Some(&c) = it.peek() {
-        let loc = Loc { file, line, col };
-        if c.is_whitespace() {
-            it.next();
-            bump!(c);
-        } else if c == '#' {
-            while let Some(&c) = it.peek() {
-                if c == '\n' || c == '\r' {
-                    break;
-                }
-                it.next();
-                bump!(c);
-            }
-        } else if c == '[' || c == ']' {
-            it.next();
-            bump!(c);
-            out.push(Token {
-                tok: if c == '[' { Tok::Open } else { Tok::Close },
-                loc,
-            });
-        } else if c == '"' {
-            it.next();
-            bump!(c);
-            let mut s = String::new();
-            loop {
-                let Some(c) = it.next() else {
-                    return Err(SceneError::at(loc, "unterminated string"));
-                };
-                if c == '\n' || c == '\r' {
-                    return Err(SceneError::at(
-                        loc,
-                        "unterminated string (newline inside quotes)",
-                    ));
-                }
-                bump!(c);
-                match c {
-                    '"' => break,
-                    '\\' => {
-                        let Some(e) = it.next() else {
-                            return Err(SceneError::at(loc, "unterminated string"));
-                        };
-                        bump!(e);
-                        s.push(match e {
-                            'n' => '\n',
-                            't' => '\t',
-                            'r' => '\r',
-                            'b' => '\u{8}',
-                            'f' => '\u{c}',
-                            other => other,
-                        });
-                    }
-                    c => s.push(c),
-                }
-            }
-            out.push(Token {
-                tok: Tok::Str(s),
-                loc,
-            });
-        } else if c.is_ascii_digit() || c == '-' || c == '+' || c == '.' {
-            let mut s = String::new();
-            while let Some(&c) = it.peek() {
-                if c.is_ascii_alphanumeric() || c == '-' || c == '+' || c == '.' {
-                    s.push(c);
-                    it.next();
-                    bump!(c);
-                } else {
-                    break;
-                }
-            }
-            if !is_number(&s) {
-                return Err(SceneError::at(loc, format!("malformed number '{s}'")));
-            }
-            out.push(Token {
-                tok: Tok::Num(s),
-                loc,
-            });
-        } else if c.is_ascii_alphabetic() || c == '_' {
-            let mut s = String::new();
-            while let Some(&c) = it.peek() {
-                if c.is_ascii_alphanumeric() || c == '_' {
-                    s.push(c);
-                    it.next();
-                    bump!(c);
-                } else {
-                    break;
-                }
-            }
-            out.push(Token {
-                tok: Tok::Ident(s),
-                loc,
-            });
-        } else {
-            // escaped, so that a NUL or a byte-order mark is visible
-            return Err(SceneError::at(
-                loc,
-                format!("unexpected character '{}'", c.escape_debug()),
-            ));
-        }
+    while let Some(t) = lexer.next_token()? {
+        out.push(t);
     }
     Ok(out)
+}
+
+/// Tokens one at a time, from text it owns: the parser holds one token at
+/// a time, never the whole file's (a mesh of a million triangles is nine
+/// million number tokens).
+#[derive(Debug)]
+pub struct Lexer {
+    src: String,
+    pos: usize,
+    line: u32,
+    col: u32,
+    file: usize,
+}
+
+impl Lexer {
+    /// The tokens of `src`, file index `file`; a leading byte-order mark is
+    /// not part of the text.
+    #[must_use]
+    pub fn new(src: String, file: usize) -> Lexer {
+        let pos = if src.starts_with('\u{feff}') { 3 } else { 0 };
+        Lexer {
+            src,
+            pos,
+            line: 1,
+            col: 1,
+            file,
+        }
+    }
+
+    fn peek(&self) -> Option<char> {
+        self.src[self.pos..].chars().next()
+    }
+
+    /// Takes one character; a line ends at LF, CR LF or a lone CR.
+    fn bump(&mut self) -> Option<char> {
+        let c = self.peek()?;
+        self.pos += c.len_utf8();
+        let lone_cr = c == '\r' && self.peek() != Some('\n');
+        if c == '\n' || lone_cr {
+            self.line += 1;
+            self.col = 1;
+        } else {
+            self.col += 1;
+        }
+        Some(c)
+    }
+
+    /// The next token, `None` at the end of the text.
+    pub fn next_token(&mut self) -> Result<Option<Token>, SceneError> {
+        loop {
+            let Some(c) = self.peek() else {
+                return Ok(None);
+            };
+            let loc = Loc {
+                file: self.file,
+                line: self.line,
+                col: self.col,
+            };
+            if c.is_whitespace() {
+                self.bump();
+            } else if c == '#' {
+                while let Some(c) = self.peek() {
+                    if c == '\n' || c == '\r' {
+                        break;
+                    }
+                    self.bump();
+                }
+            } else if c == '[' || c == ']' {
+                self.bump();
+                let tok = if c == '[' { Tok::Open } else { Tok::Close };
+                return Ok(Some(Token { tok, loc }));
+            } else if c == '"' {
+                self.bump();
+                let mut s = String::new();
+                loop {
+                    let Some(c) = self.bump() else {
+                        return Err(SceneError::at(loc, "unterminated string"));
+                    };
+                    match c {
+                        '\n' | '\r' => {
+                            return Err(SceneError::at(
+                                loc,
+                                "unterminated string (newline inside quotes)",
+                            ))
+                        }
+                        '"' => break,
+                        '\\' => {
+                            let Some(e) = self.bump() else {
+                                return Err(SceneError::at(loc, "unterminated string"));
+                            };
+                            s.push(match e {
+                                'n' => '\n',
+                                't' => '\t',
+                                'r' => '\r',
+                                'b' => '\u{8}',
+                                'f' => '\u{c}',
+                                other => other,
+                            });
+                        }
+                        c => s.push(c),
+                    }
+                }
+                return Ok(Some(Token {
+                    tok: Tok::Str(s),
+                    loc,
+                }));
+            } else if c.is_ascii_digit() || c == '-' || c == '+' || c == '.' {
+                let start = self.pos;
+                while let Some(c) = self.peek() {
+                    if c.is_ascii_alphanumeric() || c == '-' || c == '+' || c == '.' {
+                        self.bump();
+                    } else {
+                        break;
+                    }
+                }
+                let s = &self.src[start..self.pos];
+                if !is_number(s) {
+                    return Err(SceneError::at(loc, format!("malformed number '{s}'")));
+                }
+                return Ok(Some(Token {
+                    tok: Tok::Num(NumText::new(s)),
+                    loc,
+                }));
+            } else if c.is_ascii_alphabetic() || c == '_' {
+                let start = self.pos;
+                while let Some(c) = self.peek() {
+                    if c.is_ascii_alphanumeric() || c == '_' {
+                        self.bump();
+                    } else {
+                        break;
+                    }
+                }
+                return Ok(Some(Token {
+                    tok: Tok::Ident(self.src[start..self.pos].to_string()),
+                    loc,
+                }));
+            } else {
+                // escaped, so that a NUL or a byte-order mark is visible
+                return Err(SceneError::at(
+                    loc,
+                    format!("unexpected character '{}'", c.escape_debug()),
+                ));
+            }
+        }
+    }
 }
 
 /// `[+-]? (digits [. digits?] | . digits) ([eE] [+-]? digits)?`
@@ -200,7 +232,7 @@ mod tests {
         assert_eq!(t[0].tok, Tok::Ident("Shape".into()));
         assert_eq!(t[1].tok, Tok::Str("sphere".into()));
         assert_eq!((t[2].loc.line, t[2].loc.col), (2, 3));
-        assert_eq!(t[4].tok, Tok::Num("2.5e-1".into()));
+        assert_eq!(t[4].tok, Tok::Num(NumText::new("2.5e-1")));
     }
 
     #[test]

@@ -5,7 +5,7 @@ use std::path::{Path, PathBuf};
 
 use glam::{DMat4, DVec3, Vec3};
 
-use super::lexer::{lex, Tok, Token};
+use super::lexer::{Lexer, Tok, Token};
 use super::{CameraDesc, FilmDesc, Light, Loc, Notes, Scene, SceneError};
 use crate::geometry::build;
 use crate::geometry::Transform;
@@ -32,13 +32,17 @@ struct GraphicsState {
     area_light: Option<Vec3>,
 }
 
+/// A file being read: its lexer and the one token looked at ahead.
 struct Stream {
-    tokens: Vec<Token>,
-    pos: usize,
+    lexer: Lexer,
+    peeked: Option<Token>,
 }
 
 pub(super) struct Parser {
     streams: Vec<Stream>,
+    // a file's text that stopped being tokens: the parser saw the end of the
+    // input there, and this is the error to report instead of its own
+    lex_error: Option<SceneError>,
     files: Vec<String>,
     // the directory of each file, by file index (a stream is gone once its
     // last token is read, so paths resolve through the token's file)
@@ -82,6 +86,7 @@ pub fn parse_file(path: &Path) -> Result<Scene, SceneError> {
 pub fn parse_source(src: &str, name: &str, dir: &Path) -> Result<Scene, SceneError> {
     let mut p = Parser {
         streams: Vec::new(),
+        lex_error: None,
         files: vec![name.to_string()],
         dirs: vec![dir.to_path_buf()],
         ctm: DMat4::IDENTITY,
@@ -104,10 +109,15 @@ pub fn parse_source(src: &str, name: &str, dir: &Path) -> Result<Scene, SceneErr
             col: 1,
         },
     };
-    let result = lex(src, 0).and_then(|tokens| {
-        p.streams.push(Stream { tokens, pos: 0 });
-        p.run()
+    p.streams.push(Stream {
+        lexer: Lexer::new(src.to_string(), 0),
+        peeked: None,
     });
+    let result = p.run();
+    let result = match p.lex_error.take() {
+        Some(e) => Err(e),
+        None => result,
+    };
     match result {
         Ok(()) => {
             p.scene.files = p.files;
@@ -124,22 +134,34 @@ pub fn parse_source(src: &str, name: &str, dir: &Path) -> Result<Scene, SceneErr
 }
 
 impl Parser {
+    /// The next token without taking it; `None` at the end of the input, or
+    /// where a file stops being tokens (kept in `lex_error`).
     fn peek(&mut self) -> Option<&Token> {
-        while let Some(s) = self.streams.last() {
-            if s.pos < s.tokens.len() {
-                let s = self.streams.last()?;
-                return s.tokens.get(s.pos);
-            }
-            self.streams.pop();
+        if self.lex_error.is_some() {
+            return None;
         }
-        None
+        loop {
+            let s = self.streams.last_mut()?;
+            if s.peeked.is_none() {
+                match s.lexer.next_token() {
+                    Ok(Some(t)) => s.peeked = Some(t),
+                    Ok(None) => {
+                        self.streams.pop();
+                        continue;
+                    }
+                    Err(e) => {
+                        self.lex_error = Some(e);
+                        return None;
+                    }
+                }
+            }
+            return self.streams.last()?.peeked.as_ref();
+        }
     }
 
     fn next(&mut self) -> Option<Token> {
         self.peek()?;
-        let s = self.streams.last_mut()?;
-        let t = s.tokens[s.pos].clone();
-        s.pos += 1;
+        let t = self.streams.last_mut()?.peeked.take()?;
         self.last_loc = t.loc;
         Some(t)
     }
@@ -664,8 +686,10 @@ impl Parser {
         self.files.push(path.display().to_string());
         self.dirs
             .push(path.parent().map(Path::to_path_buf).unwrap_or_default());
-        let tokens = lex(&src, index)?;
-        self.streams.push(Stream { tokens, pos: 0 });
+        self.streams.push(Stream {
+            lexer: Lexer::new(src, index),
+            peeked: None,
+        });
         Ok(())
     }
 

@@ -24,6 +24,8 @@ mod nurbs;
 mod paraboloid;
 #[cfg(feature = "ply")]
 mod ply;
+#[cfg(feature = "ply")]
+pub use ply::parse as parse_ply;
 mod quadric;
 mod sphere;
 pub mod subdiv;

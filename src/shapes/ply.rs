@@ -119,7 +119,13 @@ pub fn read(path: &Path) -> Result<MeshInput, String> {
             .ok_or_else(|| "not a PLY file: no end_header in its first 1 MiB".to_string())
     };
     let bytes = crate::input::read_bytes(path, MAX_HEADER, has_end).map_err(|e| e.to_string())?;
-    check_header(&bytes)?;
+    parse(&bytes)
+}
+
+/// A PLY file's bytes into a mesh's input (alpha 1): its header checked
+/// against its size before the parser allocates for it.
+pub fn parse(bytes: &[u8]) -> Result<MeshInput, String> {
+    check_header(bytes)?;
     let mut r = std::io::Cursor::new(bytes);
     let ply = Parser::<DefaultElement>::new()
         .read_ply(&mut r)

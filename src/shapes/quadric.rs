@@ -499,10 +499,16 @@ impl<S: Surface> Shape for Quadric<S> {
         self.surface.object_bound()
     }
 
+    /// A hit whose world-space point is past `f32` (a shape near
+    /// `f32::MAX` under a transform) is no hit: the trace contract's point
+    /// is finite.
     fn intersect(&self, ray: &Ray, method: Method) -> Option<Hit> {
         let b = self.basic_intersect(ray, method)?;
         let o2w = &self.common.object_to_world;
         let dg = self.object_geometry(b.p, b.phi).transformed(o2w);
+        if !dg.p.is_finite() {
+            return None;
+        }
         let p_error = b.p_error.map(|e| {
             // the world image of the box p ± e, measured from the world point
             let bx: [Interval; 3] = std::array::from_fn(|i| Interval {

@@ -82,10 +82,10 @@ impl Triangle {
         let (duv02, duv12) = (uv0 - uv2, uv1 - uv2);
         let (dp02, dp12) = (p0 - p2, p1 - p2);
         let det = duv02.x * duv12.y - duv02.y * duv12.x;
-        // in f64: the cross product of edges near 10²⁰ overflows f32
-        let mut ng = dp02
-            .as_dvec3()
-            .cross(dp12.as_dvec3())
+        // in f64, edges and all: the cross product of edges near 10²⁰, and
+        // the edges themselves near f32::MAX, overflow f32
+        let mut ng = (p0.as_dvec3() - p2.as_dvec3())
+            .cross(p1.as_dvec3() - p2.as_dvec3())
             .normalize_or_zero()
             .as_vec3();
         let (mut dpdu, mut dpdv) = (Vec3::ZERO, Vec3::ZERO);
