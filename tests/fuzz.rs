@@ -7,8 +7,9 @@
 //! `fuzz_findings_stay_fixed` on each `cargo test`.
 //!
 //! `cargo test --release --test fuzz -- --ignored --nocapture` runs each
-//! target for 10⁶ inputs (`ULPRAY_FUZZ_INPUTS` to change it) and prints the
-//! figures docs/reliability.md quotes; without `--ignored`, each runs 2,000.
+//! target for 10⁶ inputs (`ULPRAY_FUZZ_INPUTS` to change it,
+//! `ULPRAY_FUZZ_TARGETS=scene,ply` to run only some) and prints the figures
+//! docs/reliability.md quotes; without `--ignored`, each runs 2,000.
 
 use std::panic::{catch_unwind, AssertUnwindSafe};
 use std::path::{Path, PathBuf};
@@ -579,7 +580,15 @@ fn targets() -> Vec<Target> {
 
 fn run_all(n: usize) {
     let mut all = Vec::new();
+    // ULPRAY_FUZZ_TARGETS=scene,ply runs only those
+    let only = std::env::var("ULPRAY_FUZZ_TARGETS").ok();
     for (name, target, seeds, dict, limit) in targets() {
+        if only
+            .as_ref()
+            .is_some_and(|o| !o.split(',').any(|t| t == name))
+        {
+            continue;
+        }
         let (count, secs, findings, slowest, accepted) =
             fuzz(name, target, &seeds, &dict, n, limit);
         println!(

@@ -16,8 +16,15 @@ pub struct Transform {
     inv: Mat4,
     // The matrix and inverse as f64 paths apply them: the f32 matrix exactly,
     // and the f64 inverse of that f32 matrix (not the f32 inverse).
-    m64: DMat4,
-    inv64: DMat4,
+    // One f64 matrix is stored, the other is the exact f64 image of its f32
+    // one (the scene's own matrix is exactly representable): for a scene
+    // transform, `wide` is the f64 inverse of the f32 matrix and the f64
+    // matrix is `m` itself; for its inverse, the other way round. 128 bytes
+    // a transform fewer, 256 a shape.
+    wide: DMat4,
+    // whether `wide` is the f64 inverse (then the f64 matrix is `m`), or the
+    // f64 matrix (then the f64 inverse is `inv`)
+    wide_is_inv: bool,
     // Whether `m` is exactly the transform (the scene's matrix) rather than a
     // rounding of it (an f32 inverse); `inv_exact` likewise for `inv`.
     m_exact: bool,
@@ -50,8 +57,8 @@ impl Transform {
     pub const IDENTITY: Transform = Transform {
         m: Mat4::IDENTITY,
         inv: Mat4::IDENTITY,
-        m64: DMat4::IDENTITY,
-        inv64: DMat4::IDENTITY,
+        wide: DMat4::IDENTITY,
+        wide_is_inv: true,
         m_exact: true,
         inv_exact: true,
         identity: true,
@@ -78,7 +85,8 @@ impl Transform {
             return Err(SingularTransform);
         }
         let mut t = Transform::from_parts(m32, inv);
-        t.inv64 = inv64;
+        t.wide = inv64;
+        t.wide_is_inv = true;
         t.m_exact = true;
         t.inv_exact = inv.as_dmat4() == inv64;
         Ok(t)
@@ -90,11 +98,29 @@ impl Transform {
         Transform {
             m,
             inv,
-            m64: m.as_dmat4(),
-            inv64: inv.as_dmat4(),
+            wide: inv.as_dmat4(),
+            wide_is_inv: true,
             m_exact: false,
             inv_exact: false,
             identity: m == Mat4::IDENTITY && inv == Mat4::IDENTITY,
+        }
+    }
+
+    /// The matrix as the `f64` paths apply it.
+    fn m64(&self) -> DMat4 {
+        if self.wide_is_inv {
+            self.m.as_dmat4()
+        } else {
+            self.wide
+        }
+    }
+
+    /// The inverse as the `f64` paths apply it.
+    fn inv64(&self) -> DMat4 {
+        if self.wide_is_inv {
+            self.wide
+        } else {
+            self.inv.as_dmat4()
         }
     }
 
@@ -122,8 +148,8 @@ impl Transform {
         Transform {
             m: self.inv,
             inv: self.m,
-            m64: self.inv64,
-            inv64: self.m64,
+            wide: self.wide,
+            wide_is_inv: !self.wide_is_inv,
             m_exact: self.inv_exact,
             inv_exact: self.m_exact,
             identity: self.identity,
@@ -158,7 +184,7 @@ impl Transform {
         if self.identity {
             return p;
         }
-        self.m64.project_point3(p)
+        self.m64().project_point3(p)
     }
 
     /// Applies the linear part to a vector in `f64`.
@@ -167,7 +193,7 @@ impl Transform {
         if self.identity {
             return v;
         }
-        self.m64.transform_vector3(v)
+        self.m64().transform_vector3(v)
     }
 
     /// Applies to a point in interval arithmetic: the result contains the
@@ -247,13 +273,17 @@ impl Transform {
             .fold(Bounds3::EMPTY, |acc, &c| acc.union_point(self.point(c)))
     }
 
-    /// `self ∘ other`: applies `other` first. Both matrices are multiplied in
-    /// `f32` (the inverse as `other⁻¹ · self⁻¹`).
+    /// `self ∘ other`: applies `other` first. Both `f32` matrices are
+    /// multiplied in `f32` (the inverse as `other⁻¹ · self⁻¹`); the `f64`
+    /// paths apply that `f32` product and the `f64` product of the `f64`
+    /// inverses.
     #[must_use]
     pub fn compose(&self, other: &Transform) -> Transform {
         let mut t = Transform::from_parts(self.m * other.m, other.inv * self.inv);
-        t.m64 = self.m64 * other.m64;
-        t.inv64 = other.inv64 * self.inv64;
+        // the f64 inverse as the product of the f64 inverses; the f64 matrix
+        // is then the f32 product itself
+        t.wide = other.inv64() * self.inv64();
+        t.wide_is_inv = true;
         t
     }
 

@@ -82,12 +82,7 @@ impl Triangle {
         let (duv02, duv12) = (uv0 - uv2, uv1 - uv2);
         let (dp02, dp12) = (p0 - p2, p1 - p2);
         let det = duv02.x * duv12.y - duv02.y * duv12.x;
-        // in f64, edges and all: the cross product of edges near 10²⁰, and
-        // the edges themselves near f32::MAX, overflow f32
-        let mut ng = (p0.as_dvec3() - p2.as_dvec3())
-            .cross(p1.as_dvec3() - p2.as_dvec3())
-            .normalize_or_zero()
-            .as_vec3();
+        let mut ng = unit_normal(p0, p1, p2);
         let (mut dpdu, mut dpdv) = (Vec3::ZERO, Vec3::ZERO);
         let degenerate = det.abs() < 1e-8;
         if !degenerate {
@@ -163,6 +158,79 @@ impl Triangle {
         let b2 = area(p0, p1, p) / total;
         [1.0 - b1 - b2, b1, b2]
     }
+}
+
+/// `normalize((p0 − p2) × (p1 − p2))`, in `f64` (the cross product of edges
+/// near 10²⁰, and the edges themselves near `f32::MAX`, overflow `f32`),
+/// from the two edges at the vertex opposite the longest edge: the same
+/// vector, but on a sliver with one vertex far from the other two, the two
+/// long edges round alike and their cross product cancels to 0.
+fn unit_normal(p0: Vec3, p1: Vec3, p2: Vec3) -> Vec3 {
+    let [a, b, c] = [p0, p1, p2].map(|p| p.as_dvec3());
+    // (a − c) × (b − c) = (b − a) × (c − a) = (c − b) × (a − b)
+    let (ab, bc, ca) = ((b - a).length(), (c - b).length(), (a - c).length());
+    let n = if bc >= ab && bc >= ca {
+        (b - a).cross(c - a)
+    } else if ca >= ab {
+        (c - b).cross(a - b)
+    } else {
+        (a - c).cross(b - c)
+    };
+    let n = n.normalize_or_zero();
+    if n != DVec3::ZERO {
+        return n.as_vec3();
+    }
+    // still 0: a sliver whose edges differ past f64's 53 bits (vertices
+    // near 10³⁷ and 10⁹ apart). The cross product again, each edge an exact
+    // sum of two f64 (TwoSum), each product an exact pair (FMA), the terms
+    // summed with Neumaier's compensation.
+    cross_compensated([p0, p1, p2])
+        .normalize_or_zero()
+        .as_vec3()
+}
+
+/// `(b − a) × (c − a)` for `f32` vertices, from exact edges and products:
+/// good to a few ulps of the result however the terms cancel.
+fn cross_compensated([a, b, c]: [Vec3; 3]) -> DVec3 {
+    let two_sum = |x: f64, y: f64| {
+        let s = x + y;
+        let bb = s - x;
+        (s, (x - (s - bb)) + (y - bb))
+    };
+    let edge = |p: Vec3, q: Vec3| -> [(f64, f64); 3] {
+        std::array::from_fn(|i| two_sum(f64::from(p[i]), -f64::from(q[i])))
+    };
+    let (e1, e2) = (edge(b, a), edge(c, a));
+    // every exact product term of x·y − z·w, x..w double-doubles
+    let component = |x: (f64, f64), y: (f64, f64), z: (f64, f64), w: (f64, f64)| {
+        let mut terms = Vec::with_capacity(16);
+        for (s, (u, v)) in [(1.0, (x, y)), (-1.0, (z, w))] {
+            for p in [u.0, u.1] {
+                for q in [v.0, v.1] {
+                    let hi = p * q;
+                    terms.push(s * hi);
+                    terms.push(s * p.mul_add(q, -hi));
+                }
+            }
+        }
+        // Neumaier's compensated sum
+        let (mut sum, mut comp) = (0.0f64, 0.0f64);
+        for t in terms {
+            let s2 = sum + t;
+            comp += if sum.abs() >= t.abs() {
+                (sum - s2) + t
+            } else {
+                (t - s2) + sum
+            };
+            sum = s2;
+        }
+        sum + comp
+    };
+    DVec3::new(
+        component(e1[1], e2[2], e1[2], e2[1]),
+        component(e1[2], e2[0], e1[0], e2[2]),
+        component(e1[0], e2[1], e1[1], e2[0]),
+    )
 }
 
 /// Runs a triangle search on `ray` with its direction scaled to a largest
