@@ -254,7 +254,7 @@ fn the_surface_intersector_lands_on_the_surface() {
                 continue;
             };
             converged += 1;
-            let r = n.common().world_to_object.ray(&ray);
+            let r = n.common().world_to_object().ray(&ray);
             let on_ray = r.o.as_dvec3() + r.d.as_dvec3() * s.t;
             let (p, _, _) = n.evaluate_f64(s.u, s.v);
             let size = b.diagonal().length() as f64;

@@ -243,7 +243,7 @@ impl<'a> EmbreeScene<'a> {
                         let child = cb.commit()?;
                         b.instance(&child, affine(&t))?;
                         children.push(child);
-                        instanced.push((s.id(), s.common().world_to_object));
+                        instanced.push((s.id(), s.common().world_to_object()));
                     } else {
                         unsupported.push((s.id(), s.name(), "a projective transform".to_string()));
                         continue;

@@ -144,6 +144,7 @@ impl Transform {
 
     /// The inverse transform (swaps the two stored matrices; no arithmetic).
     #[must_use]
+    #[inline]
     pub fn inverse(&self) -> Transform {
         Transform {
             m: self.inv,

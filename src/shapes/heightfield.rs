@@ -257,7 +257,7 @@ impl Heightfield {
     /// the `f32` vertices. Each is a few `ε` of those magnitudes (`γ₃` per
     /// transformed component), well inside the factor 64.
     fn margin(&self, ray: &Ray, o: DVec3) -> f64 {
-        let m = self.common.world_to_object.matrix().as_dmat4();
+        let m = self.common.world_to_object().matrix().as_dmat4();
         let inv_norm = (0..3)
             .map(|r| (0..3).map(|c| m.col(c)[r].abs()).sum::<f64>())
             .fold(0.0, f64::max);
@@ -271,7 +271,7 @@ impl Heightfield {
     /// cell_y)` tests one and returns the `t` beyond which nothing more is
     /// wanted (the best hit so far, or `None` to stop).
     fn walk(&self, ray: &Ray, mut visit: impl FnMut(usize, usize) -> Option<f64>) {
-        let r = self.common.world_to_object.ray(ray);
+        let r = self.common.world_to_object().ray(ray);
         let (o, d) = (r.o.as_dvec3(), r.d.as_dvec3());
         if !o.is_finite() || !d.is_finite() || d == DVec3::ZERO {
             return;

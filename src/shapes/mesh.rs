@@ -193,7 +193,10 @@ impl Shape for TriangleMesh {
 
     /// The box of the world-space vertices, taken back to object space.
     fn object_bound(&self) -> Bounds3 {
-        self.data.common.world_to_object.bounds(&self.world_bound())
+        self.data
+            .common
+            .world_to_object()
+            .bounds(&self.world_bound())
     }
 
     fn world_bound(&self) -> Bounds3 {

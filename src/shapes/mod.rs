@@ -61,10 +61,10 @@ use crate::params::{Loc, ParamSet, SceneError};
 /// What every shape carries: its placement, orientation and id.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct ShapeCommon {
-    /// Object space to world space.
+    /// Object space to world space; [`ShapeCommon::world_to_object`] is its
+    /// inverse (the same matrices the other way round: a transform holds both
+    /// directions, so a shape carries one).
     pub object_to_world: Transform,
-    /// World space to object space (the inverse of `object_to_world`).
-    pub world_to_object: Transform,
     /// `ReverseOrientation` was in effect: the normal is flipped.
     pub reverse_orientation: bool,
     /// `object_to_world` is a mirror: the normal is flipped (again).
@@ -79,11 +79,18 @@ impl ShapeCommon {
     pub fn new(object_to_world: Transform, reverse_orientation: bool, id: ShapeId) -> Self {
         Self {
             object_to_world,
-            world_to_object: object_to_world.inverse(),
             reverse_orientation,
             transform_swaps_handedness: object_to_world.swaps_handedness(),
             id,
         }
+    }
+
+    /// World space to object space: `object_to_world`'s matrices swapped (no
+    /// arithmetic).
+    #[must_use]
+    #[inline]
+    pub fn world_to_object(&self) -> Transform {
+        self.object_to_world.inverse()
     }
 
     /// Whether the geometric normal is flipped: once for each of

@@ -643,7 +643,7 @@ impl Nurbs {
     /// only one.
     #[must_use]
     pub fn surface_hit(&self, ray: &Ray, seed: &Hit) -> Option<SurfaceHit> {
-        let r = self.common.world_to_object.ray(ray);
+        let r = self.common.world_to_object().ray(ray);
         let (o, d) = (r.o.as_dvec3(), r.d.as_dvec3());
         let (mut u, mut v, mut t) = (seed.dg.u as f64, seed.dg.v as f64, seed.t as f64);
         let (ru, rv) = (

@@ -159,7 +159,7 @@ impl<S: Surface> Quadric<S> {
     /// just outside), for hits found by another path (Embree).
     #[must_use]
     pub fn surface_geometry(&self, p: Vec3) -> DifferentialGeometry {
-        let q = self.common.world_to_object.point(p);
+        let q = self.common.world_to_object().point(p);
         let (q, phi) = self
             .surface
             .clip(q)
@@ -199,7 +199,7 @@ impl<S: Surface> Quadric<S> {
             | Method::Cramer
             | Method::MollerTrumbore
             | Method::Watertight => {
-                let (r, k2) = self.common.world_to_object.ray(&world).unit_scaled();
+                let (r, k2) = self.common.world_to_object().ray(&world).unit_scaled();
                 let roots = self.roots_f32(&r, method)?;
                 (self.select(roots, r.tmax, |t| r.at(t))?, k.then(k2))
             }
@@ -275,7 +275,7 @@ impl<S: Surface> Quadric<S> {
     /// matrix, the coefficients, the q-form and the point; `t` and the point
     /// rounded to `f32` for the clipping and the answer.
     fn basic_f64(&self, ray: &Ray) -> Option<BasicHit> {
-        let w2o = &self.common.world_to_object;
+        let w2o = &self.common.world_to_object();
         let o = w2o.point_f64(ray.o.as_dvec3());
         let d = w2o.vector_f64(ray.d.as_dvec3());
         let (t0, t1) = match self.surface.equation::<f64>(o.to_array(), d.to_array()) {
@@ -318,7 +318,7 @@ impl<S: Surface> Quadric<S> {
     /// as [`Ray::unit_scaled`] scales a direction (exactly, both ends), and
     /// the `t` returned is in the units of the scaled ray, with the scale.
     fn basic_interval(&self, ray: &Ray) -> Option<(BasicHit, DirScale)> {
-        let w2o = &self.common.world_to_object;
+        let w2o = &self.common.world_to_object();
         let exact = |v: Vec3| {
             [
                 Interval::exact(v.x),
