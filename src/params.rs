@@ -146,7 +146,7 @@ pub enum Value {
 }
 
 /// One parameter of a directive.
-#[derive(Debug)]
+#[derive(Clone, Debug)]
 pub struct Param {
     /// The canonical type: integer, float, point2, vector2, point3, vector3,
     /// normal3, bool, string, texture, rgb, spectrum, xyz, blackbody.
@@ -293,7 +293,7 @@ impl Param {
 
 /// The parameters of one directive; lookups mark what was used, so that the
 /// rest can be reported as ignored.
-#[derive(Debug, Default)]
+#[derive(Clone, Debug, Default)]
 pub struct ParamSet {
     /// The parameters in the order written.
     pub params: Vec<Param>,

@@ -1890,3 +1890,145 @@ fn outputs_are_identical_across_runs_and_thread_counts() {
         assert_eq!(o.2, outputs[0].2, "the report of run {k} differs");
     }
 }
+
+const OBJECT: &str = r#"  Shape "sphere" "float radius" 0.5
+  AttributeBegin
+    Translate 1 0 0
+    Scale 0.5 0.5 0.5
+    Shape "trianglemesh" "point P" [-1 -1 0 1 -1 0 1 1 0 -1 1 0] "integer indices" [0 1 2 0 2 3]
+  AttributeEnd
+  Translate -1 0 0
+  Shape "disk" "float radius" 0.4
+"#;
+
+const PLACES: [&str; 2] = [
+    "Translate 0 0 2\n  Rotate 30 0 1 0",
+    "Translate 0 3 1\n  Scale 2 2 2",
+];
+
+/// Object instancing: an `ObjectInstance` refines into its object's shapes,
+/// and every method, the reference and Embree give the same `t`, point,
+/// normal and (u, v) as for the same shapes written out; the instance is one
+/// shape, its shapes' primitives numbered one after another.
+#[test]
+fn object_instances_trace_as_their_shapes_written_out() {
+    let d = temp_dir("instances");
+    let mut inst = format!("WorldBegin\nObjectBegin \"thing\"\n{OBJECT}ObjectEnd\n");
+    let mut flat = String::from("WorldBegin\n");
+    for p in PLACES {
+        inst.push_str(&format!(
+            "AttributeBegin\n  {p}\n  ObjectInstance \"thing\"\nAttributeEnd\n"
+        ));
+        flat.push_str(&format!("AttributeBegin\n  {p}\n{OBJECT}AttributeEnd\n"));
+    }
+    let inst = write(&d, "inst.pbrt", &inst);
+    let flat = write(&d, "flat.pbrt", &flat);
+    let mut rays = String::from("ox,oy,oz,dx,dy,dz\n");
+    for i in 0..20 {
+        for j in 0..20 {
+            let (x, y) = (-2.3 + 0.23 * i as f32, -1.0 + 0.3 * j as f32);
+            rays.push_str(&format!(
+                "{x},{y},-5,{},{},1\n",
+                0.001 * i as f32,
+                -0.002 * j as f32
+            ));
+        }
+    }
+    let rays = write(&d, "r.csv", &rays);
+    let trace = |scene: &Path, m: &str| {
+        let o = bin()
+            .arg("trace")
+            .arg(scene)
+            .arg("--rays")
+            .arg(&rays)
+            .args(["--method", m])
+            .output()
+            .unwrap();
+        assert!(o.status.success(), "{m}: {}", stderr(&o));
+        stdout(&o)
+    };
+    for m in ["qform", "watertight", "interval", "reference", "embree"] {
+        let (a, b) = (trace(&inst, m), trace(&flat, m));
+        let geometry = |t: &str| -> Vec<String> {
+            t.lines()
+                .map(|l| l.split(',').take(11).collect::<Vec<_>>().join(","))
+                .collect()
+        };
+        assert_eq!(geometry(&a), geometry(&b), "{m}");
+        let hits = a
+            .lines()
+            .skip(1)
+            .filter(|l| l.split(',').nth(1) == Some("1"))
+            .count();
+        assert!(hits > 100, "{m}: {hits} hits");
+        // the object's three shapes take ids 1-3; the instances are 4 and 5;
+        // inside one: the sphere is primitive 0, the two triangles 1 and 2,
+        // the disk 3
+        let mut seen = std::collections::BTreeSet::new();
+        for l in a
+            .lines()
+            .skip(1)
+            .filter(|l| l.split(',').nth(1) == Some("1"))
+        {
+            let f: Vec<&str> = l.split(',').collect();
+            seen.insert((f[11].to_string(), f[12].to_string()));
+        }
+        let want: std::collections::BTreeSet<(String, String)> = ["4", "5"]
+            .iter()
+            .flat_map(|s| (0..4).map(move |p| (s.to_string(), p.to_string())))
+            .collect();
+        assert_eq!(seen, want, "{m}");
+    }
+    // diff takes it, and nothing disagrees that does not in the flat scene
+    let o = bin()
+        .arg("diff")
+        .arg(&inst)
+        .arg("--rays")
+        .arg(&rays)
+        .output()
+        .unwrap();
+    assert!(o.status.success(), "{}", stderr(&o));
+}
+
+/// An instance no ray reaches is never refined; a refinement that fails is
+/// an error at the ObjectInstance; objects that nest, an instance inside an
+/// object and an unknown object are positioned errors.
+#[test]
+fn object_instance_errors_and_laziness() {
+    let d = temp_dir("instance-errors");
+    let rays = write(&d, "r.csv", "ox,oy,oz,dx,dy,dz\n0,0,-5,0,0,1\n");
+    for (k, (text, needle)) in [
+        ("WorldBegin\nObjectInstance \"nope\"\n", "t0.pbrt:2:1: ObjectInstance: no object \"nope\""),
+        ("WorldBegin\nObjectBegin \"a\"\nObjectBegin \"b\"\n", "t1.pbrt:3:1: ObjectBegin \"b\" inside ObjectBegin \"a\""),
+        ("WorldBegin\nObjectBegin \"a\"\nShape \"sphere\"\nObjectInstance \"a\"\n", "t2.pbrt:4:1: ObjectInstance \"a\" inside ObjectBegin \"a\""),
+        ("WorldBegin\nObjectEnd\n", "t3.pbrt:2:1: ObjectEnd without ObjectBegin"),
+        ("WorldBegin\nObjectBegin \"a\"\nShape \"sphere\" \"float radius\" -1\nObjectEnd\n", "t4.pbrt:3:1: Shape \"sphere\""),
+        (
+            "WorldBegin\nObjectBegin \"a\"\nScale 1e30 1 1\nShape \"sphere\"\nObjectEnd\nScale 1e30 1 1\nObjectInstance \"a\"\n",
+            "t5.pbrt:7:1: ObjectInstance \"a\": refining objectinstance failed: object \"a\", its shape at line 4",
+        ),
+    ]
+    .iter()
+    .enumerate()
+    {
+        let scene = write(&d, &format!("t{k}.pbrt"), text);
+        fails_with(bin().arg("trace").arg(&scene).arg("--rays").arg(&rays), needle);
+    }
+    let scene = ulpray::scene::parse_source(
+        &format!("WorldBegin\nObjectBegin \"o\"\n{OBJECT}ObjectEnd\nObjectInstance \"o\"\nTranslate 100 0 0\nObjectInstance \"o\"\n"),
+        "lazy.pbrt",
+        Path::new("."),
+    )
+    .unwrap();
+    let r = ulpray::Ray::new(ulpray::Vec3::new(0.0, 0.0, -5.0), ulpray::Vec3::Z);
+    assert!(scene.intersect(&r, ulpray::Method::QForm).is_some());
+    let refined: Vec<bool> = scene
+        .lazy_primitives()
+        .map(|(_, l)| l.is_refined())
+        .collect();
+    assert_eq!(
+        refined,
+        [true, false],
+        "only the instance the ray reaches is refined"
+    );
+}

@@ -1,6 +1,7 @@
 //! Lazy refinement: a shape that does not intersect itself (a mesh, a height
 //! field) is refined into its triangle mesh, and the triangles put in a BVH,
-//! the first time a ray reaches its box. Shapes no ray reaches are never
+//! the first time a ray reaches its box; an instance is refined into its
+//! shapes, and they are put in a BVH of their own. Shapes no ray reaches are never
 //! refined. A refinement that fails is kept, and reported by
 //! [`LazyAggregate::error`]; the shape is then traced as empty.
 
@@ -16,13 +17,85 @@ use crate::method::Method;
 use crate::shapes::triangle::{test, unit_scaled_search, Nearest};
 use crate::shapes::{MeshData, Shape, ShapeCommon, ShapeError, ShapeKind};
 
-/// A refinable shape and, once a ray has reached it, its mesh in a BVH.
+/// A refinable shape and, once a ray has reached it, its mesh in a BVH, or
+/// the shapes it refines into (an instance) in a BVH of their own, each
+/// that refines wrapped in turn.
 #[derive(Debug)]
 pub struct LazyAggregate {
     shape: Arc<dyn Shape>,
     mesh: OnceLock<Result<Arc<MeshData>, ShapeError>>,
     // `None` when the refinement failed
     accel: OnceLock<Option<MeshAccel>>,
+    shapes: OnceLock<Result<ShapesAccel, ShapeError>>,
+}
+
+/// An instance's children in a BVH, those that refine wrapped in a
+/// [`LazyAggregate`] of their own, with the number each one's primitives
+/// start at.
+#[derive(Debug)]
+struct ShapesAccel {
+    shapes: Vec<Arc<dyn Shape>>,
+    first_prim: Vec<u32>,
+    bvh: Bvh,
+}
+
+impl ShapesAccel {
+    fn new(shape: &dyn Shape) -> Result<ShapesAccel, ShapeError> {
+        let c = shape.refine_shapes()?;
+        let shapes: Vec<Arc<dyn Shape>> = c
+            .shapes
+            .iter()
+            .map(|s| {
+                if s.can_intersect() {
+                    s.clone()
+                } else {
+                    Arc::new(LazyAggregate::new(s.clone())) as Arc<dyn Shape>
+                }
+            })
+            .collect();
+        let items: Vec<BuildItem> = shapes.iter().map(|s| BuildItem::of(s.as_ref())).collect();
+        Ok(ShapesAccel {
+            bvh: Bvh::build(&items),
+            first_prim: c.first_prim.clone(),
+            shapes,
+        })
+    }
+
+    /// The nearest child hit, numbered in the instance; of children at the
+    /// same `t`, the first.
+    fn intersect(&self, ray: &Ray, method: Method) -> Option<Hit> {
+        let mut best: Option<(usize, Hit)> = None;
+        self.bvh.traverse(ray, |k, tmax| {
+            let mut r = *ray;
+            r.tmax = tmax;
+            if let Some(h) = self.shapes[k].intersect(&r, method) {
+                let better = match &best {
+                    None => true,
+                    Some((j, b)) => h.t < b.t || (h.t == b.t && k < *j),
+                };
+                if better {
+                    best = Some((k, h));
+                }
+            }
+            Some(best.as_ref().map_or(tmax, |(_, b)| b.t))
+        });
+        best.map(|(k, mut h)| {
+            h.dg.prim += self.first_prim[k];
+            h
+        })
+    }
+
+    fn intersect_p(&self, ray: &Ray, method: Method) -> bool {
+        let mut hit = false;
+        self.bvh.traverse(ray, |k, tmax| {
+            if self.shapes[k].intersect_p(ray, method) {
+                hit = true;
+                return None;
+            }
+            Some(tmax)
+        });
+        hit
+    }
 }
 
 /// A mesh's triangles in a BVH, their vertices gathered in the BVH's leaf
@@ -58,19 +131,47 @@ impl LazyAggregate {
             shape,
             mesh: OnceLock::new(),
             accel: OnceLock::new(),
+            shapes: OnceLock::new(),
         }
     }
 
     /// Whether the shape has been refined yet.
     #[must_use]
     pub fn is_refined(&self) -> bool {
-        self.mesh.get().is_some()
+        self.mesh.get().is_some() || self.shapes.get().is_some()
     }
 
-    /// The refinement's error, once a refinement has been tried and failed.
+    /// Whether the shape refines into other shapes (an instance) rather
+    /// than into a mesh.
+    fn refines_to_shapes(&self) -> bool {
+        matches!(self.shape.kind(), ShapeKind::Instance(_))
+    }
+
+    /// The refinement's error, once a refinement has been tried and failed
+    /// (for an instance, its children's refinements are part of its own: it
+    /// refines every child that refines, to number their primitives).
     #[must_use]
-    pub fn error(&self) -> Option<&ShapeError> {
-        self.mesh.get().and_then(|r| r.as_ref().err())
+    pub fn error(&self) -> Option<ShapeError> {
+        if let Some(Err(e)) = self.mesh.get() {
+            return Some(e.clone());
+        }
+        match self.shapes.get()? {
+            Err(e) => Some(e.clone()),
+            Ok(_) => None,
+        }
+    }
+
+    /// The instance's children in their BVH, refined when the first ray
+    /// reaches the box; `None` if the ray does not reach it (and no ray has
+    /// before) or the refinement failed.
+    fn shapes_for(&self, ray: &Ray) -> Option<&ShapesAccel> {
+        if self.shapes.get().is_none() && !self.reaches(ray) {
+            return None;
+        }
+        self.shapes
+            .get_or_init(|| ShapesAccel::new(self.shape.as_ref()))
+            .as_ref()
+            .ok()
     }
 
     /// The mesh, refining on first use (once, whichever thread gets here
@@ -131,12 +232,23 @@ impl Shape for LazyAggregate {
 
     /// The mesh (refining now if no ray has yet; the BVH waits for a ray).
     fn refine(&self) -> Result<Arc<MeshData>, ShapeError> {
+        if self.refines_to_shapes() {
+            return Err(ShapeError::NotRefinable(self.shape.name()));
+        }
         self.mesh().cloned().map_err(Clone::clone)
+    }
+
+    /// The shapes an instance refines into (the shape's own refinement).
+    fn refine_shapes(&self) -> Result<Arc<crate::shapes::Children>, ShapeError> {
+        self.shape.refine_shapes()
     }
 
     /// The nearest triangle's hit (the smaller file index on ties): only the basic
     /// test during traversal, the differential geometry once, for the winner.
     fn intersect(&self, ray: &Ray, method: Method) -> Option<Hit> {
+        if self.refines_to_shapes() {
+            return self.shapes_for(ray)?.intersect(ray, method);
+        }
         let m = self.accel_for(ray)?;
         if m.data.alpha_zero {
             return None;
@@ -156,6 +268,11 @@ impl Shape for LazyAggregate {
     }
 
     fn intersect_p(&self, ray: &Ray, method: Method) -> bool {
+        if self.refines_to_shapes() {
+            return self
+                .shapes_for(ray)
+                .is_some_and(|a| a.intersect_p(ray, method));
+        }
         let Some(m) = self.accel_for(ray) else {
             return false;
         };

@@ -566,7 +566,7 @@ fn print_scene_table(scene: &Scene) {
     let mut kinds: Vec<Kind> = scene
         .primitives
         .iter()
-        .map(|p| Kind::of(p.shape.as_ref()))
+        .flat_map(|p| Kind::of(p.shape.as_ref()))
         .collect();
     kinds.sort();
     kinds.dedup();

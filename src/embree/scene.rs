@@ -15,26 +15,29 @@ use crate::interaction::{DifferentialGeometry, Hit};
 use crate::render::Tracer;
 use crate::scene::Scene;
 use crate::shape::{Shape, ShapeId, ShapeKind};
-use crate::shapes::{Disk, Heightfield, MeshData, Quadric, Sphere, Triangle};
+use crate::shapes::{Heightfield, MeshData, Triangle};
 
+/// One Embree geometry: the scene's primitive it belongs to, the number its
+/// primitives start at inside that primitive (an instance's child), and the
+/// shape or mesh that answers for it.
 #[derive(Debug)]
-enum Geom<'a> {
+enum Geom {
     Mesh {
         prim: usize,
+        offset: u32,
         data: Arc<MeshData>,
     },
     Grid {
         prim: usize,
+        offset: u32,
         data: Arc<MeshData>,
-        h: &'a Heightfield,
+        shape: Arc<dyn Shape>,
     },
-    Sphere {
+    /// A full sphere or disk (as a point, or an instance of one).
+    Point {
         prim: usize,
-        q: &'a Quadric<Sphere>,
-    },
-    Disk {
-        prim: usize,
-        q: &'a Quadric<Disk>,
+        offset: u32,
+        shape: Arc<dyn Shape>,
     },
 }
 
@@ -43,7 +46,7 @@ enum Geom<'a> {
 pub struct EmbreeScene<'a> {
     scene: &'a Scene,
     embree: super::Scene,
-    geoms: Vec<Geom<'a>>,
+    geoms: Vec<Geom>,
     // the instanced object-space scenes, kept alive with the top scene
     _children: Vec<super::Scene>,
     // each instance's shape and world-to-object transform: Embree moves a
@@ -158,8 +161,16 @@ impl<'a> EmbreeScene<'a> {
             let c = t.matrix().to_cols_array();
             c[3] == 0.0 && c[7] == 0.0 && c[11] == 0.0 && c[15] == 1.0
         };
-        for (prim, p) in scene.primitives.iter().enumerate() {
-            let s: &'a dyn Shape = p.shape.as_ref();
+        // depth first, in scene order: an instance's children right after it
+        let mut work: Vec<(Arc<dyn Shape>, usize, u32)> = scene
+            .primitives
+            .iter()
+            .enumerate()
+            .rev()
+            .map(|(i, p)| (p.shape.clone(), i, 0))
+            .collect();
+        while let Some((shape, prim, offset)) = work.pop() {
+            let s: &dyn Shape = shape.as_ref();
             let b_world = s.world_bound();
             let corners = [b_world.min, b_world.max];
             if let Err(e) = check_coords("its world box", super::vec_coords(&corners)) {
@@ -167,14 +178,30 @@ impl<'a> EmbreeScene<'a> {
                 continue;
             }
             let full = |phimax: f32| phimax >= std::f32::consts::TAU;
-            let (point, geom) = match s.kind() {
+            let point = match s.kind() {
+                ShapeKind::Instance(_) => {
+                    match s.refine_shapes() {
+                        Ok(c) => {
+                            for (child, first) in c.shapes.iter().zip(&c.first_prim).rev() {
+                                work.push((child.clone(), prim, offset + first));
+                            }
+                        }
+                        Err(e) => unsupported.push((s.id(), s.name(), e.to_string())),
+                    }
+                    continue;
+                }
                 ShapeKind::Heightfield(h) if !config.heightfields_as_triangles && fits_grid(h) => {
                     match s.refine() {
                         Ok(data) => {
                             let (nu, nv) = h.size();
                             b.mask_next(alpha_mask(&data));
                             match b.grid(&mirrored(&data.p, nu, nv), nu, nv) {
-                                Ok(_) => geoms.push(Geom::Grid { prim, data, h }),
+                                Ok(_) => geoms.push(Geom::Grid {
+                                    prim,
+                                    offset,
+                                    data,
+                                    shape: shape.clone(),
+                                }),
                                 Err(e) => unsupported.push((s.id(), s.name(), e.0)),
                             }
                         }
@@ -193,7 +220,7 @@ impl<'a> EmbreeScene<'a> {
                             match b.triangles(&data.p, &data.tris) {
                                 Ok(id) => {
                                     debug_assert_eq!(id as usize, geoms.len());
-                                    geoms.push(Geom::Mesh { prim, data });
+                                    geoms.push(Geom::Mesh { prim, offset, data });
                                 }
                                 Err(e) => unsupported.push((s.id(), s.name(), e.0)),
                             }
@@ -205,21 +232,19 @@ impl<'a> EmbreeScene<'a> {
                 ShapeKind::Sphere(q) => {
                     let sp = q.surface();
                     if sp.zmin <= -sp.radius && sp.zmax >= sp.radius && full(sp.phimax) {
-                        let point = Point::Sphere { radius: sp.radius };
-                        (Ok(point), Geom::Sphere { prim, q })
+                        Ok(Point::Sphere { radius: sp.radius })
                     } else {
-                        (Err("a partial sphere"), Geom::Sphere { prim, q })
+                        Err("a partial sphere")
                     }
                 }
                 ShapeKind::Disk(q) => {
                     let d = q.surface();
-                    let point = (d.inner_radius == 0.0 && full(d.phimax))
+                    (d.inner_radius == 0.0 && full(d.phimax))
                         .then_some(Point::Disk {
                             height: d.height,
                             radius: d.radius,
                         })
-                        .ok_or("a partial disk or an annulus");
-                    (point, Geom::Disk { prim, q })
+                        .ok_or("a partial disk or an annulus")
                 }
                 ShapeKind::Cylinder(_)
                 | ShapeKind::Cone(_)
@@ -228,6 +253,11 @@ impl<'a> EmbreeScene<'a> {
                     unsupported.push((s.id(), s.name(), "Embree has no such geometry".into()));
                     continue;
                 }
+            };
+            let geom = Geom::Point {
+                prim,
+                offset,
+                shape: shape.clone(),
             };
             let t = s.common().object_to_world;
             let why = match point {
@@ -327,53 +357,67 @@ impl<'a> EmbreeScene<'a> {
         } else {
             h.geom
         };
-        match self.geoms.get(key as usize)? {
-            Geom::Mesh { prim, data } => {
+        let (prim, offset, mut hit) = match self.geoms.get(key as usize)? {
+            Geom::Mesh { prim, offset, data } => {
                 if (h.prim as usize) >= data.tris.len() {
                     return None;
                 }
                 let b = [1.0 - h.u - h.v, h.u, h.v];
                 let dg = Triangle::new(data.clone(), h.prim).geometry(b);
-                Some((
-                    *prim,
-                    Hit {
-                        t: h.t,
-                        dg,
-                        p_error: None,
-                        barycentric: Some(b),
-                    },
-                ))
+                let hit = Hit {
+                    t: h.t,
+                    dg,
+                    p_error: None,
+                    barycentric: Some(b),
+                };
+                (*prim, *offset, hit)
             }
-            Geom::Grid { prim, data, h: hf } => {
+            Geom::Grid {
+                prim,
+                offset,
+                data,
+                shape,
+            } => {
+                let ShapeKind::Heightfield(hf) = shape.kind() else {
+                    return None;
+                };
                 let k = grid_triangle(hf, data, h.u, h.v)?;
                 let tri = Triangle::new(data.clone(), k);
                 let b = tri.barycentrics_of(ray.at(h.t));
-                Some((
-                    *prim,
-                    Hit {
-                        t: h.t,
-                        dg: tri.geometry(b),
-                        p_error: None,
-                        barycentric: Some(b),
-                    },
-                ))
+                let hit = Hit {
+                    t: h.t,
+                    dg: tri.geometry(b),
+                    p_error: None,
+                    barycentric: Some(b),
+                };
+                (*prim, *offset, hit)
             }
-            Geom::Sphere { prim, q } => self.point_hit(*prim, h.t, q.surface_geometry(ray.at(h.t))),
-            Geom::Disk { prim, q } => self.point_hit(*prim, h.t, q.surface_geometry(ray.at(h.t))),
-        }
+            Geom::Point {
+                prim,
+                offset,
+                shape,
+            } => {
+                let p = ray.at(h.t);
+                let dg = match shape.kind() {
+                    ShapeKind::Sphere(q) => q.surface_geometry(p),
+                    ShapeKind::Disk(q) => q.surface_geometry(p),
+                    _ => return None,
+                };
+                (*prim, *offset, self.point_hit(h.t, dg))
+            }
+        };
+        hit.dg.prim += offset;
+        Some((prim, hit))
     }
 
     /// A hit on a sphere or disc point: this project's geometry at `o + t·d`.
-    fn point_hit(&self, prim: usize, t: f32, dg: DifferentialGeometry) -> Option<(usize, Hit)> {
-        Some((
-            prim,
-            Hit {
-                t,
-                dg,
-                p_error: None,
-                barycentric: None,
-            },
-        ))
+    fn point_hit(&self, t: f32, dg: DifferentialGeometry) -> Hit {
+        Hit {
+            t,
+            dg,
+            p_error: None,
+            barycentric: None,
+        }
     }
 
     /// Whether anything but shape `skip` is hit in `(0, tmax]`; an error for

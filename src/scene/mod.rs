@@ -23,7 +23,7 @@ use crate::accel::{BuildItem, Bvh, LazyAggregate};
 use crate::geometry::{Ray, Transform};
 use crate::interaction::Hit;
 use crate::method::Method;
-use crate::shape::{Primitive, ShapeId, ShapeKind};
+use crate::shape::{Primitive, Shape, ShapeId, ShapeKind};
 
 /// What a scene asked for that was not used.
 #[derive(Clone, Debug, Default)]
@@ -245,22 +245,33 @@ impl Scene {
     /// Empty when every shape is intersected by `method` itself.
     #[must_use]
     pub fn method_notes(&self, method: Method) -> Vec<MethodNote> {
-        // (a quadric, a sphere, a cylinder) per shape
-        let class = |p: &Primitive| match p.shape.kind() {
-            ShapeKind::Sphere(_) => (true, true, false),
-            ShapeKind::Cylinder(_) => (true, false, true),
-            ShapeKind::Disk(_)
-            | ShapeKind::Cone(_)
-            | ShapeKind::Paraboloid(_)
-            | ShapeKind::Hyperboloid(_) => (true, false, false),
-            ShapeKind::TriangleMesh(_)
-            | ShapeKind::Heightfield(_)
-            | ShapeKind::Nurbs(_)
-            | ShapeKind::LoopSubdiv(_)
-            | ShapeKind::CatmullClark(_) => (false, false, false),
-        };
-        let has =
-            |f: &dyn Fn((bool, bool, bool)) -> bool| self.primitives.iter().any(|p| f(class(p)));
+        // (a quadric, a sphere, a cylinder) per shape, an instance's
+        // prototype's shapes for it
+        fn classes(s: &dyn Shape, out: &mut Vec<(bool, bool, bool)>) {
+            match s.kind() {
+                ShapeKind::Sphere(_) => out.push((true, true, false)),
+                ShapeKind::Cylinder(_) => out.push((true, false, true)),
+                ShapeKind::Disk(_)
+                | ShapeKind::Cone(_)
+                | ShapeKind::Paraboloid(_)
+                | ShapeKind::Hyperboloid(_) => out.push((true, false, false)),
+                ShapeKind::TriangleMesh(_)
+                | ShapeKind::Heightfield(_)
+                | ShapeKind::Nurbs(_)
+                | ShapeKind::LoopSubdiv(_)
+                | ShapeKind::CatmullClark(_) => out.push((false, false, false)),
+                ShapeKind::Instance(i) => {
+                    for p in &i.prototype().shapes {
+                        classes(p.shape.as_ref(), out);
+                    }
+                }
+            }
+        }
+        let mut all = Vec::new();
+        for p in &self.primitives {
+            classes(p.shape.as_ref(), &mut all);
+        }
+        let has = |f: &dyn Fn((bool, bool, bool)) -> bool| all.iter().any(|c| f(*c));
         let mut out = Vec::new();
         if method.on_quadric() != method && has(&|c| c.0) {
             out.push(MethodNote::Quadrics(method));
@@ -363,8 +374,14 @@ impl Scene {
             .iter()
             .filter_map(|(i, l)| {
                 let e = l.error()?;
-                let name = self.primitives[*i].shape.name();
-                Some(self.error_at(*i, format!("Shape \"{name}\": {e}")))
+                let shape = &self.primitives[*i].shape;
+                let what = match shape.kind() {
+                    ShapeKind::Instance(inst) => {
+                        format!("ObjectInstance \"{}\"", inst.prototype().name)
+                    }
+                    _ => format!("Shape \"{}\"", shape.name()),
+                };
+                Some(self.error_at(*i, format!("{what}: {e}")))
             })
             .collect()
     }
@@ -417,6 +434,9 @@ impl Scene {
                 | ShapeKind::TriangleMesh(_)
                 | ShapeKind::Heightfield(_)
                 | ShapeKind::Nurbs(_) => continue,
+                // an instance's subdivision surfaces keep the levels they were
+                // given: their prototype is one for every instance
+                ShapeKind::Instance(_) => continue,
             };
             if lod.cap().is_none() {
                 continue;

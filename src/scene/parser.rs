@@ -2,6 +2,7 @@
 
 use std::collections::HashMap;
 use std::path::{Path, PathBuf};
+use std::sync::Arc;
 
 use glam::{DMat4, DVec3, Vec3};
 
@@ -11,7 +12,7 @@ use crate::geometry::build;
 use crate::geometry::Transform;
 use crate::params::{Param, ParamSet, Value};
 use crate::shape::{Material, Primitive, ShapeCommon, ShapeIds};
-use crate::shapes::ShapeSite;
+use crate::shapes::{Instance, ProtoShape, Prototype, ShapeSite};
 
 /// Directives pbrt-v3 accepts that change nothing here.
 const IGNORED_WITH_NAME_AND_PARAMS: [&str; 5] = [
@@ -54,7 +55,9 @@ pub(super) struct Parser {
     named_materials: HashMap<String, Material>,
     coord_systems: HashMap<String, DMat4>,
     in_world: bool,
-    object_depth: usize,
+    // the object being defined: its name, its shapes so far, its ObjectBegin
+    object: Option<(String, Vec<ProtoShape>, Loc)>,
+    objects: HashMap<String, Arc<Prototype>>,
     ids: ShapeIds,
     scene: Scene,
     last_loc: Loc,
@@ -100,7 +103,8 @@ pub fn parse_source(src: &str, name: &str, dir: &Path) -> Result<Scene, SceneErr
         named_materials: HashMap::new(),
         coord_systems: HashMap::new(),
         in_world: false,
-        object_depth: 0,
+        object: None,
+        objects: HashMap::new(),
         ids: ShapeIds::default(),
         scene: Scene::empty(),
         last_loc: Loc {
@@ -638,27 +642,38 @@ impl Parser {
             }
             "ObjectBegin" => {
                 self.require_world(name, loc, true)?;
-                self.expect_str("an object name", loc)?;
+                let (obj, _) = self.expect_str("an object name", loc)?;
+                if let Some((outer, _, at)) = &self.object {
+                    return Err(self.err(
+                        loc,
+                        format!(
+                            "ObjectBegin \"{obj}\" inside ObjectBegin \"{outer}\" (line {}): objects do not nest",
+                            at.line
+                        ),
+                    ));
+                }
                 self.attr_stack.push((self.gs.clone(), self.ctm, loc));
-                self.object_depth += 1;
-                self.notes()
-                    .ignore("ObjectBegin (object instancing)".into(), loc);
+                self.object = Some((obj, Vec::new(), loc));
             }
             "ObjectEnd" => {
-                if self.object_depth == 0 {
+                let Some((obj, shapes, _)) = self.object.take() else {
                     return Err(self.err(loc, "ObjectEnd without ObjectBegin"));
-                }
-                self.object_depth -= 1;
+                };
                 if let Some((gs, m, _)) = self.attr_stack.pop() {
                     self.gs = gs;
                     self.ctm = m;
                 }
+                let proto = Prototype {
+                    name: obj.clone(),
+                    shapes,
+                    dirs: self.dirs.clone(),
+                };
+                self.objects.insert(obj, Arc::new(proto));
             }
             "ObjectInstance" => {
                 self.require_world(name, loc, true)?;
-                self.expect_str("an object name", loc)?;
-                self.notes()
-                    .ignore("ObjectInstance (object instancing)".into(), loc);
+                let (obj, _) = self.expect_str("an object name", loc)?;
+                self.instance(&obj, loc)?;
             }
             "Include" | "Import" => {
                 let (f, floc) = self.expect_str("a file name", loc)?;
@@ -852,15 +867,45 @@ impl Parser {
         Ok(())
     }
 
+    /// `ObjectInstance "name"`: the object's prototype placed by the current
+    /// transform, one shape of its own (its id, its material).
+    fn instance(&mut self, obj: &str, loc: Loc) -> Result<(), SceneError> {
+        if let Some((outer, _, _)) = &self.object {
+            return Err(self.err(
+                loc,
+                format!("ObjectInstance \"{obj}\" inside ObjectBegin \"{outer}\": instances do not nest"),
+            ));
+        }
+        let Some(proto) = self.objects.get(obj).cloned() else {
+            return Err(self.err(
+                loc,
+                format!("ObjectInstance: no object \"{obj}\" (an object is defined by ObjectBegin before its instances)"),
+            ));
+        };
+        let id = self.ids.next_id();
+        if proto.shapes.is_empty() {
+            self.notes().ignore(
+                format!("ObjectInstance \"{obj}\" (the object has no shapes)"),
+                loc,
+            );
+            return Ok(());
+        }
+        let o2w = Transform::from_f64(self.ctm)
+            .map_err(|e| self.err(loc, format!("ObjectInstance \"{obj}\": {e}")))?;
+        let common = ShapeCommon::new(o2w, self.gs.reverse_orientation, id);
+        let shape = Arc::new(Instance::new(proto, self.ctm, common));
+        self.scene.primitives.push(Primitive {
+            shape,
+            material: self.gs.material,
+            emission: None,
+        });
+        self.scene.locs.push(Some(loc));
+        Ok(())
+    }
+
     fn shape(&mut self, ty: &str, set: &ParamSet, loc: Loc) -> Result<(), SceneError> {
         let id = self.ids.next_id();
         let what = format!("Shape \"{ty}\"");
-        if self.object_depth > 0 {
-            self.scene
-                .notes
-                .skip(ty, loc, "inside ObjectBegin (instancing is not supported)");
-            return Ok(());
-        }
         let Some(build) = crate::shapes::builder(ty) else {
             let why = if PBRT_SHAPES_NOT_YET.contains(&ty) {
                 "not supported yet"
@@ -879,11 +924,31 @@ impl Parser {
             dirs: &self.dirs,
             ignored: Vec::new(),
         };
+        let params = self.object.is_some().then(|| set.clone());
         let shape = build(set, &mut site)?;
         for (what, at) in std::mem::take(&mut site.ignored) {
             self.scene.notes.ignore(what, at);
         }
         self.report_unused(&what, set);
+        if let (Some((obj, shapes, _)), Some(params)) = (&mut self.object, params) {
+            // a prototype's shape: built here to check it and to bound it, and
+            // again for each instance, in world space, when a ray reaches it
+            if self.gs.area_light.is_some() {
+                self.scene.notes.ignore(
+                    format!("AreaLightSource for a shape of object \"{obj}\" (an instance's shapes emit nothing)"),
+                    loc,
+                );
+            }
+            shapes.push(ProtoShape {
+                ty: ty.to_string(),
+                params: std::sync::Mutex::new(params),
+                object_to_instance: self.ctm,
+                reverse_orientation: self.gs.reverse_orientation,
+                loc,
+                shape,
+            });
+            return Ok(());
+        }
         self.scene.primitives.push(Primitive {
             shape,
             material: self.gs.material,

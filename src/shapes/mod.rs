@@ -18,6 +18,7 @@ mod cylinder;
 mod disk;
 mod heightfield;
 mod hyperboloid;
+mod instance;
 mod mesh;
 mod mesh_data;
 mod nurbs;
@@ -36,6 +37,7 @@ pub use cylinder::Cylinder;
 pub use disk::Disk;
 pub use heightfield::{Heightfield, HeightfieldIntersector};
 pub use hyperboloid::Hyperboloid;
+pub use instance::{Children, Instance, ProtoShape, Prototype};
 pub use mesh::TriangleMesh;
 pub use mesh_data::{MeshData, MeshInput};
 pub use nurbs::{
@@ -152,9 +154,10 @@ impl std::error::Error for ShapeError {}
 /// In the spirit of parry's `TypedShape`.
 ///
 /// Shapes that refine ([`TriangleMesh`], [`Heightfield`], [`Nurbs`],
-/// [`LoopSubdiv`]) are traced as the
-/// triangle mesh [`Shape::refine`] gives: a consumer that handles meshes
-/// handles them by that one path.
+/// [`LoopSubdiv`], [`CatmullClark`]) are traced as the triangle mesh
+/// [`Shape::refine`] gives: a consumer that handles meshes handles them by
+/// that one path. An [`Instance`] is traced as the shapes
+/// [`Shape::refine_shapes`] gives, each handled as what it is.
 #[derive(Clone, Copy, Debug)]
 pub enum ShapeKind<'a> {
     /// `Shape "sphere"`.
@@ -179,6 +182,9 @@ pub enum ShapeKind<'a> {
     LoopSubdiv(&'a LoopSubdiv),
     /// `Shape "catmullclark"` (an extension).
     CatmullClark(&'a CatmullClark),
+    /// `ObjectInstance`: a prototype's shapes placed in the world, what it
+    /// refines into ([`Shape::refine_shapes`]).
+    Instance(&'a Instance),
 }
 
 impl ShapeKind<'_> {
@@ -197,6 +203,7 @@ impl ShapeKind<'_> {
             ShapeKind::Nurbs(_) => "nurbs",
             ShapeKind::LoopSubdiv(_) => "loopsubdiv",
             ShapeKind::CatmullClark(_) => "catmullclark",
+            ShapeKind::Instance(_) => "objectinstance",
         }
     }
 }
@@ -209,9 +216,11 @@ impl ShapeKind<'_> {
 ///
 /// A shape that refines (its [`Shape::can_intersect`] is false) turns into a
 /// triangle mesh ([`MeshData`]) once, on the first call of [`Shape::refine`],
-/// and keeps it; a scene wraps it in an
+/// or into other shapes ([`Shape::refine_shapes`]: an [`Instance`]), and
+/// keeps it; a scene wraps it in an
 /// [`accel::LazyAggregate`](crate::accel::LazyAggregate), which refines it and
-/// builds its BVH the first time a ray reaches its box.
+/// builds its BVH (over the mesh's triangles, or over the shapes, each that
+/// refines wrapped in turn) the first time a ray reaches its box.
 pub trait Shape: Send + Sync + fmt::Debug {
     /// The shared state: transforms, orientation, id.
     fn common(&self) -> &ShapeCommon;
@@ -243,6 +252,14 @@ pub trait Shape: Send + Sync + fmt::Debug {
     /// first call and shared after it. An error for a shape that does not
     /// refine, or whose refinement fails.
     fn refine(&self) -> Result<Arc<MeshData>, ShapeError> {
+        Err(ShapeError::NotRefinable(self.name()))
+    }
+
+    /// The shapes this shape is traced as, in world space, with the number
+    /// each one's primitives start at: made on the first call and shared
+    /// after it (an [`Instance`]). An error for a shape that does not refine
+    /// into shapes, or whose refinement fails.
+    fn refine_shapes(&self) -> Result<Arc<Children>, ShapeError> {
         Err(ShapeError::NotRefinable(self.name()))
     }
 

@@ -51,6 +51,9 @@ pub enum Judge {
     Quadric(ShapeIn),
     /// A mesh, or the mesh a shape refines into.
     Mesh(Arc<MeshData>),
+    /// The shapes a shape refines into (an instance), each with the number
+    /// its primitives start at: each judged by its own judge.
+    Shapes(Vec<(Arc<dyn Shape>, u32)>),
 }
 
 /// The judge of `shape` (refining it if it refines). Errors: a refinement
@@ -118,6 +121,69 @@ pub fn judge(shape: &dyn Shape) -> Result<Judge, VerifyError> {
             .refine()
             .map(Judge::Mesh)
             .map_err(VerifyError::Refinement),
+        ShapeKind::Instance(_) => shape
+            .refine_shapes()
+            .map(|c| {
+                Judge::Shapes(
+                    c.shapes
+                        .iter()
+                        .cloned()
+                        .zip(c.first_prim.iter().copied())
+                        .collect(),
+                )
+            })
+            .map_err(VerifyError::Refinement),
+    }
+}
+
+/// The reference's nearest hit on one shape: its quadric's exact roots, its
+/// mesh's exact triangles, or the nearest of its children's (an instance:
+/// their primitives numbered in it; of children at the same `t`, the first).
+pub fn shape_reference(shape: &dyn Shape, ray: &Ray) -> Result<Option<ExactHit>, VerifyError> {
+    Ok(match judge(shape)? {
+        // "alpha" 0 hides a mesh from camera rays in every path
+        Judge::Mesh(data) if data.alpha_zero => None,
+        Judge::Mesh(data) => mesh_reference(&data, ray)?,
+        Judge::Quadric(s) => {
+            let q = quadric_query(shape, s, ray);
+            let a = intersect(&q).map_err(VerifyError::Reference)?;
+            answer_hit(shape.id(), &a).map(|hit| ExactHit {
+                t64: a.hit.map_or(0.0, |h| h.t.f64),
+                hit,
+            })
+        }
+        Judge::Shapes(children) => {
+            let mut best: Option<ExactHit> = None;
+            for (c, first) in children {
+                if let Some(mut h) = shape_reference(c.as_ref(), ray)? {
+                    if best.as_ref().is_none_or(|b| h.t64 < b.t64) {
+                        h.hit.dg.prim += first;
+                        best = Some(h);
+                    }
+                }
+            }
+            best
+        }
+    })
+}
+
+/// Whether the reference finds any hit on one shape for a shadow ray.
+fn shape_occluded(shape: &dyn Shape, ray: &Ray) -> Result<bool, VerifyError> {
+    match judge(shape)? {
+        // "shadowalpha" 0 hides a mesh from shadow rays in every path
+        Judge::Mesh(data) if data.shadow_alpha_zero => Ok(false),
+        Judge::Mesh(data) => Ok(mesh_reference(&data, ray)?.is_some()),
+        Judge::Quadric(q) => intersect(&quadric_query(shape, q, ray))
+            .map(|a| a.hit.is_some())
+            .map_err(VerifyError::Reference),
+        Judge::Shapes(children) => {
+            for (c, _) in children {
+                if shape_occluded(c.as_ref(), ray)? {
+                    return Ok(true);
+                }
+            }
+            Ok(false)
+        }
     }
 }
 
@@ -143,7 +209,7 @@ pub fn quadric_query(shape: &dyn Shape, shape_in: ShapeIn, ray: &Ray) -> Query {
 pub fn query(shape: &dyn Shape, ray: &Ray) -> Option<Query> {
     match judge(shape).ok()? {
         Judge::Quadric(s) => Some(quadric_query(shape, s, ray)),
-        Judge::Mesh(_) => None,
+        Judge::Mesh(_) | Judge::Shapes(_) => None,
     }
 }
 
@@ -153,7 +219,7 @@ pub fn reference(shape: &dyn Shape, ray: &Ray) -> Result<Answer, VerifyError> {
         Judge::Quadric(s) => {
             intersect(&quadric_query(shape, s, ray)).map_err(VerifyError::Reference)
         }
-        Judge::Mesh(_) => Err(VerifyError::Unsupported(shape.name())),
+        Judge::Mesh(_) | Judge::Shapes(_) => Err(VerifyError::Unsupported(shape.name())),
     }
 }
 
@@ -176,20 +242,9 @@ pub struct ExactHit {
 pub fn scene_reference(scene: &Scene, ray: &Ray) -> Result<Option<(usize, ExactHit)>, VerifyError> {
     let mut best: Option<(usize, ExactHit)> = None;
     for (i, p) in scene.primitives.iter().enumerate() {
-        let h = match judge(p.shape.as_ref())? {
-            // "alpha" 0 hides a mesh from camera rays in every path
-            Judge::Mesh(data) if data.alpha_zero => None,
-            Judge::Mesh(data) => mesh_reference(&data, ray)?,
-            Judge::Quadric(s) => {
-                let q = quadric_query(p.shape.as_ref(), s, ray);
-                let a = intersect(&q).map_err(VerifyError::Reference)?;
-                reference_hit(scene, i, &a).map(|hit| ExactHit {
-                    t64: a.hit.map_or(0.0, |h| h.t.f64),
-                    hit,
-                })
-            }
+        let Some(h) = shape_reference(p.shape.as_ref(), ray)? else {
+            continue;
         };
-        let Some(h) = h else { continue };
         if best.as_ref().is_none_or(|(_, b)| h.t64 < b.t64) {
             best = Some((i, h));
         }
@@ -316,6 +371,11 @@ pub(crate) fn mesh_reference(
 /// to `f32`; the derivatives, which the reference does not compute, are zero.
 #[must_use]
 pub fn reference_hit(scene: &Scene, prim: usize, answer: &Answer) -> Option<Hit> {
+    answer_hit(scene.primitives.get(prim)?.shape.id(), answer)
+}
+
+/// A quadric's exact answer as a hit of shape `id`.
+fn answer_hit(id: ShapeId, answer: &Answer) -> Option<Hit> {
     let h = answer.hit?;
     let v = |r: [Rounded; 3]| Vec3::new(r[0].f32, r[1].f32, r[2].f32);
     Some(Hit {
@@ -329,7 +389,7 @@ pub fn reference_hit(scene: &Scene, prim: usize, answer: &Answer) -> Option<Hit>
             n: v(h.n),
             dndu: Vec3::ZERO,
             dndv: Vec3::ZERO,
-            shape: scene.primitives.get(prim)?.shape.id(),
+            shape: id,
             prim: 0,
         },
         p_error: None,
@@ -374,16 +434,7 @@ impl Tracer for ReferenceTracer<'_> {
     fn occluded(&self, ray: &Ray, skip: ShapeId) -> bool {
         self.scene.primitives.iter().any(|p| {
             let s = p.shape.as_ref();
-            let hit = || {
-                judge(s).and_then(|j| match j {
-                    // "shadowalpha" 0 hides a mesh from shadow rays in every path
-                    Judge::Mesh(data) if data.shadow_alpha_zero => Ok(false),
-                    Judge::Mesh(data) => Ok(mesh_reference(&data, ray)?.is_some()),
-                    Judge::Quadric(q) => intersect(&quadric_query(s, q, ray))
-                        .map(|a| a.hit.is_some())
-                        .map_err(VerifyError::Reference),
-                })
-            };
+            let hit = || shape_occluded(s, ray);
             s.id() != skip
                 && hit().unwrap_or_else(|_| {
                     self.undecided.fetch_add(1, Ordering::Relaxed);

@@ -66,22 +66,29 @@ impl Kind {
             .find(|k| k.name() == s)
     }
 
-    /// The kind a placed shape is measured as: its quadric, or `Mesh` for
-    /// every shape traced as a triangle mesh.
+    /// The kinds a placed shape is measured as: its quadric, `Mesh` for
+    /// every shape traced as a triangle mesh, its prototype's kinds for an
+    /// instance (without refining it).
     #[must_use]
-    pub fn of(shape: &dyn Shape) -> Kind {
+    pub fn of(shape: &dyn Shape) -> Vec<Kind> {
         match shape.kind() {
-            ShapeKind::Sphere(_) => Kind::Sphere,
-            ShapeKind::Cylinder(_) => Kind::Cylinder,
-            ShapeKind::Disk(_) => Kind::Disk,
-            ShapeKind::Cone(_) => Kind::Cone,
-            ShapeKind::Paraboloid(_) => Kind::Paraboloid,
-            ShapeKind::Hyperboloid(_) => Kind::Hyperboloid,
+            ShapeKind::Sphere(_) => vec![Kind::Sphere],
+            ShapeKind::Cylinder(_) => vec![Kind::Cylinder],
+            ShapeKind::Disk(_) => vec![Kind::Disk],
+            ShapeKind::Cone(_) => vec![Kind::Cone],
+            ShapeKind::Paraboloid(_) => vec![Kind::Paraboloid],
+            ShapeKind::Hyperboloid(_) => vec![Kind::Hyperboloid],
             ShapeKind::TriangleMesh(_)
             | ShapeKind::Heightfield(_)
             | ShapeKind::Nurbs(_)
             | ShapeKind::LoopSubdiv(_)
-            | ShapeKind::CatmullClark(_) => Kind::Mesh,
+            | ShapeKind::CatmullClark(_) => vec![Kind::Mesh],
+            ShapeKind::Instance(i) => i
+                .prototype()
+                .shapes
+                .iter()
+                .flat_map(|p| Kind::of(p.shape.as_ref()))
+                .collect(),
         }
     }
 
@@ -1017,6 +1024,7 @@ mod tests {
             ShapeKind::Nurbs(n) => format!("{:?} {:?} {:?}", n.u, n.v, n.cp),
             ShapeKind::LoopSubdiv(l) => format!("{:?} {:?} {}", l.faces, l.p, l.levels),
             ShapeKind::CatmullClark(c) => format!("{:?} {}", c.control, c.levels),
+            ShapeKind::Instance(i) => format!("{:?}", i.prototype().name),
             ShapeKind::Sphere(q) => format!("{:?}", q.surface()),
             ShapeKind::Cylinder(q) => format!("{:?}", q.surface()),
             ShapeKind::Disk(q) => format!("{:?}", q.surface()),

@@ -223,6 +223,7 @@ fn references(cases: &[Case]) -> Vec<Option<Exact>> {
             .ok()
             .map(Exact::Mesh),
         Judge::Quadric(_) => reference(c.shape.as_ref(), &c.ray).ok().map(Exact::Quadric),
+        Judge::Shapes(_) => None,
     };
     #[cfg(feature = "parallel")]
     {
