@@ -580,11 +580,11 @@ fn butterfly_boundary_four_point_rule_by_hand() {
 }
 
 /// Every `f32` butterfly vertex at every level against the exact butterfly
-/// subdivision (rationals; its weights are rational at valences 3, 4 and 6
-/// and on boundaries): the tetrahedron, the octahedron, fans of valence 3,
-/// 4 and 6 with their rims on the boundary, levels 1 to 3. Measured: at most
-/// 3.13 ulps (the fan of 4 at level 3); asserted: 5. (Valences 5 and 7 or
-/// more have irrational weights, which the reference does not take yet.)
+/// subdivision (rationals where its weights are rational, at valences 3, 4
+/// and 6 and on boundaries; MPFR intervals where they are not, at valence 5
+/// and 7 or more): the tetrahedron, the octahedron, fans of every valence
+/// 3..10 with their rims on the boundary, and bipyramids of every valence
+/// 3..10, levels 1 to 3. Measured: see `BUTTERFLY_ULPS`.
 #[test]
 fn every_butterfly_vertex_is_within_a_measured_bound_of_the_exact_subdivision() {
     let (ti, tp) = tetrahedron();
@@ -596,9 +596,12 @@ fn every_butterfly_vertex_is_within_a_measured_bound_of_the_exact_subdivision() 
         ("tetrahedron".to_string(), ti, tp),
         ("octahedron".to_string(), oi, oct),
     ];
-    for n in [3, 4, 6] {
-        let (fi, fp) = fans(n).remove(0);
+    for n in 3..=10 {
+        let mut two = fans(n);
+        let (bi, bp) = two.remove(1);
+        let (fi, fp) = two.remove(0);
         meshes.push((format!("fan of {n}"), fi, fp));
+        meshes.push((format!("bipyramid of {n}"), bi, bp));
     }
     let mut worst = 0.0f64;
     for (name, idx, p) in meshes {
@@ -610,8 +613,69 @@ fn every_butterfly_vertex_is_within_a_measured_bound_of_the_exact_subdivision() 
             worst = worst.max(u);
         }
     }
-    assert!(worst <= 5.0, "{worst}");
+    println!("butterfly, worst over every valence 3..10: {worst:.2} ulps");
+    assert!(worst <= BUTTERFLY_ULPS, "{worst}");
 }
+
+/// Measured by the test above (`cargo test --release --test subdiv
+/// every_butterfly -- --nocapture`): at most 4.05 ulps over every valence
+/// 3..10 at levels 1–3; the bound keeps a margin of 1.5x.
+const BUTTERFLY_ULPS: f64 = 6.0;
+
+/// Loop's original β has a cosine in it, so its exact subdivision runs in
+/// MPFR intervals: every `f32` control point of levels 1 to 3 of fans and
+/// bipyramids of every valence 3..10 and of the killeroo's control mesh,
+/// against the interval enclosure of the exact point (the farther end
+/// counts). Measured: see `LOOP_ORIGINAL_ULPS`.
+#[test]
+fn loops_original_beta_is_within_a_measured_bound_of_the_exact_subdivision() {
+    let c = ShapeCommon::new(Transform::IDENTITY, false, ShapeId(1));
+    let mut worst = 0.0f64;
+    let mut meshes: Vec<(String, Vec<i64>, Vec<Vec3>, ShapeCommon)> = Vec::new();
+    for n in 3..=10 {
+        for (k, (idx, p)) in fans(n).into_iter().enumerate() {
+            meshes.push((
+                format!("valence {n} ({})", ["fan", "bipyramid"][k]),
+                idx,
+                p,
+                c,
+            ));
+        }
+    }
+    let dir = Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/data/pbrt-v3");
+    let k = parse_source("WorldBegin Include \"geometry/killeroo.pbrt\"", "k", &dir).unwrap();
+    let ShapeKind::LoopSubdiv(kl) = k.primitives[0].shape.kind() else {
+        panic!("not a Loop surface")
+    };
+    let kidx: Vec<i64> = kl.faces.iter().flatten().map(|&i| i as i64).collect();
+    meshes.push(("killeroo".into(), kidx, kl.p.clone(), *kl.common()));
+    for (name, idx, p, common) in meshes {
+        for levels in 1..=3 {
+            let (l, _) = LoopSubdiv::new(
+                &idx,
+                p.clone(),
+                levels,
+                LoopBeta::Loop,
+                BoundaryLimit::BSpline,
+                common,
+            )
+            .unwrap();
+            let u = ulpray::verify::refined::loop_original_vertex_ulps(&l)
+                .expect("both paths take the mesh");
+            if name == "killeroo" {
+                println!("killeroo, original β, level {levels}: {u:.2} ulps");
+            }
+            worst = worst.max(u);
+        }
+    }
+    println!("Loop's original β, worst over every valence 3..10 and the killeroo: {worst:.2} ulps");
+    assert!(worst <= LOOP_ORIGINAL_ULPS, "{worst}");
+}
+
+/// Measured by the test above (`cargo test --release --test subdiv
+/// loops_original -- --nocapture`): at most 3.18 ulps (the killeroo at level
+/// 3; 2.19 and 2.65 at levels 1 and 2); the bound keeps a margin of 1.5x.
+const LOOP_ORIGINAL_ULPS: f64 = 5.0;
 
 /// Levels that would make more than 2²⁶ triangles are an error at the
 /// directive (the killeroo at level 10 is 8.7·10⁹ triangles: the refinement

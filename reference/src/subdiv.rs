@@ -18,6 +18,7 @@ use std::collections::BTreeMap;
 
 use rug::Rational;
 
+use crate::interval::Iv;
 use crate::transform::Affine;
 use crate::ReferenceError;
 
@@ -58,6 +59,110 @@ fn add(a: &mut P, b: &P, w: &Rational) {
 
 fn zero() -> P {
     std::array::from_fn(|_| Rational::new())
+}
+
+/// The numbers a subdivision runs in: exact rationals where every mask is
+/// rational, MPFR intervals (which contain the exact value) where a mask
+/// has a cosine in it.
+pub trait Num: Clone {
+    /// The rational `q`.
+    fn of(q: &Rational) -> Self;
+    /// `self + o`.
+    fn plus(&self, o: &Self) -> Self;
+    /// `self − o`.
+    fn minus(&self, o: &Self) -> Self;
+    /// `self · o`.
+    fn times(&self, o: &Self) -> Self;
+    /// `self / o`.
+    fn over(&self, o: &Self) -> Self;
+}
+
+impl Num for Rational {
+    fn of(q: &Rational) -> Self {
+        q.clone()
+    }
+    fn plus(&self, o: &Self) -> Self {
+        Rational::from(self + o)
+    }
+    fn minus(&self, o: &Self) -> Self {
+        Rational::from(self - o)
+    }
+    fn times(&self, o: &Self) -> Self {
+        Rational::from(self * o)
+    }
+    fn over(&self, o: &Self) -> Self {
+        Rational::from(self / o)
+    }
+}
+
+/// The precision of the interval subdivision: 256 bits keep every interval
+/// far narrower than an `f32` ulp after any level this project runs.
+pub const IV_PREC: u32 = 256;
+
+impl Num for Iv {
+    fn of(q: &Rational) -> Self {
+        Iv::rational(q, IV_PREC)
+    }
+    fn plus(&self, o: &Self) -> Self {
+        self.add(o)
+    }
+    fn minus(&self, o: &Self) -> Self {
+        self.sub(o)
+    }
+    fn times(&self, o: &Self) -> Self {
+        self.mul(o)
+    }
+    fn over(&self, o: &Self) -> Self {
+        self.div(o)
+    }
+}
+
+/// A point in `N`.
+type PN<N> = [N; 3];
+
+/// One level in `N`: control points and faces.
+type LevelN<N> = (Vec<PN<N>>, Vec<[u32; 3]>);
+
+fn n_of<N: Num>(n: i64, d: i64) -> N {
+    N::of(&r(n, d))
+}
+
+fn n_zero<N: Num>() -> PN<N> {
+    std::array::from_fn(|_| n_of(0, 1))
+}
+
+fn n_add<N: Num>(a: &mut PN<N>, b: &PN<N>, w: &N) {
+    for k in 0..3 {
+        a[k] = a[k].plus(&b[k].times(w));
+    }
+}
+
+/// `cos(2π j/k)` enclosed: exact where it is rational (at multiples of a
+/// quarter turn), else from MPFR's cosine rounded down and up at the ends of
+/// the enclosure of the angle, reduced to `(0, π)`, where cosine decreases.
+pub fn cos_turn(j: i64, k: i64) -> Iv {
+    let (j, k) = (j.rem_euclid(k), k);
+    // the angle 2πm/k with m in 0..=k/2 (cos(2π − x) = cos x)
+    let m = j.min(k - j);
+    let q = Rational::from((m, k));
+    if m == 0 {
+        return Iv::rational(&r(1, 1), IV_PREC);
+    }
+    if q == r(1, 2) {
+        return Iv::rational(&r(-1, 1), IV_PREC);
+    }
+    if q == r(1, 4) {
+        return Iv::rational(&r(0, 1), IV_PREC);
+    }
+    let two_pi_q =
+        Iv::pi(IV_PREC + 16).mul(&Iv::rational(&Rational::from(&q * 2u32), IV_PREC + 16));
+    // decreasing on (0, π): the low end of the cosine from the high angle
+    // the ends kept outward as they are narrowed to the working precision
+    let mut lo = rug::Float::with_val_round(IV_PREC, &two_pi_q.hi, rug::float::Round::Up).0;
+    let mut hi = rug::Float::with_val_round(IV_PREC, &two_pi_q.lo, rug::float::Round::Down).0;
+    lo.cos_round(rug::float::Round::Down);
+    hi.cos_round(rug::float::Round::Up);
+    Iv { lo, hi }
 }
 
 /// Per vertex: its neighbours, and (for a boundary vertex) the two it shares
@@ -126,48 +231,61 @@ fn beta(n: usize) -> Rational {
     }
 }
 
-/// One exact step; faces numbered as the `f32` path numbers them.
+/// One exact step (Warren's β, rationals); faces numbered as the `f32`
+/// path numbers them.
 fn step(p: &[P], faces: &[[u32; 3]]) -> Result<ExactLevel, ReferenceError> {
+    step_with(p, faces, &beta)
+}
+
+/// One step with the even-vertex weight `beta(n)` at valence `n`.
+fn step_with<N: Num>(
+    p: &[PN<N>],
+    faces: &[[u32; 3]],
+    beta: &dyn Fn(usize) -> N,
+) -> Result<LevelN<N>, ReferenceError> {
     let adj = adjacency(faces, p.len())?;
-    let mut out: Vec<P> = Vec::with_capacity(p.len() + adj.edges.len());
+    let mut out: Vec<PN<N>> = Vec::with_capacity(p.len() + adj.edges.len());
     for (i, v) in p.iter().enumerate() {
-        let mut q = zero();
+        let mut q = n_zero();
         if !adj.boundary[i].is_empty() {
-            add(&mut q, v, &r(3, 4));
+            n_add(&mut q, v, &n_of(3, 4));
             for &b in &adj.boundary[i] {
-                add(&mut q, &p[b as usize], &r(1, 8));
+                n_add(&mut q, &p[b as usize], &n_of(1, 8));
             }
         } else if adj.neighbours[i].is_empty() {
             q = v.clone();
         } else {
             let n = adj.neighbours[i].len();
             let b = beta(n);
-            add(
-                &mut q,
-                v,
-                &(Rational::from(1) - Rational::from(&b * n as u32)),
-            );
+            let centre = n_of::<N>(1, 1).minus(&b.times(&n_of(n as i64, 1)));
+            n_add(&mut q, v, &centre);
             for &j in &adj.neighbours[i] {
-                add(&mut q, &p[j as usize], &b);
+                n_add(&mut q, &p[j as usize], &b);
             }
         }
         out.push(q);
     }
     let mut index = BTreeMap::new();
     for (&(a, b), opp) in &adj.edges {
-        let mut q = zero();
+        let mut q = n_zero();
         if opp.len() == 1 {
-            add(&mut q, &p[a as usize], &r(1, 2));
-            add(&mut q, &p[b as usize], &r(1, 2));
+            n_add(&mut q, &p[a as usize], &n_of(1, 2));
+            n_add(&mut q, &p[b as usize], &n_of(1, 2));
         } else {
-            add(&mut q, &p[a as usize], &r(3, 8));
-            add(&mut q, &p[b as usize], &r(3, 8));
-            add(&mut q, &p[opp[0] as usize], &r(1, 8));
-            add(&mut q, &p[opp[1] as usize], &r(1, 8));
+            n_add(&mut q, &p[a as usize], &n_of(3, 8));
+            n_add(&mut q, &p[b as usize], &n_of(3, 8));
+            n_add(&mut q, &p[opp[0] as usize], &n_of(1, 8));
+            n_add(&mut q, &p[opp[1] as usize], &n_of(1, 8));
         }
         index.insert((a, b), out.len() as u32);
         out.push(q);
     }
+    Ok((out, split_faces(faces, &index)))
+}
+
+/// Each face split in four, numbered as the `f32` path numbers them (the
+/// corners' triangles in corner order, then the middle one).
+fn split_faces(faces: &[[u32; 3]], index: &BTreeMap<(u32, u32), u32>) -> Vec<[u32; 3]> {
     let e = |a: u32, b: u32| index[&(a.min(b), a.max(b))];
     let mut next = Vec::with_capacity(4 * faces.len());
     for t in faces {
@@ -177,8 +295,26 @@ fn step(p: &[P], faces: &[[u32; 3]]) -> Result<ExactLevel, ReferenceError> {
         next.push([t[2], e20, e12]);
         next.push([e01, e12, e20]);
     }
-    Ok((out, next))
+    next
 }
+
+/// Loop's original β, `(5/8 − (3/8 + ¼ cos 2π/n)²)/n`, enclosed.
+fn loop_beta(n: usize) -> Iv {
+    let c = cos_turn(1, n as i64);
+    let a = n_of::<Iv>(3, 8).plus(&c.times(&n_of(1, 4)));
+    n_of::<Iv>(5, 8)
+        .minus(&a.times(&a))
+        .over(&n_of(n as i64, 1))
+}
+
+/// The control points of every level of `q` with Loop's original β, in
+/// MPFR intervals (its β has a cosine), object space.
+pub fn loop_levels_original(q: &LoopQuery) -> Result<Vec<IvLevel>, ReferenceError> {
+    run_levels(q, |p, f| step_with(p, f, &loop_beta))
+}
+
+/// One level in intervals: control points and faces.
+pub type IvLevel = (Vec<[Iv; 3]>, Vec<[u32; 3]>);
 
 /// The exact control points of every level up to `q.levels` (before the
 /// limit step), object space, with each level's faces.
@@ -188,11 +324,14 @@ pub fn loop_levels(q: &LoopQuery) -> Result<Vec<ExactLevel>, ReferenceError> {
 
 /// Levels 0 to `q.levels` of the control mesh of `q`, one `step` each.
 /// Errors: a face out of range, and whatever `step` refuses.
-fn run_levels(
+fn run_levels<N: Num>(
     q: &LoopQuery,
-    step: impl Fn(&[P], &[[u32; 3]]) -> Result<ExactLevel, ReferenceError>,
-) -> Result<Vec<ExactLevel>, ReferenceError> {
-    let p = exact_points(&q.p)?;
+    step: impl Fn(&[PN<N>], &[[u32; 3]]) -> Result<LevelN<N>, ReferenceError>,
+) -> Result<Vec<LevelN<N>>, ReferenceError> {
+    let p: Vec<PN<N>> = exact_points(&q.p)?
+        .iter()
+        .map(|v| std::array::from_fn(|k| N::of(&v[k])))
+        .collect();
     if let Some(t) = q
         .faces
         .iter()
@@ -472,10 +611,46 @@ fn butterfly_weights(k: usize) -> Option<Vec<Rational>> {
 /// rule needs, and for what [`loop_levels`] refuses.
 pub fn butterfly_levels(q: &LoopQuery, w: f32) -> Result<Vec<ExactLevel>, ReferenceError> {
     let w = crate::q(w)?;
-    run_levels(q, |p, faces| butterfly_step(p, faces, &w))
+    run_levels(q, |p, faces| {
+        butterfly_step(p, faces, &w, &butterfly_weights)
+    })
 }
 
-fn butterfly_step(p: &[P], faces: &[[u32; 3]], w: &Rational) -> Result<ExactLevel, ReferenceError> {
+/// The butterfly weights of valence `k`, enclosed: the special rules at 3
+/// and 4, and `(¼ + cos 2πj/k + ½ cos 4πj/k)/k` from 5 on, rational or not.
+fn butterfly_weights_iv(k: usize) -> Option<Vec<Iv>> {
+    if k < 5 {
+        return butterfly_weights(k).map(|w| w.iter().map(Iv::of).collect());
+    }
+    let ki = k as i64;
+    Some(
+        (0..ki)
+            .map(|j| {
+                n_of::<Iv>(1, 4)
+                    .plus(&cos_turn(j, ki))
+                    .plus(&cos_turn(2 * j, ki).times(&n_of(1, 2)))
+                    .over(&n_of(ki, 1))
+            })
+            .collect(),
+    )
+}
+
+/// The butterfly subdivision of every valence, in MPFR intervals (valence 5
+/// and 7 or more have cosines in their weights): every level of `q`,
+/// object space.
+pub fn butterfly_levels_iv(q: &LoopQuery, w: f32) -> Result<Vec<IvLevel>, ReferenceError> {
+    let w = Iv::of(&crate::q(w)?);
+    run_levels(q, |p, faces| {
+        butterfly_step(p, faces, &w, &butterfly_weights_iv)
+    })
+}
+
+fn butterfly_step<N: Num>(
+    p: &[PN<N>],
+    faces: &[[u32; 3]],
+    w: &N,
+    weights: &dyn Fn(usize) -> Option<Vec<N>>,
+) -> Result<LevelN<N>, ReferenceError> {
     let adj = adjacency(faces, p.len())?;
     // next around each vertex: face (v, a, b) gives a → b
     let mut next: Vec<BTreeMap<u32, u32>> = vec![BTreeMap::new(); p.len()];
@@ -505,31 +680,33 @@ fn butterfly_step(p: &[P], faces: &[[u32; 3]], w: &Rational) -> Result<ExactLeve
             .copied()
             .find(|&z| z != not)
     };
-    let from_vertex = |v: u32, other: u32| -> Result<P, ReferenceError> {
+    let from_vertex = |v: u32, other: u32| -> Result<PN<N>, ReferenceError> {
         let ring = ring_from(v, other);
-        let ws = butterfly_weights(ring.len()).ok_or_else(|| {
+        let ws = weights(ring.len()).ok_or_else(|| {
             ReferenceError::Degenerate(format!(
                 "valence {} has irrational butterfly weights",
                 ring.len()
             ))
         })?;
-        let mut q = scale(&p[v as usize], &r(3, 4));
+        let mut q = n_zero();
+        n_add(&mut q, &p[v as usize], &n_of(3, 4));
         for (j, wj) in ws.iter().enumerate() {
-            add(&mut q, &p[ring[j] as usize], wj);
+            n_add(&mut q, &p[ring[j] as usize], wj);
         }
         Ok(q)
     };
-    let mut out: Vec<P> = p.to_vec();
+    let half = n_of::<N>(1, 2);
+    let mut out: Vec<PN<N>> = p.to_vec();
     let mut index = BTreeMap::new();
     for (&(a, b), opp) in &adj.edges {
         let q = if opp.len() == 1 {
             let x = adj.boundary[a as usize].iter().copied().find(|&z| z != b);
             let y = adj.boundary[b as usize].iter().copied().find(|&z| z != a);
-            let mut q = zero();
-            add(&mut q, &p[a as usize], &r(9, 16));
-            add(&mut q, &p[b as usize], &r(9, 16));
+            let mut q = n_zero();
+            n_add(&mut q, &p[a as usize], &n_of(9, 16));
+            n_add(&mut q, &p[b as usize], &n_of(9, 16));
             for z in [x, y].into_iter().flatten() {
-                add(&mut q, &p[z as usize], &r(-1, 16));
+                n_add(&mut q, &p[z as usize], &n_of(-1, 16));
             }
             q
         } else {
@@ -537,48 +714,79 @@ fn butterfly_step(p: &[P], faces: &[[u32; 3]], w: &Rational) -> Result<ExactLeve
             let (ka, kb) = (valence(a), valence(b));
             if ia && ib && ka == 6 && kb == 6 {
                 let (c, d) = (opp[0], opp[1]);
-                let mut q = zero();
-                add(&mut q, &p[a as usize], &r(1, 2));
-                add(&mut q, &p[b as usize], &r(1, 2));
-                let two_w = Rational::from(w * 2u32);
-                add(&mut q, &p[c as usize], &two_w);
-                add(&mut q, &p[d as usize], &two_w);
-                let mw = Rational::from(-w);
+                let mut q = n_zero();
+                n_add(&mut q, &p[a as usize], &half);
+                n_add(&mut q, &p[b as usize], &half);
+                let two_w = w.times(&n_of(2, 1));
+                n_add(&mut q, &p[c as usize], &two_w);
+                n_add(&mut q, &p[d as usize], &two_w);
+                let mw = n_of::<N>(0, 1).minus(w);
                 for (x, y, not) in [(a, c, b), (b, c, a), (a, d, b), (b, d, a)] {
                     if let Some(e) = beyond(x, y, not) {
-                        add(&mut q, &p[e as usize], &mw);
+                        n_add(&mut q, &p[e as usize], &mw);
                     }
                 }
                 q
             } else if ia && ib && ka != 6 && kb != 6 {
                 let (qa, qb) = (from_vertex(a, b)?, from_vertex(b, a)?);
-                let mut q = scale(&qa, &r(1, 2));
-                add(&mut q, &qb, &r(1, 2));
+                let mut q = n_zero();
+                n_add(&mut q, &qa, &half);
+                n_add(&mut q, &qb, &half);
                 q
             } else if ia && (ka != 6 || !ib) {
                 from_vertex(a, b)?
             } else if ib {
                 from_vertex(b, a)?
             } else {
-                let mut q = zero();
-                add(&mut q, &p[a as usize], &r(3, 8));
-                add(&mut q, &p[b as usize], &r(3, 8));
-                add(&mut q, &p[opp[0] as usize], &r(1, 8));
-                add(&mut q, &p[opp[1] as usize], &r(1, 8));
+                let mut q = n_zero();
+                n_add(&mut q, &p[a as usize], &n_of(3, 8));
+                n_add(&mut q, &p[b as usize], &n_of(3, 8));
+                n_add(&mut q, &p[opp[0] as usize], &n_of(1, 8));
+                n_add(&mut q, &p[opp[1] as usize], &n_of(1, 8));
                 q
             }
         };
         index.insert((a, b), out.len() as u32);
         out.push(q);
     }
-    let e = |a: u32, b: u32| index[&(a.min(b), a.max(b))];
-    let mut next_faces = Vec::with_capacity(4 * faces.len());
-    for t in faces {
-        let (e01, e12, e20) = (e(t[0], t[1]), e(t[1], t[2]), e(t[2], t[0]));
-        next_faces.push([t[0], e01, e20]);
-        next_faces.push([t[1], e12, e01]);
-        next_faces.push([t[2], e20, e12]);
-        next_faces.push([e01, e12, e20]);
+    Ok((out, split_faces(faces, &index)))
+}
+
+#[cfg(test)]
+mod iv_tests {
+    use super::*;
+
+    fn contains(iv: &Iv, x: &Rational) -> bool {
+        iv.lo <= *x && *x <= iv.hi
     }
-    Ok((out, next_faces))
+
+    /// The enclosures hold what they must: cos(2π/5) = (√5 − 1)/4, exact
+    /// values at quarter turns, Loop's β against its f64 formula, and the
+    /// butterfly's interval weights around the rational ones at valences 3,
+    /// 4 and 6; and they are narrow.
+    #[test]
+    fn cosines_and_weights_are_enclosed() {
+        let c5 = cos_turn(1, 5);
+        let lo = rug::Float::with_val(300, 5).sqrt() - 1u32;
+        let x = rug::Float::with_val(300, lo / 4u32);
+        assert!(c5.lo <= x && x <= c5.hi);
+        let width = rug::Float::with_val(300, &c5.hi - &c5.lo);
+        assert!(width < 1e-70, "{width}");
+        assert!(contains(&cos_turn(3, 12), &r(0, 1)));
+        assert!(contains(&cos_turn(2, 4), &r(-1, 1)));
+        assert!(contains(&cos_turn(1, 6), &r(1, 2)));
+        for n in 3..=10usize {
+            let b = loop_beta(n);
+            let c = (2.0 * std::f64::consts::PI / n as f64).cos();
+            let f = (0.625 - (0.375 + 0.25 * c).powi(2)) / n as f64;
+            let mid = rug::Float::with_val(64, &b.lo + &b.hi) / 2u32;
+            assert!((mid.to_f64() - f).abs() < 1e-15, "{n}");
+        }
+        for k in [3usize, 4, 6] {
+            let exact = butterfly_weights(k).unwrap();
+            for (e, iv) in exact.iter().zip(butterfly_weights_iv(k).unwrap()) {
+                assert!(contains(&iv, e), "valence {k}: {e}");
+            }
+        }
+    }
 }

@@ -342,13 +342,21 @@ pub fn pitfalls_markdown(
          original β equals Warren's at valences 3 and 6 only. Every mask is a convex combination, \
          so the `f32` error of a vertex stays at a few ulps and grows slowly with the level: \
          [report/refined.md](report/refined.md) has it, level by level on the killeroo, against the \
-         exact rational subdivision, from this run (tests/subdiv.rs asserts the bound).\n\n\
+         exact rational subdivision, from this run (tests/subdiv.rs asserts the bound). With Loop's \
+         original β the masks have a cosine in them, and the reference subdivides in MPFR \
+         intervals (256 bits, each interval containing the exact point): every `f32` control point \
+         of levels 1–3 of fans and bipyramids of every valence 3..10 and of the killeroo is within \
+         3.18 ulps of the far end of its interval (the killeroo at level 3; `cargo test --release \
+         --test subdiv loops_original -- --nocapture`).\n\n\
          The modified butterfly interpolates (old vertices keep their bits) but its stencils have \
          negative weights, so its surface leaves the control points' convex hull: the box a BVH \
          gives it must grow (by twice the weights' negative sum per unit of edge, summed over the \
          halving levels), and the refinement checks every vertex against that box rather than \
          lose hits outside it. Its weights are rational at valences 3, 4 and 6 and on boundaries \
-         (the reference checks those exactly), and involve cosines elsewhere.\n\n\
+         (the reference checks those exactly, in rationals), and involve cosines elsewhere (there \
+         in MPFR intervals): over the tetrahedron, the octahedron and fans and bipyramids of every \
+         valence 3..10, levels 1–3, every `f32` vertex is within 4.05 ulps of the exact one \
+         (`cargo test --release --test subdiv every_butterfly -- --nocapture`).\n\n\
          Catmull–Clark's masks are all rational (creases too, for `f32` sharpness): the reference \
          runs it exactly. Against Embree's own subdivision surface (Gregory patches around \
          extraordinary vertices, a tessellation of its patches at the rate it is given) level k \

@@ -62,6 +62,62 @@ fn ulps(got: glam::Vec3, exact: &[Rational; 3]) -> Option<f64> {
     )
 }
 
+/// [`ulps`] against an interval enclosure of the exact vertex: the distance
+/// to its farther end, so the figure bounds the error from above (the
+/// enclosures are 2⁻²⁵⁰ wide, far below an ulp).
+fn ulps_iv(got: glam::Vec3, exact: &[ulpray_reference::Iv; 3]) -> Option<f64> {
+    let ends: Vec<(f64, f64)> = exact
+        .iter()
+        .map(|c| (c.lo.to_f64(), c.hi.to_f64()))
+        .collect();
+    if ends.iter().any(|(a, b)| !a.is_finite() || !b.is_finite()) {
+        return None;
+    }
+    let scale = ends
+        .iter()
+        .fold(0.0f64, |a, (l, h)| a.max(l.abs()).max(h.abs()));
+    Some(
+        (0..3)
+            .map(|k| {
+                let g = got[k] as f64;
+                (g - ends[k].0).abs().max((g - ends[k].1).abs()) / ulp_f32(scale)
+            })
+            .fold(0.0, f64::max),
+    )
+}
+
+/// The largest error, in ulps of each vertex's largest coordinate, of a Loop
+/// surface with Loop's original β (its cosine makes the exact subdivision
+/// irrational) against the subdivision in MPFR intervals: every level's
+/// control points, object space. `None` if the paths disagree on the mesh.
+#[must_use]
+pub fn loop_original_vertex_ulps(l: &LoopSubdiv) -> Option<f64> {
+    let q = LoopQuery {
+        faces: l.faces.clone(),
+        p: l.p.iter().map(|v| v.to_array()).collect(),
+        levels: l.levels,
+        pbrt_boundary: l.boundary == BoundaryLimit::Pbrt,
+        object_to_world: l.common().object_to_world.matrix().to_cols_array(),
+    };
+    let mut worst = 0.0f64;
+    for (k, (ep, ef)) in ulpray_reference::loop_levels_original(&q)
+        .ok()?
+        .iter()
+        .enumerate()
+    {
+        let m = l.level(k as u32).ok()?;
+        if m.faces.len() != ef.len() {
+            return None;
+        }
+        for (a, b) in m.faces.iter().zip(ef) {
+            for j in 0..3 {
+                worst = worst.max(ulps_iv(m.p[a[j] as usize], &ep[b[j] as usize])?);
+            }
+        }
+    }
+    Some(worst)
+}
+
 /// The largest error, in ulps of each vertex's largest coordinate, of a Loop
 /// surface's `f32` vertices against the exact subdivision: every level's
 /// control points (object space), and the limit positions of the last level
@@ -166,9 +222,10 @@ pub fn catmull_clark_vertex_ulps(c: &crate::shapes::CatmullClark) -> Option<f64>
 
 /// The largest error, in ulps of each vertex's largest coordinate, of a
 /// butterfly surface's `f32` vertices at every level against the exact
-/// butterfly subdivision (rational where its weights are: every interior
-/// vertex of valence 3, 4 or 6), compared corner by corner of the faces.
-/// `None` if either path refuses the mesh.
+/// butterfly subdivision: in rationals where its weights are (every interior
+/// vertex of valence 3, 4 or 6), in MPFR intervals where they are not
+/// (valence 5 and 7 or more, whose weights have cosines), compared corner by
+/// corner of the faces. `None` if either path refuses the mesh.
 #[must_use]
 pub fn butterfly_vertex_ulps(l: &LoopSubdiv) -> Option<f64> {
     let crate::shapes::subdiv::Scheme::Butterfly { tension } = l.scheme else {
@@ -181,19 +238,34 @@ pub fn butterfly_vertex_ulps(l: &LoopSubdiv) -> Option<f64> {
         pbrt_boundary: false,
         object_to_world: l.common().object_to_world.matrix().to_cols_array(),
     };
-    let mut worst = 0.0f64;
-    for (k, (ep, ef)) in ulpray_reference::butterfly_levels(&q, tension)
-        .ok()?
-        .iter()
-        .enumerate()
-    {
-        let m = l.level(k as u32).ok()?;
-        for (a, b) in m.faces.iter().zip(ef) {
-            for j in 0..3 {
-                worst = worst.max(ulps(m.p[a[j] as usize], &ep[b[j] as usize])?);
+    // every level's vertices, corner by corner of the faces, against `exact`
+    type Level<T> = (Vec<[T; 3]>, Vec<[u32; 3]>);
+    fn worst_of<T>(
+        l: &LoopSubdiv,
+        levels: &[Level<T>],
+        ulps: impl Fn(glam::Vec3, &[T; 3]) -> Option<f64>,
+    ) -> Option<f64> {
+        let mut worst = 0.0f64;
+        for (k, (ep, ef)) in levels.iter().enumerate() {
+            let m = l.level(k as u32).ok()?;
+            for (a, b) in m.faces.iter().zip(ef) {
+                for j in 0..3 {
+                    worst = worst.max(ulps(m.p[a[j] as usize], &ep[b[j] as usize])?);
+                }
             }
         }
+        Some(worst)
     }
+    // in rationals where every weight the mesh needs is rational, else in
+    // MPFR intervals
+    let worst = match ulpray_reference::butterfly_levels(&q, tension) {
+        Ok(levels) => worst_of(l, &levels, ulps)?,
+        Err(_) => worst_of(
+            l,
+            &ulpray_reference::butterfly_levels_iv(&q, tension).ok()?,
+            ulps_iv,
+        )?,
+    };
     Some(worst)
 }
 
