@@ -50,6 +50,27 @@ fn plain(msg: String) -> InputError {
     }
 }
 
+/// The error for a line past `limit` that starts after the text `before`:
+/// its line number counted there (LF, CR LF or a lone CR end a line).
+fn too_long(before: &[u8], limit: usize) -> InputError {
+    let mut line = 1;
+    let mut prev = 0u8;
+    for &b in before {
+        if b == b'\r' || (b == b'\n' && prev != b'\r') {
+            line += 1;
+        }
+        prev = b;
+    }
+    InputError {
+        line: Some(line),
+        col: None,
+        msg: format!(
+            "the line is longer than {} MiB (the limit on one line)",
+            limit >> 20
+        ),
+    }
+}
+
 /// Reads at most `max` bytes of `path`, and lines of at most `max_line`
 /// bytes when `max_line` is given; the bytes.
 fn read_bounded(path: &Path, max: u64, max_line: Option<usize>) -> Result<Vec<u8>, InputError> {
@@ -71,7 +92,7 @@ fn read_with(
     let mut r = f.take(max + 1);
     let mut out = Vec::new();
     let mut buf = vec![0u8; 1 << 16];
-    let (mut line, mut run, mut prev) = (1usize, 0usize, 0u8);
+    let mut run = 0usize;
     loop {
         let n = r.read(&mut buf).map_err(|e| plain(e.to_string()))?;
         if n == 0 {
@@ -85,26 +106,25 @@ fn read_with(
             }
         }
         if let Some(limit) = max_line {
-            for &b in &buf[..n] {
-                // CR LF counts once: the LF ends a line of length 0
-                let cr_lf = b == b'\n' && prev == b'\r';
-                prev = b;
-                if b == b'\n' || b == b'\r' {
-                    if !cr_lf {
-                        line += 1;
+            // only the line that runs on from the chunks before can be too
+            // long (a chunk is far shorter than the limit): the bytes up to
+            // this chunk's first line end, then the run after its last
+            let chunk = &buf[..n];
+            let is_end = |b: &u8| *b == b'\n' || *b == b'\r';
+            match (
+                chunk.iter().position(is_end),
+                chunk.iter().rposition(is_end),
+            ) {
+                (Some(first), Some(last)) => {
+                    if run + first > limit {
+                        return Err(too_long(&out, limit));
                     }
-                    run = 0;
-                } else {
-                    run += 1;
+                    run = n - last - 1;
+                }
+                _ => {
+                    run += n;
                     if run > limit {
-                        return Err(InputError {
-                            line: Some(line),
-                            col: None,
-                            msg: format!(
-                                "the line is longer than {} MiB (the limit on one line)",
-                                limit >> 20
-                            ),
-                        });
+                        return Err(too_long(&out, limit));
                     }
                 }
             }

@@ -56,10 +56,23 @@ impl Ray {
         if !(m > 0.0 && m.is_finite()) {
             return (*self, DirScale(0));
         }
-        // the exponent of an f32 in f64, where every f32 is normal
-        let e = ((f64::from(m).to_bits() >> 52) & 0x7ff) as i32 - 1023;
-        // exact: the same significands, the largest now between 1 and 2
-        let d = (self.d.as_dvec3() * pow2(-e)).as_vec3();
+        let e = if m >= f32::MIN_POSITIVE {
+            ((m.to_bits() >> 23) & 0xff) as i32 - 127
+        } else {
+            // a subnormal: its exponent read in f64, where it is normal
+            ((f64::from(m).to_bits() >> 52) & 0x7ff) as i32 - 1023
+        };
+        if e == 0 {
+            return (*self, DirScale(0));
+        }
+        // the same significands, the largest now between 1 and 2: exact in
+        // f32 when 2^−e is a normal f32 (a smaller component that falls into
+        // the subnormals rounds once, as it would from f64), else in f64
+        let d = if (-126..=127).contains(&-e) {
+            self.d * f32::from_bits(((127 - e) as u32) << 23)
+        } else {
+            (self.d.as_dvec3() * pow2(-e)).as_vec3()
+        };
         let tmax = if self.tmax.is_finite() {
             let exact = f64::from(self.tmax) * pow2(e);
             let t = exact as f32;
@@ -106,6 +119,12 @@ impl DirScale {
     pub fn t(self, t: f32) -> f32 {
         if self.0 == 0 {
             return t;
+        }
+        if (-126..=127).contains(&self.0) {
+            // one rounding either way: a product by a normal power of two is
+            // exact in f32 unless it leaves the normal range, and then it is
+            // rounded once, as the f64 path rounds it
+            return t * f32::from_bits(((127 + self.0) as u32) << 23);
         }
         // two steps, each within f64's exponent range for any f32 t and e
         let half = self.0 / 2;
