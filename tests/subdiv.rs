@@ -704,3 +704,58 @@ fn too_many_levels_are_an_error_not_an_abort() {
         );
     }
 }
+
+/// `trace --method reference` on a subdivision surface answers the exactly
+/// subdivided surface: the judge of a Loop surface (Warren's β) and of a
+/// butterfly surface at rational valences is its exact refined mesh, whose
+/// answers differ from those on the `f32` refined mesh's own vertices by
+/// the vertices' few ulps, and reach `t` differences on some rays.
+#[test]
+fn the_reference_judges_the_exactly_refined_mesh() {
+    use ulpray::verify::{judge, shape_reference, Judge};
+    let scene = parse_source(
+        &std::fs::read_to_string(
+            Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/data/houdini/test_loopsubdiv.pbrt"),
+        )
+        .unwrap(),
+        "t.pbrt",
+        Path::new("."),
+    )
+    .unwrap();
+    let sub = scene
+        .primitives
+        .iter()
+        .find(|p| matches!(p.shape.kind(), ShapeKind::LoopSubdiv(_)))
+        .unwrap()
+        .shape
+        .clone();
+    let Ok(Judge::ExactMesh(e)) = judge(sub.as_ref()) else {
+        panic!("not judged by the exact mesh")
+    };
+    let data = sub.refine().unwrap();
+    let (mut hits, mut differ, mut worst) = (0, 0, 0.0f64);
+    for i in 0..40 {
+        for j in 0..40 {
+            let o = Vec3::new(-0.6 + 0.03 * i as f32, -0.6 + 0.03 * j as f32, -5.0);
+            let r = ulpray::Ray::new(o, Vec3::new(0.01, 0.02, 1.0));
+            let exact = shape_reference(sub.as_ref(), &r).unwrap();
+            let on_f32 = ulpray::verify::mesh_reference_f32(&data, &r).unwrap();
+            match (exact, on_f32) {
+                (Some(a), Some(b)) => {
+                    hits += 1;
+                    let ulps = (a.t64 - b.t64).abs() / ulpray::verify::ulp_f32(a.t64);
+                    worst = worst.max(ulps);
+                    differ += usize::from(a.hit.t != b.hit.t);
+                }
+                (None, None) => {}
+                // a ray by an edge may change triangles, not hit or miss
+                (a, b) => panic!("{r:?}: {:?} vs {:?}", a.map(|h| h.t64), b.map(|h| h.t64)),
+            }
+        }
+    }
+    println!("{hits} hits; t differs on {differ}, by at most {worst:.2} ulps");
+    assert!(hits > 500 && differ > 0, "{hits} {differ}");
+    // measured: 0.89 ulps
+    assert!(worst <= 4.0, "{worst}");
+    assert_eq!(e.world.len(), data.p.len());
+}

@@ -79,7 +79,10 @@ pub use subdiv::{
 };
 pub use surd::Surd;
 pub use transform::Affine;
-pub use triangle::{intersect_triangle, TriangleAnswer, TriangleClass, TriangleQuery, Where};
+pub use triangle::{
+    intersect_triangle, intersect_triangle_exact, TriangleAnswer, TriangleClass, TriangleQuery,
+    Where,
+};
 
 /// A question the reference cannot answer.
 #[derive(Clone, Debug, PartialEq, Eq)]

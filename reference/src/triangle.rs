@@ -102,11 +102,21 @@ pub(crate) fn round_rational(x: &Rational) -> Result<Rounded, ReferenceError> {
 
 /// Answers a triangle query exactly.
 pub fn intersect_triangle(tq: &TriangleQuery) -> Result<TriangleAnswer, ReferenceError> {
+    let p: [[Rational; 3]; 3] = [vec3(tq.p[0])?, vec3(tq.p[1])?, vec3(tq.p[2])?];
+    intersect_triangle_exact(tq, &p)
+}
+
+/// Answers a triangle query exactly for the rational vertices `p` in place
+/// of `tq.p` (a triangle of an exactly refined mesh, whose vertices are not
+/// `f32` numbers).
+pub fn intersect_triangle_exact(
+    tq: &TriangleQuery,
+    p: &[[Rational; 3]; 3],
+) -> Result<TriangleAnswer, ReferenceError> {
     if tq.tmax.is_nan() {
         return Err(ReferenceError::NonFinite);
     }
     let (o, d) = (vec3(tq.o)?, vec3(tq.d)?);
-    let p: [[Rational; 3]; 3] = [vec3(tq.p[0])?, vec3(tq.p[1])?, vec3(tq.p[2])?];
     let (e1, e2, s) = (sub(&p[1], &p[0]), sub(&p[2], &p[0]), sub(&o, &p[0]));
     let md: [Rational; 3] = std::array::from_fn(|i| Rational::from(-&d[i]));
     let det = det3(&md, &e1, &e2);

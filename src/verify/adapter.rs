@@ -7,9 +7,10 @@ use std::sync::atomic::{AtomicUsize, Ordering};
 use glam::Vec3;
 use std::sync::Arc;
 
+use ulpray_reference::rug::Rational;
 use ulpray_reference::{
-    intersect, intersect_triangle, Answer, Query, RayIn, ReferenceError, Rounded, ShapeIn,
-    TriangleAnswer, TriangleClass, TriangleQuery,
+    intersect, intersect_triangle, intersect_triangle_exact, Answer, Query, RayIn, ReferenceError,
+    Rounded, ShapeIn, TriangleAnswer, TriangleClass, TriangleQuery,
 };
 
 use crate::geometry::Ray;
@@ -51,6 +52,9 @@ pub enum Judge {
     Quadric(ShapeIn),
     /// A mesh, or the mesh a shape refines into.
     Mesh(Arc<MeshData>),
+    /// A subdivision surface refined exactly: the `f32` refined mesh's
+    /// triangles with exact rational vertices (where every mask is rational).
+    ExactMesh(Arc<ExactMesh>),
     /// The shapes a shape refines into (an instance), each with the number
     /// its primitives start at: each judged by its own judge.
     Shapes(Vec<(Arc<dyn Shape>, u32)>),
@@ -113,10 +117,16 @@ pub fn judge(shape: &dyn Shape) -> Result<Judge, VerifyError> {
                 phimax: s.phimax,
             })
         }
+        ShapeKind::LoopSubdiv(l) => {
+            let data = shape.refine().map_err(VerifyError::Refinement)?;
+            Ok(match exact_mesh(l, &data) {
+                Some(e) => Judge::ExactMesh(e),
+                None => Judge::Mesh(data),
+            })
+        }
         ShapeKind::TriangleMesh(_)
         | ShapeKind::Heightfield(_)
         | ShapeKind::Nurbs(_)
-        | ShapeKind::LoopSubdiv(_)
         | ShapeKind::CatmullClark(_) => shape
             .refine()
             .map(Judge::Mesh)
@@ -136,6 +146,88 @@ pub fn judge(shape: &dyn Shape) -> Result<Judge, VerifyError> {
     }
 }
 
+/// A subdivision surface's refined mesh with its vertices exact: the `f32`
+/// mesh (for its triangles, uv and orientation) and each vertex's exact
+/// world-space position, from the exact subdivision of the `f32` control
+/// points under the `f32` matrix.
+#[derive(Debug)]
+pub struct ExactMesh {
+    /// The `f32` refined mesh.
+    pub data: Arc<MeshData>,
+    /// Each of its vertices, exactly.
+    pub world: Vec<[Rational; 3]>,
+}
+
+/// The exactly refined mesh of a Loop surface where every mask is rational
+/// (Warren's β; the butterfly where each vertex a rule needs has valence 3,
+/// 4 or 6 or is on the boundary), computed once per refined mesh and kept;
+/// `None` where a mask is irrational (Loop's original β, the butterfly at
+/// valence 5 and 7 or more), which the reference then judges by the `f32`
+/// mesh's own vertices, and where the two paths number the mesh differently.
+pub fn exact_mesh(l: &crate::shapes::LoopSubdiv, data: &Arc<MeshData>) -> Option<Arc<ExactMesh>> {
+    use crate::shapes::subdiv::{BoundaryLimit, LoopBeta, Scheme};
+    use std::sync::{Mutex, Weak};
+    type Cache = Mutex<Vec<(Weak<MeshData>, Arc<ExactMesh>)>>;
+    static CACHE: Cache = Mutex::new(Vec::new());
+    if let Ok(mut c) = CACHE.lock() {
+        c.retain(|(w, _)| w.strong_count() > 0);
+        let hit = c
+            .iter()
+            .find(|(w, _)| w.upgrade().is_some_and(|d| Arc::ptr_eq(&d, data)));
+        if let Some((_, e)) = hit {
+            return Some(e.clone());
+        }
+    }
+    let q = ulpray_reference::LoopQuery {
+        faces: l.faces.clone(),
+        p: l.p.iter().map(|v| v.to_array()).collect(),
+        levels: l.levels,
+        pbrt_boundary: l.boundary == BoundaryLimit::Pbrt,
+        object_to_world: l.common().object_to_world.matrix().to_cols_array(),
+    };
+    let (world, faces) = match l.scheme {
+        Scheme::Loop if l.beta == LoopBeta::Warren => {
+            let m = ulpray_reference::loop_limit(&q).ok()?;
+            (m.world, m.faces)
+        }
+        Scheme::Loop => return None,
+        Scheme::Butterfly { tension } => {
+            let (p, faces) = ulpray_reference::butterfly_levels(&q, tension)
+                .ok()?
+                .pop()?;
+            let m = ulpray_reference::Affine::from_cols(&q.object_to_world).ok()?;
+            (p.iter().map(|v| m.to_world_point(v)).collect(), faces)
+        }
+    };
+    // the two paths number the faces alike (face f splits into 4f + 0..3)
+    // but not the new vertices: each f32 vertex is the exact vertex at the
+    // same corner of the same face, which must be one vertex for all its faces
+    let mut map: Vec<Option<u32>> = vec![None; data.p.len()];
+    for (t, &f) in data.tris.iter().zip(&data.file_index) {
+        let g = faces.get(f as usize)?;
+        for j in 0..3 {
+            let slot = map.get_mut(t[j] as usize)?;
+            match slot {
+                None => *slot = Some(g[j]),
+                Some(v) if *v == g[j] => {}
+                Some(_) => return None,
+            }
+        }
+    }
+    let world = map
+        .iter()
+        .map(|v| v.and_then(|v| world.get(v as usize).cloned()))
+        .collect::<Option<Vec<_>>>()?;
+    let e = Arc::new(ExactMesh {
+        data: data.clone(),
+        world,
+    });
+    if let Ok(mut c) = CACHE.lock() {
+        c.push((Arc::downgrade(data), e.clone()));
+    }
+    Some(e)
+}
+
 /// The reference's nearest hit on one shape: its quadric's exact roots, its
 /// mesh's exact triangles, or the nearest of its children's (an instance:
 /// their primitives numbered in it; of children at the same `t`, the first).
@@ -144,6 +236,8 @@ pub fn shape_reference(shape: &dyn Shape, ray: &Ray) -> Result<Option<ExactHit>,
         // "alpha" 0 hides a mesh from camera rays in every path
         Judge::Mesh(data) if data.alpha_zero => None,
         Judge::Mesh(data) => mesh_reference(&data, ray)?,
+        Judge::ExactMesh(e) if e.data.alpha_zero => None,
+        Judge::ExactMesh(e) => mesh_reference_exact(&e.data, Some(&e.world), ray)?,
         Judge::Quadric(s) => {
             let q = quadric_query(shape, s, ray);
             let a = intersect(&q).map_err(VerifyError::Reference)?;
@@ -173,6 +267,8 @@ fn shape_occluded(shape: &dyn Shape, ray: &Ray) -> Result<bool, VerifyError> {
         // "shadowalpha" 0 hides a mesh from shadow rays in every path
         Judge::Mesh(data) if data.shadow_alpha_zero => Ok(false),
         Judge::Mesh(data) => Ok(mesh_reference(&data, ray)?.is_some()),
+        Judge::ExactMesh(e) if e.data.shadow_alpha_zero => Ok(false),
+        Judge::ExactMesh(e) => Ok(mesh_reference_exact(&e.data, Some(&e.world), ray)?.is_some()),
         Judge::Quadric(q) => intersect(&quadric_query(shape, q, ray))
             .map(|a| a.hit.is_some())
             .map_err(VerifyError::Reference),
@@ -209,7 +305,7 @@ pub fn quadric_query(shape: &dyn Shape, shape_in: ShapeIn, ray: &Ray) -> Query {
 pub fn query(shape: &dyn Shape, ray: &Ray) -> Option<Query> {
     match judge(shape).ok()? {
         Judge::Quadric(s) => Some(quadric_query(shape, s, ray)),
-        Judge::Mesh(_) | Judge::Shapes(_) => None,
+        Judge::Mesh(_) | Judge::ExactMesh(_) | Judge::Shapes(_) => None,
     }
 }
 
@@ -219,7 +315,9 @@ pub fn reference(shape: &dyn Shape, ray: &Ray) -> Result<Answer, VerifyError> {
         Judge::Quadric(s) => {
             intersect(&quadric_query(shape, s, ray)).map_err(VerifyError::Reference)
         }
-        Judge::Mesh(_) | Judge::Shapes(_) => Err(VerifyError::Unsupported(shape.name())),
+        Judge::Mesh(_) | Judge::ExactMesh(_) | Judge::Shapes(_) => {
+            Err(VerifyError::Unsupported(shape.name()))
+        }
     }
 }
 
@@ -255,11 +353,11 @@ pub fn scene_reference(scene: &Scene, ray: &Ray) -> Result<Option<(usize, ExactH
 /// Whether the ray can meet the box of three `f32` points, in `f64`, with a
 /// margin far above the `f64` rounding of the test: never `false` for a
 /// triangle the ray meets.
-fn may_meet(ray: &Ray, p: [Vec3; 3]) -> bool {
+fn may_meet(ray: &Ray, p: [Vec3; 3], rel: f64) -> bool {
     let (o, d) = (ray.o.as_dvec3(), ray.d.as_dvec3());
     let lo = p[0].min(p[1]).min(p[2]).as_dvec3();
     let hi = p[0].max(p[1]).max(p[2]).as_dvec3();
-    let m = 1e-9 * (lo.abs().max(hi.abs()).max_element() + o.abs().max_element()) + 1e-300;
+    let m = rel * (lo.abs().max(hi.abs()).max_element() + o.abs().max_element()) + 1e-300;
     let (mut t0, mut t1) = (0.0f64, ray.tmax as f64);
     for k in 0..3 {
         if d[k] == 0.0 {
@@ -287,14 +385,35 @@ pub(crate) fn mesh_reference(
     data: &Arc<MeshData>,
     ray: &Ray,
 ) -> Result<Option<ExactHit>, VerifyError> {
+    mesh_reference_exact(data, None, ray)
+}
+
+/// The nearest exact hit on a mesh's own `f32` vertices (for a subdivision
+/// surface, what its judge does not use: to compare with the exact mesh).
+pub fn mesh_reference_f32(
+    data: &Arc<MeshData>,
+    ray: &Ray,
+) -> Result<Option<ExactHit>, VerifyError> {
+    mesh_reference(data, ray)
+}
+
+/// [`mesh_reference`] with the vertices `exact` in place of the mesh's own
+/// `f32` ones where given (an exactly refined mesh: within a few `f32` ulps
+/// of them, so the box filter keeps a margin of 10⁻⁵ of their size).
+pub(crate) fn mesh_reference_exact(
+    data: &Arc<MeshData>,
+    exact: Option<&[[Rational; 3]]>,
+    ray: &Ray,
+) -> Result<Option<ExactHit>, VerifyError> {
     let mut best: Option<(ulpray_reference::rug::Rational, u32, TriangleAnswer, usize)> = None;
+    let rel = if exact.is_some() { 1e-5 } else { 1e-9 };
     for (k, tri) in data.tris.iter().enumerate() {
         let p = [
             data.p[tri[0] as usize],
             data.p[tri[1] as usize],
             data.p[tri[2] as usize],
         ];
-        if !may_meet(ray, p) {
+        if !may_meet(ray, p, rel) {
             continue;
         }
         let uv = data.uv.as_ref().map(|uv| {
@@ -311,7 +430,18 @@ pub(crate) fn mesh_reference(
             p: [p[0].to_array(), p[1].to_array(), p[2].to_array()],
             uv,
         };
-        let a = intersect_triangle(&q).map_err(VerifyError::Reference)?;
+        let a = match exact {
+            None => intersect_triangle(&q),
+            Some(w) => intersect_triangle_exact(
+                &q,
+                &[
+                    w[tri[0] as usize].clone(),
+                    w[tri[1] as usize].clone(),
+                    w[tri[2] as usize].clone(),
+                ],
+            ),
+        }
+        .map_err(VerifyError::Reference)?;
         if !matches!(a.class, TriangleClass::Hit(_)) {
             continue;
         }

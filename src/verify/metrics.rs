@@ -163,6 +163,7 @@ pub fn measure_mesh(
     // the exact triangle's plane, through its exact (f32) vertices, in f64
     let mesh = match super::adapter::judge(shape) {
         Ok(super::adapter::Judge::Mesh(data)) => Some(data),
+        Ok(super::adapter::Judge::ExactMesh(e)) => Some(e.data.clone()),
         Ok(super::adapter::Judge::Quadric(_) | super::adapter::Judge::Shapes(_)) | Err(_) => None,
     };
     let p_dist = mesh.and_then(|data| {

@@ -25,8 +25,8 @@ pub mod report;
 
 #[cfg(feature = "reference")]
 pub use adapter::{
-    judge, query, reference, reference_hit, scene_reference, ExactHit, Judge, ReferenceTracer,
-    VerifyError,
+    exact_mesh, judge, mesh_reference_f32, query, reference, reference_hit, scene_reference,
+    shape_reference, ExactHit, ExactMesh, Judge, ReferenceTracer, VerifyError,
 };
 #[cfg(feature = "reference")]
 pub use metrics::{measure, ulp_f32, Measure, Verdict};

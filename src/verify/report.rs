@@ -223,6 +223,11 @@ fn references(cases: &[Case]) -> Vec<Option<Exact>> {
             .ok()
             .map(Exact::Mesh),
         Judge::Quadric(_) => reference(c.shape.as_ref(), &c.ray).ok().map(Exact::Quadric),
+        Judge::ExactMesh(e) => {
+            super::adapter::mesh_reference_exact(&e.data, Some(&e.world), &c.ray)
+                .ok()
+                .map(Exact::Mesh)
+        }
         Judge::Shapes(_) => None,
     };
     #[cfg(feature = "parallel")]
