@@ -734,6 +734,22 @@ fn run_trace(
     Ok(())
 }
 
+/// Each shard's text read by `parse`, with its file's name; an error names
+/// the file.
+fn parse_parts<T>(
+    parts: &[(String, String)],
+    parse: impl Fn(&str) -> Result<T, String>,
+) -> Result<Vec<(String, T)>, String> {
+    parts
+        .iter()
+        .map(|(n, t)| {
+            parse(t)
+                .map(|x| (n.clone(), x))
+                .map_err(|e| format!("{n}: {e}"))
+        })
+        .collect()
+}
+
 fn run_merge(what: MergeWhat, files: &[PathBuf], output: Option<&Path>) -> Result<(), String> {
     let mut parts = Vec::new();
     for f in files {
@@ -744,15 +760,7 @@ fn run_merge(what: MergeWhat, files: &[PathBuf], output: Option<&Path>) -> Resul
     let out = match what {
         MergeWhat::Report => {
             use ulpray::verify::report::Report;
-            let reports = parts
-                .iter()
-                .map(|(n, t)| {
-                    Report::from_samples_text(t)
-                        .map(|r| (n.clone(), r))
-                        .map_err(|e| format!("{n}: {e}"))
-                })
-                .collect::<Result<Vec<_>, _>>()?;
-            let report = Report::merge(&reports)?;
+            let report = Report::merge(&parse_parts(&parts, Report::from_samples_text)?)?;
             let dir = output.unwrap_or(Path::new("docs/report"));
             let (md, plots) = write_report(&report, dir)?;
             print!("{}", report.short_table());
@@ -760,17 +768,7 @@ fn run_merge(what: MergeWhat, files: &[PathBuf], output: Option<&Path>) -> Resul
             return Ok(());
         }
         MergeWhat::Trace => ulpray::shard::merge_trace(&parts, trace::OUT_HEADER)?,
-        MergeWhat::Diff => {
-            let tallies = parts
-                .iter()
-                .map(|(n, t)| {
-                    DiffTally::from_csv(t)
-                        .map(|t| (n.clone(), t))
-                        .map_err(|e| format!("{n}: {e}"))
-                })
-                .collect::<Result<Vec<_>, _>>()?;
-            DiffTally::merge(&tallies)?.table()
-        }
+        MergeWhat::Diff => DiffTally::merge(&parse_parts(&parts, DiffTally::from_csv)?)?.table(),
     };
     match output {
         Some(p) => {

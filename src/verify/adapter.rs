@@ -165,7 +165,7 @@ pub struct ExactMesh {
 /// valence 5 and 7 or more), which the reference then judges by the `f32`
 /// mesh's own vertices, and where the two paths number the mesh differently.
 pub fn exact_mesh(l: &crate::shapes::LoopSubdiv, data: &Arc<MeshData>) -> Option<Arc<ExactMesh>> {
-    use crate::shapes::subdiv::{BoundaryLimit, LoopBeta, Scheme};
+    use crate::shapes::subdiv::{LoopBeta, Scheme};
     use std::sync::{Mutex, Weak};
     type Cache = Mutex<Vec<(Weak<MeshData>, Arc<ExactMesh>)>>;
     static CACHE: Cache = Mutex::new(Vec::new());
@@ -178,13 +178,7 @@ pub fn exact_mesh(l: &crate::shapes::LoopSubdiv, data: &Arc<MeshData>) -> Option
             return Some(e.clone());
         }
     }
-    let q = ulpray_reference::LoopQuery {
-        faces: l.faces.clone(),
-        p: l.p.iter().map(|v| v.to_array()).collect(),
-        levels: l.levels,
-        pbrt_boundary: l.boundary == BoundaryLimit::Pbrt,
-        object_to_world: l.common().object_to_world.matrix().to_cols_array(),
-    };
+    let q = super::refined::loop_query(l);
     let (world, faces) = match l.scheme {
         Scheme::Loop if l.beta == LoopBeta::Warren => {
             let m = ulpray_reference::loop_limit(&q).ok()?;

@@ -62,6 +62,45 @@ fn ulps(got: glam::Vec3, exact: &[Rational; 3]) -> Option<f64> {
     )
 }
 
+/// One level of an exact subdivision: its control points and faces.
+type Level<T> = (Vec<[T; 3]>, Vec<[u32; 3]>);
+
+/// The largest of `ulps` over every level's vertices of `l`, corner by
+/// corner of the faces, against `levels` (the exact subdivision's); `None`
+/// if the two number a level's faces differently.
+fn worst_of<T>(
+    l: &LoopSubdiv,
+    levels: &[Level<T>],
+    ulps: impl Fn(glam::Vec3, &[T; 3]) -> Option<f64>,
+) -> Option<f64> {
+    let mut worst = 0.0f64;
+    for (k, (ep, ef)) in levels.iter().enumerate() {
+        let m = l.level(k as u32).ok()?;
+        if m.faces.len() != ef.len() {
+            return None;
+        }
+        for (a, b) in m.faces.iter().zip(ef) {
+            for j in 0..3 {
+                worst = worst.max(ulps(m.p[a[j] as usize], &ep[b[j] as usize])?);
+            }
+        }
+    }
+    Some(worst)
+}
+
+/// The reference's question for a Loop or butterfly surface: its control
+/// mesh's `f32` numbers, its levels and boundary rule, its `f32` matrix.
+#[must_use]
+pub fn loop_query(l: &LoopSubdiv) -> LoopQuery {
+    LoopQuery {
+        faces: l.faces.clone(),
+        p: l.p.iter().map(|v| v.to_array()).collect(),
+        levels: l.levels,
+        pbrt_boundary: l.boundary == BoundaryLimit::Pbrt,
+        object_to_world: l.common().object_to_world.matrix().to_cols_array(),
+    }
+}
+
 /// [`ulps`] against an interval enclosure of the exact vertex: the distance
 /// to its farther end, so the figure bounds the error from above (the
 /// enclosures are 2⁻²⁵⁰ wide, far below an ulp).
@@ -92,30 +131,12 @@ fn ulps_iv(got: glam::Vec3, exact: &[ulpray_reference::Iv; 3]) -> Option<f64> {
 /// control points, object space. `None` if the paths disagree on the mesh.
 #[must_use]
 pub fn loop_original_vertex_ulps(l: &LoopSubdiv) -> Option<f64> {
-    let q = LoopQuery {
-        faces: l.faces.clone(),
-        p: l.p.iter().map(|v| v.to_array()).collect(),
-        levels: l.levels,
-        pbrt_boundary: l.boundary == BoundaryLimit::Pbrt,
-        object_to_world: l.common().object_to_world.matrix().to_cols_array(),
-    };
-    let mut worst = 0.0f64;
-    for (k, (ep, ef)) in ulpray_reference::loop_levels_original(&q)
-        .ok()?
-        .iter()
-        .enumerate()
-    {
-        let m = l.level(k as u32).ok()?;
-        if m.faces.len() != ef.len() {
-            return None;
-        }
-        for (a, b) in m.faces.iter().zip(ef) {
-            for j in 0..3 {
-                worst = worst.max(ulps_iv(m.p[a[j] as usize], &ep[b[j] as usize])?);
-            }
-        }
-    }
-    Some(worst)
+    let q = loop_query(l);
+    worst_of(
+        l,
+        &ulpray_reference::loop_levels_original(&q).ok()?,
+        ulps_iv,
+    )
 }
 
 /// The largest error, in ulps of each vertex's largest coordinate, of a Loop
@@ -125,25 +146,8 @@ pub fn loop_original_vertex_ulps(l: &LoopSubdiv) -> Option<f64> {
 /// the faces of a level alike). `None` if either path refuses the mesh.
 #[must_use]
 pub fn loop_vertex_ulps(l: &LoopSubdiv) -> Option<(f64, f64)> {
-    let q = LoopQuery {
-        faces: l.faces.clone(),
-        p: l.p.iter().map(|v| v.to_array()).collect(),
-        levels: l.levels,
-        pbrt_boundary: l.boundary == BoundaryLimit::Pbrt,
-        object_to_world: l.common().object_to_world.matrix().to_cols_array(),
-    };
-    let mut levels = 0.0f64;
-    for (k, (ep, ef)) in loop_levels(&q).ok()?.iter().enumerate() {
-        let m = l.level(k as u32).ok()?;
-        if m.faces.len() != ef.len() {
-            return None;
-        }
-        for (a, b) in m.faces.iter().zip(ef) {
-            for j in 0..3 {
-                levels = levels.max(ulps(m.p[a[j] as usize], &ep[b[j] as usize])?);
-            }
-        }
-    }
+    let q = loop_query(l);
+    let levels = worst_of(l, &loop_levels(&q).ok()?, ulps)?;
     let exact = loop_limit(&q).ok()?;
     let data = l.refine().ok()?;
     let mut limit = 0.0f64;
@@ -232,30 +236,9 @@ pub fn butterfly_vertex_ulps(l: &LoopSubdiv) -> Option<f64> {
         return None;
     };
     let q = LoopQuery {
-        faces: l.faces.clone(),
-        p: l.p.iter().map(|v| v.to_array()).collect(),
-        levels: l.levels,
         pbrt_boundary: false,
-        object_to_world: l.common().object_to_world.matrix().to_cols_array(),
+        ..loop_query(l)
     };
-    // every level's vertices, corner by corner of the faces, against `exact`
-    type Level<T> = (Vec<[T; 3]>, Vec<[u32; 3]>);
-    fn worst_of<T>(
-        l: &LoopSubdiv,
-        levels: &[Level<T>],
-        ulps: impl Fn(glam::Vec3, &[T; 3]) -> Option<f64>,
-    ) -> Option<f64> {
-        let mut worst = 0.0f64;
-        for (k, (ep, ef)) in levels.iter().enumerate() {
-            let m = l.level(k as u32).ok()?;
-            for (a, b) in m.faces.iter().zip(ef) {
-                for j in 0..3 {
-                    worst = worst.max(ulps(m.p[a[j] as usize], &ep[b[j] as usize])?);
-                }
-            }
-        }
-        Some(worst)
-    }
     // in rationals where every weight the mesh needs is rational, else in
     // MPFR intervals
     let worst = match ulpray_reference::butterfly_levels(&q, tension) {
