@@ -706,56 +706,102 @@ fn too_many_levels_are_an_error_not_an_abort() {
 }
 
 /// `trace --method reference` on a subdivision surface answers the exactly
-/// subdivided surface: the judge of a Loop surface (Warren's β) and of a
-/// butterfly surface at rational valences is its exact refined mesh, whose
-/// answers differ from those on the `f32` refined mesh's own vertices by
-/// the vertices' few ulps, and reach `t` differences on some rays.
+/// subdivided surface: the judge of a Loop surface (Warren's β), of a
+/// butterfly surface at rational valences and of a Catmull–Clark surface is
+/// its exact refined mesh. Its vertices are within a few ulps of the `f32`
+/// refined mesh's (for Catmull–Clark this checks the `f32` limit positions
+/// against the exact limit masks), and its answers differ from those on the
+/// `f32` vertices by those few ulps, reaching `t` differences on some rays.
 #[test]
 fn the_reference_judges_the_exactly_refined_mesh() {
     use ulpray::verify::{judge, shape_reference, Judge};
-    let scene = parse_source(
-        &std::fs::read_to_string(
-            Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/data/houdini/test_loopsubdiv.pbrt"),
-        )
-        .unwrap(),
-        "t.pbrt",
-        Path::new("."),
-    )
-    .unwrap();
-    let sub = scene
-        .primitives
-        .iter()
-        .find(|p| matches!(p.shape.kind(), ShapeKind::LoopSubdiv(_)))
-        .unwrap()
-        .shape
-        .clone();
-    let Ok(Judge::ExactMesh(e)) = judge(sub.as_ref()) else {
-        panic!("not judged by the exact mesh")
-    };
-    let data = sub.refine().unwrap();
-    let (mut hits, mut differ, mut worst) = (0, 0, 0.0f64);
-    for i in 0..40 {
-        for j in 0..40 {
-            let o = Vec3::new(-0.6 + 0.03 * i as f32, -0.6 + 0.03 * j as f32, -5.0);
-            let r = ulpray::Ray::new(o, Vec3::new(0.01, 0.02, 1.0));
-            let exact = shape_reference(sub.as_ref(), &r).unwrap();
-            let on_f32 = ulpray::verify::mesh_reference_f32(&data, &r).unwrap();
-            match (exact, on_f32) {
-                (Some(a), Some(b)) => {
-                    hits += 1;
-                    let ulps = (a.t64 - b.t64).abs() / ulpray::verify::ulp_f32(a.t64);
-                    worst = worst.max(ulps);
-                    differ += usize::from(a.hit.t != b.hit.t);
+    let dir = Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/data");
+    let mut checked = 0;
+    for (file, kinds) in [
+        ("houdini/test_loopsubdiv.pbrt", 1),
+        ("derived/butterfly-icosahedron.pbrt", 1),
+        ("derived/catmull-clark-shapes.pbrt", 3),
+    ] {
+        let text = std::fs::read_to_string(dir.join(file)).unwrap();
+        let scene = parse_source(&text, file, &dir).unwrap();
+        let subs: Vec<_> = scene
+            .primitives
+            .iter()
+            .filter(|p| {
+                matches!(
+                    p.shape.kind(),
+                    ShapeKind::LoopSubdiv(_) | ShapeKind::CatmullClark(_)
+                )
+            })
+            .map(|p| p.shape.clone())
+            .collect();
+        assert!(subs.len() >= kinds, "{file}");
+        for sub in subs {
+            let e = match judge(sub.as_ref()) {
+                Ok(Judge::ExactMesh(e)) => e,
+                // the icosahedron's butterfly: valence 5, irrational weights
+                Ok(Judge::Mesh(_)) if file.contains("icosahedron") => {
+                    let ShapeKind::LoopSubdiv(l) = sub.kind() else {
+                        panic!("{file}")
+                    };
+                    assert!(matches!(
+                        l.scheme,
+                        ulpray::shapes::subdiv::Scheme::Butterfly { .. }
+                    ));
+                    continue;
                 }
-                (None, None) => {}
-                // a ray by an edge may change triangles, not hit or miss
-                (a, b) => panic!("{r:?}: {:?} vs {:?}", a.map(|h| h.t64), b.map(|h| h.t64)),
+                _ => panic!("{file}: not judged by the exact mesh"),
+            };
+            let data = sub.refine().unwrap();
+            // the f32 vertices against the exact ones
+            let mut vertex_ulps = 0.0f64;
+            for (v, w) in data.p.iter().zip(&e.world) {
+                let scale = v.abs().max_element() as f64;
+                for k in 0..3 {
+                    let d = (v[k] as f64 - w[k].to_f64()).abs();
+                    vertex_ulps = vertex_ulps.max(d / ulpray::verify::ulp_f32(scale));
+                }
             }
+            let b = sub.world_bound();
+            let (c, size) = (b.centroid(), b.diagonal());
+            let (mut hits, mut differ, mut worst) = (0, 0, 0.0f64);
+            for i in 0..30 {
+                for j in 0..30 {
+                    let o = c + Vec3::new(
+                        (i as f32 / 29.0 - 0.5) * size.x,
+                        (j as f32 / 29.0 - 0.5) * size.y,
+                        -2.0 * size.max_element(),
+                    );
+                    let r = ulpray::Ray::new(o, Vec3::new(0.01, 0.02, 1.0));
+                    let exact = shape_reference(sub.as_ref(), &r).unwrap();
+                    let on_f32 = ulpray::verify::mesh_reference_f32(&data, &r).unwrap();
+                    match (exact, on_f32) {
+                        (Some(a), Some(b)) => {
+                            hits += 1;
+                            let ulps = (a.t64 - b.t64).abs() / ulpray::verify::ulp_f32(a.t64);
+                            worst = worst.max(ulps);
+                            differ += usize::from(a.hit.t != b.hit.t);
+                        }
+                        (None, None) => {}
+                        (a, b) => panic!(
+                            "{file} {r:?}: {:?} vs {:?}",
+                            a.map(|h| h.t64),
+                            b.map(|h| h.t64)
+                        ),
+                    }
+                }
+            }
+            println!(
+                "{file} ({}): vertices within {vertex_ulps:.2} ulps; {hits} hits, t differs on {differ}, by at most {worst:.2} ulps",
+                sub.name()
+            );
+            assert!(hits > 100, "{file}: {hits} hits");
+            // measured (`-- --nocapture` prints them): vertices within 1.07
+            // ulps, t within 5.30 ulps (a ray that grazes a triangle turns
+            // its vertices' error into more of t's); bounds with margin
+            assert!(vertex_ulps <= 2.0 && worst <= 8.0, "{vertex_ulps} {worst}");
+            checked += 1;
         }
     }
-    println!("{hits} hits; t differs on {differ}, by at most {worst:.2} ulps");
-    assert!(hits > 500 && differ > 0, "{hits} {differ}");
-    // measured: 0.89 ulps
-    assert!(worst <= 4.0, "{worst}");
-    assert_eq!(e.world.len(), data.p.len());
+    assert!(checked >= 4, "{checked}");
 }

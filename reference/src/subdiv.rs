@@ -567,6 +567,11 @@ fn cc_step(
 
 /// The exact Catmull–Clark levels 0 to `q.levels`, object space.
 pub fn catmull_clark_levels(q: &CatmullClarkQuery) -> Result<Vec<ExactPolyLevel>, ReferenceError> {
+    Ok(cc_run(q)?.0)
+}
+
+/// Every level of `q`, and the creases of the last.
+fn cc_run(q: &CatmullClarkQuery) -> Result<(Vec<ExactPolyLevel>, Creases), ReferenceError> {
     let mut p = exact_points(&q.p)?;
     let mut faces = q.faces.clone();
     let mut creases: BTreeMap<(u32, u32), Rational> = q
@@ -582,7 +587,74 @@ pub fn catmull_clark_levels(q: &CatmullClarkQuery) -> Result<Vec<ExactPolyLevel>
         creases = nc;
         out.push((p.clone(), faces.clone()));
     }
-    Ok(out)
+    Ok((out, creases))
+}
+
+/// The exact limit positions of the last level of `q`, in world space, with
+/// its faces (an [`ExactPolyLevel`] whose points are the limit's): at a smooth vertex of valence `n`, `(n²·v + 4 Σ eᵢ + Σ fᵢ) /
+/// (n (n + 5))` (`eᵢ` the neighbours, `fᵢ` each face's vertex opposite `v`);
+/// on a crease or boundary through `v` (two sharp edges), the cubic
+/// B-spline's `(s₀ + 4 v + s₁)/6`; a corner (three or more sharp edges, or
+/// a single face) stays. A boundary edge is sharp; a crease is sharp while
+/// its sharpness is above 0. All rational.
+pub fn catmull_clark_limit(q: &CatmullClarkQuery) -> Result<ExactPolyLevel, ReferenceError> {
+    let (levels, creases) = cc_run(q)?;
+    let (p, faces) = levels.into_iter().last().ok_or(ReferenceError::NonFinite)?;
+    let key = |a: u32, b: u32| (a.min(b), a.max(b));
+    let mut edge_faces: BTreeMap<(u32, u32), usize> = BTreeMap::new();
+    let mut neighbours: Vec<std::collections::BTreeSet<u32>> = vec![Default::default(); p.len()];
+    let mut faces_of: Vec<Vec<usize>> = vec![Vec::new(); p.len()];
+    for (f, face) in faces.iter().enumerate() {
+        for k in 0..face.len() {
+            let (a, b) = (face[k], face[(k + 1) % face.len()]);
+            *edge_faces.entry(key(a, b)).or_default() += 1;
+            neighbours[a as usize].insert(b);
+            neighbours[b as usize].insert(a);
+            faces_of[a as usize].push(f);
+        }
+    }
+    let sharp = |a: u32, b: u32| {
+        edge_faces.get(&key(a, b)) == Some(&1)
+            || creases
+                .get(&key(a, b))
+                .is_some_and(|s| s.cmp0() == std::cmp::Ordering::Greater)
+    };
+    let m = Affine::from_cols(&q.object_to_world)?;
+    let mut world = Vec::with_capacity(p.len());
+    for v in 0..p.len() as u32 {
+        let nb = &neighbours[v as usize];
+        let fs = &faces_of[v as usize];
+        let sharps: Vec<u32> = nb.iter().copied().filter(|&w| sharp(v, w)).collect();
+        let pv = &p[v as usize];
+        let l = if fs.is_empty() {
+            pv.clone()
+        } else {
+            match sharps.len() {
+                0 | 1 => {
+                    let n = nb.len() as i64;
+                    let mut l = scale(pv, &r(n * n, 1));
+                    for &w in nb {
+                        add(&mut l, &p[w as usize], &r(4, 1));
+                    }
+                    for &f in fs {
+                        let face = &faces[f];
+                        let k = face.iter().position(|&x| x == v).unwrap_or(0);
+                        add(&mut l, &p[face[(k + 2) % face.len()] as usize], &r(1, 1));
+                    }
+                    scale(&l, &r(1, n * (n + 5)))
+                }
+                2 if fs.len() > 1 => {
+                    let mut l = scale(pv, &r(4, 6));
+                    add(&mut l, &p[sharps[0] as usize], &r(1, 6));
+                    add(&mut l, &p[sharps[1] as usize], &r(1, 6));
+                    l
+                }
+                _ => pv.clone(),
+            }
+        };
+        world.push(m.to_world_point(&l));
+    }
+    Ok((world, faces))
 }
 
 /// The modified butterfly's valence-`k` weights on the ring from the other

@@ -117,17 +117,14 @@ pub fn judge(shape: &dyn Shape) -> Result<Judge, VerifyError> {
                 phimax: s.phimax,
             })
         }
-        ShapeKind::LoopSubdiv(l) => {
+        ShapeKind::LoopSubdiv(_) | ShapeKind::CatmullClark(_) => {
             let data = shape.refine().map_err(VerifyError::Refinement)?;
-            Ok(match exact_mesh(l, &data) {
+            Ok(match exact_mesh(shape, &data) {
                 Some(e) => Judge::ExactMesh(e),
                 None => Judge::Mesh(data),
             })
         }
-        ShapeKind::TriangleMesh(_)
-        | ShapeKind::Heightfield(_)
-        | ShapeKind::Nurbs(_)
-        | ShapeKind::CatmullClark(_) => shape
+        ShapeKind::TriangleMesh(_) | ShapeKind::Heightfield(_) | ShapeKind::Nurbs(_) => shape
             .refine()
             .map(Judge::Mesh)
             .map_err(VerifyError::Refinement),
@@ -158,13 +155,14 @@ pub struct ExactMesh {
     pub world: Vec<[Rational; 3]>,
 }
 
-/// The exactly refined mesh of a Loop surface where every mask is rational
-/// (Warren's β; the butterfly where each vertex a rule needs has valence 3,
-/// 4 or 6 or is on the boundary), computed once per refined mesh and kept;
-/// `None` where a mask is irrational (Loop's original β, the butterfly at
-/// valence 5 and 7 or more), which the reference then judges by the `f32`
-/// mesh's own vertices, and where the two paths number the mesh differently.
-pub fn exact_mesh(l: &crate::shapes::LoopSubdiv, data: &Arc<MeshData>) -> Option<Arc<ExactMesh>> {
+/// The exactly refined mesh of a subdivision surface where every mask is
+/// rational — Loop with Warren's β, the butterfly where each vertex a rule
+/// needs has valence 3, 4 or 6 or is on the boundary, Catmull–Clark —
+/// computed once per refined mesh and kept; `None` where a mask is
+/// irrational (Loop's original β, the butterfly at valence 5 and 7 or
+/// more), which the reference then judges by the `f32` mesh's own vertices,
+/// and where the two paths number the mesh differently.
+pub fn exact_mesh(shape: &dyn Shape, data: &Arc<MeshData>) -> Option<Arc<ExactMesh>> {
     use crate::shapes::subdiv::{LoopBeta, Scheme};
     use std::sync::{Mutex, Weak};
     type Cache = Mutex<Vec<(Weak<MeshData>, Arc<ExactMesh>)>>;
@@ -178,27 +176,70 @@ pub fn exact_mesh(l: &crate::shapes::LoopSubdiv, data: &Arc<MeshData>) -> Option
             return Some(e.clone());
         }
     }
-    let q = super::refined::loop_query(l);
-    let (world, faces) = match l.scheme {
-        Scheme::Loop if l.beta == LoopBeta::Warren => {
-            let m = ulpray_reference::loop_limit(&q).ok()?;
-            (m.world, m.faces)
+    let world = match shape.kind() {
+        ShapeKind::LoopSubdiv(l) => {
+            // at the level the f32 path refined it to
+            let q = ulpray_reference::LoopQuery {
+                levels: l.lod.effective(l.levels),
+                ..super::refined::loop_query(l)
+            };
+            let (world, faces) = match l.scheme {
+                Scheme::Loop if l.beta == LoopBeta::Warren => {
+                    let m = ulpray_reference::loop_limit(&q).ok()?;
+                    (m.world, m.faces)
+                }
+                Scheme::Loop => return None,
+                Scheme::Butterfly { tension } => {
+                    let (p, faces) = ulpray_reference::butterfly_levels(&q, tension)
+                        .ok()?
+                        .pop()?;
+                    let m = ulpray_reference::Affine::from_cols(&q.object_to_world).ok()?;
+                    (p.iter().map(|v| m.to_world_point(v)).collect(), faces)
+                }
+            };
+            on_f32_vertices(data, &world, |f| faces.get(f as usize).copied())?
         }
-        Scheme::Loop => return None,
-        Scheme::Butterfly { tension } => {
-            let (p, faces) = ulpray_reference::butterfly_levels(&q, tension)
-                .ok()?
-                .pop()?;
-            let m = ulpray_reference::Affine::from_cols(&q.object_to_world).ok()?;
-            (p.iter().map(|v| m.to_world_point(v)).collect(), faces)
+        ShapeKind::CatmullClark(c) => {
+            let q = super::refined::catmull_clark_query(c, c.lod.effective(c.levels).max(1));
+            let (world, faces) = ulpray_reference::catmull_clark_limit(&q).ok()?;
+            // each quad split along its first diagonal: file triangles 2f, 2f + 1
+            on_f32_vertices(data, &world, |t| {
+                let f = faces.get(t as usize / 2)?;
+                if f.len() != 4 {
+                    return None;
+                }
+                Some(if t % 2 == 0 {
+                    [f[0], f[1], f[2]]
+                } else {
+                    [f[0], f[2], f[3]]
+                })
+            })?
         }
+        _ => return None,
     };
-    // the two paths number the faces alike (face f splits into 4f + 0..3)
-    // but not the new vertices: each f32 vertex is the exact vertex at the
-    // same corner of the same face, which must be one vertex for all its faces
+    let e = Arc::new(ExactMesh {
+        data: data.clone(),
+        world,
+    });
+    if let Ok(mut c) = CACHE.lock() {
+        c.push((Arc::downgrade(data), e.clone()));
+    }
+    Some(e)
+}
+
+/// The exact vertices in the numbering of the `f32` mesh `data`: the two
+/// paths number the faces alike (`corners(file)` gives the exact corners of
+/// the mesh's triangle `file`) but not every vertex, so each `f32` vertex is
+/// the exact vertex at the same corner of the same face, which must be one
+/// vertex for all its faces; `None` if not, or if a vertex is in no face.
+fn on_f32_vertices(
+    data: &MeshData,
+    world: &[[Rational; 3]],
+    corners: impl Fn(u32) -> Option<[u32; 3]>,
+) -> Option<Vec<[Rational; 3]>> {
     let mut map: Vec<Option<u32>> = vec![None; data.p.len()];
     for (t, &f) in data.tris.iter().zip(&data.file_index) {
-        let g = faces.get(f as usize)?;
+        let g = corners(f)?;
         for j in 0..3 {
             let slot = map.get_mut(t[j] as usize)?;
             match slot {
@@ -208,18 +249,9 @@ pub fn exact_mesh(l: &crate::shapes::LoopSubdiv, data: &Arc<MeshData>) -> Option
             }
         }
     }
-    let world = map
-        .iter()
+    map.iter()
         .map(|v| v.and_then(|v| world.get(v as usize).cloned()))
-        .collect::<Option<Vec<_>>>()?;
-    let e = Arc::new(ExactMesh {
-        data: data.clone(),
-        world,
-    });
-    if let Ok(mut c) = CACHE.lock() {
-        c.push((Arc::downgrade(data), e.clone()));
-    }
-    Some(e)
+        .collect()
 }
 
 /// The reference's nearest hit on one shape: its quadric's exact roots, its

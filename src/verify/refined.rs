@@ -88,6 +88,22 @@ fn worst_of<T>(
     Some(worst)
 }
 
+/// The reference's question for a Catmull–Clark surface at `levels`: its
+/// control mesh's `f32` numbers, its creases, its `f32` matrix.
+#[must_use]
+pub fn catmull_clark_query(
+    c: &crate::shapes::CatmullClark,
+    levels: u32,
+) -> ulpray_reference::CatmullClarkQuery {
+    ulpray_reference::CatmullClarkQuery {
+        faces: c.control.faces.clone(),
+        p: c.control.p.iter().map(|v| v.to_array()).collect(),
+        creases: c.control.creases.iter().map(|(&e, &s)| (e, s)).collect(),
+        levels,
+        object_to_world: c.common().object_to_world.matrix().to_cols_array(),
+    }
+}
+
 /// The reference's question for a Loop or butterfly surface: its control
 /// mesh's `f32` numbers, its levels and boundary rule, its `f32` matrix.
 #[must_use]
@@ -195,13 +211,7 @@ pub fn boundary_limit_difference(l: &LoopSubdiv) -> Option<(usize, f64, f64)> {
 /// corner of the faces. `None` if either path refuses the mesh.
 #[must_use]
 pub fn catmull_clark_vertex_ulps(c: &crate::shapes::CatmullClark) -> Option<f64> {
-    let q = ulpray_reference::CatmullClarkQuery {
-        faces: c.control.faces.clone(),
-        p: c.control.p.iter().map(|v| v.to_array()).collect(),
-        creases: c.control.creases.iter().map(|(&e, &s)| (e, s)).collect(),
-        levels: c.levels,
-        object_to_world: c.common().object_to_world.matrix().to_cols_array(),
-    };
+    let q = catmull_clark_query(c, c.levels);
     let mut worst = 0.0f64;
     for (k, (ep, ef)) in ulpray_reference::catmull_clark_levels(&q)
         .ok()?
