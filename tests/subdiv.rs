@@ -706,23 +706,32 @@ fn too_many_levels_are_an_error_not_an_abort() {
 }
 
 /// `trace --method reference` on a subdivision surface answers the exactly
-/// subdivided surface: the judge of a Loop surface (Warren's β), of a
-/// butterfly surface at rational valences and of a Catmull–Clark surface is
-/// its exact refined mesh. Its vertices are within a few ulps of the `f32`
-/// refined mesh's (for Catmull–Clark this checks the `f32` limit positions
-/// against the exact limit masks), and its answers differ from those on the
-/// `f32` vertices by those few ulps, reaching `t` differences on some rays.
+/// subdivided surface: the judge of a Loop surface, a butterfly surface and
+/// a Catmull–Clark surface is its exact refined mesh, with rational vertices
+/// where every mask is rational and MPFR enclosures where a mask has a
+/// cosine (Loop's original β, the butterfly at valence 5). Its vertices are
+/// within a few ulps of the `f32` refined mesh's (for Catmull–Clark this
+/// checks the `f32` limit positions against the exact limit masks), and its
+/// answers differ from those on the `f32` vertices by those few ulps,
+/// reaching `t` differences on some rays.
 #[test]
 fn the_reference_judges_the_exactly_refined_mesh() {
-    use ulpray::verify::{judge, shape_reference, Judge};
+    use ulpray::verify::{judge, shape_reference, ExactVertices, Judge};
     let dir = Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/data");
-    let mut checked = 0;
-    for (file, kinds) in [
-        ("houdini/test_loopsubdiv.pbrt", 1),
-        ("derived/butterfly-icosahedron.pbrt", 1),
-        ("derived/catmull-clark-shapes.pbrt", 3),
+    let (mut checked, mut intervals) = (0, 0);
+    for (file, original) in [
+        ("houdini/test_loopsubdiv.pbrt", false),
+        ("houdini/test_loopsubdiv.pbrt", true),
+        ("derived/butterfly-icosahedron.pbrt", false),
+        ("derived/catmull-clark-shapes.pbrt", false),
     ] {
-        let text = std::fs::read_to_string(dir.join(file)).unwrap();
+        let mut text = std::fs::read_to_string(dir.join(file)).unwrap();
+        if original {
+            text = text.replace(
+                "Shape \"loopsubdiv\"",
+                "Shape \"loopsubdiv\" \"string beta\" \"loop\"",
+            );
+        }
         let scene = parse_source(&text, file, &dir).unwrap();
         let subs: Vec<_> = scene
             .primitives
@@ -735,30 +744,21 @@ fn the_reference_judges_the_exactly_refined_mesh() {
             })
             .map(|p| p.shape.clone())
             .collect();
-        assert!(subs.len() >= kinds, "{file}");
+        assert!(!subs.is_empty(), "{file}");
         for sub in subs {
-            let e = match judge(sub.as_ref()) {
-                Ok(Judge::ExactMesh(e)) => e,
-                // the icosahedron's butterfly: valence 5, irrational weights
-                Ok(Judge::Mesh(_)) if file.contains("icosahedron") => {
-                    let ShapeKind::LoopSubdiv(l) = sub.kind() else {
-                        panic!("{file}")
-                    };
-                    assert!(matches!(
-                        l.scheme,
-                        ulpray::shapes::subdiv::Scheme::Butterfly { .. }
-                    ));
-                    continue;
-                }
-                _ => panic!("{file}: not judged by the exact mesh"),
+            let Ok(Judge::ExactMesh(e)) = judge(sub.as_ref()) else {
+                panic!("{file}: not judged by the exact mesh")
             };
+            intervals += usize::from(matches!(e.world, ExactVertices::Interval(_)));
             let data = sub.refine().unwrap();
-            // the f32 vertices against the exact ones
+            // the f32 vertices against the exact ones (an enclosure's far end)
             let mut vertex_ulps = 0.0f64;
-            for (v, w) in data.p.iter().zip(&e.world) {
+            for (i, v) in data.p.iter().enumerate() {
+                let near = v.as_dvec3().to_array();
+                let w = e.world.f64_far_from(i, near).unwrap();
                 let scale = v.abs().max_element() as f64;
                 for k in 0..3 {
-                    let d = (v[k] as f64 - w[k].to_f64()).abs();
+                    let d = (near[k] - w[k]).abs();
                     vertex_ulps = vertex_ulps.max(d / ulpray::verify::ulp_f32(scale));
                 }
             }
@@ -792,16 +792,22 @@ fn the_reference_judges_the_exactly_refined_mesh() {
                 }
             }
             println!(
-                "{file} ({}): vertices within {vertex_ulps:.2} ulps; {hits} hits, t differs on {differ}, by at most {worst:.2} ulps",
-                sub.name()
+                "{file} ({}{}): vertices within {vertex_ulps:.2} ulps; {hits} hits, t differs on {differ}, by at most {worst:.2} ulps",
+                sub.name(),
+                if original { ", Loop's original β" } else { "" }
             );
             assert!(hits > 100, "{file}: {hits} hits");
-            // measured (`-- --nocapture` prints them): vertices within 1.07
-            // ulps, t within 5.30 ulps (a ray that grazes a triangle turns
-            // its vertices' error into more of t's); bounds with margin
-            assert!(vertex_ulps <= 2.0 && worst <= 8.0, "{vertex_ulps} {worst}");
+            // measured (`-- --nocapture` prints them): vertices within 4.66
+            // ulps (a butterfly; 1.07 for the others), t within 5.30 ulps (a
+            // ray that grazes a triangle turns its vertices' error into more
+            // of t's); bounds with margin, the vertices' that of the
+            // butterfly's own vertex test
+            assert!(
+                vertex_ulps <= BUTTERFLY_ULPS && worst <= 8.0,
+                "{vertex_ulps} {worst}"
+            );
             checked += 1;
         }
     }
-    assert!(checked >= 4, "{checked}");
+    assert!(checked >= 6 && intervals >= 2, "{checked} {intervals}");
 }

@@ -166,8 +166,11 @@ impl Iv {
     /// `f64` (round to nearest is monotone, so the ends decide), or `None`
     /// when the interval is still too wide.
     pub fn round(&self) -> Option<Rounded> {
-        let (a, b) = (self.lo.to_f32(), self.hi.to_f32());
-        let (c, d) = (self.lo.to_f64(), self.hi.to_f64());
+        // ±0 are one value: an enclosure of 0 from both sides rounds to +0
+        let z = |x: f32| x + 0.0;
+        let w = |x: f64| x + 0.0;
+        let (a, b) = (z(self.lo.to_f32()), z(self.hi.to_f32()));
+        let (c, d) = (w(self.lo.to_f64()), w(self.hi.to_f64()));
         (a.to_bits() == b.to_bits() && c.to_bits() == d.to_bits() && !a.is_nan() && !c.is_nan())
             .then_some(Rounded { f32: a, f64: c })
     }

@@ -74,14 +74,14 @@ pub use quadric::{
 pub use rug;
 pub use subdiv::{
     butterfly_levels, butterfly_levels_iv, catmull_clark_levels, catmull_clark_limit, cos_turn,
-    loop_levels, loop_levels_original, loop_limit, CatmullClarkQuery, ExactLevel, ExactPolyLevel,
-    IvLevel, LoopMesh, LoopQuery, Num, IV_PREC,
+    loop_levels, loop_levels_original, loop_limit, loop_limit_original, CatmullClarkQuery,
+    ExactLevel, ExactPolyLevel, IvLevel, LoopMesh, LoopQuery, Num, IV_PREC,
 };
 pub use surd::Surd;
 pub use transform::Affine;
 pub use triangle::{
-    intersect_triangle, intersect_triangle_exact, TriangleAnswer, TriangleClass, TriangleQuery,
-    Where,
+    intersect_triangle, intersect_triangle_exact, intersect_triangle_iv, TriangleAnswer,
+    TriangleClass, TriangleQuery, Where,
 };
 
 /// A question the reference cannot answer.

@@ -354,40 +354,61 @@ fn run_levels<N: Num>(
 pub fn loop_limit(q: &LoopQuery) -> Result<LoopMesh, ReferenceError> {
     let levels = loop_levels(q)?;
     let (p, faces) = levels.into_iter().last().ok_or(ReferenceError::NonFinite)?;
-    let adj = adjacency(&faces, p.len())?;
     let m = Affine::from_cols(&q.object_to_world)?;
-    let (wv, wn) = if q.pbrt_boundary {
-        (r(3, 5), r(1, 5))
+    let limit = limit_with(&p, &faces, q.pbrt_boundary, &beta)?;
+    let world = limit.iter().map(|l| m.to_world_point(l)).collect();
+    Ok(LoopMesh { world, faces })
+}
+
+/// The limit positions of a level's points `p` (object space), for the
+/// even-vertex weight `beta(n)`: `(1 − nγ) v + γ Σ` with `γ = 1/(n +
+/// 3/(8β))`, and the boundary's `⅔ ⅙ ⅙` (or pbrt-v3's `⅗ ⅕ ⅕`).
+fn limit_with<N: Num>(
+    p: &[PN<N>],
+    faces: &[[u32; 3]],
+    pbrt_boundary: bool,
+    beta: &dyn Fn(usize) -> N,
+) -> Result<Vec<PN<N>>, ReferenceError> {
+    let adj = adjacency(faces, p.len())?;
+    let (wv, wn) = if pbrt_boundary {
+        (n_of::<N>(3, 5), n_of::<N>(1, 5))
     } else {
-        (r(2, 3), r(1, 6))
+        (n_of::<N>(2, 3), n_of::<N>(1, 6))
     };
-    let mut world = Vec::with_capacity(p.len());
+    let mut out = Vec::with_capacity(p.len());
     for (i, v) in p.iter().enumerate() {
-        let mut l = zero();
+        let mut l = n_zero();
         if !adj.boundary[i].is_empty() {
-            add(&mut l, v, &wv);
+            n_add(&mut l, v, &wv);
             for &b in &adj.boundary[i] {
-                add(&mut l, &p[b as usize], &wn);
+                n_add(&mut l, &p[b as usize], &wn);
             }
         } else if adj.neighbours[i].is_empty() {
             l = v.clone();
         } else {
             let n = adj.neighbours[i].len();
-            // γ = 1/(n + 3/(8β))
-            let g = Rational::from(1)
-                / (Rational::from(n as u32) + Rational::from(3) / (Rational::from(8) * beta(n)));
-            add(
-                &mut l,
-                v,
-                &(Rational::from(1) - Rational::from(&g * n as u32)),
-            );
+            let nn = n_of::<N>(n as i64, 1);
+            let g = n_of::<N>(1, 1)
+                .over(&nn.plus(&n_of::<N>(3, 1).over(&n_of::<N>(8, 1).times(&beta(n)))));
+            n_add(&mut l, v, &n_of::<N>(1, 1).minus(&g.times(&nn)));
             for &j in &adj.neighbours[i] {
-                add(&mut l, &p[j as usize], &g);
+                n_add(&mut l, &p[j as usize], &g);
             }
         }
-        world.push(m.to_world_point(&l));
+        out.push(l);
     }
-    Ok(LoopMesh { world, faces })
+    Ok(out)
+}
+
+/// Loop's original β's limit surface at level `q.levels`, in MPFR intervals,
+/// object space, with its faces.
+pub fn loop_limit_original(q: &LoopQuery) -> Result<IvLevel, ReferenceError> {
+    let (p, faces) = loop_levels_original(q)?
+        .into_iter()
+        .last()
+        .ok_or(ReferenceError::NonFinite)?;
+    let limit = limit_with(&p, &faces, q.pbrt_boundary, &loop_beta)?;
+    Ok((limit, faces))
 }
 
 /// A polygon control mesh for Catmull–Clark, as the `f32` path stores it.

@@ -221,6 +221,151 @@ fn r(n: i32) -> Rational {
     Rational::from(n)
 }
 
+/// Answers a triangle query for vertices known as MPFR intervals that contain
+/// them (a mesh refined by masks with cosines in them): every decision made
+/// on enclosures, `t`, the barycentrics, the point, the normal and `(u, v)`
+/// rounded where their enclosures round to one `f32`. A ray within the
+/// enclosures' width (about 2⁻²⁴⁰ of the mesh's size) of an edge is taken as
+/// on it, and one that close to parallel as parallel; `Undecided` where `t`'s
+/// enclosure straddles 0 or `tmax`, or a value's enclosure straddles an
+/// `f32` rounding. `t_exact` is the midpoint of `t`'s enclosure (for ordering).
+pub fn intersect_triangle_iv(
+    tq: &TriangleQuery,
+    p: &[[Iv; 3]; 3],
+) -> Result<TriangleAnswer, ReferenceError> {
+    if tq.tmax.is_nan() {
+        return Err(ReferenceError::NonFinite);
+    }
+    let prec = p[0][0].lo.prec();
+    let undecided = || ReferenceError::Undecided { precision: prec };
+    let (o, d) = (vec3(tq.o)?, vec3(tq.d)?);
+    let iv = |x: &Rational| Iv::rational(x, prec);
+    let o: [Iv; 3] = std::array::from_fn(|i| iv(&o[i]));
+    let d: [Iv; 3] = std::array::from_fn(|i| iv(&d[i]));
+    let sub = |a: &[Iv; 3], b: &[Iv; 3]| -> [Iv; 3] { std::array::from_fn(|i| a[i].sub(&b[i])) };
+    let det3 = |a: &[Iv; 3], b: &[Iv; 3], c: &[Iv; 3]| {
+        let cx = b[1].mul(&c[2]).sub(&b[2].mul(&c[1]));
+        let cy = b[2].mul(&c[0]).sub(&b[0].mul(&c[2]));
+        let cz = b[0].mul(&c[1]).sub(&b[1].mul(&c[0]));
+        a[0].mul(&cx).add(&a[1].mul(&cy)).add(&a[2].mul(&cz))
+    };
+    let (e1, e2, s) = (sub(&p[1], &p[0]), sub(&p[2], &p[0]), sub(&o, &p[0]));
+    let md: [Iv; 3] = std::array::from_fn(|i| d[i].neg());
+    let det = det3(&md, &e1, &e2);
+    let none = |class| TriangleAnswer {
+        class,
+        t_exact: None,
+        t: None,
+        b: None,
+        p: None,
+        n: None,
+        uv: None,
+    };
+    // within the enclosures' width of parallel: taken as parallel, as an
+    // exactly parallel ray is (it meets no interior point)
+    if det.contains_zero() {
+        return Ok(none(TriangleClass::Parallel));
+    }
+    let t = det3(&s, &e1, &e2).div(&det);
+    let u = det3(&md, &s, &e2).div(&det);
+    let v = det3(&md, &e1, &s).div(&det);
+    let b0 = iv(&Rational::from(1)).sub(&u).sub(&v);
+    let bs = [b0, u, v];
+    let mid = |x: &Iv| {
+        let m = rug::Float::with_val(prec, &x.lo + &x.hi) / 2u32;
+        m.to_rational()
+    };
+    if bs.iter().any(|b| b.hi < 0) {
+        return Ok(TriangleAnswer {
+            t_exact: mid(&t),
+            ..none(TriangleClass::Outside)
+        });
+    }
+    // within the enclosures' width of an edge (a ray through a symmetric
+    // mesh's edge, where no precision can tell the side): taken as on the
+    // edge, as an exact edge hit is; both triangles then give the same t and
+    // point far below an f32 ulp, and the smaller file index wins
+    let zeros: Vec<u8> = (0..3u8).filter(|&k| bs[k as usize].lo <= 0).collect();
+    let place = match zeros.as_slice() {
+        [] => Where::Inside,
+        [k] => Where::Edge(*k),
+        ks => Where::Vertex((0..3u8).find(|k| !ks.contains(k)).unwrap_or(0)),
+    };
+    let tmax = if tq.tmax.is_finite() {
+        Some(q(tq.tmax)?)
+    } else {
+        None
+    };
+    let above = |x: &Iv, m: &Rational| x.gt_rational(m);
+    if t.hi <= 0 || tmax.as_ref().is_some_and(|m| above(&t, m) == Some(true)) {
+        return Ok(TriangleAnswer {
+            t_exact: mid(&t),
+            ..none(TriangleClass::OutOfRange)
+        });
+    }
+    let within = t.lo > 0 && tmax.as_ref().is_none_or(|m| above(&t, m) == Some(false));
+    if !within {
+        return Err(undecided());
+    }
+    let pw: [Iv; 3] = std::array::from_fn(|i| t.mul(&d[i]).add(&o[i]));
+    let (dp02, dp12) = (sub(&p[0], &p[2]), sub(&p[1], &p[2]));
+    let c = [
+        dp02[1].mul(&dp12[2]).sub(&dp02[2].mul(&dp12[1])),
+        dp02[2].mul(&dp12[0]).sub(&dp02[0].mul(&dp12[2])),
+        dp02[0].mul(&dp12[1]).sub(&dp02[1].mul(&dp12[0])),
+    ];
+    let len = c[0]
+        .mul(&c[0])
+        .add(&c[1].mul(&c[1]))
+        .add(&c[2].mul(&c[2]))
+        .sqrt();
+    let uvs: [[Iv; 2]; 3] = match tq.uv {
+        Some(uv) => [
+            [iv(&q(uv[0][0])?), iv(&q(uv[0][1])?)],
+            [iv(&q(uv[1][0])?), iv(&q(uv[1][1])?)],
+            [iv(&q(uv[2][0])?), iv(&q(uv[2][1])?)],
+        ],
+        None => {
+            let (z, one) = (iv(&Rational::from(0)), iv(&Rational::from(1)));
+            [[z.clone(), z.clone()], [one.clone(), z], [one.clone(), one]]
+        }
+    };
+    let uv: [Iv; 2] = std::array::from_fn(|k| {
+        bs[0]
+            .mul(&uvs[0][k])
+            .add(&bs[1].mul(&uvs[1][k]))
+            .add(&bs[2].mul(&uvs[2][k]))
+    });
+    // the f32 must be certain; the f64 (for ordering) is the midpoint's
+    // where the enclosure straddles an f64 rounding (a coordinate that is 0
+    // by symmetry, enclosed as ±10⁻⁷⁵)
+    let r = |x: &Iv| {
+        x.round()
+            .or_else(|| {
+                let (a, b) = (x.lo.to_f32() + 0.0, x.hi.to_f32() + 0.0);
+                let m = rug::Float::with_val(prec, &x.lo + &x.hi) / 2u32;
+                (a.to_bits() == b.to_bits() && !a.is_nan()).then(|| Rounded {
+                    f32: a,
+                    f64: m.to_f64(),
+                })
+            })
+            .ok_or_else(undecided)
+    };
+    Ok(TriangleAnswer {
+        class: TriangleClass::Hit(place),
+        t: Some(r(&t)?),
+        b: Some([r(&bs[0])?, r(&bs[1])?, r(&bs[2])?]),
+        p: Some([r(&pw[0])?, r(&pw[1])?, r(&pw[2])?]),
+        n: Some([
+            r(&c[0].div(&len))?,
+            r(&c[1].div(&len))?,
+            r(&c[2].div(&len))?,
+        ]),
+        uv: Some([r(&uv[0])?, r(&uv[1])?]),
+        t_exact: mid(&t),
+    })
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

@@ -9,8 +9,8 @@ use std::sync::Arc;
 
 use ulpray_reference::rug::Rational;
 use ulpray_reference::{
-    intersect, intersect_triangle, intersect_triangle_exact, Answer, Query, RayIn, ReferenceError,
-    Rounded, ShapeIn, TriangleAnswer, TriangleClass, TriangleQuery,
+    intersect, intersect_triangle, intersect_triangle_exact, intersect_triangle_iv, Answer, Iv,
+    Query, RayIn, ReferenceError, Rounded, ShapeIn, TriangleAnswer, TriangleClass, TriangleQuery,
 };
 
 use crate::geometry::Ray;
@@ -152,16 +152,75 @@ pub struct ExactMesh {
     /// The `f32` refined mesh.
     pub data: Arc<MeshData>,
     /// Each of its vertices, exactly.
-    pub world: Vec<[Rational; 3]>,
+    pub world: ExactVertices,
 }
 
-/// The exactly refined mesh of a subdivision surface where every mask is
-/// rational — Loop with Warren's β, the butterfly where each vertex a rule
-/// needs has valence 3, 4 or 6 or is on the boundary, Catmull–Clark —
-/// computed once per refined mesh and kept; `None` where a mask is
-/// irrational (Loop's original β, the butterfly at valence 5 and 7 or
-/// more), which the reference then judges by the `f32` mesh's own vertices,
-/// and where the two paths number the mesh differently.
+/// An exactly refined mesh's vertices: rationals where every mask is
+/// rational, MPFR intervals containing them where a mask has a cosine.
+#[derive(Debug)]
+pub enum ExactVertices {
+    /// Exact rationals.
+    Rational(Vec<[Rational; 3]>),
+    /// Enclosures.
+    Interval(Vec<[Iv; 3]>),
+}
+
+impl ExactVertices {
+    /// How many vertices.
+    #[must_use]
+    pub fn len(&self) -> usize {
+        match self {
+            ExactVertices::Rational(v) => v.len(),
+            ExactVertices::Interval(v) => v.len(),
+        }
+    }
+
+    /// Whether there are none.
+    #[must_use]
+    pub fn is_empty(&self) -> bool {
+        self.len() == 0
+    }
+
+    /// Vertex `i`'s coordinates as the nearest `f64` (an enclosure's farther
+    /// end from `near`, so a distance from `near` is an upper bound).
+    #[must_use]
+    pub fn f64_far_from(&self, i: usize, near: [f64; 3]) -> Option<[f64; 3]> {
+        Some(match self {
+            ExactVertices::Rational(v) => v.get(i)?.clone().map(|c| c.to_f64()),
+            ExactVertices::Interval(v) => {
+                let w = v.get(i)?;
+                std::array::from_fn(|k| {
+                    let (lo, hi) = (w[k].lo.to_f64(), w[k].hi.to_f64());
+                    if (lo - near[k]).abs() > (hi - near[k]).abs() {
+                        lo
+                    } else {
+                        hi
+                    }
+                })
+            }
+        })
+    }
+}
+
+/// `L p + t` for an enclosed point: an enclosure of the world point.
+fn world_iv(m: &ulpray_reference::Affine, p: &[Iv; 3]) -> [Iv; 3] {
+    let prec = ulpray_reference::IV_PREC;
+    std::array::from_fn(|i| {
+        let e = |x: &Rational| Iv::rational(x, prec);
+        p[0].mul(&e(&m.l[i][0]))
+            .add(&p[1].mul(&e(&m.l[i][1])))
+            .add(&p[2].mul(&e(&m.l[i][2])))
+            .add(&e(&m.t[i]))
+    })
+}
+
+/// The exactly refined mesh of a subdivision surface, computed once per
+/// refined mesh and kept: in rationals where every mask is rational (Loop
+/// with Warren's β, the butterfly where each vertex a rule needs has
+/// valence 3, 4 or 6 or is on the boundary, Catmull–Clark), in MPFR
+/// intervals where a mask has a cosine (Loop's original β, the butterfly at
+/// valence 5 and 7 or more); `None` where the two paths number the mesh
+/// differently (the reference then judges the `f32` mesh's own vertices).
 pub fn exact_mesh(shape: &dyn Shape, data: &Arc<MeshData>) -> Option<Arc<ExactMesh>> {
     use crate::shapes::subdiv::{LoopBeta, Scheme};
     use std::sync::{Mutex, Weak};
@@ -183,18 +242,32 @@ pub fn exact_mesh(shape: &dyn Shape, data: &Arc<MeshData>) -> Option<Arc<ExactMe
                 levels: l.lod.effective(l.levels),
                 ..super::refined::loop_query(l)
             };
+            let m = ulpray_reference::Affine::from_cols(&q.object_to_world).ok()?;
             let (world, faces) = match l.scheme {
                 Scheme::Loop if l.beta == LoopBeta::Warren => {
-                    let m = ulpray_reference::loop_limit(&q).ok()?;
-                    (m.world, m.faces)
+                    let lm = ulpray_reference::loop_limit(&q).ok()?;
+                    (ExactVertices::Rational(lm.world), lm.faces)
                 }
-                Scheme::Loop => return None,
+                Scheme::Loop => {
+                    let (p, faces) = ulpray_reference::loop_limit_original(&q).ok()?;
+                    let w = p.iter().map(|v| world_iv(&m, v)).collect();
+                    (ExactVertices::Interval(w), faces)
+                }
                 Scheme::Butterfly { tension } => {
-                    let (p, faces) = ulpray_reference::butterfly_levels(&q, tension)
-                        .ok()?
-                        .pop()?;
-                    let m = ulpray_reference::Affine::from_cols(&q.object_to_world).ok()?;
-                    (p.iter().map(|v| m.to_world_point(v)).collect(), faces)
+                    match ulpray_reference::butterfly_levels(&q, tension) {
+                        Ok(mut levels) => {
+                            let (p, faces) = levels.pop()?;
+                            let w = p.iter().map(|v| m.to_world_point(v)).collect();
+                            (ExactVertices::Rational(w), faces)
+                        }
+                        Err(_) => {
+                            let (p, faces) = ulpray_reference::butterfly_levels_iv(&q, tension)
+                                .ok()?
+                                .pop()?;
+                            let w = p.iter().map(|v| world_iv(&m, v)).collect();
+                            (ExactVertices::Interval(w), faces)
+                        }
+                    }
                 }
             };
             on_f32_vertices(data, &world, |f| faces.get(f as usize).copied())?
@@ -202,6 +275,7 @@ pub fn exact_mesh(shape: &dyn Shape, data: &Arc<MeshData>) -> Option<Arc<ExactMe
         ShapeKind::CatmullClark(c) => {
             let q = super::refined::catmull_clark_query(c, c.lod.effective(c.levels).max(1));
             let (world, faces) = ulpray_reference::catmull_clark_limit(&q).ok()?;
+            let world = ExactVertices::Rational(world);
             // each quad split along its first diagonal: file triangles 2f, 2f + 1
             on_f32_vertices(data, &world, |t| {
                 let f = faces.get(t as usize / 2)?;
@@ -234,9 +308,9 @@ pub fn exact_mesh(shape: &dyn Shape, data: &Arc<MeshData>) -> Option<Arc<ExactMe
 /// vertex for all its faces; `None` if not, or if a vertex is in no face.
 fn on_f32_vertices(
     data: &MeshData,
-    world: &[[Rational; 3]],
+    world: &ExactVertices,
     corners: impl Fn(u32) -> Option<[u32; 3]>,
-) -> Option<Vec<[Rational; 3]>> {
+) -> Option<ExactVertices> {
     let mut map: Vec<Option<u32>> = vec![None; data.p.len()];
     for (t, &f) in data.tris.iter().zip(&data.file_index) {
         let g = corners(f)?;
@@ -249,9 +323,15 @@ fn on_f32_vertices(
             }
         }
     }
-    map.iter()
-        .map(|v| v.and_then(|v| world.get(v as usize).cloned()))
-        .collect()
+    fn pick<T: Clone>(map: &[Option<u32>], w: &[T]) -> Option<Vec<T>> {
+        map.iter()
+            .map(|v| v.and_then(|v| w.get(v as usize).cloned()))
+            .collect()
+    }
+    Some(match world {
+        ExactVertices::Rational(w) => ExactVertices::Rational(pick(&map, w)?),
+        ExactVertices::Interval(w) => ExactVertices::Interval(pick(&map, w)?),
+    })
 }
 
 /// The reference's nearest hit on one shape: its quadric's exact roots, its
@@ -428,7 +508,7 @@ pub fn mesh_reference_f32(
 /// of them, so the box filter keeps a margin of 10⁻⁵ of their size).
 pub(crate) fn mesh_reference_exact(
     data: &Arc<MeshData>,
-    exact: Option<&[[Rational; 3]]>,
+    exact: Option<&ExactVertices>,
     ray: &Ray,
 ) -> Result<Option<ExactHit>, VerifyError> {
     let mut best: Option<(ulpray_reference::rug::Rational, u32, TriangleAnswer, usize)> = None;
@@ -456,16 +536,15 @@ pub(crate) fn mesh_reference_exact(
             p: [p[0].to_array(), p[1].to_array(), p[2].to_array()],
             uv,
         };
+        let corner = |j: usize| tri[j] as usize;
         let a = match exact {
             None => intersect_triangle(&q),
-            Some(w) => intersect_triangle_exact(
-                &q,
-                &[
-                    w[tri[0] as usize].clone(),
-                    w[tri[1] as usize].clone(),
-                    w[tri[2] as usize].clone(),
-                ],
-            ),
+            Some(ExactVertices::Rational(w)) => {
+                intersect_triangle_exact(&q, &std::array::from_fn(|j| w[corner(j)].clone()))
+            }
+            Some(ExactVertices::Interval(w)) => {
+                intersect_triangle_iv(&q, &std::array::from_fn(|j| w[corner(j)].clone()))
+            }
         }
         .map_err(VerifyError::Reference)?;
         if !matches!(a.class, TriangleClass::Hit(_)) {

@@ -26,7 +26,7 @@ pub mod report;
 #[cfg(feature = "reference")]
 pub use adapter::{
     exact_mesh, judge, mesh_reference_f32, query, reference, reference_hit, scene_reference,
-    shape_reference, ExactHit, ExactMesh, Judge, ReferenceTracer, VerifyError,
+    shape_reference, ExactHit, ExactMesh, ExactVertices, Judge, ReferenceTracer, VerifyError,
 };
 #[cfg(feature = "reference")]
 pub use metrics::{measure, ulp_f32, Measure, Verdict};
