@@ -2032,3 +2032,58 @@ fn object_instance_errors_and_laziness() {
         "only the instance the ray reaches is refined"
     );
 }
+
+/// `--method embree-surface` gives Catmull–Clark surfaces to Embree as its
+/// own subdivision surfaces (of the control mesh, tessellation rate 128),
+/// not as this project's refined triangles: its answers are Embree's
+/// surface's, unlike `--method embree`'s, within 2% in `t` of the exact
+/// answer on the level-3 mesh, and their normals face the same way.
+#[test]
+fn embree_surface_traces_catmull_clark_as_embrees_own_surface() {
+    let d = temp_dir("embree-surface");
+    let mut rays = String::from("ox,oy,oz,dx,dy,dz\n");
+    for i in 0..20 {
+        for j in 0..10 {
+            let (x, z) = (-3.3 + 0.35 * i as f32, -0.5 + 0.19 * j as f32);
+            rays.push_str(&format!("{x},-7,{z},0,1,0\n"));
+        }
+    }
+    let rays = write(&d, "r.csv", &rays);
+    let scene =
+        Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/data/derived/catmull-clark-shapes.pbrt");
+    let trace = |m: &str| -> Vec<Vec<String>> {
+        let o = bin()
+            .arg("trace")
+            .arg(&scene)
+            .arg("--rays")
+            .arg(&rays)
+            .args(["--method", m])
+            .output()
+            .unwrap();
+        assert!(o.status.success(), "{m}: {}", stderr(&o));
+        stdout(&o)
+            .lines()
+            .skip(1)
+            .map(|l| l.split(',').map(String::from).collect())
+            .collect()
+    };
+    let (surface, triangles, exact) =
+        (trace("embree-surface"), trace("embree"), trace("reference"));
+    let (mut both, mut differ_from_triangles) = (0, 0);
+    for ((s, t), e) in surface.iter().zip(&triangles).zip(&exact) {
+        let on_cc = |r: &Vec<String>| r[1] == "1" && r[11] != "1";
+        if on_cc(s) && on_cc(e) {
+            both += 1;
+            let f = |r: &Vec<String>, k: usize| r[k].parse::<f32>().unwrap();
+            assert!((f(s, 2) / f(e, 2) - 1.0).abs() < 0.02, "{s:?} vs {e:?}");
+            let dot = f(s, 6) * f(e, 6) + f(s, 7) * f(e, 7) + f(s, 8) * f(e, 8);
+            assert!(dot > 0.9, "{s:?} vs {e:?}");
+            differ_from_triangles += usize::from(s[2] != t[2]);
+        }
+    }
+    assert!(both > 50, "{both}");
+    assert!(
+        differ_from_triangles > both / 2,
+        "{differ_from_triangles} of {both}"
+    );
+}

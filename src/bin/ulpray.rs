@@ -190,17 +190,32 @@ impl std::str::FromStr for RenderMode {
 enum MethodArg {
     F32(Method),
     Reference,
-    /// Embree; `true`: with RTC_SCENE_FLAG_ROBUST.
-    Embree(bool),
+    /// Embree, as configured.
+    Embree(Flavor),
 }
+
+/// Which Embree: plain, with `RTC_SCENE_FLAG_ROBUST`, or with Catmull–Clark
+/// surfaces as Embree's own subdivision surfaces.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+enum Flavor {
+    Plain,
+    Robust,
+    Surface,
+}
+
+/// The tessellation rate of Embree's subdivision surfaces under
+/// `--method embree-surface` (on every edge; the rate of the report's
+/// convergence measurement).
+const EMBREE_SURFACE_RATE: u16 = 128;
 
 impl std::fmt::Display for MethodArg {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
         match self {
             MethodArg::F32(m) => write!(f, "{m}"),
             MethodArg::Reference => f.write_str("reference"),
-            MethodArg::Embree(false) => f.write_str("embree"),
-            MethodArg::Embree(true) => f.write_str("embree-robust"),
+            MethodArg::Embree(Flavor::Plain) => f.write_str("embree"),
+            MethodArg::Embree(Flavor::Robust) => f.write_str("embree-robust"),
+            MethodArg::Embree(Flavor::Surface) => f.write_str("embree-surface"),
         }
     }
 }
@@ -210,13 +225,14 @@ impl std::str::FromStr for MethodArg {
     fn from_str(s: &str) -> Result<Self, Self::Err> {
         match s {
             "reference" => return Ok(MethodArg::Reference),
-            "embree" => return Ok(MethodArg::Embree(false)),
-            "embree-robust" => return Ok(MethodArg::Embree(true)),
+            "embree" => return Ok(MethodArg::Embree(Flavor::Plain)),
+            "embree-robust" => return Ok(MethodArg::Embree(Flavor::Robust)),
+            "embree-surface" => return Ok(MethodArg::Embree(Flavor::Surface)),
             _ => {}
         }
         s.parse::<Method>()
             .map(MethodArg::F32)
-            .map_err(|e| format!("{e}, reference, embree or embree-robust"))
+            .map_err(|e| format!("{e}, reference, embree, embree-robust or embree-surface"))
     }
 }
 
@@ -477,7 +493,7 @@ fn run_render(
     let t = Instant::now();
     let reference = ulpray::verify::ReferenceTracer::new(&scene);
     let embree = match method {
-        MethodArg::Embree(robust) => Some(embree_scene(&scene, robust)?),
+        MethodArg::Embree(flavor) => Some(embree_scene(&scene, flavor)?),
         _ => None,
     };
     let (image, stats) = with_progress(h as u64, &rows, || match (&embree, method) {
@@ -665,7 +681,7 @@ fn run_trace(
     let (lines, rays_in): (Vec<usize>, Vec<ulpray::Ray>) = numbered.into_iter().unzip();
     let range = shard.range(rays_in.len());
     let embree = match method {
-        MethodArg::Embree(robust) => Some(embree_scene(&scene, robust)?),
+        MethodArg::Embree(flavor) => Some(embree_scene(&scene, flavor)?),
         _ => None,
     };
     let mut out = String::with_capacity(64 * (range.len() + 2));
@@ -1030,11 +1046,12 @@ fn reference_row(i: usize, hit: Option<(usize, ulpray::verify::ExactHit)>) -> St
 }
 
 /// The scene given to Embree; shapes it cannot represent are listed on stderr.
-fn embree_scene(scene: &Scene, robust: bool) -> Result<ulpray::embree::EmbreeScene<'_>, String> {
+fn embree_scene(scene: &Scene, flavor: Flavor) -> Result<ulpray::embree::EmbreeScene<'_>, String> {
     use ulpray::embree::{Device, EmbreeScene, SceneConfig};
     let device = Device::new().map_err(|e| e.to_string())?;
     let config = SceneConfig {
-        robust,
+        robust: flavor == Flavor::Robust,
+        subdivision_surfaces: (flavor == Flavor::Surface).then_some(EMBREE_SURFACE_RATE),
         ..SceneConfig::default()
     };
     let e = EmbreeScene::new(scene, &device, config).map_err(|e| e.to_string())?;
@@ -1075,8 +1092,8 @@ fn run_diff(
     let count = rays.len();
     let range = shard.unwrap_or(Shard::ALL).range(count);
     let rays = &rays[range];
-    let e_plain = embree_scene(&scene, false)?;
-    let e_robust = embree_scene(&scene, true)?;
+    let e_plain = embree_scene(&scene, Flavor::Plain)?;
+    let e_robust = embree_scene(&scene, Flavor::Robust)?;
     let mut names: Vec<String> = Method::ALL.iter().map(|m| m.name().to_string()).collect();
     names.push("embree".into());
     names.push("embree-robust".into());

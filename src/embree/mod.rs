@@ -216,6 +216,11 @@ pub struct SceneConfig {
     /// Height fields as triangle meshes rather than `RTC_GEOMETRY_TYPE_GRID`
     /// (see [`scene::EmbreeScene`]).
     pub heightfields_as_triangles: bool,
+    /// Catmull–Clark surfaces as Embree's own subdivision surfaces
+    /// (`RTC_GEOMETRY_TYPE_SUBDIVISION` of the control mesh, tessellated at
+    /// this rate on every edge), rather than as this project's refined
+    /// triangles; `None`: the triangles.
+    pub subdivision_surfaces: Option<u16>,
 }
 
 /// A hit as Embree reports it.

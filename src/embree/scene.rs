@@ -3,6 +3,9 @@
 //! oriented disc points, and under other affine transforms as instances of
 //! the object-space point (an ellipsoid, an ellipse); every other shape
 //! (partial quadrics, cones, cylinders, ...) is listed as not representable.
+//! Catmull–Clark surfaces go as the refined triangles, or, with
+//! [`SceneConfig::subdivision_surfaces`], as Embree's own subdivision
+//! surfaces of their control meshes.
 
 use std::sync::atomic::{AtomicUsize, Ordering};
 use std::sync::Arc;
@@ -32,6 +35,12 @@ enum Geom {
         offset: u32,
         data: Arc<MeshData>,
         shape: Arc<dyn Shape>,
+    },
+    /// A Catmull–Clark surface as Embree's own subdivision surface.
+    Surface {
+        prim: usize,
+        offset: u32,
+        id: ShapeId,
     },
     /// A full sphere or disk (as a point, or an instance of one).
     Point {
@@ -206,6 +215,26 @@ impl<'a> EmbreeScene<'a> {
                             }
                         }
                         Err(e) => unsupported.push((s.id(), s.name(), e.to_string())),
+                    }
+                    continue;
+                }
+                ShapeKind::CatmullClark(cc) if config.subdivision_surfaces.is_some() => {
+                    let c = &cc.control;
+                    let o2w = s.common().object_to_world;
+                    let world: Vec<Vec3> = c.p.iter().map(|&p| o2w.point(p)).collect();
+                    let counts: Vec<u32> = c.faces.iter().map(|f| f.len() as u32).collect();
+                    let indices: Vec<u32> = c.faces.iter().flatten().copied().collect();
+                    let mut creases: Vec<([u32; 2], f32)> =
+                        c.creases.iter().map(|(&(a, b), &w)| ([a, b], w)).collect();
+                    creases.sort_by_key(|c| c.0);
+                    let rate = f32::from(config.subdivision_surfaces.unwrap_or(16));
+                    match b.subdivision(&world, &counts, &indices, &creases, rate) {
+                        Ok(_) => geoms.push(Geom::Surface {
+                            prim,
+                            offset,
+                            id: s.id(),
+                        }),
+                        Err(e) => unsupported.push((s.id(), s.name(), e.0)),
                     }
                     continue;
                 }
@@ -391,6 +420,25 @@ impl<'a> EmbreeScene<'a> {
                     barycentric: Some(b),
                 };
                 (*prim, *offset, hit)
+            }
+            Geom::Surface { prim, offset, id } => {
+                // Embree's surface: its point, its geometric normal and its
+                // patch coordinates; the primitive is the control face
+                let n = h.ng.try_normalize().unwrap_or(Vec3::ZERO);
+                let (dpdu, dpdv) = crate::geometry::coordinate_system(n);
+                let dg = DifferentialGeometry {
+                    p: ray.at(h.t),
+                    u: h.u,
+                    v: h.v,
+                    dpdu,
+                    dpdv,
+                    n,
+                    dndu: Vec3::ZERO,
+                    dndv: Vec3::ZERO,
+                    shape: *id,
+                    prim: h.prim,
+                };
+                (*prim, *offset, self.point_hit(h.t, dg))
             }
             Geom::Point {
                 prim,
