@@ -1814,10 +1814,18 @@ fn sharded_sweeps_merge_into_the_unsharded_result() {
 }
 
 /// A report's markdown without its times: the last column of every table
-/// row (ns/ray) and the reference-cost table, which are all times.
+/// row (ns/ray), the reference-cost table, which is all times, and the
+/// method-choice summary, whose "cheapest" is chosen by time.
 fn untimed(p: &Path) -> Vec<String> {
     let text = std::fs::read_to_string(p).unwrap();
+    let mut in_choice = false;
     text.lines()
+        .filter(|l| {
+            if l.starts_with("## ") {
+                in_choice = l.starts_with("## Which method to use");
+            }
+            !in_choice
+        })
         .filter(|l| !l.starts_with("| 64 ") && !l.starts_with("| 128 ") && !l.starts_with("| 256 "))
         .map(
             |l| match (l.starts_with("| "), l.trim_end().strip_suffix(" |")) {

@@ -784,10 +784,11 @@ impl Report {
              `ns/ray` is one `intersect` call, measured in the same run.\n",
             self.rays, self.seed, self.rays
         );
-        let _ = writeln!(s, "## Reference cost\n");
-        s.push_str(&self.reference_cost_markdown());
         let mut families: Vec<Family> = self.rows.iter().map(|r| r.family).collect();
         families.dedup();
+        s.push_str(&self.choice_markdown(&families));
+        let _ = writeln!(s, "## Reference cost\n");
+        s.push_str(&self.reference_cost_markdown());
         for f in families {
             let _ = writeln!(s, "\n## {}\n", f.name());
             let _ = writeln!(
@@ -819,6 +820,70 @@ impl Report {
         s
     }
 
+    /// For `family`, pooled over its shapes: the cheapest method with no
+    /// disagreement with the exact answer (fewest ns/ray, this run), and the
+    /// most accurate one (fewest disagreements, then the smallest p99 and
+    /// max of the `t` error in ulps).
+    #[must_use]
+    pub fn choice(&self, family: Family) -> (Option<&Row>, Option<&Row>) {
+        let pooled: Vec<&Row> = self.pooled(family).collect();
+        let cheapest = pooled
+            .iter()
+            .filter(|r| r.stats.disagreements() == 0 && r.stats.undecided < r.stats.cases)
+            .min_by(|a, b| a.stats.ns_per_ray.total_cmp(&b.stats.ns_per_ray))
+            .copied();
+        let key = |r: &Row| {
+            (
+                r.stats.disagreements(),
+                r.stats.t_ulps.p99,
+                r.stats.t_ulps.max,
+            )
+        };
+        let accurate = pooled
+            .iter()
+            .min_by(|a, b| {
+                let (ka, kb) = (key(a), key(b));
+                ka.0.cmp(&kb.0)
+                    .then(ka.1.total_cmp(&kb.1))
+                    .then(ka.2.total_cmp(&kb.2))
+            })
+            .copied();
+        (cheapest, accurate)
+    }
+
+    /// The table a user reads to choose a method: per family, the cheapest
+    /// method with no disagreement and the most accurate one, with their
+    /// figures ([`Report::choice`]).
+    #[must_use]
+    pub fn choice_markdown(&self, families: &[Family]) -> String {
+        let mut s = String::from(
+            "## Which method to use\n\nPer family, all shapes pooled: the cheapest method with no disagreement with the exact answer (its ns/ray from this run, so it can change with the machine's load between methods within a few percent of each other), and the most accurate method (fewest disagreements, then the smallest t error).\n\n| family | cheapest with 0 disagreements | t ulps p99 | ns/ray | most accurate | disagreements | t ulps p99 | ns/ray |\n| --- | --- | ---: | ---: | --- | ---: | ---: | ---: |\n",
+        );
+        for &f in families {
+            let (cheap, best) = self.choice(f);
+            let left = cheap.map_or("none | | ".to_string(), |r| {
+                format!(
+                    "{} | {} | {:.0}",
+                    r.method,
+                    sci(r.stats.t_ulps.p99),
+                    r.stats.ns_per_ray
+                )
+            });
+            let right = best.map_or("none | | | ".to_string(), |r| {
+                format!(
+                    "{} | {} | {} | {:.0}",
+                    r.method,
+                    r.stats.disagreements(),
+                    sci(r.stats.t_ulps.p99),
+                    r.stats.ns_per_ray
+                )
+            });
+            let _ = writeln!(s, "| {} | {left} | {right} |", f.name());
+        }
+        s.push('\n');
+        s
+    }
+
     /// A short table: one line per method, pooled over the given shapes, for
     /// each family run.
     #[must_use]
@@ -844,5 +909,53 @@ impl Report {
             );
         }
         s
+    }
+}
+
+#[cfg(test)]
+mod choice_tests {
+    use super::*;
+
+    fn row(method: Method, disagree: usize, p99: f64, ns: f64) -> Row {
+        Row {
+            family: Family::Random,
+            kind: None,
+            method,
+            stats: Stats {
+                cases: 10,
+                false_hits: disagree,
+                t_ulps: Summary {
+                    count: 10,
+                    median: p99 / 2.0,
+                    p99,
+                    max: p99,
+                },
+                ns_per_ray: ns,
+                ..Stats::default()
+            },
+        }
+    }
+
+    /// The cheapest method among those with no disagreement, and the most
+    /// accurate by disagreements first and then the t error.
+    #[test]
+    fn the_choice_is_the_cheapest_clean_and_the_most_accurate() {
+        let report = Report {
+            rows: vec![
+                row(Method::Textbook, 1, 0.4, 50.0),
+                row(Method::QForm, 0, 30.0, 90.0),
+                row(Method::F64QForm, 0, 0.5, 95.0),
+                row(Method::Interval, 0, 0.5, 300.0),
+            ],
+            ..Report::default()
+        };
+        let (cheap, best) = report.choice(Family::Random);
+        assert_eq!(cheap.map(|r| r.method), Some(Method::QForm));
+        assert_eq!(best.map(|r| r.method), Some(Method::F64QForm));
+        let md = report.choice_markdown(&[Family::Random]);
+        assert!(
+            md.contains("| random | qform | 30.000 | 90 | f64-qform | 0 | 0.500 | 95 |"),
+            "{md}"
+        );
     }
 }
