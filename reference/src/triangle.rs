@@ -86,6 +86,17 @@ fn sub(a: &[Rational; 3], b: &[Rational; 3]) -> [Rational; 3] {
     std::array::from_fn(|i| Rational::from(&a[i] - &b[i]))
 }
 
+/// Where on the triangle a hit is, from which barycentrics are zero: none
+/// inside, one on the edge opposite its vertex, two at the third vertex.
+fn place_of(zero: impl Fn(usize) -> bool) -> Where {
+    let zeros: Vec<u8> = (0..3u8).filter(|&k| zero(k as usize)).collect();
+    match zeros.as_slice() {
+        [] => Where::Inside,
+        [k] => Where::Edge(*k),
+        ks => Where::Vertex((0..3u8).find(|k| !ks.contains(k)).unwrap_or(0)),
+    }
+}
+
 /// Rounds a rational correctly to f32 and f64 (Ziv on its enclosure).
 pub(crate) fn round_rational(x: &Rational) -> Result<Rounded, ReferenceError> {
     let mut prec = 64;
@@ -150,15 +161,7 @@ pub fn intersect_triangle_exact(
             ..none(TriangleClass::OutOfRange)
         });
     }
-    let zeros: Vec<u8> = (0..3)
-        .filter(|&k| bs[k as usize].cmp0() == Ordering::Equal)
-        .collect();
-    let place = match zeros.as_slice() {
-        [] => Where::Inside,
-        [k] => Where::Edge(*k),
-        // two zero barycentrics: the vertex with the third
-        ks => Where::Vertex((0..3u8).find(|k| !ks.contains(k)).unwrap_or(0)),
-    };
+    let place = place_of(|k| bs[k].cmp0() == Ordering::Equal);
     let pw: [Rational; 3] = std::array::from_fn(|i| Rational::from(&t * &d[i]) + &o[i]);
     let (dp02, dp12) = (sub(&p[0], &p[2]), sub(&p[1], &p[2]));
     let c = [
@@ -285,12 +288,7 @@ pub fn intersect_triangle_iv(
     // mesh's edge, where no precision can tell the side): taken as on the
     // edge, as an exact edge hit is; both triangles then give the same t and
     // point far below an f32 ulp, and the smaller file index wins
-    let zeros: Vec<u8> = (0..3u8).filter(|&k| bs[k as usize].lo <= 0).collect();
-    let place = match zeros.as_slice() {
-        [] => Where::Inside,
-        [k] => Where::Edge(*k),
-        ks => Where::Vertex((0..3u8).find(|k| !ks.contains(k)).unwrap_or(0)),
-    };
+    let place = place_of(|k| bs[k].lo <= 0);
     let tmax = if tq.tmax.is_finite() {
         Some(q(tq.tmax)?)
     } else {
