@@ -793,6 +793,11 @@ impl Report {
             let _ = writeln!(s, "\n## {}\n", f.name());
             let _ = writeln!(
                 s,
+                "![{0}: t error and disagreements against ns per ray, all shapes and per shape]({0}.svg)\n",
+                f.name()
+            );
+            let _ = writeln!(
+                s,
                 "| shape | method | t ulps median | p99 | max | p dist p99 | max | n angle max | disagree (fh/fm/root/clip) | undecided | ns/ray |\n| --- | --- | ---: | ---: | ---: | ---: | ---: | ---: | --- | ---: | ---: |"
             );
             for r in self.rows.iter().filter(|r| r.family == f) {
