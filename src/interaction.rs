@@ -88,7 +88,8 @@ impl DifferentialGeometry {
     pub fn transformed(&self, t: &Transform) -> DifferentialGeometry {
         let n = unit(t.normal(self.n));
         DifferentialGeometry {
-            p: t.point(self.p),
+            // in f64, rounded once: a far translation adds half an ulp
+            p: t.point_f64(self.p.as_dvec3()).as_vec3(),
             u: self.u,
             v: self.v,
             dpdu: t.vector(self.dpdu),

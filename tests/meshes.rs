@@ -88,6 +88,11 @@ fn spawned_rays_never_hit_their_own_triangle() {
         let Some((prim, h)) = scene.intersect(&Ray::new(o, target - o), Method::Watertight) else {
             continue;
         };
+        // triangles only: a ray spawned into the scene's sphere meets its
+        // far side, which tests/reintersect.rs tells from a self-hit
+        if h.barycentric.is_none() {
+            continue;
+        }
         let Some(err) = h.p_error else { continue };
         for _ in 0..4 {
             let w = rng.direction().as_vec3();

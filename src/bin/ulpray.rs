@@ -616,7 +616,7 @@ fn print_scene_table(scene: &Scene) {
     print!("{}", report.short_table());
     println!(
         "({:.1} s; t ulps: |t - t_exact| in f32 ulps at t_exact; p dist: distance from the exact surface \
-         over the shape's size; disagree: hit/miss, root or clip decisions unlike the exact answer; \
+         over the shape's size; p ulps: the hit point's largest coordinate error in f32 ulps; disagree: hit/miss, root or clip decisions unlike the exact answer; \
          every case family in full: ulpray report)",
         t.elapsed().as_secs_f64()
     );
@@ -963,7 +963,7 @@ fn write_docs(
     rays: usize,
     seed: u64,
 ) -> Result<(), String> {
-    use ulpray::verify::docs::{pitfalls_markdown, Figure, Watertight, PITFALL_SCENES};
+    use ulpray::verify::docs::{pitfalls_markdown, Figure, Spawned, Watertight, PITFALL_SCENES};
     use ulpray::verify::error_image::error_image;
     use ulpray::verify::meshes::{misses, watertight_cases};
     let docs = docs_dir(out);
@@ -1012,10 +1012,16 @@ fn write_docs(
             _ => None,
         });
     let boundary = kl.and_then(ulpray::verify::refined::boundary_limit_difference);
+    let far_rays = rays.min(400);
+    let spawned = Spawned {
+        figures: ulpray::verify::spawn::doc_figures(10, 10_000)?,
+        far: ulpray::verify::spawn::far_point_figures(far_rays, seed)?,
+        far_rays,
+    };
     let md = docs.join("precision-pitfalls.md");
     std::fs::write(
         &md,
-        pitfalls_markdown(report, &figs, &watertight, boundary, &command),
+        pitfalls_markdown(report, &figs, &watertight, boundary, &spawned, &command),
     )
     .map_err(|e| format!("cannot write '{}': {e}", md.display()))?;
     let refined = out.join("refined.md");

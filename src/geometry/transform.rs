@@ -178,6 +178,38 @@ impl Transform {
         }
     }
 
+    /// A per-axis bound on the rounding of [`Transform::point`] at `p` in
+    /// `f32`: `γ₃ (Σⱼ |mᵢⱼ pⱼ| + |mᵢ₃|)` on axis `i` (three multiplications
+    /// and three additions, each rounded once; pbrt-v3, 3.9.3). Zero under
+    /// the identity, infinite for a projective matrix.
+    #[must_use]
+    pub fn point_error_f32(&self, p: Vec3) -> Vec3 {
+        if self.identity {
+            return Vec3::ZERO;
+        }
+        let m = &self.m;
+        if m.row(3) != Vec4::W {
+            return Vec3::INFINITY;
+        }
+        let u = f64::from(f32::EPSILON) / 2.0;
+        let gamma3 = 3.0 * u / (1.0 - 3.0 * u);
+        Vec3::from_array(std::array::from_fn(|i| {
+            let r = m.row(i);
+            let sum = (f64::from(r.x) * f64::from(p.x)).abs()
+                + (f64::from(r.y) * f64::from(p.y)).abs()
+                + (f64::from(r.z) * f64::from(p.z)).abs()
+                + f64::from(r.w).abs();
+            // rounded up to f32: the bound is charged, never shaved
+            let b = gamma3 * sum * (1.0 + 2f64.powi(-50));
+            let f = b as f32;
+            if f64::from(f) < b {
+                crate::numeric::next_up(f)
+            } else {
+                f
+            }
+        }))
+    }
+
     /// Applies to a point in `f64` (the f64 matrix: exact for a scene matrix,
     /// the f64 inverse of the f32 matrix for an inverse).
     #[must_use]

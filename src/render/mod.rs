@@ -321,13 +321,12 @@ fn shade(scene: &Scene, tracer: &dyn Tracer, ray: &Ray, opts: &Options, stats: &
 }
 
 /// A bound on how far the hit point is from the true surface, per axis:
-/// the hit's own where its path certifies one (triangles, the interval
-/// method); otherwise the interval method's certified bound at its own hit on
-/// the same shape, plus the distance between the two points. Where the
-/// interval method finds no hit (it counts only roots it is sure of: a
-/// grazing ray), `2⁻¹⁰` of the point's magnitude, a bound measured rather
-/// than certified (the q-form's hit points lie within 10⁻⁴ of a shape's size
-/// on every ordinary family of the report).
+/// the hit's own where its path gives one (triangles; every quadric method,
+/// through `Quadric::spawn_error`); otherwise (a hit of a NURBS surface or
+/// of Embree) the interval method's certified bound at its own hit on the
+/// same shape, plus the distance between the two points. Where that finds
+/// no hit either, `2⁻¹⁰` of the point's magnitude: a guard, not a
+/// certified bound.
 fn point_error(scene: &Scene, prim: usize, ray: &Ray, hit: &Hit) -> Vec3 {
     if let Some(e) = hit.p_error {
         return e;

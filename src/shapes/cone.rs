@@ -1,5 +1,6 @@
-use glam::Vec3;
+use glam::{DVec3, Vec3};
 
+use super::quadric::{nearer, radial};
 use super::{azimuth, cos_sin, degenerate, finite, phimax_radians, Equation, Local, Surface};
 use super::{Quadric, ShapeError, ShapeKind, ShapeSite};
 use crate::geometry::Bounds3;
@@ -96,6 +97,24 @@ impl Surface for Cone {
             d2pduv: pm * Vec3::new(ys, -xs, 0.0),
             d2pdvv: Vec3::ZERO,
         }
+    }
+
+    /// In the plane `z = p.z` the cone (both nappes) has radius
+    /// `|r (h − z) / h|`; above or below the point `(x, y)` its nappe on
+    /// `p`'s side of the apex is at height `h (1 ∓ ρ/r)`, the nearer move
+    /// near the apex and on a flat cone. Never the other nappe: that would
+    /// carry a point above the apex, which the clipping rejects, onto the
+    /// cone below it.
+    fn surface_point(&self, p: DVec3) -> DVec3 {
+        let (r, h) = (f64::from(self.radius), f64::from(self.height));
+        let across = radial(p, (r * (h - p.z) / h).abs());
+        let side = if (p.z - h) * h.signum() > 0.0 {
+            1.0
+        } else {
+            -1.0
+        };
+        let up = DVec3::new(p.x, p.y, h * (1.0 + side * p.x.hypot(p.y) / r));
+        nearer(p, across, up)
     }
 
     fn limit_normal(&self, p: Vec3) -> Vec3 {

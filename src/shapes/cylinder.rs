@@ -1,5 +1,6 @@
-use glam::Vec3;
+use glam::{DVec3, Vec3};
 
+use super::quadric::radial;
 use super::{azimuth, degenerate, finite, phimax_radians, Equation, Local, Surface};
 use super::{Quadric, ShapeError, ShapeKind, ShapeSite};
 use crate::geometry::Bounds3;
@@ -72,16 +73,6 @@ impl Surface for Cylinder {
         Some(T::of(4.0) * a * (r + len) * (r - len))
     }
 
-    fn reproject(&self, p: Vec3) -> Vec3 {
-        let rho = p.x.hypot(p.y);
-        if rho > 0.0 {
-            let s = self.radius / rho;
-            Vec3::new(p.x * s, p.y * s, p.z)
-        } else {
-            p
-        }
-    }
-
     fn kind(q: &Quadric<Self>) -> ShapeKind<'_> {
         ShapeKind::Cylinder(q)
     }
@@ -116,6 +107,10 @@ impl Surface for Cylinder {
             d2pduv: Vec3::ZERO,
             d2pdvv: Vec3::ZERO,
         }
+    }
+
+    fn surface_point(&self, p: DVec3) -> DVec3 {
+        radial(p, f64::from(self.radius))
     }
 
     fn limit_normal(&self, p: Vec3) -> Vec3 {

@@ -1,4 +1,4 @@
-use glam::Vec3;
+use glam::{DVec3, Vec3};
 
 use super::{azimuth, cos_sin, degenerate, finite, phimax_radians, Equation, Local, Surface};
 use super::{Quadric, ShapeError, ShapeKind, ShapeSite};
@@ -71,10 +71,6 @@ impl Surface for Disk {
         Equation::Linear((T::of(self.height) - o[2]) / d[2])
     }
 
-    fn reproject(&self, p: Vec3) -> Vec3 {
-        Vec3::new(p.x, p.y, self.height)
-    }
-
     fn kind(q: &Quadric<Self>) -> ShapeKind<'_> {
         ShapeKind::Disk(q)
     }
@@ -118,6 +114,10 @@ impl Surface for Disk {
             d2pduv: pm * dr * Vec3::new(-sin_phi, cos_phi, 0.0),
             d2pdvv: Vec3::ZERO,
         }
+    }
+
+    fn surface_point(&self, p: DVec3) -> DVec3 {
+        DVec3::new(p.x, p.y, f64::from(self.height))
     }
 
     fn limit_normal(&self, _p: Vec3) -> Vec3 {

@@ -1,5 +1,6 @@
 use glam::{DVec3, Vec3};
 
+use super::quadric::{nearer, radial};
 use super::{degenerate, finite, phimax_radians, Equation, Local, Surface};
 use super::{Quadric, ShapeError, ShapeKind, ShapeSite};
 use crate::geometry::Bounds3;
@@ -173,6 +174,36 @@ impl Surface for Hyperboloid {
 
     /// The gradient of `x² + y² − αz² − βz − γ`, oriented like `dpdu × dpdv`
     /// (outward for `p1.z < p2.z`); the axis where it vanishes.
+    /// In the plane `z = p.z` the surface has the radius of the segment's
+    /// line at that height, `|p1 + s (p2 − p1)|` in x and y with
+    /// `s = (z − z1)/(z2 − z1)` (from the segment, not the rounded
+    /// coefficients).
+    ///
+    /// Where the waist is thin (the line passes near the axis) the point
+    /// above or below `(x, y)` may be nearer: the heights where the line's
+    /// radius is `ρ` solve `|a + s d|² = ρ²` in `s` (`a`, `d` the segment's
+    /// start and direction in x and y), and the nearer of the two is taken
+    /// when it is nearer than the radial point.
+    fn surface_point(&self, p: DVec3) -> DVec3 {
+        let (a, b) = (self.p1.as_dvec3(), self.p2.as_dvec3());
+        let at = |z: f64| a + (b - a) * ((z - a.z) / (b.z - a.z));
+        let q = at(p.z);
+        let across = radial(p, q.x.hypot(q.y));
+        let (qa, qb, qc) = radius_quadratic(a, b - a);
+        let rho = p.x.hypot(p.y);
+        let Some((s0, s1)) = crate::numeric::quadratic::qform_f64(qa, qb, qc - rho * rho) else {
+            return across;
+        };
+        let z = |s: f64| a.z + s * (b.z - a.z);
+        let (z0, z1) = (z(s0), z(s1));
+        let zn = if (z0 - p.z).abs() <= (z1 - p.z).abs() {
+            z0
+        } else {
+            z1
+        };
+        nearer(p, across, DVec3::new(p.x, p.y, zn))
+    }
+
     fn limit_normal(&self, p: Vec3) -> Vec3 {
         let s = if self.p2.z > self.p1.z { 1.0 } else { -1.0 };
         let g = Vec3::new(2.0 * p.x, 2.0 * p.y, -2.0 * self.alpha * p.z - self.beta) * s;

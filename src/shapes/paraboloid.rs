@@ -1,5 +1,6 @@
-use glam::Vec3;
+use glam::{DVec3, Vec3};
 
+use super::quadric::{nearer, radial};
 use super::{azimuth, degenerate, finite, phimax_radians, Equation, Local, Surface};
 use super::{Quadric, ShapeError, ShapeKind, ShapeSite};
 use crate::geometry::Bounds3;
@@ -108,6 +109,19 @@ impl Surface for Paraboloid {
             d2pduv: Vec3::ZERO,
             d2pdvv: -h * h * Vec3::new(p.x / (4.0 * p.z * p.z), p.y / (4.0 * p.z * p.z), 0.0),
         }
+    }
+
+    /// In the plane `z = p.z ≥ 0` the paraboloid has radius `r √(z/zmax)`;
+    /// above the point `(x, y)` it is at height `zmax ρ²/r²`, the nearer
+    /// move near the apex (and the only one below `z = 0`).
+    fn surface_point(&self, p: DVec3) -> DVec3 {
+        let (r, zmax) = (f64::from(self.radius), f64::from(self.zmax));
+        let rho = p.x.hypot(p.y);
+        let up = DVec3::new(p.x, p.y, zmax * (rho / r) * (rho / r));
+        if p.z <= 0.0 {
+            return up;
+        }
+        nearer(p, radial(p, r * (p.z / zmax).sqrt()), up)
     }
 
     fn limit_normal(&self, p: Vec3) -> Vec3 {

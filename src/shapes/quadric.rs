@@ -43,6 +43,9 @@ pub struct BasicHit {
     pub phi: f32,
     /// Per-axis bound on `|p − p_exact|` in object space, if certified.
     pub p_error: Option<Vec3>,
+    /// The world-space point, where the method computed it there (rounded
+    /// once from `f64`), rather than by transforming `p`.
+    pub p_world: Option<Vec3>,
 }
 
 /// The parametric geometry of a surface point, in object space, before any
@@ -87,12 +90,6 @@ pub trait Surface: Send + Sync + fmt::Debug {
         None
     }
 
-    /// Moves a computed point onto the surface where that is cheap (a
-    /// sphere's radius, a cylinder's, a disk's plane), for the interval method.
-    fn reproject(&self, p: Vec3) -> Vec3 {
-        p
-    }
-
     /// The typed view of a quadric of this surface.
     fn kind(q: &Quadric<Self>) -> ShapeKind<'_>
     where
@@ -111,6 +108,17 @@ pub trait Surface: Send + Sync + fmt::Debug {
 
     /// (u, v) and the parametric derivatives at the unclipped point `p`.
     fn local(&self, p: Vec3, phi: f32) -> Local;
+
+    /// A point of the exact surface (the shape's `f32` parameters taken as
+    /// exact) near the object-space point `p`, in `f64`: `p` moved along the
+    /// radius (the sphere: from the centre; the surfaces of revolution: in
+    /// its plane `z = p.z`, from the axis, or, where the surface crosses the
+    /// axis, along z if that is the shorter move) or, for the disk, onto
+    /// its plane.
+    /// Each is a handful of `f64` operations on exact inputs, so the point is
+    /// within a few units of `2⁻⁵³` of the surface's size:
+    /// [`Quadric::intersect`] charges `2⁻⁴⁰` of it, a margin of over 500×.
+    fn surface_point(&self, p: DVec3) -> DVec3;
 
     /// The outward normal direction at `p` where `dpdu × dpdv` vanishes or is
     /// not finite (a pole, an apex): the gradient of the implicit equation, or
@@ -201,7 +209,10 @@ impl<S: Surface> Quadric<S> {
             | Method::Watertight => {
                 let (r, k2) = self.common.world_to_object().ray(&world).unit_scaled();
                 let roots = self.roots_f32(&r, method)?;
-                (self.select(roots, r.tmax, |t| r.at(t))?, k.then(k2))
+                (
+                    self.select(roots, r.tmax, |t| self.on_surface(&r, t))?,
+                    k.then(k2),
+                )
             }
         };
         hit.t = k.t(hit.t);
@@ -243,6 +254,18 @@ impl<S: Surface> Quadric<S> {
         }
     }
 
+    /// The hit point of the object-space ray `r` at `t`: `o + t·d` in `f64`
+    /// (each product of two `f32` is exact there, so the point is on the
+    /// ray to one `f64` rounding), moved onto the surface
+    /// ([`Surface::surface_point`], as pbrt-v3 moves a sphere's and a
+    /// cylinder's), rounded once to `f32`. A method's error in `t` moves the
+    /// point along the surface, never off it, and the normal, `(u, v)` and
+    /// the clipping are those of a surface point.
+    fn on_surface(&self, r: &Ray, t: f32) -> Vec3 {
+        let p = r.o.as_dvec3() + r.d.as_dvec3() * f64::from(t);
+        self.surface.surface_point(p).as_vec3()
+    }
+
     /// Tries the roots nearest first: the first in `(0, tmax]` that survives
     /// the clipping is the hit.
     fn select(
@@ -265,6 +288,7 @@ impl<S: Surface> Quadric<S> {
                     p,
                     phi,
                     p_error: None,
+                    p_world: None,
                 });
             }
         }
@@ -272,39 +296,130 @@ impl<S: Surface> Quadric<S> {
     }
 
     /// Everything in `f64`: the ray through the `f64` inverse of the `f32`
-    /// matrix, the coefficients, the q-form and the point; `t` and the point
-    /// rounded to `f32` for the clipping and the answer.
+    /// matrix, the coefficients and the q-form; then one refinement
+    /// ([`Quadric::refine_f64`]), the point moved onto the surface, and `t`
+    /// and the point rounded to `f32` for the clipping and the answer.
     fn basic_f64(&self, ray: &Ray) -> Option<BasicHit> {
         let w2o = &self.common.world_to_object();
         let o = w2o.point_f64(ray.o.as_dvec3());
         let d = w2o.vector_f64(ray.d.as_dvec3());
-        let (t0, t1) = match self.surface.equation::<f64>(o.to_array(), d.to_array()) {
-            Equation::None => return None,
-            Equation::Linear(t) => (t, t),
-            Equation::Quadratic { a, b, c } => qform_f64(a, b, c)?,
-        };
+        let (t0, t1) = self.roots_f64(o, d)?;
         let candidates = if t0 == t1 { &[t0][..] } else { &[t0, t1][..] };
         for &t in candidates {
             if !(t > 0.0) {
                 continue;
             }
-            if !(t <= ray.tmax as f64) || !t.is_finite() {
+            if !(t <= f64::from(ray.tmax)) || !t.is_finite() {
                 return None;
             }
+            let (t, p) = self.refine_f64(ray, t, d);
             let t32 = t as f32;
             if !(t32 > 0.0) {
                 continue;
             }
-            if let Some((p, phi)) = self.surface.clip((o + d * t).as_vec3()) {
+            if !(t32 <= ray.tmax) {
+                return None;
+            }
+            // on the surface in f64; the world point from it in f64, each
+            // rounded once (a far translation or a flattening scale then
+            // costs half an ulp of the world point, not an ulp of the
+            // object point magnified)
+            let q = self.surface.surface_point(p);
+            if let Some((p, phi)) = self.surface.clip(q.as_vec3()) {
                 return Some(BasicHit {
                     t: t32,
                     p,
                     phi,
                     p_error: None,
+                    p_world: Some(self.common.object_to_world.point_f64(q).as_vec3()),
                 });
             }
         }
         None
+    }
+
+    /// The world-space hit point of the `f64` method computed four ways, for
+    /// docs/precision-pitfalls.md to measure against the reference: `[f32,
+    /// f64, fma, refined]` are `o + t·d` in `f32` from `t` rounded to `f32`;
+    /// in `f64` from the `f64` root (a product and a sum, two roundings);
+    /// by fused multiply-adds (one rounding); and the method's own answer
+    /// (one refinement step, then onto the surface, then the world point
+    /// from the `f64` object point). `None` where the method has no hit.
+    #[must_use]
+    pub fn f64_point_variants(&self, ray: &Ray) -> Option<[Vec3; 4]> {
+        let b = self.basic_intersect(ray, Method::F64QForm)?;
+        let (world, _) = ray.unit_scaled();
+        let w2o = &self.common.world_to_object();
+        let (o, d) = (
+            w2o.point_f64(world.o.as_dvec3()),
+            w2o.vector_f64(world.d.as_dvec3()),
+        );
+        // the unrefined root the method started from: the first in range
+        // whose refined point survives the clipping, as `basic_f64` takes it
+        let (t0, t1) = self.roots_f64(o, d)?;
+        let t = [t0, t1].into_iter().find(|&t| {
+            t > 0.0 && {
+                let (_, p) = self.refine_f64(&world, t, d);
+                self.surface
+                    .clip(self.surface.surface_point(p).as_vec3())
+                    .is_some()
+            }
+        })?;
+        let (ow, dw) = (world.o.as_dvec3(), world.d.as_dvec3());
+        let plain = world.o + world.d * (t as f32);
+        let twice = (ow + dw * t).as_vec3();
+        let fused = DVec3::new(
+            dw.x.mul_add(t, ow.x),
+            dw.y.mul_add(t, ow.y),
+            dw.z.mul_add(t, ow.z),
+        )
+        .as_vec3();
+        let refined = b.p_world?;
+        Some([plain, twice, fused, refined])
+    }
+
+    /// The roots of the ray equation in `f64` (a plane's twice).
+    fn roots_f64(&self, o: DVec3, d: DVec3) -> Option<(f64, f64)> {
+        match self.surface.equation::<f64>(o.to_array(), d.to_array()) {
+            Equation::None => None,
+            Equation::Linear(t) => Some((t, t)),
+            Equation::Quadratic { a, b, c } => qform_f64(a, b, c),
+        }
+    }
+
+    /// One step that keeps the hit point right far from the origin (Ray
+    /// Tracing Gems, ch. 7): the world ray's origin moved to its point at
+    /// `t`, `o + t·d` by a fused multiply-add (one rounding, so the new
+    /// origin is on the ray to half an `f64` ulp of *its own* size, not of
+    /// `o`'s), taken to object space, and the equation solved again there
+    /// for the small correction `δ` (the root nearest 0). Returns `t + δ`
+    /// (or `t` itself, for a ray from closer to the origin than its hit) and
+    /// the object-space point `o' + δ·d` in `f64`. A ray from `10⁸` away at a
+    /// shape of size `10⁻⁴` loses `10⁻⁸` to `o + t·d` in plain `f64`, ten
+    /// thousand `f32` ulps of the point; after the step the point is good
+    /// to the `f64` rounding of the shape's own coordinates. Where the new
+    /// equation has no real root (a grazing ray whose new discriminant
+    /// rounds below 0) the step is `δ = 0`.
+    fn refine_f64(&self, ray: &Ray, t: f64, d: DVec3) -> (f64, DVec3) {
+        let (o, dw) = (ray.o.as_dvec3(), ray.d.as_dvec3());
+        let near = DVec3::new(
+            dw.x.mul_add(t, o.x),
+            dw.y.mul_add(t, o.y),
+            dw.z.mul_add(t, o.z),
+        );
+        let o2 = self.common.world_to_object().point_f64(near);
+        let delta = match self.roots_f64(o2, d) {
+            Some((a, b)) if a.abs() <= b.abs() => a,
+            Some((_, b)) => b,
+            None => 0.0,
+        };
+        let delta = if delta.is_finite() { delta } else { 0.0 };
+        // `t + δ` is the better `t` only where `t·d` is larger than the
+        // point (the origin farther out than the hit): a ray that starts
+        // next to the surface has its tiny `t` to full relative precision
+        // already, and `δ` would bring in the rounding of `o'` instead
+        let far = (dw * t).abs().max_element() > near.abs().max_element();
+        (if far { t + delta } else { t }, o2 + d * delta)
     }
 
     /// pbrt-v4's style: the object-space ray, the coefficients and the roots
@@ -371,7 +486,10 @@ impl<S: Surface> Quadric<S> {
                 return None;
             }
             let tm = t.mid();
-            let p = self.surface.reproject(om + dm * tm);
+            let p = self
+                .surface
+                .surface_point(om.as_dvec3() + dm.as_dvec3() * f64::from(tm))
+                .as_vec3();
             if let Some((p, phi)) = self.surface.clip(p) {
                 let bx: [Interval; 3] = std::array::from_fn(|i| o[i] + t * d[i]);
                 let err = Vec3::from_array(std::array::from_fn(|i| {
@@ -382,6 +500,7 @@ impl<S: Surface> Quadric<S> {
                     p,
                     phi,
                     p_error: Some(err),
+                    p_world: None,
                 };
                 return Some((hit, k));
             }
@@ -460,6 +579,37 @@ fn finite_or_zero(x: f32) -> f32 {
     }
 }
 
+/// `p` moved in its plane `z = p.z` to radius `r` from the axis (along
+/// `+x` from a point on the axis).
+pub(crate) fn radial(p: DVec3, r: f64) -> DVec3 {
+    let rho = p.x.hypot(p.y);
+    if rho > 0.0 {
+        DVec3::new(p.x * (r / rho), p.y * (r / rho), p.z)
+    } else {
+        DVec3::new(r, 0.0, p.z)
+    }
+}
+
+/// Of two surface points, the one nearer to `p` (the first on a tie, or
+/// where the second is not finite).
+pub(crate) fn nearer(p: DVec3, a: DVec3, b: DVec3) -> DVec3 {
+    if b.is_finite() && (b - p).length_squared() < (a - p).length_squared() {
+        b
+    } else {
+        a
+    }
+}
+
+/// `x` rounded up to `f32` (to the next `f32` at or above it).
+fn f32_up(x: f64) -> f32 {
+    let r = x as f32;
+    if f64::from(r) < x {
+        crate::numeric::next_up(r)
+    } else {
+        r
+    }
+}
+
 /// The Weingarten equations: ∂n/∂u and ∂n/∂v from the first (E, F, G) and
 /// second (e, f, g) fundamental forms. Zero where `EG − F² = 0`.
 fn weingarten(
@@ -480,6 +630,101 @@ fn weingarten(
     let dndu = dpdu * ((f2 * f1 - e2 * g1) * inv) + dpdv * ((e2 * f1 - f2 * e1) * inv);
     let dndv = dpdu * ((g2 * f1 - f2 * g1) * inv) + dpdv * ((f2 * f1 - g2 * e1) * inv);
     (dndu.as_vec3(), dndv.as_vec3())
+}
+
+impl<S: Surface> Quadric<S> {
+    /// A per-axis bound, in object space, for spawning rays off the point
+    /// `p` that any `f32` or `f64` method found (pbrt-v3's `pError`, which
+    /// those methods do not carry). Three parts, each rounded up:
+    ///
+    /// 1. **Distance to the surface**: `|p − q|` for the nearby surface point
+    ///    `q` of [`Surface::surface_point`], plus `2⁻⁴⁰` of the shape's size
+    ///    for `q`'s own `f64` error. The box `p ± (1.)` holds `q`, a point of
+    ///    the surface, so an origin moved off `p` along the normal by the
+    ///    box's extent ([`spawn_ray`](crate::geometry::spawn_ray)) lies on
+    ///    the normal's side of the tangent plane at `q`: for the convex
+    ///    quadrics, outside the solid.
+    /// 2. **The `f32` equation's resolution**: a spawned ray is intersected
+    ///    again by an `f32` method, whose constant term `c = F(o)` (the
+    ///    implicit function at the ray's origin) carries its own rounding; an
+    ///    origin closer to the surface than that error can land on the wrong
+    ///    side of the zero set the method sees, and the near root change
+    ///    sign: a self-hit. `c` is evaluated at `p` in interval arithmetic
+    ///    ([`Surface::equation`] with [`Interval`]): the interval holds both
+    ///    the exact `F(p)` and the `f32` evaluation (each `f32` operation
+    ///    rounds to nearest, inside the outward-rounded interval of the same
+    ///    operation), so its width over `|∇F(p)|` (the `b` coefficient of the
+    ///    ray `p + t·eᵢ` is `∂F/∂xᵢ`, in `f64`) bounds how far the two zero
+    ///    sets are apart near `p` (`√width` where `|∇F|² ≤ width`, at and
+    ///    next to a double point such as a cone's apex). Added on every
+    ///    axis (the offset along a unit normal `n` is then at least this, as
+    ///    `|n|₁ ≥ 1`). Zero for the disk: `h − o_z` keeps its sign in any
+    ///    rounding.
+    ///
+    /// Each part is needed: pbrt-v3's reintersection test at its ranges
+    /// (tests/reintersect.rs; docs/precision-pitfalls.md, "Self-intersection
+    /// on every quadric") finds self-hits without part 2 on the hyperboloid
+    /// and without part 3 on a placed cylinder, and none with all three.
+    /// 3. **The world-to-object transform of the spawned origin**, in `f32`:
+    ///    `γ₃ (Σⱼ |mᵢⱼ pⱼ| + |mᵢ₃|)` on axis `i` for the world point `p_w`
+    ///    (zero under the identity).
+    ///
+    /// `None` where any part is not finite.
+    #[must_use]
+    pub fn spawn_error(&self, p: Vec3, p_world: Vec3) -> Option<Vec3> {
+        let q = self.surface.surface_point(p.as_dvec3());
+        let b = self.surface.object_bound();
+        let size = f64::from(b.min.abs().max(b.max.abs()).max_element());
+        let slack = size * 2f64.powi(-40);
+        let resolution = self.f32_resolution(p)?;
+        let transform = self.common.world_to_object().point_error_f32(p_world);
+        let e = Vec3::from_array(std::array::from_fn(|i| {
+            f32_up((f64::from(p[i]) - q[i]).abs() + slack + resolution + f64::from(transform[i]))
+        }));
+        e.is_finite().then_some(e)
+    }
+
+    /// Part 2 of [`Quadric::spawn_error`]: the width of the interval `c` at
+    /// `p` over `|∇F(p)|`.
+    fn f32_resolution(&self, p: Vec3) -> Option<f64> {
+        let o = [
+            Interval::exact(p.x),
+            Interval::exact(p.y),
+            Interval::exact(p.z),
+        ];
+        let zero = [Interval::exact(0.0); 3];
+        let c = match self.surface.equation::<Interval>(o, zero) {
+            Equation::Quadratic { c, .. } => c,
+            Equation::None | Equation::Linear(_) => return Some(0.0),
+        };
+        let grad = DVec3::from_array(std::array::from_fn(|i| {
+            let mut e = [0.0f64; 3];
+            e[i] = 1.0;
+            match self.surface.equation::<f64>(p.as_dvec3().to_array(), e) {
+                Equation::Quadratic { b, .. } => b,
+                Equation::None | Equation::Linear(_) => 0.0,
+            }
+        }));
+        let width = f64::from(c.hi) - f64::from(c.lo);
+        if width == 0.0 {
+            return Some(0.0);
+        }
+        // Where the gradient vanishes (a cone's apex, a waistless
+        // hyperboloid's) the first-order bound does not hold; near such a
+        // double point `F` grows with the square of the distance (its
+        // quadratic terms have coefficient 1 in x and y), so the zero sets
+        // part by about `√width`, where `width / |∇F|` overstates it: the
+        // smaller of the two is charged (`width / |∇F|` wherever
+        // `|∇F|² > width`, which is everywhere but the double point's
+        // neighbourhood).
+        let g = grad.length();
+        let r = if g * g > width {
+            width / g
+        } else {
+            width.sqrt()
+        };
+        r.is_finite().then_some(r)
+    }
 }
 
 impl<S: Surface> Shape for Quadric<S> {
@@ -505,11 +750,14 @@ impl<S: Surface> Shape for Quadric<S> {
     fn intersect(&self, ray: &Ray, method: Method) -> Option<Hit> {
         let b = self.basic_intersect(ray, method)?;
         let o2w = &self.common.object_to_world;
-        let dg = self.object_geometry(b.p, b.phi).transformed(o2w);
+        let mut dg = self.object_geometry(b.p, b.phi).transformed(o2w);
+        if let Some(p) = b.p_world {
+            dg.p = p;
+        }
         if !dg.p.is_finite() {
             return None;
         }
-        let p_error = b.p_error.map(|e| {
+        let p_error = b.p_error.or_else(|| self.spawn_error(b.p, dg.p)).map(|e| {
             // the world image of the box p ± e, measured from the world point
             let bx: [Interval; 3] = std::array::from_fn(|i| Interval {
                 lo: crate::numeric::next_down(b.p[i] - e[i]),

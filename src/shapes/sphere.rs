@@ -1,4 +1,4 @@
-use glam::Vec3;
+use glam::{DVec3, Vec3};
 
 use super::{azimuth, cos_sin, degenerate, finite, phimax_radians, Equation, Local, Surface};
 use super::{Quadric, ShapeError, ShapeKind, ShapeSite};
@@ -117,15 +117,6 @@ impl Surface for Sphere {
         Some(self.chord_roots(ray))
     }
 
-    fn reproject(&self, p: Vec3) -> Vec3 {
-        let len = p.length();
-        if len > 0.0 {
-            p * (self.radius / len)
-        } else {
-            p
-        }
-    }
-
     fn kind(q: &Quadric<Self>) -> ShapeKind<'_> {
         ShapeKind::Sphere(q)
     }
@@ -167,6 +158,15 @@ impl Surface for Sphere {
             d2pduu: -pm * pm * Vec3::new(p.x, p.y, 0.0),
             d2pduv: dtheta * p.z * pm * Vec3::new(-sin_phi, cos_phi, 0.0),
             d2pdvv: -dtheta * dtheta * p,
+        }
+    }
+
+    fn surface_point(&self, p: DVec3) -> DVec3 {
+        let l = p.length();
+        if l > 0.0 {
+            p * (f64::from(self.radius) / l)
+        } else {
+            DVec3::new(0.0, 0.0, f64::from(self.radius))
         }
     }
 

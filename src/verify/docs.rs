@@ -34,15 +34,16 @@ fn num(x: f64) -> String {
     }
 }
 
-/// "p99 X ulps (max Y), D disagreements of N" for one row.
+/// "p99 X ulps (max Y), point within P ulps, D disagreements of N" for one
+/// row.
 fn line(r: &Report, f: Family, k: Option<Kind>, m: Method) -> String {
     match stat(r, f, k, m) {
         None => format!("`{m}`: not run"),
         Some(s) => format!(
-            "`{m}`: t error p99 {} ulps (max {}), hit point within {} of the shape's size, {} disagreements of {}",
+            "`{m}`: t error p99 {} ulps (max {}), hit point within {} ulps (its largest coordinate error), {} disagreements of {}",
             num(s.t_ulps.p99),
             num(s.t_ulps.max),
-            num(s.p_dist.max),
+            num(s.p_ulps.max),
             s.disagreements(),
             s.cases
         ),
@@ -71,6 +72,21 @@ pub struct Watertight {
     pub misses: Vec<(&'static str, usize)>,
 }
 
+/// The figures of the spawned-ray and far-point sections: the
+/// reintersection table and `PartialSphere.Normal`
+/// ([`doc_figures`](super::spawn::doc_figures)), and the hit point of the
+/// `f64` method computed four ways
+/// ([`far_point_figures`](super::spawn::far_point_figures)).
+#[derive(Clone, Debug)]
+pub struct Spawned {
+    /// The reintersection table and the normal test.
+    pub figures: super::spawn::SpawnFigures,
+    /// Per quadric kind: cases, and (p99, max) in ulps of each way.
+    pub far: Vec<super::spawn::FarPointRow>,
+    /// Rays per kind of the far-point figures.
+    pub far_rays: usize,
+}
+
 /// The whole of docs/precision-pitfalls.md.
 #[must_use]
 pub fn pitfalls_markdown(
@@ -78,6 +94,7 @@ pub fn pitfalls_markdown(
     figs: &[Figure],
     watertight: &[Watertight],
     loop_boundary: Option<(usize, f64, f64)>,
+    spawned: &Spawned,
     command: &str,
 ) -> String {
     let mut s = String::new();
@@ -491,6 +508,7 @@ pub fn pitfalls_markdown(
         s.push_str(&r.reference_cost_markdown());
     }
 
+    spawned_sections(&mut s, r, spawned);
     let _ = writeln!(s, "\n## Overflow of b²\n");
     let _ = writeln!(
         s,
@@ -511,6 +529,146 @@ pub fn pitfalls_markdown(
          method (`cargo test --release --test property bvh`).\n"
     );
     s
+}
+
+/// The sections on self-intersection and on hit points far from the
+/// origin.
+fn spawned_sections(s: &mut String, r: &Report, sp: &Spawned) {
+    use super::spawn::DOC_COLUMNS;
+    let f = &sp.figures;
+    let _ = writeln!(s, "\n## Self-intersection on every quadric\n");
+    let _ = writeln!(
+        s,
+        "A ray that leaves a hit point must start on the right side of the true surface, and the \
+         method that intersects it must not find its own surface at `t ≈ 0`. pbrt-v3 moves the origin \
+         along the normal by `|n|·e` for a per-axis bound `e` on the point's error, then one ulp more \
+         (`spawn_ray`, src/geometry/spawn.rs), and derives `e` for the sphere, the cylinder and the \
+         disk; its cone and paraboloid reintersection tests are disabled because they fail. Here every \
+         quadric, under every method, gets `e` from `Quadric::spawn_error` (src/shapes/quadric.rs, where \
+         the derivation is written out): (1) the distance from the point to a nearby point of the exact \
+         surface, onto which every method's hit point is moved (`Surface::surface_point`, per shape), \
+         (2) the resolution of the `f32` ray equation at the point (the width of its constant term in \
+         interval arithmetic over the gradient: how far the zero set a method sees can lie from the true \
+         one), and (3) the rounding of the `f32` world-to-object transform of the new origin. The \
+         interval method carries its own certified box.\n\n\
+         pbrt-v3's test, ported to every quadric (`verify::spawn`): shapes of size `10^±4`, rays from \
+         up to `10⁸` away at the shape's box, and from each hit {} rays into the normal's hemisphere; \
+         {} hits per cell, so {} spawned rays a cell, in object space as pbrt runs it and under a random \
+         placement (translation up to `10⁴`, rotation, scale ½ to 2 per axis). Every quadric but the \
+         hyperboloid bounds a convex solid, so any hit is a self-hit; on the hyperboloid (a saddle) a hit \
+         is a self-hit when the reference finds none or one more than twice as far, and the hits it \
+         confirms are given in parentheses. Self-hits:\n",
+        f.per_hit,
+        f.hits,
+        f.hits * f.per_hit
+    );
+    let mut head = String::from("| shape |");
+    let mut rule = String::from("| --- |");
+    for (m, offset) in DOC_COLUMNS {
+        let _ = write!(
+            head,
+            " {m}{} |",
+            if offset { "" } else { ", from the hit point" }
+        );
+        rule.push_str(" ---: |");
+    }
+    let _ = writeln!(s, "{head}\n{rule}");
+    for (kind, placed, counts) in &f.rows {
+        let mut line = format!(
+            "| {}{} |",
+            kind.name(),
+            if *placed { ", placed" } else { "" }
+        );
+        for c in counts {
+            if c.elsewhere > 0 {
+                let _ = write!(line, " {} ({}) |", c.self_hits, c.elsewhere);
+            } else {
+                let _ = write!(line, " {} |", c.self_hits);
+            }
+        }
+        let _ = writeln!(s, "{line}");
+    }
+    let _ = writeln!(
+        s,
+        "\nThe ordinary suite asserts 0 for the default method, `f64-qform` and `interval` at these \
+         sizes (`cargo test --release --test reintersect`), and the same at 10⁶ spawned rays a cell \
+         (`cargo test --release --test reintersect -- --ignored`). The first column is why the offset \
+         exists: from the hit point itself, a spawned ray finds its own surface again on every kind but \
+         the cylinder and the disk in object space, and on all of them once the shape is placed.\n"
+    );
+
+    let _ = writeln!(s, "## Hit points far from the origin\n");
+    let _ = writeln!(
+        s,
+        "`o + t·d` in `f32` keeps nothing of a point that is small beside `o`: at pbrt's ranges (a \
+         sphere of radius `10⁻⁴`, an origin `10⁸` away) an error of one ulp in `t` (8, at `10⁸`) is `10⁵` radii. Every \
+         method forms `o + t·d` in `f64` from the object-space ray (each product of two `f32` is \
+         exact there), moves it onto the surface, and rounds once; `f64-qform` also refines: it moves \
+         the origin to `o + t·d` by fused multiply-adds (so the new origin lies on the ray to half an \
+         `f64` ulp of its own size), solves again there for the small correction (Ray Tracing Gems, \
+         ch. 7), and takes the world point from the `f64` object point (src/shapes/quadric.rs, \
+         `refine_f64`). The four ways, for `f64-qform`'s root on the `far_origin` family ({} rays a \
+         shape, where the method and the reference hit the same root), each point's largest \
+         coordinate error in `f32` ulps of the reference's correctly rounded point, p99 / max:\n",
+        sp.far_rays
+    );
+    let _ = writeln!(
+        s,
+        "| shape | cases | `f32` `o + t·d`, `t` rounded | `f64` `o + t·d` | `f64` by FMA | refined (the method) |\n| --- | ---: | ---: | ---: | ---: | ---: |"
+    );
+    for (kind, n, w) in &sp.far {
+        let _ = writeln!(
+            s,
+            "| {} | {n} | {} / {} | {} / {} | {} / {} | {} / {} |",
+            kind.name(),
+            num(w[0].0),
+            num(w[0].1),
+            num(w[1].0),
+            num(w[1].1),
+            num(w[2].0),
+            num(w[2].1),
+            num(w[3].0),
+            num(w[3].1)
+        );
+    }
+    let _ = writeln!(
+        s,
+        "\nThe fused multiply-add alone does not help: what is lost is `t`'s own rounding, `10⁻¹⁶` of a \
+         `t` of `10⁸`, which only the second solve, from an origin next to the surface, recovers. (The \
+         disk's exact `z` is 0: any other value is an astronomical number of ulps of 0.) Over every \
+         quadric family of the report, pooled, the largest coordinate error of each method's hit point \
+         in ulps (`p ulps` in [report/report.md](report/report.md)):\n"
+    );
+    let methods = [
+        Method::QForm,
+        Method::HearnBakerQForm,
+        Method::F64QForm,
+        Method::Interval,
+    ];
+    let mut head = String::from("| family |");
+    let mut rule = String::from("| --- |");
+    for m in methods {
+        let _ = write!(head, " {m} |");
+        rule.push_str(" ---: |");
+    }
+    let _ = writeln!(s, "{head}\n{rule}");
+    for fam in Family::ALL {
+        let mut line = format!("| {} |", fam.name());
+        for m in methods {
+            let v = stat(r, fam, None, m).map_or("–".into(), |st| num(st.p_ulps.max));
+            let _ = write!(line, " {v} |");
+        }
+        let _ = writeln!(s, "{line}");
+    }
+    let _ = writeln!(
+        s,
+        "\npbrt-v3's `PartialSphere.Normal` at its ranges (100 partial spheres of radius `10^±4` at \
+         the origin, 10⁴ rays each from up to `10⁸` away; the normal must be parallel to the point, \
+         `|n̂·p̂| = 1` within 4 ulps, `cargo test --release --test far_points`):\n"
+    );
+    for (m, hits, worst) in &f.normal {
+        let _ = writeln!(s, "- {m}: {hits} hits, `|n̂·p̂|` at most {worst} ulps from 1");
+    }
 }
 
 /// The scenes of the error images: a file-name key, the scene, the naive

@@ -42,6 +42,9 @@ pub struct Measure {
     /// The hit point's distance from the exact surface over the shape's size
     /// (half the diagonal of its object-space box).
     pub p_dist: Option<f64>,
+    /// The hit point's largest error over its three coordinates, each in
+    /// `f32` ulps of the reference's correctly rounded coordinate.
+    pub p_ulps: Option<f64>,
     /// The angle between the `f32` and the exact normal, radians.
     pub n_angle: Option<f64>,
 }
@@ -65,6 +68,7 @@ pub fn measure(shape: &dyn Shape, ray: &Ray, got: Option<&Hit>, exact: &Answer) 
         t_ulps: None,
         t_rel: None,
         p_dist: None,
+        p_ulps: None,
         n_angle: None,
     };
     let (h, class) = match (got, exact.class) {
@@ -118,8 +122,17 @@ pub fn measure(shape: &dyn Shape, ray: &Ray, got: Option<&Hit>, exact: &Answer) 
         t_ulps: Some(dt / ulp_f32(te)),
         t_rel: Some(if te != 0.0 { dt / te.abs() } else { dt }),
         p_dist,
+        p_ulps: Some(p_ulps(h.dg.p, [e.p[0].f32, e.p[1].f32, e.p[2].f32])),
         n_angle: Some(angle(h.dg.n, ne)),
     }
+}
+
+/// The largest of `|p_i − e_i|` in ulps of `e_i`, for the correctly
+/// rounded exact point `e`: 0 where `p` is the correct rounding.
+pub(crate) fn p_ulps(p: glam::Vec3, e: [f32; 3]) -> f64 {
+    (0..3)
+        .map(|i| (f64::from(p[i]) - f64::from(e[i])).abs() / ulp_f32(f64::from(e[i])))
+        .fold(0.0, f64::max)
 }
 
 /// The angle between two directions, by `atan2(|a × b|, a · b)` (accurate
@@ -145,6 +158,7 @@ pub fn measure_mesh(
         t_ulps: None,
         t_rel: None,
         p_dist: None,
+        p_ulps: None,
         n_angle: None,
     };
     let (h, e) = match (got, exact) {
@@ -186,6 +200,7 @@ pub fn measure_mesh(
         t_ulps: Some(dt / ulp_f32(te)),
         t_rel: Some(if te != 0.0 { dt / te.abs() } else { dt }),
         p_dist,
+        p_ulps: Some(p_ulps(h.dg.p, e.hit.dg.p.to_array())),
         n_angle: Some(angle(h.dg.n, en).min(angle(-h.dg.n, en))),
     }
 }

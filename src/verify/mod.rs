@@ -22,6 +22,8 @@ pub mod plot;
 pub mod refined;
 #[cfg(feature = "reference")]
 pub mod report;
+#[cfg(feature = "reference")]
+pub mod spawn;
 
 #[cfg(feature = "reference")]
 pub use adapter::{

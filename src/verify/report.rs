@@ -109,6 +109,9 @@ pub struct Stats {
     pub t_rel: Summary,
     /// Hit point distance from the surface over the shape's size.
     pub p_dist: Summary,
+    /// Hit point error, the largest over the coordinates, in `f32` ulps of
+    /// the correctly rounded exact coordinate.
+    pub p_ulps: Summary,
     /// Normal angle error, radians.
     pub n_angle: Summary,
     /// Nanoseconds per `intersect` call, this run.
@@ -247,7 +250,7 @@ fn accumulate(ms: &[Option<Measure>], ns: f64) -> Stats {
         ns_per_ray: ns,
         ..Stats::default()
     };
-    let (mut tu, mut tr, mut pd, mut na) = (vec![], vec![], vec![], vec![]);
+    let (mut tu, mut tr, mut pd, mut pu, mut na) = (vec![], vec![], vec![], vec![], vec![]);
     for m in ms {
         let Some(m) = m else {
             s.undecided += 1;
@@ -264,11 +267,13 @@ fn accumulate(ms: &[Option<Measure>], ns: f64) -> Stats {
         tu.extend(m.t_ulps);
         tr.extend(m.t_rel);
         pd.extend(m.p_dist);
+        pu.extend(m.p_ulps);
         na.extend(m.n_angle);
     }
     s.t_ulps = Summary::of(tu);
     s.t_rel = Summary::of(tr);
     s.p_dist = Summary::of(pd);
+    s.p_ulps = Summary::of(pu);
     s.n_angle = Summary::of(na);
     s
 }
@@ -539,14 +544,15 @@ impl Report {
                     Some(m) => {
                         let _ = writeln!(
                             t,
-                            "m,{},{},{},{},{},{},{}",
+                            "m,{},{},{},{},{},{},{},{}",
                             verdict_code(m.verdict),
                             u8::from(m.f32_hit),
                             u8::from(m.exact_hit),
                             opt(m.t_ulps),
                             opt(m.t_rel),
                             opt(m.p_dist),
-                            opt(m.n_angle)
+                            opt(m.n_angle),
+                            opt(m.p_ulps)
                         );
                     }
                 }
@@ -640,6 +646,8 @@ impl Report {
                             t_rel: opt(5)?,
                             p_dist: opt(6)?,
                             n_angle: opt(7)?,
+                            // samples written before the column have 8 fields
+                            p_ulps: if f.len() > 8 { opt(8)? } else { None },
                         })
                     });
                 }
@@ -780,6 +788,7 @@ impl Report {
              answer compared with the reference (MPFR and exact rationals). Errors are over the rays \
              where both paths hit the same root; `t ulps` is `|t − t_exact|` in f32 ulps at `t_exact`, \
              `p dist` the hit point's distance from the exact surface over the shape's half-diagonal, \
+             `p ulps` its largest coordinate error in `f32` ulps of the correctly rounded exact point, \
              `n angle` radians. Disagreements: false hits / false misses / wrong root / wrong clip. \
              `ns/ray` is one `intersect` call, measured in the same run.\n",
             self.rays, self.seed, self.rays
@@ -798,13 +807,13 @@ impl Report {
             );
             let _ = writeln!(
                 s,
-                "| shape | method | t ulps median | p99 | max | p dist p99 | max | n angle max | disagree (fh/fm/root/clip) | undecided | ns/ray |\n| --- | --- | ---: | ---: | ---: | ---: | ---: | ---: | --- | ---: | ---: |"
+                "| shape | method | t ulps median | p99 | max | p dist p99 | max | p ulps p99 | max | n angle max | disagree (fh/fm/root/clip) | undecided | ns/ray |\n| --- | --- | ---: | ---: | ---: | ---: | ---: | ---: | ---: | ---: | --- | ---: | ---: |"
             );
             for r in self.rows.iter().filter(|r| r.family == f) {
                 let st = &r.stats;
                 let _ = writeln!(
                     s,
-                    "| {} | {} | {} | {} | {} | {} | {} | {} | {}/{}/{}/{} | {} | {:.0} |",
+                    "| {} | {} | {} | {} | {} | {} | {} | {} | {} | {} | {}/{}/{}/{} | {} | {:.0} |",
                     r.kind.map_or("**all**", |k| k.name()),
                     r.method,
                     sci(st.t_ulps.median),
@@ -812,6 +821,8 @@ impl Report {
                     sci(st.t_ulps.max),
                     sci(st.p_dist.p99),
                     sci(st.p_dist.max),
+                    sci(st.p_ulps.p99),
+                    sci(st.p_ulps.max),
                     sci(st.n_angle.max),
                     st.false_hits,
                     st.false_misses,
@@ -896,19 +907,27 @@ impl Report {
         let mut s = String::new();
         let _ = writeln!(
             s,
-            "{:<14} {:<18} {:>10} {:>10} {:>10} {:>9} {:>8}",
-            "family", "method", "t ulps p99", "t ulps max", "p dist max", "disagree", "ns/ray"
+            "{:<14} {:<18} {:>10} {:>10} {:>10} {:>10} {:>9} {:>8}",
+            "family",
+            "method",
+            "t ulps p99",
+            "t ulps max",
+            "p dist max",
+            "p ulps max",
+            "disagree",
+            "ns/ray"
         );
         for r in self.rows.iter().filter(|r| r.kind.is_none()) {
             let st = &r.stats;
             let _ = writeln!(
                 s,
-                "{:<14} {:<18} {:>10} {:>10} {:>10} {:>9} {:>8.0}",
+                "{:<14} {:<18} {:>10} {:>10} {:>10} {:>10} {:>9} {:>8.0}",
                 r.family.name(),
                 r.method.name(),
                 sci(st.t_ulps.p99),
                 sci(st.t_ulps.max),
                 sci(st.p_dist.max),
+                sci(st.p_ulps.max),
                 st.disagreements(),
                 st.ns_per_ray
             );
