@@ -124,7 +124,10 @@ pub struct Hit {
     /// The geometry at `ray.at(t)`.
     pub dg: DifferentialGeometry,
     /// Per-axis bound on `|p − p_exact|` in world space, where the method
-    /// certifies one (the interval method); `None` otherwise.
+    /// computes one as it goes (triangles, the interval method, the
+    /// certified method's decided hits); `None` otherwise, and
+    /// [`Shape::spawn_error`](crate::Shape::spawn_error) gives one when a ray
+    /// is to be spawned.
     pub p_error: Option<Vec3>,
     /// The barycentric coordinates of the hit, for a triangle.
     pub barycentric: Option<[f32; 3]>,

@@ -32,6 +32,16 @@ pub enum Method {
     /// hit point reprojected onto the surface, and a certified bound on its
     /// error ([`Hit::p_error`](crate::Hit)).
     Interval,
+    /// Certified answers for quadrics: every decision (the sign of the
+    /// discriminant, a root in `(0, tmax]`, which root, the z, radius and φ
+    /// clipping) is taken on `f64` balls that hold the exact values
+    /// ([`crate::numeric::Ball`]); a ray any of them leaves undecided is
+    /// answered by the exact reference (feature `reference`; without it, by
+    /// [`Method::F64QForm`]). A decided hit's `t` is the `f64` q-form's root,
+    /// within the certified ball; an escalated hit's `t` and point are the
+    /// reference's, correctly rounded. Triangles use [`Method::Watertight`]
+    /// (a method note says so).
+    Certified,
     /// Triangles: the lecture's algebraic method, the ray against the plane,
     /// then the point inside the three edges.
     Algebraic,
@@ -47,7 +57,7 @@ pub enum Method {
 
 impl Method {
     /// Every method, in the order reports list them.
-    pub const ALL: [Method; 11] = [
+    pub const ALL: [Method; 12] = [
         Method::Textbook,
         Method::QForm,
         Method::Geometric,
@@ -55,6 +65,7 @@ impl Method {
         Method::HearnBakerQForm,
         Method::F64QForm,
         Method::Interval,
+        Method::Certified,
         Method::Algebraic,
         Method::Cramer,
         Method::MollerTrumbore,
@@ -62,7 +73,7 @@ impl Method {
     ];
 
     /// The quadric methods (the others are triangle methods).
-    pub const QUADRIC: [Method; 7] = [
+    pub const QUADRIC: [Method; 8] = [
         Method::Textbook,
         Method::QForm,
         Method::Geometric,
@@ -70,6 +81,7 @@ impl Method {
         Method::HearnBakerQForm,
         Method::F64QForm,
         Method::Interval,
+        Method::Certified,
     ];
 
     /// The triangle methods.
@@ -99,7 +111,8 @@ impl Method {
             | Method::HearnBaker
             | Method::HearnBakerQForm
             | Method::F64QForm
-            | Method::Interval => self,
+            | Method::Interval
+            | Method::Certified => self,
             Method::Algebraic | Method::Cramer | Method::MollerTrumbore | Method::Watertight => {
                 Method::QForm
             }
@@ -120,7 +133,8 @@ impl Method {
             | Method::HearnBaker
             | Method::HearnBakerQForm
             | Method::F64QForm
-            | Method::Interval => Method::Watertight,
+            | Method::Interval
+            | Method::Certified => Method::Watertight,
         }
     }
 
@@ -135,6 +149,7 @@ impl Method {
             Method::HearnBakerQForm => "hearn-baker-qform",
             Method::F64QForm => "f64-qform",
             Method::Interval => "interval",
+            Method::Certified => "certified",
             Method::Algebraic => "algebraic",
             Method::Cramer => "cramer",
             Method::MollerTrumbore => "moller-trumbore",
@@ -155,6 +170,9 @@ impl Method {
             }
             Method::F64QForm => "object-space ray, coefficients and q-form in f64",
             Method::Interval => "f32 intervals, reprojection, certified hit-point bound (pbrt-v4)",
+            Method::Certified => {
+                "quadrics: every decision on certified f64 balls, the undecided rays by the exact reference"
+            }
             Method::Algebraic => "triangles: ray against the plane, then inside the three edges",
             Method::Cramer => "triangles: barycentric system solved by Cramer's rule",
             Method::MollerTrumbore => "triangles: Moller-Trumbore fast minimum storage",

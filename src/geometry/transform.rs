@@ -1,7 +1,7 @@
 use glam::{DMat3, DMat4, DVec3, Mat3, Mat4, Vec3, Vec4};
 
 use super::{Bounds3, Ray};
-use crate::numeric::Interval;
+use crate::numeric::{Ball, Interval};
 
 /// An affine or projective transform, stored as its `f32` matrix and inverse.
 ///
@@ -208,6 +208,93 @@ impl Transform {
                 f
             }
         }))
+    }
+
+    /// A bound on every entry of the difference between the `f64` matrix
+    /// this transform applies ([`Transform::point_f64`]) and the exact
+    /// transform: 0 where the `f64` matrix is the scene's own `f32` matrix;
+    /// for the `f64` inverse `W` of an exact matrix `A`, from the residual
+    /// `R = A·W − I` (computed in `f64`, each entry's rounding bounded by
+    /// `γ₄ (|A||W|)ᵢⱼ`): `|W − A⁻¹| ≤ ‖W‖∞ ‖R‖∞ / (1 − ‖R‖∞)`. Infinite
+    /// where no exact matrix is at hand or `‖R‖∞ ≥ ½`.
+    #[must_use]
+    pub fn f64_entry_radius(&self) -> f64 {
+        if self.identity || (self.wide_is_inv && self.m_exact) {
+            return 0.0;
+        }
+        if self.wide_is_inv || !self.inv_exact {
+            return f64::INFINITY;
+        }
+        let (a, w) = (self.inv.as_dmat4(), self.wide);
+        let u = f64::EPSILON / 2.0;
+        let gamma4 = 4.0 * u / (1.0 - 4.0 * u);
+        let aw = a * w;
+        let abs = |m: DMat4| {
+            DMat4::from_cols(
+                m.x_axis.abs(),
+                m.y_axis.abs(),
+                m.z_axis.abs(),
+                m.w_axis.abs(),
+            )
+        };
+        let bound = abs(a) * abs(w);
+        let mut norm_r = 0.0f64;
+        let mut norm_w = 0.0f64;
+        for r in 0..4 {
+            let (mut sr, mut sw) = (0.0, 0.0);
+            for c in 0..4 {
+                let id = if r == c { 1.0 } else { 0.0 };
+                sr += (aw.col(c)[r] - id).abs() + gamma4 * bound.col(c)[r];
+                sw += w.col(c)[r].abs();
+            }
+            norm_r = norm_r.max(sr);
+            norm_w = norm_w.max(sw);
+        }
+        // the sums above are rounded too: a few units of u, charged twice
+        let norm_r = norm_r * (1.0 + 16.0 * u) + f64::from_bits(1);
+        if !(norm_r < 0.5) {
+            return f64::INFINITY;
+        }
+        norm_w * norm_r / (1.0 - norm_r) * (1.0 + 16.0 * u)
+    }
+
+    /// Applies to a point in ball arithmetic with the `f64` matrix, each
+    /// entry a ball of radius [`Transform::f64_entry_radius`]: the result
+    /// holds the exact transform of every point of the input balls
+    /// (affine transforms; a projective one gives balls of unknown value).
+    #[must_use]
+    pub fn point_ball(&self, p: [Ball; 3]) -> [Ball; 3] {
+        if self.identity {
+            return p;
+        }
+        let (m, rho) = (self.m64(), self.f64_entry_radius());
+        let e = |r: usize, c: usize| Ball {
+            v: m.col(c)[r],
+            r: rho,
+        };
+        if m.row(3) != glam::DVec4::W {
+            let unknown = Ball {
+                v: 0.0,
+                r: f64::INFINITY,
+            };
+            return [unknown; 3];
+        }
+        std::array::from_fn(|r| e(r, 0) * p[0] + e(r, 1) * p[1] + e(r, 2) * p[2] + e(r, 3))
+    }
+
+    /// Applies the linear part to a vector in ball arithmetic (see
+    /// [`Transform::point_ball`]).
+    #[must_use]
+    pub fn vector_ball(&self, v: [Ball; 3]) -> [Ball; 3] {
+        if self.identity {
+            return v;
+        }
+        let (m, rho) = (self.m64(), self.f64_entry_radius());
+        let e = |r: usize, c: usize| Ball {
+            v: m.col(c)[r],
+            r: rho,
+        };
+        std::array::from_fn(|r| e(r, 0) * v[0] + e(r, 1) * v[1] + e(r, 2) * v[2])
     }
 
     /// Applies to a point in `f64` (the f64 matrix: exact for a scene matrix,

@@ -1,8 +1,10 @@
 //! Numerics the shapes are built on: quadratic solvers and `f32` ulp arithmetic.
 
+pub mod ball;
 pub mod interval;
 pub mod quadratic;
 mod ulp;
 
+pub use ball::Ball;
 pub use interval::{Interval, Real};
 pub use ulp::{next_down, next_up, ulps_between};

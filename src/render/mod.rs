@@ -321,21 +321,19 @@ fn shade(scene: &Scene, tracer: &dyn Tracer, ray: &Ray, opts: &Options, stats: &
 }
 
 /// A bound on how far the hit point is from the true surface, per axis:
-/// the hit's own where its path gives one (triangles; every quadric method,
-/// through `Quadric::spawn_error`); otherwise (a hit of a NURBS surface or
+/// the shape's where it gives one ([`Shape::spawn_error`]: triangles, every
+/// quadric method); otherwise (a hit of a NURBS surface or
 /// of Embree) the interval method's certified bound at its own hit on the
 /// same shape, plus the distance between the two points. Where that finds
 /// no hit either, `2⁻¹⁰` of the point's magnitude: a guard, not a
 /// certified bound.
 fn point_error(scene: &Scene, prim: usize, ray: &Ray, hit: &Hit) -> Vec3 {
-    if let Some(e) = hit.p_error {
+    let shape = &scene.primitives[prim].shape;
+    if let Some(e) = shape.spawn_error(hit) {
         return e;
     }
     let p = hit.dg.p;
-    match scene.primitives[prim]
-        .shape
-        .intersect(ray, Method::Interval)
-    {
+    match shape.intersect(ray, Method::Interval) {
         Some(h) => {
             let e = h.p_error.unwrap_or(Vec3::ZERO);
             e + (h.dg.p - p).abs()

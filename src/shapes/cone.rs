@@ -1,10 +1,11 @@
 use glam::{DVec3, Vec3};
 
+use super::quadric::{above, below, or3, phi_over};
 use super::quadric::{nearer, radial};
 use super::{azimuth, cos_sin, degenerate, finite, phimax_radians, Equation, Local, Surface};
 use super::{Quadric, ShapeError, ShapeKind, ShapeSite};
 use crate::geometry::Bounds3;
-use crate::numeric::Real;
+use crate::numeric::{Interval, Real};
 use crate::params::{ParamSet, SceneError};
 
 /// A cone with its base circle of radius `radius` at z = 0 and its apex at
@@ -78,6 +79,11 @@ impl Surface for Cone {
 
     /// At the apex (`v = 1`) pbrt's `x/(1 − v)` is 0/0; its limit `r·cos φ` is
     /// used there.
+    fn clip_certain(&self, b: [Interval; 3]) -> Option<bool> {
+        let z = or3(below(b[2], 0.0), above(b[2], self.height));
+        or3(z, phi_over(b[0], b[1], self.phimax))
+    }
+
     fn local(&self, p: Vec3, phi: f32) -> Local {
         let pm = self.phimax;
         let v = p.z / self.height;

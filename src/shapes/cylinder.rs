@@ -1,10 +1,11 @@
 use glam::{DVec3, Vec3};
 
 use super::quadric::radial;
+use super::quadric::{above, below, or3, phi_over};
 use super::{azimuth, degenerate, finite, phimax_radians, Equation, Local, Surface};
 use super::{Quadric, ShapeError, ShapeKind, ShapeSite};
 use crate::geometry::Bounds3;
-use crate::numeric::Real;
+use crate::numeric::{Interval, Real};
 use crate::params::{ParamSet, SceneError};
 
 /// A cylinder of radius `radius` about the z axis, `zmin <= z <= zmax`,
@@ -94,6 +95,11 @@ impl Surface for Cylinder {
             return None;
         }
         Some((p, phi))
+    }
+
+    fn clip_certain(&self, b: [Interval; 3]) -> Option<bool> {
+        let z = or3(below(b[2], self.zmin), above(b[2], self.zmax));
+        or3(z, phi_over(b[0], b[1], self.phimax))
     }
 
     fn local(&self, p: Vec3, phi: f32) -> Local {

@@ -1,9 +1,10 @@
 use glam::{DVec3, Vec3};
 
+use super::quadric::{or3, phi_over};
 use super::{azimuth, cos_sin, degenerate, finite, phimax_radians, Equation, Local, Surface};
 use super::{Quadric, ShapeError, ShapeKind, ShapeSite};
 use crate::geometry::Bounds3;
-use crate::numeric::Real;
+use crate::numeric::{Interval, Real};
 use crate::params::{ParamSet, SceneError};
 
 /// A disk (or annulus) in the plane `z = height`, `innerradius <= ρ <= radius`,
@@ -98,6 +99,30 @@ impl Surface for Disk {
             return None;
         }
         Some((Vec3::new(p.x, p.y, self.height), phi))
+    }
+
+    /// `ρ²` against the squared radii, each squared in `f64` (exact for an
+    /// `f32`) and compared as intervals rounded outward to `f32`.
+    fn clip_certain(&self, b: [Interval; 3]) -> Option<bool> {
+        let rho2 = b[0].sqr() + b[1].sqr();
+        let sq = |r: f32| f64::from(r) * f64::from(r);
+        let (outer, inner) = (sq(self.radius), sq(self.inner_radius));
+        let (lo, hi) = (f64::from(rho2.lo), f64::from(rho2.hi));
+        let out = if lo > outer {
+            Some(true)
+        } else if hi <= outer {
+            Some(false)
+        } else {
+            None
+        };
+        let hole = if hi < inner {
+            Some(true)
+        } else if lo >= inner {
+            Some(false)
+        } else {
+            None
+        };
+        or3(or3(out, hole), phi_over(b[0], b[1], self.phimax))
     }
 
     fn local(&self, p: Vec3, phi: f32) -> Local {

@@ -1,10 +1,11 @@
 use glam::{DVec3, Vec3};
 
+use super::quadric::{above, below, or3};
 use super::quadric::{nearer, radial};
 use super::{degenerate, finite, phimax_radians, Equation, Local, Surface};
 use super::{Quadric, ShapeError, ShapeKind, ShapeSite};
 use crate::geometry::Bounds3;
-use crate::numeric::Real;
+use crate::numeric::{Interval, Real};
 use crate::params::{ParamSet, SceneError};
 
 /// The surface swept by the segment `p1 → p2` turning about the z axis,
@@ -150,6 +151,19 @@ impl Surface for Hyperboloid {
             return None;
         }
         Some((p, phi))
+    }
+
+    /// The azimuth is measured from the segment's point at the same height;
+    /// with `phimax` below 2π it is left undecided (the certified method
+    /// asks the reference).
+    fn clip_certain(&self, b: [Interval; 3]) -> Option<bool> {
+        let z = or3(below(b[2], self.zmin), above(b[2], self.zmax));
+        let phi = if f64::from(self.phimax) >= std::f64::consts::TAU {
+            Some(false)
+        } else {
+            None
+        };
+        or3(z, phi)
     }
 
     fn local(&self, p: Vec3, phi: f32) -> Local {

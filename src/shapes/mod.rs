@@ -51,6 +51,8 @@ pub use subdiv::{CatmullClark, LoopSubdiv};
 pub use triangle::{test_triangle, Triangle, TriangleHit};
 
 use std::fmt;
+
+use glam::Vec3;
 use std::path::PathBuf;
 use std::sync::Arc;
 
@@ -276,6 +278,16 @@ pub trait Shape: Send + Sync + fmt::Debug {
     /// Whether there is any hit with `0 < t <= ray.tmax`; never builds
     /// differential geometry.
     fn intersect_p(&self, ray: &Ray, method: Method) -> bool;
+
+    /// A per-axis bound, in world space, on how far the hit point `hit.dg.p`
+    /// is from the shape's true surface, for spawning rays off it
+    /// ([`spawn_ray`](crate::geometry::spawn_ray)): the hit's own
+    /// [`Hit::p_error`] where its method computed one, else (a quadric) one
+    /// computed now, so that a camera ray pays nothing for it. `None` where
+    /// the shape has none.
+    fn spawn_error(&self, hit: &Hit) -> Option<Vec3> {
+        hit.p_error
+    }
 
     /// Surface area in world space (what an area light emits from). Exact for
     /// meshes and for quadrics under a similarity; see each shape for others.

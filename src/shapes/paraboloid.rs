@@ -1,10 +1,11 @@
 use glam::{DVec3, Vec3};
 
+use super::quadric::{above, below, or3, phi_over};
 use super::quadric::{nearer, radial};
 use super::{azimuth, degenerate, finite, phimax_radians, Equation, Local, Surface};
 use super::{Quadric, ShapeError, ShapeKind, ShapeSite};
 use crate::geometry::Bounds3;
-use crate::numeric::Real;
+use crate::numeric::{Interval, Real};
 use crate::params::{ParamSet, SceneError};
 
 /// The paraboloid `z = zmax·(x² + y²)/radius²` (radius `radius` at
@@ -97,6 +98,11 @@ impl Surface for Paraboloid {
 
     /// `dpdv` is infinite at the apex (`x/2z` as z → 0); the shape layer then
     /// uses the limit normal −z.
+    fn clip_certain(&self, b: [Interval; 3]) -> Option<bool> {
+        let z = or3(below(b[2], self.zmin), above(b[2], self.zmax));
+        or3(z, phi_over(b[0], b[1], self.phimax))
+    }
+
     fn local(&self, p: Vec3, phi: f32) -> Local {
         let pm = self.phimax;
         let h = self.zmax - self.zmin;

@@ -48,6 +48,17 @@ pub struct BasicHit {
     pub p_world: Option<Vec3>,
 }
 
+/// What the certified method's fast path decided for a ray.
+#[derive(Clone, Copy, Debug, PartialEq)]
+enum Decided {
+    /// A hit, certain, with the direction scale of its `t`.
+    Hit(BasicHit, DirScale),
+    /// Certainly no hit in `(0, tmax]`.
+    Miss,
+    /// Some decision could not be taken on the intervals.
+    Undecided,
+}
+
 /// The parametric geometry of a surface point, in object space, before any
 /// orientation flip.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -105,6 +116,14 @@ pub trait Surface: Send + Sync + fmt::Debug {
     /// returns the point (which a shape may snap onto its plane) and its
     /// azimuth φ.
     fn clip(&self, p: Vec3) -> Option<(Vec3, f32)>;
+
+    /// [`Surface::clip`] decided for every point of the box `b` (object
+    /// space, intervals that hold the exact hit point): `Some(true)` when
+    /// every point is clipped, `Some(false)` when none is, `None` when the
+    /// box straddles a clipping boundary (the certified method then asks the
+    /// reference). The comparisons are those of the reference (`<` and `>`
+    /// against the `f32` parameters taken as exact).
+    fn clip_certain(&self, b: [Interval; 3]) -> Option<bool>;
 
     /// (u, v) and the parametric derivatives at the unclipped point `p`.
     fn local(&self, p: Vec3, phi: f32) -> Local;
@@ -198,6 +217,11 @@ impl<S: Surface> Quadric<S> {
                 let (h, k2) = self.basic_interval(&world)?;
                 (h, k.then(k2))
             }
+            Method::Certified => match self.certified_ball(&world) {
+                Decided::Hit(h, k2) => (h, k.then(k2)),
+                Decided::Miss => return None,
+                Decided::Undecided => (self.certified_escalated(&world)?, k),
+            },
             Method::Textbook
             | Method::QForm
             | Method::Geometric
@@ -246,6 +270,7 @@ impl<S: Surface> Quadric<S> {
                 | Method::Geometric
                 | Method::F64QForm
                 | Method::Interval
+                | Method::Certified
                 | Method::Algebraic
                 | Method::Cramer
                 | Method::MollerTrumbore
@@ -422,17 +447,12 @@ impl<S: Surface> Quadric<S> {
         (if far { t + delta } else { t }, o2 + d * delta)
     }
 
-    /// pbrt-v4's style: the object-space ray, the coefficients and the roots
-    /// as intervals (which contain the exact values); a root counts only when
-    /// its whole interval is in `(0, tmax]`. The point is computed from the
-    /// interval midpoints, moved onto the surface where that is cheap, and
-    /// given a certified error bound: the distance to the far side of the box
-    /// `o + [t]·d`, which contains the exact hit point.
-    ///
-    /// The object-space direction's intervals are scaled by a power of two
-    /// as [`Ray::unit_scaled`] scales a direction (exactly, both ends), and
-    /// the `t` returned is in the units of the scaled ray, with the scale.
-    fn basic_interval(&self, ray: &Ray) -> Option<(BasicHit, DirScale)> {
+    /// The object-space ray as intervals holding the exact values (the
+    /// world ray's `f32` numbers through the `f32` inverse matrix taken
+    /// exactly), the direction scaled by a power of two as
+    /// [`Ray::unit_scaled`] scales a direction (each bound rounded outward),
+    /// that scale, and `tmax` in the scaled units.
+    fn interval_ray(&self, ray: &Ray) -> ([Interval; 3], [Interval; 3], DirScale, f32) {
         let w2o = &self.common.world_to_object();
         let exact = |v: Vec3| {
             [
@@ -460,7 +480,194 @@ impl<S: Surface> Quadric<S> {
             lo: out(i.lo, false),
             hi: out(i.hi, true),
         });
-        let ray = &Ray::with_tmax(ray.o, ray.d, scaled.tmax);
+        (o, d, k, scaled.tmax)
+    }
+
+    /// The values of a hit the balls decided: `t` the midpoint of its ball
+    /// (the plain `f64` q-form's root: ball midpoints follow `f64`
+    /// arithmetic), clamped into the ball (so its error is within the
+    /// ball's radius, certified); the point `o + t·d` in `f64` on the
+    /// midpoints of the object ray, refined by a second solve
+    /// ([`Quadric::refine_f64`]) when the origin is farther out than the
+    /// point (as `f64-qform` refines), moved onto the surface and kept in the box
+    /// `bx` that holds the exact point.
+    fn certified_values(
+        &self,
+        ray: &Ray,
+        (t, o, d): (crate::numeric::Ball, DVec3, DVec3),
+        bx: [Interval; 3],
+    ) -> BasicHit {
+        let mut t64 = t.v.clamp(t.lo(), t.hi());
+        let mut p = o + d * t64;
+        if (d * t64).abs().max_element() > p.abs().max_element() {
+            (t64, p) = self.refine_f64(ray, t64, d);
+            t64 = t64.clamp(t.lo(), t.hi());
+        }
+        let q = self.surface.surface_point(p);
+        let p = q.as_vec3();
+        let inside = (0..3).all(|i| bx[i].lo <= p[i] && p[i] <= bx[i].hi);
+        let p = if inside {
+            p
+        } else {
+            Vec3::from_array(std::array::from_fn(|i| p[i].clamp(bx[i].lo, bx[i].hi)))
+        };
+        let phi = self
+            .surface
+            .clip(p)
+            .map_or_else(|| super::azimuth(p.x, p.y), |(_, phi)| phi);
+        let err = Vec3::from_array(std::array::from_fn(|i| {
+            crate::numeric::next_up((bx[i].hi - p[i]).max(p[i] - bx[i].lo).max(0.0))
+        }));
+        BasicHit {
+            t: t64 as f32,
+            p,
+            phi,
+            p_error: Some(err),
+            p_world: inside.then(|| self.common.object_to_world.point_f64(q).as_vec3()),
+        }
+    }
+
+    /// Whether the certified method's balls decide `ray` (world space) by
+    /// themselves (`true`), or leave it to the reference: what the report
+    /// counts as the escalation rate.
+    #[must_use]
+    pub fn certified_decides(&self, ray: &Ray) -> bool {
+        let (world, _) = ray.unit_scaled();
+        !matches!(self.certified_ball(&world), Decided::Undecided)
+    }
+
+    /// The certified method's decisions, on `f64` balls
+    /// ([`Ball`](crate::numeric::Ball)) that hold the exact values: the
+    /// object-space ray through the `f64` inverse matrix with each entry's
+    /// error bounded
+    /// ([`Transform::f64_entry_radius`](crate::geometry::Transform::f64_entry_radius)),
+    /// the coefficients, the discriminant and the q-form roots. A
+    /// discriminant ball below 0 is a miss; one that reaches 0 (a tangent
+    /// or nearly so), an `a` ball holding 0, roots whose balls overlap, a
+    /// root straddling 0 or `tmax`, and a point box `o + [t]·d` (rounded out
+    /// to `f32`) straddling a clipping boundary ([`Surface::clip_certain`])
+    /// leave the ray undecided, for the reference.
+    fn certified_ball(&self, ray: &Ray) -> Decided {
+        use crate::numeric::Ball;
+        let w2o = self.common.world_to_object();
+        let ball = |v: Vec3| {
+            [
+                Ball::exact(f64::from(v.x)),
+                Ball::exact(f64::from(v.y)),
+                Ball::exact(f64::from(v.z)),
+            ]
+        };
+        let o = w2o.point_ball(ball(ray.o));
+        let d = w2o.vector_ball(ball(ray.d));
+        let tmax = f64::from(ray.tmax);
+        let (t0, t1) = match self.surface.equation::<Ball>(o, d) {
+            Equation::None => return Decided::Undecided,
+            Equation::Linear(t) => (t, t),
+            Equation::Quadratic { a, b, c } => {
+                if !(a.is_finite() && b.is_finite() && c.is_finite()) || a.contains_zero() {
+                    return Decided::Undecided;
+                }
+                let disc = self
+                    .surface
+                    .hb_discriminant(o, d, a)
+                    .unwrap_or_else(|| b.sq() - Ball::exact(4.0) * a * c);
+                if !disc.is_finite() {
+                    return Decided::Undecided;
+                }
+                if disc.hi() < 0.0 {
+                    return Decided::Miss;
+                }
+                if disc.lo() <= 0.0 {
+                    return Decided::Undecided;
+                }
+                let root = disc.sqrt();
+                let q = if b.v < 0.0 {
+                    Ball::exact(-0.5) * (b - root)
+                } else {
+                    Ball::exact(-0.5) * (b + root)
+                };
+                let (r0, r1) = (q / a, c / q);
+                let (t0, t1) = if r0.v <= r1.v { (r0, r1) } else { (r1, r0) };
+                if !(t0.is_finite() && t1.is_finite() && t0.hi() < t1.lo()) {
+                    return Decided::Undecided;
+                }
+                (t0, t1)
+            }
+        };
+        let candidates = if t0 == t1 { &[t0][..] } else { &[t0, t1][..] };
+        for &t in candidates {
+            if !t.is_finite() {
+                return Decided::Undecided;
+            }
+            if t.hi() <= 0.0 {
+                continue;
+            }
+            if t.lo() <= 0.0 {
+                return Decided::Undecided;
+            }
+            if t.lo() > tmax {
+                return Decided::Miss;
+            }
+            if t.hi() > tmax {
+                return Decided::Undecided;
+            }
+            let bx: [Interval; 3] = std::array::from_fn(|i| (o[i] + t * d[i]).interval());
+            match self.surface.clip_certain(bx) {
+                None => return Decided::Undecided,
+                Some(true) => continue,
+                Some(false) => {
+                    let mid = |v: [Ball; 3]| DVec3::new(v[0].v, v[1].v, v[2].v);
+                    let h = self.certified_values(ray, (t, mid(o), mid(d)), bx);
+                    return Decided::Hit(h, DirScale(0));
+                }
+            }
+        }
+        Decided::Miss
+    }
+
+    /// The certified method's answer for a ray its fast path left
+    /// undecided: the reference's hit (`t`, the world point, correctly
+    /// rounded; the object point from it in `f64`). Without the reference
+    /// (feature `reference` off), or where it cannot decide, the `f64`
+    /// method's.
+    fn certified_escalated(&self, ray: &Ray) -> Option<BasicHit> {
+        #[cfg(feature = "reference")]
+        if let Ok(answer) = crate::verify::shape_reference(self, ray) {
+            let e = answer?;
+            let pw = e.hit.dg.p;
+            let p = self
+                .common
+                .world_to_object()
+                .point_f64(pw.as_dvec3())
+                .as_vec3();
+            let phi = self
+                .surface
+                .clip(p)
+                .map_or_else(|| super::azimuth(p.x, p.y), |(_, phi)| phi);
+            return Some(BasicHit {
+                t: e.hit.t,
+                p,
+                phi,
+                p_error: None,
+                p_world: Some(pw),
+            });
+        }
+        self.basic_f64(ray)
+    }
+
+    /// pbrt-v4's style: the object-space ray, the coefficients and the roots
+    /// as intervals (which contain the exact values); a root counts only when
+    /// its whole interval is in `(0, tmax]`. The point is computed from the
+    /// interval midpoints, moved onto the surface, and
+    /// given a certified error bound: the distance to the far side of the box
+    /// `o + [t]·d`, which contains the exact hit point.
+    ///
+    /// The object-space direction's intervals are scaled by a power of two
+    /// as [`Ray::unit_scaled`] scales a direction (exactly, both ends), and
+    /// the `t` returned is in the units of the scaled ray, with the scale.
+    fn basic_interval(&self, ray: &Ray) -> Option<(BasicHit, DirScale)> {
+        let (o, d, k, tmax) = self.interval_ray(ray);
+        let ray = &Ray::with_tmax(ray.o, ray.d, tmax);
         let (t0, t1) = match self.surface.equation::<Interval>(o, d) {
             Equation::None => return None,
             Equation::Linear(t) => (t, t),
@@ -469,6 +676,11 @@ impl<S: Surface> Quadric<S> {
                     .surface
                     .hb_discriminant(o, d, a)
                     .unwrap_or_else(|| b.sqr() - Interval::exact(4.0) * a * c);
+                // pbrt-v4's policy: a discriminant that may be negative is
+                // no hit (`if (discrim.LowerBound() < 0) return {};`)
+                if disc.lo < 0.0 {
+                    return None;
+                }
                 qform_interval(a, b, c, disc)?
             }
         };
@@ -600,6 +812,75 @@ pub(crate) fn nearer(p: DVec3, a: DVec3, b: DVec3) -> DVec3 {
     }
 }
 
+/// Three-valued "or": certainly true if either is, certainly false if both
+/// are, else undecided.
+pub(crate) fn or3(a: Option<bool>, b: Option<bool>) -> Option<bool> {
+    match (a, b) {
+        (Some(true), _) | (_, Some(true)) => Some(true),
+        (Some(false), Some(false)) => Some(false),
+        _ => None,
+    }
+}
+
+/// Whether `x < bound` for every point of `x` (`Some(true)`), for none
+/// (`Some(false)`), or undecided.
+pub(crate) fn below(x: Interval, bound: f32) -> Option<bool> {
+    if x.hi < bound {
+        Some(true)
+    } else if x.lo >= bound {
+        Some(false)
+    } else {
+        None
+    }
+}
+
+/// Whether `x > bound` for every point of `x`, for none, or undecided.
+pub(crate) fn above(x: Interval, bound: f32) -> Option<bool> {
+    if x.lo > bound {
+        Some(true)
+    } else if x.hi <= bound {
+        Some(false)
+    } else {
+        None
+    }
+}
+
+/// Whether the azimuth `φ = atan2(y, x)` in `[0, 2π)` exceeds `phimax` for
+/// every point of the box `x × y`, for none, or undecided. A `phimax` of at
+/// least 2π clips nothing. Otherwise the box must not touch the origin nor
+/// cross the positive x axis (where `φ` jumps from 2π to 0); its azimuths
+/// then lie between those of its corners, computed in `f64` from exact
+/// inputs (libm's `atan2` is within an ulp or two of `f64`), compared with a
+/// margin of `2⁻⁴⁰`.
+pub(crate) fn phi_over(x: Interval, y: Interval, phimax: f32) -> Option<bool> {
+    let pm = f64::from(phimax);
+    if pm >= std::f64::consts::TAU {
+        return Some(false);
+    }
+    if (x.contains_zero() && y.contains_zero()) || (y.contains_zero() && x.hi > 0.0) {
+        return None;
+    }
+    let (mut lo, mut hi) = (f64::INFINITY, f64::NEG_INFINITY);
+    for xv in [x.lo, x.hi] {
+        for yv in [y.lo, y.hi] {
+            let mut a = f64::from(yv).atan2(f64::from(xv));
+            if a < 0.0 {
+                a += std::f64::consts::TAU;
+            }
+            lo = lo.min(a);
+            hi = hi.max(a);
+        }
+    }
+    let m = 2f64.powi(-40);
+    if lo > pm + m {
+        Some(true)
+    } else if hi < pm - m {
+        Some(false)
+    } else {
+        None
+    }
+}
+
 /// `x` rounded up to `f32` (to the next `f32` at or above it).
 fn f32_up(x: f64) -> f32 {
     let r = x as f32;
@@ -633,9 +914,10 @@ fn weingarten(
 }
 
 impl<S: Surface> Quadric<S> {
-    /// A per-axis bound, in object space, for spawning rays off the point
-    /// `p` that any `f32` or `f64` method found (pbrt-v3's `pError`, which
-    /// those methods do not carry). Three parts, each rounded up:
+    /// A per-axis bound, in object space, for spawning rays off the world
+    /// point `p_world` that any `f32` or `f64` method found (pbrt-v3's
+    /// `pError`, which those methods do not carry), at the object point `p`
+    /// it maps to in `f64`. Three parts, each rounded up:
     ///
     /// 1. **Distance to the surface**: `|p − q|` for the nearby surface point
     ///    `q` of [`Surface::surface_point`], plus `2⁻⁴⁰` of the shape's size
@@ -671,20 +953,53 @@ impl<S: Surface> Quadric<S> {
     ///
     /// `None` where any part is not finite.
     #[must_use]
-    pub fn spawn_error(&self, p: Vec3, p_world: Vec3) -> Option<Vec3> {
-        let q = self.surface.surface_point(p.as_dvec3());
+    pub fn object_spawn_error(&self, p_world: Vec3) -> Option<Vec3> {
+        let w2o = self.common.world_to_object();
+        let p64 = w2o.point_f64(p_world.as_dvec3());
+        let p = p64.as_vec3();
+        let q = self.surface.surface_point(p64);
         let b = self.surface.object_bound();
         let size = f64::from(b.min.abs().max(b.max.abs()).max_element());
         let slack = size * 2f64.powi(-40);
         let resolution = self.f32_resolution(p)?;
-        let transform = self.common.world_to_object().point_error_f32(p_world);
+        // the f32 transform of a new origin (part 3), and the f64 one that
+        // took the world point to `p64` here (2⁻²⁹ of it: f64's unit
+        // roundoff over f32's)
+        let transform = w2o.point_error_f32(p_world) * (1.0 + 2f32.powi(-29));
         let e = Vec3::from_array(std::array::from_fn(|i| {
-            f32_up((f64::from(p[i]) - q[i]).abs() + slack + resolution + f64::from(transform[i]))
+            f32_up((p64[i] - q[i]).abs() + slack + resolution + f64::from(transform[i]))
         }));
         e.is_finite().then_some(e)
     }
 
-    /// Part 2 of [`Quadric::spawn_error`]: the width of the interval `c` at
+    /// [`Quadric::object_spawn_error`] as a world-space box about the world
+    /// point: the object box `p ± e` through the object-to-world transform
+    /// in interval arithmetic, measured from `p_world`.
+    #[must_use]
+    pub fn world_spawn_error(&self, p_world: Vec3) -> Option<Vec3> {
+        let e = self.object_spawn_error(p_world)?;
+        let p = self
+            .common
+            .world_to_object()
+            .point_f64(p_world.as_dvec3())
+            .as_vec3();
+        Some(self.world_box(p, e, p_world))
+    }
+
+    /// The world image of the object box `p ± e`, as a per-axis distance
+    /// from the world point `pw` (rounded up).
+    fn world_box(&self, p: Vec3, e: Vec3, pw: Vec3) -> Vec3 {
+        let bx: [Interval; 3] = std::array::from_fn(|i| Interval {
+            lo: crate::numeric::next_down(p[i] - e[i]),
+            hi: crate::numeric::next_up(p[i] + e[i]),
+        });
+        let w = self.common.object_to_world.point_interval(bx);
+        Vec3::from_array(std::array::from_fn(|i| {
+            crate::numeric::next_up((w[i].hi - pw[i]).max(pw[i] - w[i].lo).max(0.0))
+        }))
+    }
+
+    /// Part 2 of [`Quadric::object_spawn_error`]: the width of the interval `c` at
     /// `p` over `|∇F(p)|`.
     fn f32_resolution(&self, p: Vec3) -> Option<f64> {
         let o = [
@@ -757,17 +1072,7 @@ impl<S: Surface> Shape for Quadric<S> {
         if !dg.p.is_finite() {
             return None;
         }
-        let p_error = b.p_error.or_else(|| self.spawn_error(b.p, dg.p)).map(|e| {
-            // the world image of the box p ± e, measured from the world point
-            let bx: [Interval; 3] = std::array::from_fn(|i| Interval {
-                lo: crate::numeric::next_down(b.p[i] - e[i]),
-                hi: crate::numeric::next_up(b.p[i] + e[i]),
-            });
-            let w = o2w.point_interval(bx);
-            Vec3::from_array(std::array::from_fn(|i| {
-                crate::numeric::next_up((w[i].hi - dg.p[i]).max(dg.p[i] - w[i].lo).max(0.0))
-            }))
-        });
+        let p_error = b.p_error.map(|e| self.world_box(b.p, e, dg.p));
         Some(Hit {
             t: b.t,
             dg,
@@ -778,6 +1083,12 @@ impl<S: Surface> Shape for Quadric<S> {
 
     fn intersect_p(&self, ray: &Ray, method: Method) -> bool {
         self.basic_intersect(ray, method).is_some()
+    }
+
+    /// The hit's own bound (the interval method's box, the certified
+    /// method's), else [`Quadric::world_spawn_error`].
+    fn spawn_error(&self, hit: &Hit) -> Option<Vec3> {
+        hit.p_error.or_else(|| self.world_spawn_error(hit.dg.p))
     }
 
     /// The object-space area in closed form times `|det M|^(2/3)` for the

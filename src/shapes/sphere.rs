@@ -1,9 +1,10 @@
 use glam::{DVec3, Vec3};
 
+use super::quadric::{above, below, or3, phi_over};
 use super::{azimuth, cos_sin, degenerate, finite, phimax_radians, Equation, Local, Surface};
 use super::{Quadric, ShapeError, ShapeKind, ShapeSite};
 use crate::geometry::{Bounds3, Ray};
-use crate::numeric::Real;
+use crate::numeric::{Interval, Real};
 use crate::params::{ParamSet, SceneError};
 
 fn dot<T: Real>(u: [T; 3], v: [T; 3]) -> T {
@@ -143,6 +144,23 @@ impl Surface for Sphere {
             return None;
         }
         Some((p, phi))
+    }
+
+    fn clip_certain(&self, b: [Interval; 3]) -> Option<bool> {
+        let r = self.radius;
+        let z = or3(
+            if self.zmin > -r {
+                below(b[2], self.zmin)
+            } else {
+                Some(false)
+            },
+            if self.zmax < r {
+                above(b[2], self.zmax)
+            } else {
+                Some(false)
+            },
+        );
+        or3(z, phi_over(b[0], b[1], self.phimax))
     }
 
     fn local(&self, p: Vec3, phi: f32) -> Local {

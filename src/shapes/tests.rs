@@ -23,7 +23,7 @@ fn ray(o: [f32; 3], d: [f32; 3]) -> Ray {
     Ray::new(Vec3::from(o), Vec3::from(d))
 }
 
-const METHODS: [Method; 7] = Method::QUADRIC;
+const METHODS: [Method; 8] = Method::QUADRIC;
 
 /// Checks `t`, `p` and `n` of a hit for every method.
 fn assert_hit(s: &dyn Shape, r: Ray, t: f32, p: [f32; 3], n: [f32; 3]) {

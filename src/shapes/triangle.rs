@@ -285,7 +285,8 @@ pub fn test(ray: &Ray, method: Method, p0: Vec3, p1: Vec3, p2: Vec3) -> Option<T
         | Method::HearnBaker
         | Method::HearnBakerQForm
         | Method::F64QForm
-        | Method::Interval => watertight(ray, p0, p1, p2),
+        | Method::Interval
+        | Method::Certified => watertight(ray, p0, p1, p2),
     }?;
     // a method whose arithmetic overflowed gives no hit rather than a NaN one
     (h.t > 0.0 && h.t <= ray.tmax && h.t.is_finite() && h.b.iter().all(|b| b.is_finite()))

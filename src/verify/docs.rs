@@ -544,8 +544,9 @@ fn spawned_sections(s: &mut String, r: &Report, sp: &Spawned) {
          along the normal by `|n|·e` for a per-axis bound `e` on the point's error, then one ulp more \
          (`spawn_ray`, src/geometry/spawn.rs), and derives `e` for the sphere, the cylinder and the \
          disk; its cone and paraboloid reintersection tests are disabled because they fail. Here every \
-         quadric, under every method, gets `e` from `Quadric::spawn_error` (src/shapes/quadric.rs, where \
-         the derivation is written out): (1) the distance from the point to a nearby point of the exact \
+         quadric, under every method, gets `e` from `Quadric::object_spawn_error` (src/shapes/quadric.rs, where \
+         the derivation is written out; computed only when a ray is spawned, so a camera ray pays nothing \
+         for it): (1) the distance from the point to a nearby point of the exact \
          surface, onto which every method's hit point is moved (`Surface::surface_point`, per shape), \
          (2) the resolution of the `f32` ray equation at the point (the width of its constant term in \
          interval arithmetic over the gradient: how far the zero set a method sees can lie from the true \

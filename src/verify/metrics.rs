@@ -83,8 +83,11 @@ pub fn measure(shape: &dyn Shape, ray: &Ray, got: Option<&Hit>, exact: &Answer) 
     let Classification::Hit { root, near_clipped } = class else {
         return none(Verdict::Agree);
     };
-    // which exact root the f32 t is nearest to
+    // which exact root the f32 t is nearest to; a t that is the correct
+    // rounding of the root the exact answer takes is that root, even where
+    // the other root rounds to the same f32 (two roots closer than an ulp)
     let took = match exact.roots {
+        _ if exact.hit.as_ref().is_some_and(|e| e.t.f32 == h.t) => root,
         [Some(a), Some(b)] => {
             if (h.t as f64 - a.f64).abs() <= (h.t as f64 - b.f64).abs() {
                 Root::Near

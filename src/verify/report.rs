@@ -186,6 +186,9 @@ pub struct Report {
     pub samples: Vec<Samples>,
     /// The shard this report is, if it is one.
     pub shard: Option<Shard>,
+    /// Per family and shape, how many of the cases the `certified` method's
+    /// `f64` balls left to the reference, and the cases.
+    pub escalations: Vec<(Family, Kind, usize, usize)>,
 }
 
 /// Times `f` over the cases: the best of three runs of at least ~2 ms each
@@ -344,6 +347,15 @@ pub fn run(config: &Config, progress: &(dyn Fn(usize, usize) + Sync)) -> Report 
                 } else {
                     time_per_ray(cases, |c| trace(c, method).is_some())
                 };
+                if method == Method::Certified {
+                    let escalated = cases
+                        .iter()
+                        .filter(|c| !certified_decides(c.shape.as_ref(), &c.ray))
+                        .count();
+                    report
+                        .escalations
+                        .push((family, kind, escalated, cases.len()));
+                }
                 report.samples.push(Samples {
                     family,
                     kind,
@@ -362,6 +374,22 @@ pub fn run(config: &Config, progress: &(dyn Fn(usize, usize) + Sync)) -> Report 
         report.reference_cost = reference_cost(config);
     }
     report
+}
+
+/// Whether the certified method decides `ray` on `shape` without the
+/// reference (see [`crate::shapes::Quadric::certified_decides`]; `true` for
+/// a shape that is not a quadric).
+fn certified_decides(shape: &dyn crate::Shape, ray: &crate::Ray) -> bool {
+    use crate::ShapeKind;
+    match shape.kind() {
+        ShapeKind::Sphere(q) => q.certified_decides(ray),
+        ShapeKind::Cylinder(q) => q.certified_decides(ray),
+        ShapeKind::Disk(q) => q.certified_decides(ray),
+        ShapeKind::Cone(q) => q.certified_decides(ray),
+        ShapeKind::Paraboloid(q) => q.certified_decides(ray),
+        ShapeKind::Hyperboloid(q) => q.certified_decides(ray),
+        _ => true,
+    }
 }
 
 /// The rows from the samples, in their order: per family, a row per shape
@@ -527,6 +555,9 @@ impl Report {
                 c.bits, c.ns_per_ray, c.decided, c.ratio_to_qform
             );
         }
+        for (f, k, e, n) in &self.escalations {
+            let _ = writeln!(t, "esc,{},{},{e},{n}", f.name(), k.name());
+        }
         for s in &self.samples {
             let _ = writeln!(
                 t,
@@ -604,6 +635,18 @@ impl Report {
                     decided: num(3)?,
                     ratio_to_qform: num(4)?,
                 }),
+                "esc" => {
+                    let family = f
+                        .get(1)
+                        .and_then(|x| Family::from_name(x))
+                        .ok_or_else(|| bad("unknown family"))?;
+                    let kind = f
+                        .get(2)
+                        .and_then(|x| Kind::from_name(x))
+                        .ok_or_else(|| bad("unknown shape"))?;
+                    r.escalations
+                        .push((family, kind, num(3)? as usize, num(4)? as usize));
+                }
                 "set" => {
                     let family = f
                         .get(1)
@@ -737,6 +780,18 @@ impl Report {
             merged.ns_per_ray = ns / merged.measures.len().max(1) as f64;
             out.samples.push(merged);
         }
+        // escalations: summed over the shards, per family and shape
+        for sh in &shards {
+            for &(f, k, e, n) in &sh.escalations {
+                match out.escalations.iter_mut().find(|x| x.0 == f && x.1 == k) {
+                    Some(x) => {
+                        x.2 += e;
+                        x.3 += n;
+                    }
+                    None => out.escalations.push((f, k, e, n)),
+                }
+            }
+        }
         out.rows = rows_of(&out.samples);
         Ok(out)
     }
@@ -758,6 +813,39 @@ impl Report {
         self.rows
             .iter()
             .filter(move |r| r.family == family && r.kind.is_none())
+    }
+
+    /// How often the `certified` method's fast path left a ray to the
+    /// reference, per family (its shapes pooled), as a markdown section;
+    /// empty when `certified` was not run.
+    #[must_use]
+    pub fn escalation_markdown(&self) -> String {
+        if self.escalations.is_empty() {
+            return String::new();
+        }
+        let mut s = String::from(
+            "\n## How often `certified` asks the reference\n\nPer family (its shapes pooled), the share of rays whose intersection the `certified` method's `f64` balls could not decide, which the exact reference answered; the others are decided on the balls, `t` and the point from their midpoints (the `f64` q-form's).\n\n| family | rays | to the reference | share |\n| --- | ---: | ---: | ---: |\n",
+        );
+        let mut families: Vec<Family> = Vec::new();
+        for e in &self.escalations {
+            if !families.contains(&e.0) {
+                families.push(e.0);
+            }
+        }
+        for f in families {
+            let (e, n) = self
+                .escalations
+                .iter()
+                .filter(|x| x.0 == f)
+                .fold((0, 0), |(a, b), x| (a + x.2, b + x.3));
+            let _ = writeln!(
+                s,
+                "| {} | {n} | {e} | {:.1}% |",
+                f.name(),
+                100.0 * e as f64 / n.max(1) as f64
+            );
+        }
+        s
     }
 
     /// The reference's cost as a markdown table.
@@ -798,6 +886,7 @@ impl Report {
         s.push_str(&self.choice_markdown(&families));
         let _ = writeln!(s, "## Reference cost\n");
         s.push_str(&self.reference_cost_markdown());
+        s.push_str(&self.escalation_markdown());
         for f in families {
             let _ = writeln!(s, "\n## {}\n", f.name());
             let _ = writeln!(

@@ -248,8 +248,8 @@ pub fn reintersect(
             continue;
         };
         found += 1;
-        let err = h
-            .p_error
+        let err = s
+            .spawn_error(&h)
             .ok_or_else(|| format!("{method} gives no error bound on a {}", kind.name()))?;
         let err = if offset { err } else { Vec3::ZERO };
         for _ in 0..per_hit {

@@ -2,6 +2,7 @@
 //! property states a bound that was measured and fails if it is broken.
 
 mod bvh;
+mod certified;
 mod heightfield;
 mod parser;
 mod pitfalls;

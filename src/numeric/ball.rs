@@ -1,0 +1,217 @@
+//! Midpoint–radius ("ball") arithmetic in `f64`: a real number known to lie
+//! in `[v − r, v + r]`. Each operation rounds its midpoint to nearest and
+//! grows the radius by the propagated radii and a bound on that rounding
+//! (`u·|v|` plus the smallest subnormal, for underflow), the radius itself
+//! computed with a factor `1 + k·u` over the `k` roundings of its own
+//! formula, so that it is never below the true bound. `u = 2⁻⁵³`.
+//!
+//! The certified method's second level: far cheaper than intervals whose
+//! ends are rounded outward one operation at a time, and 2²⁹ times tighter
+//! than `f32` intervals, so that most rays the `f32` intervals leave
+//! undecided are decided here.
+
+use std::ops::{Add, Div, Mul, Neg, Sub};
+
+use super::Real;
+
+/// A real number in `[v − r, v + r]`.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Ball {
+    /// The midpoint.
+    pub v: f64,
+    /// The radius (never negative; infinite when nothing is known).
+    pub r: f64,
+}
+
+const U: f64 = f64::EPSILON / 2.0;
+const ETA: f64 = f64::from_bits(1);
+
+impl Ball {
+    /// An exact value.
+    #[must_use]
+    pub fn exact(v: f64) -> Ball {
+        Ball { v, r: 0.0 }
+    }
+
+    /// Nothing known.
+    const UNKNOWN: Ball = Ball {
+        v: 0.0,
+        r: f64::INFINITY,
+    };
+
+    /// The lower end (rounded down).
+    #[must_use]
+    pub fn lo(self) -> f64 {
+        (self.v - self.r) - (U * (self.v - self.r).abs() + ETA)
+    }
+
+    /// The upper end (rounded up).
+    #[must_use]
+    pub fn hi(self) -> f64 {
+        (self.v + self.r) + (U * (self.v + self.r).abs() + ETA)
+    }
+
+    /// Whether the ball holds 0.
+    #[must_use]
+    pub fn contains_zero(self) -> bool {
+        self.v.abs() <= self.r
+    }
+
+    /// Whether the midpoint and radius are finite.
+    #[must_use]
+    pub fn is_finite(self) -> bool {
+        self.v.is_finite() && self.r.is_finite()
+    }
+
+    /// The ball as an `f32` interval holding it.
+    #[must_use]
+    pub fn interval(self) -> super::Interval {
+        let (lo, hi) = (self.lo(), self.hi());
+        let (l, h) = (lo as f32, hi as f32);
+        super::Interval {
+            lo: if f64::from(l) > lo {
+                super::next_down(l)
+            } else {
+                l
+            },
+            hi: if f64::from(h) < hi {
+                super::next_up(h)
+            } else {
+                h
+            },
+        }
+    }
+
+    fn with(v: f64, r: f64) -> Ball {
+        if v.is_finite() && r.is_finite() {
+            Ball { v, r }
+        } else {
+            Ball::UNKNOWN
+        }
+    }
+}
+
+impl Add for Ball {
+    type Output = Ball;
+    fn add(self, o: Ball) -> Ball {
+        let v = self.v + o.v;
+        Ball::with(v, (self.r + o.r + U * v.abs()) * (1.0 + 4.0 * U) + ETA)
+    }
+}
+
+impl Sub for Ball {
+    type Output = Ball;
+    fn sub(self, o: Ball) -> Ball {
+        let v = self.v - o.v;
+        Ball::with(v, (self.r + o.r + U * v.abs()) * (1.0 + 4.0 * U) + ETA)
+    }
+}
+
+impl Neg for Ball {
+    type Output = Ball;
+    fn neg(self) -> Ball {
+        Ball {
+            v: -self.v,
+            r: self.r,
+        }
+    }
+}
+
+impl Mul for Ball {
+    type Output = Ball;
+    fn mul(self, o: Ball) -> Ball {
+        let v = self.v * o.v;
+        let r = self.v.abs() * o.r + o.v.abs() * self.r + self.r * o.r + U * v.abs();
+        Ball::with(v, r * (1.0 + 8.0 * U) + ETA)
+    }
+}
+
+impl Div for Ball {
+    type Output = Ball;
+    /// `|x/y − a/b| ≤ (r_a + |a/b|·r_b) / (|b| − r_b)` for `x, y` in the
+    /// balls; unknown when the divisor's ball holds 0.
+    fn div(self, o: Ball) -> Ball {
+        let gap = o.v.abs() - o.r;
+        if !(gap > 0.0) {
+            return Ball::UNKNOWN;
+        }
+        let v = self.v / o.v;
+        // `gap` is rounded: shrink it so the bound stays above the truth
+        let gap = gap * (1.0 - 4.0 * U);
+        let r = (self.r + v.abs() * o.r) / gap + U * v.abs();
+        Ball::with(v, r * (1.0 + 8.0 * U) + ETA)
+    }
+}
+
+impl Real for Ball {
+    fn of(x: f32) -> Ball {
+        Ball::exact(f64::from(x))
+    }
+    /// The `f64` value, with the radius that makes it hold the `f32` value
+    /// one ulp either way (what [`super::Interval::around`] assumes).
+    fn derived(x32: f32, x64: f64) -> Ball {
+        let ulp = f64::from(super::next_up(x32.abs())) - f64::from(x32.abs());
+        Ball::with(
+            x64,
+            ((x64 - f64::from(x32)).abs() + ulp) * (1.0 + 4.0 * U) + ETA,
+        )
+    }
+    /// The square root of the non-negative part: `|√x − √v| ≤ r/√v`.
+    fn sqrt(self) -> Ball {
+        let lo = self.v - self.r;
+        if lo > 0.0 {
+            let v = self.v.sqrt();
+            return Ball::with(v, (self.r / v + U * v) * (1.0 + 8.0 * U) + ETA);
+        }
+        // [0, √hi], about the midpoint's own root (so that the midpoint
+        // stays the plain f64 value)
+        let top = self.hi().max(0.0).sqrt() * (1.0 + 4.0 * U);
+        let v = self.v.max(0.0).sqrt();
+        Ball::with(v, (top - v).max(v) * (1.0 + 4.0 * U) + ETA)
+    }
+    fn sq(self) -> Ball {
+        // an even function: the ball of |x| squared, never below 0
+        let a = Ball {
+            v: self.v.abs(),
+            r: self.r,
+        };
+        let s = a * a;
+        if s.v - s.r < 0.0 {
+            // [0, top] about the midpoint's own square
+            let top = s.v + s.r;
+            return Ball::with(s.v, (top - s.v).max(s.v) * (1.0 + 4.0 * U) + ETA);
+        }
+        s
+    }
+    fn is_zero(self) -> bool {
+        self.v == 0.0 && self.r == 0.0
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// Each operation's ball holds the exact result of exact inputs (checked
+    /// against exact rationals for one value each: 1/3, √2, a product and a
+    /// cancelling difference), and a divisor ball around 0 knows nothing.
+    #[test]
+    fn balls_hold_the_exact_results() {
+        let third = Ball::exact(1.0) / Ball::exact(3.0);
+        // 1/3 lies within the radius of the midpoint
+        assert!(third.r > 0.0 && (third.v * 3.0 - 1.0).abs() <= 3.0 * third.r + 1e-300);
+        let r2 = Ball::exact(2.0).sqrt();
+        assert!(r2.lo() <= std::f64::consts::SQRT_2 && std::f64::consts::SQRT_2 <= r2.hi());
+        assert!(r2.lo() * r2.lo() <= 2.0 && r2.hi() * r2.hi() >= 2.0);
+        let big = Ball::exact(1e16) + Ball::exact(1.0);
+        let back = big - Ball::exact(1e16);
+        assert!(back.lo() <= 1.0 && 1.0 <= back.hi());
+        let p = Ball { v: 3.0, r: 0.5 } * Ball { v: -2.0, r: 0.25 };
+        // [2.5, 3.5]·[−2.25, −1.75] = [−7.875, −4.375]
+        assert!(p.lo() <= -7.875 && -4.375 <= p.hi());
+        let q = Ball::exact(1.0) / Ball { v: 0.1, r: 0.2 };
+        assert!(!q.is_finite());
+        let s = Ball { v: 0.5, r: 1.0 }.sq();
+        assert!(s.lo() <= 0.0 && 2.25 <= s.hi());
+    }
+}
