@@ -10,18 +10,10 @@ use ulpray::shape::{Shape, ShapeCommon, ShapeId};
 use ulpray::shapes::{Cylinder, Disk, Hyperboloid, Quadric, Sphere, Surface};
 use ulpray::verify::catalog::{generate, Family, Kind};
 use ulpray::verify::{measure, reference, shape_reference, Verdict};
-use ulpray::{Method, ShapeKind};
+use ulpray::Method;
 
 fn decides(shape: &dyn Shape, ray: &Ray) -> bool {
-    match shape.kind() {
-        ShapeKind::Sphere(q) => q.certified_decides(ray),
-        ShapeKind::Cylinder(q) => q.certified_decides(ray),
-        ShapeKind::Disk(q) => q.certified_decides(ray),
-        ShapeKind::Cone(q) => q.certified_decides(ray),
-        ShapeKind::Paraboloid(q) => q.certified_decides(ray),
-        ShapeKind::Hyperboloid(q) => q.certified_decides(ray),
-        _ => panic!("not a quadric"),
-    }
+    ulpray::verify::report::certified_decides(shape, ray)
 }
 
 /// Every quadric family and shape, 150 rays each: no disagreement with the

@@ -210,56 +210,71 @@ impl Transform {
         }))
     }
 
-    /// A bound on every entry of the difference between the `f64` matrix
+    /// Bounds on the entries of the difference between the `f64` matrix
     /// this transform applies ([`Transform::point_f64`]) and the exact
-    /// transform: 0 where the `f64` matrix is the scene's own `f32` matrix;
-    /// for the `f64` inverse `W` of an exact matrix `A`, from the residual
-    /// `R = A·W − I` (computed in `f64`, each entry's rounding bounded by
-    /// `γ₄ (|A||W|)ᵢⱼ`): `|W − A⁻¹| ≤ ‖W‖∞ ‖R‖∞ / (1 − ‖R‖∞)`. Infinite
-    /// where no exact matrix is at hand or `‖R‖∞ ≥ ½`.
+    /// transform, `(linear part, translation)`: 0 where the `f64` matrix is
+    /// the scene's own `f32` matrix. For the `f64` inverse `W = [L t]` of an
+    /// exact affine `A = [K s]`, from residuals computed in `f64` (each
+    /// entry's rounding bounded by `γ₄` of the sum of its terms'
+    /// magnitudes): with `R = K·L − I`, `|L − K⁻¹| ≤ ‖L‖∞ ‖R‖∞ / (1 − ‖R‖∞)`,
+    /// and the translation's error `K⁻¹(K·t + s)` at most
+    /// `‖L‖∞ / (1 − ‖R‖∞) · ‖K·t + s‖∞`. Separating the two keeps a far
+    /// translation from inflating the linear part's bound. Infinite where
+    /// no exact matrix is at hand, the matrix is projective, or
+    /// `‖R‖∞ ≥ ½`.
     #[must_use]
-    pub fn f64_entry_radius(&self) -> f64 {
+    pub fn f64_entry_radius(&self) -> (f64, f64) {
         if self.identity || (self.wide_is_inv && self.m_exact) {
-            return 0.0;
+            return (0.0, 0.0);
         }
+        let unknown = (f64::INFINITY, f64::INFINITY);
         if self.wide_is_inv || !self.inv_exact {
-            return f64::INFINITY;
+            return unknown;
         }
         let (a, w) = (self.inv.as_dmat4(), self.wide);
+        if a.row(3) != glam::DVec4::W || w.row(3) != glam::DVec4::W {
+            return unknown;
+        }
         let u = f64::EPSILON / 2.0;
         let gamma4 = 4.0 * u / (1.0 - 4.0 * u);
-        let aw = a * w;
-        let abs = |m: DMat4| {
-            DMat4::from_cols(
-                m.x_axis.abs(),
-                m.y_axis.abs(),
-                m.z_axis.abs(),
-                m.w_axis.abs(),
-            )
-        };
-        let bound = abs(a) * abs(w);
-        let mut norm_r = 0.0f64;
-        let mut norm_w = 0.0f64;
-        for r in 0..4 {
-            let (mut sr, mut sw) = (0.0, 0.0);
-            for c in 0..4 {
+        let (mut norm_r, mut norm_l, mut norm_res) = (0.0f64, 0.0f64, 0.0f64);
+        for r in 0..3 {
+            let (mut sr, mut sl) = (0.0, 0.0);
+            for c in 0..3 {
+                let (mut kl, mut mag) = (0.0, 0.0);
+                for k in 0..3 {
+                    kl += a.col(k)[r] * w.col(c)[k];
+                    mag += (a.col(k)[r] * w.col(c)[k]).abs();
+                }
                 let id = if r == c { 1.0 } else { 0.0 };
-                sr += (aw.col(c)[r] - id).abs() + gamma4 * bound.col(c)[r];
-                sw += w.col(c)[r].abs();
+                sr += (kl - id).abs() + gamma4 * mag;
+                sl += w.col(c)[r].abs();
             }
+            // row r of K·t + s
+            let (mut kt, mut mag) = (a.col(3)[r], a.col(3)[r].abs());
+            for k in 0..3 {
+                kt += a.col(k)[r] * w.col(3)[k];
+                mag += (a.col(k)[r] * w.col(3)[k]).abs();
+            }
+            norm_res = norm_res.max(kt.abs() + gamma4 * mag);
             norm_r = norm_r.max(sr);
-            norm_w = norm_w.max(sw);
+            norm_l = norm_l.max(sl);
         }
         // the sums above are rounded too: a few units of u, charged twice
-        let norm_r = norm_r * (1.0 + 16.0 * u) + f64::from_bits(1);
+        let up = 1.0 + 16.0 * u;
+        let norm_r = norm_r * up + f64::from_bits(1);
         if !(norm_r < 0.5) {
-            return f64::INFINITY;
+            return unknown;
         }
-        norm_w * norm_r / (1.0 - norm_r) * (1.0 + 16.0 * u)
+        let inv_norm = norm_l / (1.0 - norm_r) * up;
+        (
+            norm_l * norm_r / (1.0 - norm_r) * up,
+            inv_norm * norm_res * up * up + f64::from_bits(1),
+        )
     }
 
     /// Applies to a point in ball arithmetic with the `f64` matrix, each
-    /// entry a ball of radius [`Transform::f64_entry_radius`]: the result
+    /// entry a ball of its radius from [`Transform::f64_entry_radius`]: the result
     /// holds the exact transform of every point of the input balls
     /// (affine transforms; a projective one gives balls of unknown value).
     #[must_use]
@@ -267,10 +282,10 @@ impl Transform {
         if self.identity {
             return p;
         }
-        let (m, rho) = (self.m64(), self.f64_entry_radius());
+        let (m, (rho, rho_t)) = (self.m64(), self.f64_entry_radius());
         let e = |r: usize, c: usize| Ball {
             v: m.col(c)[r],
-            r: rho,
+            r: if c == 3 { rho_t } else { rho },
         };
         if m.row(3) != glam::DVec4::W {
             let unknown = Ball {
@@ -289,7 +304,7 @@ impl Transform {
         if self.identity {
             return v;
         }
-        let (m, rho) = (self.m64(), self.f64_entry_radius());
+        let (m, (rho, _)) = (self.m64(), self.f64_entry_radius());
         let e = |r: usize, c: usize| Ball {
             v: m.col(c)[r],
             r: rho,

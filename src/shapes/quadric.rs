@@ -489,7 +489,8 @@ impl<S: Surface> Quadric<S> {
     /// ball's radius, certified); the point `o + t·d` in `f64` on the
     /// midpoints of the object ray, refined by a second solve
     /// ([`Quadric::refine_f64`]) when the origin is farther out than the
-    /// point (as `f64-qform` refines), moved onto the surface and kept in the box
+    /// point (as `f64-qform` refines), moved onto the surface and kept in
+    /// the box
     /// `bx` that holds the exact point.
     fn certified_values(
         &self,

@@ -379,7 +379,8 @@ pub fn run(config: &Config, progress: &(dyn Fn(usize, usize) + Sync)) -> Report 
 /// Whether the certified method decides `ray` on `shape` without the
 /// reference (see [`crate::shapes::Quadric::certified_decides`]; `true` for
 /// a shape that is not a quadric).
-fn certified_decides(shape: &dyn crate::Shape, ray: &crate::Ray) -> bool {
+#[must_use]
+pub fn certified_decides(shape: &dyn crate::Shape, ray: &crate::Ray) -> bool {
     use crate::ShapeKind;
     match shape.kind() {
         ShapeKind::Sphere(q) => q.certified_decides(ray),
@@ -608,6 +609,17 @@ impl Report {
                     .and_then(|x| x.parse().ok())
                     .ok_or_else(|| bad("not a number"))
             };
+            let family_kind = || -> Result<(Family, Kind), String> {
+                let family = f
+                    .get(1)
+                    .and_then(|x| Family::from_name(x))
+                    .ok_or_else(|| bad("unknown family"))?;
+                let kind = f
+                    .get(2)
+                    .and_then(|x| Kind::from_name(x))
+                    .ok_or_else(|| bad("unknown shape"))?;
+                Ok((family, kind))
+            };
             let opt = |k: usize| -> Result<Option<f64>, String> {
                 match f.get(k) {
                     Some(&"") => Ok(None),
@@ -636,26 +648,12 @@ impl Report {
                     ratio_to_qform: num(4)?,
                 }),
                 "esc" => {
-                    let family = f
-                        .get(1)
-                        .and_then(|x| Family::from_name(x))
-                        .ok_or_else(|| bad("unknown family"))?;
-                    let kind = f
-                        .get(2)
-                        .and_then(|x| Kind::from_name(x))
-                        .ok_or_else(|| bad("unknown shape"))?;
+                    let (family, kind) = family_kind()?;
                     r.escalations
                         .push((family, kind, num(3)? as usize, num(4)? as usize));
                 }
                 "set" => {
-                    let family = f
-                        .get(1)
-                        .and_then(|x| Family::from_name(x))
-                        .ok_or_else(|| bad("unknown family"))?;
-                    let kind = f
-                        .get(2)
-                        .and_then(|x| Kind::from_name(x))
-                        .ok_or_else(|| bad("unknown shape"))?;
+                    let (family, kind) = family_kind()?;
                     let method = f
                         .get(3)
                         .and_then(|x| x.parse().ok())
