@@ -26,7 +26,9 @@ pub enum Method {
     /// The Hearn–Baker discriminant with the q-form roots.
     HearnBakerQForm,
     /// The object-space ray, the coefficients and the q-form in `f64`
-    /// (the ray through the `f64` inverse of the `f32` matrix); `t` rounded to `f32`.
+    /// (the ray through the `f64` inverse of the `f32` matrix), then one
+    /// more solve from the ray's point at that root, which keeps the hit
+    /// point right far from the origin; `t` and the point rounded to `f32`.
     F64QForm,
     /// pbrt-v4's style: the coefficients and roots as `f32` intervals, the
     /// hit point reprojected onto the surface, and a certified bound on its
@@ -168,7 +170,7 @@ impl Method {
             Method::HearnBakerQForm => {
                 "discriminant 4a(r^2 - |l|^2), q-form roots (sphere, cylinder)"
             }
-            Method::F64QForm => "object-space ray, coefficients and q-form in f64",
+            Method::F64QForm => "object-space ray, coefficients and q-form in f64, then one more solve",
             Method::Interval => "f32 intervals, reprojection, certified hit-point bound (pbrt-v4)",
             Method::Certified => {
                 "quadrics: every decision on certified f64 balls, the undecided rays by the exact reference"

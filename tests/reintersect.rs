@@ -36,10 +36,15 @@ fn check(method: Method, hits: usize, per_hit: usize) {
 
 /// 10⁵ spawned rays a kind (10 hits, 10⁴ rays each) in object space as
 /// pbrt-v3 runs it, and 10⁵ more with the shape under a random placement:
-/// the default method, `f64-qform` and `interval`.
+/// the default method, `f64-qform`, `interval` and `certified`.
 #[test]
 fn no_quadric_is_hit_again_by_its_spawned_rays() {
-    for m in [Method::default(), Method::F64QForm, Method::Interval] {
+    for m in [
+        Method::default(),
+        Method::F64QForm,
+        Method::Interval,
+        Method::Certified,
+    ] {
         check(m, 10, 10_000);
     }
 }
@@ -68,7 +73,12 @@ fn without_the_offset_spawned_rays_hit_again() {
 #[test]
 #[ignore = "10^6 spawned rays a kind: cargo test --release --test reintersect -- --ignored"]
 fn no_quadric_is_hit_again_by_a_million_spawned_rays() {
-    for m in [Method::default(), Method::F64QForm, Method::Interval] {
+    for m in [
+        Method::default(),
+        Method::F64QForm,
+        Method::Interval,
+        Method::Certified,
+    ] {
         check(m, 100, 10_000);
     }
 }

@@ -591,7 +591,7 @@ fn spawned_sections(s: &mut String, r: &Report, sp: &Spawned) {
     }
     let _ = writeln!(
         s,
-        "\nThe ordinary suite asserts 0 for the default method, `f64-qform` and `interval` at these \
+        "\nThe ordinary suite asserts 0 for the default method, `f64-qform`, `interval` and `certified` at these \
          sizes (`cargo test --release --test reintersect`), and the same at 10⁶ spawned rays a cell \
          (`cargo test --release --test reintersect -- --ignored`). The first column is why the offset \
          exists: from the hit point itself, a spawned ray finds its own surface again on every kind but \

@@ -328,12 +328,13 @@ pub fn partial_sphere_normal(
 /// The methods and settings the docs' reintersection table compares: the
 /// default method from the hit point itself (no offset), then each method
 /// with its error bound's offset.
-pub const DOC_COLUMNS: [(Method, bool); 5] = [
+pub const DOC_COLUMNS: [(Method, bool); 6] = [
     (Method::QForm, false),
     (Method::QForm, true),
     (Method::Textbook, true),
     (Method::F64QForm, true),
     (Method::Interval, true),
+    (Method::Certified, true),
 ];
 
 /// The figures of docs/precision-pitfalls.md for spawned rays and far hit
@@ -354,7 +355,7 @@ pub struct SpawnFigures {
 /// Runs both tests for the docs: the reintersection table with `hits` ×
 /// `per_hit` rays a cell (the seeds of tests/reintersect.rs), and
 /// `PartialSphere.Normal` with 100 spheres × 10⁴ rays for the default
-/// method, `f64-qform` and `interval`.
+/// method, `f64-qform`, `interval` and `certified`.
 pub fn doc_figures(hits: usize, per_hit: usize) -> Result<SpawnFigures, String> {
     let cells: Vec<(bool, usize, SpawnKind)> = [false, true]
         .into_iter()
@@ -380,13 +381,18 @@ pub fn doc_figures(hits: usize, per_hit: usize) -> Result<SpawnFigures, String> 
     };
     #[cfg(not(feature = "parallel"))]
     let rows = cells.iter().map(row).collect::<Result<Vec<_>, _>>()?;
-    let normal = [Method::QForm, Method::F64QForm, Method::Interval]
-        .into_iter()
-        .map(|m| {
-            let (h, w) = partial_sphere_normal(m, 100, 10_000, 1);
-            (m, h, w)
-        })
-        .collect();
+    let normal = [
+        Method::QForm,
+        Method::F64QForm,
+        Method::Interval,
+        Method::Certified,
+    ]
+    .into_iter()
+    .map(|m| {
+        let (h, w) = partial_sphere_normal(m, 100, 10_000, 1);
+        (m, h, w)
+    })
+    .collect();
     Ok(SpawnFigures {
         hits,
         per_hit,
