@@ -82,12 +82,14 @@ impl Ball {
         }
     }
 
+    /// A ball from a midpoint and a radius. Not checked: an overflow makes
+    /// the midpoint or the radius infinite or NaN, which
+    /// [`Ball::is_finite`] reports and every comparison of [`Ball::lo`]
+    /// and [`Ball::hi`] then fails, so a decision taken on such a ball is
+    /// never taken; the callers check at their decisions.
+    #[inline]
     fn with(v: f64, r: f64) -> Ball {
-        if v.is_finite() && r.is_finite() {
-            Ball { v, r }
-        } else {
-            Ball::UNKNOWN
-        }
+        Ball { v, r }
     }
 }
 

@@ -542,7 +542,9 @@ impl<S: Surface> Quadric<S> {
     /// object-space ray through the `f64` inverse matrix with each entry's
     /// error bounded
     /// ([`Transform::f64_entry_radius`](crate::geometry::Transform::f64_entry_radius)),
-    /// the coefficients, the discriminant and the q-form roots. A
+    /// the coefficients, the discriminant (`b² − 4ac`, and the rewritten
+    /// one of [`Surface::hb_discriminant`] only where that cannot decide the
+    /// sign) and the q-form roots. A
     /// discriminant ball below 0 is a miss; one that reaches 0 (a tangent
     /// or nearly so), an `a` ball holding 0, roots whose balls overlap, a
     /// root straddling 0 or `tmax`, and a point box `o + [t]·d` (rounded out
@@ -568,18 +570,21 @@ impl<S: Surface> Quadric<S> {
                 if !(a.is_finite() && b.is_finite() && c.is_finite()) || a.contains_zero() {
                     return Decided::Undecided;
                 }
-                let disc = self
-                    .surface
-                    .hb_discriminant(o, d, a)
-                    .unwrap_or_else(|| b.sq() - Ball::exact(4.0) * a * c);
-                if !disc.is_finite() {
-                    return Decided::Undecided;
-                }
+                // the plain discriminant first (cheaper), the rewritten one
+                // (which does not cancel at far origins) where that cannot
+                // decide its sign
+                let plain = b.sq() - Ball::exact(4.0) * a * c;
+                let signed = |x: Ball| x.is_finite() && (x.hi() < 0.0 || x.lo() > 0.0);
+                let disc = if signed(plain) {
+                    plain
+                } else {
+                    match self.surface.hb_discriminant(o, d, a) {
+                        Some(hb) if signed(hb) => hb,
+                        _ => return Decided::Undecided,
+                    }
+                };
                 if disc.hi() < 0.0 {
                     return Decided::Miss;
-                }
-                if disc.lo() <= 0.0 {
-                    return Decided::Undecided;
                 }
                 let root = disc.sqrt();
                 let q = if b.v < 0.0 {
