@@ -38,6 +38,13 @@ fn stderr(o: &Output) -> String {
     String::from_utf8_lossy(&o.stderr).into_owned()
 }
 
+/// Runs and expects success, showing stderr if not; the output.
+fn succeeds(cmd: &mut Command) -> Output {
+    let o = cmd.output().unwrap();
+    assert!(o.status.success(), "{}", stderr(&o));
+    o
+}
+
 /// Runs and expects failure with status 1, a message containing `needle`, and no panic.
 fn fails_with(cmd: &mut Command, needle: &str) {
     let o = cmd.output().unwrap();
@@ -72,14 +79,7 @@ fn trace_keeps_the_contract() {
         "r.csv",
         "ox,oy,oz,dx,dy,dz,tmax\n# a comment line\n0,0,-5,0,0,1,inf\n0,3,-5,0,0,1,inf\n0,0,-5,0,0,2,1.5\n5.5,0,4,0,0,-0.5,100\n0,0,-5,0,0,1,3.5\n",
     );
-    let o = bin()
-        .arg("trace")
-        .arg(&scene)
-        .arg("--rays")
-        .arg(&rays)
-        .output()
-        .unwrap();
-    assert!(o.status.success(), "{}", stderr(&o));
+    let o = succeeds(bin().arg("trace").arg(&scene).arg("--rays").arg(&rays));
     let out = stdout(&o);
     let lines: Vec<&str> = out.lines().collect();
     assert_eq!(lines[0], "ray,hit,t,px,py,pz,nx,ny,nz,u,v,shape,prim");
@@ -114,16 +114,15 @@ fn trace_writes_to_a_file_and_every_method_agrees_on_easy_rays() {
     let mut outs = Vec::new();
     for m in ["textbook", "qform", "geometric"] {
         let out = d.join(format!("{m}.csv"));
-        let o = bin()
-            .args(["trace"])
-            .arg(&scene)
-            .arg("--rays")
-            .arg(&rays)
-            .args(["--method", m, "-o"])
-            .arg(&out)
-            .output()
-            .unwrap();
-        assert!(o.status.success(), "{}", stderr(&o));
+        succeeds(
+            bin()
+                .args(["trace"])
+                .arg(&scene)
+                .arg("--rays")
+                .arg(&rays)
+                .args(["--method", m, "-o"])
+                .arg(&out),
+        );
         outs.push(std::fs::read_to_string(out).unwrap());
     }
     let hit = |s: &str| {
@@ -155,14 +154,7 @@ fn include_is_relative_to_the_including_file() {
         "WorldBegin\nInclude \"parts/mid.pbrt\"\nWorldEnd\n",
     );
     let rays = write(&d, "r.csv", "ox,oy,oz,dx,dy,dz\n0,0,-5,0,0,1\n");
-    let o = bin()
-        .arg("trace")
-        .arg(&scene)
-        .arg("--rays")
-        .arg(&rays)
-        .output()
-        .unwrap();
-    assert!(o.status.success(), "{}", stderr(&o));
+    let o = succeeds(bin().arg("trace").arg(&scene).arg("--rays").arg(&rays));
     assert_eq!(
         stdout(&o).lines().nth(1).unwrap(),
         "0,1,3,0,0,-2,0,0,-1,0,0,1,0"
@@ -329,12 +321,11 @@ fn unknown_methods_and_modes_are_usage_errors() {
 fn render_default_scene_writes_a_png_and_a_summary() {
     let d = temp_dir("render");
     let out = d.join("default.png");
-    let o = bin()
-        .args(["render", "--res", "64x36", "--spp", "1", "-o"])
-        .arg(&out)
-        .output()
-        .unwrap();
-    assert!(o.status.success(), "{}", stderr(&o));
+    let o = succeeds(
+        bin()
+            .args(["render", "--res", "64x36", "--spp", "1", "-o"])
+            .arg(&out),
+    );
     let text = stdout(&o);
     for needle in [
         "wrote",
@@ -355,14 +346,13 @@ fn render_lists_what_a_real_scene_ignores() {
     let d = temp_dir("houdini");
     let scene =
         Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/data/houdini/test_cylinder_caps.pbrt");
-    let o = bin()
-        .arg("render")
-        .arg(&scene)
-        .args(["--res", "32x24", "--spp", "1", "-o"])
-        .arg(d.join("c.png"))
-        .output()
-        .unwrap();
-    assert!(o.status.success(), "{}", stderr(&o));
+    let o = succeeds(
+        bin()
+            .arg("render")
+            .arg(&scene)
+            .args(["--res", "32x24", "--spp", "1", "-o"])
+            .arg(d.join("c.png")),
+    );
     let err = stderr(&o);
     for needle in [
         "ignored: LightSource \"infinite\"",
@@ -434,15 +424,14 @@ fn trace_reference_keeps_the_contract_and_rounds_correctly() {
         "r.csv",
         "ox,oy,oz,dx,dy,dz\n0.5,0,-5,0,0,1\n0,3,-5,0,0,1\n3.2,0,5,0,0,-1\n",
     );
-    let o = bin()
-        .arg("trace")
-        .arg(&scene)
-        .arg("--rays")
-        .arg(&rays)
-        .args(["--method", "reference"])
-        .output()
-        .unwrap();
-    assert!(o.status.success(), "{}", stderr(&o));
+    let o = succeeds(
+        bin()
+            .arg("trace")
+            .arg(&scene)
+            .arg("--rays")
+            .arg(&rays)
+            .args(["--method", "reference"]),
+    );
     let out = stdout(&o);
     let lines: Vec<&str> = out.lines().collect();
     assert_eq!(lines[0], "ray,hit,t,px,py,pz,nx,ny,nz,u,v,shape,prim");
@@ -461,28 +450,26 @@ fn trace_reference_keeps_the_contract_and_rounds_correctly() {
 #[test]
 fn error_mode_and_report_run() {
     let d = temp_dir("error");
-    let o = bin()
-        .args([
-            "render", "--mode", "error", "--method", "textbook", "--res", "24x16", "-o",
-        ])
-        .arg(d.join("e.png"))
-        .output()
-        .unwrap();
-    assert!(o.status.success(), "{}", stderr(&o));
+    let o = succeeds(
+        bin()
+            .args([
+                "render", "--mode", "error", "--method", "textbook", "--res", "24x16", "-o",
+            ])
+            .arg(d.join("e.png")),
+    );
     assert!(stdout(&o).contains("pixels compared"), "{}", stdout(&o));
-    let o = bin()
-        .args([
-            "report",
-            "--rays",
-            "5",
-            "--families",
-            "random,grazing",
-            "--out",
-        ])
-        .arg(d.join("rep"))
-        .output()
-        .unwrap();
-    assert!(o.status.success(), "{}", stderr(&o));
+    succeeds(
+        bin()
+            .args([
+                "report",
+                "--rays",
+                "5",
+                "--families",
+                "random,grazing",
+                "--out",
+            ])
+            .arg(d.join("rep")),
+    );
     let md = std::fs::read_to_string(d.join("rep/report.md")).unwrap();
     assert!(
         md.contains("## random") && md.contains("## grazing") && md.contains("hearn-baker-qform")
@@ -506,23 +493,22 @@ fn report_figures_are_reproduced_through_trace() {
     use ulpray::verify::report::pooled_stats;
     let d = temp_dir("export");
     let (rays, seed) = (40usize, 3u64);
-    let o = bin()
-        .args([
-            "report",
-            "--rays",
-            &rays.to_string(),
-            "--seed",
-            &seed.to_string(),
-            "--families",
-            "random,far_origin",
-            "--out",
-        ])
-        .arg(d.join("rep"))
-        .arg("--export")
-        .arg(d.join("cases"))
-        .output()
-        .unwrap();
-    assert!(o.status.success(), "{}", stderr(&o));
+    succeeds(
+        bin()
+            .args([
+                "report",
+                "--rays",
+                &rays.to_string(),
+                "--seed",
+                &seed.to_string(),
+                "--families",
+                "random,far_origin",
+                "--out",
+            ])
+            .arg(d.join("rep"))
+            .arg("--export")
+            .arg(d.join("cases")),
+    );
     let rows = |out: &str| -> Vec<Option<f32>> {
         out.lines()
             .skip(1)
@@ -550,15 +536,14 @@ fn report_figures_are_reproduced_through_trace() {
         for scene in names {
             let csv = scene.with_extension("csv");
             let run = |m: &str| {
-                let o = bin()
-                    .arg("trace")
-                    .arg(&scene)
-                    .arg("--rays")
-                    .arg(&csv)
-                    .args(["--method", m])
-                    .output()
-                    .unwrap();
-                assert!(o.status.success(), "{}", stderr(&o));
+                let o = succeeds(
+                    bin()
+                        .arg("trace")
+                        .arg(&scene)
+                        .arg("--rays")
+                        .arg(&csv)
+                        .args(["--method", m]),
+                );
                 rows(&stdout(&o))
             };
             let (got, exact) = (run(method), run("reference"));
@@ -595,22 +580,21 @@ fn report_figures_are_reproduced_through_trace() {
 #[test]
 fn render_with_the_reference_for_small_images() {
     let d = temp_dir("refrender");
-    let o = bin()
-        .args([
-            "render",
-            "--method",
-            "reference",
-            "--res",
-            "16x9",
-            "--spp",
-            "1",
-            "--no-table",
-            "-o",
-        ])
-        .arg(d.join("r.png"))
-        .output()
-        .unwrap();
-    assert!(o.status.success(), "{}", stderr(&o));
+    let o = succeeds(
+        bin()
+            .args([
+                "render",
+                "--method",
+                "reference",
+                "--res",
+                "16x9",
+                "--spp",
+                "1",
+                "--no-table",
+                "-o",
+            ])
+            .arg(d.join("r.png")),
+    );
     assert!(stdout(&o).contains("method reference"), "{}", stdout(&o));
     fails_with(
         bin()
@@ -745,23 +729,22 @@ fn render_through_embree() {
     let d = temp_dir("embree-render");
     let scene =
         Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/data/derived/killeroo-simple-mesh.pbrt");
-    let o = bin()
-        .arg("render")
-        .arg(&scene)
-        .args([
-            "--method",
-            "embree",
-            "--res",
-            "32x32",
-            "--spp",
-            "1",
-            "--no-table",
-            "-o",
-        ])
-        .arg(d.join("k.png"))
-        .output()
-        .unwrap();
-    assert!(o.status.success(), "{}", stderr(&o));
+    let o = succeeds(
+        bin()
+            .arg("render")
+            .arg(&scene)
+            .args([
+                "--method",
+                "embree",
+                "--res",
+                "32x32",
+                "--spp",
+                "1",
+                "--no-table",
+                "-o",
+            ])
+            .arg(d.join("k.png")),
+    );
     assert!(stdout(&o).contains("method embree"));
 }
 
@@ -771,14 +754,13 @@ fn diff_tables_disagreements_and_writes_the_rays_that_reproduce_them() {
     let scene =
         Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/data/houdini/test_cone_caps.pbrt");
     let out = d.join("bad.csv");
-    let o = bin()
-        .arg("diff")
-        .arg(&scene)
-        .args(["--res", "24x18", "-o"])
-        .arg(&out)
-        .output()
-        .unwrap();
-    assert!(o.status.success(), "{}", stderr(&o));
+    let o = succeeds(
+        bin()
+            .arg("diff")
+            .arg(&scene)
+            .args(["--res", "24x18", "-o"])
+            .arg(&out),
+    );
     let text = stdout(&o);
     for needle in [
         "432 rays",
@@ -798,14 +780,7 @@ fn diff_tables_disagreements_and_writes_the_rays_that_reproduce_them() {
     let rays = std::fs::read_to_string(&out).unwrap();
     assert!(rays.lines().nth(1) == Some("ox,oy,oz,dx,dy,dz,tmax"));
     // the written rays are a valid input of trace, and diff again
-    let o = bin()
-        .arg("diff")
-        .arg(&scene)
-        .arg("--rays")
-        .arg(&out)
-        .output()
-        .unwrap();
-    assert!(o.status.success(), "{}", stderr(&o));
+    succeeds(bin().arg("diff").arg(&scene).arg("--rays").arg(&out));
 }
 
 #[test]
@@ -853,14 +828,7 @@ fn plymesh_reads_uvs() {
         "WorldBegin\nShape \"plymesh\" \"string filename\" \"t.ply\"\n",
     );
     let rays = write(&d, "r.csv", "ox,oy,oz,dx,dy,dz\n0.25,0.5,1,0,0,-1\n");
-    let o = bin()
-        .arg("trace")
-        .arg(&scene)
-        .arg("--rays")
-        .arg(&rays)
-        .output()
-        .unwrap();
-    assert!(o.status.success(), "{}", stderr(&o));
+    let o = succeeds(bin().arg("trace").arg(&scene).arg("--rays").arg(&rays));
     // (u, v) interpolated from the file's uvs: at (0.25, 0.5) they are (0.25, 0.5)
     let out = stdout(&o);
     let f: Vec<&str> = out.lines().nth(1).unwrap().split(',').collect();
@@ -931,13 +899,7 @@ fn heightfields_trace_by_every_method_reference_and_embree() {
         check(trace(&mesh, m), m);
     }
     check(trace(&cells, "watertight"), "cells");
-    let o = bin()
-        .arg("diff")
-        .arg(&mesh)
-        .args(["--res", "8x6"])
-        .output()
-        .unwrap();
-    assert!(o.status.success(), "{}", stderr(&o));
+    succeeds(bin().arg("diff").arg(&mesh).args(["--res", "8x6"]));
 }
 
 /// A refinement that fails (heights that overflow once scaled) is an error
@@ -1013,13 +975,7 @@ fn nurbs_trace_by_every_method_reference_and_embree() {
 #[test]
 fn diff_takes_nurbs() {
     let scene = Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/data/houdini/test_nurbs.pbrt");
-    let o = bin()
-        .arg("diff")
-        .arg(&scene)
-        .args(["--res", "16x12"])
-        .output()
-        .unwrap();
-    assert!(o.status.success(), "{}", stderr(&o));
+    let o = succeeds(bin().arg("diff").arg(&scene).args(["--res", "16x12"]));
     assert!(stdout(&o).contains("192 rays"), "{}", stdout(&o));
     assert!(!stderr(&o).contains("cannot represent"), "{}", stderr(&o));
 }
@@ -1294,14 +1250,13 @@ fn rays_beyond_embrees_range_are_refused_by_line_and_the_run_goes_on() {
         stderr(&o)
     );
     // diff goes on: Embree's two refusals counted, every other method answered
-    let o = bin()
-        .arg("diff")
-        .arg("scenes/default.pbrt")
-        .arg("--rays")
-        .arg(&rays)
-        .output()
-        .unwrap();
-    assert!(o.status.success(), "{}", stderr(&o));
+    let o = succeeds(
+        bin()
+            .arg("diff")
+            .arg("scenes/default.pbrt")
+            .arg("--rays")
+            .arg(&rays),
+    );
     let out = stdout(&o);
     let row = |name: &str| -> Vec<String> {
         out.lines()
@@ -1328,15 +1283,14 @@ fn shapes_and_cameras_beyond_embrees_range_are_named() {
         "WorldBegin\nShape \"sphere\"\nShape \"trianglemesh\" \"point P\" [0 0 0 3e18 0 0 0 1 0] \"integer indices\" [0 1 2]\n",
     );
     let rays = write(&d, "r.csv", "ox,oy,oz,dx,dy,dz\n0,0,-5,0,0,1\n");
-    let o = bin()
-        .arg("trace")
-        .arg(&scene)
-        .arg("--rays")
-        .arg(&rays)
-        .args(["--method", "embree"])
-        .output()
-        .unwrap();
-    assert!(o.status.success(), "{}", stderr(&o));
+    let o = succeeds(
+        bin()
+            .arg("trace")
+            .arg(&scene)
+            .arg("--rays")
+            .arg(&rays)
+            .args(["--method", "embree"]),
+    );
     assert!(
         stderr(&o).contains(
             "cannot represent shape 2 (trianglemesh): its world box has the coordinate 3e18"
@@ -1585,14 +1539,7 @@ fn readers_are_bounded_and_positioned() {
     // a byte-order mark is accepted; a NUL is shown escaped, where it is
     let p = d.join("bom.pbrt");
     std::fs::write(&p, "\u{feff}WorldBegin\nShape \"sphere\"\n").unwrap();
-    let o = bin()
-        .arg("trace")
-        .arg(&p)
-        .arg("--rays")
-        .arg(&rays)
-        .output()
-        .unwrap();
-    assert!(o.status.success(), "{}", stderr(&o));
+    let o = succeeds(bin().arg("trace").arg(&p).arg("--rays").arg(&rays));
     assert!(stdout(&o).lines().nth(1).unwrap().starts_with("0,1,4,"));
     let p = d.join("nul.pbrt");
     std::fs::write(&p, "WorldBegin\nShape \u{0} \"sphere\"\n").unwrap();
@@ -1645,14 +1592,13 @@ fn limits_are_checked_before_the_work() {
         "the image is 65536x65536, 4294967296 pixels, past the limit of 33554432",
     );
     assert!(!d.join("big.png").exists());
-    let o = bin()
-        .arg("render")
-        .arg(&big)
-        .args(["--res", "8x8", "--spp", "1", "-o"])
-        .arg(d.join("small.png"))
-        .output()
-        .unwrap();
-    assert!(o.status.success(), "{}", stderr(&o));
+    succeeds(
+        bin()
+            .arg("render")
+            .arg(&big)
+            .args(["--res", "8x8", "--spp", "1", "-o"])
+            .arg(d.join("small.png")),
+    );
     fails_with(
         bin()
             .arg("render")
@@ -1691,15 +1637,14 @@ fn limits_are_checked_before_the_work() {
             "method cramer applies to triangles; the quadrics use qform",
         ),
     ] {
-        let o = bin()
-            .arg("trace")
-            .arg(&hf)
-            .arg("--rays")
-            .arg(&rays)
-            .args(["--method", m])
-            .output()
-            .unwrap();
-        assert!(o.status.success(), "{}", stderr(&o));
+        let o = succeeds(
+            bin()
+                .arg("trace")
+                .arg(&hf)
+                .arg("--rays")
+                .arg(&rays)
+                .args(["--method", m]),
+        );
         assert!(stderr(&o).contains(note), "{m}: {}", stderr(&o));
     }
 }
@@ -1853,39 +1798,36 @@ fn outputs_are_identical_across_runs_and_thread_counts() {
     let mut outputs: Vec<(Vec<u8>, String, Vec<String>)> = Vec::new();
     for (run, threads) in [(0, "1"), (1, "2"), (2, "2")] {
         let png = d.join(format!("img{run}.png"));
-        let o = bin()
-            .env("RAYON_NUM_THREADS", threads)
-            .arg("render")
-            .args(["--res", "64x36", "--no-table", "-o"])
-            .arg(&png)
-            .output()
-            .unwrap();
-        assert!(o.status.success(), "{}", stderr(&o));
-        let o = bin()
-            .env("RAYON_NUM_THREADS", threads)
-            .arg("trace")
-            .arg("tests/data/derived/catmull-clark-shapes.pbrt")
-            .arg("--rays")
-            .arg(&rays)
-            .output()
-            .unwrap();
-        assert!(o.status.success(), "{}", stderr(&o));
+        succeeds(
+            bin()
+                .env("RAYON_NUM_THREADS", threads)
+                .arg("render")
+                .args(["--res", "64x36", "--no-table", "-o"])
+                .arg(&png),
+        );
+        let o = succeeds(
+            bin()
+                .env("RAYON_NUM_THREADS", threads)
+                .arg("trace")
+                .arg("tests/data/derived/catmull-clark-shapes.pbrt")
+                .arg("--rays")
+                .arg(&rays),
+        );
         let trace = stdout(&o);
         let rep = d.join(format!("rep{run}"));
-        let o = bin()
-            .env("RAYON_NUM_THREADS", threads)
-            .arg("report")
-            .args([
-                "--rays",
-                "16",
-                "--families",
-                "random,grazing,tri_random",
-                "--out",
-            ])
-            .arg(&rep)
-            .output()
-            .unwrap();
-        assert!(o.status.success(), "{}", stderr(&o));
+        succeeds(
+            bin()
+                .env("RAYON_NUM_THREADS", threads)
+                .arg("report")
+                .args([
+                    "--rays",
+                    "16",
+                    "--families",
+                    "random,grazing,tri_random",
+                    "--out",
+                ])
+                .arg(&rep),
+        );
         outputs.push((
             std::fs::read(&png).unwrap(),
             trace,
@@ -1988,14 +1930,7 @@ fn object_instances_trace_as_their_shapes_written_out() {
         assert_eq!(seen, want, "{m}");
     }
     // diff takes it, and nothing disagrees that does not in the flat scene
-    let o = bin()
-        .arg("diff")
-        .arg(&inst)
-        .arg("--rays")
-        .arg(&rays)
-        .output()
-        .unwrap();
-    assert!(o.status.success(), "{}", stderr(&o));
+    succeeds(bin().arg("diff").arg(&inst).arg("--rays").arg(&rays));
 }
 
 /// An instance no ray reaches is never refined; a refinement that fails is
