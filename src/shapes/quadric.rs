@@ -51,8 +51,8 @@ pub struct BasicHit {
 /// What the certified method's fast path decided for a ray.
 #[derive(Clone, Copy, Debug, PartialEq)]
 enum Decided {
-    /// A hit, certain, with the direction scale of its `t`.
-    Hit(BasicHit, DirScale),
+    /// A hit, certain, its `t` in the units of the ray decided on.
+    Hit(BasicHit),
     /// Certainly no hit in `(0, tmax]`.
     Miss,
     /// Some decision could not be taken on the intervals.
@@ -218,7 +218,7 @@ impl<S: Surface> Quadric<S> {
                 (h, k.then(k2))
             }
             Method::Certified => match self.certified_ball(&world) {
-                Decided::Hit(h, k2) => (h, k.then(k2)),
+                Decided::Hit(h) => (h, k),
                 Decided::Miss => return None,
                 Decided::Undecided => (self.certified_escalated(&world)?, k),
             },
@@ -512,13 +512,8 @@ impl<S: Surface> Quadric<S> {
         } else {
             Vec3::from_array(std::array::from_fn(|i| p[i].clamp(bx[i].lo, bx[i].hi)))
         };
-        let phi = self
-            .surface
-            .clip(p)
-            .map_or_else(|| super::azimuth(p.x, p.y), |(_, phi)| phi);
-        let err = Vec3::from_array(std::array::from_fn(|i| {
-            crate::numeric::next_up((bx[i].hi - p[i]).max(p[i] - bx[i].lo).max(0.0))
-        }));
+        let phi = self.azimuth_at(p);
+        let err = reach(bx, p);
         BasicHit {
             t: t64 as f32,
             p,
@@ -526,6 +521,15 @@ impl<S: Surface> Quadric<S> {
             p_error: Some(err),
             p_world: inside.then(|| self.common.object_to_world.point_f64(q).as_vec3()),
         }
+    }
+
+    /// The azimuth of the object-space point `p` as the clipping measures it
+    /// (relative to the segment for the hyperboloid), or its plain azimuth
+    /// where `p` is clipped: a decided hit rounded onto a boundary.
+    fn azimuth_at(&self, p: Vec3) -> f32 {
+        self.surface
+            .clip(p)
+            .map_or_else(|| super::azimuth(p.x, p.y), |(_, phi)| phi)
     }
 
     /// Whether the certified method's balls decide `ray` (world space) by
@@ -624,7 +628,7 @@ impl<S: Surface> Quadric<S> {
                 Some(false) => {
                     let mid = |v: [Ball; 3]| DVec3::new(v[0].v, v[1].v, v[2].v);
                     let h = self.certified_values(ray, (t, mid(o), mid(d)), bx);
-                    return Decided::Hit(h, DirScale(0));
+                    return Decided::Hit(h);
                 }
             }
         }
@@ -646,10 +650,7 @@ impl<S: Surface> Quadric<S> {
                 .world_to_object()
                 .point_f64(pw.as_dvec3())
                 .as_vec3();
-            let phi = self
-                .surface
-                .clip(p)
-                .map_or_else(|| super::azimuth(p.x, p.y), |(_, phi)| phi);
+            let phi = self.azimuth_at(p);
             return Some(BasicHit {
                 t: e.hit.t,
                 p,
@@ -710,9 +711,7 @@ impl<S: Surface> Quadric<S> {
                 .as_vec3();
             if let Some((p, phi)) = self.surface.clip(p) {
                 let bx: [Interval; 3] = std::array::from_fn(|i| o[i] + t * d[i]);
-                let err = Vec3::from_array(std::array::from_fn(|i| {
-                    crate::numeric::next_up((bx[i].hi - p[i]).max(p[i] - bx[i].lo).max(0.0))
-                }));
+                let err = reach(bx, p);
                 let hit = BasicHit {
                     t: tm,
                     p,
@@ -887,6 +886,14 @@ pub(crate) fn phi_over(x: Interval, y: Interval, phimax: f32) -> Option<bool> {
     }
 }
 
+/// Per axis, the distance from `p` to the far side of the box `bx`, rounded
+/// up: a bound on `|p − x|` for every `x` in the box.
+fn reach(bx: [Interval; 3], p: Vec3) -> Vec3 {
+    Vec3::from_array(std::array::from_fn(|i| {
+        crate::numeric::next_up((bx[i].hi - p[i]).max(p[i] - bx[i].lo).max(0.0))
+    }))
+}
+
 /// `x` rounded up to `f32` (to the next `f32` at or above it).
 fn f32_up(x: f64) -> f32 {
     let r = x as f32;
@@ -957,9 +964,10 @@ impl<S: Surface> Quadric<S> {
     ///    `γ₃ (Σⱼ |mᵢⱼ pⱼ| + |mᵢ₃|)` on axis `i` for the world point `p_w`
     ///    (zero under the identity).
     ///
-    /// `None` where any part is not finite.
+    /// Returns the object point and the bound; `None` where any part is not
+    /// finite.
     #[must_use]
-    pub fn object_spawn_error(&self, p_world: Vec3) -> Option<Vec3> {
+    pub fn object_spawn_error(&self, p_world: Vec3) -> Option<(Vec3, Vec3)> {
         let w2o = self.common.world_to_object();
         let p64 = w2o.point_f64(p_world.as_dvec3());
         let p = p64.as_vec3();
@@ -975,7 +983,7 @@ impl<S: Surface> Quadric<S> {
         let e = Vec3::from_array(std::array::from_fn(|i| {
             f32_up((p64[i] - q[i]).abs() + slack + resolution + f64::from(transform[i]))
         }));
-        e.is_finite().then_some(e)
+        e.is_finite().then_some((p, e))
     }
 
     /// [`Quadric::object_spawn_error`] as a world-space box about the world
@@ -983,12 +991,7 @@ impl<S: Surface> Quadric<S> {
     /// in interval arithmetic, measured from `p_world`.
     #[must_use]
     pub fn world_spawn_error(&self, p_world: Vec3) -> Option<Vec3> {
-        let e = self.object_spawn_error(p_world)?;
-        let p = self
-            .common
-            .world_to_object()
-            .point_f64(p_world.as_dvec3())
-            .as_vec3();
+        let (p, e) = self.object_spawn_error(p_world)?;
         Some(self.world_box(p, e, p_world))
     }
 
@@ -1000,9 +1003,7 @@ impl<S: Surface> Quadric<S> {
             hi: crate::numeric::next_up(p[i] + e[i]),
         });
         let w = self.common.object_to_world.point_interval(bx);
-        Vec3::from_array(std::array::from_fn(|i| {
-            crate::numeric::next_up((w[i].hi - pw[i]).max(pw[i] - w[i].lo).max(0.0))
-        }))
+        reach(w, pw)
     }
 
     /// Part 2 of [`Quadric::object_spawn_error`]: the width of the interval `c` at

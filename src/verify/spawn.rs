@@ -446,19 +446,11 @@ pub fn far_point_figures(rays: usize, seed: u64) -> Result<Vec<FarPointRow>, Str
             }
         }
         let n = errs[0].len();
-        let stat = |v: &mut Vec<f64>| {
-            v.sort_by(f64::total_cmp);
-            match v.len() {
-                0 => (0.0, 0.0),
-                len => (v[((len - 1) as f64 * 0.99).round() as usize], v[len - 1]),
-            }
-        };
-        let figs = [
-            stat(&mut errs[0]),
-            stat(&mut errs[1]),
-            stat(&mut errs[2]),
-            stat(&mut errs[3]),
-        ];
+        // the report's p99 and max, so that the figures read the same way
+        let figs = errs.map(|v| {
+            let s = super::report::Summary::of(v);
+            (s.p99, s.max)
+        });
         out.push((kind, n, figs));
     }
     Ok(out)
