@@ -34,15 +34,18 @@ pub enum Method {
     /// hit point reprojected onto the surface, and a certified bound on its
     /// error ([`Hit::p_error`](crate::Hit)).
     Interval,
-    /// Certified answers for quadrics: every decision (the sign of the
+    /// Certified answers. Quadrics: every decision (the sign of the
     /// discriminant, a root in `(0, tmax]`, which root, the z, radius and φ
     /// clipping) is taken on `f64` balls that hold the exact values
     /// ([`crate::numeric::Ball`]); a ray any of them leaves undecided is
     /// answered by the exact reference (feature `reference`; without it, by
     /// [`Method::F64QForm`]). A decided hit's `t` is the `f64` q-form's root,
     /// within the certified ball; an escalated hit's `t` and point are the
-    /// reference's, correctly rounded. Triangles use [`Method::Watertight`]
-    /// (a method note says so).
+    /// reference's, correctly rounded. Triangles: the edge functions, the
+    /// range of `t` and its rounding decided in `f64` under a forward error
+    /// bound, the exact rational test where the bound cannot decide, and of
+    /// two triangles at the same rounded `t` the exactly nearer; `t` and the
+    /// point correctly rounded.
     Certified,
     /// Triangles: the lecture's algebraic method, the ray against the plane,
     /// then the point inside the three edges.
@@ -86,18 +89,24 @@ impl Method {
         Method::Certified,
     ];
 
-    /// The triangle methods.
-    pub const TRIANGLE: [Method; 4] = [
+    /// The triangle methods ([`Method::Certified`] is one of the quadric
+    /// methods too).
+    pub const TRIANGLE: [Method; 5] = [
         Method::Algebraic,
         Method::Cramer,
         Method::MollerTrumbore,
         Method::Watertight,
+        Method::Certified,
     ];
 
-    /// Whether this is a triangle method (quadrics then use the q-form).
+    /// Whether this is a method for triangles only (quadrics then use the
+    /// q-form).
     #[must_use]
     pub fn is_triangle_method(self) -> bool {
-        Method::TRIANGLE.contains(&self)
+        matches!(
+            self,
+            Method::Algebraic | Method::Cramer | Method::MollerTrumbore | Method::Watertight
+        )
     }
 
     /// The method a quadric is intersected by when `self` is asked for:
@@ -122,21 +131,23 @@ impl Method {
     }
 
     /// The method a triangle is tested by when `self` is asked for: `self`
-    /// for a triangle method, [`Method::Watertight`] for a quadric method.
+    /// for a triangle method and for [`Method::Certified`],
+    /// [`Method::Watertight`] for the other quadric methods.
     #[must_use]
     pub fn on_triangle(self) -> Method {
         match self {
-            Method::Algebraic | Method::Cramer | Method::MollerTrumbore | Method::Watertight => {
-                self
-            }
+            Method::Algebraic
+            | Method::Cramer
+            | Method::MollerTrumbore
+            | Method::Watertight
+            | Method::Certified => self,
             Method::Textbook
             | Method::QForm
             | Method::Geometric
             | Method::HearnBaker
             | Method::HearnBakerQForm
             | Method::F64QForm
-            | Method::Interval
-            | Method::Certified => Method::Watertight,
+            | Method::Interval => Method::Watertight,
         }
     }
 
@@ -173,7 +184,7 @@ impl Method {
             Method::F64QForm => "object-space ray, coefficients and q-form in f64, then one more solve",
             Method::Interval => "f32 intervals, reprojection, certified hit-point bound (pbrt-v4)",
             Method::Certified => {
-                "quadrics: every decision on certified f64 balls, the undecided rays by the exact reference"
+                "every decision under a certified f64 bound, the undecided rays by the exact reference"
             }
             Method::Algebraic => "triangles: ray against the plane, then inside the three edges",
             Method::Cramer => "triangles: barycentric system solved by Cramer's rule",

@@ -143,3 +143,206 @@ fn an_ordinary_ray_is_decided_without_the_reference() {
     assert_eq!(h.t, e.hit.t);
     assert!(h.p_error.is_some());
 }
+
+mod triangles {
+    use std::sync::Arc;
+
+    use glam::Vec3;
+    use ulpray::geometry::{Ray, Transform};
+    use ulpray::scene::{CameraDesc, FilmDesc, Scene};
+    use ulpray::shape::{Material, Primitive, Shape, ShapeId};
+    use ulpray::shapes::{certified_triangle_escalations, MeshInput, TriangleMesh};
+    use ulpray::verify::catalog::{generate, Family, Kind};
+    use ulpray::verify::mesh_reference_f32;
+    use ulpray::Method;
+
+    fn alone(shape: Arc<dyn Shape>) -> Scene {
+        let prim = Primitive {
+            shape,
+            material: Material::default(),
+            emission: None,
+        };
+        Scene::from_parts(
+            vec![prim],
+            vec![],
+            CameraDesc::default(),
+            FilmDesc::default(),
+        )
+    }
+
+    fn mesh(p: Vec<Vec3>, indices: Vec<i64>) -> Arc<dyn Shape> {
+        let input = MeshInput {
+            indices,
+            p,
+            ..MeshInput::default()
+        };
+        Arc::new(TriangleMesh::new(input, Transform::IDENTITY, false, ShapeId(0)).unwrap())
+    }
+
+    /// The certified answer on `shape` for `ray`, through the scene's BVH and
+    /// through the shape's own search, is the exact answer on the mesh's
+    /// `f32` triangles: the same hit or miss, the same triangle, `t` and the
+    /// point correctly rounded (bit for bit the reference's). Returns whether
+    /// the ray went to the exact test.
+    fn is_exact(shape: &Arc<dyn Shape>, scene: &Scene, ray: &Ray, what: &str) -> bool {
+        let data = shape.refine().expect("a mesh");
+        let exact = mesh_reference_f32(&data, ray).expect("reference");
+        let before = certified_triangle_escalations();
+        let by_bvh = scene.intersect(ray, Method::Certified).map(|(_, h)| h);
+        let escalated = certified_triangle_escalations() != before;
+        let by_shape = shape.intersect(ray, Method::Certified);
+        for got in [by_bvh, by_shape] {
+            assert_eq!(got.is_some(), exact.is_some(), "{what}: {ray:?}");
+            if let (Some(h), Some(e)) = (got, &exact) {
+                assert_eq!(h.dg.prim, e.hit.dg.prim, "{what}: {ray:?}");
+                assert_eq!(h.t, e.hit.t, "{what}: {ray:?}");
+                assert_eq!(h.dg.p, e.hit.dg.p, "{what}: {ray:?}");
+                let err = h.p_error.expect("a certified point bound");
+                assert!(err.cmpge(Vec3::ZERO).all(), "{what}");
+            }
+            assert_eq!(
+                shape.intersect_p(ray, Method::Certified),
+                exact.is_some(),
+                "{what}: shadow ray {ray:?}"
+            );
+        }
+        escalated
+    }
+
+    /// Every triangle family of the report (slivers, rays through shared
+    /// edges and vertices, far meshes, mixed magnitudes, terrain, NURBS and
+    /// subdivision tessellations), 150 rays each: the exact answer on every
+    /// ray, by the bound or by the exact test, and both are used.
+    #[test]
+    fn certified_is_exact_on_every_triangle_family() {
+        let (mut fast, mut escalated) = (0, 0);
+        for family in Family::TRIANGLE {
+            for c in generate(family, Kind::Mesh, 150, 7) {
+                let scene = alone(c.shape.clone());
+                if is_exact(&c.shape, &scene, &c.ray, family.name()) {
+                    escalated += 1;
+                } else {
+                    fast += 1;
+                }
+            }
+        }
+        println!("{fast} rays decided by the bound, {escalated} by the exact test");
+        assert!(fast > 500 && escalated > 50, "{fast} / {escalated}");
+    }
+
+    /// Two triangles sharing the edge x = y on the plane z = 0 (a square cut
+    /// along its diagonal), and a third, farther plane behind them.
+    fn square() -> Arc<dyn Shape> {
+        mesh(
+            vec![
+                Vec3::new(0.0, 0.0, 0.0),
+                Vec3::new(1.0, 0.0, 0.0),
+                Vec3::new(1.0, 1.0, 0.0),
+                Vec3::new(0.0, 1.0, 0.0),
+            ],
+            vec![0, 1, 2, 0, 2, 3],
+        )
+    }
+
+    /// Each branch that leaves the bound undecided, reached on purpose, and
+    /// the exact answer on each: a ray through the shared edge (one edge
+    /// function exactly 0: both triangles are hit at the same `t`, the
+    /// smaller index wins), through a vertex, a `t` exactly at `tmax`, an
+    /// origin on the plane (`t` = 0 is not a hit), a ray in the plane.
+    #[test]
+    fn each_undecided_branch_goes_to_the_exact_test() {
+        let s = square();
+        let scene = alone(s.clone());
+        let cases = [
+            (
+                Ray::new(Vec3::new(0.25, 0.25, -3.0), Vec3::new(0.0, 0.0, 1.0)),
+                "through the shared edge",
+            ),
+            (
+                Ray::new(Vec3::new(-1.0, -2.0, -3.0), Vec3::new(2.0, 3.0, 3.0)),
+                "through a vertex",
+            ),
+            (
+                Ray::with_tmax(Vec3::new(0.3, 0.6, -3.0), Vec3::Z, 3.0),
+                "t at tmax",
+            ),
+            (
+                Ray::new(Vec3::new(0.3, 0.6, 0.0), Vec3::new(0.1, 0.2, 1.0)),
+                "origin on the plane",
+            ),
+            (Ray::new(Vec3::new(-1.0, 0.5, 0.0), Vec3::X), "in the plane"),
+        ];
+        for (ray, what) in cases {
+            assert!(is_exact(&s, &scene, &ray, what), "{what}: not escalated");
+        }
+        // the shared edge: the first triangle in the file wins the tie
+        let h = scene.intersect(&cases[0].0, Method::Certified).unwrap().1;
+        assert_eq!((h.dg.prim, h.t), (0, 3.0));
+        // t at tmax is a hit; a hair less tmax is a miss
+        let short = Ray::with_tmax(
+            Vec3::new(0.3, 0.6, -3.0),
+            Vec3::Z,
+            ulpray::numeric::next_down(3.0),
+        );
+        assert!(scene.intersect(&short, Method::Certified).is_none());
+    }
+
+    /// Two triangles whose hits round to the same `f32` `t`: when they
+    /// differ exactly the exactly nearer wins, not the smaller index (their
+    /// balls are apart: no exact test); when the planes cross at the hit the
+    /// exact `t` are equal and the smaller index wins (the balls overlap:
+    /// the exact test decides). And a point whose coordinate is 0 on a plane
+    /// through 0, seen from far, is still correctly rounded (by the
+    /// barycentric ball, without the exact test).
+    #[test]
+    fn the_exactly_nearer_of_two_equal_rounded_hits_wins() {
+        // plane z = 1 (index 0), and a plane (index 1) with z = a + (b − a)x
+        // over x in [0, 1]; a ray along +z at x = 0.25 from z = −2
+        let pair = |a: f32, b: f32| {
+            mesh(
+                vec![
+                    Vec3::new(-4.0, -4.0, 1.0),
+                    Vec3::new(4.0, -4.0, 1.0),
+                    Vec3::new(0.0, 4.0, 1.0),
+                    Vec3::new(0.0, -4.0, a),
+                    Vec3::new(1.0, -4.0, b),
+                    Vec3::new(0.0, 4.0, a),
+                ],
+                vec![0, 1, 2, 3, 4, 5],
+            )
+        };
+        let ray = Ray::new(Vec3::new(0.25, 0.0, -2.0), Vec3::Z);
+        // tilted down by 2⁻²²: z = 1 − 2⁻²⁴ there, t = 3 − 2⁻²⁴, which rounds to 3
+        let nearer = pair(1.0, 1.0 - 2f32.powi(-22));
+        let scene = alone(nearer.clone());
+        assert!(!is_exact(&nearer, &scene, &ray, "nearer"), "escalated");
+        let h = scene.intersect(&ray, Method::Certified).unwrap().1;
+        assert_eq!((h.dg.prim, h.t), (1, 3.0));
+        // watertight takes the tie by index
+        let w = scene.intersect(&ray, Method::Watertight).unwrap().1;
+        assert_eq!((w.dg.prim, w.t), (0, 3.0));
+        // crossing z = 1 at x = 0.25: both exactly at t = 3
+        let crossing = pair(1.0 + 2f32.powi(-22), 1.0 - 3.0 * 2f32.powi(-22));
+        let scene = alone(crossing.clone());
+        assert!(
+            is_exact(&crossing, &scene, &ray, "crossing"),
+            "not escalated"
+        );
+        let h = scene.intersect(&ray, Method::Certified).unwrap().1;
+        assert_eq!((h.dg.prim, h.t), (0, 3.0));
+
+        let floor = mesh(
+            vec![
+                Vec3::new(-1e4, -1e4, 0.0),
+                Vec3::new(1e4, -1e4, 0.0),
+                Vec3::new(0.0, 1e4, 0.0),
+            ],
+            vec![0, 1, 2],
+        );
+        let ray = Ray::new(Vec3::new(3e3, 1e3, 7e3), Vec3::new(-0.3, 0.11, -1.0));
+        let scene = alone(floor.clone());
+        assert!(!is_exact(&floor, &scene, &ray, "floor"), "escalated");
+        let h = scene.intersect(&ray, Method::Certified).unwrap().1;
+        assert_eq!(h.dg.p.z, 0.0);
+    }
+}

@@ -254,13 +254,13 @@ impl Shape for LazyAggregate {
             return None;
         }
         unit_scaled_search(ray, |ray| {
-            let mut best = Nearest::default();
+            let mut best = Nearest::new(ray, method);
             m.bvh.traverse_positions(ray, |pos, tmax| {
                 let [a, b, c] = m.verts[pos];
                 if let Some(h) = test(ray, method, a, b, c) {
                     best.offer(&m.data, m.tri[pos], h);
                 }
-                Some(best.t().unwrap_or(tmax))
+                Some(best.cull_t().unwrap_or(tmax))
             });
             best.hit(&m.data)
         })

@@ -32,7 +32,14 @@ pub struct Transform {
     // The identity is applied as a no-op, so that untransformed shapes see
     // their rays bit for bit (1·x + 0·y + 0·z + 0 would turn −0 into +0).
     identity: bool,
+    // `entry_radius()` of this transform and of its inverse, computed once
+    // when the transform is made (every certified ray asks for it twice)
+    radius: (f64, f64),
+    radius_inv: (f64, f64),
 }
+
+/// [`Transform::f64_entry_radius`] where nothing is known.
+const UNKNOWN_RADIUS: (f64, f64) = (f64::INFINITY, f64::INFINITY);
 
 /// A matrix with no usable inverse (zero, non-finite or overflowing determinant).
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -62,6 +69,8 @@ impl Transform {
         m_exact: true,
         inv_exact: true,
         identity: true,
+        radius: (0.0, 0.0),
+        radius_inv: (0.0, 0.0),
     };
 
     /// The transform whose matrix is `m` rounded to `f32` (column-major, as
@@ -79,7 +88,13 @@ impl Transform {
         if det == 0.0 || !det.is_finite() {
             return Err(SingularTransform);
         }
-        let inv64 = md.inverse();
+        let mut inv64 = md.inverse();
+        if md.row(3) == glam::DVec4::W {
+            // the exact inverse of an affine matrix is affine; glam's general
+            // inverse leaves rounding residue in the bottom row, which would
+            // make every ball through this transform unknown
+            inv64 = glam::DMat4::from(glam::DAffine3::from_mat4(md).inverse());
+        }
         let inv = inv64.as_mat4();
         if !inv.is_finite() {
             return Err(SingularTransform);
@@ -89,7 +104,7 @@ impl Transform {
         t.wide_is_inv = true;
         t.m_exact = true;
         t.inv_exact = inv.as_dmat4() == inv64;
-        Ok(t)
+        Ok(t.with_radii())
     }
 
     /// A transform from an `f32` matrix and an inverse the caller vouches for.
@@ -103,7 +118,10 @@ impl Transform {
             m_exact: false,
             inv_exact: false,
             identity: m == Mat4::IDENTITY && inv == Mat4::IDENTITY,
+            radius: UNKNOWN_RADIUS,
+            radius_inv: UNKNOWN_RADIUS,
         }
+        .with_radii()
     }
 
     /// The matrix as the `f64` paths apply it.
@@ -154,6 +172,8 @@ impl Transform {
             m_exact: self.inv_exact,
             inv_exact: self.m_exact,
             identity: self.identity,
+            radius: self.radius_inv,
+            radius_inv: self.radius,
         }
     }
 
@@ -223,11 +243,25 @@ impl Transform {
     /// no exact matrix is at hand, the matrix is projective, or
     /// `‖R‖∞ ≥ ½`.
     #[must_use]
+    #[inline]
     pub fn f64_entry_radius(&self) -> (f64, f64) {
+        self.radius
+    }
+
+    /// This transform with [`Transform::f64_entry_radius`] computed for it
+    /// and for its inverse.
+    fn with_radii(mut self) -> Transform {
+        self.radius = self.compute_entry_radius();
+        self.radius_inv = self.inverse().compute_entry_radius();
+        self
+    }
+
+    /// [`Transform::f64_entry_radius`], computed.
+    fn compute_entry_radius(&self) -> (f64, f64) {
         if self.identity || (self.wide_is_inv && self.m_exact) {
             return (0.0, 0.0);
         }
-        let unknown = (f64::INFINITY, f64::INFINITY);
+        let unknown = UNKNOWN_RADIUS;
         if self.wide_is_inv || !self.inv_exact {
             return unknown;
         }
@@ -262,14 +296,17 @@ impl Transform {
         }
         // the sums above are rounded too: a few units of u, charged twice
         let up = 1.0 + 16.0 * u;
-        let norm_r = norm_r * up + f64::from_bits(1);
+        // 0 only when every product and residual is exactly 0; widened
+        // against underflow only when tiny (a subnormal radius would make
+        // every later ball operation take a microcode assist)
+        let norm_r = crate::numeric::ball::underflow_safe(norm_r * up);
         if !(norm_r < 0.5) {
             return unknown;
         }
         let inv_norm = norm_l / (1.0 - norm_r) * up;
         (
             norm_l * norm_r / (1.0 - norm_r) * up,
-            inv_norm * norm_res * up * up + f64::from_bits(1),
+            crate::numeric::ball::underflow_safe(inv_norm * norm_res * up * up),
         )
     }
 
@@ -419,7 +456,7 @@ impl Transform {
         // is then the f32 product itself
         t.wide = other.inv64() * self.inv64();
         t.wide_is_inv = true;
-        t
+        t.with_radii()
     }
 
     /// The infinity norm of the linear part times that of its inverse: how

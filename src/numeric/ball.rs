@@ -1,9 +1,19 @@
 //! Midpoint–radius ("ball") arithmetic in `f64`: a real number known to lie
 //! in `[v − r, v + r]`. Each operation rounds its midpoint to nearest and
 //! grows the radius by the propagated radii and a bound on that rounding
-//! (`u·|v|` plus the smallest subnormal, for underflow), the radius itself
-//! computed with a factor `1 + k·u` over the `k` roundings of its own
-//! formula, so that it is never below the true bound. `u = 2⁻⁵³`.
+//! (`u·|v|`), the radius itself computed with a factor `1 + k·u` over the
+//! `k` roundings of its own formula, so that it is never below the true
+//! bound. `u = 2⁻⁵³`.
+//!
+//! **Underflow.** A result or a radius term below `2⁻⁹⁶⁹` may have lost up
+//! to half the smallest subnormal to underflow; only then is a few times
+//! that subnormal added to the radius ([`underflow_safe`]). An exact zero (a sum
+//! that cancels, a product with an exact zero factor) keeps radius 0. This
+//! matters for speed as much as for tightness: on x86-64 every operation
+//! with a subnormal operand or result takes a microcode assist (about
+//! 40–75 ns against under 1 ns, measured on this project's machine), and a
+//! subnormal radius on every exact zero (a transform's zero entries, a
+//! coordinate that is 0) would put one on every later operation.
 //!
 //! The certified method's second level: far cheaper than intervals whose
 //! ends are rounded outward one operation at a time, and 2²⁹ times tighter
@@ -25,6 +35,41 @@ pub struct Ball {
 
 const U: f64 = f64::EPSILON / 2.0;
 const ETA: f64 = f64::from_bits(1);
+/// `2⁻⁹⁶⁹`: below this, a product or a radius term may have underflowed
+/// (its rounding is no longer within `u` of it).
+const TINY: f64 = f64::MIN_POSITIVE * (1u64 << 53) as f64;
+
+/// `r` as a bound that survives underflow: itself when it is 0 (an exact
+/// result) or far from underflow, else widened by four smallest subnormals,
+/// as every ball operation's radius is.
+#[must_use]
+#[inline]
+pub fn underflow_safe(r: f64) -> f64 {
+    if r == 0.0 || r >= TINY {
+        r
+    } else {
+        r + 4.0 * ETA
+    }
+}
+
+/// The ball `[v − r, v + r]` of an operation's result, `r` its propagated
+/// radius with its rounding factor: as it is when `r` is far from
+/// underflow (any underflow in its terms is within the factor's slack) or
+/// when the result is exact (`exact`: the inputs were exact and the result
+/// is `0` or far from underflow, so its rounding is within `u·|v|`, which
+/// `r` holds); else widened by four smallest subnormals, more than all the
+/// underflow its terms can have lost.
+#[inline]
+fn settle(v: f64, r: f64, exact: bool) -> Ball {
+    if r >= TINY || exact {
+        Ball { v, r }
+    } else {
+        Ball {
+            v,
+            r: r + 4.0 * ETA,
+        }
+    }
+}
 
 impl Ball {
     /// An exact value.
@@ -97,7 +142,13 @@ impl Add for Ball {
     type Output = Ball;
     fn add(self, o: Ball) -> Ball {
         let v = self.v + o.v;
-        Ball::with(v, (self.r + o.r + U * v.abs()) * (1.0 + 4.0 * U) + ETA)
+        let r = (self.r + o.r + U * v.abs()) * (1.0 + 4.0 * U);
+        // a sum of exact numbers: exact when it underflows (gradual underflow)
+        settle(
+            v,
+            r,
+            self.r == 0.0 && o.r == 0.0 && (v == 0.0 || v.abs() >= TINY),
+        )
     }
 }
 
@@ -105,7 +156,12 @@ impl Sub for Ball {
     type Output = Ball;
     fn sub(self, o: Ball) -> Ball {
         let v = self.v - o.v;
-        Ball::with(v, (self.r + o.r + U * v.abs()) * (1.0 + 4.0 * U) + ETA)
+        let r = (self.r + o.r + U * v.abs()) * (1.0 + 4.0 * U);
+        settle(
+            v,
+            r,
+            self.r == 0.0 && o.r == 0.0 && (v == 0.0 || v.abs() >= TINY),
+        )
     }
 }
 
@@ -124,7 +180,8 @@ impl Mul for Ball {
     fn mul(self, o: Ball) -> Ball {
         let v = self.v * o.v;
         let r = self.v.abs() * o.r + o.v.abs() * self.r + self.r * o.r + U * v.abs();
-        Ball::with(v, r * (1.0 + 8.0 * U) + ETA)
+        let exact = self.r == 0.0 && o.r == 0.0 && (self.v == 0.0 || o.v == 0.0 || v.abs() >= TINY);
+        settle(v, r * (1.0 + 8.0 * U), exact)
     }
 }
 
@@ -141,7 +198,8 @@ impl Div for Ball {
         // `gap` is rounded: shrink it so the bound stays above the truth
         let gap = gap * (1.0 - 4.0 * U);
         let r = (self.r + v.abs() * o.r) / gap + U * v.abs();
-        Ball::with(v, r * (1.0 + 8.0 * U) + ETA)
+        let exact = self.r == 0.0 && o.r == 0.0 && (self.v == 0.0 || v.abs() >= TINY);
+        settle(v, r * (1.0 + 8.0 * U), exact)
     }
 }
 
@@ -163,13 +221,14 @@ impl Real for Ball {
         let lo = self.v - self.r;
         if lo > 0.0 {
             let v = self.v.sqrt();
-            return Ball::with(v, (self.r / v + U * v) * (1.0 + 8.0 * U) + ETA);
+            let r = (self.r / v + U * v) * (1.0 + 8.0 * U);
+            return settle(v, r, self.r == 0.0 && v >= TINY);
         }
         // [0, √hi], about the midpoint's own root (so that the midpoint
         // stays the plain f64 value)
         let top = self.hi().max(0.0).sqrt() * (1.0 + 4.0 * U);
         let v = self.v.max(0.0).sqrt();
-        Ball::with(v, (top - v).max(v) * (1.0 + 4.0 * U) + ETA)
+        settle(v, (top - v).max(v) * (1.0 + 4.0 * U), false)
     }
     fn sq(self) -> Ball {
         // an even function: the ball of |x| squared, never below 0
@@ -181,7 +240,7 @@ impl Real for Ball {
         if s.v - s.r < 0.0 {
             // [0, top] about the midpoint's own square
             let top = s.v + s.r;
-            return Ball::with(s.v, (top - s.v).max(s.v) * (1.0 + 4.0 * U) + ETA);
+            return settle(s.v, (top - s.v).max(s.v) * (1.0 + 4.0 * U), false);
         }
         s
     }

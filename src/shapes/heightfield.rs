@@ -431,7 +431,7 @@ impl Shape for Heightfield {
         let refined = self.refined().ok()?;
         let data = &refined.data;
         unit_scaled_search(ray, |ray| {
-            let mut best = Nearest::default();
+            let mut best = Nearest::new(ray, method);
             self.walk(ray, |i, j| {
                 for k in self.cell_triangles(refined, i, j) {
                     if k == u32::MAX {
@@ -442,7 +442,7 @@ impl Shape for Heightfield {
                         best.offer(data, k, h);
                     }
                 }
-                Some(best.t().map_or(f64::MAX, f64::from))
+                Some(best.cull_t().map_or(f64::MAX, f64::from))
             });
             best.hit(data)
         })

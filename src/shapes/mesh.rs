@@ -158,7 +158,7 @@ pub fn intersect_all(data: &Arc<MeshData>, ray: &Ray, method: Method) -> Option<
         return None;
     }
     super::triangle::unit_scaled_search(ray, |ray| {
-        let mut best = Nearest::default();
+        let mut best = Nearest::new(ray, method);
         for k in 0..data.tris.len() {
             let [a, b, c] = data.vertices(k);
             if let Some(h) = super::triangle::test(ray, method, a, b, c) {

@@ -31,6 +31,8 @@ mod quadric;
 mod sphere;
 pub mod subdiv;
 pub(crate) mod triangle;
+mod triangle_certified;
+pub use triangle_certified::escalations as certified_triangle_escalations;
 
 pub use cone::Cone;
 pub use cylinder::Cylinder;

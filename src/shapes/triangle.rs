@@ -277,6 +277,7 @@ pub fn test(ray: &Ray, method: Method, p0: Vec3, p1: Vec3, p2: Vec3) -> Option<T
         Method::Algebraic => algebraic(ray, p0, p1, p2),
         Method::Cramer => cramer(ray, p0, p1, p2),
         Method::MollerTrumbore => moller_trumbore(ray, p0, p1, p2),
+        Method::Certified => super::triangle_certified::intersect(ray, [p0, p1, p2]),
         // after `on_triangle`, a quadric method is never seen here
         Method::Watertight
         | Method::Textbook
@@ -285,8 +286,7 @@ pub fn test(ray: &Ray, method: Method, p0: Vec3, p1: Vec3, p2: Vec3) -> Option<T
         | Method::HearnBaker
         | Method::HearnBakerQForm
         | Method::F64QForm
-        | Method::Interval
-        | Method::Certified => watertight(ray, p0, p1, p2),
+        | Method::Interval => watertight(ray, p0, p1, p2),
     }?;
     // a method whose arithmetic overflowed gives no hit rather than a NaN one
     (h.t > 0.0 && h.t <= ray.tmax && h.t.is_finite() && h.b.iter().all(|b| b.is_finite()))
@@ -603,17 +603,45 @@ pub fn shading_at(
 
 /// The one nearest-hit rule over a mesh's triangles: the smaller `t`, and of
 /// equal `t` (a shared edge or vertex) the smaller index in the file, so the
-/// answer does not depend on the order triangles are visited in.
+/// answer does not depend on the order triangles are visited in. For the
+/// certified method, whose `t` are correctly rounded, equal `t` are ordered
+/// by their exact values first, and the winner's point is certified
+/// ([`super::triangle_certified`]).
 #[derive(Clone, Copy, Debug, Default)]
 pub struct Nearest {
     best: Option<(f32, u32, [f32; 3])>,
+    certified: Option<Ray>,
 }
 
 impl Nearest {
+    /// The nearest hit of `ray` by `method` (the ray the triangles are tested
+    /// with, after [`unit_scaled_search`] scaled it).
+    #[must_use]
+    pub fn new(ray: &Ray, method: Method) -> Nearest {
+        Nearest {
+            best: None,
+            certified: (method.on_triangle() == Method::Certified).then_some(*ray),
+        }
+    }
+
     /// Considers the hit `h` on kept triangle `k` of `data`.
     pub fn offer(&mut self, data: &MeshData, k: u32, h: TriangleHit) {
         let better = self.best.is_none_or(|(t, bk, _)| {
-            h.t < t || (h.t == t && data.file_index[k as usize] < data.file_index[bk as usize])
+            if h.t != t {
+                return h.t < t;
+            }
+            let by_index = data.file_index[k as usize] < data.file_index[bk as usize];
+            match &self.certified {
+                None => by_index,
+                Some(ray) => {
+                    let (p, q) = (data.vertices(k as usize), data.vertices(bk as usize));
+                    match super::triangle_certified::order(ray, p, q) {
+                        std::cmp::Ordering::Less => true,
+                        std::cmp::Ordering::Equal => by_index,
+                        std::cmp::Ordering::Greater => false,
+                    }
+                }
+            }
         });
         if better {
             self.best = Some((h.t, k, h.b));
@@ -626,15 +654,36 @@ impl Nearest {
         self.best.map(|(t, _, _)| t)
     }
 
+    /// The `t` beyond which nothing need be visited: the nearest `t`, or for
+    /// the certified method the next `f32` above it (a triangle whose exact
+    /// `t` is below the winner's may round to the same `f32`).
+    #[must_use]
+    pub fn cull_t(&self) -> Option<f32> {
+        let t = self.t()?;
+        Some(if self.certified.is_some() {
+            crate::numeric::next_up(t)
+        } else {
+            t
+        })
+    }
+
     /// The winner's hit, its differential geometry built once, here.
     #[must_use]
     pub fn hit(&self, data: &Arc<MeshData>) -> Option<Hit> {
         let (t, k, b) = self.best?;
         let tri = Triangle::new(data.clone(), k);
+        let mut dg = tri.geometry(b);
+        let mut p_error = tri.point_error(b);
+        if let Some(ray) = &self.certified {
+            if let Some((p, e)) = super::triangle_certified::point(ray, tri.vertices()) {
+                dg.p = p;
+                p_error = e;
+            }
+        }
         Some(Hit {
             t,
-            dg: tri.geometry(b),
-            p_error: Some(tri.point_error(b)),
+            dg,
+            p_error: Some(p_error),
             barycentric: Some(b),
         })
     }

@@ -350,7 +350,13 @@ pub fn run(config: &Config, progress: &(dyn Fn(usize, usize) + Sync)) -> Report 
                 if method == Method::Certified {
                     let escalated = cases
                         .iter()
-                        .filter(|c| !certified_decides(c.shape.as_ref(), &c.ray))
+                        .filter(|c| {
+                            // a quadric's balls, or a triangle test that went exact
+                            let before = crate::shapes::certified_triangle_escalations();
+                            let _ = trace(c, method);
+                            !certified_decides(c.shape.as_ref(), &c.ray)
+                                || crate::shapes::certified_triangle_escalations() != before
+                        })
                         .count();
                     report
                         .escalations

@@ -1,6 +1,8 @@
 //! `certified` equals `--method reference` on random rays, one property per
 //! quadric kind: the same hit or miss, and `t` and the point within 1 ulp
-//! (the reference's correct rounding where the balls could not decide).
+//! (the reference's correct rounding where the balls could not decide);
+//! and on triangle meshes: the same hit or miss, the same triangle, `t` and
+//! the point correctly rounded.
 
 use glam::Vec3;
 use proptest::prelude::*;
@@ -95,5 +97,61 @@ proptest! {
         let phimax = if partial { 250.0 } else { 360.0 };
         let h = Hyperboloid::new(Vec3::new(1.0, -0.5, -1.0), Vec3::new(0.6, 1.0, 1.0), phimax);
         agrees(placed(h.unwrap()).as_ref(), &r)?;
+    }
+}
+
+/// Two triangles sharing an edge (a random quadrilateral split along a
+/// diagonal, at a random scale and offset), and a ray from a random origin
+/// at a point of the quad: a random one, or one on the shared edge (its
+/// midpoint, or a vertex, as `f32` rounds them).
+fn quad_case() -> impl Strategy<Value = ([Vec3; 4], Ray)> {
+    (
+        prop::array::uniform4(prop::array::uniform3(-1.0f32..1.0)),
+        -3i32..4,
+        prop::array::uniform3(-1e3f32..1e3),
+        prop::array::uniform3(-6.0f32..6.0),
+        0usize..4,
+        (0.0f32..1.0, 0.0f32..1.0),
+    )
+        .prop_filter_map("degenerate", |(q, k, off, o, aim, (s, t))| {
+            let scale = 10f32.powi(k * 2);
+            let off = Vec3::from(off) * if k > 0 { scale } else { 1.0 };
+            let p = q.map(|v| Vec3::from(v) * scale + off);
+            let target = match aim {
+                0 => p[0] * (1.0 - s) + p[1] * (s * (1.0 - t)) + p[2] * (s * t),
+                1 => p[0] + (p[2] - p[0]) * 0.5,
+                2 => p[2],
+                _ => p[0] * (1.0 - s) + p[2] * s,
+            };
+            let o = Vec3::from(o) * scale + off;
+            let d = target - o;
+            (d.length() > 1e-6 * scale && d.is_finite()).then(|| (p, Ray::new(o, d)))
+        })
+}
+
+proptest! {
+    #![proptest_config(ProptestConfig::with_cases(600))]
+
+    #[test]
+    fn certified_is_the_reference_on_triangle_meshes((p, ray) in quad_case()) {
+        use ulpray::shapes::{MeshInput, TriangleMesh};
+        let input = MeshInput {
+            indices: vec![0, 1, 2, 0, 2, 3],
+            p: p.to_vec(),
+            ..MeshInput::default()
+        };
+        let Ok(mesh) = TriangleMesh::new(input, Transform::IDENTITY, false, ShapeId(0)) else {
+            return Ok(());
+        };
+        let data = mesh.refine().unwrap();
+        let exact = ulpray::verify::mesh_reference_f32(&data, &ray).unwrap();
+        let got = mesh.intersect(&ray, Method::Certified);
+        prop_assert_eq!(got.is_some(), exact.is_some(), "{:?}", ray);
+        if let (Some(h), Some(e)) = (got, exact) {
+            prop_assert_eq!(h.dg.prim, e.hit.dg.prim);
+            prop_assert_eq!(h.t, e.hit.t);
+            prop_assert_eq!(h.dg.p, e.hit.dg.p);
+        }
+        prop_assert_eq!(mesh.intersect_p(&ray, Method::Certified), got.is_some());
     }
 }

@@ -1,0 +1,419 @@
+//! The certified triangle test ([`Method::Certified`](crate::Method) on a
+//! triangle): the exact answer, decided in `f64` with a forward error bound
+//! where the bound allows and by exact rationals where it does not.
+//!
+//! **The frame.** As in the watertight test, the vertices are taken
+//! relative to the ray's origin, the axes permuted so that the direction's
+//! largest component `d_z` is the third, and sheared by `x' = x + sₓ z`,
+//! `y' = y + s_y z` with `sₓ = −dₓ/d_z`, `s_y = −d_y/d_z` (so `|s| ≤ 1`). The
+//! shear has determinant 1, so the signed volumes the exact test decides
+//! on are unchanged: `d·(b × c) = d_z·(b'ₓ c'_y − b'_y c'ₓ)`. The three 2D
+//! edge functions `e₀ = b'ₓc'_y − b'_yc'ₓ`, `e₁` (c, a), `e₂` (a, b) share a
+//! sign exactly when the ray meets the triangle, the barycentrics are
+//! `eᵢ / Σe`: the reference's Cramer quotients, rearranged. `t` is taken
+//! from the plane, `n·(p₀ − o) / n·d`, with its own bound (see `plane_t`).
+//!
+//! **The bound.** Unlike the watertight test, the sheared coordinates are
+//! computed in `f64` and their rounding is bounded rather than ignored.
+//! With `u = 2⁻⁵³`: the relative vertex `fl(p − o)` and the shear `fl(sₓ)`
+//! each carry one relative rounding, and `x' = sₓ·z + x` two more (one on
+//! each term), so `|x̂' − x'| ≤ γ₃ Xᵥ` where `Xᵥ = |x| + |sₓ|·|z|` (likewise
+//! `Yᵥ`). Then
+//!
+//! ```text
+//! |ê₀ − e₀| ≤ 10u·(X_b Y_c + Y_b X_c) + O(u²)
+//! ```
+//!
+//! (`8u` from the perturbed inputs, `2u` from the two products and the
+//! subtraction). The bound `2⁻⁴⁹ (X_b Y_c + Y_b X_c)`, computed in `f64`
+//! from the rounded `Xᵥ`, `Yᵥ`, is `16u` times it: above the true bound with
+//! room to spare. Nothing overflows or underflows out of the bound's reach:
+//! a non-zero `Xᵥ` is at least `2⁻¹⁴⁹` (a difference of two `f32`) and at
+//! most `2¹³⁰`, so every product lies inside `f64`'s normal range, and an
+//! underflowing product of cancelled coordinates errs by at most `2⁻¹⁰⁷⁴`,
+//! far below the bound. A sign is decided when the computed value is
+//! farther from 0 than the bound.
+//!
+//! **What escalates.** A ray whose edge functions are not all decided
+//! (within about `10⁻¹⁵` of the triangle's size of an edge or a vertex, or
+//! nearly parallel to its plane), whose `t` may be `≤ 0` or past `tmax`, or
+//! whose `t` ball straddles an `f32` rounding boundary, is answered by the
+//! exact rational test of the reference crate (feature `reference`;
+//! without it, by the watertight test). A decided hit's `t` is correctly
+//! rounded: the whole ball rounds to the one `f32`.
+//!
+//! **Which triangle.** Of two triangles whose correctly rounded `t` are
+//! equal, the exact `t` decide (their balls when they are apart, exact
+//! rationals when they overlap), and the smaller index in the file when
+//! the exact `t` are equal ([`Nearest`](super::triangle::Nearest)).
+
+use std::cmp::Ordering;
+
+use glam::Vec3;
+
+use super::triangle::TriangleHit;
+use crate::geometry::Ray;
+use crate::numeric::{next_up, Ball};
+
+/// `2⁻⁴⁹`: the filter's relative error bound on an edge function (see the
+/// module's documentation).
+const FILTER: f64 = 1.0 / (1u64 << 49) as f64;
+
+/// The `f64` pass's answer for one triangle.
+#[derive(Clone, Copy, Debug)]
+pub(crate) enum Decided {
+    /// A certain hit: `t` in `(0, tmax]`.
+    Hit {
+        /// `t` correctly rounded.
+        t: f32,
+        /// A ball holding the exact `t`.
+        t_ball: Ball,
+        /// The barycentrics (`eᵢ / Σe` in `f64`, rounded).
+        b: [f32; 3],
+    },
+    /// A certain miss.
+    Miss,
+    /// The bound could not decide.
+    Undecided,
+}
+
+/// The three edge functions as balls when they certainly share a sign;
+/// else whether the ray certainly misses or cannot be decided.
+#[inline]
+fn edge_functions(ray: &Ray, p: [Vec3; 3]) -> Result<[Ball; 3], Decided> {
+    let ad = ray.d.abs();
+    let kz = if ad.x > ad.y && ad.x > ad.z {
+        0
+    } else if ad.y > ad.z {
+        1
+    } else {
+        2
+    };
+    let (kx, ky) = ((kz + 1) % 3, (kz + 2) % 3);
+    let (o, d) = (ray.o.as_dvec3(), ray.d.as_dvec3());
+    let dz = d[kz];
+    let (sx, sy) = (-d[kx] / dz, -d[ky] / dz);
+    let (asx, asy) = (sx.abs(), sy.abs());
+    // per vertex: the sheared x and y, and their bounds X and Y (plain
+    // products and sums: `fl(fl(sₓz) + x)` errs by γ₃ as an FMA's would)
+    let shear = |q: Vec3| {
+        let r = q.as_dvec3() - o;
+        let (x, y, z) = (r[kx], r[ky], r[kz]);
+        Sheared {
+            x: sx * z + x,
+            y: sy * z + y,
+            bx: asx * z.abs() + x.abs(),
+            by: asy * z.abs() + y.abs(),
+        }
+    };
+    let v = [shear(p[0]), shear(p[1]), shear(p[2])];
+    let edge = |i: usize, j: usize| {
+        let (a, b) = (&v[i], &v[j]);
+        Ball {
+            v: a.x * b.y - a.y * b.x,
+            r: FILTER * (a.bx * b.by + a.by * b.bx),
+        }
+    };
+    let (e0, e1) = (edge(1, 2), edge(2, 0));
+    let (s0, s1) = (sign(e0), sign(e1));
+    if matches!((s0, s1), (Some(x), Some(y)) if x != y) {
+        return Err(Decided::Miss);
+    }
+    let e2 = edge(0, 1);
+    let s = [s0, s1, sign(e2)];
+    if s.contains(&Some(1.0)) && s.contains(&Some(-1.0)) {
+        return Err(Decided::Miss);
+    }
+    if s.contains(&None) {
+        return Err(Decided::Undecided);
+    }
+    Ok([e0, e1, e2])
+}
+
+/// The `f64` pass: decides the ray against the triangle `p` with the
+/// forward error bounds, or says it cannot. `ray`'s direction should be
+/// scaled as every mesh search scales it.
+#[must_use]
+pub(crate) fn decide(ray: &Ray, p: [Vec3; 3]) -> Decided {
+    let e = match edge_functions(ray, p) {
+        Ok(e) => e,
+        Err(d) => return d,
+    };
+    let Some(t_ball) = plane_t(ray, p) else {
+        return Decided::Undecided;
+    };
+    let tmax = f64::from(ray.tmax);
+    let (lo, hi) = (t_ball.lo(), t_ball.hi());
+    if hi <= 0.0 || lo > tmax {
+        return Decided::Miss;
+    }
+    // NaN fails every comparison and stays undecided
+    if !(lo > 0.0 && hi <= tmax) {
+        return Decided::Undecided;
+    }
+    let t = lo as f32;
+    if t != hi as f32 {
+        return Decided::Undecided;
+    }
+    let det = e[0].v + e[1].v + e[2].v;
+    Decided::Hit {
+        t,
+        t_ball,
+        b: e.map(|x| (x.v / det) as f32),
+    }
+}
+
+/// `t` where the ray crosses the triangle's plane, `n·(p₀ − o) / n·d` with
+/// `n = (p₁ − p₀) × (p₂ − p₀)`, and a bound on its error: `None` when the
+/// ray may be parallel to the plane. The edge functions give `t` too
+/// (`Σ eᵢ zᵢ / (d_z Σe)`), but their errors are set by the vertices'
+/// distance from the origin, which on a sliver seen from afar is `10⁷`
+/// times its width: the bound would be wider than an `f32` ulp. The
+/// plane's normal errs only by the edges' roundings.
+///
+/// The bound: each edge carries one rounding and each of `n`'s components
+/// two more, so `|n̂ₖ − nₖ| ≤ γ₄ Nₖ` with `Nₖ = |e₁ᵢ e₂ⱼ| + |e₁ⱼ e₂ᵢ|`; the dot
+/// products add at most `γ₄` more of `Σ Nₖ |aₖ|`, so `2⁻⁴⁹ N·|a|` and
+/// `2⁻⁴⁹ N·|d|` bound the numerator's and the denominator's errors. The
+/// quotient's radius is `(ε_num + |t|·ε_den) / (|den| − ε_den)` plus its own
+/// rounding, all widened by `2⁻⁵⁰` relative for the roundings of the bound.
+/// Every term is a product of at most three differences of `f32`, inside
+/// `f64`'s normal range (see the module's documentation).
+fn plane_t(ray: &Ray, p: [Vec3; 3]) -> Option<Ball> {
+    let p0 = p[0].as_dvec3();
+    let (u, v) = (p[1].as_dvec3() - p0, p[2].as_dvec3() - p0);
+    let n = u.cross(v);
+    let (ua, va) = (u.abs(), v.abs());
+    let big_n = glam::DVec3::new(
+        ua.y * va.z + ua.z * va.y,
+        ua.z * va.x + ua.x * va.z,
+        ua.x * va.y + ua.y * va.x,
+    );
+    let a = p0 - ray.o.as_dvec3();
+    let d = ray.d.as_dvec3();
+    let (num, den) = (n.dot(a), n.dot(d));
+    let (e_num, e_den) = (FILTER * big_n.dot(a.abs()), FILTER * big_n.dot(d.abs()));
+    let gap = den.abs() - e_den;
+    if !(gap > 0.0) {
+        return None;
+    }
+    let t = num / den;
+    let r = ((e_num + t.abs() * e_den) / gap + U * t.abs()) * (1.0 + 2.0 * FILTER);
+    Some(Ball { v: t, r })
+}
+
+/// `2⁻⁵³`, the unit roundoff.
+const U: f64 = f64::EPSILON / 2.0;
+
+/// A vertex's `x` and `y` in the ray's sheared frame (see [`decide`]).
+struct Sheared {
+    x: f64,
+    y: f64,
+    /// `|x| + |sₓ|·|z|` before the shear: the scale of `x`'s error.
+    bx: f64,
+    /// The same for `y`.
+    by: f64,
+}
+
+/// Sign of a ball: `Some(±1)` when certain, `None` when it holds 0.
+#[inline]
+fn sign(x: Ball) -> Option<f64> {
+    if x.v > x.r {
+        Some(1.0)
+    } else if x.v < -x.r {
+        Some(-1.0)
+    } else {
+        None
+    }
+}
+
+/// The certified test of one triangle: `t` correctly rounded in
+/// `(0, tmax]`, and the barycentrics (`eᵢ / Σe` in `f64`, or the exact ones
+/// rounded when the ray escalated); `None` for a miss.
+#[must_use]
+pub(crate) fn intersect(ray: &Ray, p: [Vec3; 3]) -> Option<TriangleHit> {
+    match decide(ray, p) {
+        Decided::Hit { t, b, .. } => Some(TriangleHit { t, b }),
+        Decided::Miss => None,
+        Decided::Undecided => exact(ray, p).map(|x| x.hit),
+    }
+}
+
+/// An exact answer: the hit and its correctly rounded point.
+#[derive(Clone, Copy, Debug)]
+pub(crate) struct Exact {
+    /// `t` and the barycentrics, correctly rounded.
+    pub hit: TriangleHit,
+    /// The point, correctly rounded.
+    pub p: Vec3,
+}
+
+thread_local! {
+    /// How many triangle tests on this thread went to the exact test.
+    static ESCALATIONS: std::cell::Cell<u64> = const { std::cell::Cell::new(0) };
+}
+
+/// How many triangle tests of the certified method on this thread have
+/// gone to the exact test so far (the report's escalation count: read it
+/// before and after a ray).
+#[must_use]
+pub fn escalations() -> u64 {
+    ESCALATIONS.with(std::cell::Cell::get)
+}
+
+/// The exact rational test (the reference crate's).
+#[cfg(feature = "reference")]
+pub(crate) fn exact(ray: &Ray, p: [Vec3; 3]) -> Option<Exact> {
+    ESCALATIONS.with(|c| c.set(c.get() + 1));
+    use ulpray_reference::{intersect_triangle, TriangleClass, TriangleQuery};
+    let q = TriangleQuery {
+        o: ray.o.to_array(),
+        d: ray.d.to_array(),
+        tmax: ray.tmax,
+        p: p.map(|v| v.to_array()),
+        uv: None,
+    };
+    let a = intersect_triangle(&q).ok()?;
+    if !matches!(a.class, TriangleClass::Hit(_)) {
+        return None;
+    }
+    let (t, b, pw) = (a.t?, a.b?, a.p?);
+    Some(Exact {
+        hit: TriangleHit {
+            t: t.f32,
+            b: b.map(|x| x.f32),
+        },
+        p: Vec3::new(pw[0].f32, pw[1].f32, pw[2].f32),
+    })
+}
+
+/// Without the reference: the watertight test's answer, its point from
+/// the barycentrics.
+#[cfg(not(feature = "reference"))]
+pub(crate) fn exact(ray: &Ray, p: [Vec3; 3]) -> Option<Exact> {
+    ESCALATIONS.with(|c| c.set(c.get() + 1));
+    let hit = super::triangle::test(ray, crate::Method::Watertight, p[0], p[1], p[2])?;
+    Some(Exact {
+        hit,
+        p: p[0] * hit.b[0] + p[1] * hit.b[1] + p[2] * hit.b[2],
+    })
+}
+
+/// The hit point of a certified hit on `p`, and a per-axis bound on its
+/// distance from the exact point. Each coordinate of `o + t·d` from `t`'s
+/// ball, when the ball rounds to one `f32`; for the others (a coordinate
+/// near 0 far from the origin, such as a floor's height), the intersection
+/// of that ball with the ball of `Σ bᵢ pᵢ` in ball arithmetic; the exact
+/// point rounded when neither rounds to one `f32`.
+#[must_use]
+pub(crate) fn point(ray: &Ray, p: [Vec3; 3]) -> Option<(Vec3, Vec3)> {
+    let ulp = |x: Vec3| Vec3::from_array(x.to_array().map(|c| next_up(c.abs()) - c.abs()));
+    if let Decided::Hit { t_ball, .. } = decide(ray, p) {
+        let mut out = [0.0f32; 3];
+        let mut err = [0.0f32; 3];
+        let mut weights: Option<[Ball; 3]> = None;
+        let mut rounded = true;
+        for k in 0..3 {
+            let (o, d) = (f64::from(ray.o[k]), f64::from(ray.d[k]));
+            let td = t_ball.v * d;
+            let x = o + td;
+            // the exact point is within |d|·r_t of o + t·d, which two
+            // roundings move by at most u(|t·d| + |x|)
+            let r = (d.abs() * t_ball.r + U * (td.abs() + x.abs())) * (1.0 + 2.0 * FILTER);
+            let along = Ball { v: x, r };
+            let (mut lo, mut hi) = (along.lo(), along.hi());
+            let mut v = lo as f32;
+            if v != hi as f32 {
+                // the barycentric form, whose radius shrinks with the
+                // vertices' coordinates (0 on a plane through 0)
+                let b = match weights {
+                    Some(b) => b,
+                    None => match edge_functions(ray, p) {
+                        Ok(e) => {
+                            let det = e[0] + e[1] + e[2];
+                            let b = e.map(|x| x / det);
+                            weights = Some(b);
+                            b
+                        }
+                        Err(_) => {
+                            rounded = false;
+                            break;
+                        }
+                    },
+                };
+                let by_weights = b[0] * Ball::exact(f64::from(p[0][k]))
+                    + b[1] * Ball::exact(f64::from(p[1][k]))
+                    + b[2] * Ball::exact(f64::from(p[2][k]));
+                lo = lo.max(by_weights.lo());
+                hi = hi.min(by_weights.hi());
+                v = lo as f32;
+                if v != hi as f32 {
+                    rounded = false;
+                    break;
+                }
+            }
+            if !v.is_finite() {
+                rounded = false;
+                break;
+            }
+            out[k] = v;
+            // |v − exact| is at most the farther end of the ball from v
+            let far = (f64::from(v) - lo).max(hi - f64::from(v));
+            err[k] = next_up(far as f32);
+        }
+        if rounded {
+            return Some((Vec3::from_array(out), Vec3::from_array(err)));
+        }
+    }
+    let e = exact(ray, p)?;
+    Some((e.p, ulp(e.p)))
+}
+
+/// The exact order of the `t` at which `ray` meets the triangles `p` and
+/// `q` (both hit): their balls when these are apart, exact rationals when
+/// they overlap (without the reference, the balls' midpoints).
+#[must_use]
+pub(crate) fn order(ray: &Ray, p: [Vec3; 3], q: [Vec3; 3]) -> Ordering {
+    let ball = |v: [Vec3; 3]| match decide(ray, v) {
+        Decided::Hit { t_ball, .. } => Some(t_ball),
+        Decided::Miss | Decided::Undecided => None,
+    };
+    if let (Some(x), Some(y)) = (ball(p), ball(q)) {
+        if x.hi() < y.lo() {
+            return Ordering::Less;
+        }
+        if y.hi() < x.lo() {
+            return Ordering::Greater;
+        }
+    }
+    exact_order(ray, p, q)
+}
+
+#[cfg(feature = "reference")]
+fn exact_order(ray: &Ray, p: [Vec3; 3], q: [Vec3; 3]) -> Ordering {
+    ESCALATIONS.with(|c| c.set(c.get() + 1));
+    use ulpray_reference::{intersect_triangle, TriangleQuery};
+    let t = |v: [Vec3; 3]| {
+        let query = TriangleQuery {
+            o: ray.o.to_array(),
+            d: ray.d.to_array(),
+            tmax: ray.tmax,
+            p: v.map(|x| x.to_array()),
+            uv: None,
+        };
+        intersect_triangle(&query).ok().and_then(|a| a.t_exact)
+    };
+    match (t(p), t(q)) {
+        (Some(x), Some(y)) => x.cmp(&y),
+        _ => Ordering::Equal,
+    }
+}
+
+#[cfg(not(feature = "reference"))]
+fn exact_order(ray: &Ray, p: [Vec3; 3], q: [Vec3; 3]) -> Ordering {
+    let t = |v: [Vec3; 3]| match decide(ray, v) {
+        Decided::Hit { t_ball, .. } => t_ball.v,
+        Decided::Miss | Decided::Undecided => f64::NAN,
+    };
+    t(p).partial_cmp(&t(q)).unwrap_or(Ordering::Equal)
+}
