@@ -522,6 +522,37 @@ pub mod build {
 mod tests {
     use super::*;
 
+    /// A scene's rotation and translation (the default scene's `Translate`
+    /// then `Rotate -90 1 0 0`): the inverse's `f64` matrix is exactly
+    /// affine, so its entry radius is known and tiny, and so is that of the
+    /// matrix itself (0: the scene's own). A general 4×4 inverse left
+    /// residue in the bottom row, which made the radius unknown and every
+    /// certified ray through it go to the reference.
+    #[test]
+    fn a_rotation_has_a_known_entry_radius_both_ways() {
+        let m =
+            build::translate(DVec3::new(1.1, 0.0, 0.0)) * build::rotate(-90.0, DVec3::X).unwrap();
+        let t = Transform::from_f64(m).unwrap();
+        assert_eq!(t.f64_entry_radius(), (0.0, 0.0));
+        let (linear, translation) = t.inverse().f64_entry_radius();
+        assert!(linear.is_finite() && translation.is_finite());
+        assert!(
+            linear < 1e-15 && translation < 1e-15,
+            "{linear} {translation}"
+        );
+        // cached values equal computed ones, and survive composition
+        assert_eq!(
+            t.inverse().f64_entry_radius(),
+            t.inverse().compute_entry_radius()
+        );
+        let c = t.compose(&t);
+        assert_eq!(c.f64_entry_radius(), c.compute_entry_radius());
+        assert_eq!(
+            c.inverse().f64_entry_radius(),
+            c.inverse().compute_entry_radius()
+        );
+    }
+
     #[test]
     fn normals_stay_perpendicular_under_nonuniform_scale() {
         let t = Transform::from_f64(build::scale(DVec3::new(2.0, 1.0, 1.0))).unwrap();

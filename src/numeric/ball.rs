@@ -275,4 +275,26 @@ mod tests {
         let s = Ball { v: 0.5, r: 1.0 }.sq();
         assert!(s.lo() <= 0.0 && 2.25 <= s.hi());
     }
+
+    /// An exact zero stays exact (radius 0, never a subnormal radius that
+    /// would slow every later operation), and a result that underflows still
+    /// holds the exact value.
+    #[test]
+    fn exact_zeros_stay_exact_and_underflow_is_covered() {
+        let zero = Ball::exact(0.0) * Ball::exact(3.0);
+        assert_eq!((zero.v, zero.r), (0.0, 0.0));
+        let cancel = Ball::exact(0.75) - Ball::exact(0.75);
+        assert_eq!((cancel.v, cancel.r), (0.0, 0.0));
+        let sum = Ball::exact(2.0) * Ball::exact(0.0) + Ball::exact(1.5);
+        assert_eq!((sum.v, sum.r), (1.5, U * 1.5 * (1.0 + 4.0 * U)));
+        // 10⁻²⁰⁰ squared is 10⁻⁴⁰⁰: 0 in f64, but inside the ball
+        let tiny = Ball::exact(1e-200) * Ball::exact(1e-200);
+        assert_eq!(tiny.v, 0.0);
+        assert!(tiny.r > 0.0 && tiny.hi() > 0.0);
+        // a subnormal quotient: within its radius of the exact 2⁻¹⁰⁷⁰/3
+        let q = Ball::exact(f64::from_bits(16)) / Ball::exact(3.0);
+        let exact = 16.0 / 3.0; // in units of the smallest subnormal
+        let (lo, hi) = (q.lo() / ETA, q.hi() / ETA);
+        assert!(lo <= exact && exact <= hi, "{lo} {hi}");
+    }
 }
