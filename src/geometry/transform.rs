@@ -522,22 +522,24 @@ pub mod build {
 mod tests {
     use super::*;
 
-    /// A scene's rotation and translation (the default scene's `Translate`
-    /// then `Rotate -90 1 0 0`): the inverse's `f64` matrix is exactly
-    /// affine, so its entry radius is known and tiny, and so is that of the
-    /// matrix itself (0: the scene's own). A general 4×4 inverse left
-    /// residue in the bottom row, which made the radius unknown and every
-    /// certified ray through it go to the reference.
+    /// The default scene's partial cylinder (`Translate 1.1 0 3`, `Rotate
+    /// -90 1 0 0`, `Rotate 150 0 0 1`): the inverse's `f64` matrix is
+    /// exactly affine, so its entry radius is known and tiny, and so is that
+    /// of the matrix itself (0: the scene's own). glam's general 4×4 inverse
+    /// leaves 0.9999999999999999 in its corner, which made the radius
+    /// unknown and sent every certified ray through it to the reference.
     #[test]
     fn a_rotation_has_a_known_entry_radius_both_ways() {
-        let m =
-            build::translate(DVec3::new(1.1, 0.0, 0.0)) * build::rotate(-90.0, DVec3::X).unwrap();
+        let m = build::translate(DVec3::new(1.1, 0.0, 3.0))
+            * build::rotate(-90.0, DVec3::X).unwrap()
+            * build::rotate(150.0, DVec3::Z).unwrap();
         let t = Transform::from_f64(m).unwrap();
+        assert_eq!(t.wide.row(3), glam::DVec4::W);
         assert_eq!(t.f64_entry_radius(), (0.0, 0.0));
         let (linear, translation) = t.inverse().f64_entry_radius();
         assert!(linear.is_finite() && translation.is_finite());
         assert!(
-            linear < 1e-15 && translation < 1e-15,
+            linear < 1e-14 && translation < 1e-14,
             "{linear} {translation}"
         );
         // cached values equal computed ones, and survive composition
