@@ -40,8 +40,9 @@ pub enum Method {
     /// ([`crate::numeric::Ball`]); a ray any of them leaves undecided is
     /// answered by the exact reference (feature `reference`; without it, by
     /// [`Method::F64QForm`]). A decided hit's `t` is the `f64` q-form's root,
-    /// within the certified ball; an escalated hit's `t` and point are the
-    /// reference's, correctly rounded. Triangles: the edge functions, the
+    /// inside a certified ball that rounds to one `f32` (so `t` is correctly
+    /// rounded), its point within its certified box; an escalated hit's `t`
+    /// and point are the reference's, correctly rounded. Triangles: the edge functions, the
     /// range of `t` and its rounding decided in `f64` under a forward error
     /// bound, the exact rational test where the bound cannot decide, and of
     /// two triangles at the same rounded `t` the exactly nearer; `t` and the

@@ -1,8 +1,8 @@
 //! The `certified` method answers what the exact reference answers: the
 //! same hit or miss and root on every quadric family of the report's
-//! catalog, `t` the correct rounding where the reference answered, and
-//! each branch that escalates to the reference reached by a ray built for
-//! it.
+//! catalog, the same triangle on every triangle family, `t` the correct
+//! rounding, and each branch that escalates to the reference reached by a
+//! ray built for it.
 
 use glam::Vec3;
 use ulpray::geometry::{Ray, Transform};
@@ -17,9 +17,9 @@ fn decides(shape: &dyn Shape, ray: &Ray) -> bool {
 }
 
 /// Every quadric family and shape, 150 rays each: no disagreement with the
-/// exact answer (hit or miss, root, clip), `t` within 1 ulp where the balls
-/// decided (their midpoint, the `f64` q-form's root) and the correct
-/// rounding where the reference answered; both levels are used.
+/// exact answer (hit or miss, root, clip), and `t` the correct rounding,
+/// where the balls decided (a ball that rounds to one `f32`) and where the
+/// reference answered; both levels are used.
 #[test]
 fn certified_agrees_with_the_reference_on_every_quadric_family() {
     let (mut decided, mut escalated, mut hits) = (0, 0, 0);
@@ -48,12 +48,8 @@ fn certified_agrees_with_the_reference_on_every_quadric_family() {
                 }
                 if let (Some(h), Some(e)) = (got, exact.hit) {
                     hits += 1;
-                    let ulps = m.t_ulps.unwrap_or(0.0);
-                    if by_balls {
-                        assert!(ulps <= 1.0 || family == Family::NearSurface, "{ulps} ulps");
-                    } else {
-                        assert_eq!(h.t, e.t.f32, "{} {}", family.name(), kind.name());
-                    }
+                    // decided or escalated, t is the correct rounding
+                    assert_eq!(h.t, e.t.f32, "{} {}", family.name(), kind.name());
                 }
             }
         }

@@ -253,7 +253,7 @@ impl Shape for LazyAggregate {
         if m.data.alpha_zero {
             return None;
         }
-        unit_scaled_search(ray, |ray| {
+        unit_scaled_search(ray, method, |ray| {
             let mut best = Nearest::new(ray, method);
             m.bvh.traverse_positions(ray, |pos, tmax| {
                 let [a, b, c] = m.verts[pos];
@@ -279,7 +279,7 @@ impl Shape for LazyAggregate {
         if m.data.shadow_alpha_zero {
             return false;
         }
-        let (ray, _) = ray.unit_scaled();
+        let (ray, _) = ray.unit_scaled_if(method.on_triangle() != Method::Certified);
         let ray = &ray;
         let mut hit = false;
         m.bvh.traverse_positions(ray, |pos, tmax| {

@@ -87,6 +87,20 @@ impl Ray {
         (Ray { o: self.o, d, tmax }, DirScale(-e))
     }
 
+    /// [`Ray::unit_scaled`] when `scale`, else the ray as it is (scale 1).
+    /// The certified method does not scale: its `f64` arithmetic has the
+    /// range, and a `t` rounded to `f32` for the scaled ray is not the
+    /// rounding of the ray's own `t` when either falls among the `f32`
+    /// subnormals.
+    #[must_use]
+    pub fn unit_scaled_if(&self, scale: bool) -> (Ray, DirScale) {
+        if scale {
+            self.unit_scaled()
+        } else {
+            (*self, DirScale(0))
+        }
+    }
+
     /// Whether the ray can be traced: a finite origin, a finite non-zero
     /// direction, and a `tmax` that is not NaN (it may be `+inf`).
     #[must_use]

@@ -430,7 +430,7 @@ impl Shape for Heightfield {
     fn intersect(&self, ray: &Ray, method: Method) -> Option<Hit> {
         let refined = self.refined().ok()?;
         let data = &refined.data;
-        unit_scaled_search(ray, |ray| {
+        unit_scaled_search(ray, method, |ray| {
             let mut best = Nearest::new(ray, method);
             self.walk(ray, |i, j| {
                 for k in self.cell_triangles(refined, i, j) {
@@ -453,7 +453,7 @@ impl Shape for Heightfield {
             return false;
         };
         let data = &refined.data;
-        let (ray, _) = ray.unit_scaled();
+        let (ray, _) = ray.unit_scaled_if(method.on_triangle() != Method::Certified);
         let ray = &ray;
         let mut hit = false;
         self.walk(ray, |i, j| {

@@ -157,7 +157,7 @@ pub fn intersect_all(data: &Arc<MeshData>, ray: &Ray, method: Method) -> Option<
     if data.alpha_zero {
         return None;
     }
-    super::triangle::unit_scaled_search(ray, |ray| {
+    super::triangle::unit_scaled_search(ray, method, |ray| {
         let mut best = Nearest::new(ray, method);
         for k in 0..data.tris.len() {
             let [a, b, c] = data.vertices(k);
@@ -174,7 +174,7 @@ pub fn intersect_all(data: &Arc<MeshData>, ray: &Ray, method: Method) -> Option<
 /// geometry built.
 #[must_use]
 pub fn any_hit(data: &MeshData, ray: &Ray, method: Method) -> bool {
-    let (ray, _) = ray.unit_scaled();
+    let (ray, _) = ray.unit_scaled_if(method.on_triangle() != Method::Certified);
     !data.shadow_alpha_zero
         && (0..data.tris.len()).any(|k| {
             let [a, b, c] = data.vertices(k);

@@ -204,13 +204,14 @@ impl<S: Surface> Quadric<S> {
     /// world space and, for the `f32` methods, again in object space, and
     /// `t` is scaled back: exact, so the answer does not depend on the
     /// length of the direction, and a direction of 10⁻²³ (or a unit sphere
-    /// under `Scale 1e23`) no longer makes `a = d·d` underflow to 0.
+    /// under `Scale 1e23`) no longer makes `a = d·d` underflow to 0. The
+    /// certified method takes the ray as it is ([`Ray::unit_scaled_if`]).
     #[must_use]
     ///
     /// A triangle method means [`Method::QForm`] here ([`Method::on_quadric`]).
     pub fn basic_intersect(&self, ray: &Ray, method: Method) -> Option<BasicHit> {
-        let (world, k) = ray.unit_scaled();
         let method = method.on_quadric();
+        let (world, k) = ray.unit_scaled_if(method != Method::Certified);
         let (mut hit, k) = match method {
             Method::F64QForm => (self.basic_f64(&world)?, k),
             Method::Interval => {
@@ -537,8 +538,7 @@ impl<S: Surface> Quadric<S> {
     /// counts as the escalation rate.
     #[must_use]
     pub fn certified_decides(&self, ray: &Ray) -> bool {
-        let (world, _) = ray.unit_scaled();
-        !matches!(self.certified_ball(&world), Decided::Undecided)
+        !matches!(self.certified_ball(ray), Decided::Undecided)
     }
 
     /// The certified method's decisions, on `f64` balls
@@ -551,7 +551,8 @@ impl<S: Surface> Quadric<S> {
     /// sign) and the q-form roots. A
     /// discriminant ball below 0 is a miss; one that reaches 0 (a tangent
     /// or nearly so), an `a` ball holding 0, roots whose balls overlap, a
-    /// root straddling 0 or `tmax`, and a point box `o + [t]·d` (rounded out
+    /// root straddling 0 or `tmax` or an `f32` rounding boundary (so that a
+    /// decided `t` is the correct rounding), and a point box `o + [t]·d` (rounded out
     /// to `f32`) straddling a clipping boundary ([`Surface::clip_certain`])
     /// leave the ray undecided, for the reference.
     fn certified_ball(&self, ray: &Ray) -> Decided {
@@ -619,6 +620,11 @@ impl<S: Surface> Quadric<S> {
                 return Decided::Miss;
             }
             if t.hi() > tmax {
+                return Decided::Undecided;
+            }
+            // a ball that straddles an f32 rounding boundary: only the
+            // exact t can say which f32 is the correct rounding
+            if t.lo() as f32 != t.hi() as f32 {
                 return Decided::Undecided;
             }
             let bx: [Interval; 3] = std::array::from_fn(|i| (o[i] + t * d[i]).interval());

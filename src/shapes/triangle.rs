@@ -237,12 +237,15 @@ fn cross_compensated([a, b, c]: [Vec3; 3]) -> DVec3 {
 /// component in `[1, 2)` by a power of two ([`Ray::unit_scaled`]) and scales
 /// the hit's `t` back: exact, so every triangle method's answer is the same
 /// for `d` and `2^k·d`, and no method's products overflow or underflow for a
-/// very long or very short direction. The entry of every mesh search.
+/// very long or very short direction. The certified method's search sees
+/// the ray as it is ([`Ray::unit_scaled_if`]). The entry of every mesh
+/// search.
 pub(crate) fn unit_scaled_search(
     ray: &Ray,
+    method: Method,
     search: impl FnOnce(&Ray) -> Option<Hit>,
 ) -> Option<Hit> {
-    let (r, k) = ray.unit_scaled();
+    let (r, k) = ray.unit_scaled_if(method.on_triangle() != Method::Certified);
     let mut h = search(&r)?;
     h.t = k.t(h.t);
     (h.t > 0.0 && h.t <= ray.tmax).then_some(h)
@@ -261,7 +264,7 @@ pub fn test_triangle(
     p1: Vec3,
     p2: Vec3,
 ) -> Option<TriangleHit> {
-    let (r, k) = ray.unit_scaled();
+    let (r, k) = ray.unit_scaled_if(method.on_triangle() != Method::Certified);
     let mut h = test(&r, method, p0, p1, p2)?;
     h.t = k.t(h.t);
     (h.t > 0.0 && h.t <= ray.tmax).then_some(h)

@@ -1,6 +1,6 @@
 //! `certified` equals `--method reference` on random rays, one property per
-//! quadric kind: the same hit or miss, and `t` and the point within 1 ulp
-//! (the reference's correct rounding where the balls could not decide);
+//! quadric kind: the same hit or miss, `t` correctly rounded and the point
+//! within 2 ulps;
 //! and on triangle meshes: the same hit or miss, the same triangle, `t` and
 //! the point correctly rounded.
 
@@ -40,12 +40,7 @@ fn agrees(shape: &dyn Shape, ray: &Ray) -> Result<(), TestCaseError> {
     prop_assert_eq!(got.is_some(), exact.is_some(), "{:?}", ray);
     if let (Some(h), Some(e)) = (got, exact) {
         let ulp = |x: f32| (ulpray::numeric::next_up(x.abs()) - x.abs()).max(f32::MIN_POSITIVE);
-        prop_assert!(
-            (h.t - e.hit.t).abs() <= ulp(e.hit.t),
-            "t {} vs {}",
-            h.t,
-            e.hit.t
-        );
+        prop_assert_eq!(h.t, e.hit.t, "t");
         for i in 0..3 {
             let (a, b) = (h.dg.p[i], e.hit.dg.p[i]);
             prop_assert!(
