@@ -128,6 +128,25 @@ fn each_undecided_branch_goes_to_the_reference() {
     );
 }
 
+/// The ordinary rays of the `random` family, on every quadric kind and
+/// through every shape's placement, are all decided by the balls: none
+/// goes to the reference (what keeps the method's cost near the `f64`
+/// q-form's). A hyperboloid whose coefficients carried an `f32` ulp of
+/// doubt sent one ray in eight there.
+#[test]
+fn the_random_family_never_needs_the_reference() {
+    for kind in Kind::ALL {
+        for c in generate(Family::Random, kind, 200, 3) {
+            assert!(
+                decides(c.shape.as_ref(), &c.ray),
+                "{}: {:?}",
+                kind.name(),
+                c.ray
+            );
+        }
+    }
+}
+
 /// An ordinary ray is decided by the balls, and the answer carries its box.
 #[test]
 fn an_ordinary_ray_is_decided_without_the_reference() {

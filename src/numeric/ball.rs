@@ -52,7 +52,10 @@ pub fn underflow_safe(r: f64) -> f64 {
     }
 }
 
-/// The ball `[v − r, v + r]` of an operation's result, `r` its propagated
+/// The ball `[v − r, v + r]` of an operation's result (not checked for
+/// overflow: an infinite or NaN midpoint or radius, which
+/// [`Ball::is_finite`] reports, fails every comparison of [`Ball::lo`] and
+/// [`Ball::hi`], so no decision is taken on it), `r` its propagated
 /// radius with its rounding factor: as it is when `r` is far from
 /// underflow (any underflow in its terms is within the factor's slack) or
 /// when the result is exact (`exact`: the inputs were exact and the result
@@ -126,16 +129,6 @@ impl Ball {
             },
         }
     }
-
-    /// A ball from a midpoint and a radius. Not checked: an overflow makes
-    /// the midpoint or the radius infinite or NaN, which
-    /// [`Ball::is_finite`] reports and every comparison of [`Ball::lo`]
-    /// and [`Ball::hi`] then fails, so a decision taken on such a ball is
-    /// never taken; the callers check at their decisions.
-    #[inline]
-    fn with(v: f64, r: f64) -> Ball {
-        Ball { v, r }
-    }
 }
 
 impl Add for Ball {
@@ -207,14 +200,9 @@ impl Real for Ball {
     fn of(x: f32) -> Ball {
         Ball::exact(f64::from(x))
     }
-    /// The `f64` value, with the radius that makes it hold the `f32` value
-    /// one ulp either way (what [`super::Interval::around`] assumes).
-    fn derived(x32: f32, x64: f64) -> Ball {
-        let ulp = f64::from(super::next_up(x32.abs())) - f64::from(x32.abs());
-        Ball::with(
-            x64,
-            ((x64 - f64::from(x32)).abs() + ulp) * (1.0 + 4.0 * U) + ETA,
-        )
+    /// The `f64` value with its bound.
+    fn derived(_: f32, x64: f64, r64: f64) -> Ball {
+        Ball { v: x64, r: r64 }
     }
     /// The square root of the non-negative part: `|√x − √v| ≤ r/√v`.
     fn sqrt(self) -> Ball {

@@ -178,8 +178,10 @@ pub trait Real:
     /// An exact `f32` input (a ray coordinate, a shape parameter).
     fn of(x: f32) -> Self;
     /// A derived parameter the shape stores rounded once: exact for `f32`,
-    /// the `f64` value for `f64`, one ulp either way for an interval.
-    fn derived(x32: f32, x64: f64) -> Self;
+    /// the `f64` value for `f64`, one ulp either way for an interval, and
+    /// for a ball the `f64` value with `r64`, a bound on its distance from
+    /// the exact value.
+    fn derived(x32: f32, x64: f64, r64: f64) -> Self;
     /// The square root (of the non-negative part, for an interval).
     fn sqrt(self) -> Self;
     /// `x²` (never negative, also for an interval around 0).
@@ -194,7 +196,7 @@ impl Real for f32 {
     fn of(x: f32) -> f32 {
         x
     }
-    fn derived(x32: f32, _: f64) -> f32 {
+    fn derived(x32: f32, _: f64, _: f64) -> f32 {
         x32
     }
     fn sqrt(self) -> f32 {
@@ -209,7 +211,7 @@ impl Real for f64 {
     fn of(x: f32) -> f64 {
         x as f64
     }
-    fn derived(_: f32, x64: f64) -> f64 {
+    fn derived(_: f32, x64: f64, _: f64) -> f64 {
         x64
     }
     fn sqrt(self) -> f64 {
@@ -224,7 +226,7 @@ impl Real for Interval {
     fn of(x: f32) -> Interval {
         Interval::exact(x)
     }
-    fn derived(x32: f32, _: f64) -> Interval {
+    fn derived(x32: f32, _: f64, _: f64) -> Interval {
         Interval::around(x32)
     }
     fn sqrt(self) -> Interval {

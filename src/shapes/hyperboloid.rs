@@ -41,6 +41,10 @@ pub struct Hyperboloid {
     pub gamma: f32,
     /// `alpha`, `beta`, `gamma` before rounding to `f32` (for the `f64` path).
     pub coefficients_f64: [f64; 3],
+    /// Bounds on the distance of `coefficients_f64` from the exact
+    /// coefficients of `p1`, `p2` (the same formulas in ball arithmetic),
+    /// for the certified method.
+    pub coefficient_radii: [f64; 3],
     /// Largest azimuth, in radians.
     pub phimax: f32,
 }
@@ -67,20 +71,18 @@ impl Hyperboloid {
                 format!("p1 and p2 are at the same height z = {}", p1.z),
             ));
         }
-        let (a, b) = (p1.as_dvec3(), p2.as_dvec3());
-        let d = b - a;
-        let (sa, sb, sc) = radius_quadratic(a, d);
+        let (sa, _, sc) = radius_quadratic::<f64>(
+            p1.to_array().map(f64::from),
+            (p2.as_dvec3() - p1.as_dvec3()).to_array(),
+        );
         if sa == 0.0 && sc == 0.0 {
             return Err(degenerate(
                 "hyperboloid",
                 "the segment lies on the z axis".into(),
             ));
         }
-        // ρ²(v) = sa v² + sb v + sc with v = (z − a.z)/d.z.
-        let dz = d.z;
-        let alpha = sa / (dz * dz);
-        let beta = -2.0 * sa * a.z / (dz * dz) + sb / dz;
-        let gamma = sa * a.z * a.z / (dz * dz) - sb * a.z / dz + sc;
+        let [alpha, beta, gamma] = coefficients::<f64>(p1, p2);
+        let radii = coefficients::<crate::numeric::Ball>(p1, p2).map(|b| b.r);
         Ok(Hyperboloid {
             p1,
             p2,
@@ -91,18 +93,37 @@ impl Hyperboloid {
             beta: beta as f32,
             gamma: gamma as f32,
             coefficients_f64: [alpha, beta, gamma],
+            coefficient_radii: radii,
             phimax: phimax_radians("hyperboloid", phimax_degrees)?,
         })
     }
 }
 
 /// `|a_xy + v·d_xy|² = A v² + B v + C`.
-fn radius_quadratic(a: DVec3, d: DVec3) -> (f64, f64, f64) {
+fn radius_quadratic<T: Real>(a: [T; 3], d: [T; 3]) -> (T, T, T) {
     (
-        d.x * d.x + d.y * d.y,
-        2.0 * (a.x * d.x + a.y * d.y),
-        a.x * a.x + a.y * a.y,
+        d[0] * d[0] + d[1] * d[1],
+        T::of(2.0) * (a[0] * d[0] + a[1] * d[1]),
+        a[0] * a[0] + a[1] * a[1],
     )
+}
+
+/// `alpha`, `beta`, `gamma` of `x² + y² = alpha·z² + beta·z + gamma` for the
+/// segment from `p1` to `p2`: with `ρ²(v) = A v² + B v + C` along the
+/// segment and `v = (z − p1.z)/d_z`. In `f64`, and in ball arithmetic for
+/// the bounds the certified method needs (the same operations, so the
+/// balls' midpoints are the `f64` values).
+fn coefficients<T: Real>(p1: Vec3, p2: Vec3) -> [T; 3] {
+    let a = p1.to_array().map(T::of);
+    let d: [T; 3] = std::array::from_fn(|i| T::of(p2[i]) - a[i]);
+    let (sa, sb, sc) = radius_quadratic(a, d);
+    let dz = d[2];
+    let dz2 = dz * dz;
+    [
+        sa / dz2,
+        T::of(-2.0) * sa * a[2] / dz2 + sb / dz,
+        sa * a[2] * a[2] / dz2 - sb * a[2] / dz + sc,
+    ]
 }
 
 impl Surface for Hyperboloid {
@@ -110,10 +131,11 @@ impl Surface for Hyperboloid {
 
     fn equation<T: Real>(&self, o: [T; 3], d: [T; 3]) -> Equation<T> {
         let [a64, b64, g64] = self.coefficients_f64;
+        let [ra, rb, rg] = self.coefficient_radii;
         let (al, be, ga) = (
-            T::derived(self.alpha, a64),
-            T::derived(self.beta, b64),
-            T::derived(self.gamma, g64),
+            T::derived(self.alpha, a64, ra),
+            T::derived(self.beta, b64, rb),
+            T::derived(self.gamma, g64, rg),
         );
         Equation::Quadratic {
             a: d[0].sq() + d[1].sq() - al * d[2] * d[2],
@@ -203,7 +225,7 @@ impl Surface for Hyperboloid {
         let at = |z: f64| a + (b - a) * ((z - a.z) / (b.z - a.z));
         let q = at(p.z);
         let across = radial(p, q.x.hypot(q.y));
-        let (qa, qb, qc) = radius_quadratic(a, b - a);
+        let (qa, qb, qc) = radius_quadratic(a.to_array(), (b - a).to_array());
         let rho = p.x.hypot(p.y);
         let Some((s0, s1)) = crate::numeric::quadratic::qform_f64(qa, qb, qc - rho * rho) else {
             return across;
@@ -238,7 +260,7 @@ impl Surface for Hyperboloid {
     fn area(&self) -> f32 {
         let (a, b) = (self.p1.as_dvec3(), self.p2.as_dvec3());
         let d = b - a;
-        let (sa, sb, sc) = radius_quadratic(a, d);
+        let (sa, sb, sc) = radius_quadratic(a.to_array(), d.to_array());
         // |(-Ly, Lx, 0) × d|² = dz²·ρ² + (L_xy · d_xy)², with L_xy·d_xy = sb/2 + sa v.
         let dz2 = d.z * d.z;
         let qa = dz2 * sa + sa * sa;
