@@ -334,6 +334,55 @@ impl Transform {
         std::array::from_fn(|r| e(r, 0) * p[0] + e(r, 1) * p[1] + e(r, 2) * p[2] + e(r, 3))
     }
 
+    /// [`Transform::point_ball`] of an exact point (a ray's `f32` origin),
+    /// by one bound per row instead of ball operations: the row's `f64` sum
+    /// `Σ mⱼ pⱼ + m₃` (the same value the balls' midpoints take) and the
+    /// radius `ρ Σ|pⱼ| + ρ_t + γ₄ (Σ|mⱼ pⱼ| + |m₃|)`: the entries' own bounds
+    /// ([`Transform::f64_entry_radius`]) and the sum's rounding (each term
+    /// carries at most four roundings), widened by `1 + 8u` for the
+    /// rounding of the bound itself and against underflow.
+    #[must_use]
+    pub fn point_ball_exact(&self, p: DVec3) -> [Ball; 3] {
+        self.apply_ball_exact(p, true)
+    }
+
+    /// [`Transform::point_ball_exact`] for a vector (the linear part).
+    #[must_use]
+    pub fn vector_ball_exact(&self, v: DVec3) -> [Ball; 3] {
+        self.apply_ball_exact(v, false)
+    }
+
+    #[inline]
+    fn apply_ball_exact(&self, p: DVec3, point: bool) -> [Ball; 3] {
+        if self.identity {
+            return [Ball::exact(p.x), Ball::exact(p.y), Ball::exact(p.z)];
+        }
+        let (m, (rho, rho_t)) = (self.m64(), self.f64_entry_radius());
+        if point && m.row(3) != glam::DVec4::W {
+            let unknown = Ball {
+                v: 0.0,
+                r: f64::INFINITY,
+            };
+            return [unknown; 3];
+        }
+        let u = f64::EPSILON / 2.0;
+        let gamma4 = 4.0 * u / (1.0 - 4.0 * u);
+        let pa = p.abs();
+        let spread = rho * (pa.x + pa.y + pa.z) + if point { rho_t } else { 0.0 };
+        let row = |r: usize| {
+            let (c0, c1, c2) = (m.x_axis[r] * p.x, m.y_axis[r] * p.y, m.z_axis[r] * p.z);
+            let t = if point { m.w_axis[r] } else { 0.0 };
+            let v = ((c0 + c1) + c2) + t;
+            let mag = c0.abs() + c1.abs() + c2.abs() + t.abs();
+            let r = (spread + gamma4 * mag) * (1.0 + 8.0 * u);
+            Ball {
+                v,
+                r: crate::numeric::ball::underflow_safe(r),
+            }
+        };
+        [row(0), row(1), row(2)]
+    }
+
     /// Applies the linear part to a vector in ball arithmetic (see
     /// [`Transform::point_ball`]).
     #[must_use]

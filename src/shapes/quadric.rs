@@ -558,15 +558,8 @@ impl<S: Surface> Quadric<S> {
     fn certified_ball(&self, ray: &Ray) -> Decided {
         use crate::numeric::Ball;
         let w2o = self.common.world_to_object();
-        let ball = |v: Vec3| {
-            [
-                Ball::exact(f64::from(v.x)),
-                Ball::exact(f64::from(v.y)),
-                Ball::exact(f64::from(v.z)),
-            ]
-        };
-        let o = w2o.point_ball(ball(ray.o));
-        let d = w2o.vector_ball(ball(ray.d));
+        let o = w2o.point_ball_exact(ray.o.as_dvec3());
+        let d = w2o.vector_ball_exact(ray.d.as_dvec3());
         let tmax = f64::from(ray.tmax);
         let (t0, t1) = match self.surface.equation::<Ball>(o, d) {
             Equation::None => return Decided::Undecided,
@@ -627,7 +620,11 @@ impl<S: Surface> Quadric<S> {
             if t.lo() as f32 != t.hi() as f32 {
                 return Decided::Undecided;
             }
-            let bx: [Interval; 3] = std::array::from_fn(|i| (o[i] + t * d[i]).interval());
+            let bx: [Interval; 3] = [
+                (o[0] + t * d[0]).interval(),
+                (o[1] + t * d[1]).interval(),
+                (o[2] + t * d[2]).interval(),
+            ];
             match self.surface.clip_certain(bx) {
                 None => return Decided::Undecided,
                 Some(true) => continue,
