@@ -5,20 +5,23 @@
 //! **The frame.** As in the watertight test, the vertices are taken
 //! relative to the ray's origin, the axes permuted so that the direction's
 //! largest component `d_z` is the third, and sheared by `x' = x + sₓ z`,
-//! `y' = y + s_y z` with `sₓ = −dₓ/d_z`, `s_y = −d_y/d_z` (so `|s| ≤ 1`). The
-//! shear has determinant 1, so the signed volumes the exact test decides
-//! on are unchanged: `d·(b × c) = d_z·(b'ₓ c'_y − b'_y c'ₓ)`. The three 2D
-//! edge functions `e₀ = b'ₓc'_y − b'_yc'ₓ`, `e₁` (c, a), `e₂` (a, b) share a
-//! sign exactly when the ray meets the triangle, the barycentrics are
+//! `y' = y + s_y z` with `sₓ = −dₓ/d_z`, `s_y = −d_y/d_z`. The shear has
+//! determinant 1, so the signed volumes the exact test decides on are
+//! unchanged: `d·(b × c) = d_z·(b'ₓ c'_y − b'_y c'ₓ)`. Here the sheared
+//! coordinates are also scaled by `d_z`, `x'' = d_z x − dₓ z`, which needs
+//! no division and multiplies every 2D edge function by `d_z²`, a positive
+//! factor. The three edge functions `e₀ = b''ₓc''_y − b''_yc''ₓ`, `e₁`
+//! (c, a), `e₂` (a, b) share a sign exactly when the ray meets the
+//! triangle, the barycentrics are
 //! `eᵢ / Σe`: the reference's Cramer quotients, rearranged. `t` is taken
 //! from the plane, `n·(p₀ − o) / n·d`, with its own bound (see `plane_t`).
 //!
 //! **The bound.** Unlike the watertight test, the sheared coordinates are
 //! computed in `f64` and their rounding is bounded rather than ignored.
-//! With `u = 2⁻⁵³`: the relative vertex `fl(p − o)` and the shear `fl(sₓ)`
-//! each carry one relative rounding, and `x' = sₓ·z + x` two more (one on
-//! each term), so `|x̂' − x'| ≤ γ₃ Xᵥ` where `Xᵥ = |x| + |sₓ|·|z|` (likewise
-//! `Yᵥ`). Then
+//! With `u = 2⁻⁵³`: the relative vertex `fl(p − o)` carries one relative
+//! rounding, each product of `x'' = d_z·x − dₓ·z` one more and the
+//! difference one, so `|x̂'' − x''| ≤ γ₃ Xᵥ` where `Xᵥ = |d_z|·|x| + |dₓ|·|z|`
+//! (likewise `Yᵥ`). Then
 //!
 //! ```text
 //! |ê₀ − e₀| ≤ 10u·(X_b Y_c + Y_b X_c) + O(u²)
@@ -28,10 +31,10 @@
 //! subtraction). The bound `2⁻⁴⁹ (X_b Y_c + Y_b X_c)`, computed in `f64`
 //! from the rounded `Xᵥ`, `Yᵥ`, is `16u` times it: above the true bound with
 //! room to spare. Nothing overflows or underflows out of the bound's reach:
-//! a non-zero `Xᵥ` is at least `2⁻¹⁴⁹` (a difference of two `f32`) and at
-//! most `2¹³⁰`, so every product lies inside `f64`'s normal range, and an
-//! underflowing product of cancelled coordinates errs by at most `2⁻¹⁰⁷⁴`,
-//! far below the bound. A sign is decided when the computed value is
+//! a non-zero `Xᵥ` is at least `2⁻²⁹⁸` (a product of two non-zero `f32`
+//! quantities) and below `2²⁶⁰`, so every product of two lies inside
+//! `f64`'s normal range, and an underflowing product of cancelled
+//! coordinates errs by at most `2⁻¹⁰⁷⁴`, far below the bound. A sign is decided when the computed value is
 //! farther from 0 than the bound.
 //!
 //! **What escalates.** A ray whose edge functions are not all decided
@@ -91,19 +94,20 @@ fn edge_functions(ray: &Ray, p: [Vec3; 3]) -> Result<[Ball; 3], Decided> {
     };
     let (kx, ky) = ((kz + 1) % 3, (kz + 2) % 3);
     let (o, d) = (ray.o.as_dvec3(), ray.d.as_dvec3());
-    let dz = d[kz];
-    let (sx, sy) = (-d[kx] / dz, -d[ky] / dz);
-    let (asx, asy) = (sx.abs(), sy.abs());
-    // per vertex: the sheared x and y, and their bounds X and Y (plain
-    // products and sums: `fl(fl(sₓz) + x)` errs by γ₃ as an FMA's would)
+    let (dx, dy, dz) = (d[kx], d[ky], d[kz]);
+    let (adx, ady, adz) = (dx.abs(), dy.abs(), dz.abs());
+    // per vertex: x and y sheared and scaled by d_z (no division), and
+    // their bounds X and Y: `fl(fl(d_z x) − fl(dₓ z))` errs by at most
+    // γ₃ (|d_z x| + |dₓ z|)
     let shear = |q: Vec3| {
         let r = q.as_dvec3() - o;
         let (x, y, z) = (r[kx], r[ky], r[kz]);
+        let za = z.abs();
         Sheared {
-            x: sx * z + x,
-            y: sy * z + y,
-            bx: asx * z.abs() + x.abs(),
-            by: asy * z.abs() + y.abs(),
+            x: dz * x - dx * z,
+            y: dz * y - dy * z,
+            bx: adz * x.abs() + adx * za,
+            by: adz * y.abs() + ady * za,
         }
     };
     let v = [shear(p[0]), shear(p[1]), shear(p[2])];
@@ -209,7 +213,7 @@ const U: f64 = f64::EPSILON / 2.0;
 struct Sheared {
     x: f64,
     y: f64,
-    /// `|x| + |sₓ|·|z|` before the shear: the scale of `x`'s error.
+    /// `|d_z|·|x| + |dₓ|·|z|` before the shear: the scale of `x`'s error.
     bx: f64,
     /// The same for `y`.
     by: f64,
@@ -299,16 +303,17 @@ pub(crate) fn exact(ray: &Ray, p: [Vec3; 3]) -> Option<Exact> {
     })
 }
 
-/// The hit point of a certified hit on `p`, and a per-axis bound on its
-/// distance from the exact point. Each coordinate of `o + t·d` from `t`'s
-/// ball, when the ball rounds to one `f32`; for the others (a coordinate
+/// The hit point of a certified hit on `p` (decided or escalated), and a
+/// per-axis bound on its distance from the exact point. Each coordinate of
+/// `o + t·d` from the ball of the plane's `t`, when it rounds to one `f32`; for the others (a coordinate
 /// near 0 far from the origin, such as a floor's height), the intersection
 /// of that ball with the ball of `Σ bᵢ pᵢ` in ball arithmetic; the exact
 /// point rounded when neither rounds to one `f32`.
 #[must_use]
 pub(crate) fn point(ray: &Ray, p: [Vec3; 3]) -> Option<(Vec3, Vec3)> {
     let ulp = |x: Vec3| Vec3::from_array(x.to_array().map(|c| next_up(c.abs()) - c.abs()));
-    if let Decided::Hit { t_ball, .. } = decide(ray, p) {
+    // the plane's t ball holds the exact t of a hit however it was decided
+    if let Some(t_ball) = plane_t(ray, p) {
         let mut out = [0.0f32; 3];
         let mut err = [0.0f32; 3];
         let mut weights: Option<[Ball; 3]> = None;

@@ -828,7 +828,7 @@ impl Report {
             return String::new();
         }
         let mut s = String::from(
-            "\n## How often `certified` asks the reference\n\nPer family (its shapes pooled), the share of rays whose intersection the `certified` method's `f64` balls could not decide, which the exact reference answered; the others are decided on the balls, `t` and the point from their midpoints (the `f64` q-form's).\n\n| family | rays | to the reference | share |\n| --- | ---: | ---: | ---: |\n",
+            "\n## How often `certified` asks the reference\n\nPer family (its shapes pooled), the share of rays on which the `certified` method's `f64` bounds could not decide everything (a quadric's balls; on a mesh, any triangle test, or the order of two triangles at the same rounded `t`), which the exact reference answered; the others are decided on the bounds, with `t` correctly rounded (a quadric's point within its certified box, a triangle's correctly rounded).\n\n| family | rays | to the reference | share |\n| --- | ---: | ---: | ---: |\n",
         );
         let mut families: Vec<Family> = Vec::new();
         for e in &self.escalations {
