@@ -2030,3 +2030,52 @@ fn embree_surface_traces_catmull_clark_as_embrees_own_surface() {
         "{differ_from_triangles} of {both}"
     );
 }
+
+/// `trace --method certified` on a mesh prints what `--method reference`
+/// prints for the hit, `t`, the point, the shape and the triangle: on a ray
+/// through the edge two triangles share (the first in the file wins), a ray
+/// through a vertex, an ordinary ray, a ray at exactly `tmax` and a miss.
+#[test]
+fn trace_certified_on_a_mesh_is_the_reference() {
+    let d = temp_dir("certified-mesh");
+    let scene = write(
+        &d,
+        "s.pbrt",
+        "WorldBegin\nShape \"trianglemesh\" \"point P\" [0 0 0 1 0 0 1 1 0 0 1 0] \"integer indices\" [0 1 2 0 2 3]\nWorldEnd\n",
+    );
+    let rays = write(
+        &d,
+        "r.csv",
+        "ox,oy,oz,dx,dy,dz,tmax\n0.25,0.25,-3,0,0,1,inf\n-1,-2,-3,2,3,3,inf\n0.3,0.6,-3,0.01,0.02,1,inf\n0.3,0.6,-3,0,0,1,3\n2,2,-3,0,0,1,inf\n",
+    );
+    let run = |m: &str| {
+        let o = succeeds(
+            bin()
+                .arg("trace")
+                .arg(&scene)
+                .arg("--rays")
+                .arg(&rays)
+                .args(["--method", m]),
+        );
+        stdout(&o)
+    };
+    let (cert, exact) = (run("certified"), run("reference"));
+    // ray, hit, t, px, py, pz (columns 0-5) and shape, prim (11-12)
+    let pick = |s: &str| -> Vec<String> {
+        s.lines()
+            .skip(1)
+            .map(|l| {
+                let f: Vec<&str> = l.split(',').collect();
+                format!("{} {} {}", f[..6].join(","), f[11], f[12])
+            })
+            .collect()
+    };
+    assert_eq!(pick(&cert), pick(&exact));
+    let rows = pick(&cert);
+    assert_eq!(rows.len(), 5);
+    assert!(rows[0].starts_with("0,1,3,0.25,0.25,0 "), "{}", rows[0]);
+    assert!(rows[0].ends_with(" 0"), "shared edge: the first triangle");
+    assert!(rows[1].starts_with("1,1,1,1,1,0 "), "{}", rows[1]);
+    assert!(rows[3].starts_with("3,1,3,"), "{}", rows[3]);
+    assert!(rows[4].starts_with("4,0,"), "{}", rows[4]);
+}
