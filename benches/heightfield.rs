@@ -13,8 +13,8 @@ use glam::Vec3;
 use ulpray::accel::LazyAggregate;
 use ulpray::embree::{Device, EmbreeScene, SceneConfig};
 use ulpray::geometry::{Ray, Transform};
-use ulpray::scene::{CameraDesc, FilmDesc, Scene};
-use ulpray::shape::{Material, Primitive, Shape, ShapeCommon, ShapeId};
+use ulpray::scene::Scene;
+use ulpray::shape::{Shape, ShapeCommon, ShapeId};
 use ulpray::shapes::{Heightfield, HeightfieldIntersector};
 use ulpray::verify::catalog::Rng;
 use ulpray::Method;
@@ -73,16 +73,7 @@ fn bench(c: &mut Criterion) {
         let hf = terrain(n);
         let mesh = LazyAggregate::new(hf.clone());
         let _ = mesh.refine();
-        let scene = Scene::from_parts(
-            vec![Primitive {
-                shape: hf.clone(),
-                material: Material::default(),
-                emission: None,
-            }],
-            vec![],
-            CameraDesc::default(),
-            FilmDesc::default(),
-        );
+        let scene = Scene::of_shape(hf.clone());
         let embree = EmbreeScene::new(&scene, &device, SceneConfig::default()).unwrap();
         for (kind, rays) in [("steep", rays(false)), ("grazing", rays(true))] {
             // the mesh's BVH is built by its first ray, outside the timing

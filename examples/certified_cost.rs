@@ -22,9 +22,9 @@ use std::sync::Arc;
 use std::time::Instant;
 
 use ulpray::render::Camera;
-use ulpray::scene::{parse_file, CameraDesc, FilmDesc, Scene};
+use ulpray::scene::{parse_file, Scene};
 use ulpray::verify::catalog::{generate, Family, Kind};
-use ulpray::{Material, Method, Primitive, Ray};
+use ulpray::{Method, Ray};
 
 fn usage() -> ! {
     eprintln!("usage: certified_cost family NAME [REPS [METHOD]] | scene FILE [REPS [METHOD]]");
@@ -46,18 +46,7 @@ fn family(name: &str) -> Work {
     let mut work = Vec::new();
     for k in kinds {
         for c in generate(f, k, 400, 1) {
-            let prim = Primitive {
-                shape: c.shape,
-                material: Material::default(),
-                emission: None,
-            };
-            let scene = Scene::from_parts(
-                vec![prim],
-                vec![],
-                CameraDesc::default(),
-                FilmDesc::default(),
-            );
-            work.push((Arc::new(scene), c.ray));
+            work.push((Arc::new(Scene::of_shape(c.shape)), c.ray));
         }
     }
     work

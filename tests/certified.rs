@@ -164,25 +164,15 @@ mod triangles {
 
     use glam::Vec3;
     use ulpray::geometry::{Ray, Transform};
-    use ulpray::scene::{CameraDesc, FilmDesc, Scene};
-    use ulpray::shape::{Material, Primitive, Shape, ShapeId};
+    use ulpray::scene::Scene;
+    use ulpray::shape::{Shape, ShapeId};
     use ulpray::shapes::{certified_triangle_escalations, MeshInput, TriangleMesh};
     use ulpray::verify::catalog::{generate, Family, Kind};
     use ulpray::verify::mesh_reference_f32;
     use ulpray::Method;
 
     fn alone(shape: Arc<dyn Shape>) -> Scene {
-        let prim = Primitive {
-            shape,
-            material: Material::default(),
-            emission: None,
-        };
-        Scene::from_parts(
-            vec![prim],
-            vec![],
-            CameraDesc::default(),
-            FilmDesc::default(),
-        )
+        Scene::of_shape(shape)
     }
 
     fn mesh(p: Vec<Vec3>, indices: Vec<i64>) -> Arc<dyn Shape> {

@@ -23,7 +23,7 @@ use crate::accel::{BuildItem, Bvh, LazyAggregate};
 use crate::geometry::{Ray, Transform};
 use crate::interaction::Hit;
 use crate::method::Method;
-use crate::shape::{Primitive, Shape, ShapeId, ShapeKind};
+use crate::shape::{Material, Primitive, Shape, ShapeId, ShapeKind};
 
 /// What a scene asked for that was not used.
 #[derive(Clone, Debug, Default)]
@@ -288,6 +288,24 @@ impl Scene {
             out.push(MethodNote::HearnBakerOffSpheresAndCylinders(method));
         }
         out
+    }
+
+    /// One shape alone in a scene (default material, no lights, the default
+    /// camera and film), traced as `ulpray trace` traces a scene file: BVH,
+    /// lazy refinement and all.
+    #[must_use]
+    pub fn of_shape(shape: Arc<dyn Shape>) -> Scene {
+        let prim = Primitive {
+            shape,
+            material: Material::default(),
+            emission: None,
+        };
+        Scene::from_parts(
+            vec![prim],
+            vec![],
+            CameraDesc::default(),
+            FilmDesc::default(),
+        )
     }
 
     /// A scene made in code from primitives and lights.

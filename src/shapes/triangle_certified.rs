@@ -265,19 +265,24 @@ pub fn escalations() -> u64 {
     ESCALATIONS.with(std::cell::Cell::get)
 }
 
-/// The exact rational test (the reference crate's).
+/// The reference crate's query for `ray` against the triangle `p`.
 #[cfg(feature = "reference")]
-pub(crate) fn exact(ray: &Ray, p: [Vec3; 3]) -> Option<Exact> {
-    ESCALATIONS.with(|c| c.set(c.get() + 1));
-    use ulpray_reference::{intersect_triangle, TriangleClass, TriangleQuery};
-    let q = TriangleQuery {
+fn query(ray: &Ray, p: [Vec3; 3]) -> ulpray_reference::TriangleQuery {
+    ulpray_reference::TriangleQuery {
         o: ray.o.to_array(),
         d: ray.d.to_array(),
         tmax: ray.tmax,
         p: p.map(|v| v.to_array()),
         uv: None,
-    };
-    let a = intersect_triangle(&q).ok()?;
+    }
+}
+
+/// The exact rational test (the reference crate's).
+#[cfg(feature = "reference")]
+pub(crate) fn exact(ray: &Ray, p: [Vec3; 3]) -> Option<Exact> {
+    ESCALATIONS.with(|c| c.set(c.get() + 1));
+    use ulpray_reference::{intersect_triangle, TriangleClass};
+    let a = intersect_triangle(&query(ray, p)).ok()?;
     if !matches!(a.class, TriangleClass::Hit(_)) {
         return None;
     }
@@ -397,16 +402,10 @@ pub(crate) fn order(ray: &Ray, p: [Vec3; 3], q: [Vec3; 3]) -> Ordering {
 #[cfg(feature = "reference")]
 fn exact_order(ray: &Ray, p: [Vec3; 3], q: [Vec3; 3]) -> Ordering {
     ESCALATIONS.with(|c| c.set(c.get() + 1));
-    use ulpray_reference::{intersect_triangle, TriangleQuery};
     let t = |v: [Vec3; 3]| {
-        let query = TriangleQuery {
-            o: ray.o.to_array(),
-            d: ray.d.to_array(),
-            tmax: ray.tmax,
-            p: v.map(|x| x.to_array()),
-            uv: None,
-        };
-        intersect_triangle(&query).ok().and_then(|a| a.t_exact)
+        ulpray_reference::intersect_triangle(&query(ray, v))
+            .ok()
+            .and_then(|a| a.t_exact)
     };
     match (t(p), t(q)) {
         (Some(x), Some(y)) => x.cmp(&y),

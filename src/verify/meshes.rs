@@ -9,7 +9,7 @@ use super::catalog::Rng;
 use crate::geometry::{Ray, Transform};
 use crate::method::Method;
 use crate::scene::{CameraDesc, FilmDesc, Scene};
-use crate::shape::{Material, Primitive, ShapeId};
+use crate::shape::ShapeId;
 use crate::shapes::{MeshInput, TriangleMesh};
 
 /// A closed UV-sphere mesh of `rings × segments` quads (two triangles each,
@@ -81,15 +81,10 @@ pub fn uv_sphere(
 #[must_use]
 pub fn sphere_scene(rings: u32, segments: u32, r: f32, centre: Vec3, jitter: f32) -> Scene {
     let mesh = uv_sphere(rings, segments, r, centre, jitter, 5);
-    let prim = match TriangleMesh::new(mesh, Transform::IDENTITY, false, ShapeId(1)) {
-        Ok(m) => vec![Primitive {
-            shape: Arc::new(m),
-            material: Material::default(),
-            emission: None,
-        }],
-        Err(_) => vec![],
-    };
-    Scene::from_parts(prim, vec![], CameraDesc::default(), FilmDesc::default())
+    match TriangleMesh::new(mesh, Transform::IDENTITY, false, ShapeId(1)) {
+        Ok(m) => Scene::of_shape(Arc::new(m)),
+        Err(_) => Scene::from_parts(vec![], vec![], CameraDesc::default(), FilmDesc::default()),
+    }
 }
 
 /// Rays from random points within `spread·r` of the centre, aimed at the

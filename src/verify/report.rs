@@ -13,8 +13,7 @@ use super::catalog::{generate, variants, Case, Family, Kind};
 use super::{measure, query, reference, Measure, Verdict};
 use crate::interaction::Hit;
 use crate::method::Method;
-use crate::scene::{CameraDesc, FilmDesc, Scene};
-use crate::shape::{Material, Primitive};
+use crate::scene::Scene;
 use crate::shard::Shard;
 
 /// What to run.
@@ -305,19 +304,7 @@ pub fn run(config: &Config, progress: &(dyn Fn(usize, usize) + Sync)) -> Report 
             // traces it (BVH and all), so that the figures can be reproduced there.
             let scenes: Vec<Scene> = variants(family, kind, config.seed)
                 .into_iter()
-                .map(|v| {
-                    let prim = Primitive {
-                        shape: v.shape,
-                        material: Material::default(),
-                        emission: None,
-                    };
-                    Scene::from_parts(
-                        vec![prim],
-                        vec![],
-                        CameraDesc::default(),
-                        FilmDesc::default(),
-                    )
-                })
+                .map(|v| Scene::of_shape(v.shape))
                 .collect();
             let trace =
                 |c: &Case, m: Method| scenes[c.variant].intersect(&c.ray, m).map(|(_, h)| h);
