@@ -17,7 +17,8 @@ fn decides(shape: &dyn Shape, ray: &Ray) -> bool {
 }
 
 /// Every quadric family and shape, 150 rays each: no disagreement with the
-/// exact answer (hit or miss, root, clip), and `t` the correct rounding,
+/// exact answer (hit or miss, root, clip; the shadow ray's occlusion too),
+/// and `t` the correct rounding,
 /// where the balls decided (a ball that rounds to one `f32`) and where the
 /// reference answered; both levels are used.
 #[test]
@@ -30,6 +31,14 @@ fn certified_agrees_with_the_reference_on_every_quadric_family() {
                     continue;
                 };
                 let got = c.shape.intersect(&c.ray, Method::Certified);
+                assert_eq!(
+                    c.shape.intersect_p(&c.ray, Method::Certified),
+                    exact.hit.is_some(),
+                    "shadow ray, {} {}: {:?}",
+                    family.name(),
+                    kind.name(),
+                    c.ray
+                );
                 let m = measure(c.shape.as_ref(), &c.ray, got.as_ref(), &exact);
                 assert_eq!(
                     m.verdict,

@@ -53,6 +53,8 @@ pub struct BasicHit {
 enum Decided {
     /// A hit, certain, its `t` in the units of the ray decided on.
     Hit(BasicHit),
+    /// A hit, certain, for a shadow ray: no `t`, point or rounding asked.
+    Occluded,
     /// Certainly no hit in `(0, tmax]`.
     Miss,
     /// Some decision could not be taken on the intervals.
@@ -218,9 +220,9 @@ impl<S: Surface> Quadric<S> {
                 let (h, k2) = self.basic_interval(&world)?;
                 (h, k.then(k2))
             }
-            Method::Certified => match self.certified_ball(&world) {
+            Method::Certified => match self.certified_ball(&world, true) {
                 Decided::Hit(h) => (h, k),
-                Decided::Miss => return None,
+                Decided::Miss | Decided::Occluded => return None,
                 Decided::Undecided => (self.certified_escalated(&world)?, k),
             },
             Method::Textbook
@@ -538,7 +540,7 @@ impl<S: Surface> Quadric<S> {
     /// counts as the escalation rate.
     #[must_use]
     pub fn certified_decides(&self, ray: &Ray) -> bool {
-        !matches!(self.certified_ball(ray), Decided::Undecided)
+        !matches!(self.certified_ball(ray, true), Decided::Undecided)
     }
 
     /// The certified method's decisions, on `f64` balls
@@ -554,8 +556,10 @@ impl<S: Surface> Quadric<S> {
     /// root straddling 0 or `tmax` or an `f32` rounding boundary (so that a
     /// decided `t` is the correct rounding), and a point box `o + [t]·d` (rounded out
     /// to `f32`) straddling a clipping boundary ([`Surface::clip_certain`])
-    /// leave the ray undecided, for the reference.
-    fn certified_ball(&self, ray: &Ray) -> Decided {
+    /// leave the ray undecided, for the reference. With `full` false (a
+    /// shadow ray) a certain hit is [`Decided::Occluded`]: no rounding check,
+    /// no point.
+    fn certified_ball(&self, ray: &Ray, full: bool) -> Decided {
         use crate::numeric::Ball;
         let w2o = self.common.world_to_object();
         let o = w2o.point_ball_exact(ray.o.as_dvec3());
@@ -617,7 +621,7 @@ impl<S: Surface> Quadric<S> {
             }
             // a ball that straddles an f32 rounding boundary: only the
             // exact t can say which f32 is the correct rounding
-            if t.lo() as f32 != t.hi() as f32 {
+            if full && t.lo() as f32 != t.hi() as f32 {
                 return Decided::Undecided;
             }
             let bx: [Interval; 3] = [
@@ -628,6 +632,7 @@ impl<S: Surface> Quadric<S> {
             match self.surface.clip_certain(bx) {
                 None => return Decided::Undecided,
                 Some(true) => continue,
+                Some(false) if !full => return Decided::Occluded,
                 Some(false) => {
                     let mid = |v: [Ball; 3]| DVec3::new(v[0].v, v[1].v, v[2].v);
                     let h = self.certified_values(ray, (t, mid(o), mid(d)), bx);
@@ -1091,8 +1096,17 @@ impl<S: Surface> Shape for Quadric<S> {
         })
     }
 
+    /// Whether the ray hits. For the certified method, the decisions alone
+    /// (no `t` to round, no point), the reference where they cannot be taken.
     fn intersect_p(&self, ray: &Ray, method: Method) -> bool {
-        self.basic_intersect(ray, method).is_some()
+        if method.on_quadric() != Method::Certified {
+            return self.basic_intersect(ray, method).is_some();
+        }
+        match self.certified_ball(ray, false) {
+            Decided::Hit(_) | Decided::Occluded => true,
+            Decided::Miss => false,
+            Decided::Undecided => self.certified_escalated(ray).is_some(),
+        }
     }
 
     /// The hit's own bound (the interval method's box, the certified
