@@ -159,13 +159,75 @@ pub trait Surface: Send + Sync + fmt::Debug {
 pub struct Quadric<S> {
     common: ShapeCommon,
     surface: S,
+    /// A world-space ball that holds the whole shape (see
+    /// [`enclosing_ball`]), for the certified method's quick misses.
+    reach: Option<(DVec3, f64)>,
+}
+
+/// A world-space ball `(centre, radius)` that holds every point of the exact
+/// shape: the object box's centre through the `f32` matrix (which is the
+/// transform, exactly) in `f64`, and the half-diagonal (widened for the
+/// box's own `f32` rounding) times a bound on the linear part's largest
+/// stretch, widened by `2⁻⁴⁰` of every magnitude
+/// involved, far above the `f64` roundings of the centre and the norm.
+/// `None` for an empty or unbounded box or a projective matrix.
+fn enclosing_ball(b: Bounds3, common: &ShapeCommon) -> Option<(DVec3, f64)> {
+    let (lo, hi) = (b.min.as_dvec3(), b.max.as_dvec3());
+    if b.is_empty() || !lo.is_finite() || !hi.is_finite() {
+        return None;
+    }
+    let m = common.object_to_world.matrix().as_dmat4();
+    if m.row(3) != glam::DVec4::W {
+        return None;
+    }
+    let c = (lo + hi) * 0.5;
+    // the box's `f32` bounds may fall an ulp or so inside the exact surface
+    // (a hyperboloid's largest radius is an `f32` hypot): widened by 2⁻¹⁸ of
+    // their magnitude
+    let half = ((hi - lo) * 0.5).length()
+        + 2f64.powi(-18) * (lo.abs().max_element() + hi.abs().max_element());
+    let cw = m.transform_point3(c);
+    // the largest stretch: ‖M‖₂² is at most the largest absolute row sum of
+    // MᵀM (Gershgorin), which is 1 for a rotation and s² for a scale s;
+    // MᵀM's roundings are within 2⁻⁴⁰ of the squared Frobenius norm
+    let lin = glam::DMat3::from_mat4(m);
+    let g = lin.transpose() * lin;
+    let fro2 = g.x_axis.x + g.y_axis.y + g.z_axis.z;
+    let rows = g.transpose();
+    let stretch = (rows.x_axis.abs().element_sum())
+        .max(rows.y_axis.abs().element_sum())
+        .max(rows.z_axis.abs().element_sum())
+        + 2f64.powi(-40) * fro2;
+    let stretch = stretch.sqrt();
+    let slack = 2f64.powi(-40)
+        * (cw.abs().max_element()
+            + m.w_axis.truncate().abs().max_element()
+            + fro2.sqrt() * (c.abs().max_element() + half));
+    let r = (half * stretch + slack) * (1.0 + 2f64.powi(-40));
+    (cw.is_finite() && r.is_finite()).then_some((cw, r))
+}
+
+/// Whether the line of `ray` certainly passes outside the ball `(c, r)`:
+/// the distance `|(c − o) × d| / |d|` above `r` by more than the `f64`
+/// roundings of the test (`2⁻⁴⁸ |c − o|` covers them many times over).
+fn misses_ball(ray: &Ray, (c, r): (DVec3, f64)) -> bool {
+    let (o, d) = (ray.o.as_dvec3(), ray.d.as_dvec3());
+    let v = c - o;
+    let w = v.cross(d);
+    let reach = r + 2f64.powi(-48) * v.abs().max_element() * 3.0;
+    w.length_squared() > reach * reach * d.length_squared() * (1.0 + 2f64.powi(-40))
 }
 
 impl<S: Surface> Quadric<S> {
     /// Places `surface` by `common`.
     #[must_use]
     pub fn new(surface: S, common: ShapeCommon) -> Self {
-        Self { common, surface }
+        let reach = enclosing_ball(surface.object_bound(), &common);
+        Self {
+            common,
+            surface,
+            reach,
+        }
     }
 
     /// The surface's parameters.
@@ -561,6 +623,10 @@ impl<S: Surface> Quadric<S> {
     /// no point.
     fn certified_ball(&self, ray: &Ray, full: bool) -> Decided {
         use crate::numeric::Ball;
+        // a ray far from the whole shape: no coefficients needed
+        if self.reach.is_some_and(|b| misses_ball(ray, b)) {
+            return Decided::Miss;
+        }
         let w2o = self.common.world_to_object();
         let o = w2o.point_ball_exact(ray.o.as_dvec3());
         let d = w2o.vector_ball_exact(ray.d.as_dvec3());

@@ -85,23 +85,32 @@ pub(crate) enum Decided {
 #[inline]
 fn edge_functions(ray: &Ray, p: [Vec3; 3]) -> Result<[Ball; 3], Decided> {
     let ad = ray.d.abs();
-    let kz = if ad.x > ad.y && ad.x > ad.z {
-        0
+    // the axes permuted so that the direction's largest component is the
+    // third (a constant permutation per branch: no indexing at run time)
+    if ad.x > ad.y && ad.x > ad.z {
+        edges_in::<1, 2, 0>(ray, p)
     } else if ad.y > ad.z {
-        1
+        edges_in::<2, 0, 1>(ray, p)
     } else {
-        2
-    };
-    let (kx, ky) = ((kz + 1) % 3, (kz + 2) % 3);
+        edges_in::<0, 1, 2>(ray, p)
+    }
+}
+
+/// [`edge_functions`] with the axes `KX`, `KY`, `KZ`.
+#[inline(always)]
+fn edges_in<const KX: usize, const KY: usize, const KZ: usize>(
+    ray: &Ray,
+    p: [Vec3; 3],
+) -> Result<[Ball; 3], Decided> {
     let (o, d) = (ray.o.as_dvec3(), ray.d.as_dvec3());
-    let (dx, dy, dz) = (d[kx], d[ky], d[kz]);
+    let (dx, dy, dz) = (d[KX], d[KY], d[KZ]);
     let (adx, ady, adz) = (dx.abs(), dy.abs(), dz.abs());
     // per vertex: x and y sheared and scaled by d_z (no division), and
     // their bounds X and Y: `fl(fl(d_z x) − fl(dₓ z))` errs by at most
     // γ₃ (|d_z x| + |dₓ z|)
     let shear = |q: Vec3| {
         let r = q.as_dvec3() - o;
-        let (x, y, z) = (r[kx], r[ky], r[kz]);
+        let (x, y, z) = (r[KX], r[KY], r[KZ]);
         let za = z.abs();
         Sheared {
             x: dz * x - dx * z,
