@@ -301,6 +301,31 @@ mod triangles {
         assert!(scene.intersect(&short, Method::Certified).is_none());
     }
 
+    /// The same two planes as two shapes of one scene: of their hits at the
+    /// same rounded `t`, the scene takes the exactly nearer (the reference's
+    /// choice), not the smaller shape id as the other methods do.
+    #[test]
+    fn the_exactly_nearer_of_two_shapes_wins() {
+        let src = format!(
+            "WorldBegin\n\
+             Shape \"trianglemesh\" \"point P\" [-4 -4 1 4 -4 1 0 4 1] \"integer indices\" [0 1 2]\n\
+             Shape \"trianglemesh\" \"point P\" [0 -4 1 1 -4 {} 0 4 1] \"integer indices\" [0 1 2]\n\
+             WorldEnd\n",
+            1.0 - 2f64.powi(-22)
+        );
+        let scene =
+            ulpray::scene::parse_source(&src, "two planes", std::path::Path::new(".")).unwrap();
+        let ray = Ray::new(Vec3::new(0.25, 0.0, -2.0), Vec3::Z);
+        let (i, h) = scene.intersect(&ray, Method::Certified).unwrap();
+        let (j, e) = ulpray::verify::scene_reference(&scene, &ray)
+            .unwrap()
+            .unwrap();
+        assert_eq!((i, h.t), (j, e.hit.t));
+        assert_eq!((i, h.t), (1, 3.0));
+        let (k, w) = scene.intersect(&ray, Method::Watertight).unwrap();
+        assert_eq!((k, w.t), (0, 3.0));
+    }
+
     /// Two triangles whose hits round to the same `f32` `t`: when they
     /// differ exactly the exactly nearer wins, not the smaller index (their
     /// balls are apart: no exact test); when the planes cross at the hit the

@@ -483,8 +483,16 @@ impl Scene {
     /// The nearest hit with `0 < t <= ray.tmax`; of hits at the same `t`, the
     /// one with the smaller shape id, so that the answer does not depend on
     /// the BVH's layout. Returns the primitive's index too.
+    ///
+    /// The certified method's `t` are correctly rounded, so only hits at the
+    /// same `f32` `t` on two shapes can be out of order: those are ordered
+    /// as the reference orders them ([`crate::verify::scene_reference`]: by
+    /// their exact `t` rounded to `f64`, then by primitive index), and the
+    /// boxes cull beyond the next `f32` (feature `reference`; without it,
+    /// by shape id).
     #[must_use]
     pub fn intersect(&self, ray: &Ray, method: Method) -> Option<(usize, Hit)> {
+        let certified = method == Method::Certified;
         let mut best: Option<(usize, Hit)> = None;
         self.bvh.traverse(ray, |i, tmax| {
             // The shape sees the ray's own tmax, not the current best: a method
@@ -494,15 +502,47 @@ impl Scene {
             if let Some(h) = self.primitives[i].shape.intersect(ray, method) {
                 let better = match &best {
                     None => true,
+                    Some((j, b)) if certified && h.t == b.t && i != *j => {
+                        self.exactly_nearer(ray, i, *j)
+                    }
                     Some((_, b)) => h.t < b.t || (h.t == b.t && h.dg.shape < b.dg.shape),
                 };
                 if better {
                     best = Some((i, h));
                 }
             }
-            Some(best.as_ref().map_or(tmax, |(_, b)| b.t))
+            Some(best.as_ref().map_or(tmax, |(_, b)| {
+                if certified {
+                    crate::numeric::next_up(b.t)
+                } else {
+                    b.t
+                }
+            }))
         });
         best
+    }
+
+    /// Whether primitive `i`'s exact hit comes before primitive `j`'s as the
+    /// reference orders them (the `f64` rounding of the exact `t`, then the
+    /// primitive index).
+    #[cfg(feature = "reference")]
+    fn exactly_nearer(&self, ray: &Ray, i: usize, j: usize) -> bool {
+        let t = |k: usize| {
+            crate::verify::shape_reference(self.primitives[k].shape.as_ref(), ray)
+                .ok()
+                .flatten()
+                .map(|e| e.t64)
+        };
+        match (t(i), t(j)) {
+            (Some(a), Some(b)) => a < b || (a == b && i < j),
+            _ => self.primitives[i].shape.id() < self.primitives[j].shape.id(),
+        }
+    }
+
+    /// Without the reference: the smaller shape id.
+    #[cfg(not(feature = "reference"))]
+    fn exactly_nearer(&self, _ray: &Ray, i: usize, j: usize) -> bool {
+        self.primitives[i].shape.id() < self.primitives[j].shape.id()
     }
 
     /// Whether anything other than shape `skip` is hit in `(0, ray.tmax]`.
