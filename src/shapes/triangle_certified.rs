@@ -12,9 +12,9 @@
 //! no division and multiplies every 2D edge function by `d_z²`, a positive
 //! factor. The three edge functions `e₀ = b''ₓc''_y − b''_yc''ₓ`, `e₁`
 //! (c, a), `e₂` (a, b) share a sign exactly when the ray meets the
-//! triangle, the barycentrics are
-//! `eᵢ / Σe`: the reference's Cramer quotients, rearranged. `t` is taken
-//! from the plane, `n·(p₀ − o) / n·d`, with its own bound (see `plane_t`).
+//! triangle, and the barycentrics are `eᵢ / Σe`: the reference's Cramer
+//! quotients, rearranged. `t` is taken from the plane, `n·(p₀ − o) / n·d`,
+//! with its own bound (see `plane_t`).
 //!
 //! **The bound.** Unlike the watertight test, the sheared coordinates are
 //! computed in `f64` and their rounding is bounded rather than ignored.
@@ -24,18 +24,18 @@
 //! (likewise `Yᵥ`). Then
 //!
 //! ```text
-//! |ê₀ − e₀| ≤ 10u·(X_b Y_c + Y_b X_c) + O(u²)
+//! |ê₀ − e₀| ≤ 8u·(X_b Y_c + Y_b X_c) + O(u²)
 //! ```
 //!
-//! (`8u` from the perturbed inputs, `2u` from the two products and the
+//! (`6u` from the perturbed inputs, `2u` from the two products and the
 //! subtraction). The bound `2⁻⁴⁹ (X_b Y_c + Y_b X_c)`, computed in `f64`
-//! from the rounded `Xᵥ`, `Yᵥ`, is `16u` times it: above the true bound with
-//! room to spare. Nothing overflows or underflows out of the bound's reach:
-//! a non-zero `Xᵥ` is at least `2⁻²⁹⁸` (a product of two non-zero `f32`
+//! from the rounded `Xᵥ`, `Yᵥ`, is `16u` times the sum: twice the true
+//! bound. Nothing overflows or underflows out of the bound's reach: a
+//! non-zero `Xᵥ` is at least `2⁻²⁹⁸` (a product of two non-zero `f32`
 //! quantities) and below `2²⁶⁰`, so every product of two lies inside
 //! `f64`'s normal range, and an underflowing product of cancelled
-//! coordinates errs by at most `2⁻¹⁰⁷⁴`, far below the bound. A sign is decided when the computed value is
-//! farther from 0 than the bound.
+//! coordinates errs by at most `2⁻¹⁰⁷⁴`, far below the bound. A sign is
+//! decided when the computed value is farther from 0 than the bound.
 //!
 //! **What escalates.** A ray whose edge functions are not all decided
 //! (within about `10⁻¹⁵` of the triangle's size of an edge or a vertex, or
