@@ -22,7 +22,7 @@ fn count(v: &[(&str, usize)], name: &str) -> usize {
 
 // The measured levels (200,000 rays each, aimed at the meshes' edges and
 // vertices from inside; `cargo test --release --test meshes -- --nocapture`
-// prints them): the watertight method misses none; the others' levels are
+// prints them): the watertight and certified methods miss none; the others' levels are
 // asserted as measured, with room for Embree's own run-to-run variation.
 const RAYS: usize = 200_000;
 
@@ -32,6 +32,7 @@ fn closed_jittered_sphere_from_inside() {
     let m = misses(&scene, &rays);
     println!("jittered sphere, {RAYS} rays from inside: {m:?}");
     assert_eq!(count(&m, "watertight"), 0);
+    assert_eq!(count(&m, "certified"), 0);
     assert_eq!(count(&m, "algebraic"), MEASURED_NEAR[0]);
     assert_eq!(count(&m, "cramer"), MEASURED_NEAR[1]);
     assert_eq!(count(&m, "moller-trumbore"), MEASURED_NEAR[2]);
@@ -45,6 +46,7 @@ fn fine_sphere_far_from_the_origin() {
     let m = misses(&scene, &rays);
     println!("fine sphere at |c| = 7.1e3, {RAYS} rays from inside: {m:?}");
     assert_eq!(count(&m, "watertight"), 0);
+    assert_eq!(count(&m, "certified"), 0);
     assert_eq!(count(&m, "algebraic"), MEASURED_FAR[0]);
     assert_eq!(count(&m, "cramer"), MEASURED_FAR[1]);
     assert_eq!(count(&m, "moller-trumbore"), MEASURED_FAR[2]);

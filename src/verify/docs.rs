@@ -224,7 +224,9 @@ pub fn pitfalls_markdown(
              edge by computed barycentrics or cross products, each rounded on its own, can let it \
              through both (a crack) or count it twice. The watertight test (Woop, Benthin and Wald 2013) \
              decides every edge by the same 2D edge function for both triangles, and recomputes it in \
-             `f64` when it comes out exactly 0, so no ray passes. Measured with rays from inside closed \
+             `f64` when it comes out exactly 0, so no ray passes; the certified test decides each edge \
+             exactly (an edge function the bound cannot sign goes to exact rationals), so none passes \
+             either. Measured with rays from inside closed \
              meshes, aimed at points on their edges and at their vertices (the test \
              `cargo test --release --test meshes`, the same cases):\n"
         );
