@@ -9,11 +9,11 @@
 //! to half the smallest subnormal to underflow; only then is a few times
 //! that subnormal added to the radius ([`underflow_safe`]). An exact zero (a sum
 //! that cancels, a product with an exact zero factor) keeps radius 0. This
-//! matters for speed as much as for tightness: on x86-64 every operation
-//! with a subnormal operand or result takes a microcode assist (about
-//! 40–75 ns against under 1 ns, measured on this project's machine), and a
-//! subnormal radius on every exact zero (a transform's zero entries, a
-//! coordinate that is 0) would put one on every later operation.
+//! matters for speed as much as for tightness: on x86-64 a multiplication
+//! with a subnormal operand or result takes a microcode assist, tens of
+//! times the cost of a plain one, and a subnormal radius on every exact
+//! zero (a transform's zero entries, a coordinate that is 0) would put one
+//! on every later operation.
 //!
 //! The certified method's second level: far cheaper than intervals whose
 //! ends are rounded outward one operation at a time, and 2²⁹ times tighter
