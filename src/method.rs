@@ -100,6 +100,16 @@ impl Method {
         Method::Certified,
     ];
 
+    /// Whether the method works on the ray with its direction scaled by a
+    /// power of two ([`crate::Ray::unit_scaled`]): every method but the
+    /// certified one, whose `f64` arithmetic has the range and whose `t`,
+    /// rounded for a scaled ray among the `f32` subnormals, would not be the
+    /// rounding of the ray's own `t`.
+    #[must_use]
+    pub fn scales_the_ray(self) -> bool {
+        self != Method::Certified
+    }
+
     /// Whether this is a method for triangles only (quadrics then use the
     /// q-form).
     #[must_use]

@@ -30,7 +30,17 @@ fn certified_agrees_with_the_reference_on_every_quadric_family() {
                 let Ok(exact) = reference(c.shape.as_ref(), &c.ray) else {
                     continue;
                 };
+                let before = ulpray::shapes::certified_escalations();
                 let got = c.shape.intersect(&c.ray, Method::Certified);
+                // the escalation count (the report's) moves exactly when the
+                // balls leave the ray undecided
+                assert_eq!(
+                    ulpray::shapes::certified_escalations() != before,
+                    !decides(c.shape.as_ref(), &c.ray),
+                    "{} {}",
+                    family.name(),
+                    kind.name()
+                );
                 assert_eq!(
                     c.shape.intersect_p(&c.ray, Method::Certified),
                     exact.hit.is_some(),
@@ -175,7 +185,7 @@ mod triangles {
     use ulpray::geometry::{Ray, Transform};
     use ulpray::scene::Scene;
     use ulpray::shape::{Shape, ShapeId};
-    use ulpray::shapes::{certified_triangle_escalations, MeshInput, TriangleMesh};
+    use ulpray::shapes::{certified_escalations, MeshInput, TriangleMesh};
     use ulpray::verify::catalog::{generate, Family, Kind};
     use ulpray::verify::mesh_reference_f32;
     use ulpray::Method;
@@ -201,9 +211,9 @@ mod triangles {
     fn is_exact(shape: &Arc<dyn Shape>, scene: &Scene, ray: &Ray, what: &str) -> bool {
         let data = shape.refine().expect("a mesh");
         let exact = mesh_reference_f32(&data, ray).expect("reference");
-        let before = certified_triangle_escalations();
+        let before = certified_escalations();
         let by_bvh = scene.intersect(ray, Method::Certified).map(|(_, h)| h);
-        let escalated = certified_triangle_escalations() != before;
+        let escalated = certified_escalations() != before;
         let by_shape = shape.intersect(ray, Method::Certified);
         for got in [by_bvh, by_shape] {
             assert_eq!(got.is_some(), exact.is_some(), "{what}: {ray:?}");

@@ -279,7 +279,7 @@ impl Shape for LazyAggregate {
         if m.data.shadow_alpha_zero {
             return false;
         }
-        let (ray, _) = ray.unit_scaled_if(method.on_triangle() != Method::Certified);
+        let (ray, _) = ray.unit_scaled_if(method.scales_the_ray());
         let ray = &ray;
         let mut hit = false;
         m.bvh.traverse_positions(ray, |pos, tmax| {

@@ -310,34 +310,10 @@ impl Transform {
         )
     }
 
-    /// Applies to a point in ball arithmetic with the `f64` matrix, each
-    /// entry a ball of its radius from [`Transform::f64_entry_radius`]: the result
-    /// holds the exact transform of every point of the input balls
-    /// (affine transforms; a projective one gives balls of unknown value).
-    #[must_use]
-    pub fn point_ball(&self, p: [Ball; 3]) -> [Ball; 3] {
-        if self.identity {
-            return p;
-        }
-        let (m, (rho, rho_t)) = (self.m64(), self.f64_entry_radius());
-        let e = |r: usize, c: usize| Ball {
-            v: m.col(c)[r],
-            r: if c == 3 { rho_t } else { rho },
-        };
-        if m.row(3) != glam::DVec4::W {
-            let unknown = Ball {
-                v: 0.0,
-                r: f64::INFINITY,
-            };
-            return [unknown; 3];
-        }
-        std::array::from_fn(|r| e(r, 0) * p[0] + e(r, 1) * p[1] + e(r, 2) * p[2] + e(r, 3))
-    }
-
-    /// [`Transform::point_ball`] of an exact point (a ray's `f32` origin),
-    /// by one bound per row instead of ball operations: the row's `f64` sum
-    /// `Σ mⱼ pⱼ + m₃` (the same value the balls' midpoints take) and the
-    /// radius `ρ Σ|pⱼ| + ρ_t + γ₄ (Σ|mⱼ pⱼ| + |m₃|)`: the entries' own bounds
+    /// Applies to an exact point (a ray's `f32` origin) with the `f64`
+    /// matrix, as balls that hold the exact transform of the point (affine
+    /// transforms; a projective one gives balls of unknown value): per row,
+    /// the `f64` sum `Σ mⱼ pⱼ + m₃` and the radius `ρ Σ|pⱼ| + ρ_t + γ₄ (Σ|mⱼ pⱼ| + |m₃|)`: the entries' own bounds
     /// ([`Transform::f64_entry_radius`]) and the sum's rounding (each term
     /// carries at most four roundings), widened by `1 + 8u` for the
     /// rounding of the bound itself and against underflow.
@@ -381,21 +357,6 @@ impl Transform {
             }
         };
         [row(0), row(1), row(2)]
-    }
-
-    /// Applies the linear part to a vector in ball arithmetic (see
-    /// [`Transform::point_ball`]).
-    #[must_use]
-    pub fn vector_ball(&self, v: [Ball; 3]) -> [Ball; 3] {
-        if self.identity {
-            return v;
-        }
-        let (m, (rho, _)) = (self.m64(), self.f64_entry_radius());
-        let e = |r: usize, c: usize| Ball {
-            v: m.col(c)[r],
-            r: rho,
-        };
-        std::array::from_fn(|r| e(r, 0) * v[0] + e(r, 1) * v[1] + e(r, 2) * v[2])
     }
 
     /// Applies to a point in `f64` (the f64 matrix: exact for a scene matrix,

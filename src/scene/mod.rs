@@ -527,6 +527,7 @@ impl Scene {
     /// primitive index).
     #[cfg(feature = "reference")]
     fn exactly_nearer(&self, ray: &Ray, i: usize, j: usize) -> bool {
+        crate::shapes::note_certified_escalation();
         let t = |k: usize| {
             crate::verify::shape_reference(self.primitives[k].shape.as_ref(), ray)
                 .ok()

@@ -453,7 +453,7 @@ impl Shape for Heightfield {
             return false;
         };
         let data = &refined.data;
-        let (ray, _) = ray.unit_scaled_if(method.on_triangle() != Method::Certified);
+        let (ray, _) = ray.unit_scaled_if(method.scales_the_ray());
         let ray = &ray;
         let mut hit = false;
         self.walk(ray, |i, j| {

@@ -174,7 +174,7 @@ pub fn intersect_all(data: &Arc<MeshData>, ray: &Ray, method: Method) -> Option<
 /// geometry built.
 #[must_use]
 pub fn any_hit(data: &MeshData, ray: &Ray, method: Method) -> bool {
-    let (ray, _) = ray.unit_scaled_if(method.on_triangle() != Method::Certified);
+    let (ray, _) = ray.unit_scaled_if(method.scales_the_ray());
     !data.shadow_alpha_zero
         && (0..data.tris.len()).any(|k| {
             let [a, b, c] = data.vertices(k);

@@ -32,7 +32,6 @@ mod sphere;
 pub mod subdiv;
 pub(crate) mod triangle;
 mod triangle_certified;
-pub use triangle_certified::escalations as certified_triangle_escalations;
 
 pub use cone::Cone;
 pub use cylinder::Cylinder;
@@ -433,3 +432,24 @@ mod tests;
 
 #[cfg(test)]
 mod triangle_tests;
+
+thread_local! {
+    /// How many times the certified method on this thread asked the exact
+    /// reference.
+    static CERTIFIED_ESCALATIONS: std::cell::Cell<u64> = const { std::cell::Cell::new(0) };
+}
+
+/// How many times the certified method on this thread has asked the exact
+/// reference so far: a quadric its balls left undecided, a triangle test
+/// its bound left undecided, the order of two triangles or two shapes at
+/// the same rounded `t`. The report's escalation count reads it before and
+/// after a ray.
+#[must_use]
+pub fn certified_escalations() -> u64 {
+    CERTIFIED_ESCALATIONS.with(std::cell::Cell::get)
+}
+
+/// Counts one question of the certified method to the reference.
+pub(crate) fn note_certified_escalation() {
+    CERTIFIED_ESCALATIONS.with(|c| c.set(c.get() + 1));
+}

@@ -275,7 +275,7 @@ impl<S: Surface> Quadric<S> {
     /// A triangle method means [`Method::QForm`] here ([`Method::on_quadric`]).
     pub fn basic_intersect(&self, ray: &Ray, method: Method) -> Option<BasicHit> {
         let method = method.on_quadric();
-        let (world, k) = ray.unit_scaled_if(method != Method::Certified);
+        let (world, k) = ray.unit_scaled_if(method.scales_the_ray());
         let (mut hit, k) = match method {
             Method::F64QForm => (self.basic_f64(&world)?, k),
             Method::Interval => {
@@ -715,6 +715,7 @@ impl<S: Surface> Quadric<S> {
     /// (feature `reference` off), or where it cannot decide, the `f64`
     /// method's.
     fn certified_escalated(&self, ray: &Ray) -> Option<BasicHit> {
+        super::note_certified_escalation();
         #[cfg(feature = "reference")]
         if let Ok(answer) = crate::verify::shape_reference(self, ray) {
             let e = answer?;
@@ -1165,7 +1166,7 @@ impl<S: Surface> Shape for Quadric<S> {
     /// Whether the ray hits. For the certified method, the decisions alone
     /// (no `t` to round, no point), the reference where they cannot be taken.
     fn intersect_p(&self, ray: &Ray, method: Method) -> bool {
-        if method.on_quadric() != Method::Certified {
+        if method != Method::Certified {
             return self.basic_intersect(ray, method).is_some();
         }
         match self.certified_ball(ray, false) {

@@ -245,7 +245,7 @@ pub(crate) fn unit_scaled_search(
     method: Method,
     search: impl FnOnce(&Ray) -> Option<Hit>,
 ) -> Option<Hit> {
-    let (r, k) = ray.unit_scaled_if(method.on_triangle() != Method::Certified);
+    let (r, k) = ray.unit_scaled_if(method.scales_the_ray());
     let mut h = search(&r)?;
     h.t = k.t(h.t);
     (h.t > 0.0 && h.t <= ray.tmax).then_some(h)
@@ -264,7 +264,7 @@ pub fn test_triangle(
     p1: Vec3,
     p2: Vec3,
 ) -> Option<TriangleHit> {
-    let (r, k) = ray.unit_scaled_if(method.on_triangle() != Method::Certified);
+    let (r, k) = ray.unit_scaled_if(method.scales_the_ray());
     let mut h = test(&r, method, p0, p1, p2)?;
     h.t = k.t(h.t);
     (h.t > 0.0 && h.t <= ray.tmax).then_some(h)
@@ -623,7 +623,7 @@ impl Nearest {
     pub fn new(ray: &Ray, method: Method) -> Nearest {
         Nearest {
             best: None,
-            certified: (method.on_triangle() == Method::Certified).then_some(*ray),
+            certified: (method == Method::Certified).then_some(*ray),
         }
     }
 
@@ -676,13 +676,16 @@ impl Nearest {
         let (t, k, b) = self.best?;
         let tri = Triangle::new(data.clone(), k);
         let mut dg = tri.geometry(b);
-        let mut p_error = tri.point_error(b);
-        if let Some(ray) = &self.certified {
-            if let Some((p, e)) = super::triangle_certified::point(ray, tri.vertices()) {
+        let certified = self
+            .certified
+            .and_then(|ray| super::triangle_certified::point(&ray, tri.vertices()));
+        let p_error = match certified {
+            Some((p, e)) => {
                 dg.p = p;
-                p_error = e;
+                e
             }
-        }
+            None => tri.point_error(b),
+        };
         Some(Hit {
             t,
             dg,

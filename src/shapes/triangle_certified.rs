@@ -261,19 +261,6 @@ pub(crate) struct Exact {
     pub p: Vec3,
 }
 
-thread_local! {
-    /// How many triangle tests on this thread went to the exact test.
-    static ESCALATIONS: std::cell::Cell<u64> = const { std::cell::Cell::new(0) };
-}
-
-/// How many triangle tests of the certified method on this thread have
-/// gone to the exact test so far (the report's escalation count: read it
-/// before and after a ray).
-#[must_use]
-pub fn escalations() -> u64 {
-    ESCALATIONS.with(std::cell::Cell::get)
-}
-
 /// The reference crate's query for `ray` against the triangle `p`.
 #[cfg(feature = "reference")]
 fn query(ray: &Ray, p: [Vec3; 3]) -> ulpray_reference::TriangleQuery {
@@ -289,7 +276,7 @@ fn query(ray: &Ray, p: [Vec3; 3]) -> ulpray_reference::TriangleQuery {
 /// The exact rational test (the reference crate's).
 #[cfg(feature = "reference")]
 pub(crate) fn exact(ray: &Ray, p: [Vec3; 3]) -> Option<Exact> {
-    ESCALATIONS.with(|c| c.set(c.get() + 1));
+    super::note_certified_escalation();
     use ulpray_reference::{intersect_triangle, TriangleClass};
     let a = intersect_triangle(&query(ray, p)).ok()?;
     if !matches!(a.class, TriangleClass::Hit(_)) {
@@ -309,7 +296,7 @@ pub(crate) fn exact(ray: &Ray, p: [Vec3; 3]) -> Option<Exact> {
 /// the barycentrics.
 #[cfg(not(feature = "reference"))]
 pub(crate) fn exact(ray: &Ray, p: [Vec3; 3]) -> Option<Exact> {
-    ESCALATIONS.with(|c| c.set(c.get() + 1));
+    super::note_certified_escalation();
     let hit = super::triangle::test(ray, crate::Method::Watertight, p[0], p[1], p[2])?;
     Some(Exact {
         hit,
@@ -410,7 +397,7 @@ pub(crate) fn order(ray: &Ray, p: [Vec3; 3], q: [Vec3; 3]) -> Ordering {
 
 #[cfg(feature = "reference")]
 fn exact_order(ray: &Ray, p: [Vec3; 3], q: [Vec3; 3]) -> Ordering {
-    ESCALATIONS.with(|c| c.set(c.get() + 1));
+    super::note_certified_escalation();
     let t = |v: [Vec3; 3]| {
         ulpray_reference::intersect_triangle(&query(ray, v))
             .ok()

@@ -313,7 +313,17 @@ pub fn run(config: &Config, progress: &(dyn Fn(usize, usize) + Sync)) -> Report 
                 if !kind.methods().contains(&method) {
                     continue;
                 }
-                let hits: Vec<Option<Hit>> = cases.iter().map(|c| trace(c, method)).collect();
+                // the rays on which the certified method asked the reference
+                let mut escalated = 0;
+                let hits: Vec<Option<Hit>> = cases
+                    .iter()
+                    .map(|c| {
+                        let before = crate::shapes::certified_escalations();
+                        let h = trace(c, method);
+                        escalated += usize::from(crate::shapes::certified_escalations() != before);
+                        h
+                    })
+                    .collect();
                 let measures: Vec<Option<Measure>> = cases
                     .iter()
                     .zip(&hits)
@@ -335,16 +345,6 @@ pub fn run(config: &Config, progress: &(dyn Fn(usize, usize) + Sync)) -> Report 
                     time_per_ray(cases, |c| trace(c, method).is_some())
                 };
                 if method == Method::Certified {
-                    let escalated = cases
-                        .iter()
-                        .filter(|c| {
-                            // a quadric's balls, or a triangle test that went exact
-                            let before = crate::shapes::certified_triangle_escalations();
-                            let _ = trace(c, method);
-                            !certified_decides(c.shape.as_ref(), &c.ray)
-                                || crate::shapes::certified_triangle_escalations() != before
-                        })
-                        .count();
                     report
                         .escalations
                         .push((family, kind, escalated, cases.len()));
