@@ -130,10 +130,13 @@ impl Bounds3 {
     ///
     /// Conservative means: it never answers `None` for a ray that exactly meets
     /// the (grown) box. The far slab distance is scaled by `1 + 2γ₃` to cover the
-    /// rounding of `(b − o)·(1/d)` (pbrt-v3, section 3.9.2). A zero direction
-    /// component gives `±inf` slab distances, and `0·inf = NaN` (origin on the
-    /// slab plane) is ignored by the comparisons, which keeps the test
-    /// conservative. `inv_d` is `1/ray.d`, computed once per ray.
+    /// rounding of `(b − o)·(1/d)` (pbrt-v3, section 3.9.2). The near and far
+    /// planes of each slab are chosen by the sign bit of `1/d`, not by comparing
+    /// the two distances: a zero direction component gives `±inf` distances,
+    /// and where the origin lies on a slab plane `0·inf = NaN`, which the
+    /// comparisons ignore; a `−0` component (`1/d = −inf`) then still names
+    /// the right plane as the near one, as a comparison of `NaN` with `−inf`
+    /// cannot. `inv_d` is `1/ray.d`, computed once per ray.
     #[must_use]
     pub fn intersect_p(&self, ray: &Ray, inv_d: Vec3, margin: f32) -> Option<(f32, f32)> {
         let mut t0 = 0.0f32;
@@ -141,12 +144,13 @@ impl Bounds3 {
         let lo = self.min - Vec3::splat(margin);
         let hi = self.max + Vec3::splat(margin);
         for i in 0..3 {
-            let mut tn = (lo[i] - ray.o[i]) * inv_d[i];
-            let mut tf = (hi[i] - ray.o[i]) * inv_d[i];
-            if tn > tf {
-                std::mem::swap(&mut tn, &mut tf);
-            }
-            tf *= 1.0 + 2.0 * gamma(3);
+            let (near, far) = if inv_d[i].is_sign_negative() {
+                (hi[i], lo[i])
+            } else {
+                (lo[i], hi[i])
+            };
+            let tn = (near - ray.o[i]) * inv_d[i];
+            let tf = (far - ray.o[i]) * inv_d[i] * (1.0 + 2.0 * gamma(3));
             if tn > t0 {
                 t0 = tn;
             }

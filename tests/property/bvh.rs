@@ -42,7 +42,13 @@ fn far_origin() -> impl Strategy<Value = Ray> {
 /// Rays that graze a box: through points on its faces, edges and corners,
 /// along directions with zero and tiny components.
 fn grazing_box() -> impl Strategy<Value = (Bounds3, Ray)> {
-    let coord = prop_oneof![-3.0f32..3.0, Just(0.0f32), Just(1e-30f32), Just(-1e-30f32)];
+    let coord = prop_oneof![
+        -3.0f32..3.0,
+        Just(0.0f32),
+        Just(-0.0f32),
+        Just(1e-30f32),
+        Just(-1e-30f32)
+    ];
     (
         prop::array::uniform3(-2.0f32..2.0),
         prop::array::uniform3(0.01f32..2.0),
