@@ -9,7 +9,7 @@ use std::sync::{Arc, OnceLock};
 
 use glam::Vec3;
 
-use super::{BuildItem, Bvh};
+use super::{BuildItem, WideBvh};
 use crate::geometry::bounds::gamma;
 use crate::geometry::{Bounds3, Ray, Transform};
 use crate::interaction::{DifferentialGeometry, Hit};
@@ -23,6 +23,10 @@ use crate::shapes::{MeshData, Shape, ShapeCommon, ShapeError, ShapeKind};
 #[derive(Debug)]
 pub struct LazyAggregate {
     shape: Arc<dyn Shape>,
+    // the shape's world box, computed once (a mesh's is a pass over its
+    // vertices, and every ray that a scene's leaf hands to a shape not yet
+    // refined asks for it)
+    world: Bounds3,
     mesh: OnceLock<Result<Arc<MeshData>, ShapeError>>,
     // `None` when the refinement failed
     accel: OnceLock<Option<MeshAccel>>,
@@ -36,7 +40,7 @@ pub struct LazyAggregate {
 struct ShapesAccel {
     shapes: Vec<Arc<dyn Shape>>,
     first_prim: Vec<u32>,
-    bvh: Bvh,
+    bvh: WideBvh,
 }
 
 impl ShapesAccel {
@@ -55,7 +59,7 @@ impl ShapesAccel {
             .collect();
         let items: Vec<BuildItem> = shapes.iter().map(|s| BuildItem::of(s.as_ref())).collect();
         Ok(ShapesAccel {
-            bvh: Bvh::build(&items),
+            bvh: WideBvh::build(&items),
             first_prim: c.first_prim.clone(),
             shapes,
         })
@@ -104,14 +108,14 @@ impl ShapesAccel {
 #[derive(Debug)]
 struct MeshAccel {
     data: Arc<MeshData>,
-    bvh: Bvh,
+    bvh: WideBvh,
     verts: Vec<[Vec3; 3]>,
     tri: Vec<u32>,
 }
 
 impl MeshAccel {
     fn new(data: Arc<MeshData>) -> MeshAccel {
-        let bvh = Bvh::build(&BuildItem::triangles(&data));
+        let bvh = WideBvh::build(&BuildItem::triangles(&data));
         let tri: Vec<u32> = bvh.leaf_order().to_vec();
         let verts = tri.iter().map(|&k| data.vertices(k as usize)).collect();
         MeshAccel {
@@ -128,6 +132,7 @@ impl LazyAggregate {
     #[must_use]
     pub fn new(shape: Arc<dyn Shape>) -> Self {
         Self {
+            world: shape.world_bound(),
             shape,
             mesh: OnceLock::new(),
             accel: OnceLock::new(),
@@ -185,8 +190,7 @@ impl LazyAggregate {
     /// so that a ray a scene's leaf hands to every shape in it does not
     /// refine shapes it passes far from.
     fn reaches(&self, ray: &Ray) -> bool {
-        let b = self.shape.world_bound();
-        let b = b.expand(gamma(8) * b.magnitude());
+        let b = self.world.expand(gamma(8) * self.world.magnitude());
         let margin = gamma(8) * 2.0 * ray.o.abs().max_element();
         b.intersect_p(ray, ray.d.recip(), margin).is_some()
     }
@@ -223,7 +227,7 @@ impl Shape for LazyAggregate {
     }
 
     fn world_bound(&self) -> Bounds3 {
-        self.shape.world_bound()
+        self.world
     }
 
     fn can_intersect(&self) -> bool {

@@ -10,8 +10,10 @@
 //! the claim against a brute-force loop over all primitives.
 
 mod lazy;
+mod wide;
 
 pub use lazy::LazyAggregate;
+pub use wide::{wide_lane_test, WideBvh};
 
 use crate::geometry::bounds::gamma;
 use crate::geometry::{Bounds3, Ray};

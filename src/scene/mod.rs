@@ -19,7 +19,7 @@ pub use parser::{parse_file, parse_source};
 
 use std::sync::Arc;
 
-use crate::accel::{BuildItem, Bvh, LazyAggregate};
+use crate::accel::{BuildItem, LazyAggregate, WideBvh};
 use crate::geometry::{Ray, Transform};
 use crate::interaction::Hit;
 use crate::method::Method;
@@ -173,7 +173,7 @@ pub struct Scene {
     pub files: Vec<String>,
     /// Whether `WorldEnd` was seen.
     pub world_end: bool,
-    bvh: Bvh,
+    bvh: WideBvh,
     // the position of each primitive's `Shape` directive (none for scenes made in code)
     locs: Vec<Option<Loc>>,
     // the primitives traced through lazy refinement, by index
@@ -229,7 +229,7 @@ impl Scene {
             notes: Notes::default(),
             files: Vec::new(),
             world_end: false,
-            bvh: Bvh::default(),
+            bvh: WideBvh::default(),
             locs: Vec::new(),
             lazy: Vec::new(),
         }
@@ -353,7 +353,7 @@ impl Scene {
             .iter()
             .map(|p| BuildItem::of(p.shape.as_ref()))
             .collect();
-        self.bvh = Bvh::build(&items);
+        self.bvh = WideBvh::build(&items);
     }
 
     /// Where primitive `prim`'s `Shape` directive is, for a scene read from a file.
@@ -476,7 +476,7 @@ impl Scene {
 
     /// The BVH over the primitives.
     #[must_use]
-    pub fn bvh(&self) -> &Bvh {
+    pub fn bvh(&self) -> &WideBvh {
         &self.bvh
     }
 

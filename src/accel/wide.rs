@@ -1,0 +1,464 @@
+//! A 4-wide BVH: each node holds the boxes of up to four children side by
+//! side, one `f32` lane each, and one slab test (SSE2 on x86-64, a lane
+//! loop elsewhere) tests all four. The children a ray meets are visited
+//! nearest first by their entry distance, and a child whose entry is beyond
+//! the nearest hit found so far is skipped when it comes off the stack.
+//!
+//! **Built by collapsing the binary SAH tree.** [`Bvh::build`] makes the
+//! binary tree; each wide node takes a binary node's two children and then
+//! opens the child of largest surface area until it has four (a binary leaf
+//! stays a leaf). The leaves, and the order of the items in them, are the
+//! binary tree's: a mesh's triangles gathered in that order stay contiguous
+//! leaf by leaf.
+//!
+//! **Never loses a hit.** Each lane's test is the scalar
+//! [`Bounds3::intersect_p`] operation for operation: the box grown by the
+//! ray's margin, the near and far planes chosen by the sign bit of `1/d`,
+//! the far distance scaled by `1 + 2γ₃`, `NaN` distances (the origin on a
+//! slab plane of a zero direction component) ignored. SSE's `max`/`min`
+//! return their second operand when either is `NaN`, so the running
+//! entry and exit distances go second. The lane answer is therefore the
+//! scalar answer (a test checks them equal on grazing rays), and the scalar
+//! test is checked against the exact rational slab test.
+
+use arrayvec::ArrayVec;
+
+use super::{BuildItem, Bvh, MAX_DEPTH};
+use crate::geometry::bounds::gamma;
+use crate::geometry::{Bounds3, Ray};
+
+/// The child of an empty lane.
+const EMPTY: u32 = u32::MAX;
+
+/// One node: four children's boxes in structure-of-arrays form (`lo[axis]
+/// [lane]`), and each lane's child: an interior node's index (`count` 0),
+/// or a leaf's first item position and item count. An empty lane has an
+/// inverted box (`+inf` to `−inf`), which no ray with a finite margin
+/// meets, and child [`EMPTY`], which the traversal skips (an infinite
+/// margin, from a far origin under an ill-conditioned transform, makes
+/// every box `NaN` and so met). 128 bytes.
+#[derive(Clone, Copy, Debug)]
+#[repr(C, align(64))]
+struct WideNode {
+    lo: [[f32; 4]; 3],
+    hi: [[f32; 4]; 3],
+    child: [u32; 4],
+    count: [u32; 4],
+}
+
+impl WideNode {
+    const EMPTY: WideNode = WideNode {
+        lo: [[f32::INFINITY; 4]; 3],
+        hi: [[f32::NEG_INFINITY; 4]; 3],
+        child: [EMPTY; 4],
+        count: [0; 4],
+    };
+
+    fn set(&mut self, lane: usize, b: &Bounds3, child: u32, count: u32) {
+        for a in 0..3 {
+            self.lo[a][lane] = b.min[a];
+            self.hi[a][lane] = b.max[a];
+        }
+        self.child[lane] = child;
+        self.count[lane] = count;
+    }
+
+    /// The lane's box (for tests).
+    #[cfg(test)]
+    fn bounds(&self, lane: usize) -> Bounds3 {
+        Bounds3 {
+            min: glam::Vec3::new(self.lo[0][lane], self.lo[1][lane], self.lo[2][lane]),
+            max: glam::Vec3::new(self.hi[0][lane], self.hi[1][lane], self.hi[2][lane]),
+        }
+    }
+}
+
+/// A 4-wide BVH over items known by index, with the binary [`Bvh`]'s
+/// guarantee and leaves.
+#[derive(Clone, Debug, Default)]
+pub struct WideBvh {
+    nodes: Vec<WideNode>,
+    items: Vec<u32>,
+    kappa: f32,
+    depth: usize,
+}
+
+/// What one ray brings to every node test: its origin, `1/d`, which plane
+/// of each slab is the near one, its margin and its `tmax`.
+#[derive(Clone, Copy, Debug)]
+struct RayLanes {
+    o: [f32; 3],
+    inv: [f32; 3],
+    neg: [bool; 3],
+    margin: f32,
+}
+
+impl RayLanes {
+    fn new(ray: &Ray, margin: f32) -> RayLanes {
+        let inv = ray.d.recip();
+        RayLanes {
+            o: ray.o.to_array(),
+            inv: inv.to_array(),
+            neg: [
+                inv.x.is_sign_negative(),
+                inv.y.is_sign_negative(),
+                inv.z.is_sign_negative(),
+            ],
+            margin,
+        }
+    }
+}
+
+/// The far distance's rounding factor, as in [`Bounds3::intersect_p`].
+fn far_scale() -> f32 {
+    1.0 + 2.0 * gamma(3)
+}
+
+/// The four lanes' slab tests: a bit per lane whose box the ray meets in
+/// `[0, tmax]`, and each lane's entry distance.
+#[cfg(target_arch = "x86_64")]
+#[inline]
+fn test_node(n: &WideNode, r: &RayLanes, tmax: f32) -> (u32, [f32; 4]) {
+    use std::arch::x86_64::{
+        _mm_add_ps, _mm_cmple_ps, _mm_load_ps, _mm_max_ps, _mm_min_ps, _mm_movemask_ps, _mm_mul_ps,
+        _mm_set1_ps, _mm_setzero_ps, _mm_storeu_ps, _mm_sub_ps,
+    };
+    // SAFETY: SSE2 is part of the x86-64 baseline; the loads read the
+    // node's 16-byte-aligned arrays (the node is 64-byte aligned and each
+    // array is 16 bytes at a multiple of 16), the store writes a local.
+    unsafe {
+        let m = _mm_set1_ps(r.margin);
+        let scale = _mm_set1_ps(far_scale());
+        let mut t0 = _mm_setzero_ps();
+        let mut t1 = _mm_set1_ps(tmax);
+        for a in 0..3 {
+            let lo = _mm_sub_ps(_mm_load_ps(n.lo[a].as_ptr()), m);
+            let hi = _mm_add_ps(_mm_load_ps(n.hi[a].as_ptr()), m);
+            let (near, far) = if r.neg[a] { (hi, lo) } else { (lo, hi) };
+            let o = _mm_set1_ps(r.o[a]);
+            let inv = _mm_set1_ps(r.inv[a]);
+            let tn = _mm_mul_ps(_mm_sub_ps(near, o), inv);
+            let tf = _mm_mul_ps(_mm_mul_ps(_mm_sub_ps(far, o), inv), scale);
+            // NaN in the first operand gives the second: a NaN distance is
+            // ignored, as the scalar comparisons ignore it
+            t0 = _mm_max_ps(tn, t0);
+            t1 = _mm_min_ps(tf, t1);
+        }
+        let mask = _mm_movemask_ps(_mm_cmple_ps(t0, t1)) as u32;
+        let mut near = [0.0f32; 4];
+        _mm_storeu_ps(near.as_mut_ptr(), t0);
+        (mask, near)
+    }
+}
+
+/// The four lanes' slab tests, one lane at a time (the same operations as
+/// the SSE2 version).
+#[cfg(not(target_arch = "x86_64"))]
+#[inline]
+fn test_node(n: &WideNode, r: &RayLanes, tmax: f32) -> (u32, [f32; 4]) {
+    let mut mask = 0;
+    let mut near = [0.0f32; 4];
+    for lane in 0..4 {
+        let (mut t0, mut t1) = (0.0f32, tmax);
+        for a in 0..3 {
+            let lo = n.lo[a][lane] - r.margin;
+            let hi = n.hi[a][lane] + r.margin;
+            let (np, fp) = if r.neg[a] { (hi, lo) } else { (lo, hi) };
+            let tn = (np - r.o[a]) * r.inv[a];
+            let tf = (fp - r.o[a]) * r.inv[a] * far_scale();
+            if tn > t0 {
+                t0 = tn;
+            }
+            if tf < t1 {
+                t1 = tf;
+            }
+        }
+        if t0 <= t1 {
+            mask |= 1 << lane;
+        }
+        near[lane] = t0;
+    }
+    (mask, near)
+}
+
+/// A stack entry: a child to visit and the ray's entry distance into its box.
+#[derive(Clone, Copy, Debug)]
+struct Entry {
+    t: f32,
+    child: u32,
+    count: u32,
+}
+
+impl WideBvh {
+    /// Builds the binary SAH tree ([`Bvh::build`]) and collapses it into
+    /// 4-wide nodes.
+    #[must_use]
+    pub fn build(items: &[BuildItem]) -> WideBvh {
+        WideBvh::collapse(Bvh::build(items))
+    }
+
+    /// The wide tree with the binary tree's leaves and item order.
+    #[must_use]
+    pub fn collapse(bin: Bvh) -> WideBvh {
+        let mut wide = WideBvh {
+            nodes: Vec::with_capacity(bin.nodes.len() / 3 + 1),
+            items: Vec::new(),
+            kappa: bin.kappa,
+            depth: 0,
+        };
+        if let Some(root) = bin.nodes.first() {
+            if root.count() > 0 {
+                let mut n = WideNode::EMPTY;
+                n.set(0, &root.bounds, root.offset, root.count());
+                wide.nodes.push(n);
+                wide.depth = 1;
+            } else {
+                wide.depth = wide.collapse_node(&bin, 0, 1);
+            }
+        }
+        wide.items = bin.items;
+        wide
+    }
+
+    /// Adds the wide node for binary interior node `at` (and its subtree);
+    /// returns the subtree's depth in wide nodes.
+    fn collapse_node(&mut self, bin: &Bvh, at: usize, depth: usize) -> usize {
+        let second = |i: usize| bin.nodes[i].offset as usize;
+        let mut kids: Vec<usize> = vec![at + 1, second(at)];
+        while kids.len() < 4 {
+            // open the interior child of largest surface area
+            let open = kids
+                .iter()
+                .enumerate()
+                .filter(|(_, &k)| bin.nodes[k].count() == 0)
+                .max_by(|a, b| {
+                    let sa = |k: usize| bin.nodes[k].bounds.surface_area();
+                    sa(*a.1).total_cmp(&sa(*b.1))
+                })
+                .map(|(i, _)| i);
+            let Some(i) = open else { break };
+            let k = kids.swap_remove(i);
+            kids.push(k + 1);
+            kids.push(second(k));
+        }
+        let index = self.nodes.len();
+        self.nodes.push(WideNode::EMPTY);
+        let mut deepest = depth;
+        for (lane, &k) in kids.iter().enumerate() {
+            let node = &bin.nodes[k];
+            if node.count() > 0 {
+                self.nodes[index].set(lane, &node.bounds, node.offset, node.count());
+            } else {
+                let child = self.nodes.len() as u32;
+                deepest = deepest.max(self.collapse_node(bin, k, depth + 1));
+                self.nodes[index].set(lane, &node.bounds, child, 0);
+            }
+        }
+        deepest
+    }
+
+    /// The margin a ray adds to every box, as in the binary tree.
+    fn ray_margin(&self, ray: &Ray) -> f32 {
+        self.kappa * gamma(8) * 2.0 * ray.o.abs().max_element()
+    }
+
+    /// Visits the leaves whose boxes the ray may meet, nearest entry first.
+    /// `visit(first, count, tmax)` tests the items at positions
+    /// `first..first + count` (in [`WideBvh::leaf_order`]) and returns the
+    /// new `tmax` (smaller after a hit), or `None` to stop.
+    pub fn traverse_leaves(
+        &self,
+        ray: &Ray,
+        mut visit: impl FnMut(usize, usize, f32) -> Option<f32>,
+    ) {
+        if self.nodes.is_empty() {
+            return;
+        }
+        let lanes = RayLanes::new(ray, self.ray_margin(ray));
+        let mut tmax = ray.tmax;
+        // each node pushes at most 4 entries and pops 1, and the tree is at
+        // most MAX_DEPTH + 1 nodes deep (an array left uninitialised: no
+        // clearing per ray)
+        let mut stack: ArrayVec<Entry, { 3 * (MAX_DEPTH + 2) + 4 }> = ArrayVec::new();
+        let mut at = 0usize;
+        loop {
+            let node = &self.nodes[at];
+            let (mut mask, near) = test_node(node, &lanes, tmax);
+            // the lanes hit, sorted farthest first, pushed so that the
+            // nearest comes off the stack first
+            let base = stack.len();
+            while mask != 0 {
+                let lane = mask.trailing_zeros() as usize;
+                mask &= mask - 1;
+                if node.child[lane] == EMPTY {
+                    continue;
+                }
+                let e = Entry {
+                    t: near[lane],
+                    child: node.child[lane],
+                    count: node.count[lane],
+                };
+                let mut j = stack.len();
+                while j > base && stack[j - 1].t < e.t {
+                    j -= 1;
+                }
+                stack.insert(j, e);
+            }
+            // the next entry that may still hold a nearer hit
+            loop {
+                let Some(e) = stack.pop() else { return };
+                if e.t > tmax {
+                    continue;
+                }
+                if e.count == 0 {
+                    at = e.child as usize;
+                    break;
+                }
+                match visit(e.child as usize, e.count as usize, tmax) {
+                    Some(t) => tmax = t,
+                    None => return,
+                }
+            }
+        }
+    }
+
+    /// Visits the items the ray may meet, one position at a time (in leaf
+    /// order): `visit(position, tmax)` returns the new `tmax`, or `None` to
+    /// stop.
+    pub fn traverse_positions(&self, ray: &Ray, mut visit: impl FnMut(usize, f32) -> Option<f32>) {
+        self.traverse_leaves(ray, |first, count, mut tmax| {
+            for pos in first..first + count {
+                tmax = visit(pos, tmax)?;
+            }
+            Some(tmax)
+        });
+    }
+
+    /// [`WideBvh::traverse_positions`], visiting items by index.
+    pub fn traverse(&self, ray: &Ray, mut visit: impl FnMut(usize, f32) -> Option<f32>) {
+        self.traverse_positions(ray, |pos, tmax| visit(self.items[pos] as usize, tmax));
+    }
+
+    /// The items in leaf order: `leaf_order()[pos]` is the item at position
+    /// `pos`.
+    #[must_use]
+    pub fn leaf_order(&self) -> &[u32] {
+        &self.items
+    }
+
+    /// Number of wide nodes.
+    #[must_use]
+    pub fn node_count(&self) -> usize {
+        self.nodes.len()
+    }
+
+    /// The depth of the tree in wide nodes (0 when empty).
+    #[must_use]
+    pub fn depth(&self) -> usize {
+        self.depth
+    }
+
+    /// Bytes of the nodes and the item order.
+    #[must_use]
+    pub fn memory_bytes(&self) -> usize {
+        self.nodes.len() * std::mem::size_of::<WideNode>() + self.items.len() * 4
+    }
+}
+
+/// The lane test of a box: whether the 4-wide node test meets `b`, whose
+/// box sits in lane `lane` of a node with the other lanes empty. For the
+/// property test that it answers as [`Bounds3::intersect_p`] does.
+#[must_use]
+pub fn wide_lane_test(b: &Bounds3, lane: usize, ray: &Ray, margin: f32) -> Option<f32> {
+    let mut n = WideNode::EMPTY;
+    n.set(lane & 3, b, 0, 1);
+    let (mask, near) = test_node(&n, &RayLanes::new(ray, margin), ray.tmax);
+    (mask & (1 << (lane & 3)) != 0).then_some(near[lane & 3])
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use glam::Vec3;
+
+    fn boxes(n: usize) -> Vec<BuildItem> {
+        (0..n)
+            .map(|i| {
+                let c = Vec3::new((i % 7) as f32, ((i / 7) % 5) as f32, (i / 35) as f32);
+                BuildItem {
+                    bounds: Bounds3::new(c, c + Vec3::splat(0.5)),
+                    condition: 1.0,
+                }
+            })
+            .collect()
+    }
+
+    /// Every item is in exactly one leaf, every lane's box holds its
+    /// subtree's boxes, and a tree of a few items is one node.
+    #[test]
+    fn the_collapse_keeps_every_item_and_box() {
+        for n in [1, 3, 4, 5, 17, 200] {
+            let items = boxes(n);
+            let w = WideBvh::build(&items);
+            let mut seen = vec![0; n];
+            fn walk(
+                w: &WideBvh,
+                at: usize,
+                outer: &Bounds3,
+                items: &[BuildItem],
+                seen: &mut [u32],
+            ) {
+                let node = &w.nodes[at];
+                for lane in 0..4 {
+                    let b = node.bounds(lane);
+                    if b.min.x > b.max.x {
+                        continue;
+                    }
+                    assert!(outer.union(&b) == *outer, "lane box outside its parent");
+                    if node.count[lane] == 0 {
+                        walk(w, node.child[lane] as usize, &b, items, seen);
+                    } else {
+                        let first = node.child[lane] as usize;
+                        for pos in first..first + node.count[lane] as usize {
+                            let item = w.items[pos] as usize;
+                            seen[item] += 1;
+                            let ib = items[item].bounds;
+                            assert!(b.union(&ib) == b, "item box outside its leaf");
+                        }
+                    }
+                }
+            }
+            let all = Bounds3 {
+                min: Vec3::splat(-1.0),
+                max: Vec3::splat(100.0),
+            };
+            walk(&w, 0, &all, &items, &mut seen);
+            assert!(seen.iter().all(|&s| s == 1), "n = {n}: {seen:?}");
+            if n <= 4 {
+                assert_eq!(w.node_count(), 1);
+            }
+        }
+    }
+
+    /// Traversal visits every item whose box the ray meets (a brute-force
+    /// loop over the boxes), nearest leaf first along an axis.
+    #[test]
+    fn traversal_finds_every_box_the_ray_meets() {
+        let items = boxes(200);
+        let w = WideBvh::build(&items);
+        for k in 0..50 {
+            let o = Vec3::new(-3.0 + 0.1 * k as f32, 2.2 - 0.07 * k as f32, -5.0);
+            let ray = Ray::new(o, Vec3::new(0.3, 0.2, 1.0));
+            let mut visited = vec![false; items.len()];
+            w.traverse(&ray, |i, tmax| {
+                visited[i] = true;
+                Some(tmax)
+            });
+            for (i, it) in items.iter().enumerate() {
+                if it.bounds.intersect_p(&ray, ray.d.recip(), 0.0).is_some() {
+                    assert!(visited[i], "ray {k} missed item {i}");
+                }
+            }
+        }
+    }
+}
