@@ -14,8 +14,7 @@ use crate::geometry::bounds::gamma;
 use crate::geometry::{Bounds3, Ray, Transform};
 use crate::interaction::{DifferentialGeometry, Hit};
 use crate::method::Method;
-use crate::shapes::triangle::{test, unit_scaled_search, Nearest, TriangleHit};
-use crate::shapes::triangle_packet::{ShearedRay, TrianglePack};
+use crate::shapes::triangle::{test, unit_scaled_search, Nearest};
 use crate::shapes::{MeshData, Shape, ShapeCommon, ShapeError, ShapeKind};
 
 /// A refinable shape and, once a ray has reached it, its mesh in a BVH, or
@@ -112,80 +111,20 @@ struct MeshAccel {
     bvh: WideBvh,
     verts: Vec<[Vec3; 3]>,
     tri: Vec<u32>,
-    /// Each leaf's triangles four to a pack, for the watertight test's
-    /// first step four at a time ([`TrianglePack`]).
-    packs: Vec<TrianglePack>,
-    /// At a leaf's first position: the index of its first pack.
-    pack_start: Vec<u32>,
 }
 
 impl MeshAccel {
     fn new(data: Arc<MeshData>) -> MeshAccel {
         let bvh = WideBvh::build(&BuildItem::triangles(&data));
         let tri: Vec<u32> = bvh.leaf_order().to_vec();
-        let verts: Vec<[Vec3; 3]> = tri.iter().map(|&k| data.vertices(k as usize)).collect();
-        let mut packs = Vec::with_capacity(verts.len() / 3 + 1);
-        let mut pack_start = vec![0u32; verts.len()];
-        for (first, count) in bvh.leaves() {
-            pack_start[first] = packs.len() as u32;
-            for chunk in verts[first..first + count].chunks(4) {
-                packs.push(TrianglePack::new(chunk));
-            }
-        }
+        let verts = tri.iter().map(|&k| data.vertices(k as usize)).collect();
         MeshAccel {
             data,
             bvh,
             verts,
             tri,
-            packs,
-            pack_start,
         }
     }
-
-    /// Calls `found(position, hit)` for each triangle of the leaf
-    /// `first..first + count` that `method` hits; `false` from `found`
-    /// stops. The watertight test rejects four at a time first
-    /// ([`ShearedRay::keep`]), with the scalar test's own operations, and
-    /// tests what it keeps one by one: the scalar test's answers.
-    fn leaf_hits(
-        &self,
-        ray: &Ray,
-        sheared: Option<&ShearedRay>,
-        method: Method,
-        (first, count): (usize, usize),
-        mut found: impl FnMut(usize, TriangleHit) -> bool,
-    ) -> bool {
-        let mut one = |pos: usize| {
-            let [a, b, c] = self.verts[pos];
-            match test(ray, method, a, b, c) {
-                Some(h) => found(pos, h),
-                None => true,
-            }
-        };
-        match sheared {
-            Some(s) => {
-                let start = self.pack_start[first] as usize;
-                for (j, base) in (first..first + count).step_by(4).enumerate() {
-                    let mut keep = s.keep(&self.packs[start + j], first + count - base);
-                    while keep != 0 {
-                        let lane = keep.trailing_zeros() as usize;
-                        keep &= keep - 1;
-                        if !one(base + lane) {
-                            return false;
-                        }
-                    }
-                }
-                true
-            }
-            None => (first..first + count).all(one),
-        }
-    }
-}
-
-/// The ray's sheared frame when `method` is the watertight test (whose
-/// first step the packs run four at a time), else `None`.
-fn packed(ray: &Ray, method: Method) -> Option<ShearedRay> {
-    (method.on_triangle() == Method::Watertight).then(|| ShearedRay::new(ray))
 }
 
 impl LazyAggregate {
@@ -320,12 +259,11 @@ impl Shape for LazyAggregate {
         }
         unit_scaled_search(ray, method, |ray| {
             let mut best = Nearest::new(ray, method);
-            let sheared = packed(ray, method);
-            m.bvh.traverse_leaves(ray, |first, count, tmax| {
-                m.leaf_hits(ray, sheared.as_ref(), method, (first, count), |pos, h| {
+            m.bvh.traverse_positions(ray, |pos, tmax| {
+                let [a, b, c] = m.verts[pos];
+                if let Some(h) = test(ray, method, a, b, c) {
                     best.offer(&m.data, m.tri[pos], h);
-                    true
-                });
+                }
                 Some(best.cull_t().unwrap_or(tmax))
             });
             best.hit(&m.data)
@@ -347,14 +285,14 @@ impl Shape for LazyAggregate {
         }
         let (ray, _) = ray.unit_scaled_if(method.scales_the_ray());
         let ray = &ray;
-        let sheared = packed(ray, method);
         let mut hit = false;
-        m.bvh.traverse_leaves(ray, |first, count, tmax| {
-            let go_on = m.leaf_hits(ray, sheared.as_ref(), method, (first, count), |_, _| {
+        m.bvh.traverse_positions(ray, |pos, tmax| {
+            let [a, b, c] = m.verts[pos];
+            if test(ray, method, a, b, c).is_some() {
                 hit = true;
-                false
-            });
-            go_on.then_some(tmax)
+                return None;
+            }
+            Some(tmax)
         });
         hit
     }

@@ -346,15 +346,6 @@ impl WideBvh {
         &self.items
     }
 
-    /// Every leaf, as the positions it holds: `(first, count)`.
-    pub fn leaves(&self) -> impl Iterator<Item = (usize, usize)> + '_ {
-        self.nodes.iter().flat_map(|n| {
-            (0..4)
-                .filter(|&l| n.count[l] > 0)
-                .map(|l| (n.child[l] as usize, n.count[l] as usize))
-        })
-    }
-
     /// Number of wide nodes.
     #[must_use]
     pub fn node_count(&self) -> usize {

@@ -32,7 +32,6 @@ mod sphere;
 pub mod subdiv;
 pub(crate) mod triangle;
 mod triangle_certified;
-pub(crate) mod triangle_packet;
 
 pub use cone::Cone;
 pub use cylinder::Cylinder;
