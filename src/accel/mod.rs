@@ -31,6 +31,17 @@ struct Node {
 const COUNT_MASK: u32 = (1 << 30) - 1;
 
 impl Node {
+    /// The node as it is when its subtree starts `by` nodes further on.
+    fn moved_by(self, by: usize) -> Node {
+        if self.count() > 0 {
+            self
+        } else {
+            Node {
+                offset: self.offset + by as u32,
+                ..self
+            }
+        }
+    }
     fn count(&self) -> u32 {
         self.meta & COUNT_MASK
     }
@@ -89,7 +100,10 @@ const MAX_DEPTH: usize = 60;
 
 impl Bvh {
     /// Builds with the surface area heuristic over 12 buckets per split, on
-    /// the axis where the item centroids spread most.
+    /// the axis where the item centroids spread most. With the `parallel`
+    /// feature, the two halves of a split of more than [`PARALLEL_ITEMS`]
+    /// items are built on two threads (rayon); the tree is the same either
+    /// way.
     #[must_use]
     pub fn build(items: &[BuildItem]) -> Bvh {
         let mut kappa = 1.0f32;
@@ -106,118 +120,17 @@ impl Bvh {
                 (b, b.centroid())
             })
             .collect();
-        let mut bvh = Bvh {
-            nodes: Vec::with_capacity(2 * items.len()),
-            items: (0..items.len() as u32).collect(),
-            kappa,
-        };
-        if !items.is_empty() {
-            let n = items.len();
-            bvh.build_node(&prepared, 0, n, 0);
-        }
-        bvh
-    }
-
-    fn build_node(
-        &mut self,
-        prep: &[(Bounds3, glam::Vec3)],
-        lo: usize,
-        hi: usize,
-        depth: usize,
-    ) -> usize {
-        let bounds = self.items[lo..hi]
-            .iter()
-            .fold(Bounds3::EMPTY, |b, &i| b.union(&prep[i as usize].0));
-        let index = self.nodes.len();
-        self.nodes.push(Node {
-            bounds,
-            offset: lo as u32,
-            meta: ((hi - lo) as u32).min(COUNT_MASK),
-        });
-        // The depth cap keeps the traversal stack bounded (MAX_DEPTH entries).
-        if hi - lo <= LEAF_SIZE || depth >= MAX_DEPTH {
-            return index;
-        }
-        let cb = self.items[lo..hi]
-            .iter()
-            .fold(Bounds3::EMPTY, |b, &i| b.union_point(prep[i as usize].1));
-        let ext = cb.diagonal();
-        let axis = if ext.x >= ext.y && ext.x >= ext.z {
-            0
-        } else if ext.y >= ext.z {
-            1
+        let mut order: Vec<u32> = (0..items.len() as u32).collect();
+        let nodes = if items.is_empty() {
+            Vec::new()
         } else {
-            2
+            build_subtree(&prepared, &mut order, 0, 0)
         };
-        if !(ext[axis] > 0.0) {
-            return index;
+        Bvh {
+            nodes,
+            items: order,
+            kappa,
         }
-        let Some(mid) = self.sah_split(prep, lo, hi, axis, &cb, &bounds) else {
-            return index;
-        };
-        self.nodes[index].meta = (axis as u32) << 30;
-        self.build_node(prep, lo, mid, depth + 1);
-        let second = self.build_node(prep, mid, hi, depth + 1);
-        self.nodes[index].offset = second as u32;
-        index
-    }
-
-    /// Partitions `items[lo..hi]` at the cheapest bucket boundary; `None` when
-    /// a leaf is cheaper.
-    fn sah_split(
-        &mut self,
-        prep: &[(Bounds3, glam::Vec3)],
-        lo: usize,
-        hi: usize,
-        axis: usize,
-        cb: &Bounds3,
-        bounds: &Bounds3,
-    ) -> Option<usize> {
-        let bucket = |c: glam::Vec3| {
-            let f = (c[axis] - cb.min[axis]) / (cb.max[axis] - cb.min[axis]);
-            ((f * BUCKETS as f32) as usize).min(BUCKETS - 1)
-        };
-        let mut counts = [0usize; BUCKETS];
-        let mut boxes = [Bounds3::EMPTY; BUCKETS];
-        for &i in &self.items[lo..hi] {
-            let b = bucket(prep[i as usize].1);
-            counts[b] += 1;
-            boxes[b] = boxes[b].union(&prep[i as usize].0);
-        }
-        let total_area = bounds.surface_area().max(f32::MIN_POSITIVE);
-        let mut best = (f32::INFINITY, 0);
-        for split in 1..BUCKETS {
-            let (mut b0, mut c0, mut b1, mut c1) = (Bounds3::EMPTY, 0, Bounds3::EMPTY, 0);
-            for k in 0..split {
-                b0 = b0.union(&boxes[k]);
-                c0 += counts[k];
-            }
-            for k in split..BUCKETS {
-                b1 = b1.union(&boxes[k]);
-                c1 += counts[k];
-            }
-            if c0 == 0 || c1 == 0 {
-                continue;
-            }
-            let cost = 0.125
-                + (c0 as f32 * b0.surface_area() + c1 as f32 * b1.surface_area()) / total_area;
-            if cost < best.0 {
-                best = (cost, split);
-            }
-        }
-        let n = hi - lo;
-        if best.1 == 0 || (n <= 2 * LEAF_SIZE && best.0 >= n as f32) {
-            return None;
-        }
-        let items = &mut self.items[lo..hi];
-        let mut left = 0;
-        for j in 0..items.len() {
-            if bucket(prep[items[j] as usize].1) < best.1 {
-                items.swap(left, j);
-                left += 1;
-            }
-        }
-        Some(lo + left)
     }
 
     /// The margin a ray adds to every box: its origin's share of the
@@ -289,4 +202,137 @@ impl Bvh {
     pub fn node_count(&self) -> usize {
         self.nodes.len()
     }
+}
+
+/// Above this many items, the two halves of a split are built in parallel
+/// (feature `parallel`).
+pub const PARALLEL_ITEMS: usize = 1024;
+
+/// The nodes of the subtree over `items` (which it reorders into leaf
+/// order), numbered from 0: an interior node's first child follows it, its
+/// second is at `offset`; a leaf's `offset` is its first item's position,
+/// counted from `first` (the position of `items[0]` in the whole tree).
+fn build_subtree(
+    prep: &[(Bounds3, glam::Vec3)],
+    items: &mut [u32],
+    first: usize,
+    depth: usize,
+) -> Vec<Node> {
+    let (bounds, cb) = items
+        .iter()
+        .fold((Bounds3::EMPTY, Bounds3::EMPTY), |(b, c), &i| {
+            let (ib, ic) = &prep[i as usize];
+            (b.union(ib), c.union_point(*ic))
+        });
+    let leaf = Node {
+        bounds,
+        offset: first as u32,
+        meta: (items.len() as u32).min(COUNT_MASK),
+    };
+    // The depth cap keeps the traversal stack bounded (MAX_DEPTH entries).
+    if items.len() <= LEAF_SIZE || depth >= MAX_DEPTH {
+        return vec![leaf];
+    }
+    let ext = cb.diagonal();
+    let axis = if ext.x >= ext.y && ext.x >= ext.z {
+        0
+    } else if ext.y >= ext.z {
+        1
+    } else {
+        2
+    };
+    if !(ext[axis] > 0.0) {
+        return vec![leaf];
+    }
+    let Some(mid) = sah_split(prep, items, axis, &cb, &bounds) else {
+        return vec![leaf];
+    };
+    let (left, right) = items.split_at_mut(mid);
+    let (l, r) = both(
+        left.len() + right.len() > PARALLEL_ITEMS,
+        || build_subtree(prep, left, first, depth + 1),
+        || build_subtree(prep, right, first + mid, depth + 1),
+    );
+    let mut nodes = Vec::with_capacity(1 + l.len() + r.len());
+    let second = 1 + l.len();
+    nodes.push(Node {
+        bounds,
+        offset: second as u32,
+        meta: (axis as u32) << 30,
+    });
+    nodes.extend(l.into_iter().map(|n| n.moved_by(1)));
+    nodes.extend(r.into_iter().map(|n| n.moved_by(second)));
+    nodes
+}
+
+/// `(a(), b())`, on two threads when `parallel` is asked for and the
+/// feature is on.
+fn both<A: Send, B: Send>(
+    parallel: bool,
+    a: impl FnOnce() -> A + Send,
+    b: impl FnOnce() -> B + Send,
+) -> (A, B) {
+    #[cfg(feature = "parallel")]
+    if parallel {
+        return rayon::join(a, b);
+    }
+    let _ = parallel;
+    (a(), b())
+}
+
+/// Partitions `items` at the cheapest bucket boundary; `None` when a leaf
+/// is cheaper.
+fn sah_split(
+    prep: &[(Bounds3, glam::Vec3)],
+    items: &mut [u32],
+    axis: usize,
+    cb: &Bounds3,
+    bounds: &Bounds3,
+) -> Option<usize> {
+    let bucket = |c: glam::Vec3| {
+        let f = (c[axis] - cb.min[axis]) / (cb.max[axis] - cb.min[axis]);
+        ((f * BUCKETS as f32) as usize).min(BUCKETS - 1)
+    };
+    let mut counts = [0usize; BUCKETS];
+    let mut boxes = [Bounds3::EMPTY; BUCKETS];
+    for &i in items.iter() {
+        let b = bucket(prep[i as usize].1);
+        counts[b] += 1;
+        boxes[b] = boxes[b].union(&prep[i as usize].0);
+    }
+    let total_area = bounds.surface_area().max(f32::MIN_POSITIVE);
+    // the boxes and counts below and above each boundary, by two sweeps
+    let mut below = [(Bounds3::EMPTY, 0usize); BUCKETS];
+    let mut acc = (Bounds3::EMPTY, 0);
+    for k in 0..BUCKETS {
+        acc = (acc.0.union(&boxes[k]), acc.1 + counts[k]);
+        below[k] = acc;
+    }
+    let mut best = (f32::INFINITY, 0);
+    let mut above = (Bounds3::EMPTY, 0);
+    for split in (1..BUCKETS).rev() {
+        above = (above.0.union(&boxes[split]), above.1 + counts[split]);
+        let (b0, c0) = below[split - 1];
+        let (b1, c1) = above;
+        if c0 == 0 || c1 == 0 {
+            continue;
+        }
+        let cost =
+            0.125 + (c0 as f32 * b0.surface_area() + c1 as f32 * b1.surface_area()) / total_area;
+        if cost <= best.0 {
+            best = (cost, split);
+        }
+    }
+    let n = items.len();
+    if best.1 == 0 || (n <= 2 * LEAF_SIZE && best.0 >= n as f32) {
+        return None;
+    }
+    let mut left = 0;
+    for j in 0..items.len() {
+        if bucket(prep[items[j] as usize].1) < best.1 {
+            items.swap(left, j);
+            left += 1;
+        }
+    }
+    Some(left)
 }

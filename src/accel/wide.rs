@@ -224,7 +224,9 @@ impl WideBvh {
     /// returns the subtree's depth in wide nodes.
     fn collapse_node(&mut self, bin: &Bvh, at: usize, depth: usize) -> usize {
         let second = |i: usize| bin.nodes[i].offset as usize;
-        let mut kids: Vec<usize> = vec![at + 1, second(at)];
+        let mut kids: ArrayVec<usize, 4> = ArrayVec::new();
+        kids.push(at + 1);
+        kids.push(second(at));
         while kids.len() < 4 {
             // open the interior child of largest surface area
             let open = kids
