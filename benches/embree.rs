@@ -1,7 +1,7 @@
 //! Ours against Embree in the same run: rays per second for camera rays and
-//! random rays, on the killeroo mesh and on a 523,264-triangle mesh, for each
-//! of our triangle methods and for Embree's single-ray and 8-wide packet
-//! calls; BVH build time against Embree's.
+//! random rays, on the killeroo mesh and on meshes of 523,264 and 1,047,552
+//! triangles, for each of our triangle methods and for Embree's single-ray
+//! and 8-wide packet calls; BVH build time against Embree's.
 //!
 //! `cargo bench --bench embree`; figures in docs/benchmarks.md.
 
@@ -31,9 +31,10 @@ fn killeroo() -> Scene {
     .unwrap()
 }
 
-fn big_mesh() -> Scene {
+/// A jittered sphere of `2·segments·(rings − 1)` triangles.
+fn big_mesh(rings: u32, segments: u32) -> Scene {
     let m = TriangleMesh::new(
-        uv_sphere(512, 512, 1.0, Vec3::ZERO, 0.01, 9),
+        uv_sphere(rings, segments, 1.0, Vec3::ZERO, 0.01, 9),
         Transform::IDENTITY,
         false,
         ShapeId(1),
@@ -104,9 +105,18 @@ fn random_rays(s: &Scene) -> Vec<Ray> {
         .collect()
 }
 
+/// The killeroo, the 523,264-triangle sphere and a 1,047,552-triangle one.
+fn scenes() -> [(&'static str, Scene); 3] {
+    [
+        ("killeroo", killeroo()),
+        ("sphere523k", big_mesh(512, 512)),
+        ("sphere1m", big_mesh(1024, 512)),
+    ]
+}
+
 fn throughput(c: &mut Criterion) {
     let device = Device::new().unwrap();
-    for (name, scene) in [("killeroo", killeroo()), ("sphere523k", big_mesh())] {
+    for (name, scene) in scenes() {
         let e = EmbreeScene::new(&scene, &device, SceneConfig::default()).unwrap();
         for (kind, rays) in [
             ("camera", camera_rays(&scene)),
@@ -159,7 +169,7 @@ fn build(c: &mut Criterion) {
     let device = Device::new().unwrap();
     let mut g = c.benchmark_group("bvh_build");
     g.sample_size(10);
-    for (name, scene) in [("killeroo", killeroo()), ("sphere523k", big_mesh())] {
+    for (name, scene) in scenes() {
         let meshes: Vec<_> = scene
             .primitives
             .iter()

@@ -9,7 +9,7 @@ use std::time::Duration;
 
 use criterion::{criterion_group, criterion_main, BenchmarkId, Criterion, Throughput};
 use glam::Vec3;
-use ulpray::accel::{BuildItem, Bvh};
+use ulpray::accel::{BuildItem, WideBvh};
 use ulpray::geometry::{Ray, Transform};
 use ulpray::render::{render, Options};
 use ulpray::scene::default_scene;
@@ -126,7 +126,9 @@ fn scene(c: &mut Criterion) {
         .collect();
     let mut g = c.benchmark_group("default_scene");
     g.bench_function("parse_and_build", |b| b.iter(|| default_scene().unwrap()));
-    g.bench_function("bvh_build", |b| b.iter(|| Bvh::build(black_box(&items))));
+    g.bench_function("bvh_build", |b| {
+        b.iter(|| WideBvh::build(black_box(&items)))
+    });
     let opts = Options {
         resolution: Some((320, 180)),
         spp: 1,

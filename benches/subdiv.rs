@@ -9,7 +9,7 @@ use std::path::Path;
 use std::time::Duration;
 
 use criterion::{criterion_group, criterion_main, BenchmarkId, Criterion, Throughput};
-use ulpray::accel::{BuildItem, Bvh};
+use ulpray::accel::{BuildItem, WideBvh};
 use ulpray::embree::{Device, EmbreeScene, SceneConfig};
 use ulpray::geometry::Ray;
 use ulpray::render::Camera;
@@ -69,13 +69,14 @@ fn refine(c: &mut Criterion) {
                 .0
         };
         let data = make().refine().unwrap();
-        let bvh = Bvh::build(&BuildItem::triangles(&data));
+        let bvh = WideBvh::build(&BuildItem::triangles(&data));
         let (nv, nt) = (data.p.len(), data.tris.len());
         // positions and normals (12 bytes a vertex), triangles (12) and their
-        // file indices (4); the BVH's nodes (32) and its leaf-ordered copy
-        // of the vertices (36) and triangle numbers (4)
+        // file indices (4); the wide BVH's nodes (128) and item order (4),
+        // and its leaf-ordered copy of the vertices (36) and triangle
+        // numbers (4)
         let mesh_bytes = nv * 24 + nt * 16;
-        let bvh_bytes = bvh.node_count() * 32 + nt * 40;
+        let bvh_bytes = bvh.memory_bytes() + nt * 40;
         eprintln!(
             "level {levels}: {nt} triangles, {nv} vertices; mesh {:.1} MB, BVH {:.1} MB ({:.0} bytes a triangle in all)",
             mesh_bytes as f64 / 1e6,

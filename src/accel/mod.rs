@@ -8,6 +8,9 @@
 //! (`κ_max·γ₈·2|o|`) at traversal time, and the slab test itself widens its
 //! far distance by `1 + 2γ₃` for its own rounding. The property suite checks
 //! the claim against a brute-force loop over all primitives.
+//!
+//! The binary tree is built here; [`WideBvh`] collapses it into 4-wide
+//! nodes, which is what meshes, instances and scenes are traced through.
 
 mod lazy;
 mod wide;
