@@ -14,7 +14,7 @@ use crate::geometry::bounds::gamma;
 use crate::geometry::{Bounds3, Ray, Transform};
 use crate::interaction::{DifferentialGeometry, Hit};
 use crate::method::Method;
-use crate::shapes::triangle::{test, unit_scaled_search, Nearest};
+use crate::shapes::triangle::{unit_scaled_search, Nearest, RayTest};
 use crate::shapes::{MeshData, Shape, ShapeCommon, ShapeError, ShapeKind};
 
 /// A refinable shape and, once a ray has reached it, its mesh in a BVH, or
@@ -59,7 +59,7 @@ impl ShapesAccel {
             .collect();
         let items: Vec<BuildItem> = shapes.iter().map(|s| BuildItem::of(s.as_ref())).collect();
         Ok(ShapesAccel {
-            bvh: WideBvh::build(&items),
+            bvh: WideBvh::build_shapes(&items),
             first_prim: c.first_prim.clone(),
             shapes,
         })
@@ -259,9 +259,10 @@ impl Shape for LazyAggregate {
         }
         unit_scaled_search(ray, method, |ray| {
             let mut best = Nearest::new(ray, method);
+            let tester = RayTest::new(ray, method);
             m.bvh.traverse_positions(ray, |pos, tmax| {
                 let [a, b, c] = m.verts[pos];
-                if let Some(h) = test(ray, method, a, b, c) {
+                if let Some(h) = tester.test(ray, a, b, c) {
                     best.offer(&m.data, m.tri[pos], h);
                 }
                 Some(best.cull_t().unwrap_or(tmax))
@@ -286,9 +287,10 @@ impl Shape for LazyAggregate {
         let (ray, _) = ray.unit_scaled_if(method.scales_the_ray());
         let ray = &ray;
         let mut hit = false;
+        let tester = RayTest::new(ray, method);
         m.bvh.traverse_positions(ray, |pos, tmax| {
             let [a, b, c] = m.verts[pos];
-            if test(ray, method, a, b, c).is_some() {
+            if tester.test(ray, a, b, c).is_some() {
                 hit = true;
                 return None;
             }

@@ -109,6 +109,17 @@ impl Bvh {
     /// way.
     #[must_use]
     pub fn build(items: &[BuildItem]) -> Bvh {
+        Bvh::build_with_leaves(items, LEAF_SIZE)
+    }
+
+    /// [`Bvh::build`] with leaves of at most `max_leaf` items (at least
+    /// 1), split as long as the items' centroids can be told apart: for
+    /// items as costly to test as whole shapes, `max_leaf` 1 gives each
+    /// its own box test (and no leaf of several is kept for being cheaper
+    /// by the SAH's count).
+    #[must_use]
+    pub fn build_with_leaves(items: &[BuildItem], max_leaf: usize) -> Bvh {
+        let max_leaf = max_leaf.max(1);
         let mut kappa = 1.0f32;
         let prepared: Vec<(Bounds3, glam::Vec3)> = items
             .iter()
@@ -127,7 +138,7 @@ impl Bvh {
         let nodes = if items.is_empty() {
             Vec::new()
         } else {
-            build_subtree(&prepared, &mut order, 0, 0)
+            build_subtree(&prepared, &mut order, 0, 0, max_leaf)
         };
         Bvh {
             nodes,
@@ -220,6 +231,7 @@ fn build_subtree(
     items: &mut [u32],
     first: usize,
     depth: usize,
+    max_leaf: usize,
 ) -> Vec<Node> {
     let (bounds, cb) = items
         .iter()
@@ -233,7 +245,7 @@ fn build_subtree(
         meta: (items.len() as u32).min(COUNT_MASK),
     };
     // The depth cap keeps the traversal stack bounded (MAX_DEPTH entries).
-    if items.len() <= LEAF_SIZE || depth >= MAX_DEPTH {
+    if items.len() <= max_leaf || depth >= MAX_DEPTH {
         return vec![leaf];
     }
     let ext = cb.diagonal();
@@ -247,14 +259,14 @@ fn build_subtree(
     if !(ext[axis] > 0.0) {
         return vec![leaf];
     }
-    let Some(mid) = sah_split(prep, items, axis, &cb, &bounds) else {
+    let Some(mid) = sah_split(prep, items, axis, &cb, &bounds, max_leaf) else {
         return vec![leaf];
     };
     let (left, right) = items.split_at_mut(mid);
     let (l, r) = both(
         left.len() + right.len() > PARALLEL_ITEMS,
-        || build_subtree(prep, left, first, depth + 1),
-        || build_subtree(prep, right, first + mid, depth + 1),
+        || build_subtree(prep, left, first, depth + 1, max_leaf),
+        || build_subtree(prep, right, first + mid, depth + 1, max_leaf),
     );
     let mut nodes = Vec::with_capacity(1 + l.len() + r.len());
     let second = 1 + l.len();
@@ -284,13 +296,15 @@ fn both<A: Send, B: Send>(
 }
 
 /// Partitions `items` at the cheapest bucket boundary; `None` when a leaf
-/// is cheaper.
+/// is cheaper (never, for leaves of one item) or no boundary separates
+/// them.
 fn sah_split(
     prep: &[(Bounds3, glam::Vec3)],
     items: &mut [u32],
     axis: usize,
     cb: &Bounds3,
     bounds: &Bounds3,
+    max_leaf: usize,
 ) -> Option<usize> {
     let bucket = |c: glam::Vec3| {
         let f = (c[axis] - cb.min[axis]) / (cb.max[axis] - cb.min[axis]);
@@ -327,7 +341,7 @@ fn sah_split(
         }
     }
     let n = items.len();
-    if best.1 == 0 || (n <= 2 * LEAF_SIZE && best.0 >= n as f32) {
+    if best.1 == 0 || (max_leaf > 1 && n <= 2 * max_leaf && best.0 >= n as f32) {
         return None;
     }
     let mut left = 0;

@@ -197,6 +197,14 @@ impl WideBvh {
         WideBvh::collapse(Bvh::build(items))
     }
 
+    /// [`WideBvh::build`] for shapes: a leaf per shape where their
+    /// centroids can be told apart ([`Bvh::build_with_leaves`]), so that
+    /// each shape's box is tested before the shape.
+    #[must_use]
+    pub fn build_shapes(items: &[BuildItem]) -> WideBvh {
+        WideBvh::collapse(Bvh::build_with_leaves(items, 1))
+    }
+
     /// The wide tree with the binary tree's leaves and item order.
     #[must_use]
     pub fn collapse(bin: Bvh) -> WideBvh {

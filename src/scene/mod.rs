@@ -353,7 +353,7 @@ impl Scene {
             .iter()
             .map(|p| BuildItem::of(p.shape.as_ref()))
             .collect();
-        self.bvh = WideBvh::build(&items);
+        self.bvh = WideBvh::build_shapes(&items);
     }
 
     /// Where primitive `prim`'s `Shape` directive is, for a scene read from a file.

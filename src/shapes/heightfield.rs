@@ -3,7 +3,7 @@ use std::sync::{Arc, OnceLock};
 use glam::{DVec3, Vec2, Vec3};
 
 use super::mesh_data::{MeshData, MeshInput};
-use super::triangle::{shading_at, test, unit_scaled_search, Nearest};
+use super::triangle::{shading_at, unit_scaled_search, Nearest, RayTest};
 use super::{Shape, ShapeCommon, ShapeError, ShapeKind, ShapeSite};
 use crate::geometry::{Bounds3, Ray, Transform};
 use crate::interaction::{DifferentialGeometry, Hit};
@@ -432,13 +432,14 @@ impl Shape for Heightfield {
         let data = &refined.data;
         unit_scaled_search(ray, method, |ray| {
             let mut best = Nearest::new(ray, method);
+            let tester = RayTest::new(ray, method);
             self.walk(ray, |i, j| {
                 for k in self.cell_triangles(refined, i, j) {
                     if k == u32::MAX {
                         continue;
                     }
                     let [a, b, c] = data.vertices(k as usize);
-                    if let Some(h) = test(ray, method, a, b, c) {
+                    if let Some(h) = tester.test(ray, a, b, c) {
                         best.offer(data, k, h);
                     }
                 }
@@ -455,12 +456,13 @@ impl Shape for Heightfield {
         let data = &refined.data;
         let (ray, _) = ray.unit_scaled_if(method.scales_the_ray());
         let ray = &ray;
+        let tester = RayTest::new(ray, method);
         let mut hit = false;
         self.walk(ray, |i, j| {
             hit = self.cell_triangles(refined, i, j).iter().any(|&k| {
                 k != u32::MAX && {
                     let [a, b, c] = data.vertices(k as usize);
-                    test(ray, method, a, b, c).is_some()
+                    tester.test(ray, a, b, c).is_some()
                 }
             });
             (!hit).then_some(f64::MAX)

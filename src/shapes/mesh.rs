@@ -159,9 +159,10 @@ pub fn intersect_all(data: &Arc<MeshData>, ray: &Ray, method: Method) -> Option<
     }
     super::triangle::unit_scaled_search(ray, method, |ray| {
         let mut best = Nearest::new(ray, method);
+        let tester = super::triangle::RayTest::new(ray, method);
         for k in 0..data.tris.len() {
             let [a, b, c] = data.vertices(k);
-            if let Some(h) = super::triangle::test(ray, method, a, b, c) {
+            if let Some(h) = tester.test(ray, a, b, c) {
                 best.offer(data, k as u32, h);
             }
         }
@@ -175,10 +176,11 @@ pub fn intersect_all(data: &Arc<MeshData>, ray: &Ray, method: Method) -> Option<
 #[must_use]
 pub fn any_hit(data: &MeshData, ray: &Ray, method: Method) -> bool {
     let (ray, _) = ray.unit_scaled_if(method.scales_the_ray());
+    let tester = super::triangle::RayTest::new(&ray, method);
     !data.shadow_alpha_zero
         && (0..data.tris.len()).any(|k| {
             let [a, b, c] = data.vertices(k);
-            super::triangle::test(&ray, method, a, b, c).is_some()
+            tester.test(&ray, a, b, c).is_some()
         })
 }
 

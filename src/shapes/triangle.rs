@@ -291,7 +291,13 @@ pub fn test(ray: &Ray, method: Method, p0: Vec3, p1: Vec3, p2: Vec3) -> Option<T
         | Method::F64QForm
         | Method::Interval => watertight(ray, p0, p1, p2),
     }?;
-    // a method whose arithmetic overflowed gives no hit rather than a NaN one
+    checked(ray, h)
+}
+
+/// `h` if its `t` is in `(0, tmax]` and it is finite: a method whose
+/// arithmetic overflowed gives no hit rather than a NaN one.
+#[inline]
+fn checked(ray: &Ray, h: TriangleHit) -> Option<TriangleHit> {
     (h.t > 0.0 && h.t <= ray.tmax && h.t.is_finite() && h.b.iter().all(|b| b.is_finite()))
         .then_some(h)
 }
@@ -430,22 +436,98 @@ fn permute(v: Vec3, x: usize, y: usize, z: usize) -> Vec3 {
 /// error taken as `|sx|·max z` rather than `max z`: pbrt-v3's form rejected
 /// every hit on a triangle 10⁻⁵ across seen from 5 away.
 fn watertight(ray: &Ray, p0: Vec3, p1: Vec3, p2: Vec3) -> Option<TriangleHit> {
-    let (mut a, mut b, mut c) = (p0 - ray.o, p1 - ray.o, p2 - ray.o);
-    let ad = ray.d.abs();
-    let kz = if ad.x > ad.y && ad.x > ad.z {
-        0
-    } else if ad.y > ad.z {
-        1
-    } else {
-        2
+    watertight_in(ray, &Sheared::new(ray), p0, p1, p2)
+}
+
+/// The watertight test's frame of one ray, computed once for all the
+/// triangles a search tests: the axes permuted so that `z` is the
+/// direction's largest component, and the shear `(sx, sy, sz)`. The test
+/// computes the same values per triangle whether it is given them or not.
+#[derive(Clone, Copy, Debug)]
+pub(crate) struct Sheared {
+    k: [usize; 3],
+    sx: f32,
+    sy: f32,
+    sz: f32,
+}
+
+impl Sheared {
+    pub(crate) fn new(ray: &Ray) -> Sheared {
+        let ad = ray.d.abs();
+        let kz = if ad.x > ad.y && ad.x > ad.z {
+            0
+        } else if ad.y > ad.z {
+            1
+        } else {
+            2
+        };
+        let kx = (kz + 1) % 3;
+        let ky = (kx + 1) % 3;
+        let d = permute(ray.d, kx, ky, kz);
+        Sheared {
+            k: [kx, ky, kz],
+            sx: -d.x / d.z,
+            sy: -d.y / d.z,
+            sz: 1.0 / d.z,
+        }
+    }
+}
+
+/// A mesh search's triangle test for one ray: `method`'s, with the
+/// watertight test's frame computed once ([`Sheared`]).
+#[derive(Clone, Copy, Debug)]
+pub(crate) struct RayTest {
+    method: Method,
+    sheared: Option<Sheared>,
+}
+
+impl RayTest {
+    /// The test of `method` on `ray` (scaled as the search scales it).
+    pub(crate) fn new(ray: &Ray, method: Method) -> RayTest {
+        let watertight = method.on_triangle() == Method::Watertight;
+        RayTest {
+            method,
+            sheared: watertight.then(|| Sheared::new(ray)),
+        }
+    }
+
+    /// [`test`] of the three vertices: the same answer.
+    #[inline]
+    pub(crate) fn test(&self, ray: &Ray, p0: Vec3, p1: Vec3, p2: Vec3) -> Option<TriangleHit> {
+        match &self.sheared {
+            Some(s) => watertight_in(ray, s, p0, p1, p2).and_then(|h| checked(ray, h)),
+            None => test(ray, self.method, p0, p1, p2),
+        }
+    }
+}
+
+/// [`watertight`] in the frame `s` of `ray`: the permutation of the axes
+/// as constants, one version per axis the ray's direction is largest on
+/// (indexing the axes at run time cost a branch per coordinate).
+#[inline]
+fn watertight_in(ray: &Ray, s: &Sheared, p0: Vec3, p1: Vec3, p2: Vec3) -> Option<TriangleHit> {
+    match s.k[2] {
+        0 => watertight_axes::<1, 2, 0>(ray, s, p0, p1, p2),
+        1 => watertight_axes::<2, 0, 1>(ray, s, p0, p1, p2),
+        _ => watertight_axes::<0, 1, 2>(ray, s, p0, p1, p2),
+    }
+}
+
+/// [`watertight_in`] with the axes `KX, KY, KZ` (those of `s`).
+#[inline(always)]
+fn watertight_axes<const KX: usize, const KY: usize, const KZ: usize>(
+    ray: &Ray,
+    s: &Sheared,
+    p0: Vec3,
+    p1: Vec3,
+    p2: Vec3,
+) -> Option<TriangleHit> {
+    let pm = |v: Vec3| {
+        let a = v.to_array();
+        Vec3::new(a[KX], a[KY], a[KZ])
     };
-    let kx = (kz + 1) % 3;
-    let ky = (kx + 1) % 3;
-    let d = permute(ray.d, kx, ky, kz);
-    a = permute(a, kx, ky, kz);
-    b = permute(b, kx, ky, kz);
-    c = permute(c, kx, ky, kz);
-    let (sx, sy, sz) = (-d.x / d.z, -d.y / d.z, 1.0 / d.z);
+    let (mut a, mut b, mut c) = (pm(p0 - ray.o), pm(p1 - ray.o), pm(p2 - ray.o));
+    let (sx, sy, sz) = (s.sx, s.sy, s.sz);
     // the depths before scaling, for the shear's error
     let max_z0 = f64::from(a.z.abs().max(b.z.abs()).max(c.z.abs()));
     for v in [&mut a, &mut b, &mut c] {
