@@ -181,6 +181,25 @@ fn test_node(n: &WideNode, r: &RayLanes, tmax: f32) -> (u32, [f32; 4]) {
     (mask, near)
 }
 
+/// Asks for the node's two cache lines ahead of its test: the children a
+/// ray meets are fetched together, not one miss after another.
+#[inline]
+fn prefetch(n: &WideNode) {
+    #[cfg(target_arch = "x86_64")]
+    {
+        use std::arch::x86_64::{_mm_prefetch, _MM_HINT_T0};
+        let p = (n as *const WideNode).cast::<i8>();
+        // SAFETY: a prefetch is a hint that reads nothing; both addresses
+        // are inside the node (128 bytes, 64-byte aligned).
+        unsafe {
+            _mm_prefetch(p, _MM_HINT_T0);
+            _mm_prefetch(p.add(64), _MM_HINT_T0);
+        }
+    }
+    #[cfg(not(target_arch = "x86_64"))]
+    let _ = n;
+}
+
 /// A stack entry: a child to visit and the ray's entry distance into its box.
 #[derive(Clone, Copy, Debug)]
 struct Entry {
@@ -308,11 +327,17 @@ impl WideBvh {
                     child: node.child[lane],
                     count: node.count[lane],
                 };
-                let mut j = stack.len();
+                if e.count == 0 {
+                    prefetch(&self.nodes[e.child as usize]);
+                }
+                // insertion by swaps (an insert moves the tail with a
+                // memmove call)
+                stack.push(e);
+                let mut j = stack.len() - 1;
                 while j > base && stack[j - 1].t < e.t {
+                    stack.swap(j - 1, j);
                     j -= 1;
                 }
-                stack.insert(j, e);
             }
             // the next entry that may still hold a nearer hit
             loop {
