@@ -474,30 +474,38 @@ impl Sheared {
 }
 
 /// A mesh search's triangle test for one ray: `method`'s, with the
-/// watertight test's frame computed once ([`Sheared`]).
+/// watertight test's frame ([`Sheared`]) or the certified test's computed
+/// once.
 #[derive(Clone, Copy, Debug)]
 pub(crate) struct RayTest {
     method: Method,
     sheared: Option<Sheared>,
+    certified: Option<super::triangle_certified::Frame>,
 }
 
 impl RayTest {
     /// The test of `method` on `ray` (scaled as the search scales it).
     pub(crate) fn new(ray: &Ray, method: Method) -> RayTest {
-        let watertight = method.on_triangle() == Method::Watertight;
+        let on = method.on_triangle();
         RayTest {
             method,
-            sheared: watertight.then(|| Sheared::new(ray)),
+            sheared: (on == Method::Watertight).then(|| Sheared::new(ray)),
+            certified: (on == Method::Certified)
+                .then(|| super::triangle_certified::Frame::new(ray)),
         }
     }
 
     /// [`test`] of the three vertices: the same answer.
     #[inline]
     pub(crate) fn test(&self, ray: &Ray, p0: Vec3, p1: Vec3, p2: Vec3) -> Option<TriangleHit> {
-        match &self.sheared {
-            Some(s) => watertight_in(ray, s, p0, p1, p2).and_then(|h| checked(ray, h)),
-            None => test(ray, self.method, p0, p1, p2),
+        if let Some(s) = &self.sheared {
+            return watertight_in(ray, s, p0, p1, p2).and_then(|h| checked(ray, h));
         }
+        if let Some(f) = &self.certified {
+            return super::triangle_certified::intersect_in(ray, f, [p0, p1, p2])
+                .and_then(|h| checked(ray, h));
+        }
+        test(ray, self.method, p0, p1, p2)
     }
 }
 

@@ -80,29 +80,56 @@ pub(crate) enum Decided {
     Undecided,
 }
 
+/// The ray as the certified test reads it, computed once per ray: its
+/// origin and direction in `f64` and the axis its direction is largest on.
+/// The test computes the same values from the ray whether it is given
+/// them or not.
+#[derive(Clone, Copy, Debug)]
+pub(crate) struct Frame {
+    o: glam::DVec3,
+    d: glam::DVec3,
+    axis: u8,
+}
+
+impl Frame {
+    /// The frame of `ray`.
+    pub(crate) fn new(ray: &Ray) -> Frame {
+        let ad = ray.d.abs();
+        let axis = if ad.x > ad.y && ad.x > ad.z {
+            0
+        } else if ad.y > ad.z {
+            1
+        } else {
+            2
+        };
+        Frame {
+            o: ray.o.as_dvec3(),
+            d: ray.d.as_dvec3(),
+            axis,
+        }
+    }
+}
+
 /// The three edge functions as balls when they certainly share a sign;
 /// else whether the ray certainly misses or cannot be decided.
 #[inline]
-fn edge_functions(ray: &Ray, p: [Vec3; 3]) -> Result<[Ball; 3], Decided> {
-    let ad = ray.d.abs();
+fn edge_functions(f: &Frame, p: [Vec3; 3]) -> Result<[Ball; 3], Decided> {
     // the axes permuted so that the direction's largest component is the
     // third (a constant permutation per branch: no indexing at run time)
-    if ad.x > ad.y && ad.x > ad.z {
-        edges_in::<1, 2, 0>(ray, p)
-    } else if ad.y > ad.z {
-        edges_in::<2, 0, 1>(ray, p)
-    } else {
-        edges_in::<0, 1, 2>(ray, p)
+    match f.axis {
+        0 => edges_in::<1, 2, 0>(f, p),
+        1 => edges_in::<2, 0, 1>(f, p),
+        _ => edges_in::<0, 1, 2>(f, p),
     }
 }
 
 /// [`edge_functions`] with the axes `KX`, `KY`, `KZ`.
 #[inline(always)]
 fn edges_in<const KX: usize, const KY: usize, const KZ: usize>(
-    ray: &Ray,
+    f: &Frame,
     p: [Vec3; 3],
 ) -> Result<[Ball; 3], Decided> {
-    let (o, d) = (ray.o.as_dvec3(), ray.d.as_dvec3());
+    let (o, d) = (f.o, f.d);
     let (dx, dy, dz) = (d[KX], d[KY], d[KZ]);
     let (adx, ady, adz) = (dx.abs(), dy.abs(), dz.abs());
     // per vertex: x and y sheared and scaled by d_z (no division), and
@@ -148,11 +175,17 @@ fn edges_in<const KX: usize, const KY: usize, const KZ: usize>(
 /// scaled as every mesh search scales it.
 #[must_use]
 pub(crate) fn decide(ray: &Ray, p: [Vec3; 3]) -> Decided {
-    let e = match edge_functions(ray, p) {
+    decide_in(ray, &Frame::new(ray), p)
+}
+
+/// [`decide`] with the ray's frame `f` given.
+#[inline]
+fn decide_in(ray: &Ray, f: &Frame, p: [Vec3; 3]) -> Decided {
+    let e = match edge_functions(f, p) {
         Ok(e) => e,
         Err(d) => return d,
     };
-    let Some(t_ball) = plane_t(ray, p) else {
+    let Some(t_ball) = plane_t(f, p) else {
         return Decided::Undecided;
     };
     let tmax = f64::from(ray.tmax);
@@ -192,7 +225,7 @@ pub(crate) fn decide(ray: &Ray, p: [Vec3; 3]) -> Decided {
 /// rounding, all widened by `2⁻⁵⁰` relative for the roundings of the bound.
 /// Every term is a product of at most three differences of `f32`, inside
 /// `f64`'s normal range (see the module's documentation).
-fn plane_t(ray: &Ray, p: [Vec3; 3]) -> Option<Ball> {
+fn plane_t(f: &Frame, p: [Vec3; 3]) -> Option<Ball> {
     let p0 = p[0].as_dvec3();
     let (u, v) = (p[1].as_dvec3() - p0, p[2].as_dvec3() - p0);
     let n = u.cross(v);
@@ -202,8 +235,8 @@ fn plane_t(ray: &Ray, p: [Vec3; 3]) -> Option<Ball> {
         ua.z * va.x + ua.x * va.z,
         ua.x * va.y + ua.y * va.x,
     );
-    let a = p0 - ray.o.as_dvec3();
-    let d = ray.d.as_dvec3();
+    let a = p0 - f.o;
+    let d = f.d;
     let (num, den) = (n.dot(a), n.dot(d));
     let (e_num, e_den) = (FILTER * big_n.dot(a.abs()), FILTER * big_n.dot(d.abs()));
     let gap = den.abs() - e_den;
@@ -245,7 +278,13 @@ fn sign(x: Ball) -> Option<f64> {
 /// rounded when the ray escalated); `None` for a miss.
 #[must_use]
 pub(crate) fn intersect(ray: &Ray, p: [Vec3; 3]) -> Option<TriangleHit> {
-    match decide(ray, p) {
+    intersect_in(ray, &Frame::new(ray), p)
+}
+
+/// [`intersect`] with the ray's frame `f` given.
+#[inline]
+pub(crate) fn intersect_in(ray: &Ray, f: &Frame, p: [Vec3; 3]) -> Option<TriangleHit> {
+    match decide_in(ray, f, p) {
         Decided::Hit { t, b, .. } => Some(TriangleHit { t, b }),
         Decided::Miss => None,
         Decided::Undecided => exact(ray, p).map(|x| x.hit),
@@ -314,7 +353,8 @@ pub(crate) fn exact(ray: &Ray, p: [Vec3; 3]) -> Option<Exact> {
 pub(crate) fn point(ray: &Ray, p: [Vec3; 3]) -> Option<(Vec3, Vec3)> {
     let ulp = |x: Vec3| Vec3::from_array(x.to_array().map(|c| next_up(c.abs()) - c.abs()));
     // the plane's t ball holds the exact t of a hit however it was decided
-    if let Some(t_ball) = plane_t(ray, p) {
+    let f = Frame::new(ray);
+    if let Some(t_ball) = plane_t(&f, p) {
         let mut out = [0.0f32; 3];
         let mut err = [0.0f32; 3];
         let mut weights: Option<[Ball; 3]> = None;
@@ -334,7 +374,7 @@ pub(crate) fn point(ray: &Ray, p: [Vec3; 3]) -> Option<(Vec3, Vec3)> {
                 // vertices' coordinates (0 on a plane through 0)
                 let b = match weights {
                     Some(b) => b,
-                    None => match edge_functions(ray, p) {
+                    None => match edge_functions(&f, p) {
                         Ok(e) => {
                             let det = e[0] + e[1] + e[2];
                             let b = e.map(|x| x / det);
