@@ -1,7 +1,9 @@
 //! Ours against Embree in the same run: rays per second for camera rays and
 //! random rays, on the killeroo mesh and on meshes of 523,264 and 1,047,552
 //! triangles, for each of our triangle methods and for Embree's single-ray
-//! and 8-wide packet calls; BVH build time against Embree's.
+//! and 8-wide packet calls; BVH build time against Embree's; and the
+//! candidate trees (binary, 4-wide, 8-wide) over the same mesh in the same
+//! run.
 //!
 //! `cargo bench --bench embree`; figures in docs/benchmarks.md.
 
@@ -17,7 +19,7 @@ use ulpray::geometry::{Ray, Transform};
 use ulpray::render::Camera;
 use ulpray::scene::{parse_file, CameraDesc, FilmDesc, Scene};
 use ulpray::shape::{Material, Primitive, ShapeId};
-use ulpray::shapes::TriangleMesh;
+use ulpray::shapes::{test_triangle, TriangleMesh};
 use ulpray::verify::catalog::Rng;
 use ulpray::verify::meshes::uv_sphere;
 use ulpray::Method;
@@ -196,12 +198,103 @@ fn build(c: &mut Criterion) {
     g.finish();
 }
 
+/// The nearest `t` on a mesh whose vertices `verts` are gathered in the
+/// leaf order of `tree`, by the watertight test.
+macro_rules! nearest {
+    ($tree:expr, $verts:expr, $ray:expr) => {{
+        let mut best: Option<f32> = None;
+        $tree.traverse_positions($ray, |pos, tmax| {
+            let [a, b, c] = $verts[pos];
+            if let Some(h) = test_triangle($ray, Method::Watertight, a, b, c) {
+                if best.is_none_or(|t| h.t < t) {
+                    best = Some(h.t);
+                }
+            }
+            Some(best.unwrap_or(tmax))
+        });
+        best
+    }};
+}
+
+/// The candidate trees in the same run: the binary BVH, the 4-wide and the
+/// 8-wide one over the same leaves, each traversed with the same per
+/// triangle test (`test_triangle`, which scales the ray for each triangle:
+/// the same overhead for all three) on the largest mesh of each scene.
+fn trees(c: &mut Criterion) {
+    for (name, scene) in scenes() {
+        let Some(data) = scene
+            .primitives
+            .iter()
+            .filter_map(|p| p.shape.refine().ok())
+            .max_by_key(|d| d.tris.len())
+        else {
+            continue;
+        };
+        let items = ulpray::accel::BuildItem::triangles(&data);
+        let bin = ulpray::accel::Bvh::build(&items);
+        let w4 = ulpray::accel::WideBvh::build(&items);
+        let w8 = ulpray::accel::WideBvh8::build(&items);
+        let gather = |order: &[u32]| -> Vec<[Vec3; 3]> {
+            order.iter().map(|&k| data.vertices(k as usize)).collect()
+        };
+        let (vb, v4, v8) = (
+            gather(bin.leaf_order()),
+            gather(w4.leaf_order()),
+            gather(w8.leaf_order()),
+        );
+        for (kind, rays) in [
+            ("camera", camera_rays(&scene)),
+            ("random", random_rays(&scene)),
+        ] {
+            // the three trees find the same nearest t on every ray
+            for r in &rays {
+                let t = nearest!(bin, vb, r);
+                assert_eq!(t, nearest!(w4, v4, r), "{name} {kind} {r:?}");
+                assert_eq!(t, nearest!(w8, v8, r), "{name} {kind} {r:?}");
+            }
+            let mut g = c.benchmark_group(format!("trees/{name}/{kind}"));
+            g.throughput(Throughput::Elements(rays.len() as u64));
+            g.bench_function("binary", |b| {
+                b.iter(|| {
+                    rays.iter()
+                        .filter(|r| nearest!(bin, vb, black_box(*r)).is_some())
+                        .count()
+                })
+            });
+            g.bench_function("wide4", |b| {
+                b.iter(|| {
+                    rays.iter()
+                        .filter(|r| nearest!(w4, v4, black_box(*r)).is_some())
+                        .count()
+                })
+            });
+            g.bench_function("wide8", |b| {
+                b.iter(|| {
+                    rays.iter()
+                        .filter(|r| nearest!(w8, v8, black_box(*r)).is_some())
+                        .count()
+                })
+            });
+            g.finish();
+        }
+        eprintln!(
+            "{name}: {} triangles; binary {} nodes, wide4 {} nodes (depth {}), wide8 {} nodes (depth {})",
+            data.tris.len(),
+            bin.node_count(),
+            w4.node_count(),
+            w4.depth(),
+            w8.node_count(),
+            w8.depth()
+        );
+    }
+}
+
 criterion_group! {
     name = benches;
     config = Criterion::default()
         .warm_up_time(Duration::from_millis(500))
         .measurement_time(Duration::from_secs(2))
         .sample_size(20);
-    targets = throughput, build
+    targets = throughput, build, trees
 }
 criterion_main!(benches);

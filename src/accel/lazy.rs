@@ -9,7 +9,7 @@ use std::sync::{Arc, OnceLock};
 
 use glam::Vec3;
 
-use super::{BuildItem, WideBvh};
+use super::{BuildItem, WideBvh, WideBvh8};
 use crate::geometry::bounds::gamma;
 use crate::geometry::{Bounds3, Ray, Transform};
 use crate::interaction::{DifferentialGeometry, Hit};
@@ -108,14 +108,14 @@ impl ShapesAccel {
 #[derive(Debug)]
 struct MeshAccel {
     data: Arc<MeshData>,
-    bvh: WideBvh,
+    bvh: WideBvh8,
     verts: Vec<[Vec3; 3]>,
     tri: Vec<u32>,
 }
 
 impl MeshAccel {
     fn new(data: Arc<MeshData>) -> MeshAccel {
-        let bvh = WideBvh::build(&BuildItem::triangles(&data));
+        let bvh = WideBvh8::build(&BuildItem::triangles(&data));
         let tri: Vec<u32> = bvh.leaf_order().to_vec();
         let verts = tri.iter().map(|&k| data.vertices(k as usize)).collect();
         MeshAccel {

@@ -16,7 +16,7 @@ mod lazy;
 mod wide;
 
 pub use lazy::LazyAggregate;
-pub use wide::{wide_lane_test, WideBvh};
+pub use wide::{wide_lane_test, WideBvh, WideBvh8, WideBvhN};
 
 use crate::geometry::bounds::gamma;
 use crate::geometry::{Bounds3, Ray};

@@ -1,13 +1,14 @@
-//! A 4-wide BVH: each node holds the boxes of up to four children side by
-//! side, one `f32` lane each, and one slab test (SSE2 on x86-64, a lane
-//! loop elsewhere) tests all four. The children a ray meets are visited
-//! nearest first by their entry distance, and a child whose entry is beyond
-//! the nearest hit found so far is skipped when it comes off the stack.
+//! A wide BVH: each node holds the boxes of up to four (or eight) children
+//! side by side, one `f32` lane each, and one slab test (SSE2 on x86-64,
+//! four lanes at a time; a lane loop elsewhere) tests them all. The
+//! children a ray meets are visited nearest first by their entry distance,
+//! and a child whose entry is beyond the nearest hit found so far is
+//! skipped when it comes off the stack.
 //!
 //! **Built by collapsing the binary SAH tree.** [`Bvh::build`] makes the
 //! binary tree; each wide node takes a binary node's two children and then
-//! opens the child of largest surface area until it has four (a binary leaf
-//! stays a leaf). The leaves, and the order of the items in them, are the
+//! opens the child of largest surface area until it has four (or eight; a
+//! binary leaf stays a leaf). The leaves, and the order of the items in them, are the
 //! binary tree's: a mesh's triangles gathered in that order stay contiguous
 //! leaf by leaf.
 //!
@@ -39,19 +40,19 @@ const EMPTY: u32 = u32::MAX;
 /// every box `NaN` and so met). 128 bytes.
 #[derive(Clone, Copy, Debug)]
 #[repr(C, align(64))]
-struct WideNode {
-    lo: [[f32; 4]; 3],
-    hi: [[f32; 4]; 3],
-    child: [u32; 4],
-    count: [u32; 4],
+struct WideNode<const W: usize> {
+    lo: [[f32; W]; 3],
+    hi: [[f32; W]; 3],
+    child: [u32; W],
+    count: [u32; W],
 }
 
-impl WideNode {
-    const EMPTY: WideNode = WideNode {
-        lo: [[f32::INFINITY; 4]; 3],
-        hi: [[f32::NEG_INFINITY; 4]; 3],
-        child: [EMPTY; 4],
-        count: [0; 4],
+impl<const W: usize> WideNode<W> {
+    const EMPTY: Self = Self {
+        lo: [[f32::INFINITY; W]; 3],
+        hi: [[f32::NEG_INFINITY; W]; 3],
+        child: [EMPTY; W],
+        count: [0; W],
     };
 
     fn set(&mut self, lane: usize, b: &Bounds3, child: u32, count: u32) {
@@ -73,11 +74,13 @@ impl WideNode {
     }
 }
 
-/// A 4-wide BVH over items known by index, with the binary [`Bvh`]'s
-/// guarantee and leaves.
+/// A `W`-wide BVH (4 or 8 lanes) over items known by index, with the
+/// binary [`Bvh`]'s guarantee and leaves. [`WideBvh`], 4 wide, is the one
+/// meshes and scenes use; [`WideBvh8`] is measured beside it
+/// (docs/benchmarks.md).
 #[derive(Clone, Debug, Default)]
-pub struct WideBvh {
-    nodes: Vec<WideNode>,
+pub struct WideBvhN<const W: usize> {
+    nodes: Vec<WideNode<W>>,
     items: Vec<u32>,
     kappa: f32,
     depth: usize,
@@ -118,47 +121,52 @@ fn far_scale() -> f32 {
 /// `[0, tmax]`, and each lane's entry distance.
 #[cfg(target_arch = "x86_64")]
 #[inline]
-fn test_node(n: &WideNode, r: &RayLanes, tmax: f32) -> (u32, [f32; 4]) {
+fn test_node<const W: usize>(n: &WideNode<W>, r: &RayLanes, tmax: f32) -> (u32, [f32; W]) {
     use std::arch::x86_64::{
         _mm_add_ps, _mm_cmple_ps, _mm_load_ps, _mm_max_ps, _mm_min_ps, _mm_movemask_ps, _mm_mul_ps,
         _mm_set1_ps, _mm_setzero_ps, _mm_storeu_ps, _mm_sub_ps,
     };
-    // SAFETY: SSE2 is part of the x86-64 baseline; the loads read the
-    // node's 16-byte-aligned arrays (the node is 64-byte aligned and each
-    // array is 16 bytes at a multiple of 16), the store writes a local.
+    let mut mask = 0u32;
+    let mut near = [0.0f32; W];
+    // SAFETY: SSE2 is part of the x86-64 baseline; the loads read four
+    // lanes of the node's arrays at a multiple of four lanes (16 bytes)
+    // from their start, which is 16-byte aligned (the node is 64-byte
+    // aligned and each array a multiple of 16 bytes long); the stores
+    // write four lanes of a local array.
     unsafe {
         let m = _mm_set1_ps(r.margin);
         let scale = _mm_set1_ps(far_scale());
-        let mut t0 = _mm_setzero_ps();
-        let mut t1 = _mm_set1_ps(tmax);
-        for a in 0..3 {
-            let lo = _mm_sub_ps(_mm_load_ps(n.lo[a].as_ptr()), m);
-            let hi = _mm_add_ps(_mm_load_ps(n.hi[a].as_ptr()), m);
-            let (near, far) = if r.neg[a] { (hi, lo) } else { (lo, hi) };
-            let o = _mm_set1_ps(r.o[a]);
-            let inv = _mm_set1_ps(r.inv[a]);
-            let tn = _mm_mul_ps(_mm_sub_ps(near, o), inv);
-            let tf = _mm_mul_ps(_mm_mul_ps(_mm_sub_ps(far, o), inv), scale);
-            // NaN in the first operand gives the second: a NaN distance is
-            // ignored, as the scalar comparisons ignore it
-            t0 = _mm_max_ps(tn, t0);
-            t1 = _mm_min_ps(tf, t1);
+        for g in (0..W).step_by(4) {
+            let mut t0 = _mm_setzero_ps();
+            let mut t1 = _mm_set1_ps(tmax);
+            for a in 0..3 {
+                let lo = _mm_sub_ps(_mm_load_ps(n.lo[a][g..].as_ptr()), m);
+                let hi = _mm_add_ps(_mm_load_ps(n.hi[a][g..].as_ptr()), m);
+                let (np, fp) = if r.neg[a] { (hi, lo) } else { (lo, hi) };
+                let o = _mm_set1_ps(r.o[a]);
+                let inv = _mm_set1_ps(r.inv[a]);
+                let tn = _mm_mul_ps(_mm_sub_ps(np, o), inv);
+                let tf = _mm_mul_ps(_mm_mul_ps(_mm_sub_ps(fp, o), inv), scale);
+                // NaN in the first operand gives the second: a NaN distance
+                // is ignored, as the scalar comparisons ignore it
+                t0 = _mm_max_ps(tn, t0);
+                t1 = _mm_min_ps(tf, t1);
+            }
+            mask |= (_mm_movemask_ps(_mm_cmple_ps(t0, t1)) as u32) << g;
+            _mm_storeu_ps(near[g..].as_mut_ptr(), t0);
         }
-        let mask = _mm_movemask_ps(_mm_cmple_ps(t0, t1)) as u32;
-        let mut near = [0.0f32; 4];
-        _mm_storeu_ps(near.as_mut_ptr(), t0);
-        (mask, near)
     }
+    (mask, near)
 }
 
-/// The four lanes' slab tests, one lane at a time (the same operations as
-/// the SSE2 version).
+/// The lanes' slab tests, one lane at a time (the same operations as the
+/// SSE2 version).
 #[cfg(not(target_arch = "x86_64"))]
 #[inline]
-fn test_node(n: &WideNode, r: &RayLanes, tmax: f32) -> (u32, [f32; 4]) {
+fn test_node<const W: usize>(n: &WideNode<W>, r: &RayLanes, tmax: f32) -> (u32, [f32; W]) {
     let mut mask = 0;
-    let mut near = [0.0f32; 4];
-    for lane in 0..4 {
+    let mut near = [0.0f32; W];
+    for lane in 0..W {
         let (mut t0, mut t1) = (0.0f32, tmax);
         for a in 0..3 {
             let lo = n.lo[a][lane] - r.margin;
@@ -184,21 +192,32 @@ fn test_node(n: &WideNode, r: &RayLanes, tmax: f32) -> (u32, [f32; 4]) {
 /// Asks for the node's two cache lines ahead of its test: the children a
 /// ray meets are fetched together, not one miss after another.
 #[inline]
-fn prefetch(n: &WideNode) {
+fn prefetch<const W: usize>(n: &WideNode<W>) {
     #[cfg(target_arch = "x86_64")]
     {
         use std::arch::x86_64::{_mm_prefetch, _MM_HINT_T0};
-        let p = (n as *const WideNode).cast::<i8>();
+        let p = (n as *const WideNode<W>).cast::<i8>();
         // SAFETY: a prefetch is a hint that reads nothing; both addresses
-        // are inside the node (128 bytes, 64-byte aligned).
+        // are inside the node (a multiple of 64 bytes, 64-byte aligned).
         unsafe {
-            _mm_prefetch(p, _MM_HINT_T0);
-            _mm_prefetch(p.add(64), _MM_HINT_T0);
+            for line in 0..std::mem::size_of::<WideNode<W>>() / 64 {
+                _mm_prefetch(p.add(64 * line), _MM_HINT_T0);
+            }
         }
     }
     #[cfg(not(target_arch = "x86_64"))]
     let _ = n;
 }
+
+/// The 4-wide BVH, the one meshes, instances and scenes are traced through.
+pub type WideBvh = WideBvhN<4>;
+
+/// The 8-wide BVH (two SSE2 tests of four lanes a node).
+pub type WideBvh8 = WideBvhN<8>;
+
+/// The traversal stack's capacity: at most 7 entries a level left behind
+/// (8 lanes, one visited) over at most `MAX_DEPTH + 2` levels, and 8 more.
+const STACK: usize = 7 * (MAX_DEPTH + 2) + 8;
 
 /// A stack entry: a child to visit and the ray's entry distance into its box.
 #[derive(Clone, Copy, Debug)]
@@ -208,26 +227,27 @@ struct Entry {
     count: u32,
 }
 
-impl WideBvh {
+impl<const W: usize> WideBvhN<W> {
     /// Builds the binary SAH tree ([`Bvh::build`]) and collapses it into
     /// 4-wide nodes.
     #[must_use]
-    pub fn build(items: &[BuildItem]) -> WideBvh {
-        WideBvh::collapse(Bvh::build(items))
+    pub fn build(items: &[BuildItem]) -> Self {
+        Self::collapse(Bvh::build(items))
     }
 
     /// [`WideBvh::build`] for shapes: a leaf per shape where their
     /// centroids can be told apart ([`Bvh::build_with_leaves`]), so that
     /// each shape's box is tested before the shape.
     #[must_use]
-    pub fn build_shapes(items: &[BuildItem]) -> WideBvh {
-        WideBvh::collapse(Bvh::build_with_leaves(items, 1))
+    pub fn build_shapes(items: &[BuildItem]) -> Self {
+        Self::collapse(Bvh::build_with_leaves(items, 1))
     }
 
     /// The wide tree with the binary tree's leaves and item order.
     #[must_use]
-    pub fn collapse(bin: Bvh) -> WideBvh {
-        let mut wide = WideBvh {
+    pub fn collapse(bin: Bvh) -> Self {
+        const { assert!(W == 4 || W == 8, "4 or 8 lanes") };
+        let mut wide = Self {
             nodes: Vec::with_capacity(bin.nodes.len() / 3 + 1),
             items: Vec::new(),
             kappa: bin.kappa,
@@ -235,7 +255,7 @@ impl WideBvh {
         };
         if let Some(root) = bin.nodes.first() {
             if root.count() > 0 {
-                let mut n = WideNode::EMPTY;
+                let mut n = WideNode::<W>::EMPTY;
                 n.set(0, &root.bounds, root.offset, root.count());
                 wide.nodes.push(n);
                 wide.depth = 1;
@@ -251,10 +271,10 @@ impl WideBvh {
     /// returns the subtree's depth in wide nodes.
     fn collapse_node(&mut self, bin: &Bvh, at: usize, depth: usize) -> usize {
         let second = |i: usize| bin.nodes[i].offset as usize;
-        let mut kids: ArrayVec<usize, 4> = ArrayVec::new();
+        let mut kids: ArrayVec<usize, W> = ArrayVec::new();
         kids.push(at + 1);
         kids.push(second(at));
-        while kids.len() < 4 {
+        while kids.len() < W {
             // open the interior child of largest surface area
             let open = kids
                 .iter()
@@ -271,7 +291,7 @@ impl WideBvh {
             kids.push(second(k));
         }
         let index = self.nodes.len();
-        self.nodes.push(WideNode::EMPTY);
+        self.nodes.push(WideNode::<W>::EMPTY);
         let mut deepest = depth;
         for (lane, &k) in kids.iter().enumerate() {
             let node = &bin.nodes[k];
@@ -293,7 +313,7 @@ impl WideBvh {
 
     /// Visits the leaves whose boxes the ray may meet, nearest entry first.
     /// `visit(first, count, tmax)` tests the items at positions
-    /// `first..first + count` (in [`WideBvh::leaf_order`]) and returns the
+    /// `first..first + count` (in [`WideBvhN::leaf_order`]) and returns the
     /// new `tmax` (smaller after a hit), or `None` to stop.
     pub fn traverse_leaves(
         &self,
@@ -305,10 +325,10 @@ impl WideBvh {
         }
         let lanes = RayLanes::new(ray, self.ray_margin(ray));
         let mut tmax = ray.tmax;
-        // each node pushes at most 4 entries and pops 1, and the tree is at
+        // each node pushes at most W ≤ 8 entries and pops 1, and the tree is at
         // most MAX_DEPTH + 1 nodes deep (an array left uninitialised: no
         // clearing per ray)
-        let mut stack: ArrayVec<Entry, { 3 * (MAX_DEPTH + 2) + 4 }> = ArrayVec::new();
+        let mut stack: ArrayVec<Entry, STACK> = ArrayVec::new();
         let mut at = 0usize;
         loop {
             let node = &self.nodes[at];
@@ -369,7 +389,7 @@ impl WideBvh {
         });
     }
 
-    /// [`WideBvh::traverse_positions`], visiting items by index.
+    /// [`WideBvhN::traverse_positions`], visiting items by index.
     pub fn traverse(&self, ray: &Ray, mut visit: impl FnMut(usize, f32) -> Option<f32>) {
         self.traverse_positions(ray, |pos, tmax| visit(self.items[pos] as usize, tmax));
     }
@@ -396,19 +416,29 @@ impl WideBvh {
     /// Bytes of the nodes and the item order.
     #[must_use]
     pub fn memory_bytes(&self) -> usize {
-        self.nodes.len() * std::mem::size_of::<WideNode>() + self.items.len() * 4
+        self.nodes.len() * std::mem::size_of::<WideNode<W>>() + self.items.len() * 4
     }
 }
 
-/// The lane test of a box: whether the 4-wide node test meets `b`, whose
-/// box sits in lane `lane` of a node with the other lanes empty. For the
-/// property test that it answers as [`Bounds3::intersect_p`] does.
+/// The lane test of a box: whether the wide node test meets `b`, whose box
+/// sits in lane `lane` (of a 4-wide node for lanes 0 to 3, of an 8-wide
+/// node for 4 to 7, the second group of four) with the other lanes empty.
+/// For the property test that it answers as [`Bounds3::intersect_p`] does.
 #[must_use]
 pub fn wide_lane_test(b: &Bounds3, lane: usize, ray: &Ray, margin: f32) -> Option<f32> {
-    let mut n = WideNode::EMPTY;
-    n.set(lane & 3, b, 0, 1);
+    let lane = lane % 8;
+    if lane < 4 {
+        lane_in::<4>(b, lane, ray, margin)
+    } else {
+        lane_in::<8>(b, lane, ray, margin)
+    }
+}
+
+fn lane_in<const W: usize>(b: &Bounds3, lane: usize, ray: &Ray, margin: f32) -> Option<f32> {
+    let mut n = WideNode::<W>::EMPTY;
+    n.set(lane, b, 0, 1);
     let (mask, near) = test_node(&n, &RayLanes::new(ray, margin), ray.tmax);
-    (mask & (1 << (lane & 3)) != 0).then_some(near[lane & 3])
+    (mask & (1 << lane) != 0).then_some(near[lane])
 }
 
 #[cfg(test)]
@@ -428,72 +458,82 @@ mod tests {
             .collect()
     }
 
-    /// Every item is in exactly one leaf, every lane's box holds its
-    /// subtree's boxes, and a tree of a few items is one node.
-    #[test]
-    fn the_collapse_keeps_every_item_and_box() {
-        for n in [1, 3, 4, 5, 17, 200] {
-            let items = boxes(n);
-            let w = WideBvh::build(&items);
-            let mut seen = vec![0; n];
-            fn walk(
-                w: &WideBvh,
-                at: usize,
-                outer: &Bounds3,
-                items: &[BuildItem],
-                seen: &mut [u32],
-            ) {
-                let node = &w.nodes[at];
-                for lane in 0..4 {
-                    let b = node.bounds(lane);
-                    if b.min.x > b.max.x {
-                        continue;
-                    }
-                    assert!(outer.union(&b) == *outer, "lane box outside its parent");
-                    if node.count[lane] == 0 {
-                        walk(w, node.child[lane] as usize, &b, items, seen);
-                    } else {
-                        let first = node.child[lane] as usize;
-                        for pos in first..first + node.count[lane] as usize {
-                            let item = w.items[pos] as usize;
-                            seen[item] += 1;
-                            let ib = items[item].bounds;
-                            assert!(b.union(&ib) == b, "item box outside its leaf");
-                        }
+    /// Checks that every item is in exactly one leaf of `w`, that every
+    /// lane's box holds its subtree's boxes, and that a tree of at most `W`
+    /// items is one node.
+    fn check_collapse<const W: usize>(w: &WideBvhN<W>, items: &[BuildItem]) {
+        fn walk<const W: usize>(
+            w: &WideBvhN<W>,
+            at: usize,
+            outer: &Bounds3,
+            items: &[BuildItem],
+            seen: &mut [u32],
+        ) {
+            let node = &w.nodes[at];
+            for lane in 0..W {
+                let b = node.bounds(lane);
+                if b.min.x > b.max.x {
+                    continue;
+                }
+                assert!(outer.union(&b) == *outer, "lane box outside its parent");
+                if node.count[lane] == 0 {
+                    walk(w, node.child[lane] as usize, &b, items, seen);
+                } else {
+                    let first = node.child[lane] as usize;
+                    for pos in first..first + node.count[lane] as usize {
+                        let item = w.items[pos] as usize;
+                        seen[item] += 1;
+                        let ib = items[item].bounds;
+                        assert!(b.union(&ib) == b, "item box outside its leaf");
                     }
                 }
             }
-            let all = Bounds3 {
-                min: Vec3::splat(-1.0),
-                max: Vec3::splat(100.0),
-            };
-            walk(&w, 0, &all, &items, &mut seen);
-            assert!(seen.iter().all(|&s| s == 1), "n = {n}: {seen:?}");
-            if n <= 4 {
-                assert_eq!(w.node_count(), 1);
-            }
+        }
+        let n = items.len();
+        let mut seen = vec![0; n];
+        let all = Bounds3 {
+            min: Vec3::splat(-1.0),
+            max: Vec3::splat(100.0),
+        };
+        walk(w, 0, &all, items, &mut seen);
+        assert!(seen.iter().all(|&s| s == 1), "W = {W}, n = {n}: {seen:?}");
+        if n <= W {
+            assert_eq!(w.node_count(), 1);
+        }
+    }
+
+    /// The collapse keeps every item and box, 4 and 8 wide.
+    #[test]
+    fn the_collapse_keeps_every_item_and_box() {
+        for n in [1, 3, 4, 5, 8, 9, 17, 200] {
+            let items = boxes(n);
+            check_collapse(&WideBvh::build(&items), &items);
+            check_collapse(&WideBvh8::build(&items), &items);
         }
     }
 
     /// Traversal visits every item whose box the ray meets (a brute-force
-    /// loop over the boxes), nearest leaf first along an axis.
+    /// loop over the boxes), 4 and 8 wide.
     #[test]
     fn traversal_finds_every_box_the_ray_meets() {
-        let items = boxes(200);
-        let w = WideBvh::build(&items);
-        for k in 0..50 {
-            let o = Vec3::new(-3.0 + 0.1 * k as f32, 2.2 - 0.07 * k as f32, -5.0);
-            let ray = Ray::new(o, Vec3::new(0.3, 0.2, 1.0));
-            let mut visited = vec![false; items.len()];
-            w.traverse(&ray, |i, tmax| {
-                visited[i] = true;
-                Some(tmax)
-            });
-            for (i, it) in items.iter().enumerate() {
-                if it.bounds.intersect_p(&ray, ray.d.recip(), 0.0).is_some() {
-                    assert!(visited[i], "ray {k} missed item {i}");
+        fn check<const W: usize>(w: &WideBvhN<W>, items: &[BuildItem]) {
+            for k in 0..50 {
+                let o = Vec3::new(-3.0 + 0.1 * k as f32, 2.2 - 0.07 * k as f32, -5.0);
+                let ray = Ray::new(o, Vec3::new(0.3, 0.2, 1.0));
+                let mut visited = vec![false; items.len()];
+                w.traverse(&ray, |i, tmax| {
+                    visited[i] = true;
+                    Some(tmax)
+                });
+                for (i, it) in items.iter().enumerate() {
+                    if it.bounds.intersect_p(&ray, ray.d.recip(), 0.0).is_some() {
+                        assert!(visited[i], "W = {W}: ray {k} missed item {i}");
+                    }
                 }
             }
         }
+        let items = boxes(200);
+        check(&WideBvh::build(&items), &items);
+        check(&WideBvh8::build(&items), &items);
     }
 }

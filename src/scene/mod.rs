@@ -565,11 +565,16 @@ impl Scene {
     /// for checking the BVH.
     #[must_use]
     pub fn intersect_brute_force(&self, ray: &Ray, method: Method) -> Option<(usize, Hit)> {
+        let certified = method == Method::Certified;
         let mut best: Option<(usize, Hit)> = None;
         for (i, p) in self.primitives.iter().enumerate() {
             if let Some(h) = p.shape.intersect(ray, method) {
+                // the tie rule of `intersect`
                 let better = match &best {
                     None => true,
+                    Some((j, b)) if certified && h.t == b.t && i != *j => {
+                        self.exactly_nearer(ray, i, *j)
+                    }
                     Some((_, b)) => h.t < b.t || (h.t == b.t && h.dg.shape < b.dg.shape),
                 };
                 if better {
