@@ -181,7 +181,7 @@ fn build(c: &mut Criterion) {
             b.iter(|| {
                 for m in &meshes {
                     let tris = ulpray::accel::BuildItem::triangles(m);
-                    black_box(ulpray::accel::WideBvh::build(&tris));
+                    black_box(ulpray::accel::WideBvh8::build(&tris));
                 }
             })
         });

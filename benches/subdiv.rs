@@ -9,7 +9,7 @@ use std::path::Path;
 use std::time::Duration;
 
 use criterion::{criterion_group, criterion_main, BenchmarkId, Criterion, Throughput};
-use ulpray::accel::{BuildItem, WideBvh};
+use ulpray::accel::{BuildItem, WideBvh8};
 use ulpray::embree::{Device, EmbreeScene, SceneConfig};
 use ulpray::geometry::Ray;
 use ulpray::render::Camera;
@@ -69,10 +69,10 @@ fn refine(c: &mut Criterion) {
                 .0
         };
         let data = make().refine().unwrap();
-        let bvh = WideBvh::build(&BuildItem::triangles(&data));
+        let bvh = WideBvh8::build(&BuildItem::triangles(&data));
         let (nv, nt) = (data.p.len(), data.tris.len());
         // positions and normals (12 bytes a vertex), triangles (12) and their
-        // file indices (4); the wide BVH's nodes (128) and item order (4),
+        // file indices (4); the 8-wide BVH's nodes (256) and item order (4),
         // and its leaf-ordered copy of the vertices (36) and triangle
         // numbers (4)
         let mesh_bytes = nv * 24 + nt * 16;

@@ -15,7 +15,7 @@
 //! vertex and index buffers, and its BVH). The resident set is read from
 //! `/proc/self/statm` before and after each, after glibc's `malloc_trim`
 //! has returned freed memory (a build's temporaries) to the system. Our
-//! structure is also counted from its sizes: 128 bytes a wide node, 4 an
+//! structure is also counted from its sizes: 256 bytes an 8-wide node, 4 an
 //! item, and the 36 bytes of vertices and 4 of triangle number a triangle
 //! gathered in leaf order. The children run with `MALLOC_ARENA_MAX=1`, so
 //! that what the build threads freed is not kept in arenas of their own.
@@ -133,7 +133,7 @@ fn main() {
         let data = s.primitives[0].shape.refine().ok();
         data.map_or(0, |d| {
             let items = ulpray::accel::BuildItem::triangles(&d);
-            ulpray::accel::WideBvh::build(&items).memory_bytes() + 40 * nt
+            ulpray::accel::WideBvh8::build(&items).memory_bytes() + 40 * nt
         })
     };
     let per = |b: u64| b as f64 / nt as f64;
