@@ -451,16 +451,24 @@ pub(crate) struct Sheared {
     sz: f32,
 }
 
+/// The axis of `d`'s largest component (on a tie the later axis, as
+/// pbrt-v3's `MaxDimension`): the axis the triangle tests turn into their
+/// `z`.
+#[inline]
+pub(crate) fn major_axis(d: Vec3) -> usize {
+    let ad = d.abs();
+    if ad.x > ad.y && ad.x > ad.z {
+        0
+    } else if ad.y > ad.z {
+        1
+    } else {
+        2
+    }
+}
+
 impl Sheared {
     pub(crate) fn new(ray: &Ray) -> Sheared {
-        let ad = ray.d.abs();
-        let kz = if ad.x > ad.y && ad.x > ad.z {
-            0
-        } else if ad.y > ad.z {
-            1
-        } else {
-            2
-        };
+        let kz = major_axis(ray.d);
         let kx = (kz + 1) % 3;
         let ky = (kx + 1) % 3;
         let d = permute(ray.d, kx, ky, kz);

@@ -88,24 +88,16 @@ pub(crate) enum Decided {
 pub(crate) struct Frame {
     o: glam::DVec3,
     d: glam::DVec3,
-    axis: u8,
+    axis: usize,
 }
 
 impl Frame {
     /// The frame of `ray`.
     pub(crate) fn new(ray: &Ray) -> Frame {
-        let ad = ray.d.abs();
-        let axis = if ad.x > ad.y && ad.x > ad.z {
-            0
-        } else if ad.y > ad.z {
-            1
-        } else {
-            2
-        };
         Frame {
             o: ray.o.as_dvec3(),
             d: ray.d.as_dvec3(),
-            axis,
+            axis: super::triangle::major_axis(ray.d),
         }
     }
 }
