@@ -135,11 +135,10 @@ impl Bvh {
             })
             .collect();
         let mut order: Vec<u32> = (0..items.len() as u32).collect();
-        let nodes = if items.is_empty() {
-            Vec::new()
-        } else {
-            build_subtree(&prepared, &mut order, 0, 0, max_leaf)
-        };
+        let mut nodes = Vec::with_capacity(2 * items.len());
+        if !items.is_empty() {
+            build_subtree(&prepared, &mut order, 0, 0, max_leaf, &mut nodes);
+        }
         Bvh {
             nodes,
             items: order,
@@ -222,17 +221,24 @@ impl Bvh {
 /// (feature `parallel`).
 pub const PARALLEL_ITEMS: usize = 1024;
 
-/// The nodes of the subtree over `items` (which it reorders into leaf
-/// order), numbered from 0: an interior node's first child follows it, its
-/// second is at `offset`; a leaf's `offset` is its first item's position,
-/// counted from `first` (the position of `items[0]` in the whole tree).
+/// Splits only this deep are built in parallel: enough work for every
+/// thread, and a subtree built apart is copied into its parent's nodes once
+/// for each parallel split above it.
+const PARALLEL_DEPTH: usize = 6;
+
+/// Appends to `out` the nodes of the subtree over `items` (which it
+/// reorders into leaf order), numbered from `out.len()`: an interior node's
+/// first child follows it, its second is at `offset`; a leaf's `offset` is
+/// its first item's position, counted from `first` (the position of
+/// `items[0]` in the whole tree).
 fn build_subtree(
     prep: &[(Bounds3, glam::Vec3)],
     items: &mut [u32],
     first: usize,
     depth: usize,
     max_leaf: usize,
-) -> Vec<Node> {
+    out: &mut Vec<Node>,
+) {
     let (bounds, cb) = items
         .iter()
         .fold((Bounds3::EMPTY, Bounds3::EMPTY), |(b, c), &i| {
@@ -246,7 +252,8 @@ fn build_subtree(
     };
     // The depth cap keeps the traversal stack bounded (MAX_DEPTH entries).
     if items.len() <= max_leaf || depth >= MAX_DEPTH {
-        return vec![leaf];
+        out.push(leaf);
+        return;
     }
     let ext = cb.diagonal();
     let axis = if ext.x >= ext.y && ext.x >= ext.z {
@@ -256,42 +263,56 @@ fn build_subtree(
     } else {
         2
     };
-    if !(ext[axis] > 0.0) {
-        return vec![leaf];
-    }
-    let Some(mid) = sah_split(prep, items, axis, &cb, &bounds, max_leaf) else {
-        return vec![leaf];
+    let Some(mid) = (ext[axis] > 0.0)
+        .then(|| sah_split(prep, items, axis, &cb, &bounds, max_leaf))
+        .flatten()
+    else {
+        out.push(leaf);
+        return;
     };
-    let (left, right) = items.split_at_mut(mid);
-    let (l, r) = both(
-        left.len() + right.len() > PARALLEL_ITEMS,
-        || build_subtree(prep, left, first, depth + 1, max_leaf),
-        || build_subtree(prep, right, first + mid, depth + 1, max_leaf),
-    );
-    let mut nodes = Vec::with_capacity(1 + l.len() + r.len());
-    let second = 1 + l.len();
-    nodes.push(Node {
+    let index = out.len();
+    out.push(Node {
         bounds,
-        offset: second as u32,
+        offset: 0,
         meta: (axis as u32) << 30,
     });
-    nodes.extend(l.into_iter().map(|n| n.moved_by(1)));
-    nodes.extend(r.into_iter().map(|n| n.moved_by(second)));
-    nodes
+    let n = items.len();
+    let (left, right) = items.split_at_mut(mid);
+    let second = if parallel_split(n, depth) {
+        // the second half into nodes of its own, numbered from 0, moved
+        // after the first half's once both are built
+        let ((), r) = both(
+            || build_subtree(prep, left, first, depth + 1, max_leaf, out),
+            || {
+                let mut r = Vec::new();
+                build_subtree(prep, right, first + mid, depth + 1, max_leaf, &mut r);
+                r
+            },
+        );
+        let second = out.len();
+        out.extend(r.into_iter().map(|n| n.moved_by(second)));
+        second
+    } else {
+        build_subtree(prep, left, first, depth + 1, max_leaf, out);
+        let second = out.len();
+        build_subtree(prep, right, first + mid, depth + 1, max_leaf, out);
+        second
+    };
+    out[index].offset = second as u32;
 }
 
-/// `(a(), b())`, on two threads when `parallel` is asked for and the
-/// feature is on.
-fn both<A: Send, B: Send>(
-    parallel: bool,
-    a: impl FnOnce() -> A + Send,
-    b: impl FnOnce() -> B + Send,
-) -> (A, B) {
+/// Whether a split of `n` items at `depth` is built on two threads: with
+/// the feature `parallel`, above [`PARALLEL_ITEMS`] items and
+/// [`PARALLEL_DEPTH`] deep at most.
+fn parallel_split(n: usize, depth: usize) -> bool {
+    cfg!(feature = "parallel") && n > PARALLEL_ITEMS && depth < PARALLEL_DEPTH
+}
+
+/// `(a(), b())`, on two threads with the feature `parallel`.
+fn both<A: Send, B: Send>(a: impl FnOnce() -> A + Send, b: impl FnOnce() -> B + Send) -> (A, B) {
     #[cfg(feature = "parallel")]
-    if parallel {
-        return rayon::join(a, b);
-    }
-    let _ = parallel;
+    return rayon::join(a, b);
+    #[cfg(not(feature = "parallel"))]
     (a(), b())
 }
 

@@ -493,7 +493,7 @@ mod tests {
         let mut seen = vec![0; n];
         let all = Bounds3 {
             min: Vec3::splat(-1.0),
-            max: Vec3::splat(100.0),
+            max: Vec3::splat(1000.0),
         };
         walk(w, 0, &all, items, &mut seen);
         assert!(seen.iter().all(|&s| s == 1), "W = {W}, n = {n}: {seen:?}");
@@ -505,7 +505,8 @@ mod tests {
     /// The collapse keeps every item and box, 4 and 8 wide.
     #[test]
     fn the_collapse_keeps_every_item_and_box() {
-        for n in [1, 3, 4, 5, 8, 9, 17, 200] {
+        // 5,000 items: splits built on two threads too (PARALLEL_ITEMS)
+        for n in [1, 3, 4, 5, 8, 9, 17, 200, 5000] {
             let items = boxes(n);
             check_collapse(&WideBvh::build(&items), &items);
             check_collapse(&WideBvh8::build(&items), &items);

@@ -500,14 +500,7 @@ impl Scene {
             // root whose interval reaches past it) then gives the same answer
             // whatever order the BVH visits shapes in. The boxes still cull.
             if let Some(h) = self.primitives[i].shape.intersect(ray, method) {
-                let better = match &best {
-                    None => true,
-                    Some((j, b)) if certified && h.t == b.t && i != *j => {
-                        self.exactly_nearer(ray, i, *j)
-                    }
-                    Some((_, b)) => h.t < b.t || (h.t == b.t && h.dg.shape < b.dg.shape),
-                };
-                if better {
+                if self.beats(ray, method, (i, &h), best.as_ref()) {
                     best = Some((i, h));
                 }
             }
@@ -520,6 +513,26 @@ impl Scene {
             }))
         });
         best
+    }
+
+    /// Whether primitive `i`'s hit `h` is nearer than the best so far: the
+    /// smaller `t`; at the same `t`, the smaller shape id, or for the
+    /// certified method the exactly nearer ([`Scene::exactly_nearer`]). The
+    /// one rule of [`Scene::intersect`] and [`Scene::intersect_brute_force`].
+    fn beats(
+        &self,
+        ray: &Ray,
+        method: Method,
+        (i, h): (usize, &Hit),
+        best: Option<&(usize, Hit)>,
+    ) -> bool {
+        match best {
+            None => true,
+            Some((j, b)) if method == Method::Certified && h.t == b.t && i != *j => {
+                self.exactly_nearer(ray, i, *j)
+            }
+            Some((_, b)) => h.t < b.t || (h.t == b.t && h.dg.shape < b.dg.shape),
+        }
     }
 
     /// Whether primitive `i`'s exact hit comes before primitive `j`'s as the
@@ -565,19 +578,10 @@ impl Scene {
     /// for checking the BVH.
     #[must_use]
     pub fn intersect_brute_force(&self, ray: &Ray, method: Method) -> Option<(usize, Hit)> {
-        let certified = method == Method::Certified;
         let mut best: Option<(usize, Hit)> = None;
         for (i, p) in self.primitives.iter().enumerate() {
             if let Some(h) = p.shape.intersect(ray, method) {
-                // the tie rule of `intersect`
-                let better = match &best {
-                    None => true,
-                    Some((j, b)) if certified && h.t == b.t && i != *j => {
-                        self.exactly_nearer(ray, i, *j)
-                    }
-                    Some((_, b)) => h.t < b.t || (h.t == b.t && h.dg.shape < b.dg.shape),
-                };
-                if better {
+                if self.beats(ray, method, (i, &h), best.as_ref()) {
                     best = Some((i, h));
                 }
             }
