@@ -341,6 +341,73 @@ fn render_default_scene_writes_a_png_and_a_summary() {
     assert_eq!(&bytes[1..4], b"PNG");
 }
 
+/// `--adaptive` renders, says how many pixels it refined and writes the
+/// samples map; settings with nothing to refine are errors.
+#[test]
+fn render_adaptive_refines_and_maps_its_samples() {
+    let d = temp_dir("adaptive");
+    let (out, map) = (d.join("a.png"), d.join("map.png"));
+    let o = succeeds(
+        bin()
+            .args(["render", "--no-table", "--res", "64x36", "--adaptive"])
+            .args(["--base-spp", "2", "--spp", "8", "-o"])
+            .arg(&out)
+            .arg("--samples-map")
+            .arg(&map),
+    );
+    let text = stdout(&o);
+    let line = text
+        .lines()
+        .find(|l| l.starts_with("adaptive by shape: "))
+        .unwrap_or_else(|| panic!("no adaptive line in {text}"));
+    let refined: u64 = line["adaptive by shape: ".len()..]
+        .split(' ')
+        .next()
+        .and_then(|n| n.parse().ok())
+        .unwrap_or_else(|| panic!("{line}"));
+    assert!(refined > 0 && refined < 64 * 36, "{line}");
+    assert!(
+        line.contains(&format!("{} camera rays", 64 * 36 * 2 + refined * 6)),
+        "{line}"
+    );
+    for f in [&out, &map] {
+        assert_eq!(&std::fs::read(f).unwrap()[1..4], b"PNG");
+    }
+    fails_with(
+        bin().args(["render", "--res", "8x8", "--adaptive", "--spp", "4"]),
+        "--spp must be above --base-spp",
+    );
+    fails_with(
+        bin().args([
+            "render",
+            "--res",
+            "8x8",
+            "--adaptive",
+            "--spp",
+            "8",
+            "--mode",
+            "error",
+        ]),
+        "--adaptive samples the render modes",
+    );
+    let o = bin()
+        .args(["render", "--res", "8x8", "--base-spp", "2"])
+        .output()
+        .unwrap();
+    assert_eq!(o.status.code(), Some(2), "{}", stderr(&o));
+    assert!(stderr(&o).contains("--adaptive"), "{}", stderr(&o));
+    let o = bin()
+        .args(["render", "--adaptive", "--adaptive-by", "colour"])
+        .output()
+        .unwrap();
+    assert_eq!(o.status.code(), Some(2), "{}", stderr(&o));
+    assert!(
+        stderr(&o).contains("unknown edge key 'colour'"),
+        "{}",
+        stderr(&o)
+    );
+}
+
 #[test]
 fn render_lists_what_a_real_scene_ignores() {
     let d = temp_dir("houdini");

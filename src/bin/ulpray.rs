@@ -10,7 +10,7 @@ use std::time::{Duration, Instant};
 use clap::{Parser, Subcommand};
 use indicatif::{ProgressBar, ProgressStyle};
 
-use ulpray::render::{self, Mode, Options};
+use ulpray::render::{self, Adaptive, EdgeKey, Mode, Options};
 use ulpray::scene::{self, Scene};
 use ulpray::shard::{DiffTally, Shard};
 use ulpray::trace;
@@ -37,9 +37,25 @@ enum Command {
         /// error of --method against the reference, as a heat map).
         #[arg(long, default_value = "shaded")]
         mode: RenderMode,
-        /// Samples per pixel.
+        /// Samples per pixel (with --adaptive: the samples of a refined pixel).
         #[arg(long, default_value_t = 4, value_parser = clap::value_parser!(u32).range(1..=4096))]
         spp: u32,
+        /// Adaptive sampling by shape id: --base-spp samples in every pixel,
+        /// then --spp in the pixels whose samples, or whose neighbours'
+        /// samples, saw another shape (a miss counts as one).
+        #[arg(long)]
+        adaptive: bool,
+        /// The first pass of --adaptive: samples in every pixel.
+        #[arg(long, default_value_t = 4, requires = "adaptive", value_parser = clap::value_parser!(u32).range(1..=4096))]
+        base_spp: u32,
+        /// What --adaptive compares: `shape` ids; `primitive` (the shape and
+        /// the triangle of a mesh: every mesh edge refined too); or `shadow`
+        /// (the shape and the lights its shadow rays reach: shadow edges too).
+        #[arg(long, default_value = "shape", requires = "adaptive")]
+        adaptive_by: EdgeKey,
+        /// Also write the samples taken per pixel as a grey PNG (white: --spp).
+        #[arg(long)]
+        samples_map: Option<PathBuf>,
         /// Intersection method (`ulpray methods` lists them), or `reference`
         /// (every ray answered exactly: slow, for small renders).
         #[arg(long, default_value = "qform")]
@@ -263,15 +279,25 @@ fn main() -> ExitCode {
             output,
             mode,
             spp,
+            adaptive,
+            base_spp,
+            adaptive_by,
+            samples_map,
             method,
             res,
             no_table,
             max_pixels,
         } => run_render(
             scene.as_deref(),
-            output,
+            (output, samples_map),
             mode,
-            spp,
+            Sampling {
+                spp,
+                adaptive: adaptive.then_some(Adaptive {
+                    base: base_spp,
+                    by: adaptive_by,
+                }),
+            },
             method,
             (res, max_pixels),
             !no_table,
@@ -434,15 +460,42 @@ fn note_method(scene: &Scene, method: Method) {
     }
 }
 
+/// How render samples pixels: `spp`, and the first pass of adaptive sampling.
+#[derive(Clone, Copy)]
+struct Sampling {
+    spp: u32,
+    adaptive: Option<Adaptive>,
+}
+
+impl Sampling {
+    /// Adaptive sampling with something to refine, checked before any work.
+    fn check(self) -> Result<(), String> {
+        match self.adaptive {
+            Some(a) if a.base >= self.spp => Err(format!(
+                "--adaptive refines pixels from --base-spp {} samples to --spp {}: --spp must be above --base-spp",
+                a.base, self.spp
+            )),
+            _ => Ok(()),
+        }
+    }
+}
+
 fn run_render(
     path: Option<&Path>,
-    output: Option<PathBuf>,
+    (output, samples_map): (Option<PathBuf>, Option<PathBuf>),
     mode: RenderMode,
-    spp: u32,
+    Sampling { spp, adaptive }: Sampling,
     method: MethodArg,
     (res, max_pixels): (Option<(u32, u32)>, u64),
     table: bool,
 ) -> Result<(), String> {
+    Sampling { spp, adaptive }.check()?;
+    if adaptive.is_some() && mode == RenderMode::Error {
+        return Err(
+            "--adaptive samples the render modes; --mode error takes one ray per pixel centre"
+                .into(),
+        );
+    }
     if let Some((w, h)) = res {
         check_pixels(w, h, max_pixels)?;
     }
@@ -474,6 +527,7 @@ fn run_render(
         spp,
         method: f32_method,
         resolution: res,
+        adaptive,
     };
     let (w, h) = res.unwrap_or((scene.film.xres, scene.film.yres));
     let film = ulpray::scene::FilmDesc {
@@ -496,7 +550,8 @@ fn run_render(
         MethodArg::Embree(flavor) => Some(embree_scene(&scene, flavor)?),
         _ => None,
     };
-    let (image, stats) = with_progress(h as u64, &rows, || match (&embree, method) {
+    let passes = if adaptive.is_some() { 2 } else { 1 };
+    let (image, stats) = with_progress(passes * h as u64, &rows, || match (&embree, method) {
         (Some(e), _) => render::render_with(&scene, e, &opts, Some(&rows)),
         (None, MethodArg::Reference) => render::render_with(&scene, &reference, &opts, Some(&rows)),
         (None, _) => render::render(&scene, &opts, Some(&rows)),
@@ -506,6 +561,11 @@ fn run_render(
     render::write_png(&image, mode == Mode::Shaded, &out)
         .map_err(|e| format!("cannot write '{}': {e}", out.display()))?;
     println!("wrote {}", out.display());
+    if let Some(map) = &samples_map {
+        render::write_png(&render::samples_image(&image, &stats, spp), false, map)
+            .map_err(|e| format!("cannot write '{}': {e}", map.display()))?;
+        println!("wrote {} (samples per pixel, white: {spp})", map.display());
+    }
     println!(
         "scene: {}",
         path.map_or("<built-in default scene>".to_string(), |p| p
@@ -519,6 +579,18 @@ fn run_render(
         stats.camera_rays,
         stats.shadow_rays
     );
+    if let Some(a) = adaptive {
+        let pixels = u64::from(w) * u64::from(h);
+        let uniform = pixels * u64::from(spp);
+        println!(
+            "adaptive by {}: {} of {pixels} pixels refined from {} to {spp} spp; {} camera rays, {:.3} of the {uniform} of uniform sampling at {spp} spp",
+            a.by,
+            stats.refined_pixels,
+            a.base,
+            stats.camera_rays,
+            stats.camera_rays as f64 / uniform as f64
+        );
+    }
     println!("hits per shape (camera rays):");
     for p in &scene.primitives {
         let id = p.shape.id();

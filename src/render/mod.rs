@@ -87,12 +87,15 @@ impl FromStr for Mode {
 pub struct Options {
     /// Output mode.
     pub mode: Mode,
-    /// Samples per pixel (at least 1).
+    /// Samples per pixel (at least 1); with [`Options::adaptive`], the
+    /// samples of a refined pixel.
     pub spp: u32,
     /// The intersection method.
     pub method: Method,
     /// Resolution override (else the scene's film).
     pub resolution: Option<(u32, u32)>,
+    /// Adaptive sampling by shape id; `None`: `spp` samples in every pixel.
+    pub adaptive: Option<Adaptive>,
 }
 
 impl Default for Options {
@@ -102,7 +105,83 @@ impl Default for Options {
             spp: 4,
             method: Method::QForm,
             resolution: None,
+            adaptive: None,
         }
+    }
+}
+
+/// Adaptive sampling by the ids the intersection returns: a first pass of
+/// `base` samples in every pixel; a pixel whose samples saw more than one
+/// surface (as [`EdgeKey`] tells surfaces apart), or whose first sample saw
+/// another surface than one of its four neighbours' first samples, is
+/// refined to [`Options::spp`] samples, in one second pass.
+///
+/// The samples of a pixel are the same whether it is refined or not (the
+/// first `base` of the uniform render's `spp`, summed in the same order), so
+/// a refined pixel is bit for bit the uniform render's pixel at `spp`, and
+/// an unrefined one is the uniform render's at `base`. A `base` of `spp` or
+/// more refines nothing: it is the uniform render at `spp`.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct Adaptive {
+    /// Samples per pixel of the first pass (at least 1).
+    pub base: u32,
+    /// What counts as another surface.
+    pub by: EdgeKey,
+}
+
+/// What the adaptive sampler compares between samples.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub enum EdgeKey {
+    /// The shape id (a miss is a surface of its own): silhouettes and the
+    /// boundaries between shapes.
+    #[default]
+    Shape,
+    /// The shape id and the primitive inside it: also every triangle edge
+    /// of a mesh (for flat-shaded meshes, whose edges show).
+    Primitive,
+    /// The shape id and which lights the sample's shadow rays reached: also
+    /// the shadow boundaries (lights past the 64th share bits with the
+    /// first 64; the AOV modes trace no shadow rays and compare shapes only).
+    Shadow,
+}
+
+impl EdgeKey {
+    /// The name on the command line.
+    #[must_use]
+    pub fn name(self) -> &'static str {
+        match self {
+            EdgeKey::Shape => "shape",
+            EdgeKey::Primitive => "primitive",
+            EdgeKey::Shadow => "shadow",
+        }
+    }
+
+    /// The key of what a camera sample saw (0: nothing).
+    fn of(self, sample: &Sample) -> u128 {
+        let Some(h) = &sample.hit else { return 0 };
+        let shape = u128::from(h.dg.shape.0) << 96;
+        match self {
+            EdgeKey::Shape => shape,
+            EdgeKey::Primitive => shape | (u128::from(h.dg.prim) << 64),
+            EdgeKey::Shadow => shape | u128::from(sample.lit),
+        }
+    }
+}
+
+impl fmt::Display for EdgeKey {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        f.write_str(self.name())
+    }
+}
+
+impl FromStr for EdgeKey {
+    type Err = String;
+
+    fn from_str(s: &str) -> Result<Self, Self::Err> {
+        [EdgeKey::Shape, EdgeKey::Primitive, EdgeKey::Shadow]
+            .into_iter()
+            .find(|k| k.name() == s)
+            .ok_or_else(|| format!("unknown edge key '{s}' (known: shape, primitive, shadow)"))
     }
 }
 
@@ -119,6 +198,10 @@ pub struct Stats {
     pub misses: u64,
     /// Sum of hit distances along unit camera rays (for the mean depth).
     pub depth_sum: f64,
+    /// Pixels refined by adaptive sampling (0 for a uniform render).
+    pub refined_pixels: u64,
+    /// Samples taken per pixel, row-major from the top.
+    pub samples: Vec<u32>,
 }
 
 impl Stats {
@@ -127,6 +210,8 @@ impl Stats {
         self.shadow_rays += o.shadow_rays;
         self.misses += o.misses;
         self.depth_sum += o.depth_sum;
+        self.refined_pixels += o.refined_pixels;
+        self.samples.extend(o.samples);
         for (k, v) in o.hits {
             *self.hits.entry(k).or_insert(0) += v;
         }
@@ -180,6 +265,20 @@ fn mix(mut z: u64) -> u64 {
 
 fn unit(h: u64) -> f32 {
     (h >> 40) as f32 / (1u64 << 24) as f32
+}
+
+/// Where in pixel `(x, y)` sample `s` of `spp` lies, each coordinate in
+/// `[0, 1)`: the centre for one sample a pixel, else a hash of the pixel and
+/// the sample index. It does not depend on how many samples a pixel ends up
+/// taking beyond `spp > 1`, so the first samples of a pixel refined by
+/// adaptive sampling are its first pass.
+#[must_use]
+pub fn sample_offset(x: u32, y: u32, s: u32, spp: u32) -> (f32, f32) {
+    if spp <= 1 {
+        return (0.5, 0.5);
+    }
+    let h = mix((u64::from(y) << 40) ^ (u64::from(x) << 16) ^ u64::from(s));
+    (unit(h), unit(mix(h)))
 }
 
 /// What answers the renderer's rays: the scene's BVH with an `f32` method,
@@ -236,42 +335,74 @@ pub fn render_with(
     // subdivision surfaces with levels "auto" take their level from this view
     let _ = scene.choose_levels(&film);
     let spp = opts.spp.max(1);
-    let row = |y: u32| -> (Vec<Vec3>, Stats) {
-        let mut stats = Stats::default();
-        let mut out = Vec::with_capacity(film.xres as usize);
-        for x in 0..film.xres {
-            let mut sum = Vec3::ZERO;
-            for s in 0..spp {
-                let seed = ((y as u64) << 40) ^ ((x as u64) << 16) ^ s as u64;
-                let h = mix(seed);
-                let (jx, jy) = if spp == 1 {
-                    (0.5, 0.5)
-                } else {
-                    (unit(h), unit(mix(h)))
-                };
-                let ray = cam.ray(x as f32 + jx, y as f32 + jy);
-                sum += shade(scene, tracer, &ray, opts, &mut stats);
-            }
-            out.push(sum / spp as f32);
+    let (w, h) = (film.xres as usize, film.yres as usize);
+    let by = opts.adaptive.map_or(EdgeKey::Shape, |a| a.by);
+    let first = opts.adaptive.map_or(spp, |a| a.base.clamp(1, spp));
+    // samples `from..to` of pixel (x, y), added to `sum`; the key of the
+    // first one, and whether any saw another surface
+    let samples = |x: usize, y: usize, from: u32, to: u32, sum: &mut Vec3, stats: &mut Stats| {
+        let mut key = None;
+        let mut mixed = false;
+        for s in from..to {
+            let (jx, jy) = sample_offset(x as u32, y as u32, s, spp);
+            let ray = cam.ray(x as f32 + jx, y as f32 + jy);
+            let sample = shade(scene, tracer, &ray, opts, stats);
+            *sum += sample.l;
+            let k = by.of(&sample);
+            mixed |= key.is_some_and(|k0| k0 != k);
+            key.get_or_insert(k);
         }
+        (key.unwrap_or(0), mixed)
+    };
+    // the first pass: every pixel, `first` samples
+    let pass1 = |y: usize| -> (Vec<(Vec3, u128, bool)>, Stats) {
+        let mut stats = Stats::default();
+        let row = (0..w)
+            .map(|x| {
+                let mut sum = Vec3::ZERO;
+                let (k, mixed) = samples(x, y, 0, first, &mut sum, &mut stats);
+                (sum, k, mixed)
+            })
+            .collect();
         if let Some(p) = progress {
             p.fetch_add(1, Ordering::Relaxed);
         }
-        (out, stats)
+        (row, stats)
     };
-    #[cfg(feature = "parallel")]
-    let rows: Vec<(Vec<Vec3>, Stats)> = {
-        use rayon::prelude::*;
-        (0..film.yres).into_par_iter().map(row).collect()
-    };
-    #[cfg(not(feature = "parallel"))]
-    let rows: Vec<(Vec<Vec3>, Stats)> = (0..film.yres).map(row).collect();
-    let mut stats = Stats::default();
-    let mut pixels = Vec::with_capacity((film.xres * film.yres) as usize);
-    for (r, s) in rows {
-        pixels.extend(r);
-        stats.merge(s);
+    let (pixels1, mut stats) = rows_of(h, pass1);
+    let mut sums: Vec<Vec3> = pixels1.iter().map(|p| p.0).collect();
+    let mut counts = vec![first; w * h];
+    if first < spp {
+        let refine = edges(&pixels1, w, h);
+        let pass2 = |y: usize| -> (Vec<(usize, Vec3)>, Stats) {
+            let mut stats = Stats::default();
+            let row = (0..w)
+                .filter(|&x| refine[y * w + x])
+                .map(|x| {
+                    let mut sum = sums[y * w + x];
+                    samples(x, y, first, spp, &mut sum, &mut stats);
+                    (y * w + x, sum)
+                })
+                .collect();
+            if let Some(p) = progress {
+                p.fetch_add(1, Ordering::Relaxed);
+            }
+            (row, stats)
+        };
+        let (refined, stats2) = rows_of(h, pass2);
+        stats.merge(stats2);
+        for (i, sum) in refined {
+            sums[i] = sum;
+            counts[i] = spp;
+            stats.refined_pixels += 1;
+        }
     }
+    let pixels = sums
+        .iter()
+        .zip(&counts)
+        .map(|(s, &n)| *s / n as f32)
+        .collect();
+    stats.samples = counts;
     let mut image = Image {
         width: film.xres,
         height: film.yres,
@@ -295,16 +426,76 @@ pub fn render_with(
     (image, stats)
 }
 
-fn shade(scene: &Scene, tracer: &dyn Tracer, ray: &Ray, opts: &Options, stats: &mut Stats) -> Vec3 {
+/// The rows `0..h` of a pass, on the thread pool where there is one, with
+/// their items and statistics joined in row order.
+fn rows_of<T: Send>(h: usize, row: impl Fn(usize) -> (Vec<T>, Stats) + Sync) -> (Vec<T>, Stats) {
+    #[cfg(feature = "parallel")]
+    let rows: Vec<(Vec<T>, Stats)> = {
+        use rayon::prelude::*;
+        (0..h).into_par_iter().map(&row).collect()
+    };
+    #[cfg(not(feature = "parallel"))]
+    let rows: Vec<(Vec<T>, Stats)> = (0..h).map(row).collect();
+    let mut stats = Stats::default();
+    let mut items = Vec::new();
+    for (r, s) in rows {
+        items.extend(r);
+        stats.merge(s);
+    }
+    (items, stats)
+}
+
+/// The pixels adaptive sampling refines: those whose first-pass samples saw
+/// more than one surface, and those whose first surface differs from one of
+/// their four neighbours' (an edge that passed between the samples of both).
+fn edges(first: &[(Vec3, u128, bool)], w: usize, h: usize) -> Vec<bool> {
+    let key = |x: usize, y: usize| first[y * w + x].1;
+    let mut out = vec![false; w * h];
+    for y in 0..h {
+        for x in 0..w {
+            let k = key(x, y);
+            let differs = (x > 0 && key(x - 1, y) != k)
+                || (x + 1 < w && key(x + 1, y) != k)
+                || (y > 0 && key(x, y - 1) != k)
+                || (y + 1 < h && key(x, y + 1) != k);
+            out[y * w + x] = first[y * w + x].2 || differs;
+        }
+    }
+    out
+}
+
+/// What one camera sample found.
+struct Sample {
+    /// Its radiance, or AOV value.
+    l: Vec3,
+    /// The hit.
+    hit: Option<Hit>,
+    /// Bit `i % 64` set: the shadow ray to light `i` was unoccluded.
+    lit: u64,
+}
+
+/// One camera sample: its radiance (or AOV), the hit and the lights it saw.
+fn shade(
+    scene: &Scene,
+    tracer: &dyn Tracer,
+    ray: &Ray,
+    opts: &Options,
+    stats: &mut Stats,
+) -> Sample {
     stats.camera_rays += 1;
     let Some((prim, hit)) = tracer.intersect(ray) else {
         stats.misses += 1;
-        return Vec3::ZERO;
+        return Sample {
+            l: Vec3::ZERO,
+            hit: None,
+            lit: 0,
+        };
     };
     *stats.hits.entry(hit.dg.shape).or_insert(0) += 1;
     stats.depth_sum += hit.t as f64;
     let n = hit.dg.n;
-    match opts.mode {
+    let mut lit = 0;
+    let l = match opts.mode {
         Mode::Normal => (n + Vec3::ONE) * 0.5,
         Mode::Depth => Vec3::splat(hit.t),
         Mode::Uv => Vec3::new(hit.dg.u, hit.dg.v, 0.0),
@@ -313,10 +504,17 @@ fn shade(scene: &Scene, tracer: &dyn Tracer, ray: &Ray, opts: &Options, stats: &
             let p = &scene.primitives[prim];
             let mut l = p.emission.unwrap_or(Vec3::ZERO);
             if let Material::Diffuse(kd) = p.material {
-                l += direct(scene, tracer, ray, &hit, prim, kd, stats);
+                let (d, mask) = direct(scene, tracer, ray, &hit, prim, kd, stats);
+                l += d;
+                lit = mask;
             }
             l
         }
+    };
+    Sample {
+        l,
+        hit: Some(hit),
+        lit,
     }
 }
 
@@ -342,9 +540,10 @@ fn point_error(scene: &Scene, prim: usize, ray: &Ray, hit: &Hit) -> Vec3 {
     }
 }
 
-/// Direct light from every light at a diffuse hit; shadow rays start off
-/// the surface by a bound on the hit point's error, on the light's side
-/// ([`offset_ray_origin`]).
+/// Direct light from every light at a diffuse hit, and the lights whose
+/// shadow rays were unoccluded (bit `i % 64` for light `i`); shadow rays
+/// start off the surface by a bound on the hit point's error, on the
+/// light's side ([`offset_ray_origin`]).
 fn direct(
     scene: &Scene,
     tracer: &dyn Tracer,
@@ -353,7 +552,7 @@ fn direct(
     prim: usize,
     kd: Vec3,
     stats: &mut Stats,
-) -> Vec3 {
+) -> (Vec3, u64) {
     let p = hit.dg.p;
     // Shade both sides: face the normal towards the viewer. Shadow rays leave
     // along the geometric normal; the cosines use the shading normal (a mesh's
@@ -380,7 +579,8 @@ fn direct(
     let origin = |w: Vec3| offset_ray_origin(p, p_error, n, w);
     let f = kd / std::f32::consts::PI;
     let mut sum = Vec3::ZERO;
-    for light in &scene.lights {
+    let mut lit = 0;
+    for (i, light) in scene.lights.iter().enumerate() {
         let (to, li, skip) = match *light {
             Light::Point { pos, intensity } => (Some(pos), intensity, ShapeId::NONE),
             Light::Area {
@@ -414,6 +614,7 @@ fn direct(
                 stats.shadow_rays += 1;
                 if !tracer.occluded(&Ray::new(origin(to_light), to_light), ShapeId::NONE) {
                     sum += f * radiance * cos;
+                    lit |= 1 << (i % 64);
                 }
                 continue;
             }
@@ -431,9 +632,28 @@ fn direct(
         let shadow = Ray::with_tmax(o, d, 1.0 - 1e-4);
         if !tracer.occluded(&shadow, skip) {
             sum += f * li * cos / dist2;
+            lit |= 1 << (i % 64);
         }
     }
-    sum
+    (sum, lit)
+}
+
+/// The samples taken per pixel ([`Stats::samples`]) as a grey image of
+/// `image`'s size: black for none, white for `spp`.
+#[must_use]
+pub fn samples_image(image: &Image, stats: &Stats, spp: u32) -> Image {
+    let n = (image.width * image.height) as usize;
+    let pixels = (0..n)
+        .map(|i| {
+            let c = stats.samples.get(i).copied().unwrap_or(0);
+            Vec3::splat(c as f32 / spp.max(1) as f32)
+        })
+        .collect();
+    Image {
+        width: image.width,
+        height: image.height,
+        pixels,
+    }
 }
 
 /// A distinct, stable colour per shape id.

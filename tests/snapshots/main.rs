@@ -5,14 +5,13 @@
 use std::fmt::Write;
 use std::path::Path;
 
-use ulpray::render::{encode_png, render, Mode, Options};
+use ulpray::render::{encode_png, render, sample_offset, Adaptive, Camera, EdgeKey, Mode, Options};
 use ulpray::scene::{default_scene, parse_file, parse_source, Scene};
 use ulpray::Method;
 
 fn summary(scene: &Scene, opts: &Options) -> String {
     let (image, stats) = render(scene, opts, None);
     let mut s = String::new();
-    let pixels = (image.width * image.height) as f64;
     let _ = writeln!(
         s,
         "resolution {}x{}, {} spp, mode {}, method {}",
@@ -25,7 +24,8 @@ fn summary(scene: &Scene, opts: &Options) -> String {
     );
     for p in &scene.primitives {
         let n = stats.hits.get(&p.shape.id()).copied().unwrap_or(0);
-        let cover = n as f64 / (pixels * opts.spp as f64);
+        // of the camera rays (for a uniform render: pixels × spp)
+        let cover = n as f64 / stats.camera_rays as f64;
         let _ = writeln!(
             s,
             "shape {} {}: {} hits, coverage {:.4}",
@@ -54,6 +54,7 @@ fn check(name: &str, scene: &Scene, w: u32, h: u32) {
         spp: 2,
         method: Method::QForm,
         resolution: Some((w, h)),
+        adaptive: None,
     };
     let (image, _) = render(scene, &opts, None);
     let png = encode_png(&image, true).expect("encode");
@@ -348,6 +349,7 @@ fn killeroo_level_of_detail() {
         spp: 2,
         method: Method::QForm,
         resolution: Some((48, 48)),
+        adaptive: None,
     };
     let (a, _) = render(&auto, &opts, None);
     let (b, _) = render(&fixed, &opts, None);
@@ -372,4 +374,154 @@ fn killeroo_level_of_detail() {
     );
     assert!(differ * 100 < a.pixels.len() * 3, "{differ}");
     assert_eq!(tris(&auto) * 4, tris(&fixed));
+}
+
+/// The pixels adaptive sampling should refine, found from the camera's own
+/// rays (not the renderer's): those whose first `base` samples saw more
+/// than one surface, or another first surface than a 4-neighbour's.
+fn expected_refined(
+    scene: &Scene,
+    (w, h): (u32, u32),
+    base: u32,
+    spp: u32,
+    by: EdgeKey,
+) -> Vec<bool> {
+    let film = ulpray::scene::FilmDesc {
+        xres: w,
+        yres: h,
+        ..scene.film.clone()
+    };
+    let cam = Camera::new(&scene.camera.unwrap_or_default(), &film);
+    let key = |hit: Option<(usize, ulpray::Hit)>| match (by, hit) {
+        (_, None) => (0, 0),
+        (EdgeKey::Shape, Some((_, h))) => (h.dg.shape.0, 0),
+        (EdgeKey::Primitive, Some((_, h))) => (h.dg.shape.0, h.dg.prim + 1),
+        (EdgeKey::Shadow, _) => unreachable!("the test traces no shadow rays"),
+    };
+    let mut first = Vec::new();
+    let mut mixed = Vec::new();
+    for y in 0..h {
+        for x in 0..w {
+            let keys: Vec<_> = (0..base)
+                .map(|s| {
+                    let (jx, jy) = sample_offset(x, y, s, spp);
+                    key(scene.intersect(&cam.ray(x as f32 + jx, y as f32 + jy), Method::QForm))
+                })
+                .collect();
+            first.push(keys[0]);
+            mixed.push(keys.iter().any(|k| *k != keys[0]));
+        }
+    }
+    let (w, h) = (w as usize, h as usize);
+    (0..w * h)
+        .map(|i| {
+            let (x, y) = (i % w, i / w);
+            let k = first[i];
+            mixed[i]
+                || (x > 0 && first[i - 1] != k)
+                || (x + 1 < w && first[i + 1] != k)
+                || (y > 0 && first[i - w] != k)
+                || (y + 1 < h && first[i + w] != k)
+        })
+        .collect()
+}
+
+/// Adaptive sampling refines exactly the pixels at an edge of what the first
+/// pass saw, and its pixels are the uniform renders' own: a refined pixel
+/// bit for bit the render at `spp`, any other the render at `base`.
+#[test]
+fn adaptive_sampling_refines_the_edges_and_keeps_the_uniform_pixels() {
+    let cases = [
+        (
+            default_scene().expect("default scene"),
+            (96, 54),
+            EdgeKey::Shape,
+        ),
+        (
+            data_scene("derived/killeroo-simple-mesh.pbrt"),
+            (40, 40),
+            EdgeKey::Primitive,
+        ),
+        (
+            default_scene().expect("default scene"),
+            (96, 54),
+            EdgeKey::Shadow,
+        ),
+    ];
+    let mut shape_refined: Vec<bool> = Vec::new();
+    for (scene, res, by) in cases {
+        let (base, spp) = (4, 24);
+        let uniform = |spp| Options {
+            spp,
+            resolution: Some(res),
+            ..Options::default()
+        };
+        let (lo, _) = render(&scene, &uniform(base), None);
+        let (hi, _) = render(&scene, &uniform(spp), None);
+        let opts = Options {
+            adaptive: Some(Adaptive { base, by }),
+            ..uniform(spp)
+        };
+        let (image, stats) = render(&scene, &opts, None);
+        let n = (res.0 * res.1) as usize;
+        let refined: Vec<bool> = stats.samples.iter().map(|&c| c == spp).collect();
+        assert_eq!(stats.samples.len(), n);
+        assert!(stats.samples.iter().all(|&c| c == base || c == spp));
+        if by == EdgeKey::Shadow {
+            // the shape key's edges and the shadows' besides
+            let more = refined
+                .iter()
+                .zip(&shape_refined)
+                .filter(|(a, b)| **a && !**b)
+                .count();
+            assert!(refined.iter().zip(&shape_refined).all(|(a, b)| *a || !*b));
+            assert!(more > 0, "no shadow edge refined");
+        } else {
+            let expected = expected_refined(&scene, res, base, spp, by);
+            assert_eq!(refined, expected, "{by}: the refined pixels");
+        }
+        if by == EdgeKey::Shape {
+            shape_refined = refined.clone();
+        }
+        let r = refined.iter().filter(|&&b| b).count();
+        assert_eq!(stats.refined_pixels, r as u64);
+        assert!(r > 0 && r < n, "{by}: {r} of {n} refined");
+        assert_eq!(
+            stats.camera_rays,
+            (n * base as usize + r * (spp - base) as usize) as u64
+        );
+        for (i, &r) in refined.iter().enumerate() {
+            let want = if r { hi.pixels[i] } else { lo.pixels[i] };
+            assert_eq!(image.pixels[i], want, "{by}: pixel {i}");
+        }
+        println!("{by}: {r} of {n} pixels refined");
+    }
+}
+
+/// An adaptive render of the default scene, locked.
+#[test]
+fn default_scene_adaptive() {
+    let scene = default_scene().expect("default scene");
+    let opts = Options {
+        spp: 16,
+        resolution: Some((160, 90)),
+        adaptive: Some(Adaptive {
+            base: 2,
+            by: EdgeKey::Shape,
+        }),
+        ..Options::default()
+    };
+    let (image, stats) = render(&scene, &opts, None);
+    insta::assert_binary_snapshot!(
+        "default_scene_adaptive.png",
+        encode_png(&image, true).expect("encode")
+    );
+    insta::assert_snapshot!(
+        "default_scene_adaptive_summary",
+        format!(
+            "{}refined pixels {}",
+            summary(&scene, &opts),
+            stats.refined_pixels
+        )
+    );
 }
