@@ -2146,3 +2146,84 @@ fn trace_certified_on_a_mesh_is_the_reference() {
     assert!(rows[3].starts_with("3,1,3,"), "{}", rows[3]);
     assert!(rows[4].starts_with("4,0,"), "{}", rows[4]);
 }
+
+/// Fractals trace by every method, the reference and Embree. Straight down
+/// onto a depth-2 sponge over [−1, 1]³ (cells 2/9 a side): the columns of
+/// cells whose x and y base-3 digits are both 1 at some level are holes all
+/// the way through, the others hit the top face, `t` = 5 − 1 = 4; along x
+/// through the middle, the tunnel of the level-0 cross. Bad parameters are
+/// errors at the directive.
+#[test]
+fn fractals_trace_by_every_method_reference_and_embree() {
+    let d = temp_dir("fractal");
+    let sponge = write(
+        &d,
+        "sponge.pbrt",
+        "WorldBegin\nShape \"menger\" \"integer depth\" [ 2 ]\n",
+    );
+    // cells (4, 4): x, y digits (1, 1) at level 0: a hole; (0, 0) and (2, 0)
+    // filled; (1, 1): digits (1, 1) at level 1: a hole; (1, 0) filled
+    let rays = write(
+        &d,
+        "r.csv",
+        "ox,oy,oz,dx,dy,dz,tmax\n0.1,0.1,5,0,0,-1,inf\n-0.9,-0.9,5,0,0,-1,inf\n-0.5,-0.9,5,0,0,-1,inf\n-0.6667,-0.6667,5,0,0,-1,inf\n-0.6667,-0.9,5,0,0,-1,inf\n-5,0.1,0.1,1,0,0,inf\n",
+    );
+    let expect = [None, Some(4.0f32), Some(4.0), None, Some(4.0), None];
+    for m in [
+        "algebraic",
+        "cramer",
+        "moller-trumbore",
+        "watertight",
+        "certified",
+        "reference",
+        "embree",
+        "embree-robust",
+    ] {
+        let o = succeeds(
+            bin()
+                .arg("trace")
+                .arg(&sponge)
+                .arg("--rays")
+                .arg(&rays)
+                .args(["--method", m]),
+        );
+        let got: Vec<Option<f32>> = stdout(&o)
+            .lines()
+            .skip(1)
+            .map(|l| {
+                let f: Vec<&str> = l.split(',').collect();
+                (f[1] == "1").then(|| f[2].parse::<f32>().unwrap())
+            })
+            .collect();
+        assert_eq!(got, expect, "{m}");
+    }
+    // a sponge and a terrain: every method, Embree and the reference on
+    // the camera's rays; certified agrees with the reference on every ray
+    let both = write(
+        &d,
+        "both.pbrt",
+        "LookAt 3 -4 2.5  0 0 0  0 0 1\nCamera \"perspective\" \"float fov\" [ 35 ]\nWorldBegin\nShape \"menger\" \"integer depth\" [ 2 ]\nTranslate -3 -3 -1.2\nScale 6 6 1\nShape \"fractalterrain\" \"integer levels\" [ 4 ] \"integer seed\" [ 3 ]\n",
+    );
+    let o = succeeds(bin().arg("diff").arg(&both).args(["--res", "24x24"]));
+    let text = stdout(&o);
+    let certified = text
+        .lines()
+        .find(|l| l.starts_with("certified "))
+        .unwrap_or_else(|| panic!("{text}"));
+    let counts: Vec<&str> = certified.split_whitespace().skip(1).collect();
+    assert_eq!(counts, ["0", "0", "0", "0"], "{certified}");
+    assert!(
+        text.contains("against embree: 0 rays differ in hit or primitive"),
+        "{text}"
+    );
+    for (scene, needle) in [
+        ("Shape \"menger\" \"integer depth\" [ 6 ]", "bad.pbrt:2:1: Shape \"menger\": invalid menger: depth 6 makes 258097152 triangles: at most depth 5"),
+        ("Shape \"menger\" \"string depth\" \"auto\" \"integer maxdepth\" [ 9 ]", "bad.pbrt:2:38: Shape \"menger\": \"maxdepth\" is 9: 0 to 5"),
+        ("Shape \"menger\" \"string depth\" \"deep\"", "bad.pbrt:2:16: Shape \"menger\": \"depth\" is \"deep\": an integer or \"auto\""),
+        ("Shape \"fractalterrain\" \"float roughness\" [ -1 ]", "bad.pbrt:2:1: Shape \"fractalterrain\": invalid fractalterrain: roughness is -1"),
+        ("Shape \"fractalterrain\" \"integer levels\" [ 13 ]", "levels is 13: at most 12"),
+    ] {
+        let bad = write(&d, "bad.pbrt", &format!("WorldBegin\n{scene}\n"));
+        fails_with(bin().arg("trace").arg(&bad).arg("--rays").arg(&rays), needle);
+    }
+}

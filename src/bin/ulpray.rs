@@ -537,11 +537,18 @@ fn run_render(
     };
     for (i, level, px) in scene.choose_levels(&film) {
         let p = &scene.primitives[i].shape;
-        eprintln!(
-            "level of detail: shape {} ({}) at level {level} (its longest control edge spans {px:.1} pixels)",
-            p.id(),
-            p.name()
-        );
+        let what = match p.name() {
+            "menger" => format!(
+                "at depth {level} (its longest side spans {px:.1} pixels, a cell {:.2})",
+                px / 3f32.powi(level as i32)
+            ),
+            "fractalterrain" => format!(
+                "at level {level} (its longest side spans {px:.1} pixels, a cell {:.2})",
+                px / 2f32.powi(level as i32)
+            ),
+            _ => format!("at level {level} (its longest control edge spans {px:.1} pixels)"),
+        };
+        eprintln!("level of detail: shape {} ({}) {what}", p.id(), p.name());
     }
     let rows = AtomicUsize::new(0);
     let t = Instant::now();

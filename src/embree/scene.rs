@@ -242,7 +242,9 @@ impl<'a> EmbreeScene<'a> {
                 | ShapeKind::Heightfield(_)
                 | ShapeKind::Nurbs(_)
                 | ShapeKind::LoopSubdiv(_)
-                | ShapeKind::CatmullClark(_) => {
+                | ShapeKind::CatmullClark(_)
+                | ShapeKind::Menger(_)
+                | ShapeKind::FractalTerrain(_) => {
                     match s.refine() {
                         Ok(data) => {
                             b.mask_next(alpha_mask(&data));

@@ -259,7 +259,9 @@ impl Scene {
                 | ShapeKind::Heightfield(_)
                 | ShapeKind::Nurbs(_)
                 | ShapeKind::LoopSubdiv(_)
-                | ShapeKind::CatmullClark(_) => out.push((false, false, false)),
+                | ShapeKind::CatmullClark(_)
+                | ShapeKind::Menger(_)
+                | ShapeKind::FractalTerrain(_) => out.push((false, false, false)),
                 ShapeKind::Instance(i) => {
                     for p in &i.prototype().shapes {
                         classes(p.shape.as_ref(), out);
@@ -407,7 +409,10 @@ impl Scene {
     /// Chooses the level of every subdivision surface whose `levels` is
     /// `"auto"`, for the camera and `film`: the level at which its longest
     /// control edge (projected at the depth of its nearer end) is under a
-    /// pixel, capped. Once per shape, before its refinement; returns, per
+    /// pixel, capped. Likewise the depth of a Menger sponge (its cells, a
+    /// third of the side a level) and the levels of a fractal terrain (its
+    /// cells, half the side a level) whose `depth` or `levels` is `"auto"`:
+    /// the level at which a cell's side is under a pixel. Once per shape, before its refinement; returns, per
     /// such shape, its primitive index, the level and that edge in pixels.
     /// A scene without a camera chooses nothing (the fixed level is used).
     pub fn choose_levels(&self, film: &FilmDesc) -> Vec<(usize, u32, f32)> {
@@ -418,7 +423,30 @@ impl Scene {
         let mut out = Vec::new();
         for (i, prim) in self.primitives.iter().enumerate() {
             let s = prim.shape.as_ref();
-            let (lod, edges): (_, Vec<(Vec3, Vec3)>) = match s.kind() {
+            // the level's detail shrinks by `ratio` a level
+            let cube_edges = |lo: Vec3, hi: Vec3| -> Vec<(Vec3, Vec3)> {
+                let c = |k: usize| {
+                    Vec3::new(
+                        if k & 1 == 0 { lo.x } else { hi.x },
+                        if k & 2 == 0 { lo.y } else { hi.y },
+                        if k & 4 == 0 { lo.z } else { hi.z },
+                    )
+                };
+                (0..8)
+                    .flat_map(|k| [1, 2, 4].map(|bit| (k, k | bit)))
+                    .filter(|(a, b)| a != b)
+                    .map(|(a, b)| (c(a), c(b)))
+                    .collect()
+            };
+            let (lod, edges, ratio): (_, Vec<(Vec3, Vec3)>, f32) = match s.kind() {
+                // the cells of a sponge of depth d are 3^−d of its side
+                ShapeKind::Menger(m) => (&m.lod, cube_edges(Vec3::splat(-1.0), Vec3::ONE), 3.0),
+                // a terrain of L levels has 2^L cells a side
+                ShapeKind::FractalTerrain(t) => (
+                    &t.lod,
+                    cube_edges(Vec3::ZERO, Vec3::new(1.0, 1.0, 0.0)),
+                    2.0,
+                ),
                 ShapeKind::LoopSubdiv(l) => (
                     &l.lod,
                     l.faces
@@ -427,6 +455,7 @@ impl Scene {
                             (0..3).map(move |k| (l.p[t[k] as usize], l.p[t[(k + 1) % 3] as usize]))
                         })
                         .collect(),
+                    2.0,
                 ),
                 ShapeKind::CatmullClark(c) => (
                     &c.lod,
@@ -442,6 +471,7 @@ impl Scene {
                             })
                         })
                         .collect(),
+                    2.0,
                 ),
                 ShapeKind::Sphere(_)
                 | ShapeKind::Cylinder(_)
@@ -468,7 +498,7 @@ impl Scene {
                     Some((a - b).length() * k)
                 })
                 .fold(0.0f32, f32::max);
-            let level = lod.choose(crate::shapes::subdiv::level_for(longest));
+            let level = lod.choose(crate::shapes::subdiv::level_for_ratio(longest, ratio));
             out.push((i, level, longest));
         }
         out

@@ -161,7 +161,9 @@ fn prims(s: &dyn Shape) -> Result<u32, ShapeError> {
         | ShapeKind::Heightfield(_)
         | ShapeKind::Nurbs(_)
         | ShapeKind::LoopSubdiv(_)
-        | ShapeKind::CatmullClark(_) => {
+        | ShapeKind::CatmullClark(_)
+        | ShapeKind::Menger(_)
+        | ShapeKind::FractalTerrain(_) => {
             let d = s.refine()?;
             d.file_index.iter().max().map_or(0, |m| m + 1)
         }

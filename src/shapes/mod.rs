@@ -16,6 +16,7 @@
 mod cone;
 mod cylinder;
 mod disk;
+pub mod fractal;
 mod heightfield;
 mod hyperboloid;
 mod instance;
@@ -36,6 +37,7 @@ mod triangle_certified;
 pub use cone::Cone;
 pub use cylinder::Cylinder;
 pub use disk::Disk;
+pub use fractal::{FractalTerrain, Menger};
 pub use heightfield::{Heightfield, HeightfieldIntersector};
 pub use hyperboloid::Hyperboloid;
 pub use instance::{Children, Instance, ProtoShape, Prototype};
@@ -157,7 +159,7 @@ impl std::error::Error for ShapeError {}
 /// In the spirit of parry's `TypedShape`.
 ///
 /// Shapes that refine ([`TriangleMesh`], [`Heightfield`], [`Nurbs`],
-/// [`LoopSubdiv`], [`CatmullClark`]) are traced as the triangle mesh
+/// [`LoopSubdiv`], [`CatmullClark`], [`Menger`], [`FractalTerrain`]) are traced as the triangle mesh
 /// [`Shape::refine`] gives: a consumer that handles meshes handles them by
 /// that one path. An [`Instance`] is traced as the shapes
 /// [`Shape::refine_shapes`] gives, each handled as what it is.
@@ -185,6 +187,10 @@ pub enum ShapeKind<'a> {
     LoopSubdiv(&'a LoopSubdiv),
     /// `Shape "catmullclark"` (an extension).
     CatmullClark(&'a CatmullClark),
+    /// `Shape "menger"` (an extension): the Menger sponge.
+    Menger(&'a Menger),
+    /// `Shape "fractalterrain"` (an extension): midpoint displacement.
+    FractalTerrain(&'a FractalTerrain),
     /// `ObjectInstance`: a prototype's shapes placed in the world, what it
     /// refines into ([`Shape::refine_shapes`]).
     Instance(&'a Instance),
@@ -206,6 +212,8 @@ impl ShapeKind<'_> {
             ShapeKind::Nurbs(_) => "nurbs",
             ShapeKind::LoopSubdiv(_) => "loopsubdiv",
             ShapeKind::CatmullClark(_) => "catmullclark",
+            ShapeKind::Menger(_) => "menger",
+            ShapeKind::FractalTerrain(_) => "fractalterrain",
             ShapeKind::Instance(_) => "objectinstance",
         }
     }
@@ -358,7 +366,7 @@ pub type Builder = fn(&ParamSet, &mut ShapeSite) -> Result<Arc<dyn Shape>, Scene
 
 /// Every shape type a scene file can name, with its builder: the parser
 /// dispatches on this table and knows no shape's parameters.
-pub const BUILDERS: [(&str, Builder); 12] = [
+pub const BUILDERS: [(&str, Builder); 14] = [
     ("sphere", Quadric::<Sphere>::from_params),
     ("cylinder", Quadric::<Cylinder>::from_params),
     ("disk", Quadric::<Disk>::from_params),
@@ -371,6 +379,8 @@ pub const BUILDERS: [(&str, Builder); 12] = [
     ("nurbs", Nurbs::from_params),
     ("loopsubdiv", LoopSubdiv::from_params),
     ("catmullclark", CatmullClark::from_params),
+    ("menger", Menger::from_params),
+    ("fractalterrain", FractalTerrain::from_params),
 ];
 
 /// The builder of shape type `name`, if there is one.

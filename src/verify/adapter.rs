@@ -124,7 +124,11 @@ pub fn judge(shape: &dyn Shape) -> Result<Judge, VerifyError> {
                 None => Judge::Mesh(data),
             })
         }
-        ShapeKind::TriangleMesh(_) | ShapeKind::Heightfield(_) | ShapeKind::Nurbs(_) => shape
+        ShapeKind::TriangleMesh(_)
+        | ShapeKind::Heightfield(_)
+        | ShapeKind::Nurbs(_)
+        | ShapeKind::Menger(_)
+        | ShapeKind::FractalTerrain(_) => shape
             .refine()
             .map(Judge::Mesh)
             .map_err(VerifyError::Refinement),

@@ -82,7 +82,9 @@ impl Kind {
             | ShapeKind::Heightfield(_)
             | ShapeKind::Nurbs(_)
             | ShapeKind::LoopSubdiv(_)
-            | ShapeKind::CatmullClark(_) => vec![Kind::Mesh],
+            | ShapeKind::CatmullClark(_)
+            | ShapeKind::Menger(_)
+            | ShapeKind::FractalTerrain(_) => vec![Kind::Mesh],
             ShapeKind::Instance(i) => i
                 .prototype()
                 .shapes
@@ -168,11 +170,16 @@ pub enum Family {
     /// octahedron; Catmull–Clark on a cube, valence 3), three levels, rays
     /// into their box: the refined meshes around extraordinary vertices.
     Subdiv,
+    /// Fractals: Menger sponges of depth 2 and 3 (one rotated, one 10⁴ from
+    /// the origin), rays from all around at the edges and corners where the
+    /// instanced cubes meet (the seams between copies), and a fractal
+    /// terrain seen edge-on as in `terrain`.
+    FractalSeams,
 }
 
 impl Family {
     /// The triangle families (shape kind [`Kind::Mesh`]).
-    pub const TRIANGLE: [Family; 8] = [
+    pub const TRIANGLE: [Family; 9] = [
         Family::TriRandom,
         Family::Sliver,
         Family::EdgeVertex,
@@ -181,6 +188,7 @@ impl Family {
         Family::Terrain,
         Family::Patch,
         Family::Subdiv,
+        Family::FractalSeams,
     ];
 
     /// Whether this is a triangle family.
@@ -232,6 +240,7 @@ impl Family {
             Family::Terrain => "terrain",
             Family::Patch => "patch",
             Family::Subdiv => "subdiv",
+            Family::FractalSeams => "fractal_seams",
         }
     }
 
@@ -616,6 +625,7 @@ fn mesh_variants(family: Family, kind: Kind, rng: &mut Rng) -> Vec<Variant> {
                 m: id,
             })
             .collect(),
+        Family::FractalSeams => fractals(),
         Family::Patch => patches()
             .into_iter()
             .map(|(shape, scene)| Variant {
@@ -949,6 +959,78 @@ pub(crate) fn subdivision_surfaces() -> Vec<(Arc<dyn Shape>, String)> {
         .collect()
 }
 
+/// The fractal family's shapes: each from its scene file, so that the
+/// variant's scene is exactly its shape.
+fn fractals() -> Vec<Variant> {
+    let specs: [(&str, &str, DMat4); 4] = [
+        ("Menger sponge, depth 2", "", DMat4::IDENTITY),
+        (
+            "Menger sponge, depth 3, rotated",
+            "Rotate 30 1 2 3\n",
+            build::rotate(30.0, DVec3::new(1.0, 2.0, 3.0)).unwrap_or(DMat4::IDENTITY),
+        ),
+        (
+            "Menger sponge, depth 2, 1e4 from the origin",
+            "Translate 1e4 -3e3 2e3\n",
+            build::translate(DVec3::new(1e4, -3e3, 2e3)),
+        ),
+        (
+            "fractal terrain, 5 levels",
+            "Scale 4 4 1\n",
+            build::scale(DVec3::new(4.0, 4.0, 1.0)),
+        ),
+    ];
+    specs
+        .into_iter()
+        .filter_map(|(what, transform, m)| {
+            let shape = if what.starts_with("fractal terrain") {
+                "\"fractalterrain\" \"integer levels\" [ 5 ] \"integer seed\" [ 11 ] \"float amplitude\" [ 0.3 ]"
+            } else if what.contains("depth 3") {
+                "\"menger\" \"integer depth\" [ 3 ]"
+            } else {
+                "\"menger\" \"integer depth\" [ 2 ]"
+            };
+            let scene = format!(
+                "# ulpray catalog shape: {what}\nWorldBegin\n{transform}Shape {shape}\nWorldEnd\n"
+            );
+            let s = crate::scene::parse_source(&scene, what, std::path::Path::new(".")).ok()?;
+            Some(Variant {
+                shape: s.primitives.first()?.shape.clone(),
+                scene,
+                size: 1.0,
+                m,
+            })
+        })
+        .collect()
+}
+
+/// A ray at a seam of a Menger sponge: at a point on one of a face
+/// triangle's two cube edges (not its diagonal, the longest edge), or at a
+/// corner, from any direction 3 to 8 sizes away.
+fn seam_ray(var: &Variant, rng: &mut Rng) -> Option<Ray> {
+    if matches!(var.shape.kind(), ShapeKind::FractalTerrain(_)) {
+        return terrain_ray(var, rng);
+    }
+    let data = var.shape.refine().ok()?;
+    let b = var.shape.world_bound();
+    let size = (b.diagonal().as_dvec3().length() * 0.5).max(1e-30);
+    let tri = data.tris[(rng.unit() * data.tris.len() as f64) as usize % data.tris.len()];
+    let v = |k: usize| data.p[tri[k] as usize].as_dvec3();
+    let len = |k: usize| (v((k + 1) % 3) - v(k)).length();
+    let diagonal = (0..3)
+        .max_by(|&a, &b| len(a).total_cmp(&len(b)))
+        .unwrap_or(0);
+    let k = (diagonal + 1 + (rng.unit() * 2.0) as usize % 2) % 3;
+    let target = if rng.unit() < 0.25 {
+        v(k)
+    } else {
+        v(k) + (v((k + 1) % 3) - v(k)) * rng.unit()
+    };
+    let dist = size * rng.range(3.0, 8.0);
+    let (o, d) = aimed(rng, target, dist);
+    ray32(o, d)
+}
+
 /// A ray at a height field's cell, nearly parallel to the terrain: 0.05° to
 /// 2° above the object-space plane, at a point on one of the cell's edges or
 /// its diagonal.
@@ -971,6 +1053,9 @@ fn terrain_ray(var: &Variant, rng: &mut Rng) -> Option<Ray> {
 fn one_mesh(family: Family, var: &Variant, rng: &mut Rng) -> Option<Ray> {
     if family == Family::Terrain {
         return terrain_ray(var, rng);
+    }
+    if family == Family::FractalSeams {
+        return seam_ray(var, rng);
     }
     let data = var.shape.refine().ok()?;
     let b = var.shape.world_bound();
@@ -1024,6 +1109,8 @@ mod tests {
             ShapeKind::Nurbs(n) => format!("{:?} {:?} {:?}", n.u, n.v, n.cp),
             ShapeKind::LoopSubdiv(l) => format!("{:?} {:?} {}", l.faces, l.p, l.levels),
             ShapeKind::CatmullClark(c) => format!("{:?} {}", c.control, c.levels),
+            ShapeKind::Menger(m) => format!("{}", m.depth()),
+            ShapeKind::FractalTerrain(t) => format!("{:?}", t.heights(t.levels())),
             ShapeKind::Instance(i) => format!("{:?}", i.prototype().name),
             ShapeKind::Sphere(q) => format!("{:?}", q.surface()),
             ShapeKind::Cylinder(q) => format!("{:?}", q.surface()),

@@ -525,3 +525,56 @@ fn default_scene_adaptive() {
         )
     );
 }
+
+/// A Menger sponge on a fractal terrain, both at the depth and levels the
+/// view needs, locked.
+#[test]
+fn fractals() {
+    check("fractals", &data_scene("derived/fractals.pbrt"), 96, 72);
+}
+
+/// `"auto"` refines a fractal only as far as the view shows: the sponge's
+/// depth is the one at which a cell spans under a pixel (`⌈log₃ side⌉`,
+/// capped), the terrain's levels likewise (`⌈log₂ side⌉`), so a smaller
+/// image refines them less; the sponge's triangles are 2·(2·20^d + 4·8^d).
+#[test]
+fn fractal_level_of_detail_follows_the_footprint() {
+    use ulpray::shapes::fractal::{menger_faces, DEPTH_AUTO_CAP, TERRAIN_AUTO_CAP};
+    let mut chosen = Vec::new();
+    for (w, h) in [(12, 9), (48, 36), (400, 300)] {
+        let scene = data_scene("derived/fractals.pbrt");
+        let film = ulpray::scene::FilmDesc {
+            xres: w,
+            yres: h,
+            ..scene.film.clone()
+        };
+        let levels = scene.choose_levels(&film);
+        assert_eq!(levels.len(), 2);
+        for &(i, level, px) in &levels {
+            let shape = &scene.primitives[i].shape;
+            let (ratio, cap) = match shape.name() {
+                "menger" => (3f32, DEPTH_AUTO_CAP),
+                _ => (2f32, TERRAIN_AUTO_CAP),
+            };
+            let cell = px / ratio.powi(level as i32);
+            assert!(
+                level == cap || cell <= 1.0,
+                "{w}x{h}: level {level}, cell {cell}"
+            );
+            assert!(
+                level == 0 || cell * ratio > 1.0,
+                "{w}x{h}: level {level}, cell {cell}"
+            );
+            if shape.name() == "menger" {
+                let tris = shape.refine().expect("refines").tris.len() as u64;
+                assert_eq!(tris, 2 * menger_faces(level));
+            }
+        }
+        chosen.push(levels.iter().map(|l| l.1).collect::<Vec<_>>());
+    }
+    println!("levels (terrain, sponge) at 12x9, 48x36, 400x300: {chosen:?}");
+    assert!(
+        chosen[0][1] < chosen[2][1] && chosen[0][0] < chosen[2][0],
+        "{chosen:?}"
+    );
+}

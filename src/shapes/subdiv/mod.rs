@@ -117,6 +117,23 @@ pub fn level_for(longest: f32) -> u32 {
     (longest.log2().ceil() as u32).min(MAX_LEVELS)
 }
 
+/// The level at which detail `longest` pixels on the image at level 0, and
+/// `ratio` times smaller each level, is under a pixel: `⌈log_ratio
+/// longest⌉` (0 for detail already under a pixel), at most 31.
+#[must_use]
+pub fn level_for_ratio(longest: f32, ratio: f32) -> u32 {
+    if !(longest > 1.0) || !(ratio > 1.0) {
+        return 0;
+    }
+    let mut level = 0;
+    let mut size = f64::from(longest);
+    while size > 1.0 && level < 31 {
+        size /= f64::from(ratio);
+        level += 1;
+    }
+    level
+}
+
 /// A subdivision surface's `levels` (falling back to `nlevels` for
 /// pbrt-v3's Loop surfaces), default 3: an integer, or `"auto"` with
 /// `"integer maxlevels"` (default [`AUTO_CAP`]) as its cap, in which case the
@@ -125,6 +142,43 @@ pub(crate) fn levels_param(
     set: &ParamSet,
     site: &ShapeSite,
     names: &[&str],
+) -> Result<(u32, LevelOfDetail), SceneError> {
+    level_param(
+        set,
+        site,
+        names,
+        LevelLimits {
+            cap_name: "maxlevels",
+            default: 3,
+            auto_cap: AUTO_CAP,
+            max: MAX_LEVELS,
+        },
+    )
+}
+
+/// The defaults and bounds of a level parameter ([`level_param`]).
+#[derive(Clone, Copy, Debug)]
+pub(crate) struct LevelLimits {
+    /// The parameter that caps `"auto"`.
+    pub cap_name: &'static str,
+    /// The level when none is given, and without a camera under `"auto"`
+    /// (at most the cap).
+    pub default: u32,
+    /// The cap of `"auto"` when `cap_name` is not given.
+    pub auto_cap: u32,
+    /// The largest cap allowed.
+    pub max: u32,
+}
+
+/// A refinement level parameter, the first of `names` given: an integer, or
+/// `"auto"` (chosen from the camera, see [`LevelOfDetail`]) capped by the
+/// integer parameter `limits.cap_name`. Returns the level used without a
+/// choice, and how it is chosen.
+pub(crate) fn level_param(
+    set: &ParamSet,
+    site: &ShapeSite,
+    names: &[&str],
+    limits: LevelLimits,
 ) -> Result<(u32, LevelOfDetail), SceneError> {
     let shape = site.name;
     let err = |name: &str, msg: String| {
@@ -137,7 +191,7 @@ pub(crate) fn levels_param(
         .iter()
         .find(|n| set.params.iter().any(|p| p.name == **n))
     else {
-        return Ok((3, LevelOfDetail::fixed()));
+        return Ok((limits.default, LevelOfDetail::fixed()));
     };
     let is_string = set
         .params
@@ -148,17 +202,18 @@ pub(crate) fn levels_param(
     if is_string {
         return match set.string(name)?.as_deref() {
             Some("auto") => {
-                let cap = set.int("maxlevels", AUTO_CAP as i64)?;
+                let cap_name = limits.cap_name;
+                let cap = set.int(cap_name, i64::from(limits.auto_cap))?;
                 let cap = u32::try_from(cap)
                     .ok()
-                    .filter(|c| *c <= MAX_LEVELS)
+                    .filter(|c| *c <= limits.max)
                     .ok_or_else(|| {
                         err(
-                            "maxlevels",
-                            format!("\"maxlevels\" is {cap}: 0 to {MAX_LEVELS}"),
+                            cap_name,
+                            format!("\"{cap_name}\" is {cap}: 0 to {}", limits.max),
                         )
                     })?;
-                Ok((3.min(cap), LevelOfDetail::auto(cap)))
+                Ok((limits.default.min(cap), LevelOfDetail::auto(cap)))
             }
             other => Err(err(
                 name,
@@ -169,7 +224,7 @@ pub(crate) fn levels_param(
             )),
         };
     }
-    let l = set.int(name, 3)?;
+    let l = set.int(name, i64::from(limits.default))?;
     let l = u32::try_from(l).map_err(|_| err(name, format!("\"{name}\" is {l}")))?;
     Ok((l, LevelOfDetail::fixed()))
 }
