@@ -316,3 +316,119 @@ fn embree_honours_alpha_and_shadowalpha() {
         );
     }
 }
+
+/// A depth-2 Menger sponge written two ways: `Shape "menger"` (one mesh
+/// on a shared lattice) and as pbrt-v3 instancing would (20 copies of the
+/// depth-1 sponge, each placed by `Translate` and `Scale 1/3`, its own
+/// composed matrix rounded to `f32`), at the origin and 10⁴ from it.
+///
+/// Measured: how many lattice points (the corners of the sponge's cells)
+/// end up at more than one `f32` position (two copies that touch there
+/// disagree on where their shared corner is, so the watertight test's
+/// guarantee, which holds for edges whose vertices are shared, no longer
+/// covers that seam); and, for the `fractal_seams` rays at the sponge's
+/// seams, how many exact hits lie on a face between two filled cells (a
+/// ray that went into a gap between copies).
+#[test]
+fn instanced_sponge_splits_its_seams_far_from_the_origin() {
+    use std::collections::{BTreeSet, HashMap};
+    use ulpray::scene::parse_source;
+    use ulpray::shapes::fractal::menger_filled;
+    use ulpray::verify::catalog::{generate, Family, Kind};
+    let cases = generate(Family::FractalSeams, Kind::Mesh, 1200, 1);
+    let mut splits = Vec::new();
+    for (variant, at) in [(0usize, DVec3::ZERO), (2, DVec3::new(1e4, -3e3, 2e3))] {
+        let place = if at == DVec3::ZERO {
+            String::new()
+        } else {
+            format!("Translate {} {} {}\n", at.x, at.y, at.z)
+        };
+        let menger = format!("WorldBegin\n{place}Shape \"menger\" \"integer depth\" [ 2 ]\n");
+        let mut copies = format!(
+            "WorldBegin\nObjectBegin \"m1\"\nShape \"menger\" \"integer depth\" [ 1 ]\nObjectEnd\n{place}"
+        );
+        for k in 0..27 {
+            let d = [k % 3, (k / 3) % 3, k / 9];
+            if d.iter().filter(|&&x| x == 1).count() >= 2 {
+                continue;
+            }
+            let o = d.map(|x| format!("{:.9}", (x as f64 - 1.0) * 2.0 / 3.0));
+            copies += &format!(
+                "AttributeBegin\nTranslate {} {} {}\nScale 0.333333333 0.333333333 0.333333333\nObjectInstance \"m1\"\nAttributeEnd\n",
+                o[0], o[1], o[2]
+            );
+        }
+        let a = parse_source(&menger, "menger.pbrt", Path::new(".")).unwrap();
+        let b = parse_source(&copies, "copies.pbrt", Path::new(".")).unwrap();
+        // the lattice point (cells 2/9 a side) nearest a world position
+        let lattice = |p: Vec3| {
+            let q = ((p.as_dvec3() - at + DVec3::ONE) * 4.5).round();
+            [q.x as i64, q.y as i64, q.z as i64]
+        };
+        let split = |scene: &Scene| {
+            let mut at_point: HashMap<[i64; 3], BTreeSet<[u32; 3]>> = HashMap::new();
+            let mut add = |d: &ulpray::shapes::MeshData| {
+                for p in &d.p {
+                    let bits = [p.x.to_bits(), p.y.to_bits(), p.z.to_bits()];
+                    at_point.entry(lattice(*p)).or_default().insert(bits);
+                }
+            };
+            for pr in &scene.primitives {
+                match pr.shape.refine_shapes() {
+                    Ok(c) => c.shapes.iter().for_each(|s| add(&s.refine().unwrap())),
+                    Err(_) => add(&pr.shape.refine().unwrap()),
+                }
+            }
+            let n = at_point.values().filter(|v| v.len() > 1).count();
+            (n, at_point.len())
+        };
+        // whether a hit is on a face between two filled cells, on every side
+        // of an edge or corner it may be on (within 0.02 of a cell of a
+        // lattice line: half an ulp of 10⁴ is 0.002 of a cell)
+        let inside = |p: Vec3, n: Vec3| {
+            let q = (p.as_dvec3() - at + DVec3::ONE) * 4.5;
+            let axis = n.abs().max_position();
+            let choices = |k: usize| -> Vec<i64> {
+                let r = q[k].round();
+                if (q[k] - r).abs() < 0.02 {
+                    vec![r as i64 - 1, r as i64]
+                } else {
+                    vec![q[k].floor() as i64]
+                }
+            };
+            let (u, v) = ((axis + 1) % 3, (axis + 2) % 3);
+            choices(u).iter().all(|&cu| {
+                choices(v).iter().all(|&cv| {
+                    let mut lo = [0i64; 3];
+                    (lo[u], lo[v], lo[axis]) = (cu, cv, q[axis].round() as i64 - 1);
+                    let mut hi = lo;
+                    hi[axis] += 1;
+                    menger_filled(2, lo) && menger_filled(2, hi)
+                })
+            })
+        };
+        let (mut rays, mut into) = (0, [0; 2]);
+        for c in cases.iter().filter(|c| c.variant == variant) {
+            rays += 1;
+            for (k, s) in [&a, &b].into_iter().enumerate() {
+                if let Some((_, h)) = scene_reference(s, &c.ray).unwrap() {
+                    into[k] += usize::from(inside(h.hit.dg.p, h.hit.dg.n));
+                }
+            }
+        }
+        let (sa, sb) = (split(&a), split(&b));
+        println!(
+            "{}: lattice points at more than one f32 position: sponge {} of {}, copies {} of {}; of {rays} seam rays, exact hits inside the solid: sponge {}, copies {}",
+            if variant == 0 { "at the origin" } else { "1e4 from the origin" },
+            sa.0, sa.1, sb.0, sb.1, into[0], into[1]
+        );
+        // the shared lattice: one position a corner, no face inside to hit
+        assert_eq!(sa.0, 0);
+        assert_eq!(into[0], 0);
+        splits.push(sb.0);
+    }
+    // the demonstration: at the origin the copies' corners agree; 10⁴ away
+    // their separately rounded matrices put shared corners apart
+    assert_eq!(splits[0], 0, "{splits:?}");
+    assert!(splits[1] > 0, "{splits:?}");
+}

@@ -404,7 +404,11 @@ impl FractalTerrain {
             }
             // square: edge midpoints, from their three or four neighbours
             for y in (0..n).step_by(half) {
-                let x0 = if (y / half).is_multiple_of(2) { half } else { 0 };
+                let x0 = if (y / half).is_multiple_of(2) {
+                    half
+                } else {
+                    0
+                };
                 for x in (x0..n).step_by(step) {
                     let mut sum = 0.0;
                     let mut count = 0.0;

@@ -278,10 +278,15 @@ pub fn pitfalls_markdown(
              are rays within rounding of an edge (a sliver is nearly all edge) put on the wrong side \
              of it, hits and misses alike.\n"
         );
-        for f in Family::TRIANGLE
-            .into_iter()
-            .filter(|f| ![Family::Terrain, Family::Patch, Family::Subdiv].contains(f))
-        {
+        for f in Family::TRIANGLE.into_iter().filter(|f| {
+            ![
+                Family::Terrain,
+                Family::Patch,
+                Family::Subdiv,
+                Family::FractalSeams,
+            ]
+            .contains(f)
+        }) {
             let _ = writeln!(s, "`{}`:\n", f.name());
             for m in Method::TRIANGLE {
                 let _ = writeln!(s, "- {}", line(r, f, None, m));
@@ -325,6 +330,59 @@ pub fn pitfalls_markdown(
         }
         let _ = writeln!(s);
     }
+
+    let _ = writeln!(
+        s,
+        "\n## Fractals: seams between instanced copies, detail under a pixel\n"
+    );
+    let _ = writeln!(
+        s,
+        "A Menger sponge of depth `d` is 20 copies of depth `d − 1`, and instancing is the natural \
+         way to build it. Written with pbrt-v3's `ObjectInstance`, each copy is placed by its own \
+         composed matrix, rounded to `f32`. Two copies that touch then round their shared corners \
+         separately.\n\n\
+         - Measured on a depth-2 sponge of side 2 made of 20 instanced depth-1 copies \
+         (`Translate`, `Scale 1/3`; tests/meshes.rs, \
+         `instanced_sponge_splits_its_seams_far_from_the_origin`): at the origin every corner \
+         lands on one `f32` position; 10⁴ from the origin, 296 of the 896 lattice points are \
+         at two or more.\n\
+         - There the seams are no longer shared edges, so the watertight test's guarantee \
+         does not cover them: the copies open gaps and overlaps an ulp of 10⁴ wide (about 0.4% \
+         of a cell). Of the 300 `fractal_seams` rays aimed at that sponge's seams, none went into \
+         a gap, which shows how narrow the gaps are, not that they are closed.\n\
+         - `Shape \"menger\"` makes the copies the same way, by translations, but composes them \
+         as integers on the lattice of `3^d` cells a side, exactly. It rounds each lattice point \
+         once, to one vertex shared by every face that meets there. The same test finds no \
+         lattice point at two positions and no exact hit inside the solid, at either placement.\n\
+         - It keeps only the faces between a filled cell and an empty one: `2·20^d + 4·8^d` \
+         faces, two triangles each (672,768 triangles at depth 4, 13.1 million at depth 5, the \
+         most it allows).\n\
+         - With `\"depth\" \"auto\"` it refines at the depth where a cell spans under a pixel. \
+         The span is taken at the sponge's nearest point, and the depth is capped at \
+         `\"maxdepth\"` (4). In tests/data/derived/fractals.pbrt at 100 × 75 (`ulpray render \
+         tests/data/derived/fractals.pbrt --res 100x75`, which prints the depth) the sponge spans \
+         47.6 pixels and gets depth 4, a cell 0.59 pixels. At 400 × 300 it spans 190.4 pixels; \
+         that would need depth 5, and the cap keeps 4. tests/snapshots/main.rs \
+         (`fractal_level_of_detail_follows_the_footprint`) checks the rule at 12 × 9, 48 × 36 and \
+         400 × 300, where it chooses depths 2, 3 and 4.\n\
+         - Fractal terrain (`Shape \"fractalterrain\"`: midpoint displacement, seeded) nests \
+         exactly. The terrain at `L` levels has, at every other row and column, the heights of \
+         the terrain at `L − 1`, bit for bit (each height depends only on coarser ones and on a \
+         hash of its position on the finest grid). So changing the level of detail adds detail \
+         and moves nothing that was already there. Its level is chosen by the same rule, from \
+         its nearest point. A terrain seen at a grazing angle therefore gets the detail of its \
+         nearest part everywhere: it pays for more than it shows, never the other way round.\n\n\
+         The `fractal_seams` family aims rays from all around at the edges and corners where \
+         the sponges' cubes meet. It uses depth-2 and depth-3 sponges, one rotated and one \
+         10⁴ from the origin, and a terrain seen edge-on. Figures per method (report.md's \
+         `fractal_seams` table splits the disagreements by kind: on these rays they are nearly \
+         all which of the triangles meeting at a seam is hit, not whether):\n"
+    );
+    let _ = writeln!(s, "`{}`:\n", Family::FractalSeams.name());
+    for m in Method::TRIANGLE {
+        let _ = writeln!(s, "- {}", line(r, Family::FractalSeams, None, m));
+    }
+    let _ = writeln!(s);
 
     let _ = writeln!(
         s,
