@@ -20,6 +20,8 @@
 //!   [`ReferenceError::Undecided`].
 //! - [`intersect_triangle`]: a ray against a triangle in rationals: `t` and
 //!   the barycentrics exactly, the inside/edge/vertex classification exactly.
+//! - [`intersect_disc`]: a ray against an oriented disc (a surfel) in
+//!   rationals: the plane crossing and the rim decided exactly.
 //! - [`nurbs_point`]: a NURBS surface's point and partial derivatives at
 //!   given `f32` parameters, exactly in rationals (Cox–de Boor), and its
 //!   world-space image.
@@ -52,6 +54,7 @@
 // `!(x > 0.0)` is written on purpose: it is true for NaN, which `x <= 0.0` is not.
 #![allow(clippy::neg_cmp_op_on_partial_ord)]
 
+mod disc;
 mod interval;
 mod nurbs;
 mod quadric;
@@ -64,6 +67,7 @@ use std::fmt;
 
 use rug::{Float, Rational};
 
+pub use disc::{intersect_disc, DiscAnswer, DiscQuery};
 pub use interval::{Iv, Rounded};
 /// The arbitrary-precision crate the answers are computed with.
 pub use nurbs::{correctly_rounded, nurbs_point, NurbsPoint, NurbsQuery};

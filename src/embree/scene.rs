@@ -42,6 +42,12 @@ enum Geom {
         offset: u32,
         id: ShapeId,
     },
+    /// A point cloud as Embree's oriented disc points.
+    Surfels {
+        prim: usize,
+        offset: u32,
+        shape: Arc<dyn Shape>,
+    },
     /// A full sphere or disk (as a point, or an instance of one).
     Point {
         prim: usize,
@@ -196,6 +202,24 @@ impl<'a> EmbreeScene<'a> {
                             }
                         }
                         Err(e) => unsupported.push((s.id(), s.name(), e.to_string())),
+                    }
+                    continue;
+                }
+                ShapeKind::Surfels(sf) => {
+                    let d = sf.data();
+                    let discs: Vec<[f32; 4]> = (0..d.len())
+                        .map(|i| {
+                            let c = d.p[i];
+                            [c.x, c.y, c.z, d.radius(i)]
+                        })
+                        .collect();
+                    match b.discs(&discs, &d.n) {
+                        Ok(_) => geoms.push(Geom::Surfels {
+                            prim,
+                            offset,
+                            shape: shape.clone(),
+                        }),
+                        Err(e) => unsupported.push((s.id(), s.name(), e.0)),
                     }
                     continue;
                 }
@@ -440,6 +464,20 @@ impl<'a> EmbreeScene<'a> {
                     shape: *id,
                     prim: h.prim,
                 };
+                (*prim, *offset, self.point_hit(h.t, dg))
+            }
+            Geom::Surfels {
+                prim,
+                offset,
+                shape,
+            } => {
+                let ShapeKind::Surfels(sf) = shape.kind() else {
+                    return None;
+                };
+                if (h.prim as usize) >= sf.data().len() {
+                    return None;
+                }
+                let dg = sf.geometry(h.prim as usize, ray.at(h.t));
                 (*prim, *offset, self.point_hit(h.t, dg))
             }
             Geom::Point {

@@ -261,7 +261,8 @@ impl Scene {
                 | ShapeKind::LoopSubdiv(_)
                 | ShapeKind::CatmullClark(_)
                 | ShapeKind::Menger(_)
-                | ShapeKind::FractalTerrain(_) => out.push((false, false, false)),
+                | ShapeKind::FractalTerrain(_)
+                | ShapeKind::Surfels(_) => out.push((false, false, false)),
                 ShapeKind::Instance(i) => {
                     for p in &i.prototype().shapes {
                         classes(p.shape.as_ref(), out);
@@ -481,7 +482,8 @@ impl Scene {
                 | ShapeKind::Hyperboloid(_)
                 | ShapeKind::TriangleMesh(_)
                 | ShapeKind::Heightfield(_)
-                | ShapeKind::Nurbs(_) => continue,
+                | ShapeKind::Nurbs(_)
+                | ShapeKind::Surfels(_) => continue,
                 // an instance's subdivision surfaces keep the levels they were
                 // given: their prototype is one for every instance
                 ShapeKind::Instance(_) => continue,

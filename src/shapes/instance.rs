@@ -167,6 +167,7 @@ fn prims(s: &dyn Shape) -> Result<u32, ShapeError> {
             let d = s.refine()?;
             d.file_index.iter().max().map_or(0, |m| m + 1)
         }
+        ShapeKind::Surfels(s) => s.data().len() as u32,
         ShapeKind::Instance(i) => {
             let c = i.refine_shapes()?;
             match (c.first_prim.last(), c.shapes.last()) {

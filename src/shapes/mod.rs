@@ -31,6 +31,7 @@ pub use ply::parse as parse_ply;
 mod quadric;
 mod sphere;
 pub mod subdiv;
+pub mod surfels;
 pub(crate) mod triangle;
 mod triangle_certified;
 
@@ -51,6 +52,7 @@ pub use paraboloid::Paraboloid;
 pub use quadric::{BasicHit, Equation, Local, Quadric, Surface};
 pub use sphere::Sphere;
 pub use subdiv::{CatmullClark, LoopSubdiv};
+pub use surfels::{SurfelData, Surfels};
 pub use triangle::{test_triangle, Triangle, TriangleHit};
 
 use std::fmt;
@@ -191,6 +193,9 @@ pub enum ShapeKind<'a> {
     Menger(&'a Menger),
     /// `Shape "fractalterrain"` (an extension): midpoint displacement.
     FractalTerrain(&'a FractalTerrain),
+    /// `Shape "surfels"` (an extension): a point cloud of oriented discs,
+    /// intersected directly through its own BVH.
+    Surfels(&'a Surfels),
     /// `ObjectInstance`: a prototype's shapes placed in the world, what it
     /// refines into ([`Shape::refine_shapes`]).
     Instance(&'a Instance),
@@ -214,6 +219,7 @@ impl ShapeKind<'_> {
             ShapeKind::CatmullClark(_) => "catmullclark",
             ShapeKind::Menger(_) => "menger",
             ShapeKind::FractalTerrain(_) => "fractalterrain",
+            ShapeKind::Surfels(_) => "surfels",
             ShapeKind::Instance(_) => "objectinstance",
         }
     }
@@ -366,7 +372,7 @@ pub type Builder = fn(&ParamSet, &mut ShapeSite) -> Result<Arc<dyn Shape>, Scene
 
 /// Every shape type a scene file can name, with its builder: the parser
 /// dispatches on this table and knows no shape's parameters.
-pub const BUILDERS: [(&str, Builder); 14] = [
+pub const BUILDERS: [(&str, Builder); 15] = [
     ("sphere", Quadric::<Sphere>::from_params),
     ("cylinder", Quadric::<Cylinder>::from_params),
     ("disk", Quadric::<Disk>::from_params),
@@ -381,6 +387,7 @@ pub const BUILDERS: [(&str, Builder); 14] = [
     ("catmullclark", CatmullClark::from_params),
     ("menger", Menger::from_params),
     ("fractalterrain", FractalTerrain::from_params),
+    ("surfels", Surfels::from_params),
 ];
 
 /// The builder of shape type `name`, if there is one.

@@ -122,6 +122,43 @@ pub fn read(path: &Path) -> Result<MeshInput, String> {
     parse(&bytes)
 }
 
+/// Reads a PLY point cloud: each vertex's `x y z`, `nx ny nz` (required)
+/// and `radius` (if every vertex has one), within the same limits as
+/// [`read`].
+pub fn read_points(path: &Path) -> Result<(Vec<Vec3>, Vec<Vec3>, Option<Vec<f32>>), String> {
+    let has_end = |b: &[u8]| {
+        b.windows(10)
+            .any(|w| w == b"end_header")
+            .then_some(())
+            .ok_or_else(|| "not a PLY file: no end_header in its first 1 MiB".to_string())
+    };
+    let bytes = crate::input::read_bytes(path, MAX_HEADER, has_end).map_err(|e| e.to_string())?;
+    check_header(&bytes)?;
+    let mut r = std::io::Cursor::new(&bytes[..]);
+    let ply = Parser::<DefaultElement>::new()
+        .read_ply(&mut r)
+        .map_err(|e| format!("not a readable PLY file: {e}"))?;
+    let verts = ply.payload.get("vertex").ok_or("no \"vertex\" element")?;
+    let mut p = Vec::with_capacity(verts.len());
+    let mut n = Vec::with_capacity(verts.len());
+    let mut radius = Vec::new();
+    for (i, v) in verts.iter().enumerate() {
+        let (Some(x), Some(y), Some(z)) = (get(v, &["x"]), get(v, &["y"]), get(v, &["z"])) else {
+            return Err(format!("vertex {i} has no x, y, z"));
+        };
+        let (Some(a), Some(b), Some(c)) = (get(v, &["nx"]), get(v, &["ny"]), get(v, &["nz"])) else {
+            return Err(format!("vertex {i} has no nx, ny, nz (a surfel needs its normal)"));
+        };
+        p.push(Vec3::new(x, y, z));
+        n.push(Vec3::new(a, b, c));
+        if let Some(r) = get(v, &["radius"]) {
+            radius.push(r);
+        }
+    }
+    let radius = (radius.len() == p.len() && !p.is_empty()).then_some(radius);
+    Ok((p, n, radius))
+}
+
 /// A PLY file's bytes into a mesh's input (alpha 1): its header checked
 /// against its size before the parser allocates for it.
 pub fn parse(bytes: &[u8]) -> Result<MeshInput, String> {

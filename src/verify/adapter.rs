@@ -58,6 +58,9 @@ pub enum Judge {
     /// The shapes a shape refines into (an instance), each with the number
     /// its primitives start at: each judged by its own judge.
     Shapes(Vec<(Arc<dyn Shape>, u32)>),
+    /// A point cloud: its world-space surfels, each the reference's exact
+    /// oriented disc.
+    Surfels(Arc<crate::shapes::SurfelData>),
 }
 
 /// The judge of `shape` (refining it if it refines). Errors: a refinement
@@ -132,6 +135,7 @@ pub fn judge(shape: &dyn Shape) -> Result<Judge, VerifyError> {
             .refine()
             .map(Judge::Mesh)
             .map_err(VerifyError::Refinement),
+        ShapeKind::Surfels(s) => Ok(Judge::Surfels(s.data().clone())),
         ShapeKind::Instance(_) => shape
             .refine_shapes()
             .map(|c| {
@@ -356,6 +360,7 @@ pub fn shape_reference(shape: &dyn Shape, ray: &Ray) -> Result<Option<ExactHit>,
                 hit,
             })
         }
+        Judge::Surfels(data) => surfels_reference(shape, &data, ray)?,
         Judge::Shapes(children) => {
             let mut best: Option<ExactHit> = None;
             for (c, first) in children {
@@ -382,6 +387,7 @@ fn shape_occluded(shape: &dyn Shape, ray: &Ray) -> Result<bool, VerifyError> {
         Judge::Quadric(q) => intersect(&quadric_query(shape, q, ray))
             .map(|a| a.hit.is_some())
             .map_err(VerifyError::Reference),
+        Judge::Surfels(data) => Ok(surfels_reference(shape, &data, ray)?.is_some()),
         Judge::Shapes(children) => {
             for (c, _) in children {
                 if shape_occluded(c.as_ref(), ray)? {
@@ -391,6 +397,63 @@ fn shape_occluded(shape: &dyn Shape, ray: &Ray) -> Result<bool, VerifyError> {
             Ok(false)
         }
     }
+}
+
+/// The nearest exact hit on a point cloud: every surfel whose bounding
+/// ball the ray's line passes within (an `f64` filter with a margin of
+/// `10⁻⁹` of the radius and `10⁻¹²` of the distance, far beyond its
+/// rounding) answered by the reference's exact disc; of hits at the same
+/// exact `t`, the smaller index. The normal is the surfel's stored one.
+fn surfels_reference(
+    shape: &dyn Shape,
+    data: &crate::shapes::SurfelData,
+    ray: &Ray,
+) -> Result<Option<ExactHit>, VerifyError> {
+    use ulpray_reference::{intersect_disc, DiscQuery};
+    let (o, d) = (ray.o.as_dvec3(), ray.d.as_dvec3());
+    let dl = d.length();
+    let mut best: Option<(ulpray_reference::rug::Rational, usize, ulpray_reference::DiscAnswer)> =
+        None;
+    for i in 0..data.len() {
+        let (c, r) = (data.p[i].as_dvec3(), f64::from(data.radius(i)));
+        let co = c - o;
+        if dl > 0.0 && co.cross(d).length() / dl > r * (1.0 + 1e-9) + 1e-12 * co.length() {
+            continue;
+        }
+        let q = DiscQuery {
+            o: ray.o.to_array(),
+            d: ray.d.to_array(),
+            tmax: ray.tmax,
+            c: data.p[i].to_array(),
+            n: data.n[i].to_array(),
+            r: data.radius(i) ,
+        };
+        let a = intersect_disc(&q).map_err(VerifyError::Reference)?;
+        if let Some(t) = a.t_exact.clone() {
+            if best.as_ref().is_none_or(|(bt, _, _)| t < *bt) {
+                best = Some((t, i, a));
+            }
+        }
+    }
+    let Some((_, i, a)) = best else {
+        return Ok(None);
+    };
+    let (Some(t), Some(p)) = (a.t, a.p) else {
+        return Ok(None);
+    };
+    let p = Vec3::new(p[0].f32, p[1].f32, p[2].f32);
+    let ShapeKind::Surfels(s) = shape.kind() else {
+        return Ok(None);
+    };
+    Ok(Some(ExactHit {
+        t64: t.f64,
+        hit: Hit {
+            t: t.f32,
+            dg: s.geometry(i, p),
+            p_error: None,
+            barycentric: None,
+        },
+    }))
 }
 
 /// The reference's question for a quadric and a ray: the shape's stored
@@ -415,7 +478,7 @@ pub fn quadric_query(shape: &dyn Shape, shape_in: ShapeIn, ray: &Ray) -> Query {
 pub fn query(shape: &dyn Shape, ray: &Ray) -> Option<Query> {
     match judge(shape).ok()? {
         Judge::Quadric(s) => Some(quadric_query(shape, s, ray)),
-        Judge::Mesh(_) | Judge::ExactMesh(_) | Judge::Shapes(_) => None,
+        Judge::Mesh(_) | Judge::ExactMesh(_) | Judge::Shapes(_) | Judge::Surfels(_) => None,
     }
 }
 
@@ -425,7 +488,7 @@ pub fn reference(shape: &dyn Shape, ray: &Ray) -> Result<Answer, VerifyError> {
         Judge::Quadric(s) => {
             intersect(&quadric_query(shape, s, ray)).map_err(VerifyError::Reference)
         }
-        Judge::Mesh(_) | Judge::ExactMesh(_) | Judge::Shapes(_) => {
+        Judge::Mesh(_) | Judge::ExactMesh(_) | Judge::Shapes(_) | Judge::Surfels(_) => {
             Err(VerifyError::Unsupported(shape.name()))
         }
     }

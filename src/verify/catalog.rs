@@ -85,6 +85,8 @@ impl Kind {
             | ShapeKind::CatmullClark(_)
             | ShapeKind::Menger(_)
             | ShapeKind::FractalTerrain(_) => vec![Kind::Mesh],
+            // no catalog family for point clouds
+            ShapeKind::Surfels(_) => Vec::new(),
             ShapeKind::Instance(i) => i
                 .prototype()
                 .shapes
@@ -1111,6 +1113,7 @@ mod tests {
             ShapeKind::CatmullClark(c) => format!("{:?} {}", c.control, c.levels),
             ShapeKind::Menger(m) => format!("{}", m.depth()),
             ShapeKind::FractalTerrain(t) => format!("{:?}", t.heights(t.levels())),
+            ShapeKind::Surfels(s) => format!("{:?}", s.data()),
             ShapeKind::Instance(i) => format!("{:?}", i.prototype().name),
             ShapeKind::Sphere(q) => format!("{:?}", q.surface()),
             ShapeKind::Cylinder(q) => format!("{:?}", q.surface()),

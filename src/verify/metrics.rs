@@ -181,7 +181,12 @@ pub fn measure_mesh(
     let mesh = match super::adapter::judge(shape) {
         Ok(super::adapter::Judge::Mesh(data)) => Some(data),
         Ok(super::adapter::Judge::ExactMesh(e)) => Some(e.data.clone()),
-        Ok(super::adapter::Judge::Quadric(_) | super::adapter::Judge::Shapes(_)) | Err(_) => None,
+        Ok(
+            super::adapter::Judge::Quadric(_)
+            | super::adapter::Judge::Shapes(_)
+            | super::adapter::Judge::Surfels(_),
+        )
+        | Err(_) => None,
     };
     let p_dist = mesh.and_then(|data| {
         let k = data.file_index.iter().position(|&f| f == e.hit.dg.prim)?;

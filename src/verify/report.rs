@@ -233,7 +233,7 @@ fn references(cases: &[Case]) -> Vec<Option<Exact>> {
                 .ok()
                 .map(Exact::Mesh)
         }
-        Judge::Shapes(_) => None,
+        Judge::Shapes(_) | Judge::Surfels(_) => None,
     };
     #[cfg(feature = "parallel")]
     {
