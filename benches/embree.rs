@@ -3,7 +3,7 @@
 //! triangles, for each of our triangle methods and for Embree's single-ray
 //! and 8-wide packet calls; BVH build time against Embree's; and the
 //! candidate trees (binary, 4-wide, 8-wide) over the same mesh in the same
-//! run.
+//! run; and a million surfels against Embree's oriented disc points.
 //!
 //! `cargo bench --bench embree`; figures in docs/benchmarks.md.
 
@@ -289,12 +289,81 @@ fn trees(c: &mut Criterion) {
     }
 }
 
+/// A cloud of `n` surfels sampled from the unit sphere, radius 0.8 of their
+/// spacing, as the only shape of a scene.
+fn surfel_scene(n: usize) -> Scene {
+    use ulpray::shapes::surfels::{sphere_cloud, Radii, Surfels};
+    use ulpray::shapes::ShapeCommon;
+    let (p, nrm) = sphere_cloud(n);
+    let r = 0.8 * (4.0 * std::f32::consts::PI / n as f32).sqrt();
+    let s = Surfels::new(
+        &p,
+        &nrm,
+        Radii::One(r),
+        ShapeCommon::new(Transform::IDENTITY, false, ShapeId(1)),
+    )
+    .unwrap();
+    let prim = Primitive {
+        shape: Arc::new(s),
+        material: Material::default(),
+        emission: None,
+    };
+    Scene::from_parts(
+        vec![prim],
+        vec![],
+        CameraDesc::default(),
+        FilmDesc {
+            xres: 64,
+            yres: 64,
+            filename: None,
+        },
+    )
+}
+
+/// Surfels against Embree's oriented disc points, same run: a million
+/// points, rays from outside into the sphere and from its centre.
+fn surfels(c: &mut Criterion) {
+    let device = Device::new().unwrap();
+    let scene = surfel_scene(1_000_000);
+    let e = EmbreeScene::new(&scene, &device, SceneConfig::default()).unwrap();
+    let mut rng = Rng::new(3);
+    let outside: Vec<Ray> = (0..N)
+        .map(|_| {
+            let o = rng.direction().as_vec3() * rng.range(3.0, 6.0) as f32;
+            Ray::new(o, rng.direction().as_vec3() * 0.9 - o)
+        })
+        .collect();
+    let inside: Vec<Ray> = (0..N)
+        .map(|_| Ray::new(Vec3::ZERO, rng.direction().as_vec3()))
+        .collect();
+    let _ = scene.intersect(&outside[0], Method::QForm);
+    for (kind, rays) in [("outside", outside), ("inside", inside)] {
+        let mut g = c.benchmark_group(format!("surfels1m/{kind}"));
+        g.throughput(Throughput::Elements(rays.len() as u64));
+        g.bench_function("ours", |b| {
+            b.iter(|| {
+                rays.iter()
+                    .filter(|r| scene.intersect(black_box(r), Method::QForm).is_some())
+                    .count()
+            })
+        });
+        g.bench_function("embree/intersect1", |b| {
+            b.iter(|| {
+                rays.iter()
+                    .filter(|r| matches!(e.raw().intersect1(black_box(r)), Ok(Some(_))))
+                    .count()
+            })
+        });
+        g.finish();
+    }
+}
+
 criterion_group! {
     name = benches;
     config = Criterion::default()
         .warm_up_time(Duration::from_millis(500))
         .measurement_time(Duration::from_secs(2))
         .sample_size(20);
-    targets = throughput, build, trees
+    targets = throughput, build, trees, surfels
 }
 criterion_main!(benches);

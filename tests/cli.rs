@@ -2227,3 +2227,87 @@ fn fractals_trace_by_every_method_reference_and_embree() {
         fails_with(bin().arg("trace").arg(&bad).arg("--rays").arg(&rays), needle);
     }
 }
+
+/// Surfels trace by every method, the reference and Embree. Discs of radius
+/// 0.5: at the origin facing +z, at z = 1 (normal (0, 0, 3), normalized),
+/// at x = 2 facing +x. Straight down at x = 0.4 the upper disc, t = 4; at
+/// x = 0.6 nothing; from z = 0.5 the lower one, t = 0.5; along −x at y = 0.3
+/// the third, t = 3; at x = 0.5, exactly on the rim of the upper one, a hit
+/// (the disc is closed), which Embree's discs leave out. Bad clouds are
+/// errors at the directive.
+#[test]
+fn surfels_trace_by_every_method_reference_and_embree() {
+    let d = temp_dir("surfels");
+    let points = "Shape \"surfels\" \"point P\" [ 0 0 0  0 0 1  2 0 0 ] \"normal N\" [ 0 0 1  0 0 3  1 0 0 ] \"float radius\" [ 0.5 ]";
+    let scene = write(&d, "s.pbrt", &format!("WorldBegin\n{points}\n"));
+    let rays = write(
+        &d,
+        "r.csv",
+        "ox,oy,oz,dx,dy,dz,tmax\n0.4,0,5,0,0,-1,inf\n0.6,0,5,0,0,-1,inf\n0.4,0,0.5,0,0,-1,inf\n5,0.3,0,-1,0,0,inf\n0.5,0,5,0,0,-1,inf\n",
+    );
+    let expect = [
+        Some((4.0f32, 1)),
+        None,
+        Some((0.5, 0)),
+        Some((3.0, 2)),
+        Some((4.0, 1)),
+    ];
+    for m in [
+        "qform",
+        "textbook",
+        "watertight",
+        "certified",
+        "reference",
+        "embree",
+        "embree-robust",
+    ] {
+        let o = succeeds(
+            bin()
+                .arg("trace")
+                .arg(&scene)
+                .arg("--rays")
+                .arg(&rays)
+                .args(["--method", m]),
+        );
+        let got: Vec<Option<(f32, u32)>> = stdout(&o)
+            .lines()
+            .skip(1)
+            .map(|l| {
+                let f: Vec<&str> = l.split(',').collect();
+                (f[1] == "1").then(|| (f[2].parse().unwrap(), f[12].parse().unwrap()))
+            })
+            .collect();
+        if m.starts_with("embree") {
+            assert_eq!(got[..4], expect[..4], "{m}");
+            assert_eq!(got[4], None, "{m}: Embree's disc now takes its rim");
+        } else {
+            assert_eq!(got, expect, "{m}");
+        }
+    }
+    for (shape, needle) in [
+        (points.replace("0 0 3", "0 0 0"), "point 1's normal is zero"),
+        (
+            points.replace("\"float radius\" [ 0.5 ]", ""),
+            "needs \"float radius\"",
+        ),
+        (
+            points.replace("\"float radius\" [ 0.5 ]", "\"float radius\" [ -1 ]"),
+            "the radius is -1: it must be positive",
+        ),
+        (points.replace("2 0 0 ]", "]"), "3 normals for 2 points"),
+        (
+            format!("Scale 1 2 1\n{points}"),
+            "bad.pbrt:4:1: Shape \"surfels\": invalid surfels: the transform is not a similarity",
+        ),
+        (
+            "Shape \"surfels\" \"string filename\" \"none.ply\" \"float radius\" 1".to_string(),
+            "surfels '",
+        ),
+    ] {
+        let bad = write(&d, "bad.pbrt", &format!("WorldBegin\n\n{shape}\n"));
+        fails_with(
+            bin().arg("trace").arg(&bad).arg("--rays").arg(&rays),
+            needle,
+        );
+    }
+}

@@ -72,10 +72,14 @@ pub fn intersect_disc(dq: &DiscQuery) -> Result<DiscAnswer, ReferenceError> {
     let (o, d, c, n) = (vec3(dq.o)?, vec3(dq.d)?, vec3(dq.c)?, vec3(dq.n)?);
     let r = q(dq.r)?;
     if n.iter().all(|x| x.cmp0() == Ordering::Equal) {
-        return Err(ReferenceError::Degenerate("a surfel with a zero normal".into()));
+        return Err(ReferenceError::Degenerate(
+            "a surfel with a zero normal".into(),
+        ));
     }
     if r.cmp0() == Ordering::Less {
-        return Err(ReferenceError::Degenerate("a surfel of negative radius".into()));
+        return Err(ReferenceError::Degenerate(
+            "a surfel of negative radius".into(),
+        ));
     }
     let denom = dot(&d, &n);
     if denom.cmp0() == Ordering::Equal {
@@ -87,7 +91,7 @@ pub fn intersect_disc(dq: &DiscQuery) -> Result<DiscAnswer, ReferenceError> {
     if !in_range {
         return Ok(DiscAnswer::miss());
     }
-    let x: [Rational; 3] = std::array::from_fn(|i| Rational::from(&o[i] + Rational::from(&t * &d[i])));
+    let x: [Rational; 3] = std::array::from_fn(|i| &o[i] + Rational::from(&t * &d[i]));
     let off: [Rational; 3] = std::array::from_fn(|i| Rational::from(&x[i] - &c[i]));
     let dist2 = dot(&off, &off);
     let r2 = Rational::from(&r * &r);

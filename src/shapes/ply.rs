@@ -7,6 +7,7 @@ use glam::{Vec2, Vec3};
 use ply_rs_bw::parser::Parser;
 use ply_rs_bw::ply::{DefaultElement, Property};
 
+use super::surfels::Cloud;
 use super::MeshInput;
 
 fn scalar(p: &Property) -> Option<f64> {
@@ -125,7 +126,7 @@ pub fn read(path: &Path) -> Result<MeshInput, String> {
 /// Reads a PLY point cloud: each vertex's `x y z`, `nx ny nz` (required)
 /// and `radius` (if every vertex has one), within the same limits as
 /// [`read`].
-pub fn read_points(path: &Path) -> Result<(Vec<Vec3>, Vec<Vec3>, Option<Vec<f32>>), String> {
+pub fn read_points(path: &Path) -> Result<Cloud, String> {
     let has_end = |b: &[u8]| {
         b.windows(10)
             .any(|w| w == b"end_header")
@@ -133,8 +134,22 @@ pub fn read_points(path: &Path) -> Result<(Vec<Vec3>, Vec<Vec3>, Option<Vec<f32>
             .ok_or_else(|| "not a PLY file: no end_header in its first 1 MiB".to_string())
     };
     let bytes = crate::input::read_bytes(path, MAX_HEADER, has_end).map_err(|e| e.to_string())?;
-    check_header(&bytes)?;
-    let mut r = std::io::Cursor::new(&bytes[..]);
+    parse_points(&bytes)
+}
+
+/// A PLY point cloud's bytes (see [`read_points`]): binary files of float
+/// vertex properties straight into the arrays, any other through the
+/// generic parser.
+pub fn parse_points(bytes: &[u8]) -> Result<Cloud, String> {
+    check_header(bytes)?;
+    if let Some(cloud) = binary_points(bytes)? {
+        return Ok(cloud);
+    }
+    generic_points(bytes)
+}
+
+fn generic_points(bytes: &[u8]) -> Result<Cloud, String> {
+    let mut r = std::io::Cursor::new(bytes);
     let ply = Parser::<DefaultElement>::new()
         .read_ply(&mut r)
         .map_err(|e| format!("not a readable PLY file: {e}"))?;
@@ -146,8 +161,11 @@ pub fn read_points(path: &Path) -> Result<(Vec<Vec3>, Vec<Vec3>, Option<Vec<f32>
         let (Some(x), Some(y), Some(z)) = (get(v, &["x"]), get(v, &["y"]), get(v, &["z"])) else {
             return Err(format!("vertex {i} has no x, y, z"));
         };
-        let (Some(a), Some(b), Some(c)) = (get(v, &["nx"]), get(v, &["ny"]), get(v, &["nz"])) else {
-            return Err(format!("vertex {i} has no nx, ny, nz (a surfel needs its normal)"));
+        let (Some(a), Some(b), Some(c)) = (get(v, &["nx"]), get(v, &["ny"]), get(v, &["nz"]))
+        else {
+            return Err(format!(
+                "vertex {i} has no nx, ny, nz (a surfel needs its normal)"
+            ));
         };
         p.push(Vec3::new(x, y, z));
         n.push(Vec3::new(a, b, c));
@@ -157,6 +175,109 @@ pub fn read_points(path: &Path) -> Result<(Vec<Vec3>, Vec<Vec3>, Option<Vec<f32>
     }
     let radius = (radius.len() == p.len() && !p.is_empty()).then_some(radius);
     Ok((p, n, radius))
+}
+
+/// The points of a binary PLY file whose first element is `vertex` with
+/// scalar properties only, read straight into the arrays (the generic
+/// parser keeps a map of named properties per vertex, hundreds of bytes a
+/// point, which tens of millions of points do not fit in); `None` for any
+/// other layout, which the generic parser reads.
+fn binary_points(bytes: &[u8]) -> Result<Option<Cloud>, String> {
+    let Some(end) = bytes
+        .windows(11)
+        .take(MAX_HEADER)
+        .position(|w| w == b"end_header\n")
+    else {
+        return Ok(None);
+    };
+    let Ok(header) = std::str::from_utf8(&bytes[..end]) else {
+        return Ok(None);
+    };
+    let little = if header.contains("format binary_little_endian 1.0") {
+        true
+    } else if header.contains("format binary_big_endian 1.0") {
+        false
+    } else {
+        return Ok(None);
+    };
+    let mut count = None;
+    let mut props: Vec<(String, usize)> = Vec::new();
+    for line in header.lines() {
+        let w: Vec<&str> = line.split_whitespace().collect();
+        match (w.as_slice(), count) {
+            (["element", "vertex", n], None) => count = n.parse::<usize>().ok(),
+            (["element", ..], None) => return Ok(None),
+            (["element", ..], Some(_)) => break,
+            (["property", "list", ..], Some(_)) => return Ok(None),
+            (["property", ty, name], Some(_)) => {
+                let size = match *ty {
+                    "char" | "uchar" | "int8" | "uint8" => 1,
+                    "short" | "ushort" | "int16" | "uint16" => 2,
+                    "int" | "uint" | "int32" | "uint32" | "float" | "float32" => 4,
+                    "double" | "float64" => 8,
+                    _ => return Ok(None),
+                };
+                // only float and double properties are read here
+                if !matches!(*ty, "float" | "float32" | "double" | "float64") {
+                    return Ok(None);
+                }
+                props.push((name.to_string(), size));
+            }
+            _ => {}
+        }
+    }
+    let Some(n) = count else { return Ok(None) };
+    let stride: usize = props.iter().map(|p| p.1).sum();
+    let at = |name: &str| {
+        props.iter().position(|p| p.0 == name).map(|i| {
+            let off: usize = props[..i].iter().map(|p| p.1).sum();
+            (off, props[i].1)
+        })
+    };
+    let body = &bytes[end + 11..];
+    if body.len() < n.saturating_mul(stride) {
+        return Err(format!(
+            "the header promises {n} vertices of {stride} bytes, more than the {} bytes after it",
+            body.len()
+        ));
+    }
+    let read = |v: &[u8], (off, size): (usize, usize)| -> f32 {
+        let b = &v[off..off + size];
+        if size == 8 {
+            let a: [u8; 8] = std::array::from_fn(|k| b[k]);
+            (if little {
+                f64::from_le_bytes(a)
+            } else {
+                f64::from_be_bytes(a)
+            }) as f32
+        } else {
+            let a: [u8; 4] = std::array::from_fn(|k| b[k]);
+            if little {
+                f32::from_le_bytes(a)
+            } else {
+                f32::from_be_bytes(a)
+            }
+        }
+    };
+    let need = |name: &str| at(name).ok_or_else(|| format!("the vertices have no \"{name}\""));
+    let (x, y, z) = (need("x")?, need("y")?, need("z")?);
+    let (nx, ny, nz) = (
+        need("nx").map_err(|e| format!("{e} (a surfel needs its normal)"))?,
+        need("ny")?,
+        need("nz")?,
+    );
+    let radius = at("radius");
+    let mut p = Vec::with_capacity(n);
+    let mut nrm = Vec::with_capacity(n);
+    let mut r = radius.map(|_| Vec::with_capacity(n));
+    for v in body.chunks_exact(stride.max(1)).take(n) {
+        p.push(Vec3::new(read(v, x), read(v, y), read(v, z)));
+        nrm.push(Vec3::new(read(v, nx), read(v, ny), read(v, nz)));
+        if let (Some(r), Some(k)) = (r.as_mut(), radius) {
+            r.push(read(v, k));
+        }
+    }
+    Ok(Some((p, nrm, r)))
 }
 
 /// A PLY file's bytes into a mesh's input (alpha 1): its header checked
@@ -216,4 +337,47 @@ pub fn parse(bytes: &[u8]) -> Result<MeshInput, String> {
         alpha: 1.0,
         shadow_alpha: 1.0,
     })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// The binary fast path reads what the generic parser reads, little and
+    /// big endian, floats and doubles; a short body is an error.
+    #[test]
+    fn binary_points_match_the_generic_parser() {
+        let pts: [[f64; 7]; 3] = [
+            [0.5, -1.25, 3.0, 0.0, 0.0, 1.0, 0.125],
+            [1e-3, 2.5, -7.75, 0.6, 0.8, 0.0, 0.25],
+            [-2.0, 0.0, 1e6, 1.0, 0.0, 0.0, 0.5],
+        ];
+        for (format, double) in [
+            ("binary_little_endian", false),
+            ("binary_big_endian", false),
+            ("binary_little_endian", true),
+        ] {
+            let ty = if double { "double" } else { "float" };
+            let mut b = format!("ply\nformat {format} 1.0\nelement vertex 3\n").into_bytes();
+            for name in ["x", "y", "z", "nx", "ny", "nz", "radius"] {
+                b.extend(format!("property {ty} {name}\n").bytes());
+            }
+            b.extend(b"end_header\n");
+            for v in &pts {
+                for &x in v {
+                    match (double, format == "binary_big_endian") {
+                        (true, _) => b.extend(x.to_le_bytes()),
+                        (false, false) => b.extend((x as f32).to_le_bytes()),
+                        (false, true) => b.extend((x as f32).to_be_bytes()),
+                    }
+                }
+            }
+            let fast = binary_points(&b).unwrap().expect("the fast path takes it");
+            let generic = generic_points(&b).unwrap();
+            assert_eq!(fast, generic, "{format} {ty}");
+            assert_eq!(fast.0[2], Vec3::new(-2.0, 0.0, 1e6));
+            assert_eq!(fast.2.as_deref(), Some(&[0.125f32, 0.25, 0.5][..]));
+            assert!(binary_points(&b[..b.len() - 1]).is_err());
+        }
+    }
 }

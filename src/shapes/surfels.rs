@@ -21,6 +21,9 @@ use crate::interaction::{DifferentialGeometry, Hit};
 use crate::method::Method;
 use crate::params::{ParamSet, SceneError};
 
+/// A point cloud as read: centres, normals and, if given, a radius each.
+pub type Cloud = (Vec<Vec3>, Vec<Vec3>, Option<Vec<f32>>);
+
 /// The surfels in world space.
 #[derive(Debug)]
 pub struct SurfelData {
@@ -150,7 +153,12 @@ impl Surfels {
     /// (normalized here) and radii `r`, placed by `common`. Errors: no
     /// point, counts that differ, a value that is not finite, a zero normal,
     /// a radius that is not positive, a transform that is not a similarity.
-    pub fn new(p: &[Vec3], n: &[Vec3], r: Radii, common: ShapeCommon) -> Result<Surfels, ShapeError> {
+    pub fn new(
+        p: &[Vec3],
+        n: &[Vec3],
+        r: Radii,
+        common: ShapeCommon,
+    ) -> Result<Surfels, ShapeError> {
         let bad = |reason: String| ShapeError::Invalid {
             shape: "surfels",
             reason,
@@ -170,12 +178,19 @@ impl Surfels {
             }
             Radii::Each(v) => {
                 if let Some(i) = v.iter().position(|x| !(*x > 0.0 && x.is_finite())) {
-                    return Err(bad(format!("point {i}'s radius is {}: it must be positive", v[i])));
+                    return Err(bad(format!(
+                        "point {i}'s radius is {}: it must be positive",
+                        v[i]
+                    )));
                 }
             }
             Radii::One(_) => {}
         }
-        if let Some(i) = p.iter().zip(n).position(|(a, b)| !a.is_finite() || !b.is_finite()) {
+        if let Some(i) = p
+            .iter()
+            .zip(n)
+            .position(|(a, b)| !a.is_finite() || !b.is_finite())
+        {
             return Err(bad(format!("point {i} is not finite")));
         }
         if let Some(i) = n.iter().position(|&v| v == Vec3::ZERO) {
@@ -195,7 +210,11 @@ impl Surfels {
             Radii::One(x) => Radii::One(x * k),
             Radii::Each(v) => Radii::Each(v.into_iter().map(|x| x * k).collect()),
         };
-        if let Some(i) = wp.iter().zip(&wn).position(|(a, b)| !a.is_finite() || *b == Vec3::ZERO) {
+        if let Some(i) = wp
+            .iter()
+            .zip(&wn)
+            .position(|(a, b)| !a.is_finite() || *b == Vec3::ZERO)
+        {
             return Err(bad(format!("point {i} is not finite once transformed")));
         }
         let data = SurfelData { p: wp, n: wn, r };
@@ -217,29 +236,29 @@ impl Surfels {
             Some(name) => {
                 let floc = set.loc_of("filename").unwrap_or(site.loc);
                 let path = site.dir_of(floc).join(&name);
-                let cloud = read_cloud(&path)
-                    .map_err(|e| SceneError::at(floc, format!("surfels '{}': {e}", path.display())))?;
+                let cloud = read_cloud(&path).map_err(|e| {
+                    SceneError::at(floc, format!("surfels '{}': {e}", path.display()))
+                })?;
                 (cloud.0, cloud.1, cloud.2)
             }
             None => {
                 let p = set.vec3s("P", &["point3"])?.ok_or_else(|| {
                     site.err("Shape \"surfels\" needs \"string filename\" or \"point P\"")
                 })?;
-                let n = set
-                    .vec3s("N", &["normal3"])?
-                    .ok_or_else(|| site.err("Shape \"surfels\" needs \"normal N\" with \"point P\""))?;
+                let n = set.vec3s("N", &["normal3"])?.ok_or_else(|| {
+                    site.err("Shape \"surfels\" needs \"normal N\" with \"point P\"")
+                })?;
                 (p, n, None)
             }
         };
-        let r = match radii {
-            Some(v) if radius.is_nan() => Radii::Each(v),
-            Some(_) | None if !radius.is_nan() => Radii::One(radius),
-            _ => {
-                return Err(site.err(
+        let r =
+            match radii {
+                Some(v) if radius.is_nan() => Radii::Each(v),
+                Some(_) | None if !radius.is_nan() => Radii::One(radius),
+                _ => return Err(site.err(
                     "Shape \"surfels\" needs \"float radius\" (its points give none of their own)",
-                ))
-            }
-        };
+                )),
+            };
         let s = Surfels::new(&p, &n, r, site.common).map_err(|e| site.error(e))?;
         Ok(Arc::new(s))
     }
@@ -342,14 +361,33 @@ impl Surfels {
     }
 }
 
+/// `n` points on the unit sphere on a Fibonacci lattice (each at the centre
+/// of an equal share `4π/n` of the area, successive points turned by the
+/// golden angle), with the outward normal: a point cloud sampled from a
+/// sphere, for tests and measurements.
+#[must_use]
+pub fn sphere_cloud(n: usize) -> (Vec<Vec3>, Vec<Vec3>) {
+    let golden = std::f64::consts::PI * (3.0 - 5f64.sqrt());
+    let p: Vec<Vec3> = (0..n)
+        .map(|i| {
+            let z = 1.0 - (2.0 * i as f64 + 1.0) / n as f64;
+            let r = (1.0 - z * z).max(0.0).sqrt();
+            let phi = golden * i as f64;
+            glam::DVec3::new(r * phi.cos(), r * phi.sin(), z).as_vec3()
+        })
+        .collect();
+    let n = p.iter().map(|x| x.normalize()).collect();
+    (p, n)
+}
+
 /// A PLY point cloud: centres, normals and, if the file has them, radii.
 #[cfg(feature = "ply")]
-fn read_cloud(path: &std::path::Path) -> Result<(Vec<Vec3>, Vec<Vec3>, Option<Vec<f32>>), String> {
+fn read_cloud(path: &std::path::Path) -> Result<Cloud, String> {
     super::ply::read_points(path)
 }
 
 #[cfg(not(feature = "ply"))]
-fn read_cloud(_: &std::path::Path) -> Result<(Vec<Vec3>, Vec<Vec3>, Option<Vec<f32>>), String> {
+fn read_cloud(_: &std::path::Path) -> Result<Cloud, String> {
     Err("reading PLY files needs the feature \"ply\"".into())
 }
 
@@ -433,7 +471,10 @@ mod tests {
         assert_eq!((h.t, h.dg.prim), (3.0, 1));
         assert_eq!(h.dg.n, Vec3::Z);
         let e = h.p_error.unwrap();
-        assert!((h.dg.p - Vec3::new(0.9, 0.0, 2.0)).abs().cmple(e + Vec3::splat(1e-7)).all());
+        assert!((h.dg.p - Vec3::new(0.9, 0.0, 2.0))
+            .abs()
+            .cmple(e + Vec3::splat(1e-7))
+            .all());
         // radius 1 after the scale: 1.1 off the axis misses both
         assert!(!s.intersect_p(&Ray::new(Vec3::new(1.1, 0.0, 5.0), -Vec3::Z), Method::QForm));
         let certified = s.intersect(&down, Method::Certified).unwrap();

@@ -412,8 +412,11 @@ fn surfels_reference(
     use ulpray_reference::{intersect_disc, DiscQuery};
     let (o, d) = (ray.o.as_dvec3(), ray.d.as_dvec3());
     let dl = d.length();
-    let mut best: Option<(ulpray_reference::rug::Rational, usize, ulpray_reference::DiscAnswer)> =
-        None;
+    let mut best: Option<(
+        ulpray_reference::rug::Rational,
+        usize,
+        ulpray_reference::DiscAnswer,
+    )> = None;
     for i in 0..data.len() {
         let (c, r) = (data.p[i].as_dvec3(), f64::from(data.radius(i)));
         let co = c - o;
@@ -426,7 +429,7 @@ fn surfels_reference(
             tmax: ray.tmax,
             c: data.p[i].to_array(),
             n: data.n[i].to_array(),
-            r: data.radius(i) ,
+            r: data.radius(i),
         };
         let a = intersect_disc(&q).map_err(VerifyError::Reference)?;
         if let Some(t) = a.t_exact.clone() {

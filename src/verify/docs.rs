@@ -384,6 +384,30 @@ pub fn pitfalls_markdown(
     }
     let _ = writeln!(s);
 
+    let _ = writeln!(s, "\n## Point clouds: holes, overlaps, rims\n");
+    let _ = writeln!(
+        s,
+        "Surfels (`Shape \"surfels\"`, oriented discs) have three pitfalls. \
+         [surfels.md](surfels.md) has every figure and the commands that measure them \
+         (`cargo run --release --example surfels`; `cargo test --release --test meshes -- \
+         surfels --nocapture`).\n\n\
+         - **Holes.** On a Fibonacci sampling of the unit sphere, how many rays from the \
+         centre escape depends on the radius relative to the points' spacing `√(4π/N)`, \
+         whatever the density. At 0.5 spacings 22% escape, at 0.6 3 to 4%, and from 0.7 on \
+         none of 100,000 do (except 10 at 1,000 points). The exact sphere lets none escape.\n\
+         - **Overlaps.** The radius that closes the holes makes neighbours overlap (1.5 discs \
+         crossed on average). Each disc is tangent at its own centre, so a neighbour stands \
+         above it toward a light. At 0.7 spacings, 1% (100,000 points) to 8% (1,000 points) \
+         of the lit hits are shadowed by the cloud itself, with the certified spawn offset. \
+         That is geometry, not rounding. The point-sampled surface lies `≈ θ²/2` outside the \
+         sphere, falling tenfold per tenfold in points.\n\
+         - **Rims.** The `f32` test compares `|x − c|²` with `r²`, so a ray within rounding of \
+         a rim goes either way. On 1,000 rays aimed at rims, 185 find another answer than the \
+         exact disc (5 hits or misses, 180 another disc); on rays from outside or from the \
+         centre, none do. The certified method decides rims exactly and agrees on all 3,000 \
+         rays. Embree's disc leaves its rim out: a ray exactly on it misses.\n"
+    );
+
     let _ = writeln!(
         s,
         "\n## Loop subdivision: which boundary limit, extraordinary vertices, error growth\n"

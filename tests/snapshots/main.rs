@@ -578,3 +578,10 @@ fn fractal_level_of_detail_follows_the_footprint() {
         "{chosen:?}"
     );
 }
+
+/// Two point clouds sampled from a sphere, one closed and one with holes,
+/// locked.
+#[test]
+fn surfels() {
+    check("surfels", &data_scene("derived/surfels.pbrt"), 96, 54);
+}
