@@ -936,6 +936,7 @@ fn run_report(
                     let names: Vec<_> = Family::ALL
                         .iter()
                         .chain(Family::TRIANGLE.iter())
+                        .chain(Family::POINT.iter())
                         .map(|f| f.name())
                         .collect();
                     format!("unknown family '{f}' (known: {})", names.join(", "))

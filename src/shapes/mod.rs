@@ -459,7 +459,7 @@ thread_local! {
 /// How many times the certified method on this thread has asked the exact
 /// reference so far: a quadric its balls left undecided, a triangle test
 /// its bound left undecided, the order of two triangles or two shapes at
-/// the same rounded `t`. The report's escalation count reads it before and
+/// the same rounded `t`, every surfel a ray reaches. The report's escalation count reads it before and
 /// after a ray.
 #[must_use]
 pub fn certified_escalations() -> u64 {

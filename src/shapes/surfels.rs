@@ -304,8 +304,9 @@ impl Surfels {
         }
     }
 
-    /// The nearest surfel hit (the smaller index on ties): its index and `t`.
-    fn nearest(&self, ray: &Ray, method: Method) -> Option<(usize, f32)> {
+    /// The nearest surfel hit (the smaller index on ties): its index, `t`,
+    /// and the point where the method computes it correctly rounded.
+    fn nearest(&self, ray: &Ray, method: Method) -> Option<(usize, f32, Option<Vec3>)> {
         #[cfg(feature = "reference")]
         if method == Method::Certified {
             return self.nearest_exact(ray);
@@ -321,18 +322,20 @@ impl Surfels {
             }
             Some(best.map_or(tmax, |b| b.1))
         });
-        best
+        best.map(|(i, t)| (i, t, None))
     }
 
     /// The certified method: every surfel whose box the ray meets answered
     /// exactly (the reference's disc), the nearest by exact `t`; `t`
-    /// correctly rounded.
+    /// and the point correctly rounded.
     #[cfg(feature = "reference")]
-    fn nearest_exact(&self, ray: &Ray) -> Option<(usize, f32)> {
+    fn nearest_exact(&self, ray: &Ray) -> Option<(usize, f32, Option<Vec3>)> {
         use ulpray_reference::rug::Rational;
         let d = &self.data;
-        let mut best: Option<(usize, Rational, f32)> = None;
+        let mut best: Option<(usize, Rational, f32, Vec3)> = None;
         self.bvh().traverse(ray, |i, tmax| {
+            // every disc the ray reaches is a question to the reference
+            super::note_certified_escalation();
             let q = ulpray_reference::DiscQuery {
                 o: ray.o.to_array(),
                 d: ray.d.to_array(),
@@ -344,20 +347,21 @@ impl Surfels {
             if let Ok(ulpray_reference::DiscAnswer {
                 t_exact: Some(t),
                 t: Some(rt),
+                p: Some(p),
                 ..
             }) = ulpray_reference::intersect_disc(&q)
             {
                 let better = best
                     .as_ref()
-                    .is_none_or(|(bi, bt, _)| t < *bt || (t == *bt && i < *bi));
+                    .is_none_or(|(bi, bt, _, _)| t < *bt || (t == *bt && i < *bi));
                 if better {
-                    best = Some((i, t, rt.f32));
+                    best = Some((i, t, rt.f32, Vec3::new(p[0].f32, p[1].f32, p[2].f32)));
                 }
             }
             // boxes beyond the next f32 after the best t cannot hold a nearer hit
             Some(best.as_ref().map_or(tmax, |b| crate::numeric::next_up(b.2)))
         });
-        best.map(|(i, _, t)| (i, t))
+        best.map(|(i, _, t, p)| (i, t, Some(p)))
     }
 }
 
@@ -409,13 +413,20 @@ impl Shape for Surfels {
     }
 
     fn intersect(&self, ray: &Ray, method: Method) -> Option<Hit> {
-        let (i, t) = self.nearest(ray, method)?;
-        let p = ray.at(t);
+        let (i, t, exact_p) = self.nearest(ray, method)?;
         let d = &self.data;
+        // a correctly rounded point is within half an ulp a coordinate
+        let (p, p_error) = match exact_p {
+            Some(p) => (
+                p,
+                p.abs() * (f32::EPSILON * 0.5) + Vec3::splat(f32::from_bits(1)),
+            ),
+            None => (ray.at(t), point_error(ray, d.p[i], d.n[i], t)),
+        };
         Some(Hit {
             t,
             dg: self.geometry(i, p),
-            p_error: Some(point_error(ray, d.p[i], d.n[i], t)),
+            p_error: Some(p_error),
             barycentric: None,
         })
     }

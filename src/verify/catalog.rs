@@ -30,6 +30,8 @@ pub enum Kind {
     Hyperboloid,
     /// A triangle mesh (the triangle families' shapes: a fan, slivers, ...).
     Mesh,
+    /// A point cloud of surfels.
+    Surfels,
 }
 
 impl Kind {
@@ -54,6 +56,7 @@ impl Kind {
             Kind::Paraboloid => "paraboloid",
             Kind::Hyperboloid => "hyperboloid",
             Kind::Mesh => "mesh",
+            Kind::Surfels => "surfels",
         }
     }
 
@@ -62,7 +65,7 @@ impl Kind {
     pub fn from_name(s: &str) -> Option<Kind> {
         Kind::ALL
             .into_iter()
-            .chain([Kind::Mesh])
+            .chain([Kind::Mesh, Kind::Surfels])
             .find(|k| k.name() == s)
     }
 
@@ -85,8 +88,7 @@ impl Kind {
             | ShapeKind::CatmullClark(_)
             | ShapeKind::Menger(_)
             | ShapeKind::FractalTerrain(_) => vec![Kind::Mesh],
-            // no catalog family for point clouds
-            ShapeKind::Surfels(_) => Vec::new(),
+            ShapeKind::Surfels(_) => vec![Kind::Surfels],
             ShapeKind::Instance(i) => i
                 .prototype()
                 .shapes
@@ -99,10 +101,14 @@ impl Kind {
     /// The methods that apply to this kind of shape.
     #[must_use]
     pub fn methods(self) -> &'static [crate::method::Method] {
-        if self == Kind::Mesh {
-            &crate::method::Method::TRIANGLE
-        } else {
-            &crate::method::Method::QUADRIC
+        match self {
+            Kind::Mesh => &crate::method::Method::TRIANGLE,
+            // every f32 method is the one disc test
+            Kind::Surfels => &[
+                crate::method::Method::QForm,
+                crate::method::Method::Certified,
+            ],
+            _ => &crate::method::Method::QUADRIC,
         }
     }
 }
@@ -177,6 +183,11 @@ pub enum Family {
     /// instanced cubes meet (the seams between copies), and a fractal
     /// terrain seen edge-on as in `terrain`.
     FractalSeams,
+    /// Point clouds of surfels sampled from a sphere (at the origin, 10⁴
+    /// from it, and scaled and rotated), rays from outside, from the centre
+    /// and at points on the discs' rims: where a disc ends, the `f32` test
+    /// decides by rounding.
+    SurfelRims,
 }
 
 impl Family {
@@ -193,6 +204,9 @@ impl Family {
         Family::FractalSeams,
     ];
 
+    /// The point cloud families (shape kind [`Kind::Surfels`]).
+    pub const POINT: [Family; 1] = [Family::SurfelRims];
+
     /// Whether this is a triangle family.
     #[must_use]
     pub fn is_triangle(self) -> bool {
@@ -203,7 +217,10 @@ impl Family {
     /// the others to quadrics).
     #[must_use]
     pub fn applies_to(self, kind: Kind) -> bool {
-        self.is_triangle() == (kind == Kind::Mesh)
+        if Family::POINT.contains(&self) {
+            return kind == Kind::Surfels;
+        }
+        kind != Kind::Surfels && self.is_triangle() == (kind == Kind::Mesh)
     }
 
     /// Every quadric family.
@@ -243,6 +260,7 @@ impl Family {
             Family::Patch => "patch",
             Family::Subdiv => "subdiv",
             Family::FractalSeams => "fractal_seams",
+            Family::SurfelRims => "surfel_rims",
         }
     }
 
@@ -252,6 +270,7 @@ impl Family {
         Family::ALL
             .into_iter()
             .chain(Family::TRIANGLE)
+            .chain(Family::POINT)
             .find(|f| f.name() == s)
     }
 }
@@ -382,7 +401,7 @@ pub fn make_shape(kind: Kind, s: f32, partial: bool, m: DMat4) -> Option<(Arc<dy
                 f("radius", s) + &f("zmin", lo) + &f("zmax", 1.5 * s) + &f("phimax", pm),
             )
         }
-        Kind::Mesh => return None,
+        Kind::Mesh | Kind::Surfels => return None,
         Kind::Hyperboloid => {
             let (p1, p2) = (Vec3::new(s, -0.5 * s, -s), Vec3::new(0.6 * s, s, s));
             (
@@ -457,7 +476,7 @@ fn surface_point(kind: Kind, s: f64, partial: bool, fu: f64, fv: f64) -> (DVec3,
     let phi = fu * pm;
     let (c, sn) = (phi.cos(), phi.sin());
     match kind {
-        Kind::Mesh => (DVec3::ZERO, DVec3::Z),
+        Kind::Mesh | Kind::Surfels => (DVec3::ZERO, DVec3::Z),
         Kind::Sphere => {
             let (lo, hi) = if partial {
                 (-0.5 * s, 0.7 * s)
@@ -512,7 +531,7 @@ fn surface_point(kind: Kind, s: f64, partial: bool, fu: f64, fv: f64) -> (DVec3,
 /// The canonical shape's box centre and half-size.
 fn extent(kind: Kind, s: f64) -> (DVec3, f64) {
     match kind {
-        Kind::Sphere | Kind::Cylinder | Kind::Disk | Kind::Mesh => (DVec3::ZERO, s),
+        Kind::Sphere | Kind::Cylinder | Kind::Disk | Kind::Mesh | Kind::Surfels => (DVec3::ZERO, s),
         Kind::Cone | Kind::Paraboloid => (DVec3::new(0.0, 0.0, 0.75 * s), s),
         Kind::Hyperboloid => (DVec3::ZERO, 1.2 * s),
     }
@@ -554,6 +573,13 @@ pub fn variants(family: Family, kind: Kind, seed: u64) -> Vec<Variant> {
             .collect(),
         _ => vec![(1.0, id)],
     };
+    if Family::POINT.contains(&family) || kind == Kind::Surfels {
+        return if family.applies_to(kind) {
+            surfel_variants()
+        } else {
+            Vec::new()
+        };
+    }
     if kind == Kind::Mesh || family.is_triangle() {
         return mesh_variants(family, kind, &mut rng);
     }
@@ -678,6 +704,9 @@ pub fn generate(family: Family, kind: Kind, n: usize, seed: u64) -> Vec<Case> {
 }
 
 fn one(family: Family, kind: Kind, var: &Variant, rng: &mut Rng) -> Option<Ray> {
+    if family == Family::SurfelRims {
+        return surfel_ray(var, rng);
+    }
     if family.is_triangle() {
         return one_mesh(family, var, rng);
     }
@@ -755,7 +784,7 @@ fn one(family: Family, kind: Kind, var: &Variant, rng: &mut Rng) -> Option<Ray> 
             let apex = match kind {
                 Kind::Sphere => DVec3::new(0.0, 0.0, rng.sign() * s),
                 Kind::Cylinder => surface_point(kind, s, false, rng.unit(), 1.0).0,
-                Kind::Disk | Kind::Paraboloid | Kind::Mesh => DVec3::ZERO,
+                Kind::Disk | Kind::Paraboloid | Kind::Mesh | Kind::Surfels => DVec3::ZERO,
                 Kind::Cone => DVec3::new(0.0, 0.0, 1.5 * s),
                 Kind::Hyperboloid => {
                     // the waist: the segment's point nearest the axis
@@ -961,6 +990,76 @@ pub(crate) fn subdivision_surfaces() -> Vec<(Arc<dyn Shape>, String)> {
         .collect()
 }
 
+/// The surfel family's clouds: 500 points of a Fibonacci sampling of the
+/// unit sphere, radius 0.8 of their spacing, at the origin, 10⁴ from it,
+/// and scaled by 3 and rotated; each from its scene file.
+fn surfel_variants() -> Vec<Variant> {
+    let (p, n) = crate::shapes::surfels::sphere_cloud(500);
+    let r = 0.8 * (4.0 * std::f32::consts::PI / 500.0).sqrt();
+    let list = |v: &[Vec3]| {
+        v.iter()
+            .map(|x| format!("{:e} {:e} {:e}", x.x, x.y, x.z))
+            .collect::<Vec<_>>()
+            .join(" ")
+    };
+    let shape = format!(
+        "Shape \"surfels\" \"point P\" [ {} ] \"normal N\" [ {} ] \"float radius\" [ {r:e} ]",
+        list(&p),
+        list(&n)
+    );
+    [
+        ("surfels, unit sphere", ""),
+        ("surfels, 1e4 from the origin", "Translate 1e4 -3e3 2e3\n"),
+        (
+            "surfels, scaled by 3 and rotated",
+            "Rotate 30 1 2 3\nScale 3 3 3\n",
+        ),
+    ]
+    .into_iter()
+    .filter_map(|(what, transform)| {
+        let scene =
+            format!("# ulpray catalog shape: {what}\nWorldBegin\n{transform}{shape}\nWorldEnd\n");
+        let s = crate::scene::parse_source(&scene, what, std::path::Path::new(".")).ok()?;
+        Some(Variant {
+            shape: s.primitives.first()?.shape.clone(),
+            scene,
+            size: 1.0,
+            m: DMat4::IDENTITY,
+        })
+    })
+    .collect()
+}
+
+/// A ray at a cloud: by thirds, from outside into its sphere, from its
+/// centre, or at a point on a random disc's rim from any direction.
+fn surfel_ray(var: &Variant, rng: &mut Rng) -> Option<Ray> {
+    let ShapeKind::Surfels(s) = var.shape.kind() else {
+        return None;
+    };
+    let d = s.data();
+    let b = var.shape.world_bound();
+    let (c, size) = (
+        b.centroid().as_dvec3(),
+        b.diagonal().as_dvec3().length() * 0.5,
+    );
+    let (o, target) = match (rng.unit() * 3.0) as usize {
+        0 => {
+            let o = c + rng.direction() * size * rng.range(3.0, 6.0);
+            (o, c + rng.direction() * size * 0.5)
+        }
+        1 => (c, c + rng.direction()),
+        _ => {
+            let i = (rng.unit() * d.len() as f64) as usize % d.len();
+            let (t, u) = crate::geometry::coordinate_system(d.n[i]);
+            let a = rng.range(0.0, 2.0 * PI);
+            let rim = d.p[i].as_dvec3()
+                + (t.as_dvec3() * a.cos() + u.as_dvec3() * a.sin()) * f64::from(d.radius(i));
+            (rim + rng.direction() * size * 3.0, rim)
+        }
+    };
+    ray32(o, target - o)
+}
+
 /// The fractal family's shapes: each from its scene file, so that the
 /// variant's scene is exactly its shape.
 fn fractals() -> Vec<Variant> {
@@ -1126,7 +1225,11 @@ mod tests {
 
     #[test]
     fn families_are_reproducible_and_full() {
-        for f in Family::ALL.into_iter().chain(Family::TRIANGLE) {
+        for f in Family::ALL
+            .into_iter()
+            .chain(Family::TRIANGLE)
+            .chain(Family::POINT)
+        {
             for k in Kind::ALL
                 .into_iter()
                 .chain([Kind::Mesh])

@@ -405,8 +405,17 @@ pub fn pitfalls_markdown(
          a rim goes either way. On 1,000 rays aimed at rims, 185 find another answer than the \
          exact disc (5 hits or misses, 180 another disc); on rays from outside or from the \
          centre, none do. The certified method decides rims exactly and agrees on all 3,000 \
-         rays. Embree's disc leaves its rim out: a ray exactly on it misses.\n"
+         rays. Embree's disc leaves its rim out: a ray exactly on it misses.\n\n\
+         The report's `surfel_rims` family (500-point clouds at the origin, 10⁴ from it, and \
+         scaled and rotated; rays from outside, from the centre and at rims). Every `f32` \
+         method is the one disc test, so it has one row, `qform`; `certified` answers each \
+         disc exactly, at over a hundred times its cost (report.md):\n"
     );
+    let _ = writeln!(s, "`{}`:\n", Family::SurfelRims.name());
+    for &m in Kind::Surfels.methods() {
+        let _ = writeln!(s, "- {}", line(r, Family::SurfelRims, None, m));
+    }
+    let _ = writeln!(s);
 
     let _ = writeln!(
         s,

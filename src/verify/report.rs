@@ -42,8 +42,15 @@ impl Default for Config {
         Self {
             rays: 400,
             seed: 1,
-            families: Family::ALL.into_iter().chain(Family::TRIANGLE).collect(),
-            kinds: Kind::ALL.into_iter().chain([Kind::Mesh]).collect(),
+            families: Family::ALL
+                .into_iter()
+                .chain(Family::TRIANGLE)
+                .chain(Family::POINT)
+                .collect(),
+            kinds: Kind::ALL
+                .into_iter()
+                .chain([Kind::Mesh, Kind::Surfels])
+                .collect(),
             methods: Method::ALL.to_vec(),
             reference_cost: true,
             shard: Shard::ALL,
@@ -233,7 +240,10 @@ fn references(cases: &[Case]) -> Vec<Option<Exact>> {
                 .ok()
                 .map(Exact::Mesh)
         }
-        Judge::Shapes(_) | Judge::Surfels(_) => None,
+        Judge::Surfels(_) => super::adapter::shape_reference(c.shape.as_ref(), &c.ray)
+            .ok()
+            .map(Exact::Mesh),
+        Judge::Shapes(_) => None,
     };
     #[cfg(feature = "parallel")]
     {
