@@ -113,28 +113,26 @@ fn check_header(bytes: &[u8]) -> Result<(), String> {
 /// Reads a PLY file into a mesh's input (alpha 1): at most
 /// [`crate::input::MAX_FILE_BYTES`], its header checked against its size.
 pub fn read(path: &Path) -> Result<MeshInput, String> {
+    parse(&read_file(path)?)
+}
+
+/// A PLY file's bytes, at most [`crate::input::MAX_FILE_BYTES`], refused
+/// early when its first MiB has no `end_header`.
+fn read_file(path: &Path) -> Result<Vec<u8>, String> {
     let has_end = |b: &[u8]| {
         b.windows(10)
             .any(|w| w == b"end_header")
             .then_some(())
             .ok_or_else(|| "not a PLY file: no end_header in its first 1 MiB".to_string())
     };
-    let bytes = crate::input::read_bytes(path, MAX_HEADER, has_end).map_err(|e| e.to_string())?;
-    parse(&bytes)
+    crate::input::read_bytes(path, MAX_HEADER, has_end).map_err(|e| e.to_string())
 }
 
 /// Reads a PLY point cloud: each vertex's `x y z`, `nx ny nz` (required)
 /// and `radius` (if every vertex has one), within the same limits as
 /// [`read`].
 pub fn read_points(path: &Path) -> Result<Cloud, String> {
-    let has_end = |b: &[u8]| {
-        b.windows(10)
-            .any(|w| w == b"end_header")
-            .then_some(())
-            .ok_or_else(|| "not a PLY file: no end_header in its first 1 MiB".to_string())
-    };
-    let bytes = crate::input::read_bytes(path, MAX_HEADER, has_end).map_err(|e| e.to_string())?;
-    parse_points(&bytes)
+    parse_points(&read_file(path)?)
 }
 
 /// A PLY point cloud's bytes (see [`read_points`]): binary files of float
@@ -148,11 +146,16 @@ pub fn parse_points(bytes: &[u8]) -> Result<Cloud, String> {
     generic_points(bytes)
 }
 
-fn generic_points(bytes: &[u8]) -> Result<Cloud, String> {
+/// The generic parser's elements of a PLY file.
+fn elements(bytes: &[u8]) -> Result<ply_rs_bw::ply::Ply<DefaultElement>, String> {
     let mut r = std::io::Cursor::new(bytes);
-    let ply = Parser::<DefaultElement>::new()
+    Parser::<DefaultElement>::new()
         .read_ply(&mut r)
-        .map_err(|e| format!("not a readable PLY file: {e}"))?;
+        .map_err(|e| format!("not a readable PLY file: {e}"))
+}
+
+fn generic_points(bytes: &[u8]) -> Result<Cloud, String> {
+    let ply = elements(bytes)?;
     let verts = ply.payload.get("vertex").ok_or("no \"vertex\" element")?;
     let mut p = Vec::with_capacity(verts.len());
     let mut n = Vec::with_capacity(verts.len());
@@ -284,10 +287,7 @@ fn binary_points(bytes: &[u8]) -> Result<Option<Cloud>, String> {
 /// against its size before the parser allocates for it.
 pub fn parse(bytes: &[u8]) -> Result<MeshInput, String> {
     check_header(bytes)?;
-    let mut r = std::io::Cursor::new(bytes);
-    let ply = Parser::<DefaultElement>::new()
-        .read_ply(&mut r)
-        .map_err(|e| format!("not a readable PLY file: {e}"))?;
+    let ply = elements(bytes)?;
     let verts = ply.payload.get("vertex").ok_or("no \"vertex\" element")?;
     let mut p = Vec::with_capacity(verts.len());
     let (mut n, mut uv) = (Vec::new(), Vec::new());

@@ -67,6 +67,21 @@ impl SurfelData {
         self.p.is_empty()
     }
 
+    /// The reference's question for `ray` and surfel `i`: their `f32`
+    /// numbers.
+    #[cfg(feature = "reference")]
+    #[must_use]
+    pub fn disc_query(&self, ray: &Ray, i: usize) -> ulpray_reference::DiscQuery {
+        ulpray_reference::DiscQuery {
+            o: ray.o.to_array(),
+            d: ray.d.to_array(),
+            tmax: ray.tmax,
+            c: self.p[i].to_array(),
+            n: self.n[i].to_array(),
+            r: self.radius(i),
+        }
+    }
+
     /// The bytes its arrays take.
     #[must_use]
     pub fn memory_bytes(&self) -> usize {
@@ -336,14 +351,7 @@ impl Surfels {
         self.bvh().traverse(ray, |i, tmax| {
             // every disc the ray reaches is a question to the reference
             super::note_certified_escalation();
-            let q = ulpray_reference::DiscQuery {
-                o: ray.o.to_array(),
-                d: ray.d.to_array(),
-                tmax: ray.tmax,
-                c: d.p[i].to_array(),
-                n: d.n[i].to_array(),
-                r: d.radius(i),
-            };
+            let q = d.disc_query(ray, i);
             if let Ok(ulpray_reference::DiscAnswer {
                 t_exact: Some(t),
                 t: Some(rt),

@@ -409,7 +409,7 @@ fn surfels_reference(
     data: &crate::shapes::SurfelData,
     ray: &Ray,
 ) -> Result<Option<ExactHit>, VerifyError> {
-    use ulpray_reference::{intersect_disc, DiscQuery};
+    use ulpray_reference::intersect_disc;
     let (o, d) = (ray.o.as_dvec3(), ray.d.as_dvec3());
     let dl = d.length();
     let mut best: Option<(
@@ -423,15 +423,7 @@ fn surfels_reference(
         if dl > 0.0 && co.cross(d).length() / dl > r * (1.0 + 1e-9) + 1e-12 * co.length() {
             continue;
         }
-        let q = DiscQuery {
-            o: ray.o.to_array(),
-            d: ray.d.to_array(),
-            tmax: ray.tmax,
-            c: data.p[i].to_array(),
-            n: data.n[i].to_array(),
-            r: data.radius(i),
-        };
-        let a = intersect_disc(&q).map_err(VerifyError::Reference)?;
+        let a = intersect_disc(&data.disc_query(ray, i)).map_err(VerifyError::Reference)?;
         if let Some(t) = a.t_exact.clone() {
             if best.as_ref().is_none_or(|(bt, _, _)| t < *bt) {
                 best = Some((t, i, a));
