@@ -2217,11 +2217,11 @@ fn fractals_trace_by_every_method_reference_and_embree() {
         "{text}"
     );
     for (scene, needle) in [
-        ("Shape \"menger\" \"integer depth\" [ 6 ]", "bad.pbrt:2:1: Shape \"menger\": invalid menger: depth 6 makes 258097152 triangles: at most depth 5"),
+        ("Shape \"menger\" \"integer depth\" [ 6 ]", "bad.pbrt:2:16: Shape \"menger\": invalid menger: depth 6 makes 258097152 triangles: at most depth 5"),
         ("Shape \"menger\" \"string depth\" \"auto\" \"integer maxdepth\" [ 9 ]", "bad.pbrt:2:38: Shape \"menger\": \"maxdepth\" is 9: 0 to 5"),
         ("Shape \"menger\" \"string depth\" \"deep\"", "bad.pbrt:2:16: Shape \"menger\": \"depth\" is \"deep\": an integer or \"auto\""),
-        ("Shape \"fractalterrain\" \"float roughness\" [ -1 ]", "bad.pbrt:2:1: Shape \"fractalterrain\": invalid fractalterrain: roughness is -1"),
-        ("Shape \"fractalterrain\" \"integer levels\" [ 13 ]", "levels is 13: at most 12"),
+        ("Shape \"fractalterrain\" \"float roughness\" [ -1 ]", "bad.pbrt:2:24: Shape \"fractalterrain\": invalid fractalterrain: roughness is -1"),
+        ("Shape \"fractalterrain\" \"integer levels\" [ 13 ]", "bad.pbrt:2:24: Shape \"fractalterrain\": invalid fractalterrain: levels is 13: at most 12"),
     ] {
         let bad = write(&d, "bad.pbrt", &format!("WorldBegin\n{scene}\n"));
         fails_with(bin().arg("trace").arg(&bad).arg("--rays").arg(&rays), needle);
@@ -2292,7 +2292,7 @@ fn surfels_trace_by_every_method_reference_and_embree() {
         ),
         (
             points.replace("\"float radius\" [ 0.5 ]", "\"float radius\" [ -1 ]"),
-            "the radius is -1: it must be positive",
+            "bad.pbrt:3:86: Shape \"surfels\": invalid surfels: the radius is -1: it must be positive",
         ),
         (points.replace("2 0 0 ]", "]"), "3 normals for 2 points"),
         (

@@ -115,7 +115,7 @@ impl Menger {
             max: MAX_DEPTH,
         };
         let (depth, lod) = level_param(set, site, &["depth"], limits)?;
-        let mut m = Menger::new(depth, site.common).map_err(|e| site.error(e))?;
+        let mut m = Menger::new(depth, site.common).map_err(|e| site.error_in(set, "depth", e))?;
         m.lod = lod;
         Ok(Arc::new(m))
     }
@@ -348,8 +348,16 @@ impl FractalTerrain {
         let seed = set.int("seed", 0)?;
         let amplitude = set.float("amplitude", 0.25)?;
         let roughness = set.float("roughness", 0.8)?;
+        // the parameter an error is about, in the order they are checked
+        let culprit = if levels > MAX_TERRAIN_LEVELS {
+            "levels"
+        } else if !amplitude.is_finite() {
+            "amplitude"
+        } else {
+            "roughness"
+        };
         let mut t = FractalTerrain::new(seed as u64, amplitude, roughness, levels, site.common)
-            .map_err(|e| site.error(e))?;
+            .map_err(|e| site.error_in(set, culprit, e))?;
         t.lod = lod;
         Ok(Arc::new(t))
     }

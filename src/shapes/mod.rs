@@ -349,6 +349,14 @@ impl ShapeSite<'_> {
         self.err(format!("Shape \"{}\": {e}", self.name))
     }
 
+    /// [`ShapeSite::error`] at parameter `name` where it is given (else at
+    /// the directive): for an error about that parameter's value.
+    #[must_use]
+    pub fn error_in(&self, set: &ParamSet, name: &str, e: ShapeError) -> SceneError {
+        let at = set.loc_of(name).unwrap_or(self.loc);
+        SceneError::at(at, format!("Shape \"{}\": {e}", self.name))
+    }
+
     /// An error at the directive.
     #[must_use]
     pub fn err(&self, msg: impl Into<String>) -> SceneError {

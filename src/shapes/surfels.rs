@@ -274,7 +274,14 @@ impl Surfels {
                     "Shape \"surfels\" needs \"float radius\" (its points give none of their own)",
                 )),
             };
-        let s = Surfels::new(&p, &n, r, site.common).map_err(|e| site.error(e))?;
+        let s = Surfels::new(&p, &n, r, site.common).map_err(|e| {
+            // a bad radius is the parameter's error; the others the directive's
+            if matches!(&e, ShapeError::Invalid { reason, .. } if reason.contains("radius")) {
+                site.error_in(set, "radius", e)
+            } else {
+                site.error(e)
+            }
+        })?;
         Ok(Arc::new(s))
     }
 
