@@ -372,6 +372,21 @@ impl ParamSet {
         }
     }
 
+    /// All values of a string array, if given.
+    pub fn strings(&self, name: &str) -> Result<Option<Vec<String>>, SceneError> {
+        let Some(p) = self.find(name, &["string"])? else {
+            return Ok(None);
+        };
+        p.values
+            .iter()
+            .map(|v| match v {
+                Value::Str(s) => Ok(s.clone()),
+                Value::Num(_) => Err(SceneError::at(p.loc, "expected strings")),
+            })
+            .collect::<Result<Vec<_>, _>>()
+            .map(Some)
+    }
+
     /// A single bool, or `default`.
     pub fn bool(&self, name: &str, default: bool) -> Result<bool, SceneError> {
         match self.find(name, &["bool"])? {

@@ -2311,3 +2311,100 @@ fn surfels_trace_by_every_method_reference_and_embree() {
         );
     }
 }
+
+/// CSG traces by every method and the reference. A unit ball and a cube of
+/// side 1.6 about the origin. Straight down the axis: the intersection
+/// enters at the cube's top (z = 0.8, inside the ball), t = 4.2; the union
+/// at the ball's top, t = 4; the cube minus the ball is a hole there (the
+/// column through the middle lies in the ball), a miss. Down at x = y = 0.7:
+/// the cube's top corner is outside the ball, so the intersection enters the
+/// ball at z = √0.02, t = 5 − √0.02; the union and the difference hit the
+/// cube's top, t = 4.2. From the centre along +x: the intersection is left
+/// through the cube's face, t = 0.8; the union through the ball, t = 1; the
+/// difference never: along +x the ray is in the ball up to x = 1 and the
+/// cube ends at x = 0.8, so it is never in the cube outside the ball, a
+/// miss. Operands that bound no solid are errors at the directive.
+#[test]
+fn csg_traces_by_every_method_and_the_reference() {
+    let d = temp_dir("csg");
+    let objects = "ObjectBegin \"ball\"\nShape \"sphere\" \"float radius\" [ 1 ]\nObjectEnd\nObjectBegin \"cube\"\nShape \"trianglemesh\" \"point P\" [ -0.8 -0.8 -0.8  0.8 -0.8 -0.8  0.8 0.8 -0.8  -0.8 0.8 -0.8  -0.8 -0.8 0.8  0.8 -0.8 0.8  0.8 0.8 0.8  -0.8 0.8 0.8 ] \"integer indices\" [ 0 2 1  0 3 2  4 5 6  4 6 7  0 1 5  0 5 4  1 2 6  1 6 5  2 3 7  2 7 6  3 0 4  3 4 7 ]\nObjectEnd\n";
+    let rays = write(
+        &d,
+        "r.csv",
+        "ox,oy,oz,dx,dy,dz,tmax\n0,0,5,0,0,-1,inf\n0.7,0.7,5,0,0,-1,inf\n0,0,0,1,0,0,inf\n",
+    );
+    let low = 5.0 - 0.02f64.sqrt();
+    for (op, expect) in [
+        ("intersection", [Some(4.2f64), Some(low), Some(0.8)]),
+        ("union", [Some(4.0), Some(4.2), Some(1.0)]),
+        ("difference", [None, Some(4.2), None]),
+    ] {
+        let operands = if op == "difference" {
+            "[ \"cube\" \"ball\" ]"
+        } else {
+            "[ \"ball\" \"cube\" ]"
+        };
+        let scene = write(
+            &d,
+            &format!("{op}.pbrt"),
+            &format!("WorldBegin\n{objects}Shape \"csg\" \"string operation\" \"{op}\" \"string operands\" {operands}\n"),
+        );
+        for m in ["qform", "textbook", "watertight", "certified", "reference"] {
+            let o = succeeds(
+                bin()
+                    .arg("trace")
+                    .arg(&scene)
+                    .arg("--rays")
+                    .arg(&rays)
+                    .args(["--method", m]),
+            );
+            let got: Vec<Option<f64>> = stdout(&o)
+                .lines()
+                .skip(1)
+                .map(|l| {
+                    let f: Vec<&str> = l.split(',').collect();
+                    (f[1] == "1").then(|| f[2].parse().unwrap())
+                })
+                .collect();
+            assert_eq!(got.len(), 3, "{op} {m}");
+            for (g, e) in got.iter().zip(&expect) {
+                match (g, e) {
+                    // within 4 ulps of the exact value
+                    (Some(g), Some(e)) => {
+                        assert!(
+                            (g - e).abs() <= 4.0 * f64::from(f32::EPSILON) * e,
+                            "{op} {m}: {got:?}"
+                        )
+                    }
+                    (None, None) => {}
+                    _ => panic!("{op} {m}: {got:?}, expected {expect:?}"),
+                }
+            }
+        }
+    }
+    for (shape, needle) in [
+        (
+            "Shape \"csg\" \"string operation\" \"xor\" \"string operands\" [ \"ball\" \"cube\" ]",
+            "\"operation\" is \"xor\": union, intersection or difference",
+        ),
+        (
+            "Shape \"csg\" \"string operation\" \"union\" \"string operands\" [ \"ball\" ]",
+            "\"operands\" names 1 objects: it takes two",
+        ),
+        (
+            "Shape \"csg\" \"string operation\" \"union\" \"string operands\" [ \"ball\" \"box\" ]",
+            "no object \"box\"",
+        ),
+        (
+            "ObjectBegin \"tube\"\nShape \"cylinder\"\nObjectEnd\nShape \"csg\" \"string operation\" \"union\" \"string operands\" [ \"ball\" \"tube\" ]",
+            "operand \"tube\" is not a closed solid: a cylinder bounds no solid",
+        ),
+        (
+            "ObjectBegin \"lid\"\nShape \"trianglemesh\" \"point P\" [ 0 0 0 1 0 0 0 1 0 ] \"integer indices\" [ 0 1 2 ]\nObjectEnd\nShape \"csg\" \"string operation\" \"union\" \"string operands\" [ \"ball\" \"lid\" ]",
+            "operand \"lid\" is not a closed solid: its trianglemesh is not a closed mesh",
+        ),
+    ] {
+        let bad = write(&d, "bad.pbrt", &format!("WorldBegin\n{objects}{shape}\n"));
+        fails_with(bin().arg("trace").arg(&bad).arg("--rays").arg(&rays), needle);
+    }
+}

@@ -506,3 +506,89 @@ fn surfels_against_the_exact_discs() {
         "the rims decide nothing by rounding?"
     );
 }
+
+/// tests/data/derived/csg.pbrt (a unit ball and a cube of side 1.6,
+/// intersected, and the cube minus the ball), against the exact answer:
+/// rays from all around at the seams where the ball meets the cube's faces
+/// (circles of radius 0.6 on the planes ±0.8), where an `f32` method
+/// decides by rounding which operand's surface is crossed first, and rays
+/// into the shapes' boxes. The certified method agrees with the reference
+/// on every ray; the counts of the others are printed and bounded.
+#[test]
+fn csg_seams_against_the_exact_answer() {
+    let scene =
+        parse_file(&Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/data/derived/csg.pbrt"))
+            .unwrap();
+    let mut rng = Rng::new(8);
+    let mut rays = Vec::new();
+    for k in 0..2000 {
+        let centre = Vec3::new(if k % 2 == 0 { -1.2 } else { 1.2 }, 0.0, 0.0);
+        let target = if k % 4 < 2 {
+            // a seam point: a face of the cube, rotated 30° about z as placed
+            let a = rng.range(0.0, std::f64::consts::TAU) as f32;
+            let (u, v) = (0.6 * a.cos(), 0.6 * a.sin());
+            let face = (rng.unit() * 6.0) as usize % 6;
+            let w = if face % 2 == 0 { 0.8 } else { -0.8 };
+            let local = match face / 2 {
+                0 => Vec3::new(w, u, v),
+                1 => Vec3::new(u, w, v),
+                _ => Vec3::new(u, v, w),
+            };
+            centre + glam::Quat::from_rotation_z(30f32.to_radians()) * local
+        } else {
+            centre + rng.direction().as_vec3() * rng.range(0.0, 1.1) as f32
+        };
+        let o = target + rng.direction().as_vec3() * 4.0;
+        rays.push(Ray::new(o, target - o));
+    }
+    let methods = [
+        Method::QForm,
+        Method::HearnBakerQForm,
+        Method::Watertight,
+        Method::Certified,
+    ];
+    // per kind of ray (at a seam, into the box) and method: wrong hit or
+    // miss, wrong surface, t beyond 4 ulps
+    let mut wrong = vec![[[0usize; 3]; 4]; 2];
+    let mut undecided = 0;
+    for (n, ray) in rays.iter().enumerate() {
+        let Ok(exact) = scene_reference(&scene, ray) else {
+            undecided += 1;
+            continue;
+        };
+        let want = exact.map(|(i, h)| (i, h.hit.dg.prim, h.t64));
+        for (k, &m) in methods.iter().enumerate() {
+            let got = scene.intersect(ray, m).map(|(i, h)| (i, h.dg.prim, h.t));
+            let w = &mut wrong[usize::from(n % 4 >= 2)][k];
+            match (got, want) {
+                (None, None) => {}
+                (Some((i, p, t)), Some((j, q, te))) => {
+                    if (i, p) != (j, q) {
+                        w[1] += 1;
+                    } else if (f64::from(t) - te).abs() > 4.0 * f64::from(f32::EPSILON) * te {
+                        w[2] += 1;
+                    }
+                }
+                _ => w[0] += 1,
+            }
+        }
+    }
+    for (kind, counts) in ["at a seam", "into the box"].iter().zip(&wrong) {
+        for (m, w) in methods.iter().zip(counts) {
+            println!(
+                "{kind}, {}: hit/miss {}, surface {}, t beyond 4 ulps {} (of {} rays)",
+                m.name(),
+                w[0],
+                w[1],
+                w[2],
+                rays.len() / 2
+            );
+        }
+    }
+    println!("undecided by the reference: {undecided}");
+    assert_eq!(wrong[0][3], [0, 0, 0], "certified at the seams");
+    assert_eq!(wrong[1][3], [0, 0, 0], "certified into the box");
+    assert!(undecided < 10, "{undecided}");
+    // the demonstration: at a seam the f32 path picks by rounding
+    assert!(wrong[0][0][0] + wrong[0][0][1] > 0, "{:?}", wrong[0][0]);
+}

@@ -205,6 +205,14 @@ impl<'a> EmbreeScene<'a> {
                     }
                     continue;
                 }
+                ShapeKind::Csg(_) => {
+                    unsupported.push((
+                        s.id(),
+                        s.name(),
+                        "Embree has no constructive solid geometry".into(),
+                    ));
+                    continue;
+                }
                 ShapeKind::Surfels(sf) => {
                     let d = sf.data();
                     let discs: Vec<[f32; 4]> = (0..d.len())

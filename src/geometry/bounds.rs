@@ -56,6 +56,15 @@ impl Bounds3 {
         }
     }
 
+    /// The box both boxes contain (empty where they do not meet).
+    #[must_use]
+    pub fn intersection(&self, o: &Bounds3) -> Bounds3 {
+        Bounds3 {
+            min: self.min.max(o.min),
+            max: self.max.min(o.max),
+        }
+    }
+
     /// The smallest box holding this one and `p`.
     #[must_use]
     pub fn union_point(&self, p: Vec3) -> Bounds3 {

@@ -262,7 +262,8 @@ impl Scene {
                 | ShapeKind::CatmullClark(_)
                 | ShapeKind::Menger(_)
                 | ShapeKind::FractalTerrain(_)
-                | ShapeKind::Surfels(_) => out.push((false, false, false)),
+                | ShapeKind::Surfels(_)
+                | ShapeKind::Csg(_) => out.push((false, false, false)),
                 ShapeKind::Instance(i) => {
                     for p in &i.prototype().shapes {
                         classes(p.shape.as_ref(), out);
@@ -483,7 +484,8 @@ impl Scene {
                 | ShapeKind::TriangleMesh(_)
                 | ShapeKind::Heightfield(_)
                 | ShapeKind::Nurbs(_)
-                | ShapeKind::Surfels(_) => continue,
+                | ShapeKind::Surfels(_)
+                | ShapeKind::Csg(_) => continue,
                 // an instance's subdivision surfaces keep the levels they were
                 // given: their prototype is one for every instance
                 ShapeKind::Instance(_) => continue,

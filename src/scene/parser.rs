@@ -667,6 +667,7 @@ impl Parser {
                     name: obj.clone(),
                     shapes,
                     dirs: self.dirs.clone(),
+                    objects: self.objects.clone(),
                 };
                 self.objects.insert(obj, Arc::new(proto));
             }
@@ -922,6 +923,7 @@ impl Parser {
             common: ShapeCommon::new(o2w, self.gs.reverse_orientation, id),
             loc,
             dirs: &self.dirs,
+            objects: &self.objects,
             ignored: Vec::new(),
         };
         let params = self.object.is_some().then(|| set.clone());

@@ -58,6 +58,9 @@ pub struct Prototype {
     pub shapes: Vec<ProtoShape>,
     /// The directory of each file read, for shapes that name files.
     pub dirs: Vec<PathBuf>,
+    /// The objects defined before it, by name (a `csg` shape among its
+    /// shapes names its operands from these).
+    pub objects: std::collections::HashMap<String, Arc<Prototype>>,
 }
 
 /// An instance refined: its shapes in world space and, for each, the
@@ -131,6 +134,7 @@ impl Instance {
                 common: ShapeCommon::new(o2w, p.reverse_orientation, self.common.id),
                 loc: p.loc,
                 dirs: &self.prototype.dirs,
+                objects: &self.prototype.objects,
                 ignored: Vec::new(),
             };
             let params = p
@@ -168,6 +172,7 @@ fn prims(s: &dyn Shape) -> Result<u32, ShapeError> {
             d.file_index.iter().max().map_or(0, |m| m + 1)
         }
         ShapeKind::Surfels(s) => s.data().len() as u32,
+        ShapeKind::Csg(c) => c.prims(),
         ShapeKind::Instance(i) => {
             let c = i.refine_shapes()?;
             match (c.first_prim.last(), c.shapes.last()) {

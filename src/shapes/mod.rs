@@ -14,6 +14,7 @@
 //! scene, the accelerators or `crate::shape`.
 
 mod cone;
+pub mod csg;
 mod cylinder;
 mod disk;
 pub mod fractal;
@@ -36,6 +37,7 @@ pub(crate) mod triangle;
 mod triangle_certified;
 
 pub use cone::Cone;
+pub use csg::Csg;
 pub use cylinder::Cylinder;
 pub use disk::Disk;
 pub use fractal::{FractalTerrain, Menger};
@@ -196,6 +198,8 @@ pub enum ShapeKind<'a> {
     /// `Shape "surfels"` (an extension): a point cloud of oriented discs,
     /// intersected directly through its own BVH.
     Surfels(&'a Surfels),
+    /// `Shape "csg"` (an extension): a boolean operation on two solids.
+    Csg(&'a Csg),
     /// `ObjectInstance`: a prototype's shapes placed in the world, what it
     /// refines into ([`Shape::refine_shapes`]).
     Instance(&'a Instance),
@@ -220,6 +224,7 @@ impl ShapeKind<'_> {
             ShapeKind::Menger(_) => "menger",
             ShapeKind::FractalTerrain(_) => "fractalterrain",
             ShapeKind::Surfels(_) => "surfels",
+            ShapeKind::Csg(_) => "csg",
             ShapeKind::Instance(_) => "objectinstance",
         }
     }
@@ -337,6 +342,8 @@ pub struct ShapeSite<'a> {
     /// The directory of each file read so far, by file index (a file a shape
     /// names is relative to the file that names it).
     pub dirs: &'a [PathBuf],
+    /// The objects defined so far (`ObjectBegin`), by name.
+    pub objects: &'a std::collections::HashMap<String, Arc<Prototype>>,
     /// Things the shape's parameters asked for that are not used: what and
     /// where, for the scene's notes.
     pub ignored: Vec<(String, Loc)>,
@@ -380,7 +387,7 @@ pub type Builder = fn(&ParamSet, &mut ShapeSite) -> Result<Arc<dyn Shape>, Scene
 
 /// Every shape type a scene file can name, with its builder: the parser
 /// dispatches on this table and knows no shape's parameters.
-pub const BUILDERS: [(&str, Builder); 15] = [
+pub const BUILDERS: [(&str, Builder); 16] = [
     ("sphere", Quadric::<Sphere>::from_params),
     ("cylinder", Quadric::<Cylinder>::from_params),
     ("disk", Quadric::<Disk>::from_params),
@@ -396,6 +403,7 @@ pub const BUILDERS: [(&str, Builder); 15] = [
     ("menger", Menger::from_params),
     ("fractalterrain", FractalTerrain::from_params),
     ("surfels", Surfels::from_params),
+    ("csg", Csg::from_params),
 ];
 
 /// The builder of shape type `name`, if there is one.

@@ -308,6 +308,64 @@ impl<S: Surface> Quadric<S> {
         (hit.t > 0.0 && hit.t <= ray.tmax).then_some(hit)
     }
 
+    /// The world-space hit of a basic hit: the differential geometry, the
+    /// point error in world space.
+    fn hit_of(&self, b: BasicHit) -> Option<Hit> {
+        let o2w = &self.common.object_to_world;
+        let mut dg = self.object_geometry(b.p, b.phi).transformed(o2w);
+        if let Some(p) = b.p_world {
+            dg.p = p;
+        }
+        if !dg.p.is_finite() {
+            return None;
+        }
+        let p_error = b.p_error.map(|e| self.world_box(b.p, e, dg.p));
+        Some(Hit {
+            t: b.t,
+            dg,
+            p_error,
+            barycentric: None,
+        })
+    }
+
+    /// Every crossing of the ray with the surface at `t > 0` that survives
+    /// the clipping, nearest first, each with whether it is the entry
+    /// (the smaller root) or the exit: what a solid bounded by this surface
+    /// needs for constructive solid geometry. Roots by `method` for the
+    /// `f32` root methods, by the q-form for the others; a double root (the
+    /// ray tangent) crosses nothing.
+    #[must_use]
+    pub fn crossings(&self, ray: &Ray, method: Method) -> Vec<(Hit, bool)> {
+        let method = match method.on_quadric() {
+            m @ (Method::Textbook
+            | Method::QForm
+            | Method::Geometric
+            | Method::HearnBaker
+            | Method::HearnBakerQForm) => m,
+            _ => Method::QForm,
+        };
+        let (world, k) = ray.unit_scaled_if(method.scales_the_ray());
+        let (r, k2) = self.common.world_to_object().ray(&world).unit_scaled();
+        let k = k.then(k2);
+        let Some((t0, t1)) = self.roots_f32(&r, method) else {
+            return Vec::new();
+        };
+        if !(t0 < t1) {
+            return Vec::new();
+        }
+        [(t0, true), (t1, false)]
+            .into_iter()
+            .filter_map(|(t, entering)| {
+                let mut b = self.select((t, t), f32::INFINITY, |t| self.on_surface(&r, t))?;
+                b.t = k.t(b.t);
+                if !(b.t > 0.0) {
+                    return None;
+                }
+                Some((self.hit_of(b)?, entering))
+            })
+            .collect()
+    }
+
     fn roots_f32(&self, r: &Ray, method: Method) -> Option<(f32, f32)> {
         if method == Method::Geometric {
             if let Some(roots) = self.surface.geometric_roots(r) {
@@ -1146,21 +1204,7 @@ impl<S: Surface> Shape for Quadric<S> {
     /// is finite.
     fn intersect(&self, ray: &Ray, method: Method) -> Option<Hit> {
         let b = self.basic_intersect(ray, method)?;
-        let o2w = &self.common.object_to_world;
-        let mut dg = self.object_geometry(b.p, b.phi).transformed(o2w);
-        if let Some(p) = b.p_world {
-            dg.p = p;
-        }
-        if !dg.p.is_finite() {
-            return None;
-        }
-        let p_error = b.p_error.map(|e| self.world_box(b.p, e, dg.p));
-        Some(Hit {
-            t: b.t,
-            dg,
-            p_error,
-            barycentric: None,
-        })
+        self.hit_of(b)
     }
 
     /// Whether the ray hits. For the certified method, the decisions alone

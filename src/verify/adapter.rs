@@ -61,6 +61,9 @@ pub enum Judge {
     /// A point cloud: its world-space surfels, each the reference's exact
     /// oriented disc.
     Surfels(Arc<crate::shapes::SurfelData>),
+    /// A csg shape: the same interval logic on its surfaces' exact
+    /// crossings.
+    Csg,
 }
 
 /// The judge of `shape` (refining it if it refines). Errors: a refinement
@@ -136,6 +139,7 @@ pub fn judge(shape: &dyn Shape) -> Result<Judge, VerifyError> {
             .map(Judge::Mesh)
             .map_err(VerifyError::Refinement),
         ShapeKind::Surfels(s) => Ok(Judge::Surfels(s.data().clone())),
+        ShapeKind::Csg(_) => Ok(Judge::Csg),
         ShapeKind::Instance(_) => shape
             .refine_shapes()
             .map(|c| {
@@ -361,6 +365,7 @@ pub fn shape_reference(shape: &dyn Shape, ray: &Ray) -> Result<Option<ExactHit>,
             })
         }
         Judge::Surfels(data) => surfels_reference(shape, &data, ray)?,
+        Judge::Csg => csg_reference(shape, ray)?,
         Judge::Shapes(children) => {
             let mut best: Option<ExactHit> = None;
             for (c, first) in children {
@@ -388,6 +393,7 @@ fn shape_occluded(shape: &dyn Shape, ray: &Ray) -> Result<bool, VerifyError> {
             .map(|a| a.hit.is_some())
             .map_err(VerifyError::Reference),
         Judge::Surfels(data) => Ok(surfels_reference(shape, &data, ray)?.is_some()),
+        Judge::Csg => Ok(csg_reference(shape, ray)?.is_some()),
         Judge::Shapes(children) => {
             for (c, _) in children {
                 if shape_occluded(c.as_ref(), ray)? {
@@ -397,6 +403,20 @@ fn shape_occluded(shape: &dyn Shape, ray: &Ray) -> Result<bool, VerifyError> {
             Ok(false)
         }
     }
+}
+
+/// The nearest exact hit on a csg shape in `(0, tmax]`
+/// ([`crate::shapes::Csg::exact_hit`]).
+fn csg_reference(shape: &dyn Shape, ray: &Ray) -> Result<Option<ExactHit>, VerifyError> {
+    let ShapeKind::Csg(c) = shape.kind() else {
+        return Ok(None);
+    };
+    Ok(c.exact_hit(ray)
+        .map_err(|e| match e {
+            crate::shapes::csg::ExactError::Reference(r) => VerifyError::Reference(r),
+            crate::shapes::csg::ExactError::Refinement(r) => VerifyError::Refinement(r),
+        })?
+        .map(|(t64, hit)| ExactHit { t64, hit }))
 }
 
 /// The nearest exact hit on a point cloud: every surfel whose bounding
@@ -473,7 +493,11 @@ pub fn quadric_query(shape: &dyn Shape, shape_in: ShapeIn, ray: &Ray) -> Query {
 pub fn query(shape: &dyn Shape, ray: &Ray) -> Option<Query> {
     match judge(shape).ok()? {
         Judge::Quadric(s) => Some(quadric_query(shape, s, ray)),
-        Judge::Mesh(_) | Judge::ExactMesh(_) | Judge::Shapes(_) | Judge::Surfels(_) => None,
+        Judge::Mesh(_)
+        | Judge::ExactMesh(_)
+        | Judge::Shapes(_)
+        | Judge::Surfels(_)
+        | Judge::Csg => None,
     }
 }
 
@@ -483,9 +507,11 @@ pub fn reference(shape: &dyn Shape, ray: &Ray) -> Result<Answer, VerifyError> {
         Judge::Quadric(s) => {
             intersect(&quadric_query(shape, s, ray)).map_err(VerifyError::Reference)
         }
-        Judge::Mesh(_) | Judge::ExactMesh(_) | Judge::Shapes(_) | Judge::Surfels(_) => {
-            Err(VerifyError::Unsupported(shape.name()))
-        }
+        Judge::Mesh(_)
+        | Judge::ExactMesh(_)
+        | Judge::Shapes(_)
+        | Judge::Surfels(_)
+        | Judge::Csg => Err(VerifyError::Unsupported(shape.name())),
     }
 }
 

@@ -89,6 +89,8 @@ impl Kind {
             | ShapeKind::Menger(_)
             | ShapeKind::FractalTerrain(_) => vec![Kind::Mesh],
             ShapeKind::Surfels(_) => vec![Kind::Surfels],
+            // no catalog family for csg shapes yet
+            ShapeKind::Csg(_) => Vec::new(),
             ShapeKind::Instance(i) => i
                 .prototype()
                 .shapes
@@ -1213,6 +1215,7 @@ mod tests {
             ShapeKind::Menger(m) => format!("{}", m.depth()),
             ShapeKind::FractalTerrain(t) => format!("{:?}", t.heights(t.levels())),
             ShapeKind::Surfels(s) => format!("{:?}", s.data()),
+            ShapeKind::Csg(c) => format!("{:?}", c.op()),
             ShapeKind::Instance(i) => format!("{:?}", i.prototype().name),
             ShapeKind::Sphere(q) => format!("{:?}", q.surface()),
             ShapeKind::Cylinder(q) => format!("{:?}", q.surface()),

@@ -184,7 +184,8 @@ pub fn measure_mesh(
         Ok(
             super::adapter::Judge::Quadric(_)
             | super::adapter::Judge::Shapes(_)
-            | super::adapter::Judge::Surfels(_),
+            | super::adapter::Judge::Surfels(_)
+            | super::adapter::Judge::Csg,
         )
         | Err(_) => None,
     };

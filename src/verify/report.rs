@@ -240,7 +240,7 @@ fn references(cases: &[Case]) -> Vec<Option<Exact>> {
                 .ok()
                 .map(Exact::Mesh)
         }
-        Judge::Surfels(_) => super::adapter::shape_reference(c.shape.as_ref(), &c.ray)
+        Judge::Surfels(_) | Judge::Csg => super::adapter::shape_reference(c.shape.as_ref(), &c.ray)
             .ok()
             .map(Exact::Mesh),
         Judge::Shapes(_) => None,

@@ -585,3 +585,9 @@ fn fractal_level_of_detail_follows_the_footprint() {
 fn surfels() {
     check("surfels", &data_scene("derived/surfels.pbrt"), 96, 54);
 }
+
+/// A ball and a cube intersected, and the cube minus the ball, locked.
+#[test]
+fn csg() {
+    check("csg", &data_scene("derived/csg.pbrt"), 96, 72);
+}

@@ -1,0 +1,718 @@
+//! Constructive solid geometry (an extension): the union, intersection or
+//! difference of two closed solids.
+//!
+//! ```text
+//! ObjectBegin "ball"  Shape "sphere" "float radius" [ 1 ]  ObjectEnd
+//! ObjectBegin "box"   Shape "trianglemesh" ...             ObjectEnd
+//! Shape "csg" "string operation" "difference" "string operands" [ "ball" "box" ]
+//! ```
+//!
+//! Each operand is a named object (`ObjectBegin`), placed by the transform
+//! at the `csg` directive as an `ObjectInstance` would be: the solid its
+//! shapes bound. An operand's shapes must be closed surfaces: full spheres,
+//! shapes whose triangle mesh is closed (every edge met by two triangles,
+//! once each way round: meshes, Menger sponges, closed subdivision
+//! surfaces), or `csg` shapes themselves. Anything else (a cylinder without
+//! caps, a disk, a partial sphere) is an error at the directive: it bounds
+//! no solid.
+//!
+//! A ray is answered from every crossing of each operand's surfaces along
+//! it, `t > 0`, each an entry or an exit (for a mesh, by the side of its
+//! outward normal the ray comes from; the winding's orientation is taken
+//! from the sign of the enclosed volume). An operand's state along the ray
+//! is set by its last crossing (so two hits at an edge shared by two
+//! triangles count once), and before the first by whether that one is an
+//! exit. Crossings at the same `t` are taken together; the first `t` at
+//! which the operation's state changes, in `(0, tmax]`, is the hit, with
+//! the geometry of the operand surface crossed there (its normal flipped
+//! for the subtracted operand of a difference). The operands' primitives
+//! are numbered one after the other, the first operand's first.
+
+use std::sync::{Arc, OnceLock};
+
+use super::{Instance, Shape, ShapeCommon, ShapeKind, ShapeSite, Triangle};
+use crate::geometry::{Bounds3, Ray};
+use crate::interaction::Hit;
+use crate::method::Method;
+use crate::params::{ParamSet, SceneError};
+
+/// A boolean operation on two solids.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum CsgOp {
+    /// In either.
+    Union,
+    /// In both.
+    Intersection,
+    /// In the first and not in the second.
+    Difference,
+}
+
+impl CsgOp {
+    /// The operation on "inside the first", "inside the second".
+    #[must_use]
+    pub fn apply(self, a: bool, b: bool) -> bool {
+        match self {
+            CsgOp::Union => a || b,
+            CsgOp::Intersection => a && b,
+            CsgOp::Difference => a && !b,
+        }
+    }
+
+    /// Its name in scene files.
+    #[must_use]
+    pub fn name(self) -> &'static str {
+        match self {
+            CsgOp::Union => "union",
+            CsgOp::Intersection => "intersection",
+            CsgOp::Difference => "difference",
+        }
+    }
+}
+
+/// One surface of an operand: the shape in world space, the number its
+/// primitives start at in the csg shape, the sign that turns its mesh's
+/// normals outward.
+pub type Surface = (Arc<dyn Shape>, u32, f32);
+
+/// One crossing of a solid's boundary along a ray.
+#[derive(Clone, Copy, Debug)]
+pub struct Crossing {
+    /// The hit there.
+    pub hit: Hit,
+    /// Whether the ray enters the solid there (else it leaves).
+    pub entering: bool,
+}
+
+/// One operand: the object placed, and per surface of it the sign that
+/// makes its mesh's normals point out (1 or −1; 1 for other surfaces).
+#[derive(Debug)]
+struct Operand {
+    name: String,
+    solid: Instance,
+    outward: OnceLock<Vec<f32>>,
+}
+
+/// `Shape "csg"`: see the module.
+#[derive(Debug)]
+pub struct Csg {
+    common: ShapeCommon,
+    op: CsgOp,
+    operands: [Operand; 2],
+    bound: Bounds3,
+}
+
+/// Whether a shape bounds a solid, and the sign of its mesh's winding
+/// (1: counter-clockwise seen from outside). Errors say why not.
+fn closed(shape: &dyn Shape) -> Result<f32, String> {
+    match shape.kind() {
+        ShapeKind::Sphere(q) => {
+            let s = q.surface();
+            let full =
+                s.phimax >= std::f32::consts::TAU && s.zmin <= -s.radius && s.zmax >= s.radius;
+            if full {
+                Ok(1.0)
+            } else {
+                Err("a partial sphere bounds no solid".into())
+            }
+        }
+        ShapeKind::Csg(_) => Ok(1.0),
+        ShapeKind::TriangleMesh(_)
+        | ShapeKind::Heightfield(_)
+        | ShapeKind::Nurbs(_)
+        | ShapeKind::LoopSubdiv(_)
+        | ShapeKind::CatmullClark(_)
+        | ShapeKind::Menger(_)
+        | ShapeKind::FractalTerrain(_) => {
+            let data = shape.refine().map_err(|e| e.to_string())?;
+            mesh_orientation(&data).ok_or_else(|| {
+                format!("its {} is not a closed mesh (an edge is not met by two triangles, once each way round)", shape.name())
+            })
+        }
+        ShapeKind::Cylinder(_)
+        | ShapeKind::Disk(_)
+        | ShapeKind::Cone(_)
+        | ShapeKind::Paraboloid(_)
+        | ShapeKind::Hyperboloid(_)
+        | ShapeKind::Surfels(_)
+        | ShapeKind::Instance(_) => Err(format!(
+            "a {} bounds no solid (operands take full spheres, closed meshes and csg shapes)",
+            shape.name()
+        )),
+    }
+}
+
+/// The sign of a closed mesh's winding (by the enclosed volume, Σ p₀·(p₁ ×
+/// p₂)/6), or `None` when the mesh is not closed: vertices are the same
+/// where their `f32` positions are, and every edge must be met once each
+/// way round.
+fn mesh_orientation(data: &super::MeshData) -> Option<f32> {
+    use std::collections::HashMap;
+    let key = |i: u32| {
+        let p = data.p[i as usize];
+        [p.x.to_bits(), p.y.to_bits(), p.z.to_bits()]
+    };
+    let mut edges: HashMap<([u32; 3], [u32; 3]), i32> = HashMap::new();
+    let mut volume = 0.0f64;
+    for t in &data.tris {
+        for k in 0..3 {
+            let (a, b) = (key(t[k]), key(t[(k + 1) % 3]));
+            let (lo, hi, s) = if a < b { (a, b, 1) } else { (b, a, -1) };
+            *edges.entry((lo, hi)).or_insert(0) += s;
+        }
+        let p = |k: usize| data.p[t[k] as usize].as_dvec3();
+        volume += p(0).dot(p(1).cross(p(2))) / 6.0;
+    }
+    let closed = !data.tris.is_empty() && edges.values().all(|&c| c == 0);
+    (closed && volume != 0.0).then_some(if volume > 0.0 { 1.0 } else { -1.0 })
+}
+
+impl Csg {
+    /// `Shape "csg"`: `"string operation"` (`union`, `intersection` or
+    /// `difference`) and `"string operands"`, two named objects.
+    pub fn from_params(set: &ParamSet, site: &mut ShapeSite) -> Result<Arc<dyn Shape>, SceneError> {
+        let at = |name: &str| set.loc_of(name).unwrap_or(site.loc);
+        let op = match set.string("operation")?.as_deref() {
+            Some("union") => CsgOp::Union,
+            Some("intersection") => CsgOp::Intersection,
+            Some("difference") => CsgOp::Difference,
+            other => {
+                return Err(SceneError::at(
+                    at("operation"),
+                    format!(
+                        "Shape \"csg\": \"operation\" is {}: union, intersection or difference",
+                        other.map_or("missing".to_string(), |o| format!("\"{o}\""))
+                    ),
+                ))
+            }
+        };
+        let names = set.strings("operands")?.unwrap_or_default();
+        if names.len() != 2 {
+            return Err(SceneError::at(
+                at("operands"),
+                format!(
+                    "Shape \"csg\": \"operands\" names {} objects: it takes two",
+                    names.len()
+                ),
+            ));
+        }
+        let o2w = site.common.object_to_world;
+        let place = o2w.matrix().as_dmat4();
+        let mut operands = Vec::with_capacity(2);
+        for name in &names {
+            let proto = site.objects.get(name).cloned().ok_or_else(|| {
+                SceneError::at(
+                    at("operands"),
+                    format!("Shape \"csg\": no object \"{name}\" (define it with ObjectBegin before the csg shape)"),
+                )
+            })?;
+            if proto.shapes.is_empty() {
+                return Err(SceneError::at(
+                    at("operands"),
+                    format!("Shape \"csg\": object \"{name}\" has no shapes"),
+                ));
+            }
+            let common = ShapeCommon::new(o2w, false, site.common.id);
+            let solid = Instance::new(proto, place, common);
+            let children = solid
+                .refine_shapes()
+                .map_err(|e| site.err(format!("Shape \"csg\": operand \"{name}\": {e}")))?;
+            let mut outward = Vec::with_capacity(children.shapes.len());
+            for s in &children.shapes {
+                let sign = closed(s.as_ref()).map_err(|why| {
+                    site.err(format!(
+                        "Shape \"csg\": operand \"{name}\" is not a closed solid: {why}"
+                    ))
+                })?;
+                outward.push(sign);
+            }
+            let o = Operand {
+                name: name.clone(),
+                solid,
+                outward: OnceLock::new(),
+            };
+            let _ = o.outward.set(outward);
+            operands.push(o);
+        }
+        let [a, b]: [Operand; 2] = operands
+            .try_into()
+            .map_err(|_| site.err("Shape \"csg\": two operands"))?;
+        let bound = match op {
+            CsgOp::Union => a.solid.world_bound().union(&b.solid.world_bound()),
+            CsgOp::Intersection => {
+                let both = a.solid.world_bound().intersection(&b.solid.world_bound());
+                if both.is_empty() {
+                    a.solid.world_bound()
+                } else {
+                    both
+                }
+            }
+            CsgOp::Difference => a.solid.world_bound(),
+        };
+        Ok(Arc::new(Csg {
+            common: site.common,
+            op,
+            operands: [a, b],
+            bound,
+        }))
+    }
+
+    /// The operation.
+    #[must_use]
+    pub fn op(&self) -> CsgOp {
+        self.op
+    }
+
+    /// How many primitive numbers it takes (both operands').
+    #[must_use]
+    pub fn prims(&self) -> u32 {
+        prims_of(self)
+    }
+
+    /// The operands' names and their surfaces in world space, each with the
+    /// number its primitives start at in this shape (the first operand's
+    /// from 0, the second's after them) and its outward sign.
+    #[must_use]
+    pub fn operands(&self) -> Vec<(String, Vec<Surface>)> {
+        let mut next = 0u32;
+        self.operands
+            .iter()
+            .map(|o| {
+                let mut out = Vec::new();
+                if let Ok(c) = o.solid.refine_shapes() {
+                    let signs = o.outward.get().cloned().unwrap_or_default();
+                    for ((s, &f), sign) in c.shapes.iter().zip(&c.first_prim).zip(signs) {
+                        out.push((s.clone(), next + f, sign));
+                    }
+                    next += match (c.first_prim.last(), c.shapes.last()) {
+                        (Some(&f), Some(s)) => f + prims_of(s.as_ref()),
+                        _ => 0,
+                    };
+                }
+                (o.name.clone(), out)
+            })
+            .collect()
+    }
+
+    /// Every crossing of the result's boundary at `t > 0`, nearest first:
+    /// where the operation's state changes.
+    #[must_use]
+    pub fn crossings(&self, ray: &Ray, method: Method) -> Vec<Crossing> {
+        let mut all: Vec<(usize, Crossing)> = Vec::new();
+        for (k, (_, shapes)) in self.operands().into_iter().enumerate() {
+            for (s, first, sign) in shapes {
+                for mut c in surface_crossings(s.as_ref(), ray, method, sign) {
+                    c.hit.dg.prim += first;
+                    all.push((k, c));
+                }
+            }
+        }
+        combine(self.op, all, |c| f64::from(c.hit.t))
+    }
+}
+
+/// How many primitive numbers a surface takes: one for a sphere, its
+/// file's triangles for a mesh, both operands' for a csg shape.
+fn prims_of(s: &dyn Shape) -> u32 {
+    match s.kind() {
+        ShapeKind::Csg(c) => c
+            .operands()
+            .iter()
+            .filter_map(|(_, v)| v.last().map(|(s, f, _)| f + prims_of(s.as_ref())))
+            .max()
+            .unwrap_or(0),
+        ShapeKind::Sphere(_) => 1,
+        _ => s
+            .refine()
+            .ok()
+            .and_then(|d| d.file_index.iter().max().map(|m| m + 1))
+            .unwrap_or(0),
+    }
+}
+
+/// The crossings of one closed surface, nearest first.
+fn surface_crossings(s: &dyn Shape, ray: &Ray, method: Method, sign: f32) -> Vec<Crossing> {
+    let mut out: Vec<Crossing> = match s.kind() {
+        ShapeKind::Sphere(q) => q
+            .crossings(ray, method)
+            .into_iter()
+            .map(|(hit, entering)| Crossing { hit, entering })
+            .collect(),
+        ShapeKind::Csg(c) => c.crossings(ray, method),
+        _ => {
+            let Ok(data) = s.refine() else {
+                return Vec::new();
+            };
+            let mut ray = *ray;
+            ray.tmax = f32::INFINITY;
+            (0..data.tris.len())
+                .filter_map(|k| {
+                    let tri = Triangle::new(data.clone(), k as u32);
+                    let hit = tri.intersect(&ray, method)?;
+                    let [a, b, c] = data.vertices(k);
+                    let n = (b - a).cross(c - a) * sign;
+                    let dn = ray.d.dot(n);
+                    (dn != 0.0).then_some(Crossing {
+                        hit,
+                        entering: dn < 0.0,
+                    })
+                })
+                .collect()
+        }
+    };
+    out.sort_by(|a, b| a.hit.t.total_cmp(&b.hit.t));
+    out
+}
+
+/// The crossings of the operation's result from the operands' (each tagged
+/// 0 or 1), by the rule of the module: states set by crossings, crossings
+/// at the same `t` (by `key`) taken together.
+pub(crate) fn combine<C: Clone + CrossingLike>(
+    op: CsgOp,
+    mut all: Vec<(usize, C)>,
+    key: impl Fn(&C) -> f64,
+) -> Vec<C> {
+    all.sort_by(|a, b| key(&a.1).total_cmp(&key(&b.1)));
+    // before the first crossing: inside where the first one is an exit
+    let mut state = [false; 2];
+    for (k, st) in state.iter_mut().enumerate() {
+        if let Some((_, c)) = all.iter().find(|(o, _)| *o == k) {
+            *st = !c.entering();
+        }
+    }
+    let mut out = Vec::new();
+    let mut i = 0;
+    while i < all.len() {
+        let t = key(&all[i].1);
+        let mut j = i;
+        let before = op.apply(state[0], state[1]);
+        let mut changed_by: [Option<usize>; 2] = [None, None];
+        while j < all.len() && key(&all[j].1) == t {
+            let (o, c) = &all[j];
+            if state[*o] != c.entering() {
+                changed_by[*o].get_or_insert(j);
+            }
+            state[*o] = c.entering();
+            j += 1;
+        }
+        let after = op.apply(state[0], state[1]);
+        if before != after {
+            // the operand whose change made the difference: the first one
+            // whose state alone, changed, flips the result
+            let pick = changed_by.iter().flatten().copied().next().unwrap_or(i);
+            let (o, c) = &all[pick];
+            out.push(
+                c.clone()
+                    .at_result(after, op == CsgOp::Difference && *o == 1),
+            );
+        }
+        i = j;
+    }
+    out
+}
+
+/// What [`combine`] needs of a crossing.
+pub(crate) trait CrossingLike {
+    /// Whether it enters its solid.
+    fn entering(&self) -> bool;
+    /// The crossing as one of the result's: entering it or not, its normal
+    /// flipped for a subtracted operand.
+    #[must_use]
+    fn at_result(self, entering: bool, flip: bool) -> Self;
+}
+
+impl CrossingLike for Crossing {
+    fn entering(&self) -> bool {
+        self.entering
+    }
+    fn at_result(mut self, entering: bool, flip: bool) -> Self {
+        if flip {
+            self.hit.dg.n = -self.hit.dg.n;
+        }
+        self.entering = entering;
+        self
+    }
+}
+
+impl Shape for Csg {
+    fn common(&self) -> &ShapeCommon {
+        &self.common
+    }
+
+    fn kind(&self) -> ShapeKind<'_> {
+        ShapeKind::Csg(self)
+    }
+
+    fn object_bound(&self) -> Bounds3 {
+        self.common.world_to_object().bounds(&self.bound)
+    }
+
+    fn world_bound(&self) -> Bounds3 {
+        self.bound
+    }
+
+    /// The first crossing of the result in `(0, tmax]`; for the certified
+    /// method, the exact one (every crossing answered by the reference).
+    fn intersect(&self, ray: &Ray, method: Method) -> Option<Hit> {
+        #[cfg(feature = "reference")]
+        if method == Method::Certified {
+            super::note_certified_escalation();
+            return self.exact_hit(ray).ok().flatten().map(|(_, h)| h);
+        }
+        self.crossings(ray, method)
+            .into_iter()
+            .map(|c| c.hit)
+            .find(|h| h.t > 0.0 && h.t <= ray.tmax)
+    }
+
+    fn intersect_p(&self, ray: &Ray, method: Method) -> bool {
+        self.intersect(ray, method).is_some()
+    }
+
+    /// The error bound of the operand surface the hit is on (found by its
+    /// primitive number).
+    fn spawn_error(&self, hit: &Hit) -> Option<glam::Vec3> {
+        if hit.p_error.is_some() {
+            return hit.p_error;
+        }
+        for (_, shapes) in self.operands() {
+            for (s, first, _) in shapes {
+                let n = prims_of(s.as_ref()).max(1);
+                if hit.dg.prim >= first && hit.dg.prim < first + n {
+                    let mut h = *hit;
+                    h.dg.prim -= first;
+                    return s.spawn_error(&h);
+                }
+            }
+        }
+        None
+    }
+
+    /// The operands' surface areas summed: an upper bound on the result's.
+    fn area(&self) -> f32 {
+        self.operands.iter().map(|o| o.solid.area()).sum()
+    }
+}
+
+/// Why the exact answer for a csg shape could not be given.
+#[cfg(feature = "reference")]
+#[derive(Clone, Debug)]
+pub enum ExactError {
+    /// The reference could not decide (or refused the input).
+    Reference(ulpray_reference::ReferenceError),
+    /// An operand's surface failed to refine.
+    Refinement(super::ShapeError),
+}
+
+#[cfg(feature = "reference")]
+mod exact {
+    use super::{Crossing, CrossingLike, Csg, ExactError};
+    use crate::geometry::Ray;
+    use crate::interaction::Hit;
+    use crate::shapes::{Shape, ShapeKind, Triangle};
+    use ulpray_reference::rug::Rational;
+    use ulpray_reference::{
+        intersect, intersect_triangle, Query, RayIn, ReferenceError, ShapeIn, TriangleClass,
+        TriangleQuery,
+    };
+
+    /// One exact crossing: `t` correctly rounded (`key`, its `f64`), exactly
+    /// where known (a triangle's), entering or not.
+    #[derive(Clone, Debug)]
+    pub(super) struct ExactCrossing {
+        pub key: f64,
+        pub exact: Option<Rational>,
+        pub crossing: Crossing,
+    }
+
+    impl CrossingLike for ExactCrossing {
+        fn entering(&self) -> bool {
+            self.crossing.entering
+        }
+        fn at_result(mut self, entering: bool, flip: bool) -> Self {
+            self.crossing = self.crossing.at_result(entering, flip);
+            self
+        }
+    }
+
+    fn undecided() -> ExactError {
+        ExactError::Reference(ReferenceError::Undecided { precision: 53 })
+    }
+
+    fn exact(x: f32) -> Result<Rational, ExactError> {
+        ulpray_reference::exact(x).ok_or(ExactError::Reference(ReferenceError::NonFinite))
+    }
+
+    /// The exact crossings at `t > 0` of one closed surface (a full
+    /// sphere's roots, a closed mesh's triangles, a csg shape's result),
+    /// nearest first. A sphere's two roots rounded to the same `f64` are
+    /// undecided (a tangent ray, or roots too close to order).
+    pub(super) fn crossings(
+        s: &dyn Shape,
+        ray: &Ray,
+        sign: f32,
+    ) -> Result<Vec<ExactCrossing>, ExactError> {
+        let mut out = Vec::new();
+        match s.kind() {
+            ShapeKind::Sphere(q) => {
+                let sf = q.surface();
+                let query = Query {
+                    ray: RayIn {
+                        o: ray.o.to_array(),
+                        d: ray.d.to_array(),
+                        tmax: f32::INFINITY,
+                    },
+                    shape: ShapeIn::Sphere {
+                        radius: sf.radius,
+                        zmin: sf.zmin,
+                        zmax: sf.zmax,
+                        phimax: sf.phimax,
+                    },
+                    object_to_world: s.common().object_to_world.matrix().to_cols_array(),
+                    reverse_orientation: s.common().reverse_orientation,
+                };
+                let a = intersect(&query).map_err(ExactError::Reference)?;
+                if let [Some(r0), Some(r1)] = a.roots {
+                    if r0.f64 == r1.f64 {
+                        if a.hit.is_some() {
+                            return Err(undecided());
+                        }
+                    } else {
+                        for (r, entering) in [(r0, true), (r1, false)] {
+                            if r.f64 > 0.0 {
+                                let dg = q.surface_geometry(ray.at(r.f32));
+                                let hit = Hit {
+                                    t: r.f32,
+                                    dg,
+                                    p_error: None,
+                                    barycentric: None,
+                                };
+                                out.push(ExactCrossing {
+                                    key: r.f64,
+                                    exact: None,
+                                    crossing: Crossing { hit, entering },
+                                });
+                            }
+                        }
+                    }
+                }
+            }
+            ShapeKind::Csg(c) => out = result(c, ray)?,
+            _ => {
+                let data = s.refine().map_err(ExactError::Refinement)?;
+                let d = [exact(ray.d.x)?, exact(ray.d.y)?, exact(ray.d.z)?];
+                for (k, tri) in data.tris.iter().enumerate() {
+                    let p = [0, 1, 2].map(|j| data.p[tri[j] as usize]);
+                    let tq = TriangleQuery {
+                        o: ray.o.to_array(),
+                        d: ray.d.to_array(),
+                        tmax: f32::INFINITY,
+                        p: p.map(|v| v.to_array()),
+                        uv: None,
+                    };
+                    let a = intersect_triangle(&tq).map_err(ExactError::Reference)?;
+                    let (TriangleClass::Hit(_), Some(t), Some(b)) = (a.class, a.t, a.b) else {
+                        continue;
+                    };
+                    // the exact side: d · ((p1 − p0) × (p2 − p0)), times the winding's sign
+                    let v = |j: usize| -> Result<[Rational; 3], ExactError> {
+                        Ok([exact(p[j].x)?, exact(p[j].y)?, exact(p[j].z)?])
+                    };
+                    let (p0, p1, p2) = (v(0)?, v(1)?, v(2)?);
+                    let e1: [Rational; 3] =
+                        std::array::from_fn(|i| Rational::from(&p1[i] - &p0[i]));
+                    let e2: [Rational; 3] =
+                        std::array::from_fn(|i| Rational::from(&p2[i] - &p0[i]));
+                    let n = [
+                        Rational::from(&e1[1] * &e2[2]) - Rational::from(&e1[2] * &e2[1]),
+                        Rational::from(&e1[2] * &e2[0]) - Rational::from(&e1[0] * &e2[2]),
+                        Rational::from(&e1[0] * &e2[1]) - Rational::from(&e1[1] * &e2[0]),
+                    ];
+                    let dn = Rational::from(&d[0] * &n[0])
+                        + Rational::from(&d[1] * &n[1])
+                        + Rational::from(&d[2] * &n[2]);
+                    let side = dn.cmp0() as i32 * if sign < 0.0 { -1 } else { 1 };
+                    if side == 0 {
+                        continue;
+                    }
+                    let bary = [b[0].f32, b[1].f32, b[2].f32];
+                    let mut dg = Triangle::new(data.clone(), k as u32).geometry(bary);
+                    dg.p = ray.at(t.f32);
+                    let hit = Hit {
+                        t: t.f32,
+                        dg,
+                        p_error: None,
+                        barycentric: Some(bary),
+                    };
+                    out.push(ExactCrossing {
+                        key: t.f64,
+                        exact: a.t_exact.clone(),
+                        crossing: Crossing {
+                            hit,
+                            entering: side < 0,
+                        },
+                    });
+                }
+            }
+        }
+        out.sort_by(|a, b| a.key.total_cmp(&b.key));
+        Ok(out)
+    }
+
+    /// The exact crossings of a csg shape's result: its operands' exact
+    /// crossings through the same interval logic as the `f32` path. Two
+    /// crossings of different operands at the same correctly rounded `f64`
+    /// are undecided unless both are exact and equal.
+    pub(super) fn result(c: &Csg, ray: &Ray) -> Result<Vec<ExactCrossing>, ExactError> {
+        let mut all: Vec<(usize, ExactCrossing)> = Vec::new();
+        for (k, (_, shapes)) in c.operands().into_iter().enumerate() {
+            for (s, first, sign) in shapes {
+                for mut x in crossings(s.as_ref(), ray, sign)? {
+                    x.crossing.hit.dg.prim += first;
+                    all.push((k, x));
+                }
+            }
+        }
+        all.sort_by(|a, b| a.1.key.total_cmp(&b.1.key));
+        for w in all.windows(2) {
+            let ((oa, a), (ob, b)) = (&w[0], &w[1]);
+            if oa != ob && a.key == b.key {
+                let same = matches!((&a.exact, &b.exact), (Some(x), Some(y)) if x == y);
+                if !same {
+                    return Err(undecided());
+                }
+            }
+        }
+        Ok(super::combine(c.op(), all, |x| x.key))
+    }
+
+    /// The nearest exact crossing of the result in `(0, tmax]`.
+    pub(super) fn nearest(c: &Csg, ray: &Ray) -> Result<Option<(f64, Hit)>, ExactError> {
+        let tmax = f64::from(ray.tmax);
+        let Some(x) = result(c, ray)?.into_iter().next() else {
+            return Ok(None);
+        };
+        let within = if x.key < tmax {
+            true
+        } else if x.key > tmax || !ray.tmax.is_finite() {
+            false
+        } else {
+            let e = x.exact.as_ref().ok_or_else(undecided)?;
+            *e <= exact(ray.tmax)?
+        };
+        Ok(within.then_some((x.key, x.crossing.hit)))
+    }
+}
+
+#[cfg(feature = "reference")]
+impl Csg {
+    /// The exact answer: the operands' surfaces' crossings answered by the
+    /// reference (a sphere's roots correctly rounded, a triangle's `t` and
+    /// side exactly), combined by the interval logic, the nearest in `(0,
+    /// tmax]`, with its `t` rounded to `f64` and its hit (`t` correctly
+    /// rounded; the point `o + t·d` and the geometry of the `f32` surface
+    /// there). Errors: the order of two operands' crossings that the
+    /// rounded roots cannot tell apart.
+    pub fn exact_hit(&self, ray: &Ray) -> Result<Option<(f64, Hit)>, ExactError> {
+        exact::nearest(self, ray)
+    }
+}
