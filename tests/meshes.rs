@@ -528,7 +528,7 @@ fn csg_seams_against_the_exact_answer() {
             let a = rng.range(0.0, std::f64::consts::TAU) as f32;
             let (u, v) = (0.6 * a.cos(), 0.6 * a.sin());
             let face = (rng.unit() * 6.0) as usize % 6;
-            let w = if face % 2 == 0 { 0.8 } else { -0.8 };
+            let w = if face.is_multiple_of(2) { 0.8 } else { -0.8 };
             let local = match face / 2 {
                 0 => Vec3::new(w, u, v),
                 1 => Vec3::new(u, w, v),
