@@ -937,6 +937,7 @@ fn run_report(
                         .iter()
                         .chain(Family::TRIANGLE.iter())
                         .chain(Family::POINT.iter())
+                        .chain(Family::CSG.iter())
                         .map(|f| f.name())
                         .collect();
                     format!("unknown family '{f}' (known: {})", names.join(", "))

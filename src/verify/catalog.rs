@@ -32,6 +32,8 @@ pub enum Kind {
     Mesh,
     /// A point cloud of surfels.
     Surfels,
+    /// A csg shape (a ball and a cube combined).
+    Csg,
 }
 
 impl Kind {
@@ -57,6 +59,7 @@ impl Kind {
             Kind::Hyperboloid => "hyperboloid",
             Kind::Mesh => "mesh",
             Kind::Surfels => "surfels",
+            Kind::Csg => "csg",
         }
     }
 
@@ -65,7 +68,7 @@ impl Kind {
     pub fn from_name(s: &str) -> Option<Kind> {
         Kind::ALL
             .into_iter()
-            .chain([Kind::Mesh, Kind::Surfels])
+            .chain([Kind::Mesh, Kind::Surfels, Kind::Csg])
             .find(|k| k.name() == s)
     }
 
@@ -89,8 +92,7 @@ impl Kind {
             | ShapeKind::Menger(_)
             | ShapeKind::FractalTerrain(_) => vec![Kind::Mesh],
             ShapeKind::Surfels(_) => vec![Kind::Surfels],
-            // no catalog family for csg shapes yet
-            ShapeKind::Csg(_) => Vec::new(),
+            ShapeKind::Csg(_) => vec![Kind::Csg],
             ShapeKind::Instance(i) => i
                 .prototype()
                 .shapes
@@ -108,6 +110,13 @@ impl Kind {
             // every f32 method is the one disc test
             Kind::Surfels => &[
                 crate::method::Method::QForm,
+                crate::method::Method::Certified,
+            ],
+            // the sphere's root methods (its triangles take the watertight test)
+            Kind::Csg => &[
+                crate::method::Method::Textbook,
+                crate::method::Method::QForm,
+                crate::method::Method::HearnBakerQForm,
                 crate::method::Method::Certified,
             ],
             _ => &crate::method::Method::QUADRIC,
@@ -190,6 +199,12 @@ pub enum Family {
     /// and at points on the discs' rims: where a disc ends, the `f32` test
     /// decides by rounding.
     SurfelRims,
+    /// A unit ball and a cube of side 1.6 combined (their intersection, the
+    /// cube minus the ball, and their union 10³ from the origin, rotated),
+    /// rays from all around at the seams where the ball meets the cube's
+    /// faces, and into the shapes' boxes: which operand's surface comes
+    /// first is decided there by rounding.
+    CsgSeams,
 }
 
 impl Family {
@@ -209,6 +224,9 @@ impl Family {
     /// The point cloud families (shape kind [`Kind::Surfels`]).
     pub const POINT: [Family; 1] = [Family::SurfelRims];
 
+    /// The constructive solid geometry families (shape kind [`Kind::Csg`]).
+    pub const CSG: [Family; 1] = [Family::CsgSeams];
+
     /// Whether this is a triangle family.
     #[must_use]
     pub fn is_triangle(self) -> bool {
@@ -222,7 +240,10 @@ impl Family {
         if Family::POINT.contains(&self) {
             return kind == Kind::Surfels;
         }
-        kind != Kind::Surfels && self.is_triangle() == (kind == Kind::Mesh)
+        if Family::CSG.contains(&self) {
+            return kind == Kind::Csg;
+        }
+        !matches!(kind, Kind::Surfels | Kind::Csg) && self.is_triangle() == (kind == Kind::Mesh)
     }
 
     /// Every quadric family.
@@ -263,6 +284,7 @@ impl Family {
             Family::Subdiv => "subdiv",
             Family::FractalSeams => "fractal_seams",
             Family::SurfelRims => "surfel_rims",
+            Family::CsgSeams => "csg_seams",
         }
     }
 
@@ -273,6 +295,7 @@ impl Family {
             .into_iter()
             .chain(Family::TRIANGLE)
             .chain(Family::POINT)
+            .chain(Family::CSG)
             .find(|f| f.name() == s)
     }
 }
@@ -403,7 +426,7 @@ pub fn make_shape(kind: Kind, s: f32, partial: bool, m: DMat4) -> Option<(Arc<dy
                 f("radius", s) + &f("zmin", lo) + &f("zmax", 1.5 * s) + &f("phimax", pm),
             )
         }
-        Kind::Mesh | Kind::Surfels => return None,
+        Kind::Mesh | Kind::Surfels | Kind::Csg => return None,
         Kind::Hyperboloid => {
             let (p1, p2) = (Vec3::new(s, -0.5 * s, -s), Vec3::new(0.6 * s, s, s));
             (
@@ -478,7 +501,7 @@ fn surface_point(kind: Kind, s: f64, partial: bool, fu: f64, fv: f64) -> (DVec3,
     let phi = fu * pm;
     let (c, sn) = (phi.cos(), phi.sin());
     match kind {
-        Kind::Mesh | Kind::Surfels => (DVec3::ZERO, DVec3::Z),
+        Kind::Mesh | Kind::Surfels | Kind::Csg => (DVec3::ZERO, DVec3::Z),
         Kind::Sphere => {
             let (lo, hi) = if partial {
                 (-0.5 * s, 0.7 * s)
@@ -533,7 +556,9 @@ fn surface_point(kind: Kind, s: f64, partial: bool, fu: f64, fv: f64) -> (DVec3,
 /// The canonical shape's box centre and half-size.
 fn extent(kind: Kind, s: f64) -> (DVec3, f64) {
     match kind {
-        Kind::Sphere | Kind::Cylinder | Kind::Disk | Kind::Mesh | Kind::Surfels => (DVec3::ZERO, s),
+        Kind::Sphere | Kind::Cylinder | Kind::Disk | Kind::Mesh | Kind::Surfels | Kind::Csg => {
+            (DVec3::ZERO, s)
+        }
         Kind::Cone | Kind::Paraboloid => (DVec3::new(0.0, 0.0, 0.75 * s), s),
         Kind::Hyperboloid => (DVec3::ZERO, 1.2 * s),
     }
@@ -575,6 +600,13 @@ pub fn variants(family: Family, kind: Kind, seed: u64) -> Vec<Variant> {
             .collect(),
         _ => vec![(1.0, id)],
     };
+    if Family::CSG.contains(&family) || kind == Kind::Csg {
+        return if family.applies_to(kind) {
+            csg_variants()
+        } else {
+            Vec::new()
+        };
+    }
     if Family::POINT.contains(&family) || kind == Kind::Surfels {
         return if family.applies_to(kind) {
             surfel_variants()
@@ -709,6 +741,9 @@ fn one(family: Family, kind: Kind, var: &Variant, rng: &mut Rng) -> Option<Ray> 
     if family == Family::SurfelRims {
         return surfel_ray(var, rng);
     }
+    if family == Family::CsgSeams {
+        return csg_ray(var, rng);
+    }
     if family.is_triangle() {
         return one_mesh(family, var, rng);
     }
@@ -786,7 +821,9 @@ fn one(family: Family, kind: Kind, var: &Variant, rng: &mut Rng) -> Option<Ray> 
             let apex = match kind {
                 Kind::Sphere => DVec3::new(0.0, 0.0, rng.sign() * s),
                 Kind::Cylinder => surface_point(kind, s, false, rng.unit(), 1.0).0,
-                Kind::Disk | Kind::Paraboloid | Kind::Mesh | Kind::Surfels => DVec3::ZERO,
+                Kind::Disk | Kind::Paraboloid | Kind::Mesh | Kind::Surfels | Kind::Csg => {
+                    DVec3::ZERO
+                }
                 Kind::Cone => DVec3::new(0.0, 0.0, 1.5 * s),
                 Kind::Hyperboloid => {
                     // the waist: the segment's point nearest the axis
@@ -990,6 +1027,60 @@ pub(crate) fn subdivision_surfaces() -> Vec<(Arc<dyn Shape>, String)> {
             Some((s.primitives.first()?.shape.clone(), scene))
         })
         .collect()
+}
+
+/// The csg family's shapes: a unit ball and a cube of side 1.6 about the
+/// origin, as named objects, combined three ways; each from its scene file.
+fn csg_variants() -> Vec<Variant> {
+    let objects = "ObjectBegin \"ball\"\nShape \"sphere\" \"float radius\" [ 1 ]\nObjectEnd\nObjectBegin \"cube\"\nShape \"trianglemesh\" \"point P\" [ -0.8 -0.8 -0.8  0.8 -0.8 -0.8  0.8 0.8 -0.8  -0.8 0.8 -0.8  -0.8 -0.8 0.8  0.8 -0.8 0.8  0.8 0.8 0.8  -0.8 0.8 0.8 ] \"integer indices\" [ 0 2 1  0 3 2  4 5 6  4 6 7  0 1 5  0 5 4  1 2 6  1 6 5  2 3 7  2 7 6  3 0 4  3 4 7 ]\nObjectEnd\n";
+    let far = DVec3::new(1e3, -600.0, 300.0);
+    let turn = build::rotate(30.0, DVec3::new(1.0, 2.0, 3.0)).unwrap_or(DMat4::IDENTITY);
+    [
+        ("intersection", "[ \"ball\" \"cube\" ]", DMat4::IDENTITY, String::new()),
+        ("difference", "[ \"cube\" \"ball\" ]", DMat4::IDENTITY, String::new()),
+        (
+            "union",
+            "[ \"ball\" \"cube\" ]",
+            build::translate(far) * turn,
+            format!("Translate {} {} {}\nRotate 30 1 2 3\n", far.x, far.y, far.z),
+        ),
+    ]
+    .into_iter()
+    .filter_map(|(op, operands, m, transform)| {
+        let what = format!("csg {op} of a ball and a cube");
+        let scene = format!(
+            "# ulpray catalog shape: {what}\nWorldBegin\n{objects}{transform}Shape \"csg\" \"string operation\" \"{op}\" \"string operands\" {operands}\nWorldEnd\n"
+        );
+        let s = crate::scene::parse_source(&scene, &what, std::path::Path::new(".")).ok()?;
+        Some(Variant {
+            shape: s.primitives.first()?.shape.clone(),
+            scene,
+            size: 1.0,
+            m,
+        })
+    })
+    .collect()
+}
+
+/// A ray at a csg shape: half of them at a point of a seam (where the unit
+/// ball meets a face of the cube, a circle of radius 0.6 on the plane ±0.8),
+/// half into the ball's box, from any direction 4 away.
+fn csg_ray(var: &Variant, rng: &mut Rng) -> Option<Ray> {
+    let local = if rng.unit() < 0.5 {
+        let a = rng.range(0.0, 2.0 * PI);
+        let (u, v) = (0.6 * a.cos(), 0.6 * a.sin());
+        let w = if rng.unit() < 0.5 { 0.8 } else { -0.8 };
+        match (rng.unit() * 3.0) as usize {
+            0 => DVec3::new(w, u, v),
+            1 => DVec3::new(u, w, v),
+            _ => DVec3::new(u, v, w),
+        }
+    } else {
+        rng.direction() * rng.range(0.0, 1.1)
+    };
+    let target = var.m.transform_point3(local);
+    let o = target + rng.direction() * 4.0;
+    ray32(o, target - o)
 }
 
 /// The surfel family's clouds: 500 points of a Fibonacci sampling of the
@@ -1232,6 +1323,7 @@ mod tests {
             .into_iter()
             .chain(Family::TRIANGLE)
             .chain(Family::POINT)
+            .chain(Family::CSG)
         {
             for k in Kind::ALL
                 .into_iter()

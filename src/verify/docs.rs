@@ -419,6 +419,48 @@ pub fn pitfalls_markdown(
 
     let _ = writeln!(
         s,
+        "\n## Constructive solid geometry: the seams, and the far root\n"
+    );
+    let _ = writeln!(
+        s,
+        "A `csg` shape answers a ray from every crossing of its operands' surfaces, not only \
+         the nearest. That brings out two pitfalls a nearest-hit tracer hides.\n\n\
+         - **The far root.** A ball subtracted from a cube is seen where the ray leaves the \
+         ball: at the quadratic's far root. For a ray from 4 to 5 radii away, the q-form's \
+         far root is off by up to tens of ulps. It comes from the same discriminant \
+         cancellation as the near root at far origins. Hearn and Baker's discriminant takes \
+         most of it away.\n\
+         - **The seams.** Where the ball meets a face of the cube, which surface the ray \
+         crosses first is decided by the last bits of two different computations, a root and \
+         a triangle's `t`. The `f32` answer then takes the wrong surface, or misses, or hits \
+         where the exact answer passes.\n\n\
+         Measured on tests/data/derived/csg.pbrt (the ball intersected with the cube, and \
+         the cube minus the ball; `cargo test --release --test meshes -- csg_seams \
+         --nocapture`, 1,000 rays aimed at seam points and 1,000 into the shapes' boxes):\n\
+         - At the seams, `qform` and `watertight` give 22 wrong hits or misses and 151 wrong \
+         surfaces, and 50 `t` beyond 4 ulps. `hearn-baker-qform` gives 15, 136 and 14.\n\
+         - Into the boxes, no wrong hit, miss or surface; 22 `t` beyond 4 ulps (1 with \
+         `hearn-baker-qform`).\n\
+         - `certified` agrees with the exact answer on all 2,000 rays.\n\n\
+         **The exact answer and `certified`.** The reference gives every crossing: a \
+         sphere's two roots correctly rounded, each triangle's `t` and side (the sign of \
+         `d·n`) exactly. Those crossings go through the same interval logic as the `f32` \
+         path, `shapes::csg::combine`. That logic is shared code, so the tests of \
+         hand-derived answers (tests/cli.rs, `csg_traces_by_every_method_and_the_reference`) \
+         are what check it. Two crossings of different operands that round to the same \
+         `f64`, not both exact, are left undecided, and none was in these runs.\n\n\
+         The report's `csg_seams` family covers three shapes: the intersection, the \
+         difference, and the union 10³ from the origin, rotated. Half its rays are aimed at \
+         seams, half into the box:\n"
+    );
+    let _ = writeln!(s, "`{}`:\n", Family::CsgSeams.name());
+    for &m in Kind::Csg.methods() {
+        let _ = writeln!(s, "- {}", line(r, Family::CsgSeams, None, m));
+    }
+    let _ = writeln!(s);
+
+    let _ = writeln!(
+        s,
         "\n## Loop subdivision: which boundary limit, extraordinary vertices, error growth\n"
     );
     let _ = writeln!(

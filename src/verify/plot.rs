@@ -273,7 +273,7 @@ fn draw_legend(area: &Area<'_>, methods: &[Method]) {
 fn kinds_of(report: &Report, family: Family) -> Vec<Kind> {
     Kind::ALL
         .into_iter()
-        .chain([Kind::Mesh, Kind::Surfels])
+        .chain([Kind::Mesh, Kind::Surfels, Kind::Csg])
         .filter(|k| {
             report
                 .rows

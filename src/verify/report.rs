@@ -46,10 +46,11 @@ impl Default for Config {
                 .into_iter()
                 .chain(Family::TRIANGLE)
                 .chain(Family::POINT)
+                .chain(Family::CSG)
                 .collect(),
             kinds: Kind::ALL
                 .into_iter()
-                .chain([Kind::Mesh, Kind::Surfels])
+                .chain([Kind::Mesh, Kind::Surfels, Kind::Csg])
                 .collect(),
             methods: Method::ALL.to_vec(),
             reference_cost: true,

@@ -138,11 +138,30 @@ proptest! {
         prop_assume!(ray.d != Vec3::ZERO && ray.o.is_finite() && ray.d.is_finite());
         let a = hf.intersect(&ray, method);
         let b = mesh.intersect(&ray, method);
-        prop_assert_eq!(
-            a.map(|h| (h.t, h.dg.prim)),
-            b.map(|h| (h.t, h.dg.prim)),
-            "case {:?}, method {}", c, method
-        );
-        prop_assert_eq!(hf.intersect_p(&ray, method), mesh.intersect_p(&ray, method));
+        let (ka, kb) = (a.map(|h| (h.t, h.dg.prim)), b.map(|h| (h.t, h.dg.prim)));
+        if ka != kb && !matches!(method, Method::Watertight | Method::Certified) {
+            // A test that is not watertight can return a point outside its
+            // own triangle's box (its t off, near a vertex); the BVH's boxes
+            // are conservative for the triangles, not for such points, so
+            // there the two paths may differ. The nearer answer must be one.
+            let data = hf.refine().unwrap();
+            let near = match (a, b) {
+                (Some(x), Some(y)) => if x.t < y.t { x } else { y },
+                (Some(x), None) | (None, Some(x)) => x,
+                (None, None) => unreachable!(),
+            };
+            let k = data.file_index.iter().position(|&f| f == near.dg.prim).unwrap();
+            let [p0, p1, p2] = data.vertices(k);
+            let bx = ulpray::geometry::Bounds3::new(p0, p1).union_point(p2);
+            let p = ray.at(near.t);
+            prop_assert!(
+                !bx.contains(p),
+                "case {:?}, method {}: {:?} against {:?}, the point inside its triangle's box",
+                c, method, ka, kb
+            );
+        } else {
+            prop_assert_eq!(ka, kb, "case {:?}, method {}", c, method);
+            prop_assert_eq!(hf.intersect_p(&ray, method), mesh.intersect_p(&ray, method));
+        }
     }
 }
