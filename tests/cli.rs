@@ -2408,3 +2408,51 @@ fn csg_traces_by_every_method_and_the_reference() {
         fails_with(bin().arg("trace").arg(&bad).arg("--rays").arg(&rays), needle);
     }
 }
+
+/// A csg shape as an operand of another: (a unit ball minus a ball of
+/// radius 0.5 at z = 1) united with a ball of radius 0.2. Down the axis the
+/// bite's floor is the small ball's bottom, z = 0.5, t = 4.5 (its primitive
+/// 1); at x = 0.9 the unit ball's top, z = √0.19; from inside at z = 0.3
+/// going down, the way out is the unit ball's bottom, t = 1.3.
+#[test]
+fn csg_nests() {
+    let d = temp_dir("csg-nest");
+    let scene = write(
+        &d,
+        "nest.pbrt",
+        "WorldBegin\nObjectBegin \"ball\"\nShape \"sphere\" \"float radius\" [ 1 ]\nObjectEnd\nObjectBegin \"small\"\nTranslate 0 0 1\nShape \"sphere\" \"float radius\" [ 0.5 ]\nObjectEnd\nObjectBegin \"bite\"\nShape \"csg\" \"string operation\" \"difference\" \"string operands\" [ \"ball\" \"small\" ]\nObjectEnd\nObjectBegin \"core\"\nShape \"sphere\" \"float radius\" [ 0.2 ]\nObjectEnd\nShape \"csg\" \"string operation\" \"union\" \"string operands\" [ \"bite\" \"core\" ]\n",
+    );
+    let rays = write(
+        &d,
+        "r.csv",
+        "ox,oy,oz,dx,dy,dz,tmax\n0,0,5,0,0,-1,inf\n0.9,0,5,0,0,-1,inf\n0,0,0.3,0,0,-1,inf\n",
+    );
+    let expect = [(4.5f64, 1u32), (5.0 - 0.19f64.sqrt(), 0), (1.3, 0)];
+    for m in ["qform", "certified", "reference"] {
+        let o = succeeds(
+            bin()
+                .arg("trace")
+                .arg(&scene)
+                .arg("--rays")
+                .arg(&rays)
+                .args(["--method", m]),
+        );
+        let got: Vec<(f64, u32)> = stdout(&o)
+            .lines()
+            .skip(1)
+            .map(|l| {
+                let f: Vec<&str> = l.split(',').collect();
+                assert_eq!(f[1], "1", "{m}: {l}");
+                (f[2].parse().unwrap(), f[12].parse().unwrap())
+            })
+            .collect();
+        assert_eq!(got.len(), 3, "{m}");
+        for ((t, p), (te, pe)) in got.iter().zip(&expect) {
+            assert_eq!(p, pe, "{m}: {got:?}");
+            assert!(
+                (t - te).abs() <= 4.0 * f64::from(f32::EPSILON) * te,
+                "{m}: {got:?}"
+            );
+        }
+    }
+}
