@@ -2397,7 +2397,7 @@ fn csg_traces_by_every_method_and_the_reference() {
         ),
         (
             "ObjectBegin \"tube\"\nShape \"cylinder\"\nObjectEnd\nShape \"csg\" \"string operation\" \"union\" \"string operands\" [ \"ball\" \"tube\" ]",
-            "operand \"tube\" is not a closed solid: a cylinder bounds no solid",
+            "operand \"tube\" is not a closed solid: a cylinder alone bounds no solid",
         ),
         (
             "ObjectBegin \"lid\"\nShape \"trianglemesh\" \"point P\" [ 0 0 0 1 0 0 0 1 0 ] \"integer indices\" [ 0 1 2 ]\nObjectEnd\nShape \"csg\" \"string operation\" \"union\" \"string operands\" [ \"ball\" \"lid\" ]",
@@ -2455,4 +2455,113 @@ fn csg_nests() {
             );
         }
     }
+}
+
+/// Capped cylinders and cones as operands: a can (a cylinder of radius 0.5,
+/// z from −1.5 to 1.5, with a disk at each end) and a cone (height 2,
+/// radius 1, with its base disk), against the unit ball. The ball minus
+/// the can: the axis runs inside the can, a miss; at x = 0.6 the ball's
+/// top, t = 4.2; along +x, the ball, t = 4. The ball with the can: the
+/// can's top cap, t = 3.5, at the axis and at x = 0.4; the ball at x = 0.6.
+/// The cone and the ball: down the axis the ball's top (inside the cone),
+/// t = 4; at x = 0.6 both surfaces at z = 0.8, t = 4.2; along +x in the
+/// base's plane, both at x = −1, t = 4; at x = 0.4 the ball's top, t = 5 −
+/// √0.84; up the axis the cone's base, t = 5; at x = 0.3 the ball's top,
+/// t = 5 − √0.91. A cylinder without its caps is refused.
+#[test]
+fn csg_takes_capped_cylinders_and_cones() {
+    let d = temp_dir("csg-capped");
+    let objects = "ObjectBegin \"ball\"\nShape \"sphere\" \"float radius\" [ 1 ]\nObjectEnd\nObjectBegin \"can\"\nShape \"cylinder\" \"float radius\" [ 0.5 ] \"float zmin\" [ -1.5 ] \"float zmax\" [ 1.5 ]\nShape \"disk\" \"float radius\" [ 0.5 ] \"float height\" [ -1.5 ]\nShape \"disk\" \"float radius\" [ 0.5 ] \"float height\" [ 1.5 ]\nObjectEnd\nObjectBegin \"cone\"\nShape \"cone\" \"float radius\" [ 1 ] \"float height\" [ 2 ]\nShape \"disk\" \"float radius\" [ 1 ]\nObjectEnd\n";
+    let rays = "ox,oy,oz,dx,dy,dz,tmax\n0,0,5,0,0,-1,inf\n0.6,0,5,0,0,-1,inf\n-5,0,0,1,0,0,inf\n0.4,0,5,0,0,-1,inf\n0,0,-5,0,0,1,inf\n0.3,0,5,0,0,-1,inf\n";
+    let rays = write(&d, "r.csv", rays);
+    let cone = 5.0 - 0.91f64.sqrt();
+    for (op, operands, expect) in [
+        (
+            "difference",
+            "[ \"ball\" \"can\" ]",
+            [None, Some(4.2), Some(4.0), None, None, None],
+        ),
+        (
+            "union",
+            "[ \"ball\" \"can\" ]",
+            [
+                Some(3.5),
+                Some(4.2),
+                Some(4.0),
+                Some(3.5),
+                Some(3.5),
+                Some(3.5),
+            ],
+        ),
+        (
+            "intersection",
+            "[ \"cone\" \"ball\" ]",
+            [
+                Some(4.0),
+                Some(5.0 - 0.64f64.sqrt()),
+                Some(4.0),
+                Some(5.0 - 0.84f64.sqrt()),
+                Some(5.0),
+                Some(cone),
+            ],
+        ),
+    ] {
+        let scene = write(
+            &d,
+            &format!("{op}.pbrt"),
+            &format!("WorldBegin\n{objects}Shape \"csg\" \"string operation\" \"{op}\" \"string operands\" {operands}\n"),
+        );
+        for m in ["qform", "hearn-baker-qform", "certified", "reference"] {
+            let o = succeeds(
+                bin()
+                    .arg("trace")
+                    .arg(&scene)
+                    .arg("--rays")
+                    .arg(&rays)
+                    .args(["--method", m]),
+            );
+            let got: Vec<Option<f64>> = stdout(&o)
+                .lines()
+                .skip(1)
+                .map(|l| {
+                    let f: Vec<&str> = l.split(',').collect();
+                    (f[1] == "1").then(|| f[2].parse().unwrap())
+                })
+                .collect();
+            assert_eq!(got.len(), expect.len(), "{op} {m}");
+            for (g, e) in got.iter().zip(&expect) {
+                match (g, e) {
+                    (Some(g), Some(e)) => assert!(
+                        (g - e).abs() <= 4.0 * f64::from(f32::EPSILON) * e,
+                        "{op} {m}: {got:?}, expected {expect:?}"
+                    ),
+                    (None, None) => {}
+                    _ => panic!("{op} {m}: {got:?}, expected {expect:?}"),
+                }
+            }
+        }
+    }
+    // the primitives: the ball 0, then the can's cylinder 1, bottom cap 2,
+    // top cap 3; down the axis, the union's top is the top cap
+    for m in ["qform", "reference"] {
+        let o = succeeds(
+            bin()
+                .arg("trace")
+                .arg(d.join("union.pbrt"))
+                .arg("--rays")
+                .arg(&rays)
+                .args(["--method", m]),
+        );
+        let first = stdout(&o).lines().nth(1).unwrap_or_default().to_string();
+        assert_eq!(first.split(',').nth(12), Some("3"), "{m}: {first}");
+    }
+    let bad = write(
+        &d,
+        "open.pbrt",
+        &format!("WorldBegin\n{}Shape \"csg\" \"string operation\" \"union\" \"string operands\" [ \"ball\" \"can\" ]\n", objects.replace("Shape \"disk\" \"float radius\" [ 0.5 ] \"float height\" [ 1.5 ]\n", "")),
+    );
+    fails_with(
+        bin().arg("trace").arg(&bad).arg("--rays").arg(&rays),
+        "operand \"can\" is not a closed solid: a cylinder alone bounds no solid",
+    );
 }

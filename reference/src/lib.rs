@@ -72,8 +72,8 @@ pub use interval::{Iv, Rounded};
 /// The arbitrary-precision crate the answers are computed with.
 pub use nurbs::{correctly_rounded, nurbs_point, NurbsPoint, NurbsQuery};
 pub use quadric::{
-    distance_to_surface, intersect, intersect_with, Answer, Classification, HitValues, Miss,
-    Precision, Query, RayIn, Root, ShapeIn,
+    crossings, distance_to_surface, intersect, intersect_with, Answer, Classification, HitValues,
+    Miss, Precision, QuadricCrossing, Query, RayIn, Root, ShapeIn,
 };
 pub use rug;
 pub use subdiv::{

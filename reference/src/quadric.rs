@@ -580,6 +580,74 @@ fn attempt(s: &Setup, prec: u32) -> Option<Answer> {
     Some(miss(Miss::Clipped, prec))
 }
 
+/// One crossing of a quadric's (clipped) surface along a ray, for
+/// constructive solid geometry: see [`crossings`].
+#[derive(Clone, Debug)]
+pub struct QuadricCrossing {
+    /// `t`, correctly rounded.
+    pub t: Rounded,
+    /// `t`, exactly.
+    pub t_exact: Surd,
+    /// Whether the shape's implicit function (`x² + y² + z² − r²` for the
+    /// sphere, `x² + y² − r²` for the cylinder, the cone's `x² + y² −
+    /// (r/h)²(h − z)²`, `z − h` for the disk, in object space) rises along
+    /// the ray there: the ray leaves the quadric's inside (or goes up
+    /// through a disk).
+    pub rising: bool,
+}
+
+/// Every root of the ray equation at `t > 0` (the query's `tmax` is not
+/// applied) that survives the clipping, increasing: each with its exact
+/// and correctly rounded `t` and the direction the implicit function
+/// changes in. A double root (the ray tangent) crosses nothing.
+pub fn crossings(query: &Query) -> Result<Vec<QuadricCrossing>, ReferenceError> {
+    let s = setup(query)?;
+    // the sign of F' at each root: a quadratic's leading coefficient (F
+    // falls between two roots when it is positive), a disk's d_z
+    let slope_up = match s.shape.equation(&s.o_obj, &s.d_obj) {
+        Equation::None => return Ok(Vec::new()),
+        Equation::Linear(_) => vec![s.d_obj[2].cmp0() == Ordering::Greater],
+        Equation::Quadratic(a, b, _) => {
+            if a.cmp0() == Ordering::Equal {
+                vec![b.cmp0() == Ordering::Greater]
+            } else if s.roots.len() == 2 {
+                let up = a.cmp0() == Ordering::Greater;
+                vec![!up, up]
+            } else {
+                return Ok(Vec::new());
+            }
+        }
+    };
+    let prec = Precision::default();
+    let mut p = prec.start.max(32);
+    'attempt: loop {
+        let mut out = Vec::new();
+        for (t, &rising) in s.roots.iter().zip(&slope_up) {
+            if t.sign() != Ordering::Greater {
+                continue;
+            }
+            let pt: [Surd; 3] = std::array::from_fn(|i| {
+                Surd::rational(s.o_obj[i].clone(), &s.radicand).add(&t.scale(&s.d_obj[i]))
+            });
+            let (Some((clipped, _)), Some(rt)) = (clip(&s, &pt, p), t.enclose(p).round()) else {
+                if p >= prec.cap {
+                    return Err(ReferenceError::Undecided { precision: p });
+                }
+                p = (p * 2).min(prec.cap);
+                continue 'attempt;
+            };
+            if !clipped {
+                out.push(QuadricCrossing {
+                    t: rt,
+                    t_exact: t.clone(),
+                    rising,
+                });
+            }
+        }
+        return Ok(out);
+    }
+}
+
 fn exact_value(n: i32) -> Rounded {
     Rounded {
         f32: n as f32,

@@ -9,17 +9,20 @@
 //!
 //! Each operand is a named object (`ObjectBegin`), placed by the transform
 //! at the `csg` directive as an `ObjectInstance` would be: the solid its
-//! shapes bound. An operand's shapes must be closed surfaces: full spheres,
-//! shapes whose triangle mesh is closed (every edge met by two triangles,
-//! once each way round: meshes, Menger sponges, closed subdivision
-//! surfaces), or `csg` shapes themselves. Anything else (a cylinder without
-//! caps, a disk, a partial sphere) is an error at the directive: it bounds
-//! no solid.
+//! shapes bound. An operand's shapes must be closed surfaces (full spheres,
+//! shapes whose triangle mesh is closed: every edge met by two triangles,
+//! once each way round, as meshes, Menger sponges and closed subdivision
+//! surfaces; `csg` shapes themselves), or one capped quadric: a full
+//! cylinder with a full disk at `zmin` and one at `zmax`, or a full cone
+//! with a full disk at its base, under one transform. Anything else (a
+//! cylinder without caps, a disk, a partial sphere) is an error at the
+//! directive: it bounds no solid.
 //!
 //! A ray is answered from every crossing of each operand's surfaces along
-//! it, `t > 0`, each an entry or an exit (for a mesh, by the side of its
-//! outward normal the ray comes from; the winding's orientation is taken
-//! from the sign of the enclosed volume). An operand's state along the ray
+//! it, `t > 0`, each an entry or an exit (for a quadric, by the direction
+//! its implicit function changes in; for a mesh, by the side of its outward
+//! normal the ray comes from, the winding's orientation taken from the sign
+//! of the enclosed volume). An operand's state along the ray
 //! is set by its last crossing (so two hits at an edge shared by two
 //! triangles count once), and before the first by whether that one is an
 //! exit. Crossings at the same `t` are taken together; the first `t` at
@@ -101,6 +104,73 @@ pub struct Csg {
     bound: Bounds3,
 }
 
+/// A capped cylinder (a full cylinder and two full disks closing it at
+/// `zmin` and `zmax`) or a capped cone (a full cone and a full disk at its
+/// base), all under one transform: the sign of each surface's outward side
+/// relative to its implicit function (1 for the side and a top cap, whose
+/// outside is where the function is positive; −1 for a bottom cap). `None`
+/// for any other set of shapes.
+fn capped(shapes: &[Arc<dyn Shape>]) -> Option<Vec<f32>> {
+    let full = |phimax: f32| phimax >= std::f32::consts::TAU;
+    let first = shapes.first()?;
+    let m = first.common().object_to_world.matrix().to_cols_array();
+    if shapes
+        .iter()
+        .any(|s| s.common().object_to_world.matrix().to_cols_array() != m)
+    {
+        return None;
+    }
+    // the side, and where its caps must be (height, radius, sign)
+    let mut caps: Vec<(f32, f32, f32)> = Vec::new();
+    let mut side = None;
+    for (i, s) in shapes.iter().enumerate() {
+        match s.kind() {
+            ShapeKind::Cylinder(c) if side.is_none() => {
+                let c = c.surface();
+                if !full(c.phimax) {
+                    return None;
+                }
+                side = Some(i);
+                caps = vec![(c.zmin, c.radius, -1.0), (c.zmax, c.radius, 1.0)];
+            }
+            ShapeKind::Cone(c) if side.is_none() => {
+                let c = c.surface();
+                if !full(c.phimax) {
+                    return None;
+                }
+                side = Some(i);
+                caps = vec![(0.0, c.radius, -1.0)];
+            }
+            _ => {}
+        }
+    }
+    let side = side?;
+    if shapes.len() != caps.len() + 1 {
+        return None;
+    }
+    let mut signs = vec![1.0; shapes.len()];
+    let mut used = vec![false; caps.len()];
+    for (i, s) in shapes.iter().enumerate() {
+        if i == side {
+            continue;
+        }
+        let ShapeKind::Disk(d) = s.kind() else {
+            return None;
+        };
+        let d = d.surface();
+        if !full(d.phimax) || d.inner_radius != 0.0 {
+            return None;
+        }
+        let k = caps
+            .iter()
+            .enumerate()
+            .position(|(k, c)| !used[k] && c.0 == d.height && c.1 == d.radius)?;
+        used[k] = true;
+        signs[i] = caps[k].2;
+    }
+    Some(signs)
+}
+
 /// Whether a shape bounds a solid, and the sign of its mesh's winding
 /// (1: counter-clockwise seen from outside). Errors say why not.
 fn closed(shape: &dyn Shape) -> Result<f32, String> {
@@ -128,10 +198,11 @@ fn closed(shape: &dyn Shape) -> Result<f32, String> {
                 format!("its {} is not a closed mesh (an edge is not met by two triangles, once each way round)", shape.name())
             })
         }
-        ShapeKind::Cylinder(_)
-        | ShapeKind::Disk(_)
-        | ShapeKind::Cone(_)
-        | ShapeKind::Paraboloid(_)
+        ShapeKind::Cylinder(_) | ShapeKind::Disk(_) | ShapeKind::Cone(_) => Err(format!(
+            "a {} alone bounds no solid (a full cylinder takes a full disk at zmin and at zmax, a full cone one at its base, under the same transform)",
+            shape.name()
+        )),
+        ShapeKind::Paraboloid(_)
         | ShapeKind::Hyperboloid(_)
         | ShapeKind::Surfels(_)
         | ShapeKind::Instance(_) => Err(format!(
@@ -216,15 +287,21 @@ impl Csg {
             let children = solid
                 .refine_shapes()
                 .map_err(|e| site.err(format!("Shape \"csg\": operand \"{name}\": {e}")))?;
-            let mut outward = Vec::with_capacity(children.shapes.len());
-            for s in &children.shapes {
-                let sign = closed(s.as_ref()).map_err(|why| {
-                    site.err(format!(
-                        "Shape \"csg\": operand \"{name}\" is not a closed solid: {why}"
-                    ))
-                })?;
-                outward.push(sign);
-            }
+            let outward = match capped(&children.shapes) {
+                Some(signs) => signs,
+                None => {
+                    let mut outward = Vec::with_capacity(children.shapes.len());
+                    for s in &children.shapes {
+                        let sign = closed(s.as_ref()).map_err(|why| {
+                            site.err(format!(
+                                "Shape \"csg\": operand \"{name}\" is not a closed solid: {why}"
+                            ))
+                        })?;
+                        outward.push(sign);
+                    }
+                    outward
+                }
+            };
             let o = Operand {
                 name: name.clone(),
                 solid,
@@ -310,7 +387,7 @@ impl Csg {
     }
 }
 
-/// How many primitive numbers a surface takes: one for a sphere, its
+/// How many primitive numbers a surface takes: one for a quadric, its
 /// file's triangles for a mesh, both operands' for a csg shape.
 fn prims_of(s: &dyn Shape) -> u32 {
     match s.kind() {
@@ -320,7 +397,12 @@ fn prims_of(s: &dyn Shape) -> u32 {
             .filter_map(|(_, v)| v.last().map(|(s, f, _)| f + prims_of(s.as_ref())))
             .max()
             .unwrap_or(0),
-        ShapeKind::Sphere(_) => 1,
+        ShapeKind::Sphere(_)
+        | ShapeKind::Cylinder(_)
+        | ShapeKind::Disk(_)
+        | ShapeKind::Cone(_)
+        | ShapeKind::Paraboloid(_)
+        | ShapeKind::Hyperboloid(_) => 1,
         _ => s
             .refine()
             .ok()
@@ -329,14 +411,34 @@ fn prims_of(s: &dyn Shape) -> u32 {
     }
 }
 
+/// A quadric's crossings as a solid's: entering where the implicit
+/// function falls, for a surface whose outside is where it is positive
+/// (`sign` 1), or where it rises (`sign` −1, a bottom cap).
+fn from_rising(v: Vec<(Hit, bool)>, sign: f32) -> Vec<Crossing> {
+    v.into_iter()
+        .map(|(hit, rising)| Crossing {
+            hit: outward(hit, sign),
+            entering: rising == (sign < 0.0),
+        })
+        .collect()
+}
+
+/// The hit with its normal turned out of the solid where the surface's
+/// own normal points in (`sign` −1: a bottom cap, an inward-wound mesh).
+pub(crate) fn outward(mut hit: Hit, sign: f32) -> Hit {
+    if sign < 0.0 {
+        hit.dg.n = -hit.dg.n;
+    }
+    hit
+}
+
 /// The crossings of one closed surface, nearest first.
 fn surface_crossings(s: &dyn Shape, ray: &Ray, method: Method, sign: f32) -> Vec<Crossing> {
     let mut out: Vec<Crossing> = match s.kind() {
-        ShapeKind::Sphere(q) => q
-            .crossings(ray, method)
-            .into_iter()
-            .map(|(hit, entering)| Crossing { hit, entering })
-            .collect(),
+        ShapeKind::Sphere(q) => from_rising(q.crossings(ray, method), sign),
+        ShapeKind::Cylinder(q) => from_rising(q.crossings(ray, method), sign),
+        ShapeKind::Cone(q) => from_rising(q.crossings(ray, method), sign),
+        ShapeKind::Disk(q) => from_rising(q.crossings(ray, method), sign),
         ShapeKind::Csg(c) => c.crossings(ray, method),
         _ => {
             let Ok(data) = s.refine() else {
@@ -352,7 +454,7 @@ fn surface_crossings(s: &dyn Shape, ray: &Ray, method: Method, sign: f32) -> Vec
                     let n = (b - a).cross(c - a) * sign;
                     let dn = ray.d.dot(n);
                     (dn != 0.0).then_some(Crossing {
-                        hit,
+                        hit: outward(hit, sign),
                         entering: dn < 0.0,
                     })
                 })
@@ -511,8 +613,7 @@ mod exact {
     use crate::shapes::{Shape, ShapeKind, Triangle};
     use ulpray_reference::rug::Rational;
     use ulpray_reference::{
-        intersect, intersect_triangle, Query, RayIn, ReferenceError, ShapeIn, TriangleClass,
-        TriangleQuery,
+        intersect_triangle, Query, RayIn, ReferenceError, ShapeIn, TriangleClass, TriangleQuery,
     };
 
     /// One exact crossing: `t` correctly rounded (`key`, its `f64`), exactly
@@ -520,7 +621,7 @@ mod exact {
     #[derive(Clone, Debug)]
     pub(super) struct ExactCrossing {
         pub key: f64,
-        pub exact: Option<Rational>,
+        pub exact: ExactT,
         pub crossing: Crossing,
     }
 
@@ -532,6 +633,78 @@ mod exact {
             self.crossing = self.crossing.at_result(entering, flip);
             self
         }
+    }
+
+    /// A crossing's `t` exactly, where known.
+    #[derive(Clone, Debug)]
+    pub(super) enum ExactT {
+        /// A triangle's: a rational.
+        Rational(Rational),
+        /// A quadric's root: `a + b√d`.
+        Surd(ulpray_reference::Surd),
+        /// Not known.
+        None,
+    }
+
+    /// The order of two exact `t`, where it can be told.
+    fn order(x: &ExactT, y: &ExactT) -> Option<std::cmp::Ordering> {
+        match (x, y) {
+            (ExactT::Rational(a), ExactT::Rational(b)) => Some(a.cmp(b)),
+            (ExactT::Surd(a), ExactT::Rational(b)) => Some(a.cmp_rational(b)),
+            (ExactT::Rational(a), ExactT::Surd(b)) => Some(b.cmp_rational(a).reverse()),
+            (ExactT::Surd(a), ExactT::Surd(b)) if a.d == b.d => {
+                let diff = ulpray_reference::Surd {
+                    a: Rational::from(&a.a - &b.a),
+                    b: Rational::from(&a.b - &b.b),
+                    d: a.d.clone(),
+                };
+                Some(diff.sign())
+            }
+            _ => None,
+        }
+    }
+
+    /// The shape's parameters for the reference, for a quadric a csg
+    /// operand may have.
+    fn quadric_in(s: &dyn Shape) -> Option<ShapeIn> {
+        Some(match s.kind() {
+            ShapeKind::Sphere(q) => {
+                let f = q.surface();
+                ShapeIn::Sphere {
+                    radius: f.radius,
+                    zmin: f.zmin,
+                    zmax: f.zmax,
+                    phimax: f.phimax,
+                }
+            }
+            ShapeKind::Cylinder(q) => {
+                let f = q.surface();
+                ShapeIn::Cylinder {
+                    radius: f.radius,
+                    zmin: f.zmin,
+                    zmax: f.zmax,
+                    phimax: f.phimax,
+                }
+            }
+            ShapeKind::Cone(q) => {
+                let f = q.surface();
+                ShapeIn::Cone {
+                    height: f.height,
+                    radius: f.radius,
+                    phimax: f.phimax,
+                }
+            }
+            ShapeKind::Disk(q) => {
+                let f = q.surface();
+                ShapeIn::Disk {
+                    height: f.height,
+                    radius: f.radius,
+                    inner_radius: f.inner_radius,
+                    phimax: f.phimax,
+                }
+            }
+            _ => return None,
+        })
     }
 
     fn undecided() -> ExactError {
@@ -553,47 +726,46 @@ mod exact {
     ) -> Result<Vec<ExactCrossing>, ExactError> {
         let mut out = Vec::new();
         match s.kind() {
-            ShapeKind::Sphere(q) => {
-                let sf = q.surface();
+            ShapeKind::Sphere(_)
+            | ShapeKind::Cylinder(_)
+            | ShapeKind::Cone(_)
+            | ShapeKind::Disk(_) => {
+                let Some(shape_in) = quadric_in(s) else {
+                    return Ok(out);
+                };
                 let query = Query {
                     ray: RayIn {
                         o: ray.o.to_array(),
                         d: ray.d.to_array(),
                         tmax: f32::INFINITY,
                     },
-                    shape: ShapeIn::Sphere {
-                        radius: sf.radius,
-                        zmin: sf.zmin,
-                        zmax: sf.zmax,
-                        phimax: sf.phimax,
-                    },
+                    shape: shape_in,
                     object_to_world: s.common().object_to_world.matrix().to_cols_array(),
                     reverse_orientation: s.common().reverse_orientation,
                 };
-                let a = intersect(&query).map_err(ExactError::Reference)?;
-                if let [Some(r0), Some(r1)] = a.roots {
-                    if r0.f64 == r1.f64 {
-                        if a.hit.is_some() {
-                            return Err(undecided());
-                        }
-                    } else {
-                        for (r, entering) in [(r0, true), (r1, false)] {
-                            if r.f64 > 0.0 {
-                                let dg = q.surface_geometry(ray.at(r.f32));
-                                let hit = Hit {
-                                    t: r.f32,
-                                    dg,
-                                    p_error: None,
-                                    barycentric: None,
-                                };
-                                out.push(ExactCrossing {
-                                    key: r.f64,
-                                    exact: None,
-                                    crossing: Crossing { hit, entering },
-                                });
-                            }
-                        }
-                    }
+                for x in ulpray_reference::crossings(&query).map_err(ExactError::Reference)? {
+                    let p = ray.at(x.t.f32);
+                    let dg = match s.kind() {
+                        ShapeKind::Sphere(q) => q.surface_geometry(p),
+                        ShapeKind::Cylinder(q) => q.surface_geometry(p),
+                        ShapeKind::Cone(q) => q.surface_geometry(p),
+                        ShapeKind::Disk(q) => q.surface_geometry(p),
+                        _ => continue,
+                    };
+                    let hit = Hit {
+                        t: x.t.f32,
+                        dg,
+                        p_error: None,
+                        barycentric: None,
+                    };
+                    out.push(ExactCrossing {
+                        key: x.t.f64,
+                        exact: ExactT::Surd(x.t_exact),
+                        crossing: Crossing {
+                            hit: super::outward(hit, sign),
+                            entering: x.rising == (sign < 0.0),
+                        },
+                    });
                 }
             }
             ShapeKind::Csg(c) => out = result(c, ray)?,
@@ -645,9 +817,9 @@ mod exact {
                     };
                     out.push(ExactCrossing {
                         key: t.f64,
-                        exact: a.t_exact.clone(),
+                        exact: a.t_exact.clone().map_or(ExactT::None, ExactT::Rational),
                         crossing: Crossing {
-                            hit,
+                            hit: super::outward(hit, sign),
                             entering: side < 0,
                         },
                     });
@@ -673,13 +845,17 @@ mod exact {
             }
         }
         all.sort_by(|a, b| a.1.key.total_cmp(&b.1.key));
+        // crossings of two operands that round to the same f64: their
+        // exact order decides, and where it cannot be told (or they are not
+        // equal, which the grouping by f64 would hide), the answer is
+        // undecided
         for w in all.windows(2) {
             let ((oa, a), (ob, b)) = (&w[0], &w[1]);
-            if oa != ob && a.key == b.key {
-                let same = matches!((&a.exact, &b.exact), (Some(x), Some(y)) if x == y);
-                if !same {
-                    return Err(undecided());
-                }
+            if oa != ob
+                && a.key == b.key
+                && order(&a.exact, &b.exact) != Some(std::cmp::Ordering::Equal)
+            {
+                return Err(undecided());
             }
         }
         Ok(super::combine(c.op(), all, |x| x.key))
@@ -696,8 +872,8 @@ mod exact {
         } else if x.key > tmax || !ray.tmax.is_finite() {
             false
         } else {
-            let e = x.exact.as_ref().ok_or_else(undecided)?;
-            *e <= exact(ray.tmax)?
+            order(&x.exact, &ExactT::Rational(exact(ray.tmax)?)).ok_or_else(undecided)?
+                != std::cmp::Ordering::Greater
         };
         Ok(within.then_some((x.key, x.crossing.hit)))
     }

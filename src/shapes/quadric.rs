@@ -329,11 +329,12 @@ impl<S: Surface> Quadric<S> {
     }
 
     /// Every crossing of the ray with the surface at `t > 0` that survives
-    /// the clipping, nearest first, each with whether it is the entry
-    /// (the smaller root) or the exit: what a solid bounded by this surface
-    /// needs for constructive solid geometry. Roots by `method` for the
-    /// `f32` root methods, by the q-form for the others; a double root (the
-    /// ray tangent) crosses nothing.
+    /// the clipping, nearest first, each with whether the surface's
+    /// implicit function rises along the ray there (the ray leaves the
+    /// quadric's inside, or goes up through a disk): what a solid bounded
+    /// by this surface needs for constructive solid geometry. Roots by
+    /// `method` for the `f32` root methods, by the q-form for the others; a
+    /// double root (the ray tangent) crosses nothing.
     #[must_use]
     pub fn crossings(&self, ray: &Ray, method: Method) -> Vec<(Hit, bool)> {
         let method = match method.on_quadric() {
@@ -347,21 +348,28 @@ impl<S: Surface> Quadric<S> {
         let (world, k) = ray.unit_scaled_if(method.scales_the_ray());
         let (r, k2) = self.common.world_to_object().ray(&world).unit_scaled();
         let k = k.then(k2);
-        let Some((t0, t1)) = self.roots_f32(&r, method) else {
-            return Vec::new();
+        let (o, d) = (r.o.to_array(), r.d.to_array());
+        let roots: Vec<(f32, bool)> = match self.surface.equation::<f32>(o, d) {
+            Equation::None => Vec::new(),
+            Equation::Linear(t) => vec![(t, r.d.z > 0.0)],
+            Equation::Quadratic { a, .. } => match self.roots_f32(&r, method) {
+                Some((t0, t1)) if t0 < t1 => {
+                    let up = a > 0.0;
+                    vec![(t0, !up), (t1, up)]
+                }
+                _ => Vec::new(),
+            },
         };
-        if !(t0 < t1) {
-            return Vec::new();
-        }
-        [(t0, true), (t1, false)]
+        roots
             .into_iter()
-            .filter_map(|(t, entering)| {
+            .filter(|(t, _)| t.is_finite())
+            .filter_map(|(t, rising)| {
                 let mut b = self.select((t, t), f32::INFINITY, |t| self.on_surface(&r, t))?;
                 b.t = k.t(b.t);
                 if !(b.t > 0.0) {
                     return None;
                 }
-                Some((self.hit_of(b)?, entering))
+                Some((self.hit_of(b)?, rising))
             })
             .collect()
     }

@@ -442,13 +442,16 @@ pub fn pitfalls_markdown(
          - Into the boxes, no wrong hit, miss or surface; 22 `t` beyond 4 ulps (1 with \
          `hearn-baker-qform`).\n\
          - `certified` agrees with the exact answer on all 2,000 rays.\n\n\
-         **The exact answer and `certified`.** The reference gives every crossing: a \
-         sphere's two roots correctly rounded, each triangle's `t` and side (the sign of \
-         `d·n`) exactly. Those crossings go through the same interval logic as the `f32` \
+         **The exact answer and `certified`.** The reference gives every crossing exactly: \
+         a quadric's roots that survive its clipping (`ulpray_reference::crossings`, with \
+         the direction its implicit function changes in), each triangle's `t` and side (the \
+         sign of `d·n`). Those crossings go through the same interval logic as the `f32` \
          path, `shapes::csg::combine`. That logic is shared code, so the tests of \
-         hand-derived answers (tests/cli.rs, `csg_traces_by_every_method_and_the_reference`) \
-         are what check it. Two crossings of different operands that round to the same \
-         `f64`, not both exact, are left undecided, and none was in these runs.\n\n\
+         hand-derived answers (tests/cli.rs, `csg_traces_by_every_method_and_the_reference`, \
+         `csg_takes_capped_cylinders_and_cones`, `csg_nests`) are what check it. Crossings of \
+         two operands that round to the same `f64` are ordered exactly (roots as `a + b√d`, \
+         triangles as rationals). Where that cannot be told (two roots under different \
+         radicands), the ray is left undecided. None was in these runs.\n\n\
          The report's `csg_seams` family covers three shapes: the intersection, the \
          difference, and the union 10³ from the origin, rotated. Half its rays are aimed at \
          seams, half into the box:\n"
