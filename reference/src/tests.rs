@@ -367,3 +367,76 @@ fn agrees_with_a_plain_high_precision_formula() {
     }
     assert!(checked > 100, "only {checked} hits checked");
 }
+
+fn crossings_of(shape: ShapeIn, o: [f32; 3], d: [f32; 3]) -> Vec<(f64, bool)> {
+    crossings(&Query {
+        ray: RayIn {
+            o,
+            d,
+            tmax: 1.0, // not applied
+        },
+        shape,
+        object_to_world: ID,
+        reverse_orientation: false,
+    })
+    .unwrap()
+    .into_iter()
+    .map(|c| (c.t.f64, c.rising))
+    .collect()
+}
+
+/// Every crossing that survives the clipping, beyond `tmax` too: a
+/// cylinder's two sides along x (falling in, rising out), none above its
+/// z range; the far root alone when the near one is clipped; a cone
+/// entered from outside its nappe; a disk's single crossing, rising
+/// upward; a tangent ray, none.
+#[test]
+fn crossings_keep_every_unclipped_root() {
+    let cyl = ShapeIn::Cylinder {
+        radius: 1.0,
+        zmin: -1.0,
+        zmax: 1.0,
+        phimax: TAU32,
+    };
+    assert_eq!(
+        crossings_of(cyl, [-5.0, 0.0, 0.0], [1.0, 0.0, 0.0]),
+        [(4.0, false), (6.0, true)]
+    );
+    assert!(crossings_of(cyl, [-5.0, 0.0, 2.0], [1.0, 0.0, 0.0]).is_empty());
+    // x = −5 + 10t, z = z0 − 3t: the sides at t = 0.4 and 0.6; from z0 =
+    // 1.7 both are in range (z = 0.5, −0.1), from z0 = 2.3 the near one is
+    // at z = 1.1, clipped, and the far one (z = 0.5) stays
+    let both = crossings_of(cyl, [-5.0, 0.0, 1.7], [10.0, 0.0, -3.0]);
+    assert_eq!(both.len(), 2);
+    let lifted = crossings_of(cyl, [-5.0, 0.0, 2.3], [10.0, 0.0, -3.0]);
+    assert_eq!(lifted.len(), 1);
+    assert!(
+        (lifted[0].0 - 0.6).abs() < 1e-15 && lifted[0].1,
+        "{lifted:?}"
+    );
+    let cone = ShapeIn::Cone {
+        height: 2.0,
+        radius: 1.0,
+        phimax: TAU32,
+    };
+    // along x at z = 1: the cone's radius there is 0.5
+    assert_eq!(
+        crossings_of(cone, [-5.0, 0.0, 1.0], [1.0, 0.0, 0.0]),
+        [(4.5, false), (5.5, true)]
+    );
+    let disk = ShapeIn::Disk {
+        height: 0.5,
+        radius: 1.0,
+        inner_radius: 0.0,
+        phimax: TAU32,
+    };
+    assert_eq!(
+        crossings_of(disk, [0.0, 0.0, -1.0], [0.0, 0.0, 1.0]),
+        [(1.5, true)]
+    );
+    assert_eq!(
+        crossings_of(disk, [0.0, 0.0, 2.0], [0.0, 0.0, -1.0]),
+        [(1.5, false)]
+    );
+    assert!(crossings_of(sphere(), [-5.0, 1.0, 0.0], [1.0, 0.0, 0.0]).is_empty());
+}
