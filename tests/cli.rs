@@ -54,6 +54,27 @@ fn fails_with(cmd: &mut Command, needle: &str) {
     assert!(!err.contains("panicked"), "{err}");
 }
 
+/// `ulpray trace SCENE --rays RAYS --method M`, expected to succeed: per
+/// ray, `(t, primitive)` for a hit, `None` for a miss.
+fn traced(scene: &Path, rays: &Path, method: &str) -> Vec<Option<(f64, u32)>> {
+    let o = succeeds(
+        bin()
+            .arg("trace")
+            .arg(scene)
+            .arg("--rays")
+            .arg(rays)
+            .args(["--method", method]),
+    );
+    stdout(&o)
+        .lines()
+        .skip(1)
+        .map(|l| {
+            let f: Vec<&str> = l.split(',').collect();
+            (f[1] == "1").then(|| (f[2].parse().unwrap(), f[12].parse().unwrap()))
+        })
+        .collect()
+}
+
 const TRACE_SCENE: &str = r#"# a sphere, a disk under a mirror with ReverseOrientation, and a skipped curve
 WorldBegin
 Shape "sphere" "float radius" 1
@@ -2179,21 +2200,9 @@ fn fractals_trace_by_every_method_reference_and_embree() {
         "embree",
         "embree-robust",
     ] {
-        let o = succeeds(
-            bin()
-                .arg("trace")
-                .arg(&sponge)
-                .arg("--rays")
-                .arg(&rays)
-                .args(["--method", m]),
-        );
-        let got: Vec<Option<f32>> = stdout(&o)
-            .lines()
-            .skip(1)
-            .map(|l| {
-                let f: Vec<&str> = l.split(',').collect();
-                (f[1] == "1").then(|| f[2].parse::<f32>().unwrap())
-            })
+        let got: Vec<Option<f32>> = traced(&sponge, &rays, m)
+            .into_iter()
+            .map(|h| h.map(|(t, _)| t as f32))
             .collect();
         assert_eq!(got, expect, "{m}");
     }
@@ -2261,21 +2270,9 @@ fn surfels_trace_by_every_method_reference_and_embree() {
         "embree",
         "embree-robust",
     ] {
-        let o = succeeds(
-            bin()
-                .arg("trace")
-                .arg(&scene)
-                .arg("--rays")
-                .arg(&rays)
-                .args(["--method", m]),
-        );
-        let got: Vec<Option<(f32, u32)>> = stdout(&o)
-            .lines()
-            .skip(1)
-            .map(|l| {
-                let f: Vec<&str> = l.split(',').collect();
-                (f[1] == "1").then(|| (f[2].parse().unwrap(), f[12].parse().unwrap()))
-            })
+        let got: Vec<Option<(f32, u32)>> = traced(&scene, &rays, m)
+            .into_iter()
+            .map(|h| h.map(|(t, p)| (t as f32, p)))
             .collect();
         if m.starts_with("embree") {
             assert_eq!(got[..4], expect[..4], "{m}");
@@ -2350,21 +2347,9 @@ fn csg_traces_by_every_method_and_the_reference() {
             &format!("WorldBegin\n{objects}Shape \"csg\" \"string operation\" \"{op}\" \"string operands\" {operands}\n"),
         );
         for m in ["qform", "textbook", "watertight", "certified", "reference"] {
-            let o = succeeds(
-                bin()
-                    .arg("trace")
-                    .arg(&scene)
-                    .arg("--rays")
-                    .arg(&rays)
-                    .args(["--method", m]),
-            );
-            let got: Vec<Option<f64>> = stdout(&o)
-                .lines()
-                .skip(1)
-                .map(|l| {
-                    let f: Vec<&str> = l.split(',').collect();
-                    (f[1] == "1").then(|| f[2].parse().unwrap())
-                })
+            let got: Vec<Option<f64>> = traced(&scene, &rays, m)
+                .into_iter()
+                .map(|h| h.map(|(t, _)| t))
                 .collect();
             assert_eq!(got.len(), 3, "{op} {m}");
             for (g, e) in got.iter().zip(&expect) {
@@ -2429,22 +2414,9 @@ fn csg_nests() {
     );
     let expect = [(4.5f64, 1u32), (5.0 - 0.19f64.sqrt(), 0), (1.3, 0)];
     for m in ["qform", "certified", "reference"] {
-        let o = succeeds(
-            bin()
-                .arg("trace")
-                .arg(&scene)
-                .arg("--rays")
-                .arg(&rays)
-                .args(["--method", m]),
-        );
-        let got: Vec<(f64, u32)> = stdout(&o)
-            .lines()
-            .skip(1)
-            .map(|l| {
-                let f: Vec<&str> = l.split(',').collect();
-                assert_eq!(f[1], "1", "{m}: {l}");
-                (f[2].parse().unwrap(), f[12].parse().unwrap())
-            })
+        let got: Vec<(f64, u32)> = traced(&scene, &rays, m)
+            .into_iter()
+            .map(|h| h.unwrap_or_else(|| panic!("{m}: a miss")))
             .collect();
         assert_eq!(got.len(), 3, "{m}");
         for ((t, p), (te, pe)) in got.iter().zip(&expect) {
@@ -2512,21 +2484,9 @@ fn csg_takes_capped_cylinders_and_cones() {
             &format!("WorldBegin\n{objects}Shape \"csg\" \"string operation\" \"{op}\" \"string operands\" {operands}\n"),
         );
         for m in ["qform", "hearn-baker-qform", "certified", "reference"] {
-            let o = succeeds(
-                bin()
-                    .arg("trace")
-                    .arg(&scene)
-                    .arg("--rays")
-                    .arg(&rays)
-                    .args(["--method", m]),
-            );
-            let got: Vec<Option<f64>> = stdout(&o)
-                .lines()
-                .skip(1)
-                .map(|l| {
-                    let f: Vec<&str> = l.split(',').collect();
-                    (f[1] == "1").then(|| f[2].parse().unwrap())
-                })
+            let got: Vec<Option<f64>> = traced(&scene, &rays, m)
+                .into_iter()
+                .map(|h| h.map(|(t, _)| t))
                 .collect();
             assert_eq!(got.len(), expect.len(), "{op} {m}");
             for (g, e) in got.iter().zip(&expect) {
@@ -2544,16 +2504,8 @@ fn csg_takes_capped_cylinders_and_cones() {
     // the primitives: the ball 0, then the can's cylinder 1, bottom cap 2,
     // top cap 3; down the axis, the union's top is the top cap
     for m in ["qform", "reference"] {
-        let o = succeeds(
-            bin()
-                .arg("trace")
-                .arg(d.join("union.pbrt"))
-                .arg("--rays")
-                .arg(&rays)
-                .args(["--method", m]),
-        );
-        let first = stdout(&o).lines().nth(1).unwrap_or_default().to_string();
-        assert_eq!(first.split(',').nth(12), Some("3"), "{m}: {first}");
+        let first = traced(&d.join("union.pbrt"), &rays, m)[0];
+        assert_eq!(first.map(|h| h.1), Some(3), "{m}: {first:?}");
     }
     let bad = write(
         &d,

@@ -31,7 +31,7 @@
 //! for the subtracted operand of a difference). The operands' primitives
 //! are numbered one after the other, the first operand's first.
 
-use std::sync::{Arc, OnceLock};
+use std::sync::Arc;
 
 use super::{Instance, Shape, ShapeCommon, ShapeKind, ShapeSite, Triangle};
 use crate::geometry::{Bounds3, Ray};
@@ -86,13 +86,13 @@ pub struct Crossing {
     pub entering: bool,
 }
 
-/// One operand: the object placed, and per surface of it the sign that
-/// makes its mesh's normals point out (1 or −1; 1 for other surfaces).
+/// One operand: the object placed, and its surfaces in world space
+/// (numbered and signed once, at the directive).
 #[derive(Debug)]
 struct Operand {
     name: String,
     solid: Instance,
-    outward: OnceLock<Vec<f32>>,
+    surfaces: Vec<Surface>,
 }
 
 /// `Shape "csg"`: see the module.
@@ -101,6 +101,8 @@ pub struct Csg {
     common: ShapeCommon,
     op: CsgOp,
     operands: [Operand; 2],
+    // both operands' primitive numbers
+    prims: u32,
     bound: Bounds3,
 }
 
@@ -269,6 +271,8 @@ impl Csg {
         let o2w = site.common.object_to_world;
         let place = o2w.matrix().as_dmat4();
         let mut operands = Vec::with_capacity(2);
+        // the first primitive number of the operand being built
+        let mut next = 0u32;
         for name in &names {
             let proto = site.objects.get(name).cloned().ok_or_else(|| {
                 SceneError::at(
@@ -302,13 +306,22 @@ impl Csg {
                     outward
                 }
             };
-            let o = Operand {
+            let surfaces = children
+                .shapes
+                .iter()
+                .zip(&children.first_prim)
+                .zip(outward)
+                .map(|((s, &f), sign)| (s.clone(), next + f, sign))
+                .collect();
+            next += match (children.first_prim.last(), children.shapes.last()) {
+                (Some(&f), Some(s)) => f + prims_of(s.as_ref()),
+                _ => 0,
+            };
+            operands.push(Operand {
                 name: name.clone(),
                 solid,
-                outward: OnceLock::new(),
-            };
-            let _ = o.outward.set(outward);
-            operands.push(o);
+                surfaces,
+            });
         }
         let [a, b]: [Operand; 2] = operands
             .try_into()
@@ -329,6 +342,7 @@ impl Csg {
             common: site.common,
             op,
             operands: [a, b],
+            prims: next,
             bound,
         }))
     }
@@ -342,32 +356,16 @@ impl Csg {
     /// How many primitive numbers it takes (both operands').
     #[must_use]
     pub fn prims(&self) -> u32 {
-        prims_of(self)
+        self.prims
     }
 
     /// The operands' names and their surfaces in world space, each with the
     /// number its primitives start at in this shape (the first operand's
     /// from 0, the second's after them) and its outward sign.
-    #[must_use]
-    pub fn operands(&self) -> Vec<(String, Vec<Surface>)> {
-        let mut next = 0u32;
+    pub fn operands(&self) -> impl Iterator<Item = (&str, &[Surface])> {
         self.operands
             .iter()
-            .map(|o| {
-                let mut out = Vec::new();
-                if let Ok(c) = o.solid.refine_shapes() {
-                    let signs = o.outward.get().cloned().unwrap_or_default();
-                    for ((s, &f), sign) in c.shapes.iter().zip(&c.first_prim).zip(signs) {
-                        out.push((s.clone(), next + f, sign));
-                    }
-                    next += match (c.first_prim.last(), c.shapes.last()) {
-                        (Some(&f), Some(s)) => f + prims_of(s.as_ref()),
-                        _ => 0,
-                    };
-                }
-                (o.name.clone(), out)
-            })
-            .collect()
+            .map(|o| (o.name.as_str(), o.surfaces.as_slice()))
     }
 
     /// Every crossing of the result's boundary at `t > 0`, nearest first:
@@ -375,9 +373,9 @@ impl Csg {
     #[must_use]
     pub fn crossings(&self, ray: &Ray, method: Method) -> Vec<Crossing> {
         let mut all: Vec<(usize, Crossing)> = Vec::new();
-        for (k, (_, shapes)) in self.operands().into_iter().enumerate() {
+        for (k, (_, shapes)) in self.operands().enumerate() {
             for (s, first, sign) in shapes {
-                for mut c in surface_crossings(s.as_ref(), ray, method, sign) {
+                for mut c in surface_crossings(s.as_ref(), ray, method, *sign) {
                     c.hit.dg.prim += first;
                     all.push((k, c));
                 }
@@ -391,12 +389,7 @@ impl Csg {
 /// file's triangles for a mesh, both operands' for a csg shape.
 fn prims_of(s: &dyn Shape) -> u32 {
     match s.kind() {
-        ShapeKind::Csg(c) => c
-            .operands()
-            .iter()
-            .filter_map(|(_, v)| v.last().map(|(s, f, _)| f + prims_of(s.as_ref())))
-            .max()
-            .unwrap_or(0),
+        ShapeKind::Csg(c) => c.prims,
         ShapeKind::Sphere(_)
         | ShapeKind::Cylinder(_)
         | ShapeKind::Disk(_)
@@ -576,17 +569,16 @@ impl Shape for Csg {
         if hit.p_error.is_some() {
             return hit.p_error;
         }
-        for (_, shapes) in self.operands() {
-            for (s, first, _) in shapes {
-                let n = prims_of(s.as_ref()).max(1);
-                if hit.dg.prim >= first && hit.dg.prim < first + n {
-                    let mut h = *hit;
-                    h.dg.prim -= first;
-                    return s.spawn_error(&h);
-                }
-            }
-        }
-        None
+        // the surface whose numbers the primitive falls among: the last to
+        // start at or before it (surfaces are numbered in order)
+        let (s, first, _) = self
+            .operands()
+            .flat_map(|(_, v)| v.iter())
+            .take_while(|(_, first, _)| *first <= hit.dg.prim)
+            .last()?;
+        let mut h = *hit;
+        h.dg.prim -= first;
+        s.spawn_error(&h)
     }
 
     /// The operands' surface areas summed: an upper bound on the result's.
@@ -613,7 +605,7 @@ mod exact {
     use crate::shapes::{Shape, ShapeKind, Triangle};
     use ulpray_reference::rug::Rational;
     use ulpray_reference::{
-        intersect_triangle, Query, RayIn, ReferenceError, ShapeIn, TriangleClass, TriangleQuery,
+        intersect_triangle, Query, RayIn, ReferenceError, TriangleClass, TriangleQuery,
     };
 
     /// One exact crossing: `t` correctly rounded (`key`, its `f64`), exactly
@@ -664,49 +656,6 @@ mod exact {
         }
     }
 
-    /// The shape's parameters for the reference, for a quadric a csg
-    /// operand may have.
-    fn quadric_in(s: &dyn Shape) -> Option<ShapeIn> {
-        Some(match s.kind() {
-            ShapeKind::Sphere(q) => {
-                let f = q.surface();
-                ShapeIn::Sphere {
-                    radius: f.radius,
-                    zmin: f.zmin,
-                    zmax: f.zmax,
-                    phimax: f.phimax,
-                }
-            }
-            ShapeKind::Cylinder(q) => {
-                let f = q.surface();
-                ShapeIn::Cylinder {
-                    radius: f.radius,
-                    zmin: f.zmin,
-                    zmax: f.zmax,
-                    phimax: f.phimax,
-                }
-            }
-            ShapeKind::Cone(q) => {
-                let f = q.surface();
-                ShapeIn::Cone {
-                    height: f.height,
-                    radius: f.radius,
-                    phimax: f.phimax,
-                }
-            }
-            ShapeKind::Disk(q) => {
-                let f = q.surface();
-                ShapeIn::Disk {
-                    height: f.height,
-                    radius: f.radius,
-                    inner_radius: f.inner_radius,
-                    phimax: f.phimax,
-                }
-            }
-            _ => return None,
-        })
-    }
-
     fn undecided() -> ExactError {
         ExactError::Reference(ReferenceError::Undecided { precision: 53 })
     }
@@ -730,7 +679,7 @@ mod exact {
             | ShapeKind::Cylinder(_)
             | ShapeKind::Cone(_)
             | ShapeKind::Disk(_) => {
-                let Some(shape_in) = quadric_in(s) else {
+                let Some(shape_in) = crate::shapes::reference_shape_in(s) else {
                     return Ok(out);
                 };
                 let query = Query {
@@ -836,9 +785,9 @@ mod exact {
     /// are undecided unless both are exact and equal.
     pub(super) fn result(c: &Csg, ray: &Ray) -> Result<Vec<ExactCrossing>, ExactError> {
         let mut all: Vec<(usize, ExactCrossing)> = Vec::new();
-        for (k, (_, shapes)) in c.operands().into_iter().enumerate() {
+        for (k, (_, shapes)) in c.operands().enumerate() {
             for (s, first, sign) in shapes {
-                for mut x in crossings(s.as_ref(), ray, sign)? {
+                for mut x in crossings(s.as_ref(), ray, *sign)? {
                     x.crossing.hit.dg.prim += first;
                     all.push((k, x));
                 }

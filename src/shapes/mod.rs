@@ -51,6 +51,8 @@ pub use nurbs::{
     PBRT_DICE,
 };
 pub use paraboloid::Paraboloid;
+#[cfg(feature = "reference")]
+pub use quadric::reference_shape_in;
 pub use quadric::{BasicHit, Equation, Local, Quadric, Surface};
 pub use sphere::Sphere;
 pub use subdiv::{CatmullClark, LoopSubdiv};

@@ -69,60 +69,15 @@ pub enum Judge {
 /// The judge of `shape` (refining it if it refines). Errors: a refinement
 /// that fails.
 pub fn judge(shape: &dyn Shape) -> Result<Judge, VerifyError> {
-    let q = |s: ShapeIn| Ok(Judge::Quadric(s));
     match shape.kind() {
-        ShapeKind::Sphere(s) => {
-            let s = s.surface();
-            q(ShapeIn::Sphere {
-                radius: s.radius,
-                zmin: s.zmin,
-                zmax: s.zmax,
-                phimax: s.phimax,
-            })
-        }
-        ShapeKind::Cylinder(s) => {
-            let s = s.surface();
-            q(ShapeIn::Cylinder {
-                radius: s.radius,
-                zmin: s.zmin,
-                zmax: s.zmax,
-                phimax: s.phimax,
-            })
-        }
-        ShapeKind::Disk(s) => {
-            let s = s.surface();
-            q(ShapeIn::Disk {
-                height: s.height,
-                radius: s.radius,
-                inner_radius: s.inner_radius,
-                phimax: s.phimax,
-            })
-        }
-        ShapeKind::Cone(s) => {
-            let s = s.surface();
-            q(ShapeIn::Cone {
-                height: s.height,
-                radius: s.radius,
-                phimax: s.phimax,
-            })
-        }
-        ShapeKind::Paraboloid(s) => {
-            let s = s.surface();
-            q(ShapeIn::Paraboloid {
-                radius: s.radius,
-                zmin: s.zmin,
-                zmax: s.zmax,
-                phimax: s.phimax,
-            })
-        }
-        ShapeKind::Hyperboloid(s) => {
-            let s = s.surface();
-            q(ShapeIn::Hyperboloid {
-                p1: s.p1.to_array(),
-                p2: s.p2.to_array(),
-                phimax: s.phimax,
-            })
-        }
+        ShapeKind::Sphere(_)
+        | ShapeKind::Cylinder(_)
+        | ShapeKind::Disk(_)
+        | ShapeKind::Cone(_)
+        | ShapeKind::Paraboloid(_)
+        | ShapeKind::Hyperboloid(_) => crate::shapes::reference_shape_in(shape)
+            .map(Judge::Quadric)
+            .ok_or(VerifyError::Unsupported(shape.name())),
         ShapeKind::LoopSubdiv(_) | ShapeKind::CatmullClark(_) => {
             let data = shape.refine().map_err(VerifyError::Refinement)?;
             Ok(match exact_mesh(shape, &data) {
