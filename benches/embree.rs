@@ -16,104 +16,19 @@ use criterion::{criterion_group, criterion_main, BenchmarkId, Criterion, Through
 use glam::Vec3;
 use ulpray::embree::{Device, EmbreeScene, SceneBuilder, SceneConfig};
 use ulpray::geometry::{Ray, Transform};
-use ulpray::render::Camera;
-use ulpray::scene::{parse_file, CameraDesc, FilmDesc, Scene};
+use ulpray::scene::{CameraDesc, FilmDesc, Scene};
 use ulpray::shape::{Material, Primitive, ShapeId};
-use ulpray::shapes::{test_triangle, TriangleMesh};
+use ulpray::shapes::test_triangle;
 use ulpray::verify::catalog::Rng;
-use ulpray::verify::meshes::uv_sphere;
+use ulpray::verify::workload::{self, camera_rays, random_rays};
 use ulpray::Method;
 
-const N: usize = 4096;
+const N: usize = workload::RAYS;
 
-fn killeroo() -> Scene {
-    parse_file(
-        &Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/data/derived/killeroo-simple-mesh.pbrt"),
-    )
-    .unwrap()
-}
-
-/// A jittered sphere of `2·segments·(rings − 1)` triangles.
-fn big_mesh(rings: u32, segments: u32) -> Scene {
-    let m = TriangleMesh::new(
-        uv_sphere(rings, segments, 1.0, Vec3::ZERO, 0.01, 9),
-        Transform::IDENTITY,
-        false,
-        ShapeId(1),
-    )
-    .unwrap();
-    let prim = Primitive {
-        shape: Arc::new(m),
-        material: Material::default(),
-        emission: None,
-    };
-    let cam = CameraDesc {
-        world_to_camera: Transform::from_f64(
-            ulpray::geometry::build::look_at(
-                glam::DVec3::new(0.0, -3.0, 0.5),
-                glam::DVec3::ZERO,
-                glam::DVec3::Z,
-            )
-            .unwrap(),
-        )
-        .unwrap(),
-        fov: 45.0,
-        ..CameraDesc::default()
-    };
-    Scene::from_parts(
-        vec![prim],
-        vec![],
-        cam,
-        FilmDesc {
-            xres: 64,
-            yres: 64,
-            filename: None,
-        },
-    )
-}
-
-fn camera_rays(s: &Scene) -> Vec<Ray> {
-    let cam = Camera::new(&s.camera.unwrap_or_default(), &s.film);
-    let side = (N as f32).sqrt() as u32;
-    let (sx, sy) = (
-        s.film.xres as f32 / side as f32,
-        s.film.yres as f32 / side as f32,
-    );
-    (0..side * side)
-        .map(|i| {
-            cam.ray(
-                ((i % side) as f32 + 0.5) * sx,
-                ((i / side) as f32 + 0.5) * sy,
-            )
-        })
-        .collect()
-}
-
-fn random_rays(s: &Scene) -> Vec<Ray> {
-    let b = s.primitives.iter().fold(ulpray::Bounds3::EMPTY, |b, p| {
-        b.union(&p.shape.world_bound())
-    });
-    let (c, r) = (
-        b.centroid().as_dvec3(),
-        (b.diagonal().length() * 0.5) as f64,
-    );
-    let mut rng = Rng::new(4);
-    (0..N)
-        .map(|_| {
-            let o = c + rng.direction() * (r * 1.5);
-            let t = c + rng.direction() * (r * 0.5 * rng.unit());
-            Ray::new(o.as_vec3(), (t - o).as_vec3())
-        })
-        .collect()
-}
-
-/// The killeroo, the 523,264-triangle sphere and a 1,047,552-triangle one.
+/// The killeroo, the 523,264-triangle sphere and a 1,047,552-triangle one
+/// ([`ulpray::verify::workload`]).
 fn scenes() -> [(&'static str, Scene); 3] {
-    [
-        ("killeroo", killeroo()),
-        ("sphere523k", big_mesh(512, 512)),
-        ("sphere1m", big_mesh(1024, 512)),
-    ]
+    workload::scenes(Path::new(env!("CARGO_MANIFEST_DIR"))).unwrap()
 }
 
 fn throughput(c: &mut Criterion) {

@@ -20,16 +20,10 @@
 //! gathered in leaf order. The children run with `MALLOC_ARENA_MAX=1`, so
 //! that what the build threads freed is not kept in arenas of their own.
 
-use std::sync::Arc;
-
 use glam::Vec3;
 use ulpray::embree::{Device, EmbreeScene, SceneConfig};
-use ulpray::geometry::{Ray, Transform};
-use ulpray::scene::{CameraDesc, FilmDesc, Scene};
-use ulpray::shape::{Material, Primitive, ShapeId};
-use ulpray::shapes::Shape as _;
-use ulpray::shapes::TriangleMesh;
-use ulpray::verify::meshes::uv_sphere;
+use ulpray::geometry::Ray;
+use ulpray::scene::Scene;
 use ulpray::Method;
 
 extern "C" {
@@ -53,31 +47,17 @@ fn rss() -> u64 {
     pages * 4096
 }
 
+/// The benchmark's sphere ([`ulpray::verify::workload::big_mesh`]), its
+/// vertex and triangle counts.
 fn scene(rings: u32, segments: u32) -> (Scene, usize, usize) {
-    let input = uv_sphere(rings, segments, 1.0, Vec3::ZERO, 0.01, 9);
-    let m = TriangleMesh::new(input, Transform::IDENTITY, false, ShapeId(1)).unwrap_or_else(|e| {
+    let s = ulpray::verify::workload::big_mesh(rings, segments).unwrap_or_else(|e| {
         eprintln!("{e}");
         std::process::exit(1)
     });
-    let (nv, nt) = match m.refine() {
+    let (nv, nt) = match s.primitives[0].shape.refine() {
         Ok(d) => (d.p.len(), d.tris.len()),
         Err(_) => (0, 0),
     };
-    let prim = Primitive {
-        shape: Arc::new(m),
-        material: Material::default(),
-        emission: None,
-    };
-    let s = Scene::from_parts(
-        vec![prim],
-        vec![],
-        CameraDesc::default(),
-        FilmDesc {
-            xres: 1,
-            yres: 1,
-            filename: None,
-        },
-    );
     (s, nv, nt)
 }
 

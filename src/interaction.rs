@@ -116,6 +116,43 @@ pub fn unit(v: Vec3) -> Vec3 {
     (v / m).normalize_or_zero()
 }
 
+/// The nearest hit without its differential geometry: what a shadow-free
+/// visibility query or a differential test against Embree needs, and what
+/// `rtcIntersect1` answers (`t`, the geometry and primitive ids, the
+/// barycentrics, a geometric normal). Meshes answer it without building
+/// the differential geometry ([`Shape::intersect_basic`](crate::Shape::intersect_basic));
+/// its `t`, shape and primitive are those of the full [`Hit`].
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct NearestHit {
+    /// The ray parameter, `0 < t <= tmax`.
+    pub t: f32,
+    /// The shape hit.
+    pub shape: ShapeId,
+    /// The primitive's number within the shape (a triangle's index in the
+    /// file), as [`DifferentialGeometry::prim`].
+    pub prim: u32,
+    /// The barycentric coordinates of the hit, for a triangle.
+    pub barycentric: Option<[f32; 3]>,
+    /// A triangle's `(p0 − p2) × (p1 − p2)`, neither normalized nor
+    /// oriented (as Embree's `Ng`); another shape's unit normal, oriented as
+    /// the full hit's.
+    pub ng: Vec3,
+}
+
+impl NearestHit {
+    /// The basic part of a full hit (`ng` its unit normal).
+    #[must_use]
+    pub fn of(h: &Hit) -> NearestHit {
+        NearestHit {
+            t: h.t,
+            shape: h.dg.shape,
+            prim: h.dg.prim,
+            barycentric: h.barycentric,
+            ng: h.dg.n,
+        }
+    }
+}
+
 /// A hit: the ray parameter and the geometry there, in world space.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Hit {

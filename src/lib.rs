@@ -57,6 +57,6 @@ pub mod verify;
 
 pub use geometry::{Bounds3, Ray, Transform};
 pub use glam::Vec3;
-pub use interaction::{DifferentialGeometry, Hit};
+pub use interaction::{DifferentialGeometry, Hit, NearestHit};
 pub use method::Method;
 pub use shape::{Material, Primitive, Shape, ShapeCommon, ShapeError, ShapeId, ShapeKind};

@@ -7,7 +7,7 @@ use std::path::Path;
 use glam::{DVec3, Vec3};
 use ulpray::embree::{Device, EmbreeScene, SceneConfig};
 use ulpray::geometry::{spawn_ray, Ray};
-use ulpray::scene::{parse_file, Scene};
+use ulpray::scene::{parse_file, parse_source, Scene};
 use ulpray::verify::catalog::Rng;
 use ulpray::verify::meshes::{misses, watertight_cases};
 use ulpray::verify::scene_reference;
@@ -591,4 +591,78 @@ fn csg_seams_against_the_exact_answer() {
     assert!(undecided < 10, "{undecided}");
     // the demonstration: at a seam the f32 path picks by rounding
     assert!(wrong[0][0][0] + wrong[0][0][1] > 0, "{:?}", wrong[0][0]);
+}
+
+/// Two instances of a mesh object, and a mesh of its own.
+const INSTANCES: &str = r#"
+LookAt 0 -6 2  0 0 0  0 0 1
+Camera "perspective" "float fov" [ 40 ]
+Film "image" "integer xresolution" [ 64 ] "integer yresolution" [ 64 ]
+WorldBegin
+ObjectBegin "tent"
+  Shape "trianglemesh" "integer indices" [ 0 1 2  0 2 3  0 3 4 ]
+    "point P" [ 0 0 1  -1 -1 0  1 -1 0  1 1 0  -1 1 0 ]
+ObjectEnd
+AttributeBegin
+  Translate -1.2 0 0
+  ObjectInstance "tent"
+AttributeEnd
+AttributeBegin
+  Translate 1.2 0 0
+  Rotate 30 0 0 1
+  ObjectInstance "tent"
+AttributeEnd
+Shape "trianglemesh" "integer indices" [ 0 1 2  0 2 3 ]
+  "point P" [ -4 -4 -0.5  4 -4 -0.5  4 4 -0.5  -4 4 -0.5 ]
+WorldEnd
+"#;
+
+/// The basic query (`Scene::intersect_basic`, no differential geometry) is
+/// the full query's answer: the same primitive, `t`, shape, triangle and
+/// barycentrics on every ray, by every method, on the killeroo (meshes
+/// searched without building the geometry), a mesh scene with an instance
+/// and the default scene (shapes answering with their full hit); and a
+/// triangle's `ng` is the full hit's normal up to length and sign.
+#[test]
+fn the_basic_query_is_the_full_querys_answer() {
+    let root = Path::new(env!("CARGO_MANIFEST_DIR"));
+    let scenes = [
+        ("killeroo", killeroo()),
+        (
+            "fractals",
+            parse_file(&root.join("tests/data/derived/fractals.pbrt")).unwrap(),
+        ),
+        ("default", ulpray::scene::default_scene().unwrap()),
+        (
+            "instances",
+            parse_source(INSTANCES, "instances", root).unwrap(),
+        ),
+    ];
+    let mut compared = 0;
+    for (name, scene) in &scenes {
+        let mut rays = ulpray::verify::workload::camera_rays(scene);
+        rays.extend(ulpray::verify::workload::random_rays(scene));
+        for m in Method::ALL {
+            for r in rays
+                .iter()
+                .step_by(if m == Method::Certified { 7 } else { 1 })
+            {
+                let full = scene.intersect(r, m);
+                let basic = scene.intersect_basic(r, m);
+                let key_full = full.map(|(i, h)| (i, h.t, h.dg.shape, h.dg.prim, h.barycentric));
+                let key_basic = basic.map(|(i, h)| (i, h.t, h.shape, h.prim, h.barycentric));
+                assert_eq!(key_full, key_basic, "{name}, method {m}, ray {r:?}");
+                if let (Some((_, f)), Some((_, b))) = (full, basic) {
+                    let along = f.dg.n.normalize().dot(b.ng.normalize()).abs();
+                    assert!(
+                        along > 0.999,
+                        "{name}, method {m}, ray {r:?}: {f:?} / {b:?}"
+                    );
+                    compared += 1;
+                }
+            }
+        }
+    }
+    println!("{compared} hits compared");
+    assert!(compared > 10_000, "{compared}");
 }

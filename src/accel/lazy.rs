@@ -12,7 +12,7 @@ use glam::Vec3;
 use super::{BuildItem, WideBvh, WideBvh8};
 use crate::geometry::bounds::gamma;
 use crate::geometry::{Bounds3, Ray, Transform};
-use crate::interaction::{DifferentialGeometry, Hit};
+use crate::interaction::{DifferentialGeometry, Hit, NearestHit};
 use crate::method::Method;
 use crate::shapes::triangle::{unit_scaled_search, Nearest, RayTest};
 use crate::shapes::{MeshData, Shape, ShapeCommon, ShapeError, ShapeKind};
@@ -109,20 +109,63 @@ impl ShapesAccel {
 struct MeshAccel {
     data: Arc<MeshData>,
     bvh: WideBvh8,
-    verts: Vec<[Vec3; 3]>,
-    tri: Vec<u32>,
+    leaf: Vec<LeafTriangle>,
+}
+
+/// A triangle as a leaf holds it: its vertices and its number among the
+/// mesh's kept triangles side by side (40 bytes), so that the hit's number
+/// comes with the vertices tested rather than from a second array.
+#[derive(Clone, Copy, Debug)]
+struct LeafTriangle {
+    v: [Vec3; 3],
+    tri: u32,
 }
 
 impl MeshAccel {
     fn new(data: Arc<MeshData>) -> MeshAccel {
         let bvh = WideBvh8::build(&BuildItem::triangles(&data));
-        let tri: Vec<u32> = bvh.leaf_order().to_vec();
-        let verts = tri.iter().map(|&k| data.vertices(k as usize)).collect();
-        MeshAccel {
-            data,
-            bvh,
-            verts,
-            tri,
+        let leaf = bvh
+            .leaf_order()
+            .iter()
+            .map(|&k| LeafTriangle {
+                v: data.vertices(k as usize),
+                tri: k,
+            })
+            .collect();
+        let leaf = super::pages::on_huge_pages(leaf);
+        MeshAccel { data, bvh, leaf }
+    }
+
+    /// The nearest triangle of the search on `ray` (scaled as
+    /// [`unit_scaled_search`] scales it); `None` for an `alpha` 0 mesh.
+    fn nearest(&self, ray: &Ray, method: Method) -> Option<Nearest> {
+        if self.data.alpha_zero {
+            return None;
+        }
+        let mut best = Nearest::new(ray, method);
+        let tester = RayTest::new(ray, method);
+        self.bvh.traverse_leaves_prefetching(
+            ray,
+            |first, count| self.prefetch(first, count),
+            |first, count, tmax| {
+                for l in &self.leaf[first..first + count] {
+                    let [a, b, c] = l.v;
+                    if let Some(h) = tester.test(ray, a, b, c) {
+                        best.offer(&self.data, l.tri, l.v, h);
+                    }
+                }
+                Some(best.cull_t().unwrap_or(tmax))
+            },
+        );
+        Some(best)
+    }
+
+    /// Asks for the cache lines of the `count` triangles from position
+    /// `first` when their leaf is pushed: the leaves a ray meets are
+    /// fetched together, not one miss after another.
+    fn prefetch(&self, first: usize, count: usize) {
+        if let Some(run) = self.leaf.get(first..first + count) {
+            crate::accel::wide::prefetch_bytes(run);
         }
     }
 }
@@ -254,22 +297,22 @@ impl Shape for LazyAggregate {
             return self.shapes_for(ray)?.intersect(ray, method);
         }
         let m = self.accel_for(ray)?;
-        if m.data.alpha_zero {
-            return None;
+        unit_scaled_search(ray, method, |ray| m.nearest(ray, method)?.hit(&m.data))
+            .map(|h| self.shape.on_surface(ray, h))
+    }
+
+    /// A mesh's nearest hit without its differential geometry (the full
+    /// hit's basic part for an instance, or a shape that moves its hits).
+    fn intersect_basic(&self, ray: &Ray, method: Method) -> Option<NearestHit> {
+        if self.refines_to_shapes() || self.shape.moves_hits() {
+            return self.intersect(ray, method).map(|h| NearestHit::of(&h));
         }
-        unit_scaled_search(ray, method, |ray| {
-            let mut best = Nearest::new(ray, method);
-            let tester = RayTest::new(ray, method);
-            m.bvh.traverse_positions(ray, |pos, tmax| {
-                let [a, b, c] = m.verts[pos];
-                if let Some(h) = tester.test(ray, a, b, c) {
-                    best.offer(&m.data, m.tri[pos], h);
-                }
-                Some(best.cull_t().unwrap_or(tmax))
-            });
-            best.hit(&m.data)
-        })
-        .map(|h| self.shape.on_surface(ray, h))
+        let m = self.accel_for(ray)?;
+        unit_scaled_search(ray, method, |ray| m.nearest(ray, method)?.basic(&m.data))
+    }
+
+    fn moves_hits(&self) -> bool {
+        self.shape.moves_hits()
     }
 
     fn intersect_p(&self, ray: &Ray, method: Method) -> bool {
@@ -288,14 +331,20 @@ impl Shape for LazyAggregate {
         let ray = &ray;
         let mut hit = false;
         let tester = RayTest::new(ray, method);
-        m.bvh.traverse_positions(ray, |pos, tmax| {
-            let [a, b, c] = m.verts[pos];
-            if tester.test(ray, a, b, c).is_some() {
-                hit = true;
-                return None;
-            }
-            Some(tmax)
-        });
+        m.bvh.traverse_leaves_prefetching(
+            ray,
+            |first, count| m.prefetch(first, count),
+            |first, count, tmax| {
+                for l in &m.leaf[first..first + count] {
+                    let [a, b, c] = l.v;
+                    if tester.test(ray, a, b, c).is_some() {
+                        hit = true;
+                        return None;
+                    }
+                }
+                Some(tmax)
+            },
+        );
         hit
     }
 

@@ -13,10 +13,11 @@
 //! nodes, which is what meshes, instances and scenes are traced through.
 
 mod lazy;
+mod pages;
 mod wide;
 
 pub use lazy::LazyAggregate;
-pub use wide::{wide_lane_test, WideBvh, WideBvh8, WideBvhN};
+pub use wide::{wide_lane_tests, WideBvh, WideBvh8, WideBvhN};
 
 use crate::geometry::bounds::gamma;
 use crate::geometry::{Bounds3, Ray};

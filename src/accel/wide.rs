@@ -159,6 +159,67 @@ fn test_node<const W: usize>(n: &WideNode<W>, r: &RayLanes, tmax: f32) -> (u32, 
     (mask, near)
 }
 
+/// [`test_node`], or for an 8-wide node when `AVX` (the caller compiled
+/// for AVX) [`test_node8_avx`]: the same answer.
+#[inline(always)]
+fn test_lanes<const W: usize, const AVX: bool>(
+    n: &WideNode<W>,
+    r: &RayLanes,
+    tmax: f32,
+) -> (u32, [f32; W]) {
+    #[cfg(target_arch = "x86_64")]
+    if AVX && W == 8 {
+        // SAFETY: W is 8, so the node is a `WideNode<8>`; `AVX` is true only
+        // in `traverse_avx`, which runs on a processor with AVX.
+        let (mask, near8) =
+            unsafe { test_node8_avx(&*(n as *const WideNode<W>).cast::<WideNode<8>>(), r, tmax) };
+        let mut near = [0.0f32; W];
+        near[..8].copy_from_slice(&near8);
+        return (mask, near);
+    }
+    test_node(n, r, tmax)
+}
+
+/// [`test_node`] of an 8-wide node in one pass of AVX's eight lanes: lane
+/// for lane the same operations (AVX's `max`/`min` return their second
+/// operand on `NaN` as SSE's do, and the ordered `≤` is false on `NaN` as
+/// SSE's `cmple` is), so the same answer bit for bit.
+///
+/// # Safety
+/// The processor must have AVX.
+#[cfg(target_arch = "x86_64")]
+#[inline]
+#[target_feature(enable = "avx")]
+unsafe fn test_node8_avx(n: &WideNode<8>, r: &RayLanes, tmax: f32) -> (u32, [f32; 8]) {
+    use std::arch::x86_64::{
+        _mm256_add_ps, _mm256_cmp_ps, _mm256_load_ps, _mm256_max_ps, _mm256_min_ps,
+        _mm256_movemask_ps, _mm256_mul_ps, _mm256_set1_ps, _mm256_setzero_ps, _mm256_storeu_ps,
+        _mm256_sub_ps, _CMP_LE_OQ,
+    };
+    let mut near = [0.0f32; 8];
+    // SAFETY (of the loads and the store): each array of eight lanes is 32
+    // bytes at a multiple of 32 bytes from the node's start, which is
+    // 64-byte aligned; the store writes a local array of eight.
+    let m = _mm256_set1_ps(r.margin);
+    let scale = _mm256_set1_ps(far_scale());
+    let mut t0 = _mm256_setzero_ps();
+    let mut t1 = _mm256_set1_ps(tmax);
+    for a in 0..3 {
+        let lo = _mm256_sub_ps(_mm256_load_ps(n.lo[a].as_ptr()), m);
+        let hi = _mm256_add_ps(_mm256_load_ps(n.hi[a].as_ptr()), m);
+        let (np, fp) = if r.neg[a] { (hi, lo) } else { (lo, hi) };
+        let o = _mm256_set1_ps(r.o[a]);
+        let inv = _mm256_set1_ps(r.inv[a]);
+        let tn = _mm256_mul_ps(_mm256_sub_ps(np, o), inv);
+        let tf = _mm256_mul_ps(_mm256_mul_ps(_mm256_sub_ps(fp, o), inv), scale);
+        t0 = _mm256_max_ps(tn, t0);
+        t1 = _mm256_min_ps(tf, t1);
+    }
+    let mask = _mm256_movemask_ps(_mm256_cmp_ps::<_CMP_LE_OQ>(t0, t1)) as u32;
+    _mm256_storeu_ps(near.as_mut_ptr(), t0);
+    (mask, near)
+}
+
 /// The lanes' slab tests, one lane at a time (the same operations as the
 /// SSE2 version).
 #[cfg(not(target_arch = "x86_64"))]
@@ -189,24 +250,39 @@ fn test_node<const W: usize>(n: &WideNode<W>, r: &RayLanes, tmax: f32) -> (u32, 
     (mask, near)
 }
 
-/// Asks for the node's two cache lines ahead of its test: the children a
+/// Asks for the node's cache lines ahead of its test: the children a
 /// ray meets are fetched together, not one miss after another.
 #[inline]
 fn prefetch<const W: usize>(n: &WideNode<W>) {
+    prefetch_bytes(std::slice::from_ref(n));
+}
+
+/// Asks for every cache line of `items` (a hint: nothing is read, and on
+/// other targets than x86-64 nothing is done).
+#[inline]
+pub(crate) fn prefetch_bytes<T>(items: &[T]) {
     #[cfg(target_arch = "x86_64")]
     {
         use std::arch::x86_64::{_mm_prefetch, _MM_HINT_T0};
-        let p = (n as *const WideNode<W>).cast::<i8>();
-        // SAFETY: a prefetch is a hint that reads nothing; both addresses
-        // are inside the node (a multiple of 64 bytes, 64-byte aligned).
+        let p = items.as_ptr().cast::<i8>();
+        let bytes = std::mem::size_of_val(items);
+        // the first line of each 64 bytes from the start, and the last
+        // byte's line (the slice need not be aligned)
+        let mut at = 0;
+        // SAFETY: a prefetch is a hint that reads nothing, and every
+        // address is inside `items`.
         unsafe {
-            for line in 0..std::mem::size_of::<WideNode<W>>() / 64 {
-                _mm_prefetch(p.add(64 * line), _MM_HINT_T0);
+            while at < bytes {
+                _mm_prefetch(p.add(at), _MM_HINT_T0);
+                at += 64;
+            }
+            if bytes > 0 {
+                _mm_prefetch(p.add(bytes - 1), _MM_HINT_T0);
             }
         }
     }
     #[cfg(not(target_arch = "x86_64"))]
-    let _ = n;
+    let _ = items;
 }
 
 /// The 4-wide BVH, the one meshes, instances and scenes are traced through.
@@ -264,6 +340,7 @@ impl<const W: usize> WideBvhN<W> {
             }
         }
         wide.items = bin.items;
+        wide.nodes = super::pages::on_huge_pages(std::mem::take(&mut wide.nodes));
         wide
     }
 
@@ -315,9 +392,53 @@ impl<const W: usize> WideBvhN<W> {
     /// `visit(first, count, tmax)` tests the items at positions
     /// `first..first + count` (in [`WideBvhN::leaf_order`]) and returns the
     /// new `tmax` (smaller after a hit), or `None` to stop.
-    pub fn traverse_leaves(
+    pub fn traverse_leaves(&self, ray: &Ray, visit: impl FnMut(usize, usize, f32) -> Option<f32>) {
+        self.traverse_leaves_prefetching(ray, |_, _| {}, visit);
+    }
+
+    /// [`WideBvhN::traverse_leaves`], calling `prefetch_leaf(first, count)`
+    /// for each leaf the ray meets as it is pushed, before any of them is
+    /// visited: the caller asks for the cache lines of the leaf's items
+    /// there, so that their misses overlap.
+    pub fn traverse_leaves_prefetching(
         &self,
         ray: &Ray,
+        prefetch_leaf: impl Fn(usize, usize),
+        visit: impl FnMut(usize, usize, f32) -> Option<f32>,
+    ) {
+        #[cfg(target_arch = "x86_64")]
+        if W == 8 && std::arch::is_x86_feature_detected!("avx") {
+            // SAFETY: the processor has AVX (checked just above)
+            unsafe { self.traverse_avx(ray, prefetch_leaf, visit) };
+            return;
+        }
+        self.traverse_with::<false>(ray, prefetch_leaf, visit);
+    }
+
+    /// [`WideBvhN::traverse_with`] compiled for AVX, whose 8-wide nodes are
+    /// tested in one pass of 256-bit lanes ([`test_node8_avx`]); the
+    /// caller's closures are compiled into it.
+    ///
+    /// # Safety
+    /// The processor must have AVX.
+    #[cfg(target_arch = "x86_64")]
+    #[target_feature(enable = "avx")]
+    unsafe fn traverse_avx(
+        &self,
+        ray: &Ray,
+        prefetch_leaf: impl Fn(usize, usize),
+        visit: impl FnMut(usize, usize, f32) -> Option<f32>,
+    ) {
+        self.traverse_with::<true>(ray, prefetch_leaf, visit);
+    }
+
+    /// The traversal, its 8-wide node tests in AVX when `AVX` (only called
+    /// so from [`WideBvhN::traverse_avx`]).
+    #[inline(always)]
+    fn traverse_with<const AVX: bool>(
+        &self,
+        ray: &Ray,
+        prefetch_leaf: impl Fn(usize, usize),
         mut visit: impl FnMut(usize, usize, f32) -> Option<f32>,
     ) {
         if self.nodes.is_empty() {
@@ -332,7 +453,7 @@ impl<const W: usize> WideBvhN<W> {
         let mut at = 0usize;
         loop {
             let node = &self.nodes[at];
-            let (mut mask, near) = test_node(node, &lanes, tmax);
+            let (mut mask, near) = test_lanes::<W, AVX>(node, &lanes, tmax);
             // the lanes hit, sorted farthest first, pushed so that the
             // nearest comes off the stack first
             let base = stack.len();
@@ -349,6 +470,8 @@ impl<const W: usize> WideBvhN<W> {
                 };
                 if e.count == 0 {
                     prefetch(&self.nodes[e.child as usize]);
+                } else {
+                    prefetch_leaf(e.child as usize, e.count as usize);
                 }
                 // insertion by swaps (an insert moves the tail with a
                 // memmove call)
@@ -420,25 +543,39 @@ impl<const W: usize> WideBvhN<W> {
     }
 }
 
-/// The lane test of a box: whether the wide node test meets `b`, whose box
-/// sits in lane `lane` (of a 4-wide node for lanes 0 to 3, of an 8-wide
-/// node for 4 to 7, the second group of four) with the other lanes empty.
-/// For the property test that it answers as [`Bounds3::intersect_p`] does.
+/// The lane tests of a box: whether each wide node test meets `b`, whose
+/// box sits in lane `lane % 4` of a 4-wide node and lane `lane % 8` of an
+/// 8-wide one, the other lanes empty, with its entry distance, by name:
+/// the 4-wide and the 8-wide SSE2 tests (on x86-64; the lane loop
+/// elsewhere), and the 8-wide AVX test where the processor has AVX. For
+/// the property test that each answers as [`Bounds3::intersect_p`] does.
 #[must_use]
-pub fn wide_lane_test(b: &Bounds3, lane: usize, ray: &Ray, margin: f32) -> Option<f32> {
-    let lane = lane % 8;
-    if lane < 4 {
-        lane_in::<4>(b, lane, ray, margin)
-    } else {
-        lane_in::<8>(b, lane, ray, margin)
+pub fn wide_lane_tests(
+    b: &Bounds3,
+    lane: usize,
+    ray: &Ray,
+    margin: f32,
+) -> Vec<(&'static str, Option<f32>)> {
+    let lanes = RayLanes::new(ray, margin);
+    let answer =
+        |(mask, near): (u32, &[f32]), lane: usize| (mask & (1 << lane) != 0).then_some(near[lane]);
+    let mut n4 = WideNode::<4>::EMPTY;
+    n4.set(lane % 4, b, 0, 1);
+    let mut n8 = WideNode::<8>::EMPTY;
+    n8.set(lane % 8, b, 0, 1);
+    let (m4, near4) = test_node(&n4, &lanes, ray.tmax);
+    let (m8, near8) = test_node(&n8, &lanes, ray.tmax);
+    let mut out = vec![
+        ("4 wide", answer((m4, &near4), lane % 4)),
+        ("8 wide", answer((m8, &near8), lane % 8)),
+    ];
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx") {
+        // SAFETY: the processor has AVX (checked just above)
+        let (m, near) = unsafe { test_node8_avx(&n8, &lanes, ray.tmax) };
+        out.push(("8 wide, AVX", answer((m, &near), lane % 8)));
     }
-}
-
-fn lane_in<const W: usize>(b: &Bounds3, lane: usize, ray: &Ray, margin: f32) -> Option<f32> {
-    let mut n = WideNode::<W>::EMPTY;
-    n.set(lane, b, 0, 1);
-    let (mask, near) = test_node(&n, &RayLanes::new(ray, margin), ray.tmax);
-    (mask & (1 << lane) != 0).then_some(near[lane])
+    out
 }
 
 #[cfg(test)]

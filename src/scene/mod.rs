@@ -21,7 +21,7 @@ use std::sync::Arc;
 
 use crate::accel::{BuildItem, LazyAggregate, WideBvh};
 use crate::geometry::{Ray, Transform};
-use crate::interaction::Hit;
+use crate::interaction::{Hit, NearestHit};
 use crate::method::Method;
 use crate::shape::{Material, Primitive, Shape, ShapeId, ShapeKind};
 
@@ -526,46 +526,79 @@ impl Scene {
     /// by shape id).
     #[must_use]
     pub fn intersect(&self, ray: &Ray, method: Method) -> Option<(usize, Hit)> {
+        self.nearest(
+            ray,
+            method,
+            |s| s.intersect(ray, method),
+            |h| (h.t, h.dg.shape),
+        )
+    }
+
+    /// [`Scene::intersect`] without the differential geometry where the
+    /// shape can leave it out ([`Shape::intersect_basic`]): the same
+    /// primitive, `t`, shape and triangle, what `rtcIntersect1` answers.
+    #[must_use]
+    pub fn intersect_basic(&self, ray: &Ray, method: Method) -> Option<(usize, NearestHit)> {
+        self.nearest(
+            ray,
+            method,
+            |s| s.intersect_basic(ray, method),
+            |h| (h.t, h.shape),
+        )
+    }
+
+    /// The nearest of the primitives' answers `query` gives (`key`: its `t`
+    /// and shape), by the one rule of [`Scene::beats`], through the BVH.
+    fn nearest<H>(
+        &self,
+        ray: &Ray,
+        method: Method,
+        query: impl Fn(&dyn Shape) -> Option<H>,
+        key: impl Fn(&H) -> (f32, ShapeId),
+    ) -> Option<(usize, H)> {
         let certified = method == Method::Certified;
-        let mut best: Option<(usize, Hit)> = None;
+        let mut best: Option<(usize, H)> = None;
         self.bvh.traverse(ray, |i, tmax| {
             // The shape sees the ray's own tmax, not the current best: a method
             // whose acceptance depends on tmax (the interval method rejects a
             // root whose interval reaches past it) then gives the same answer
             // whatever order the BVH visits shapes in. The boxes still cull.
-            if let Some(h) = self.primitives[i].shape.intersect(ray, method) {
-                if self.beats(ray, method, (i, &h), best.as_ref()) {
+            if let Some(h) = query(self.primitives[i].shape.as_ref()) {
+                let b = best.as_ref().map(|(j, b)| (*j, key(b)));
+                if self.beats(ray, method, (i, key(&h)), b) {
                     best = Some((i, h));
                 }
             }
             Some(best.as_ref().map_or(tmax, |(_, b)| {
+                let t = key(b).0;
                 if certified {
-                    crate::numeric::next_up(b.t)
+                    crate::numeric::next_up(t)
                 } else {
-                    b.t
+                    t
                 }
             }))
         });
         best
     }
 
-    /// Whether primitive `i`'s hit `h` is nearer than the best so far: the
-    /// smaller `t`; at the same `t`, the smaller shape id, or for the
-    /// certified method the exactly nearer ([`Scene::exactly_nearer`]). The
-    /// one rule of [`Scene::intersect`] and [`Scene::intersect_brute_force`].
+    /// Whether primitive `i`'s hit at `t` on shape `shape` is nearer than
+    /// the best so far: the smaller `t`; at the same `t`, the smaller shape
+    /// id, or for the certified method the exactly nearer
+    /// ([`Scene::exactly_nearer`]). The one rule of [`Scene::intersect`],
+    /// [`Scene::intersect_basic`] and [`Scene::intersect_brute_force`].
     fn beats(
         &self,
         ray: &Ray,
         method: Method,
-        (i, h): (usize, &Hit),
-        best: Option<&(usize, Hit)>,
+        (i, (t, shape)): (usize, (f32, ShapeId)),
+        best: Option<(usize, (f32, ShapeId))>,
     ) -> bool {
         match best {
             None => true,
-            Some((j, b)) if method == Method::Certified && h.t == b.t && i != *j => {
-                self.exactly_nearer(ray, i, *j)
+            Some((j, (bt, _))) if method == Method::Certified && t == bt && i != j => {
+                self.exactly_nearer(ray, i, j)
             }
-            Some((_, b)) => h.t < b.t || (h.t == b.t && h.dg.shape < b.dg.shape),
+            Some((_, (bt, bshape))) => t < bt || (t == bt && shape < bshape),
         }
     }
 
@@ -615,7 +648,8 @@ impl Scene {
         let mut best: Option<(usize, Hit)> = None;
         for (i, p) in self.primitives.iter().enumerate() {
             if let Some(h) = p.shape.intersect(ray, method) {
-                if self.beats(ray, method, (i, &h), best.as_ref()) {
+                let b = best.as_ref().map(|(j, b)| (*j, (b.t, b.dg.shape)));
+                if self.beats(ray, method, (i, (h.t, h.dg.shape)), b) {
                     best = Some((i, h));
                 }
             }

@@ -438,9 +438,9 @@ impl Shape for Heightfield {
                     if k == u32::MAX {
                         continue;
                     }
-                    let [a, b, c] = data.vertices(k as usize);
+                    let v @ [a, b, c] = data.vertices(k as usize);
                     if let Some(h) = tester.test(ray, a, b, c) {
-                        best.offer(data, k, h);
+                        best.offer(data, k, v, h);
                     }
                 }
                 Some(best.cull_t().map_or(f64::MAX, f64::from))

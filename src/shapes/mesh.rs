@@ -161,9 +161,9 @@ pub fn intersect_all(data: &Arc<MeshData>, ray: &Ray, method: Method) -> Option<
         let mut best = Nearest::new(ray, method);
         let tester = super::triangle::RayTest::new(ray, method);
         for k in 0..data.tris.len() {
-            let [a, b, c] = data.vertices(k);
+            let v @ [a, b, c] = data.vertices(k);
             if let Some(h) = tester.test(ray, a, b, c) {
-                best.offer(data, k as u32, h);
+                best.offer(data, k as u32, v, h);
             }
         }
         best.hit(data)

@@ -67,7 +67,7 @@ use std::sync::Arc;
 
 use crate::geometry::{Bounds3, Ray, Transform};
 pub use crate::interaction::ShapeId;
-use crate::interaction::{DifferentialGeometry, Hit};
+use crate::interaction::{DifferentialGeometry, Hit, NearestHit};
 use crate::method::Method;
 use crate::params::{Loc, ParamSet, SceneError};
 
@@ -300,6 +300,20 @@ pub trait Shape: Send + Sync + fmt::Debug {
     /// Whether there is any hit with `0 < t <= ray.tmax`; never builds
     /// differential geometry.
     fn intersect_p(&self, ray: &Ray, method: Method) -> bool;
+
+    /// Whether [`Shape::on_surface`] may change a hit's `t` (a NURBS surface
+    /// with the `"surface"` intersector): then only the full hit knows it.
+    fn moves_hits(&self) -> bool {
+        false
+    }
+
+    /// The nearest hit of [`Shape::intersect`] without its differential
+    /// geometry, where the shape can leave it out (a mesh: the winner's
+    /// `t`, number and barycentrics, its normal from the vertices the
+    /// search already holds); by default the full hit's basic part.
+    fn intersect_basic(&self, ray: &Ray, method: Method) -> Option<NearestHit> {
+        self.intersect(ray, method).map(|h| NearestHit::of(&h))
+    }
 
     /// A per-axis bound, in world space, on how far the hit point `hit.dg.p`
     /// is from the shape's true surface, for spawning rays off it

@@ -723,6 +723,10 @@ impl Shape for Nurbs {
     /// the derivatives and the normal of the surface there (the normal on the
     /// side of the tessellation's); the hit itself where Newton's method
     /// does not converge, and with the `"mesh"` intersector.
+    fn moves_hits(&self) -> bool {
+        self.intersector != NurbsIntersector::Mesh
+    }
+
     fn on_surface(&self, ray: &Ray, hit: Hit) -> Hit {
         if self.intersector == NurbsIntersector::Mesh {
             return hit;

@@ -5,7 +5,7 @@ use glam::{DVec3, Vec2, Vec3};
 use super::mesh_data::MeshData;
 use crate::geometry::bounds::gamma;
 use crate::geometry::{coordinate_system, Bounds3, Ray, Transform};
-use crate::interaction::{DifferentialGeometry, Hit};
+use crate::interaction::{DifferentialGeometry, Hit, NearestHit};
 use crate::method::Method;
 
 /// One triangle of a [`TriangleMesh`](super::TriangleMesh): an index into
@@ -51,9 +51,11 @@ impl Triangle {
     }
 
     fn uvs(&self) -> [Vec2; 3] {
-        let v = self.data.tris[self.tri as usize];
         match &self.data.uv {
-            Some(uv) => [uv[v[0] as usize], uv[v[1] as usize], uv[v[2] as usize]],
+            Some(uv) => {
+                let v = self.data.tris[self.tri as usize];
+                [uv[v[0] as usize], uv[v[1] as usize], uv[v[2] as usize]]
+            }
             None => [
                 Vec2::new(0.0, 0.0),
                 Vec2::new(1.0, 0.0),
@@ -77,7 +79,14 @@ impl Triangle {
     /// for ReverseOrientation and a mirroring transform.
     #[must_use]
     pub fn geometry(&self, b: [f32; 3]) -> DifferentialGeometry {
-        let [p0, p1, p2] = self.vertices();
+        self.geometry_of(self.vertices(), b)
+    }
+
+    /// [`Triangle::geometry`] with the triangle's vertices given (a copy
+    /// the search already holds, so that the mesh's positions and indices
+    /// are not fetched again for a mesh without uv or normals).
+    #[must_use]
+    pub fn geometry_of(&self, [p0, p1, p2]: [Vec3; 3], b: [f32; 3]) -> DifferentialGeometry {
         let [uv0, uv1, uv2] = self.uvs();
         let (duv02, duv12) = (uv0 - uv2, uv1 - uv2);
         let (dp02, dp12) = (p0 - p2, p1 - p2);
@@ -122,8 +131,7 @@ impl Triangle {
     /// spawning a ray off the surface needs.
     #[must_use]
     pub fn point_error(&self, b: [f32; 3]) -> Vec3 {
-        let [p0, p1, p2] = self.vertices();
-        ((p0 * b[0]).abs() + (p1 * b[1]).abs() + (p2 * b[2]).abs()) * gamma(7)
+        point_error_of(self.vertices(), b)
     }
 
     fn shading_normal(&self, b: [f32; 3]) -> Option<Vec3> {
@@ -158,6 +166,11 @@ impl Triangle {
         let b2 = area(p0, p1, p) / total;
         [1.0 - b1 - b2, b1, b2]
     }
+}
+
+/// [`Triangle::point_error`] of the vertices `p`.
+fn point_error_of([p0, p1, p2]: [Vec3; 3], b: [f32; 3]) -> Vec3 {
+    ((p0 * b[0]).abs() + (p1 * b[1]).abs() + (p2 * b[2]).abs()) * gamma(7)
 }
 
 /// `normalize((p0 − p2) × (p1 − p2))`, in `f64` (the cross product of edges
@@ -240,15 +253,35 @@ fn cross_compensated([a, b, c]: [Vec3; 3]) -> DVec3 {
 /// very long or very short direction. The certified method's search sees
 /// the ray as it is ([`Ray::unit_scaled_if`]). The entry of every mesh
 /// search.
-pub(crate) fn unit_scaled_search(
+pub(crate) fn unit_scaled_search<H: HitT>(
     ray: &Ray,
     method: Method,
-    search: impl FnOnce(&Ray) -> Option<Hit>,
-) -> Option<Hit> {
+    search: impl FnOnce(&Ray) -> Option<H>,
+) -> Option<H> {
     let (r, k) = ray.unit_scaled_if(method.scales_the_ray());
     let mut h = search(&r)?;
-    h.t = k.t(h.t);
-    (h.t > 0.0 && h.t <= ray.tmax).then_some(h)
+    let t = h.t_mut();
+    *t = k.t(*t);
+    (*t > 0.0 && *t <= ray.tmax).then_some(h)
+}
+
+/// A search's answer with a ray parameter ([`unit_scaled_search`] scales
+/// it back).
+pub(crate) trait HitT {
+    /// The ray parameter.
+    fn t_mut(&mut self) -> &mut f32;
+}
+
+impl HitT for Hit {
+    fn t_mut(&mut self) -> &mut f32 {
+        &mut self.t
+    }
+}
+
+impl HitT for NearestHit {
+    fn t_mut(&mut self) -> &mut f32 {
+        &mut self.t
+    }
 }
 
 /// One triangle, given by its three vertices, by `method` (quadric methods
@@ -710,7 +743,7 @@ pub fn shading_at(
 /// ([`super::triangle_certified`]).
 #[derive(Clone, Copy, Debug, Default)]
 pub struct Nearest {
-    best: Option<(f32, u32, [f32; 3])>,
+    best: Option<(f32, u32, [f32; 3], [Vec3; 3])>,
     certified: Option<Ray>,
 }
 
@@ -725,9 +758,10 @@ impl Nearest {
         }
     }
 
-    /// Considers the hit `h` on kept triangle `k` of `data`.
-    pub fn offer(&mut self, data: &MeshData, k: u32, h: TriangleHit) {
-        let better = self.best.is_none_or(|(t, bk, _)| {
+    /// Considers the hit `h` on kept triangle `k` of `data`, whose vertices
+    /// are `v`.
+    pub fn offer(&mut self, data: &MeshData, k: u32, v: [Vec3; 3], h: TriangleHit) {
+        let better = self.best.is_none_or(|(t, bk, _, _)| {
             if h.t != t {
                 return h.t < t;
             }
@@ -745,14 +779,14 @@ impl Nearest {
             }
         });
         if better {
-            self.best = Some((h.t, k, h.b));
+            self.best = Some((h.t, k, h.b, v));
         }
     }
 
     /// The nearest `t` so far.
     #[must_use]
     pub fn t(&self) -> Option<f32> {
-        self.best.map(|(t, _, _)| t)
+        self.best.map(|(t, _, _, _)| t)
     }
 
     /// The `t` beyond which nothing need be visited: the nearest `t`, or for
@@ -768,21 +802,35 @@ impl Nearest {
         })
     }
 
+    /// The winner's basic hit ([`NearestHit`]): no differential geometry,
+    /// its normal `(p0 − p2) × (p1 − p2)` from the vertices offered.
+    #[must_use]
+    pub fn basic(&self, data: &MeshData) -> Option<NearestHit> {
+        let (t, k, b, [p0, p1, p2]) = self.best?;
+        Some(NearestHit {
+            t,
+            shape: data.common.id,
+            prim: data.file_index[k as usize],
+            barycentric: Some(b),
+            ng: (p0 - p2).cross(p1 - p2),
+        })
+    }
+
     /// The winner's hit, its differential geometry built once, here.
     #[must_use]
     pub fn hit(&self, data: &Arc<MeshData>) -> Option<Hit> {
-        let (t, k, b) = self.best?;
+        let (t, k, b, v) = self.best?;
         let tri = Triangle::new(data.clone(), k);
-        let mut dg = tri.geometry(b);
+        let mut dg = tri.geometry_of(v, b);
         let certified = self
             .certified
-            .and_then(|ray| super::triangle_certified::point(&ray, tri.vertices()));
+            .and_then(|ray| super::triangle_certified::point(&ray, v));
         let p_error = match certified {
             Some((p, e)) => {
                 dg.p = p;
                 e
             }
-            None => tri.point_error(b),
+            None => point_error_of(v, b),
         };
         Some(Hit {
             t,

@@ -24,6 +24,7 @@ pub mod refined;
 pub mod report;
 #[cfg(feature = "reference")]
 pub mod spawn;
+pub mod workload;
 
 #[cfg(feature = "reference")]
 pub use adapter::{

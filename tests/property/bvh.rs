@@ -141,16 +141,17 @@ proptest! {
         }
     }
 
-    /// The wide BVH's node test (4 and 8 lanes) answers as the scalar test
-    /// does, in every lane, with and without a margin: so it too never
-    /// rejects a box the exact test accepts.
+    /// The wide BVH's node tests (4 and 8 lanes in SSE2, 8 in AVX) answer
+    /// as the scalar test does, in every lane, with and without a margin:
+    /// so they too never reject a box the exact test accepts.
     #[test]
     fn wide_node_test_answers_as_the_scalar_test((b, r) in grazing_box(), lane in 0usize..8, m in prop_oneof![Just(0.0f32), 1e-7f32..1e-2]) {
         let scalar = b.intersect_p(&r, r.d.recip(), m).map(|(t0, _)| t0);
-        let wide = ulpray::accel::wide_lane_test(&b, lane, &r, m);
-        prop_assert_eq!(scalar.map(f32::to_bits), wide.map(f32::to_bits), "box {:?} ray {:?} lane {}", b, r, lane);
-        if exact_hits_box(&b, &r) {
-            prop_assert!(wide.is_some(), "box {b:?} ray {r:?}");
+        for (test, wide) in ulpray::accel::wide_lane_tests(&b, lane, &r, m) {
+            prop_assert_eq!(scalar.map(f32::to_bits), wide.map(f32::to_bits), "{} test, box {:?} ray {:?} lane {}", test, b, r, lane);
+            if exact_hits_box(&b, &r) {
+                prop_assert!(wide.is_some(), "{test} test, box {b:?} ray {r:?}");
+            }
         }
     }
 

@@ -1,0 +1,124 @@
+//! The benchmark workloads: the scenes and rays that `benches/embree.rs`
+//! times with criterion and `examples/bvh_ratio.rs` times against Embree in
+//! alternating rounds, so that both measure the same thing.
+
+use std::path::Path;
+use std::sync::Arc;
+
+use glam::Vec3;
+
+use crate::geometry::{Ray, Transform};
+use crate::render::Camera;
+use crate::scene::{parse_file, CameraDesc, FilmDesc, Scene, SceneError};
+use crate::shape::{Material, Primitive, ShapeId};
+use crate::shapes::{ShapeError, TriangleMesh};
+use crate::verify::catalog::Rng;
+use crate::verify::meshes::uv_sphere;
+
+/// Rays a workload traces.
+pub const RAYS: usize = 4096;
+
+/// The killeroo scene (`tests/data/derived/killeroo-simple-mesh.pbrt`
+/// under the checkout `root`).
+///
+/// # Errors
+/// The scene file's error, if it cannot be read.
+pub fn killeroo(root: &Path) -> Result<Scene, SceneError> {
+    parse_file(&root.join("tests/data/derived/killeroo-simple-mesh.pbrt"))
+}
+
+/// A unit sphere of `2·segments·(rings − 1)` triangles, each vertex moved
+/// radially by up to 1% (seeded), seen by a camera three radii away.
+///
+/// # Errors
+/// The mesh's error (`rings < 2` or `segments < 3` make no mesh).
+pub fn big_mesh(rings: u32, segments: u32) -> Result<Scene, ShapeError> {
+    let m = TriangleMesh::new(
+        uv_sphere(rings, segments, 1.0, Vec3::ZERO, 0.01, 9),
+        Transform::IDENTITY,
+        false,
+        ShapeId(1),
+    )?;
+    let prim = Primitive {
+        shape: Arc::new(m),
+        material: Material::default(),
+        emission: None,
+    };
+    // a look-at from a point off the axis, as a matrix: regular
+    let look = crate::geometry::build::look_at(
+        glam::DVec3::new(0.0, -3.0, 0.5),
+        glam::DVec3::ZERO,
+        glam::DVec3::Z,
+    );
+    let world_to_camera = look
+        .and_then(|m| Transform::from_f64(m).ok())
+        .unwrap_or(Transform::IDENTITY);
+    let cam = CameraDesc {
+        world_to_camera,
+        fov: 45.0,
+        ..CameraDesc::default()
+    };
+    Ok(Scene::from_parts(
+        vec![prim],
+        vec![],
+        cam,
+        FilmDesc {
+            xres: 64,
+            yres: 64,
+            filename: None,
+        },
+    ))
+}
+
+/// [`RAYS`] camera rays on a square grid over the film.
+#[must_use]
+pub fn camera_rays(s: &Scene) -> Vec<Ray> {
+    let cam = Camera::new(&s.camera.unwrap_or_default(), &s.film);
+    let side = (RAYS as f32).sqrt() as u32;
+    let (sx, sy) = (
+        s.film.xres as f32 / side as f32,
+        s.film.yres as f32 / side as f32,
+    );
+    (0..side * side)
+        .map(|i| {
+            cam.ray(
+                ((i % side) as f32 + 0.5) * sx,
+                ((i / side) as f32 + 0.5) * sy,
+            )
+        })
+        .collect()
+}
+
+/// [`RAYS`] random rays (seeded): from a sphere of 1.5 times the scene's
+/// bounding sphere towards points inside half of it.
+#[must_use]
+pub fn random_rays(s: &Scene) -> Vec<Ray> {
+    let b = s.primitives.iter().fold(crate::Bounds3::EMPTY, |b, p| {
+        b.union(&p.shape.world_bound())
+    });
+    let (c, r) = (
+        b.centroid().as_dvec3(),
+        f64::from(b.diagonal().length() * 0.5),
+    );
+    let mut rng = Rng::new(4);
+    (0..RAYS)
+        .map(|_| {
+            let o = c + rng.direction() * (r * 1.5);
+            let t = c + rng.direction() * (r * 0.5 * rng.unit());
+            Ray::new(o.as_vec3(), (t - o).as_vec3())
+        })
+        .collect()
+}
+
+/// The three scenes of the benchmark: the killeroo, the 523,264-triangle
+/// sphere and a 1,047,552-triangle one.
+///
+/// # Errors
+/// The killeroo's scene error, as text.
+pub fn scenes(root: &Path) -> Result<[(&'static str, Scene); 3], String> {
+    Ok([
+        ("killeroo", killeroo(root).map_err(|e| e.to_string())?),
+        ("sphere523k", big_mesh(512, 512).map_err(|e| e.to_string())?),
+        ("sphere1m", big_mesh(1024, 512).map_err(|e| e.to_string())?),
+    ])
+}
