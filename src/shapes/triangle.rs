@@ -550,6 +550,110 @@ impl RayTest {
     }
 }
 
+impl RayTest {
+    /// Of up to four triangles `v` (a leaf's, the unused lanes any copies),
+    /// a bit per lane that [`RayTest::test`] may find a hit on: for the
+    /// watertight test on a processor with AVX, the lanes whose edge
+    /// functions (the test's own first step, four triangles at a time:
+    /// [`watertight_edges4`]) do not have opposite signs; every lane
+    /// otherwise. A lane left out is one [`RayTest::test`] rejects, so
+    /// testing only the lanes given answers as testing all of them.
+    #[inline]
+    pub(crate) fn candidates4(&self, ray: &Ray, v: &[[Vec3; 3]; 4]) -> u32 {
+        #[cfg(target_arch = "x86_64")]
+        if let Some(s) = &self.sheared {
+            if std::arch::is_x86_feature_detected!("avx") {
+                // SAFETY: the processor has AVX (checked just above)
+                return unsafe { watertight_edges4(ray, s, v) };
+            }
+        }
+        let _ = (ray, v);
+        0b1111
+    }
+}
+
+/// The first step of [`watertight_axes`] on four triangles at once, in
+/// SSE lanes for the `f32` vertices (the translation to the origin, the
+/// permutation, the shear: lane for lane the scalar test's operations) and
+/// AVX lanes of `f64` for the edge functions (each product of two `f32`
+/// exact, each difference rounded once, as in the scalar test): a bit per
+/// triangle whose three edge functions do not have opposite signs, the
+/// triangles the scalar test does not reject at its first return.
+///
+/// # Safety
+/// The processor must have AVX.
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx")]
+#[inline]
+unsafe fn watertight_edges4(ray: &Ray, s: &Sheared, v: &[[Vec3; 3]; 4]) -> u32 {
+    match s.k[2] {
+        0 => edges4_axes::<1, 2, 0>(ray, s, v),
+        1 => edges4_axes::<2, 0, 1>(ray, s, v),
+        _ => edges4_axes::<0, 1, 2>(ray, s, v),
+    }
+}
+
+/// [`watertight_edges4`] with the axes `KX, KY, KZ` (those of `s`).
+///
+/// # Safety
+/// The processor must have AVX.
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx")]
+#[inline]
+unsafe fn edges4_axes<const KX: usize, const KY: usize, const KZ: usize>(
+    ray: &Ray,
+    s: &Sheared,
+    v: &[[Vec3; 3]; 4],
+) -> u32 {
+    use std::arch::x86_64::{
+        __m128, __m256d, _mm256_cmp_pd, _mm256_cvtps_pd, _mm256_movemask_pd, _mm256_mul_pd,
+        _mm256_or_pd, _mm256_setzero_pd, _mm256_sub_pd, _mm_add_ps, _mm_mul_ps, _mm_set1_ps,
+        _mm_setr_ps, _mm_sub_ps, _CMP_GT_OQ, _CMP_LT_OQ,
+    };
+    let o = ray.o.to_array();
+    // vertex i's coordinate on axis K, of the four triangles, less the origin's
+    let lanes = |i: usize, k: usize| -> __m128 {
+        _mm_sub_ps(
+            _mm_setr_ps(v[0][i][k], v[1][i][k], v[2][i][k], v[3][i][k]),
+            _mm_set1_ps(o[k]),
+        )
+    };
+    let (sx, sy) = (_mm_set1_ps(s.sx), _mm_set1_ps(s.sy));
+    // the sheared x and y of each vertex, in f64
+    let sheared = |i: usize| -> (__m256d, __m256d) {
+        let (x, y, z) = (lanes(i, KX), lanes(i, KY), lanes(i, KZ));
+        (
+            _mm256_cvtps_pd(_mm_add_ps(x, _mm_mul_ps(sx, z))),
+            _mm256_cvtps_pd(_mm_add_ps(y, _mm_mul_ps(sy, z))),
+        )
+    };
+    let (a, b, c) = (sheared(0), sheared(1), sheared(2));
+    let f = |p: (__m256d, __m256d), q: (__m256d, __m256d)| {
+        _mm256_sub_pd(_mm256_mul_pd(p.0, q.1), _mm256_mul_pd(p.1, q.0))
+    };
+    let (e0, e1, e2) = (f(b, c), f(c, a), f(a, b));
+    let zero = _mm256_setzero_pd();
+    let neg = _mm256_or_pd(
+        _mm256_or_pd(
+            _mm256_cmp_pd::<_CMP_LT_OQ>(e0, zero),
+            _mm256_cmp_pd::<_CMP_LT_OQ>(e1, zero),
+        ),
+        _mm256_cmp_pd::<_CMP_LT_OQ>(e2, zero),
+    );
+    let pos = _mm256_or_pd(
+        _mm256_or_pd(
+            _mm256_cmp_pd::<_CMP_GT_OQ>(e0, zero),
+            _mm256_cmp_pd::<_CMP_GT_OQ>(e1, zero),
+        ),
+        _mm256_cmp_pd::<_CMP_GT_OQ>(e2, zero),
+    );
+    let (neg, pos) = (
+        _mm256_movemask_pd(neg) as u32,
+        _mm256_movemask_pd(pos) as u32,
+    );
+    !(neg & pos) & 0b1111
+}
+
 /// [`watertight`] in the frame `s` of `ray`: the permutation of the axes
 /// as constants, one version per axis the ray's direction is largest on
 /// (indexing the axes at run time cost a branch per coordinate).
