@@ -148,17 +148,10 @@ impl MeshAccel {
             ray,
             |first, count| self.prefetch(first, count),
             |first, count, tmax| {
-                for pack in self.leaf[first..first + count].chunks(4) {
-                    // four at a time: the triangles the test may hit
-                    let v = std::array::from_fn(|j| pack[j.min(pack.len() - 1)].v);
-                    let mut lanes = tester.candidates4(ray, &v) & ((1 << pack.len()) - 1);
-                    while lanes != 0 {
-                        let l = &pack[lanes.trailing_zeros() as usize];
-                        lanes &= lanes - 1;
-                        let [a, b, c] = l.v;
-                        if let Some(h) = tester.test(ray, a, b, c) {
-                            best.offer(&self.data, l.tri, l.v, h);
-                        }
+                for l in &self.leaf[first..first + count] {
+                    let [a, b, c] = l.v;
+                    if let Some(h) = tester.test(ray, a, b, c) {
+                        best.offer(&self.data, l.tri, l.v, h);
                     }
                 }
                 Some(best.cull_t().unwrap_or(tmax))
