@@ -52,6 +52,19 @@ fn throughput(c: &mut Criterion) {
                     })
                 });
             }
+            // the nearest hit without differential geometry: what
+            // rtcIntersect1 answers
+            g.bench_function("ours-basic/watertight", |b| {
+                b.iter(|| {
+                    rays.iter()
+                        .filter(|r| {
+                            scene
+                                .intersect_basic(black_box(r), Method::Watertight)
+                                .is_some()
+                        })
+                        .count()
+                })
+            });
             g.bench_function("embree/intersect1", |b| {
                 b.iter(|| {
                     rays.iter()
@@ -94,9 +107,17 @@ fn build(c: &mut Criterion) {
             .collect();
         g.bench_function(BenchmarkId::new("ours", name), |b| {
             b.iter(|| {
+                // the tree and the leaves' triangles gathered in its order,
+                // as Embree's commit builds its tree and its leaves
                 for m in &meshes {
                     let tris = ulpray::accel::BuildItem::triangles(m);
-                    black_box(ulpray::accel::WideBvh8::build(&tris));
+                    let tree = ulpray::accel::WideBvh8::build(&tris);
+                    let leaves: Vec<([Vec3; 3], u32)> = tree
+                        .leaf_order()
+                        .iter()
+                        .map(|&k| (m.vertices(k as usize), k))
+                        .collect();
+                    black_box((tree, leaves));
                 }
             })
         });

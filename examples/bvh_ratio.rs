@@ -13,7 +13,10 @@
 //! ```
 //!
 //! `FILTER` keeps the rows whose `scene/rays/query` (say
-//! `sphere1m/random/basic`) contains it.
+//! `sphere1m/random/basic`) contains it, and of the candidate trees (the
+//! second and third tables) those whose `scene/candidates` (say
+//! `killeroo/candidates`; `watertight/candidates` for the watertightness
+//! cases) does.
 //!
 //! The contenders: `full`, [`Scene::intersect`] (the nearest hit with its
 //! differential geometry); `basic`, [`Scene::intersect_basic`] (the
@@ -246,6 +249,9 @@ impl Candidates {
 /// through each tree (obvhs's node test has no rounding margin, so it may
 /// cull a box a grazing ray meets).
 fn candidates(scenes: &[(&str, Scene)], n: usize, filter: &str) {
+    if !"/candidates".contains(filter) && !filter.ends_with("/candidates") {
+        return;
+    }
     println!();
     println!("| mesh / rays | ours, build (ms) | obvhs, build (ms) | ours (ms) | obvhs (ms) | obvhs / ours | rays whose nearest t differs |");
     println!("| --- | ---: | ---: | ---: | ---: | ---: | ---: |");
