@@ -107,17 +107,11 @@ fn build(c: &mut Criterion) {
             .collect();
         g.bench_function(BenchmarkId::new("ours", name), |b| {
             b.iter(|| {
-                // the tree and the leaves' triangles gathered in its order,
-                // as Embree's commit builds its tree and its leaves
+                // what a mesh builds for its first ray: the tree and the
+                // triangles gathered in its leaf order, as Embree's commit
+                // builds its tree and its leaves
                 for m in &meshes {
-                    let tris = ulpray::accel::BuildItem::triangles(m);
-                    let tree = ulpray::accel::WideBvh8::build(&tris);
-                    let leaves: Vec<([Vec3; 3], u32)> = tree
-                        .leaf_order()
-                        .iter()
-                        .map(|&k| (m.vertices(k as usize), k))
-                        .collect();
-                    black_box((tree, leaves));
+                    black_box(ulpray::accel::MeshAccel::new(m.clone()));
                 }
             })
         });

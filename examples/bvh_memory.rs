@@ -111,10 +111,7 @@ fn main() {
     let copies = nv * 12 + nt * 12;
     let counted = {
         let data = s.primitives[0].shape.refine().ok();
-        data.map_or(0, |d| {
-            let items = ulpray::accel::BuildItem::triangles(&d);
-            ulpray::accel::WideBvh8::build(&items).memory_bytes() + 40 * nt
-        })
+        data.map_or(0, |d| ulpray::accel::MeshAccel::new(d).memory_bytes())
     };
     let per = |b: u64| b as f64 / nt as f64;
     println!(

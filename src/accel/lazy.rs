@@ -104,9 +104,10 @@ impl ShapesAccel {
 
 /// A mesh's triangles in a BVH, their vertices gathered in the BVH's leaf
 /// order, so that a leaf's triangles are tested from contiguous memory
-/// without going through the indices or a shape object.
+/// without going through the indices or a shape object: what a mesh's
+/// [`LazyAggregate`] builds when the first ray reaches it.
 #[derive(Debug)]
-struct MeshAccel {
+pub struct MeshAccel {
     data: Arc<MeshData>,
     bvh: WideBvh8,
     leaf: Vec<LeafTriangle>,
@@ -122,18 +123,29 @@ struct LeafTriangle {
 }
 
 impl MeshAccel {
-    fn new(data: Arc<MeshData>) -> MeshAccel {
+    /// The 8-wide tree over `data`'s triangles ([`WideBvh8::build`]) and
+    /// the triangles gathered in its leaf order (on the worker threads with
+    /// the feature `parallel`), both on huge pages where the system offers
+    /// them.
+    #[must_use]
+    pub fn new(data: Arc<MeshData>) -> MeshAccel {
         let bvh = WideBvh8::build(&BuildItem::triangles(&data));
-        let leaf = bvh
-            .leaf_order()
-            .iter()
-            .map(|&k| LeafTriangle {
+        let order = bvh.leaf_order();
+        let leaf = super::pages::collect_on_huge_pages(order.len(), |pos| {
+            let k = order[pos];
+            LeafTriangle {
                 v: data.vertices(k as usize),
                 tri: k,
-            })
-            .collect();
-        let leaf = super::pages::on_huge_pages(leaf);
+            }
+        });
         MeshAccel { data, bvh, leaf }
+    }
+
+    /// Bytes of the tree ([`WideBvh8::memory_bytes`]) and of the gathered
+    /// triangles (40 a triangle).
+    #[must_use]
+    pub fn memory_bytes(&self) -> usize {
+        self.bvh.memory_bytes() + std::mem::size_of_val(self.leaf.as_slice())
     }
 
     /// The nearest triangle of the search on `ray` (scaled as

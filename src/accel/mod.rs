@@ -16,7 +16,7 @@ mod lazy;
 mod pages;
 mod wide;
 
-pub use lazy::LazyAggregate;
+pub use lazy::{LazyAggregate, MeshAccel};
 pub use wide::{wide_lane_tests, WideBvh, WideBvh8, WideBvhN};
 
 use crate::geometry::bounds::gamma;
@@ -121,28 +121,43 @@ impl Bvh {
     #[must_use]
     pub fn build_with_leaves(items: &[BuildItem], max_leaf: usize) -> Bvh {
         let max_leaf = max_leaf.max(1);
-        let mut kappa = 1.0f32;
-        let prepared: Vec<(Bounds3, glam::Vec3)> = items
-            .iter()
-            .map(|it| {
-                let k = if it.condition.is_finite() {
-                    it.condition.max(1.0)
-                } else {
-                    1.0
-                };
-                kappa = kappa.max(k);
-                let b = it.bounds.expand(k * gamma(8) * it.bounds.magnitude());
-                (b, b.centroid())
-            })
-            .collect();
-        let mut order: Vec<u32> = (0..items.len() as u32).collect();
+        let condition = |it: &BuildItem| {
+            if it.condition.is_finite() {
+                it.condition.max(1.0)
+            } else {
+                1.0
+            }
+        };
+        let kappa = items.iter().map(condition).fold(1.0f32, f32::max);
+        let prim_ref = |i: usize| {
+            let it = &items[i];
+            let b = it
+                .bounds
+                .expand(condition(it) * gamma(8) * it.bounds.magnitude());
+            PrimRef {
+                lo: b.min.into(),
+                hi: b.max.into(),
+                item: i as u32,
+            }
+        };
+        // on the worker threads where there is enough of them to share
+        #[cfg(feature = "parallel")]
+        let mut refs: Vec<PrimRef> = if items.len() > 16 * PARALLEL_ITEMS {
+            use rayon::prelude::*;
+            (0..items.len()).into_par_iter().map(prim_ref).collect()
+        } else {
+            (0..items.len()).map(prim_ref).collect()
+        };
+        #[cfg(not(feature = "parallel"))]
+        let mut refs: Vec<PrimRef> = (0..items.len()).map(prim_ref).collect();
         let mut nodes = Vec::with_capacity(2 * items.len());
         if !items.is_empty() {
-            build_subtree(&prepared, &mut order, 0, 0, max_leaf, &mut nodes);
+            let boxes = boxes_of(&refs);
+            build_subtree(&mut refs, 0, 0, max_leaf, &mut nodes, boxes);
         }
         Bvh {
             nodes,
-            items: order,
+            items: refs.iter().map(|r| r.item).collect(),
             kappa,
         }
     }
@@ -227,25 +242,85 @@ pub const PARALLEL_ITEMS: usize = 1024;
 /// for each parallel split above it.
 const PARALLEL_DEPTH: usize = 6;
 
+/// An item as the build moves it: its box (grown by its share of the
+/// transform error), the box's centroid and the item's number. The build
+/// partitions these records themselves, so that each pass over a subtree's
+/// items reads memory in order (an array of numbers into the boxes made
+/// each read a cache miss on a large mesh).
+#[derive(Clone, Copy, Debug)]
+struct PrimRef {
+    lo: glam::Vec3A,
+    hi: glam::Vec3A,
+    item: u32,
+}
+
+impl PrimRef {
+    /// The box's centroid, as [`Bounds3::centroid`] computes it.
+    #[inline]
+    fn centroid(&self) -> glam::Vec3A {
+        (self.lo + self.hi) * 0.5
+    }
+}
+
+/// A side of a split: the box of its items and the box of their centroids.
+type Sides = (LaneBox, LaneBox);
+
+/// A box in SIMD lanes, for the build's passes over many boxes.
+#[derive(Clone, Copy, Debug)]
+struct LaneBox {
+    lo: glam::Vec3A,
+    hi: glam::Vec3A,
+}
+
+impl LaneBox {
+    const EMPTY: LaneBox = LaneBox {
+        lo: glam::Vec3A::INFINITY,
+        hi: glam::Vec3A::NEG_INFINITY,
+    };
+
+    #[inline]
+    fn grow(&mut self, lo: glam::Vec3A, hi: glam::Vec3A) {
+        self.lo = self.lo.min(lo);
+        self.hi = self.hi.max(hi);
+    }
+
+    #[inline]
+    fn union(self, o: LaneBox) -> LaneBox {
+        LaneBox {
+            lo: self.lo.min(o.lo),
+            hi: self.hi.max(o.hi),
+        }
+    }
+
+    fn bounds(self) -> Bounds3 {
+        Bounds3 {
+            min: self.lo.into(),
+            max: self.hi.into(),
+        }
+    }
+
+    /// [`Bounds3::surface_area`].
+    #[inline]
+    fn surface_area(self) -> f32 {
+        self.bounds().surface_area()
+    }
+}
+
 /// Appends to `out` the nodes of the subtree over `items` (which it
 /// reorders into leaf order), numbered from `out.len()`: an interior node's
 /// first child follows it, its second is at `offset`; a leaf's `offset` is
 /// its first item's position, counted from `first` (the position of
-/// `items[0]` in the whole tree).
+/// `items[0]` in the whole tree). `sides` is the items' box and centroid
+/// box.
 fn build_subtree(
-    prep: &[(Bounds3, glam::Vec3)],
-    items: &mut [u32],
+    items: &mut [PrimRef],
     first: usize,
     depth: usize,
     max_leaf: usize,
     out: &mut Vec<Node>,
+    (b, c): Sides,
 ) {
-    let (bounds, cb) = items
-        .iter()
-        .fold((Bounds3::EMPTY, Bounds3::EMPTY), |(b, c), &i| {
-            let (ib, ic) = &prep[i as usize];
-            (b.union(ib), c.union_point(*ic))
-        });
+    let (bounds, cb) = (b.bounds(), c.bounds());
     let leaf = Node {
         bounds,
         offset: first as u32,
@@ -264,8 +339,8 @@ fn build_subtree(
     } else {
         2
     };
-    let Some(mid) = (ext[axis] > 0.0)
-        .then(|| sah_split(prep, items, axis, &cb, &bounds, max_leaf))
+    let Some((mid, left_boxes, right_boxes)) = (ext[axis] > 0.0)
+        .then(|| sah_split(items, axis, &cb, &bounds, max_leaf))
         .flatten()
     else {
         out.push(leaf);
@@ -283,10 +358,10 @@ fn build_subtree(
         // the second half into nodes of its own, numbered from 0, moved
         // after the first half's once both are built
         let ((), r) = both(
-            || build_subtree(prep, left, first, depth + 1, max_leaf, out),
+            || build_subtree(left, first, depth + 1, max_leaf, out, left_boxes),
             || {
                 let mut r = Vec::new();
-                build_subtree(prep, right, first + mid, depth + 1, max_leaf, &mut r);
+                build_subtree(right, first + mid, depth + 1, max_leaf, &mut r, right_boxes);
                 r
             },
         );
@@ -294,12 +369,23 @@ fn build_subtree(
         out.extend(r.into_iter().map(|n| n.moved_by(second)));
         second
     } else {
-        build_subtree(prep, left, first, depth + 1, max_leaf, out);
+        build_subtree(left, first, depth + 1, max_leaf, out, left_boxes);
         let second = out.len();
-        build_subtree(prep, right, first + mid, depth + 1, max_leaf, out);
+        build_subtree(right, first + mid, depth + 1, max_leaf, out, right_boxes);
         second
     };
     out[index].offset = second as u32;
+}
+
+/// The box of `items` and the box of their centroids.
+fn boxes_of(items: &[PrimRef]) -> (LaneBox, LaneBox) {
+    let (mut b, mut c) = (LaneBox::EMPTY, LaneBox::EMPTY);
+    for r in items {
+        b.grow(r.lo, r.hi);
+        let m = r.centroid();
+        c.grow(m, m);
+    }
+    (b, c)
 }
 
 /// Whether a split of `n` items at `depth` is built on two threads: with
@@ -317,40 +403,43 @@ fn both<A: Send, B: Send>(a: impl FnOnce() -> A + Send, b: impl FnOnce() -> B + 
     (a(), b())
 }
 
-/// Partitions `items` at the cheapest bucket boundary; `None` when a leaf
-/// is cheaper (never, for leaves of one item) or no boundary separates
-/// them.
+/// Partitions `items` at the cheapest bucket boundary, and returns how
+/// many items are below it and each side's [`Sides`] (its box the union of
+/// its buckets', its centroid box gathered in the partition, so that the
+/// subtree needs no pass of its own to find them); `None` when a leaf is
+/// cheaper (never, for leaves of one item) or no boundary separates them.
 fn sah_split(
-    prep: &[(Bounds3, glam::Vec3)],
-    items: &mut [u32],
+    items: &mut [PrimRef],
     axis: usize,
     cb: &Bounds3,
     bounds: &Bounds3,
     max_leaf: usize,
-) -> Option<usize> {
-    let bucket = |c: glam::Vec3| {
-        let f = (c[axis] - cb.min[axis]) / (cb.max[axis] - cb.min[axis]);
-        ((f * BUCKETS as f32) as usize).min(BUCKETS - 1)
+) -> Option<(usize, Sides, Sides)> {
+    let nb = BUCKETS;
+    let (min, scale) = (cb.min[axis], nb as f32 / (cb.max[axis] - cb.min[axis]));
+    let bucket = |r: &PrimRef| {
+        let c = (r.lo[axis] + r.hi[axis]) * 0.5;
+        (((c - min) * scale) as usize).min(nb - 1)
     };
     let mut counts = [0usize; BUCKETS];
-    let mut boxes = [Bounds3::EMPTY; BUCKETS];
-    for &i in items.iter() {
-        let b = bucket(prep[i as usize].1);
+    let mut boxes = [LaneBox::EMPTY; BUCKETS];
+    for r in items.iter() {
+        let b = bucket(r);
         counts[b] += 1;
-        boxes[b] = boxes[b].union(&prep[i as usize].0);
+        boxes[b].grow(r.lo, r.hi);
     }
     let total_area = bounds.surface_area().max(f32::MIN_POSITIVE);
     // the boxes and counts below and above each boundary, by two sweeps
-    let mut below = [(Bounds3::EMPTY, 0usize); BUCKETS];
-    let mut acc = (Bounds3::EMPTY, 0);
-    for k in 0..BUCKETS {
-        acc = (acc.0.union(&boxes[k]), acc.1 + counts[k]);
+    let mut below = [(LaneBox::EMPTY, 0usize); BUCKETS];
+    let mut acc = (LaneBox::EMPTY, 0);
+    for k in 0..nb {
+        acc = (acc.0.union(boxes[k]), acc.1 + counts[k]);
         below[k] = acc;
     }
-    let mut best = (f32::INFINITY, 0);
-    let mut above = (Bounds3::EMPTY, 0);
-    for split in (1..BUCKETS).rev() {
-        above = (above.0.union(&boxes[split]), above.1 + counts[split]);
+    let mut best = (f32::INFINITY, 0, LaneBox::EMPTY, LaneBox::EMPTY);
+    let mut above = (LaneBox::EMPTY, 0);
+    for split in (1..nb).rev() {
+        above = (above.0.union(boxes[split]), above.1 + counts[split]);
         let (b0, c0) = below[split - 1];
         let (b1, c1) = above;
         if c0 == 0 || c1 == 0 {
@@ -359,19 +448,27 @@ fn sah_split(
         let cost =
             0.125 + (c0 as f32 * b0.surface_area() + c1 as f32 * b1.surface_area()) / total_area;
         if cost <= best.0 {
-            best = (cost, split);
+            best = (cost, split, b0, b1);
         }
     }
     let n = items.len();
-    if best.1 == 0 || (max_leaf > 1 && n <= 2 * max_leaf && best.0 >= n as f32) {
+    let (cost, split, left_box, right_box) = best;
+    if split == 0 || (max_leaf > 1 && n <= 2 * max_leaf && cost >= n as f32) {
         return None;
     }
+    // the partition, and the two sides' centroid boxes with it (their boxes
+    // are the buckets' unions on either side of the boundary)
+    let (mut lc, mut rc) = (LaneBox::EMPTY, LaneBox::EMPTY);
     let mut left = 0;
     for j in 0..items.len() {
-        if bucket(prep[items[j] as usize].1) < best.1 {
+        let m = items[j].centroid();
+        if bucket(&items[j]) < split {
+            lc.grow(m, m);
             items.swap(left, j);
             left += 1;
+        } else {
+            rc.grow(m, m);
         }
     }
-    Some(left)
+    Some((left, (left_box, lc), (right_box, rc)))
 }

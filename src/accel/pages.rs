@@ -6,25 +6,29 @@
 //! better. Nothing else changes: the contents, and so every answer, are
 //! the same.
 
-/// `items` moved into an allocation the kernel is asked to back with huge
-/// pages (Linux, before it is written, so that the first touch of each
-/// 2 MiB stretch faults in a huge page); elsewhere, or for an array under
-/// 2 MiB, `items` itself.
+/// Items of a chunk [`collect_on_huge_pages`] computes on one thread (and
+/// the fewest it shares between threads).
+#[cfg(feature = "parallel")]
+const CHUNK: usize = 1 << 14;
+
+/// Bytes of a huge page (Linux's transparent huge pages on x86-64).
+const HUGE: usize = 2 << 20;
+
+/// An empty vector with room for `capacity` items, whose whole huge pages
+/// the kernel is asked to back with huge pages (Linux), before anything is
+/// written there, so that the first touch of each 2 MiB stretch faults in
+/// a huge page; elsewhere, or for under 2 MiB, a plain one.
 #[must_use]
-pub(crate) fn on_huge_pages<T: Copy>(items: Vec<T>) -> Vec<T> {
+pub(crate) fn huge_vec<T>(capacity: usize) -> Vec<T> {
+    let out: Vec<T> = Vec::with_capacity(capacity);
     #[cfg(target_os = "linux")]
     {
-        const HUGE: usize = 2 << 20;
-        let bytes = std::mem::size_of_val(items.as_slice());
-        if bytes < HUGE {
-            return items;
-        }
-        let mut out: Vec<T> = Vec::with_capacity(items.len());
+        let bytes = capacity.saturating_mul(std::mem::size_of::<T>());
         let start = out.as_ptr() as usize;
         // the whole huge pages inside the allocation
         let lo = start.div_ceil(HUGE) * HUGE;
         let hi = (start + bytes) / HUGE * HUGE;
-        if hi > lo {
+        if bytes >= HUGE && hi > lo {
             // SAFETY: madvise only gives the kernel a hint about the pages
             // of [lo, hi), which lie inside the allocation `out` owns; it
             // reads and writes no memory of the process.
@@ -32,11 +36,43 @@ pub(crate) fn on_huge_pages<T: Copy>(items: Vec<T>) -> Vec<T> {
                 madvise(lo as *mut std::ffi::c_void, hi - lo, MADV_HUGEPAGE);
             }
         }
-        out.extend_from_slice(&items);
-        out
     }
-    #[cfg(not(target_os = "linux"))]
-    items
+    out
+}
+
+/// `[f(0), f(1), …, f(n − 1)]` in a [`huge_vec`], computed in chunks on
+/// the worker threads (feature `parallel`, more than a chunk of items) or
+/// in order.
+#[must_use]
+pub(crate) fn collect_on_huge_pages<T: Copy + Send>(
+    n: usize,
+    f: impl Fn(usize) -> T + Sync,
+) -> Vec<T> {
+    let mut out = huge_vec::<T>(n);
+    let spare = &mut out.spare_capacity_mut()[..n];
+    #[cfg(feature = "parallel")]
+    if n > CHUNK {
+        use rayon::prelude::*;
+        spare
+            .par_chunks_mut(CHUNK)
+            .enumerate()
+            .for_each(|(c, chunk)| {
+                for (j, slot) in chunk.iter_mut().enumerate() {
+                    slot.write(f(c * CHUNK + j));
+                }
+            });
+        // SAFETY: the first `n` slots (the capacity is `n`) were each
+        // written just above, chunk by chunk.
+        unsafe { out.set_len(n) };
+        return out;
+    }
+    for (i, slot) in spare.iter_mut().enumerate() {
+        slot.write(f(i));
+    }
+    // SAFETY: the first `n` slots (the capacity is `n`) were each written
+    // just above.
+    unsafe { out.set_len(n) };
+    out
 }
 
 #[cfg(target_os = "linux")]
@@ -51,16 +87,13 @@ extern "C" {
 
 #[cfg(test)]
 mod tests {
-    use super::on_huge_pages;
-
-    /// The move keeps every item, in order, small arrays and large.
+    /// The collection holds every item, in order, small arrays and large.
     #[test]
     fn keeps_the_contents() {
+        let f = |i: usize| (i as u32).wrapping_mul(2_654_435_761);
         for n in [0usize, 10, (3 << 20) / 4 + 17] {
-            let v: Vec<u32> = (0..n as u32)
-                .map(|i| i.wrapping_mul(2_654_435_761))
-                .collect();
-            assert_eq!(on_huge_pages(v.clone()), v);
+            let v: Vec<u32> = (0..n).map(f).collect();
+            assert_eq!(super::collect_on_huge_pages(n, f), v);
         }
     }
 }

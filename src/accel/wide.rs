@@ -323,8 +323,11 @@ impl<const W: usize> WideBvhN<W> {
     #[must_use]
     pub fn collapse(bin: Bvh) -> Self {
         const { assert!(W == 4 || W == 8, "4 or 8 lanes") };
+        // each wide node but a lone leaf root stands for a binary interior
+        // node of its own, of which there are at most half the binary
+        // nodes: room enough that the vector never moves
         let mut wide = Self {
-            nodes: Vec::with_capacity(bin.nodes.len() / 3 + 1),
+            nodes: super::pages::huge_vec(bin.nodes.len() / 2 + 1),
             items: Vec::new(),
             kappa: bin.kappa,
             depth: 0,
@@ -340,7 +343,6 @@ impl<const W: usize> WideBvhN<W> {
             }
         }
         wide.items = bin.items;
-        wide.nodes = super::pages::on_huge_pages(std::mem::take(&mut wide.nodes));
         wide
     }
 
