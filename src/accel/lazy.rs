@@ -9,7 +9,7 @@ use std::sync::{Arc, OnceLock};
 
 use glam::Vec3;
 
-use super::{BuildItem, QuantizedBvh8, WideBvh};
+use super::{BuildItem, WideBvh, WideBvh8};
 use crate::geometry::bounds::gamma;
 use crate::geometry::{Bounds3, Ray, Transform};
 use crate::interaction::{DifferentialGeometry, Hit, NearestHit};
@@ -109,7 +109,7 @@ impl ShapesAccel {
 #[derive(Debug)]
 pub struct MeshAccel {
     data: Arc<MeshData>,
-    bvh: QuantizedBvh8,
+    bvh: WideBvh8,
     leaf: Vec<LeafTriangle>,
 }
 
@@ -123,14 +123,13 @@ struct LeafTriangle {
 }
 
 impl MeshAccel {
-    /// The 8-wide tree over `data`'s triangles, its nodes quantized
-    /// ([`QuantizedBvh8::build`]), and
+    /// The 8-wide tree over `data`'s triangles ([`WideBvh8::build`]) and
     /// the triangles gathered in its leaf order (on the worker threads with
     /// the feature `parallel`), both on huge pages where the system offers
     /// them.
     #[must_use]
     pub fn new(data: Arc<MeshData>) -> MeshAccel {
-        let bvh = QuantizedBvh8::build(&BuildItem::triangles(&data));
+        let bvh = WideBvh8::build(&BuildItem::triangles(&data));
         let order = bvh.leaf_order();
         let leaf = super::pages::collect_on_huge_pages(order.len(), |pos| {
             let k = order[pos];
@@ -142,7 +141,7 @@ impl MeshAccel {
         MeshAccel { data, bvh, leaf }
     }
 
-    /// Bytes of the tree ([`QuantizedBvh8::memory_bytes`]) and of the gathered
+    /// Bytes of the tree ([`WideBvh8::memory_bytes`]) and of the gathered
     /// triangles (40 a triangle).
     #[must_use]
     pub fn memory_bytes(&self) -> usize {

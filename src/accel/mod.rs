@@ -14,11 +14,9 @@
 
 mod lazy;
 mod pages;
-mod quantized;
 mod wide;
 
 pub use lazy::{LazyAggregate, MeshAccel};
-pub use quantized::{quantized_lane_tests, QuantizedBvh8};
 pub use wide::{wide_lane_tests, WideBvh, WideBvh8, WideBvhN};
 
 use crate::geometry::bounds::gamma;

@@ -29,7 +29,7 @@ use crate::geometry::bounds::gamma;
 use crate::geometry::{Bounds3, Ray};
 
 /// The child of an empty lane.
-pub(crate) const EMPTY: u32 = u32::MAX;
+const EMPTY: u32 = u32::MAX;
 
 /// One node: four children's boxes in structure-of-arrays form (`lo[axis]
 /// [lane]`), and each lane's child: an interior node's index (`count` 0),
@@ -40,7 +40,7 @@ pub(crate) const EMPTY: u32 = u32::MAX;
 /// every box `NaN` and so met). 128 bytes.
 #[derive(Clone, Copy, Debug)]
 #[repr(C, align(64))]
-pub(crate) struct WideNode<const W: usize> {
+struct WideNode<const W: usize> {
     lo: [[f32; W]; 3],
     hi: [[f32; W]; 3],
     child: [u32; W],
@@ -64,22 +64,8 @@ impl<const W: usize> WideNode<W> {
         self.count[lane] = count;
     }
 
-    /// The lane's child.
-    pub(crate) fn child_of(&self, lane: usize) -> u32 {
-        self.child[lane]
-    }
-
-    /// The lane's item count.
-    pub(crate) fn count_of(&self, lane: usize) -> u32 {
-        self.count[lane]
-    }
-
-    /// The lane's box.
-    pub(crate) fn bounds_of(&self, lane: usize) -> Bounds3 {
-        self.bounds(lane)
-    }
-
-    /// The lane's box.
+    /// The lane's box (for tests).
+    #[cfg(test)]
     fn bounds(&self, lane: usize) -> Bounds3 {
         Bounds3 {
             min: glam::Vec3::new(self.lo[0][lane], self.lo[1][lane], self.lo[2][lane]),
@@ -103,7 +89,7 @@ pub struct WideBvhN<const W: usize> {
 /// What one ray brings to every node test: its origin, `1/d`, which plane
 /// of each slab is the near one, its margin and its `tmax`.
 #[derive(Clone, Copy, Debug)]
-pub(crate) struct RayLanes {
+struct RayLanes {
     o: [f32; 3],
     inv: [f32; 3],
     neg: [bool; 3],
@@ -111,7 +97,7 @@ pub(crate) struct RayLanes {
 }
 
 impl RayLanes {
-    pub(crate) fn new(ray: &Ray, margin: f32) -> RayLanes {
+    fn new(ray: &Ray, margin: f32) -> RayLanes {
         let inv = ray.d.recip();
         RayLanes {
             o: ray.o.to_array(),
@@ -173,112 +159,6 @@ fn test_node<const W: usize>(n: &WideNode<W>, r: &RayLanes, tmax: f32) -> (u32, 
     (mask, near)
 }
 
-/// A node of a wide tree as the traversal sees it: its lanes' slab tests
-/// and each lane's child (an interior node's index with count 0, or a
-/// leaf's first position and count; [`EMPTY`] for an empty lane).
-pub(crate) trait LaneNode {
-    /// A bit per lane whose box the ray meets in `[0, tmax]`, and each
-    /// lane's entry distance; with 256-bit lanes when `WIDE` (only in a
-    /// function compiled for them).
-    fn test<const WIDE: bool>(&self, r: &RayLanes, tmax: f32) -> (u32, [f32; 8]);
-    /// The lane's child.
-    fn child(&self, lane: usize) -> u32;
-    /// The lane's item count (0 for an interior node).
-    fn count(&self, lane: usize) -> u32;
-}
-
-impl<const W: usize> LaneNode for WideNode<W> {
-    #[inline(always)]
-    fn test<const WIDE: bool>(&self, r: &RayLanes, tmax: f32) -> (u32, [f32; 8]) {
-        let (mask, near) = test_lanes::<W, WIDE>(self, r, tmax);
-        let mut out = [0.0f32; 8];
-        out[..W].copy_from_slice(&near);
-        (mask, out)
-    }
-
-    #[inline(always)]
-    fn child(&self, lane: usize) -> u32 {
-        self.child[lane]
-    }
-
-    #[inline(always)]
-    fn count(&self, lane: usize) -> u32 {
-        self.count[lane]
-    }
-}
-
-/// The traversal of a wide tree's `nodes` from the root (node 0): the
-/// children a ray meets pushed nearest last, so that the nearest comes off
-/// the stack first, their nodes (or leaves, through `prefetch_leaf`) asked
-/// for as they are pushed; an entry beyond the nearest hit so far skipped
-/// when it comes off. `visit(first, count, tmax)` tests a leaf's items and
-/// returns the new `tmax`, or `None` to stop.
-#[inline(always)]
-pub(crate) fn traverse_nodes<N: LaneNode, const WIDE: bool>(
-    nodes: &[N],
-    lanes: &RayLanes,
-    tmax: f32,
-    prefetch_leaf: impl Fn(usize, usize),
-    mut visit: impl FnMut(usize, usize, f32) -> Option<f32>,
-) {
-    if nodes.is_empty() {
-        return;
-    }
-    let mut tmax = tmax;
-    // each node pushes at most 8 entries and pops 1, and the tree is at
-    // most MAX_DEPTH + 1 nodes deep (an array left uninitialised: no
-    // clearing per ray)
-    let mut stack: ArrayVec<Entry, STACK> = ArrayVec::new();
-    let mut at = 0usize;
-    loop {
-        let node = &nodes[at];
-        let (mut mask, near) = node.test::<WIDE>(lanes, tmax);
-        // the lanes hit, sorted farthest first, pushed so that the
-        // nearest comes off the stack first
-        let base = stack.len();
-        while mask != 0 {
-            let lane = mask.trailing_zeros() as usize;
-            mask &= mask - 1;
-            if node.child(lane) == EMPTY {
-                continue;
-            }
-            let e = Entry {
-                t: near[lane],
-                child: node.child(lane),
-                count: node.count(lane),
-            };
-            if e.count == 0 {
-                prefetch_bytes(std::slice::from_ref(&nodes[e.child as usize]));
-            } else {
-                prefetch_leaf(e.child as usize, e.count as usize);
-            }
-            // insertion by swaps (an insert moves the tail with a
-            // memmove call)
-            stack.push(e);
-            let mut j = stack.len() - 1;
-            while j > base && stack[j - 1].t < e.t {
-                stack.swap(j - 1, j);
-                j -= 1;
-            }
-        }
-        // the next entry that may still hold a nearer hit
-        loop {
-            let Some(e) = stack.pop() else { return };
-            if e.t > tmax {
-                continue;
-            }
-            if e.count == 0 {
-                at = e.child as usize;
-                break;
-            }
-            match visit(e.child as usize, e.count as usize, tmax) {
-                Some(t) => tmax = t,
-                None => return,
-            }
-        }
-    }
-}
-
 /// [`test_node`], or for an 8-wide node when `AVX` (the caller compiled
 /// for AVX) [`test_node8_avx`]: the same answer.
 #[inline(always)]
@@ -311,41 +191,22 @@ fn test_lanes<const W: usize, const AVX: bool>(
 #[inline]
 #[target_feature(enable = "avx")]
 unsafe fn test_node8_avx(n: &WideNode<8>, r: &RayLanes, tmax: f32) -> (u32, [f32; 8]) {
-    use std::arch::x86_64::_mm256_load_ps;
-    // SAFETY (of the loads): each array of eight lanes is 32 bytes at a
-    // multiple of 32 bytes from the node's start, which is 64-byte aligned.
-    let lo = [0, 1, 2].map(|a| _mm256_load_ps(n.lo[a].as_ptr()));
-    let hi = [0, 1, 2].map(|a| _mm256_load_ps(n.hi[a].as_ptr()));
-    slab_avx(lo, hi, r, tmax)
-}
-
-/// The slab tests of eight boxes given as AVX lanes (`lo[axis]`,
-/// `hi[axis]`), the operations of [`test_node`] lane for lane.
-///
-/// # Safety
-/// The processor must have AVX.
-#[cfg(target_arch = "x86_64")]
-#[inline]
-#[target_feature(enable = "avx")]
-pub(crate) unsafe fn slab_avx(
-    lo: [std::arch::x86_64::__m256; 3],
-    hi: [std::arch::x86_64::__m256; 3],
-    r: &RayLanes,
-    tmax: f32,
-) -> (u32, [f32; 8]) {
     use std::arch::x86_64::{
-        _mm256_add_ps, _mm256_cmp_ps, _mm256_max_ps, _mm256_min_ps, _mm256_movemask_ps,
-        _mm256_mul_ps, _mm256_set1_ps, _mm256_setzero_ps, _mm256_storeu_ps, _mm256_sub_ps,
-        _CMP_LE_OQ,
+        _mm256_add_ps, _mm256_cmp_ps, _mm256_load_ps, _mm256_max_ps, _mm256_min_ps,
+        _mm256_movemask_ps, _mm256_mul_ps, _mm256_set1_ps, _mm256_setzero_ps, _mm256_storeu_ps,
+        _mm256_sub_ps, _CMP_LE_OQ,
     };
     let mut near = [0.0f32; 8];
+    // SAFETY (of the loads and the store): each array of eight lanes is 32
+    // bytes at a multiple of 32 bytes from the node's start, which is
+    // 64-byte aligned; the store writes a local array of eight.
     let m = _mm256_set1_ps(r.margin);
     let scale = _mm256_set1_ps(far_scale());
     let mut t0 = _mm256_setzero_ps();
     let mut t1 = _mm256_set1_ps(tmax);
     for a in 0..3 {
-        let lo = _mm256_sub_ps(lo[a], m);
-        let hi = _mm256_add_ps(hi[a], m);
+        let lo = _mm256_sub_ps(_mm256_load_ps(n.lo[a].as_ptr()), m);
+        let hi = _mm256_add_ps(_mm256_load_ps(n.hi[a].as_ptr()), m);
         let (np, fp) = if r.neg[a] { (hi, lo) } else { (lo, hi) };
         let o = _mm256_set1_ps(r.o[a]);
         let inv = _mm256_set1_ps(r.inv[a]);
@@ -357,24 +218,6 @@ pub(crate) unsafe fn slab_avx(
     let mask = _mm256_movemask_ps(_mm256_cmp_ps::<_CMP_LE_OQ>(t0, t1)) as u32;
     _mm256_storeu_ps(near.as_mut_ptr(), t0);
     (mask, near)
-}
-
-/// [`test_node`] of eight boxes given by their planes (`lo[axis][lane]`),
-/// for a node that stores its boxes otherwise: the same answer.
-#[inline(always)]
-pub(crate) fn test_boxes8(
-    lo: &[[f32; 8]; 3],
-    hi: &[[f32; 8]; 3],
-    r: &RayLanes,
-    tmax: f32,
-) -> (u32, [f32; 8]) {
-    let n = WideNode::<8> {
-        lo: *lo,
-        hi: *hi,
-        child: [0; 8],
-        count: [0; 8],
-    };
-    test_node(&n, r, tmax)
 }
 
 /// The lanes' slab tests, one lane at a time (the same operations as the
@@ -405,6 +248,13 @@ fn test_node<const W: usize>(n: &WideNode<W>, r: &RayLanes, tmax: f32) -> (u32, 
         near[lane] = t0;
     }
     (mask, near)
+}
+
+/// Asks for the node's cache lines ahead of its test: the children a
+/// ray meets are fetched together, not one miss after another.
+#[inline]
+fn prefetch<const W: usize>(n: &WideNode<W>) {
+    prefetch_bytes(std::slice::from_ref(n));
 }
 
 /// Asks for every cache line of `items` (a hint: nothing is read, and on
@@ -591,10 +441,65 @@ impl<const W: usize> WideBvhN<W> {
         &self,
         ray: &Ray,
         prefetch_leaf: impl Fn(usize, usize),
-        visit: impl FnMut(usize, usize, f32) -> Option<f32>,
+        mut visit: impl FnMut(usize, usize, f32) -> Option<f32>,
     ) {
+        if self.nodes.is_empty() {
+            return;
+        }
         let lanes = RayLanes::new(ray, self.ray_margin(ray));
-        traverse_nodes::<_, AVX>(&self.nodes, &lanes, ray.tmax, prefetch_leaf, visit);
+        let mut tmax = ray.tmax;
+        // each node pushes at most W ≤ 8 entries and pops 1, and the tree is at
+        // most MAX_DEPTH + 1 nodes deep (an array left uninitialised: no
+        // clearing per ray)
+        let mut stack: ArrayVec<Entry, STACK> = ArrayVec::new();
+        let mut at = 0usize;
+        loop {
+            let node = &self.nodes[at];
+            let (mut mask, near) = test_lanes::<W, AVX>(node, &lanes, tmax);
+            // the lanes hit, sorted farthest first, pushed so that the
+            // nearest comes off the stack first
+            let base = stack.len();
+            while mask != 0 {
+                let lane = mask.trailing_zeros() as usize;
+                mask &= mask - 1;
+                if node.child[lane] == EMPTY {
+                    continue;
+                }
+                let e = Entry {
+                    t: near[lane],
+                    child: node.child[lane],
+                    count: node.count[lane],
+                };
+                if e.count == 0 {
+                    prefetch(&self.nodes[e.child as usize]);
+                } else {
+                    prefetch_leaf(e.child as usize, e.count as usize);
+                }
+                // insertion by swaps (an insert moves the tail with a
+                // memmove call)
+                stack.push(e);
+                let mut j = stack.len() - 1;
+                while j > base && stack[j - 1].t < e.t {
+                    stack.swap(j - 1, j);
+                    j -= 1;
+                }
+            }
+            // the next entry that may still hold a nearer hit
+            loop {
+                let Some(e) = stack.pop() else { return };
+                if e.t > tmax {
+                    continue;
+                }
+                if e.count == 0 {
+                    at = e.child as usize;
+                    break;
+                }
+                match visit(e.child as usize, e.count as usize, tmax) {
+                    Some(t) => tmax = t,
+                    None => return,
+                }
+            }
+        }
     }
 
     /// Visits the items the ray may meet, one position at a time (in leaf
@@ -619,16 +524,6 @@ impl<const W: usize> WideBvhN<W> {
     #[must_use]
     pub fn leaf_order(&self) -> &[u32] {
         &self.items
-    }
-
-    /// The nodes (for the quantized tree built from them).
-    pub(crate) fn raw_nodes(&self) -> &[WideNode<W>] {
-        &self.nodes
-    }
-
-    /// The largest condition number of the items (the margin's factor).
-    pub(crate) fn kappa(&self) -> f32 {
-        self.kappa
     }
 
     /// Number of wide nodes.

@@ -155,24 +155,6 @@ proptest! {
         }
     }
 
-    /// The quantized node's decoded box holds the box, and its lane tests
-    /// (the lane loop, AVX2) answer as the scalar test does on the decoded
-    /// box: so they never reject a box the exact test accepts.
-    #[test]
-    fn quantized_node_test_holds_the_box((b, r) in grazing_box(), lane in 0usize..8, m in prop_oneof![Just(0.0f32), 1e-7f32..1e-2], other in (prop::array::uniform3(-4.0f32..4.0), prop::array::uniform3(0.0f32..8.0))) {
-        let (lo, ext) = (Vec3::from(other.0), Vec3::from(other.1));
-        let other = Bounds3::new(lo, lo + ext);
-        let (decoded, answers) = ulpray::accel::quantized_lane_tests(&b, &other, lane, &r, m);
-        prop_assert!(decoded.min.cmple(b.min).all() && decoded.max.cmpge(b.max).all(), "box {:?} decoded as {:?}", b, decoded);
-        let scalar = decoded.intersect_p(&r, r.d.recip(), m).map(|(t0, _)| t0);
-        for (test, q) in answers {
-            prop_assert_eq!(scalar.map(f32::to_bits), q.map(f32::to_bits), "{} test, box {:?} decoded {:?} ray {:?}", test, b, decoded, r);
-            if exact_hits_box(&b, &r) {
-                prop_assert!(q.is_some(), "{test} test, box {b:?} ray {r:?}");
-            }
-        }
-    }
-
     #[test]
     fn traversal_equals_brute_force(r in random()) {
         same_answer(&r, false)?;
