@@ -12,7 +12,6 @@ use criterion::{criterion_group, criterion_main, BenchmarkId, Criterion, Through
 use ulpray::accel::{BuildItem, WideBvh8};
 use ulpray::embree::{Device, EmbreeScene, SceneConfig};
 use ulpray::geometry::Ray;
-use ulpray::render::Camera;
 use ulpray::scene::{parse_source, Scene};
 use ulpray::shapes::LoopSubdiv;
 use ulpray::{Method, Shape, ShapeKind};
@@ -41,19 +40,7 @@ fn control(s: &Scene) -> &LoopSubdiv {
 }
 
 fn camera_rays(s: &Scene, side: u32) -> Vec<Ray> {
-    let cam = Camera::new(&s.camera.unwrap(), &s.film);
-    let (sx, sy) = (
-        s.film.xres as f32 / side as f32,
-        s.film.yres as f32 / side as f32,
-    );
-    (0..side * side)
-        .map(|i| {
-            cam.ray(
-                ((i % side) as f32 + 0.5) * sx,
-                ((i / side) as f32 + 0.5) * sy,
-            )
-        })
-        .collect()
+    ulpray::verify::workload::camera_grid(s, side)
 }
 
 fn refine(c: &mut Criterion) {

@@ -172,6 +172,30 @@ impl MeshAccel {
         Some(best)
     }
 
+    /// Whether any triangle is hit (by `method`, on `ray` as given; no
+    /// differential geometry): the search stops at the first.
+    fn occluded(&self, ray: &Ray, method: Method) -> bool {
+        let (ray, _) = ray.unit_scaled_if(method.scales_the_ray());
+        let ray = &ray;
+        let mut hit = false;
+        let tester = RayTest::new(ray, method);
+        self.bvh.traverse_leaves_prefetching(
+            ray,
+            |first, count| self.prefetch(first, count),
+            |first, count, tmax| {
+                for l in &self.leaf[first..first + count] {
+                    let [a, b, c] = l.v;
+                    if tester.test(ray, a, b, c).is_some() {
+                        hit = true;
+                        return None;
+                    }
+                }
+                Some(tmax)
+            },
+        );
+        hit
+    }
+
     /// Asks for the cache lines of the `count` triangles from position
     /// `first` when their leaf is pushed: the leaves a ray meets are
     /// fetched together, not one miss after another.
@@ -339,25 +363,7 @@ impl Shape for LazyAggregate {
         if m.data.shadow_alpha_zero {
             return false;
         }
-        let (ray, _) = ray.unit_scaled_if(method.scales_the_ray());
-        let ray = &ray;
-        let mut hit = false;
-        let tester = RayTest::new(ray, method);
-        m.bvh.traverse_leaves_prefetching(
-            ray,
-            |first, count| m.prefetch(first, count),
-            |first, count, tmax| {
-                for l in &m.leaf[first..first + count] {
-                    let [a, b, c] = l.v;
-                    if tester.test(ray, a, b, c).is_some() {
-                        hit = true;
-                        return None;
-                    }
-                }
-                Some(tmax)
-            },
-        );
-        hit
+        m.occluded(ray, method)
     }
 
     fn area(&self) -> f32 {

@@ -73,8 +73,14 @@ pub fn big_mesh(rings: u32, segments: u32) -> Result<Scene, ShapeError> {
 /// [`RAYS`] camera rays on a square grid over the film.
 #[must_use]
 pub fn camera_rays(s: &Scene) -> Vec<Ray> {
+    camera_grid(s, (RAYS as f32).sqrt() as u32)
+}
+
+/// `side²` camera rays through the centres of a `side × side` grid over
+/// the film (the default camera where the scene has none).
+#[must_use]
+pub fn camera_grid(s: &Scene, side: u32) -> Vec<Ray> {
     let cam = Camera::new(&s.camera.unwrap_or_default(), &s.film);
-    let side = (RAYS as f32).sqrt() as u32;
     let (sx, sy) = (
         s.film.xres as f32 / side as f32,
         s.film.yres as f32 / side as f32,
