@@ -174,8 +174,6 @@ pub struct Scene {
     /// Whether `WorldEnd` was seen.
     pub world_end: bool,
     bvh: WideBvh,
-    /// Each primitive's world box's surface area (the shadow test's order).
-    box_area: Vec<f32>,
     // the position of each primitive's `Shape` directive (none for scenes made in code)
     locs: Vec<Option<Loc>>,
     // the primitives traced through lazy refinement, by index
@@ -232,7 +230,6 @@ impl Scene {
             files: Vec::new(),
             world_end: false,
             bvh: WideBvh::default(),
-            box_area: Vec::new(),
             locs: Vec::new(),
             lazy: Vec::new(),
         }
@@ -361,7 +358,6 @@ impl Scene {
             .map(|p| BuildItem::of(p.shape.as_ref()))
             .collect();
         self.bvh = WideBvh::build_shapes(&items);
-        self.box_area = items.iter().map(|it| it.bounds.surface_area()).collect();
     }
 
     /// Where primitive `prim`'s `Shape` directive is, for a scene read from a file.
@@ -633,32 +629,16 @@ impl Scene {
     /// Whether anything other than shape `skip` is hit in `(0, ray.tmax]`.
     #[must_use]
     pub fn intersect_p(&self, ray: &Ray, method: Method, skip: ShapeId) -> bool {
-        // the shapes whose boxes the ray meets, tested largest box first:
-        // the likelier occluder (a ground under a figure) before the
-        // nearer one; the answer does not depend on the order
-        let mut found: arrayvec::ArrayVec<(f32, u32), 16> = arrayvec::ArrayVec::new();
         let mut hit = false;
         self.bvh.traverse(ray, |i, tmax| {
             let s = &self.primitives[i].shape;
-            if s.id() == skip {
-                return Some(tmax);
-            }
-            if found.try_push((self.box_area[i], i as u32)).is_err() {
-                // more than the list holds: test as they come
-                if s.intersect_p(ray, method) {
-                    hit = true;
-                    return None;
-                }
+            if s.id() != skip && s.intersect_p(ray, method) {
+                hit = true;
+                return None;
             }
             Some(tmax)
         });
-        if hit {
-            return true;
-        }
-        found.sort_unstable_by(|a, b| b.0.total_cmp(&a.0));
-        found
-            .iter()
-            .any(|&(_, i)| self.primitives[i as usize].shape.intersect_p(ray, method))
+        hit
     }
 
     /// The same answer as [`Scene::intersect`] by testing every primitive,
@@ -689,54 +669,6 @@ pub fn default_scene() -> Result<Scene, SceneError> {
 #[cfg(test)]
 mod tests {
     use super::*;
-
-    /// The shadow test answers as testing every shape would, with the
-    /// shape to skip and without, where the ray meets more boxes than its
-    /// list of candidates holds and fewer: 40 spheres in a row, the first
-    /// 20 of radius 1 and the others of radius 2, so that a ray at
-    /// `y = z = 0.9` passes through every box and misses the first 20
-    /// spheres (only the shapes past the list's 16 occlude it).
-    #[test]
-    fn shadow_rays_answer_as_every_shape_would() {
-        let mut src = String::from("WorldBegin\n");
-        for k in 0..40 {
-            src += &format!(
-                "AttributeBegin Translate {} 0 0 Shape \"sphere\" \"float radius\" [ {} ] AttributeEnd\n",
-                5 * k,
-                if k < 20 { 1 } else { 2 }
-            );
-        }
-        src += "WorldEnd\n";
-        let scene = parse_source(&src, "t", std::path::Path::new(".")).unwrap();
-        let mut hits = 0;
-        for (o, d, tmax) in [
-            (Vec3::new(-10.0, 0.9, 0.9), Vec3::X, f32::INFINITY),
-            (Vec3::new(-10.0, 0.9, 0.9), Vec3::X, 100.0),
-            (Vec3::new(-10.0, 0.0, 0.0), Vec3::X, f32::INFINITY),
-            (Vec3::new(300.0, 0.9, -0.9), -Vec3::X, f32::INFINITY),
-            (Vec3::new(50.0, 5.0, 0.0), -Vec3::Y, f32::INFINITY),
-            (Vec3::new(150.0, 5.0, 0.0), -Vec3::Y, f32::INFINITY),
-        ] {
-            let ray = Ray::with_tmax(o, d, tmax);
-            for skip in [
-                ShapeId::NONE,
-                scene.primitives[0].shape.id(),
-                scene.primitives[20].shape.id(),
-            ] {
-                let every = scene
-                    .primitives
-                    .iter()
-                    .any(|p| p.shape.id() != skip && p.shape.intersect_p(&ray, Method::QForm));
-                assert_eq!(
-                    scene.intersect_p(&ray, Method::QForm, skip),
-                    every,
-                    "{ray:?} {skip:?}"
-                );
-                hits += usize::from(every);
-            }
-        }
-        assert!(hits >= 10, "{hits}");
-    }
 
     fn area_light(src: &str) -> Vec3 {
         let scene = parse_source(src, "t", std::path::Path::new(".")).unwrap();
