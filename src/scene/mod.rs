@@ -670,6 +670,53 @@ pub fn default_scene() -> Result<Scene, SceneError> {
 mod tests {
     use super::*;
 
+    /// The shadow test answers as testing every shape would, with the
+    /// shape to skip and without: 40 spheres in a row, the first 20 of
+    /// radius 1 and the others of radius 2, so that a ray at `y = z = 0.9`
+    /// passes through every box and misses the first 20 spheres (only
+    /// shapes far along the ray occlude it).
+    #[test]
+    fn shadow_rays_answer_as_every_shape_would() {
+        let mut src = String::from("WorldBegin\n");
+        for k in 0..40 {
+            src += &format!(
+                "AttributeBegin Translate {} 0 0 Shape \"sphere\" \"float radius\" [ {} ] AttributeEnd\n",
+                5 * k,
+                if k < 20 { 1 } else { 2 }
+            );
+        }
+        src += "WorldEnd\n";
+        let scene = parse_source(&src, "t", std::path::Path::new(".")).unwrap();
+        let mut hits = 0;
+        for (o, d, tmax) in [
+            (Vec3::new(-10.0, 0.9, 0.9), Vec3::X, f32::INFINITY),
+            (Vec3::new(-10.0, 0.9, 0.9), Vec3::X, 100.0),
+            (Vec3::new(-10.0, 0.0, 0.0), Vec3::X, f32::INFINITY),
+            (Vec3::new(300.0, 0.9, -0.9), -Vec3::X, f32::INFINITY),
+            (Vec3::new(50.0, 5.0, 0.0), -Vec3::Y, f32::INFINITY),
+            (Vec3::new(150.0, 5.0, 0.0), -Vec3::Y, f32::INFINITY),
+        ] {
+            let ray = Ray::with_tmax(o, d, tmax);
+            for skip in [
+                ShapeId::NONE,
+                scene.primitives[0].shape.id(),
+                scene.primitives[20].shape.id(),
+            ] {
+                let every = scene
+                    .primitives
+                    .iter()
+                    .any(|p| p.shape.id() != skip && p.shape.intersect_p(&ray, Method::QForm));
+                assert_eq!(
+                    scene.intersect_p(&ray, Method::QForm, skip),
+                    every,
+                    "{ray:?} {skip:?}"
+                );
+                hits += usize::from(every);
+            }
+        }
+        assert!(hits >= 10, "{hits}");
+    }
+
     fn area_light(src: &str) -> Vec3 {
         let scene = parse_source(src, "t", std::path::Path::new(".")).unwrap();
         match scene.lights.as_slice() {
