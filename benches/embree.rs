@@ -15,9 +15,8 @@ use std::time::Duration;
 use criterion::{criterion_group, criterion_main, BenchmarkId, Criterion, Throughput};
 use glam::Vec3;
 use ulpray::embree::{Device, EmbreeScene, SceneBuilder, SceneConfig};
-use ulpray::geometry::{Ray, Transform};
-use ulpray::scene::{CameraDesc, FilmDesc, Scene};
-use ulpray::shape::{Material, Primitive, ShapeId};
+use ulpray::geometry::Ray;
+use ulpray::scene::Scene;
 use ulpray::shapes::test_triangle;
 use ulpray::verify::catalog::Rng;
 use ulpray::verify::workload::{self, camera_rays, random_rays};
@@ -222,32 +221,8 @@ fn trees(c: &mut Criterion) {
 /// A cloud of `n` surfels sampled from the unit sphere, radius 0.8 of their
 /// spacing, as the only shape of a scene.
 fn surfel_scene(n: usize) -> Scene {
-    use ulpray::shapes::surfels::{sphere_cloud, Radii, Surfels};
-    use ulpray::shapes::ShapeCommon;
-    let (p, nrm) = sphere_cloud(n);
-    let r = 0.8 * (4.0 * std::f32::consts::PI / n as f32).sqrt();
-    let s = Surfels::new(
-        &p,
-        &nrm,
-        Radii::One(r),
-        ShapeCommon::new(Transform::IDENTITY, false, ShapeId(1)),
-    )
-    .unwrap();
-    let prim = Primitive {
-        shape: Arc::new(s),
-        material: Material::default(),
-        emission: None,
-    };
-    Scene::from_parts(
-        vec![prim],
-        vec![],
-        CameraDesc::default(),
-        FilmDesc {
-            xres: 64,
-            yres: 64,
-            filename: None,
-        },
-    )
+    let s = ulpray::shapes::surfels::sphere_surfels(n, 0.8).unwrap();
+    Scene::of_shape(Arc::new(s))
 }
 
 /// Surfels against Embree's oriented disc points, same run: a million

@@ -76,10 +76,16 @@ fn rounds(n: usize, ours: &dyn Fn() -> usize, embree: &dyn Fn() -> usize) -> (f6
 }
 
 fn main() {
-    let n: usize = std::env::args()
-        .nth(1)
-        .and_then(|s| s.parse().ok())
-        .unwrap_or(31);
+    let n: usize = match std::env::args().nth(1) {
+        None => 31,
+        Some(s) => match s.parse() {
+            Ok(n) if n >= 1 => n,
+            _ => {
+                eprintln!("bvh_ratio: ROUNDS must be a whole number of at least 1, not {s:?}");
+                std::process::exit(2)
+            }
+        },
+    };
     let filter = std::env::args().nth(2).unwrap_or_default();
     let fail = |e: String| -> ! {
         eprintln!("{e}");

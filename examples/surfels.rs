@@ -9,27 +9,19 @@
 use std::time::Instant;
 
 use glam::Vec3;
-use ulpray::geometry::{Ray, Transform};
-use ulpray::shapes::surfels::{hit_disc, sphere_cloud, Radii, Surfels};
-use ulpray::shapes::{Shape, ShapeCommon, ShapeId};
+use ulpray::geometry::Ray;
+use ulpray::shapes::surfels::{hit_disc, sphere_cloud, sphere_spacing, sphere_surfels, Surfels};
+use ulpray::shapes::Shape;
 use ulpray::verify::catalog::Rng;
 use ulpray::Method;
 
-fn cloud(n: usize, r: f32) -> Surfels {
-    let (p, nrm) = sphere_cloud(n);
-    let c = ShapeCommon::new(Transform::IDENTITY, false, ShapeId(1));
-    Surfels::new(&p, &nrm, Radii::One(r), c).expect("a valid cloud")
-}
-
-/// The mean spacing of `n` points on the unit sphere: the side of a square
-/// of their share of the area, `√(4π/n)`.
-fn spacing(n: usize) -> f32 {
-    (4.0 * std::f32::consts::PI / n as f32).sqrt()
+fn cloud(n: usize, k: f32) -> Surfels {
+    sphere_surfels(n, k).expect("a valid cloud")
 }
 
 fn write_ply(path: &str, n: usize, k: f32) -> std::io::Result<()> {
     let (p, nrm) = sphere_cloud(n);
-    let r = k * spacing(n);
+    let r = k * sphere_spacing(n);
     let mut out = format!(
         "ply\nformat binary_little_endian 1.0\ncomment {n} points on the unit sphere (Fibonacci lattice), radius {k} x their spacing\nelement vertex {n}\nproperty float x\nproperty float y\nproperty float z\nproperty float nx\nproperty float ny\nproperty float nz\nproperty float radius\nend_header\n"
     )
@@ -68,7 +60,7 @@ fn main() {
     println!("| ---: | ---: | ---: | ---: | ---: | ---: | ---: |");
     for n in [1_000, 10_000, 100_000] {
         for k in [0.4f32, 0.5, 0.6, 0.7, 0.8, 1.0] {
-            let s = cloud(n, k * spacing(n));
+            let s = cloud(n, k);
             let d = s.data();
             let (mut escape, mut crossed, mut most) = (0usize, 0usize, 0usize);
             let (mut dt, mut dt_max) = (0.0f64, 0.0f64);
@@ -112,7 +104,7 @@ fn main() {
     println!("| ---: | ---: | ---: | ---: | ---: |");
     for n in [1_000, 10_000, 100_000] {
         for k in [0.6f32, 0.7, 0.8, 1.0] {
-            let s = cloud(n, k * spacing(n));
+            let s = cloud(n, k);
             let mut rng = Rng::new(2);
             let (mut lit, mut dark) = (0usize, 0usize);
             for _ in 0..RAYS {
@@ -145,7 +137,7 @@ fn main() {
     println!("| ---: | ---: | ---: | ---: | ---: |");
     for n in [1_000_000, 10_000_000] {
         let t = Instant::now();
-        let s = cloud(n, 0.7 * spacing(n));
+        let s = cloud(n, 0.7);
         let bvh = s.bvh().memory_bytes();
         let secs = t.elapsed().as_secs_f64();
         let arrays = s.data().memory_bytes();

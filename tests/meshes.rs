@@ -440,20 +440,13 @@ fn instanced_sponge_splits_its_seams_far_from_the_origin() {
 /// and Embree's discs disagree only within rounding of a rim (counted).
 #[test]
 fn surfels_against_the_exact_discs() {
-    use ulpray::geometry::Transform;
-    use ulpray::shapes::surfels::{sphere_cloud, Radii, Surfels};
-    use ulpray::shapes::{Shape, ShapeCommon};
+    use ulpray::shapes::surfels::{sphere_cloud, sphere_spacing, sphere_surfels};
+    use ulpray::shapes::Shape;
     use ulpray::verify::shape_reference;
     let n = 2000;
     let (p, nrm) = sphere_cloud(n);
-    let r = 0.8 * (4.0 * std::f32::consts::PI / n as f32).sqrt();
-    let s = Surfels::new(
-        &p,
-        &nrm,
-        Radii::One(r),
-        ShapeCommon::new(Transform::IDENTITY, false, ShapeId(1)),
-    )
-    .unwrap();
+    let r = 0.8 * sphere_spacing(n);
+    let s = sphere_surfels(n, 0.8).unwrap();
     let mut rng = Rng::new(5);
     let mut rays = Vec::new();
     for k in 0..3000 {

@@ -266,18 +266,17 @@ pub(crate) fn prefetch_bytes<T>(items: &[T]) {
         use std::arch::x86_64::{_mm_prefetch, _MM_HINT_T0};
         let p = items.as_ptr().cast::<i8>();
         let bytes = std::mem::size_of_val(items);
-        // the first line of each 64 bytes from the start, and the last
-        // byte's line (the slice need not be aligned)
+        // one prefetch for each 64-byte line the slice touches, from the
+        // line its first byte is in (the slice need not be aligned)
+        let skew = p as usize % 64;
         let mut at = 0;
         // SAFETY: a prefetch is a hint that reads nothing, and every
-        // address is inside `items`.
+        // address is inside `items` (its first byte, then the first byte
+        // of each later line it touches).
         unsafe {
             while at < bytes {
                 _mm_prefetch(p.add(at), _MM_HINT_T0);
-                at += 64;
-            }
-            if bytes > 0 {
-                _mm_prefetch(p.add(bytes - 1), _MM_HINT_T0);
+                at += 64 - (skew + at) % 64;
             }
         }
     }

@@ -380,6 +380,33 @@ impl Surfels {
     }
 }
 
+/// The mean spacing of `n` points on the unit sphere ([`sphere_cloud`]):
+/// the side of a square of their share of the area, `√(4π/n)`.
+#[must_use]
+pub fn sphere_spacing(n: usize) -> f32 {
+    (4.0 * std::f32::consts::PI / n as f32).sqrt()
+}
+
+/// [`sphere_cloud`]'s `n` points as surfels of radius `k` times their
+/// spacing ([`sphere_spacing`]), unplaced (the identity, shape id 1).
+///
+/// # Errors
+/// The cloud's error ([`Surfels::new`]): none for `n ≥ 1` and a finite
+/// `k > 0`.
+pub fn sphere_surfels(n: usize, k: f32) -> Result<Surfels, ShapeError> {
+    let (p, nrm) = sphere_cloud(n);
+    Surfels::new(
+        &p,
+        &nrm,
+        Radii::One(k * sphere_spacing(n)),
+        ShapeCommon::new(
+            crate::geometry::Transform::IDENTITY,
+            false,
+            crate::interaction::ShapeId(1),
+        ),
+    )
+}
+
 /// `n` points on the unit sphere on a Fibonacci lattice (each at the centre
 /// of an equal share `4π/n` of the area, successive points turned by the
 /// golden angle), with the outward normal: a point cloud sampled from a

@@ -1088,7 +1088,7 @@ fn csg_ray(var: &Variant, rng: &mut Rng) -> Option<Ray> {
 /// and scaled by 3 and rotated; each from its scene file.
 fn surfel_variants() -> Vec<Variant> {
     let (p, n) = crate::shapes::surfels::sphere_cloud(500);
-    let r = 0.8 * (4.0 * std::f32::consts::PI / 500.0).sqrt();
+    let r = 0.8 * crate::shapes::surfels::sphere_spacing(500);
     let list = |v: &[Vec3]| {
         v.iter()
             .map(|x| format!("{:e} {:e} {:e}", x.x, x.y, x.z))

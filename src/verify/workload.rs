@@ -11,7 +11,7 @@ use crate::geometry::{Ray, Transform};
 use crate::render::Camera;
 use crate::scene::{parse_file, CameraDesc, FilmDesc, Scene, SceneError};
 use crate::shape::{Material, Primitive, ShapeId};
-use crate::shapes::{ShapeError, TriangleMesh};
+use crate::shapes::TriangleMesh;
 use crate::verify::catalog::Rng;
 use crate::verify::meshes::uv_sphere;
 
@@ -31,28 +31,27 @@ pub fn killeroo(root: &Path) -> Result<Scene, SceneError> {
 /// radially by up to 1% (seeded), seen by a camera three radii away.
 ///
 /// # Errors
-/// The mesh's error (`rings < 2` or `segments < 3` make no mesh).
-pub fn big_mesh(rings: u32, segments: u32) -> Result<Scene, ShapeError> {
+/// The mesh's error (`rings < 2` or `segments < 3` make no mesh), as text.
+pub fn big_mesh(rings: u32, segments: u32) -> Result<Scene, String> {
     let m = TriangleMesh::new(
         uv_sphere(rings, segments, 1.0, Vec3::ZERO, 0.01, 9),
         Transform::IDENTITY,
         false,
         ShapeId(1),
-    )?;
+    )
+    .map_err(|e| e.to_string())?;
     let prim = Primitive {
         shape: Arc::new(m),
         material: Material::default(),
         emission: None,
     };
-    // a look-at from a point off the axis, as a matrix: regular
     let look = crate::geometry::build::look_at(
         glam::DVec3::new(0.0, -3.0, 0.5),
         glam::DVec3::ZERO,
         glam::DVec3::Z,
-    );
-    let world_to_camera = look
-        .and_then(|m| Transform::from_f64(m).ok())
-        .unwrap_or(Transform::IDENTITY);
+    )
+    .ok_or("a degenerate look-at")?;
+    let world_to_camera = Transform::from_f64(look).map_err(|e| e.to_string())?;
     let cam = CameraDesc {
         world_to_camera,
         fov: 45.0,
@@ -124,7 +123,7 @@ pub fn random_rays(s: &Scene) -> Vec<Ray> {
 pub fn scenes(root: &Path) -> Result<[(&'static str, Scene); 3], String> {
     Ok([
         ("killeroo", killeroo(root).map_err(|e| e.to_string())?),
-        ("sphere523k", big_mesh(512, 512).map_err(|e| e.to_string())?),
-        ("sphere1m", big_mesh(1024, 512).map_err(|e| e.to_string())?),
+        ("sphere523k", big_mesh(512, 512)?),
+        ("sphere1m", big_mesh(1024, 512)?),
     ])
 }
