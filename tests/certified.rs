@@ -7,7 +7,7 @@
 use glam::Vec3;
 use ulpray::geometry::{Ray, Transform};
 use ulpray::shape::{Shape, ShapeCommon, ShapeId};
-use ulpray::shapes::{Cylinder, Disk, Hyperboloid, Quadric, Sphere, Surface};
+use ulpray::shapes::{CertifiedLevel, Cylinder, Disk, Hyperboloid, Quadric, Sphere, Surface};
 use ulpray::verify::catalog::{generate, Family, Kind};
 use ulpray::verify::{measure, reference, shape_reference, Verdict};
 use ulpray::Method;
@@ -16,14 +16,18 @@ fn decides(shape: &dyn Shape, ray: &Ray) -> bool {
     ulpray::verify::report::certified_decides(shape, ray)
 }
 
+fn level(shape: &dyn Shape, ray: &Ray) -> CertifiedLevel {
+    ulpray::verify::report::certified_level(shape, ray)
+}
+
 /// Every quadric family and shape, 150 rays each: no disagreement with the
 /// exact answer (hit or miss, root, clip; the shadow ray's occlusion too),
 /// and `t` the correct rounding,
-/// where the balls decided (a ball that rounds to one `f32`) and where the
-/// reference answered; both levels are used.
+/// where the static bounds or the balls decided (a bound that rounds to
+/// one `f32`) and where the reference answered; all three levels are used.
 #[test]
 fn certified_agrees_with_the_reference_on_every_quadric_family() {
-    let (mut decided, mut escalated, mut hits) = (0, 0, 0);
+    let (mut by_static, mut by_balls, mut escalated, mut hits) = (0, 0, 0, 0);
     for family in Family::ALL {
         for kind in Kind::ALL {
             for c in generate(family, kind, 150, 7) {
@@ -59,11 +63,10 @@ fn certified_agrees_with_the_reference_on_every_quadric_family() {
                     got.map(|h| h.t),
                     c.ray
                 );
-                let by_balls = decides(c.shape.as_ref(), &c.ray);
-                if by_balls {
-                    decided += 1;
-                } else {
-                    escalated += 1;
+                match level(c.shape.as_ref(), &c.ray) {
+                    CertifiedLevel::Static => by_static += 1,
+                    CertifiedLevel::Ball => by_balls += 1,
+                    CertifiedLevel::Reference => escalated += 1,
                 }
                 if let (Some(h), Some(e)) = (got, exact.hit) {
                     hits += 1;
@@ -73,8 +76,33 @@ fn certified_agrees_with_the_reference_on_every_quadric_family() {
             }
         }
     }
-    println!("{decided} decided by the balls, {escalated} by the reference, {hits} hits");
-    assert!(decided > 1000 && escalated > 100 && hits > 1000);
+    println!(
+        "{by_static} decided by the static bounds, {by_balls} by the balls, \
+         {escalated} by the reference, {hits} hits"
+    );
+    assert!(by_static > 1000 && by_balls > 500 && escalated > 100 && hits > 1000);
+}
+
+/// A ray from `10⁷` away at the unit sphere: its plain discriminant (about
+/// 3.6) is far inside the static level's bound (`2⁻⁴⁰` of a magnitude near
+/// `8·10¹⁴`, over 700), so that level leaves it; the balls, whose radius
+/// is the rounding that actually happened, decide it; the answer is the
+/// reference's. A ray from 10 away is decided by the static level.
+#[test]
+fn the_balls_decide_what_the_static_bounds_cannot() {
+    let unit = placed(Sphere::new(1.0, -1.0, 1.0, 360.0).unwrap());
+    let far = Ray::new(Vec3::new(1.0e7, 0.3, 0.0), Vec3::new(-1.0, 0.0, 0.0));
+    assert_eq!(level(&unit, &far), CertifiedLevel::Ball);
+    let before = ulpray::shapes::certified_escalations();
+    let h = unit.intersect(&far, Method::Certified).expect("a hit");
+    assert_eq!(ulpray::shapes::certified_escalations(), before);
+    let e = shape_reference(&unit, &far).unwrap().expect("a hit");
+    assert_eq!(h.t, e.hit.t);
+    let near = Ray::new(Vec3::new(10.0, 0.3, 0.0), Vec3::new(-1.0, 0.0, 0.0));
+    assert_eq!(level(&unit, &near), CertifiedLevel::Static);
+    let h = unit.intersect(&near, Method::Certified).expect("a hit");
+    let e = shape_reference(&unit, &near).unwrap().expect("a hit");
+    assert_eq!(h.t, e.hit.t);
 }
 
 fn placed<S: Surface + 'static>(s: S) -> Quadric<S> {
@@ -148,22 +176,23 @@ fn each_undecided_branch_goes_to_the_reference() {
 }
 
 /// The ordinary rays of the `random` family, on every quadric kind and
-/// through every shape's placement, are all decided by the balls: none
-/// goes to the reference (what keeps the method's cost near the `f64`
-/// q-form's). A hyperboloid whose coefficients carried an `f32` ulp of
-/// doubt sent one ray in eight there.
+/// through every shape's placement, are all decided without the
+/// reference, and at least 98% of them by the static level alone (what
+/// keeps the method's cost near the `f64` q-form's). A hyperboloid whose
+/// coefficients carried an `f32` ulp of doubt sent one ray in eight to the
+/// reference.
 #[test]
 fn the_random_family_never_needs_the_reference() {
+    let (mut all, mut by_static) = (0, 0);
     for kind in Kind::ALL {
         for c in generate(Family::Random, kind, 200, 3) {
-            assert!(
-                decides(c.shape.as_ref(), &c.ray),
-                "{}: {:?}",
-                kind.name(),
-                c.ray
-            );
+            let l = level(c.shape.as_ref(), &c.ray);
+            assert_ne!(l, CertifiedLevel::Reference, "{}: {:?}", kind.name(), c.ray);
+            all += 1;
+            by_static += usize::from(l == CertifiedLevel::Static);
         }
     }
+    assert!(by_static * 100 >= all * 98, "{by_static} of {all}");
 }
 
 /// An ordinary ray is decided by the balls, and the answer carries its box.

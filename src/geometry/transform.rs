@@ -359,6 +359,39 @@ impl Transform {
         [row(0), row(1), row(2)]
     }
 
+    /// The image of the box `p ± e` (an `f32` point and per-axis
+    /// half-widths, each taken as exact) under the exact transform, as an
+    /// `f64` centre and per-axis half-widths that hold it: the centre is
+    /// `M p` in `f64` (each product of two `f32` is exact there, the three
+    /// sums round by at most `γ₃` of the terms' magnitudes) and the
+    /// half-width `|M| e` plus that rounding, the whole widened by `1 + 8u`
+    /// for the bound's own roundings. `None` where the matrix is not the
+    /// exact transform or is projective (the interval path,
+    /// [`Transform::point_interval`], then applies). Cheaper than the
+    /// interval path, whose every operation rounds outward.
+    #[must_use]
+    pub fn point_box_f64(&self, p: Vec3, e: Vec3) -> Option<(DVec3, DVec3)> {
+        let (p, e) = (p.as_dvec3(), e.as_dvec3());
+        if self.identity {
+            return Some((p, e));
+        }
+        let m = self.m.as_dmat4();
+        if !self.m_exact || m.row(3) != glam::DVec4::W {
+            return None;
+        }
+        let u = f64::EPSILON / 2.0;
+        let gamma3 = 3.0 * u / (1.0 - 3.0 * u);
+        let row = |r: usize| {
+            let terms = [m.x_axis[r] * p.x, m.y_axis[r] * p.y, m.z_axis[r] * p.z];
+            let c = ((terms[0] + terms[1]) + terms[2]) + m.w_axis[r];
+            let mag = terms[0].abs() + terms[1].abs() + terms[2].abs() + m.w_axis[r].abs();
+            let w = m.x_axis[r].abs() * e.x + m.y_axis[r].abs() * e.y + m.z_axis[r].abs() * e.z;
+            (c, (w + gamma3 * mag) * (1.0 + 8.0 * u))
+        };
+        let (x, y, z) = (row(0), row(1), row(2));
+        Some((DVec3::new(x.0, y.0, z.0), DVec3::new(x.1, y.1, z.1)))
+    }
+
     /// Applies to a point in `f64` (the f64 matrix: exact for a scene matrix,
     /// the f64 inverse of the f32 matrix for an inverse).
     #[must_use]
@@ -601,5 +634,65 @@ mod tests {
         let t = Transform::from_f64(m).unwrap();
         assert!(t.point(Vec3::new(0.0, 0.0, -5.0)).length() < 1e-6);
         assert!((t.point(Vec3::ZERO) - Vec3::new(0.0, 0.0, 5.0)).length() < 1e-5);
+    }
+
+    /// The `f64` box of [`Transform::point_box_f64`] holds the exact image
+    /// of every corner of `p ± e` (so of the whole box: the image of a box
+    /// under an affine map lies within the hull of its corners' images),
+    /// checked in exact rationals, on far translations, rotations and
+    /// uneven scales; shrunk by a sixteenth of its rounding slack it would
+    /// not, on some of them (the slack is needed). A rounded matrix (the
+    /// `f32` inverse of a scale by 3) has no such box.
+    #[test]
+    fn the_f64_box_holds_the_exact_image() {
+        use rug::Rational;
+        let q = |x: f64| Rational::from_f64(x).unwrap();
+        let mut tight_fails = 0;
+        let mut seed = 0x9e37_79b9_7f4a_7c15u64;
+        let mut next = || {
+            seed ^= seed << 13;
+            seed ^= seed >> 7;
+            seed ^= seed << 17;
+            (seed >> 11) as f64 / (1u64 << 53) as f64
+        };
+        for i in 0..300 {
+            let m = build::translate(DVec3::new(1e7 * next(), -3.0e3 * next(), next()))
+                * build::rotate(360.0 * next(), DVec3::new(next(), next(), 0.5)).unwrap()
+                * build::scale(DVec3::new(1e-3 + next(), 7.0 * next() + 0.1, 1.0));
+            let t = Transform::from_f64(m).unwrap();
+            let p = Vec3::new(next() as f32 * 9.0, -(next() as f32), 1e4 * next() as f32);
+            let e = Vec3::new(1e-6, if i % 2 == 0 { 0.0 } else { 3e-7 }, 2e-3);
+            let (c, w) = t.point_box_f64(p, e).unwrap();
+            let mx = t.matrix().as_dmat4();
+            let u = f64::EPSILON / 2.0;
+            for corner in 0..8 {
+                let pc = [0, 1, 2].map(|k| {
+                    let s = if corner >> k & 1 == 1 { 1.0 } else { -1.0 };
+                    q(f64::from(p[k])) + q(f64::from(e[k]) * s)
+                });
+                for r in 0..3 {
+                    let mut img = q(mx.w_axis[r]);
+                    for (k, pk) in pc.iter().enumerate() {
+                        img += q(mx.col(k)[r]) * pk;
+                    }
+                    let gap = (img - q(c[r])).abs();
+                    assert!(gap <= q(w[r]), "row {r} of case {i}");
+                    let mag: f64 = (0..3)
+                        .map(|k| (mx.col(k)[r] * f64::from(p[k])).abs())
+                        .sum::<f64>()
+                        + mx.w_axis[r].abs();
+                    let lin: f64 = (0..3).map(|k| mx.col(k)[r].abs() * f64::from(e[k])).sum();
+                    if gap > q(lin + 3.0 * u * mag / 16.0) {
+                        tight_fails += 1;
+                    }
+                }
+            }
+        }
+        assert!(tight_fails > 0, "the rounding slack was never needed");
+        assert!(Transform::from_f64(build::scale(DVec3::splat(3.0)))
+            .unwrap()
+            .inverse()
+            .point_box_f64(Vec3::ZERO, Vec3::ONE)
+            .is_none());
     }
 }

@@ -2,9 +2,11 @@
 
 pub mod ball;
 pub mod interval;
+pub mod mag;
 pub mod quadratic;
 mod ulp;
 
 pub use ball::Ball;
 pub use interval::{Interval, Real};
+pub use mag::Mag;
 pub use ulp::{next_down, next_up, ulps_between};

@@ -53,7 +53,7 @@ pub use nurbs::{
 pub use paraboloid::Paraboloid;
 #[cfg(feature = "reference")]
 pub use quadric::reference_shape_in;
-pub use quadric::{BasicHit, Equation, Local, Quadric, Surface};
+pub use quadric::{BasicHit, CertifiedLevel, Equation, Local, Quadric, Surface};
 pub use sphere::Sphere;
 pub use subdiv::{CatmullClark, LoopSubdiv};
 pub use surfels::{SurfelData, Surfels};

@@ -61,6 +61,19 @@ enum Decided {
     Undecided,
 }
 
+/// The level of the certified method that decides a ray: the cheapest
+/// first, each the next one's filter.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum CertifiedLevel {
+    /// The world-space ball around the shape, or the static level's
+    /// a-priori bounds ([`crate::numeric::mag`]).
+    Static,
+    /// The `f64` balls.
+    Ball,
+    /// The exact reference.
+    Reference,
+}
+
 /// The parametric geometry of a surface point, in object space, before any
 /// orientation flip.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -163,6 +176,16 @@ pub struct Quadric<S> {
     /// [`enclosing_ball`]), for the certified method's quick misses.
     reach: Option<(DVec3, f64)>,
 }
+
+/// How much farther out than its hit point a ray's origin must be before
+/// the certified method refines the point by a second solve: 64. Below
+/// that, `o + t·d` in `f64` is within about `64²·2⁻⁵³` of the point's
+/// size (the rounding of `o`, and the error in `t` that the far origin's
+/// cancelling discriminant brings, which grows as the square of the
+/// ratio), about `2⁻¹⁸` of an `f32` ulp, so the `f32` point is the one the
+/// refinement would give except within that of a rounding boundary; the
+/// second solve is a fifth of the method's cost where it runs.
+const FAR_ORIGIN: f64 = 64.0;
 
 /// A world-space ball `(centre, radius)` that holds every point of the exact
 /// shape: the object box's centre through the `f32` matrix (which is the
@@ -282,7 +305,7 @@ impl<S: Surface> Quadric<S> {
                 let (h, k2) = self.basic_interval(&world)?;
                 (h, k.then(k2))
             }
-            Method::Certified => match self.certified_ball(&world, true) {
+            Method::Certified => match self.certified_decide(&world, true) {
                 Decided::Hit(h) => (h, k),
                 Decided::Miss | Decided::Occluded => return None,
                 Decided::Undecided => (self.certified_escalated(&world)?, k),
@@ -619,10 +642,9 @@ impl<S: Surface> Quadric<S> {
     /// arithmetic), clamped into the ball (so its error is within the
     /// ball's radius, certified); the point `o + t·d` in `f64` on the
     /// midpoints of the object ray, refined by a second solve
-    /// ([`Quadric::refine_f64`]) when the origin is farther out than the
-    /// point (as `f64-qform` refines), moved onto the surface and kept in
-    /// the box
-    /// `bx` that holds the exact point.
+    /// ([`Quadric::refine_f64`]) when the origin is more than
+    /// [`FAR_ORIGIN`] times as far out as the point, moved onto the surface
+    /// and kept in the box `bx` that holds the exact point.
     fn certified_values(
         &self,
         ray: &Ray,
@@ -631,7 +653,7 @@ impl<S: Surface> Quadric<S> {
     ) -> BasicHit {
         let mut t64 = t.v.clamp(t.lo(), t.hi());
         let mut p = o + d * t64;
-        if (d * t64).abs().max_element() > p.abs().max_element() {
+        if (d * t64).abs().max_element() > FAR_ORIGIN * p.abs().max_element() {
             (t64, p) = self.refine_f64(ray, t64, d);
             t64 = t64.clamp(t.lo(), t.hi());
         }
@@ -668,10 +690,105 @@ impl<S: Surface> Quadric<S> {
     /// counts as the escalation rate.
     #[must_use]
     pub fn certified_decides(&self, ray: &Ray) -> bool {
-        !matches!(self.certified_ball(ray, true), Decided::Undecided)
+        !matches!(self.certified_decide(ray, true), Decided::Undecided)
     }
 
-    /// The certified method's decisions, on `f64` balls
+    /// The certified method's decisions, level by level: a ray far from
+    /// the whole shape is a miss before any coefficient is computed; then
+    /// the static level ([`Quadric::certified_static`]); what it leaves
+    /// undecided goes to the ball level ([`Quadric::certified_ball`]), and
+    /// what that leaves is [`Decided::Undecided`], for the reference.
+    fn certified_decide(&self, ray: &Ray, full: bool) -> Decided {
+        if self.reach.is_some_and(|b| misses_ball(ray, b)) {
+            return Decided::Miss;
+        }
+        if let Some(decided) = self.certified_static(ray, full) {
+            return decided;
+        }
+        self.certified_ball(ray, full)
+    }
+
+    /// Which level of the certified method decides `ray` (world space):
+    /// what the report counts as the escalation rates.
+    #[must_use]
+    pub fn certified_level(&self, ray: &Ray) -> CertifiedLevel {
+        if self.reach.is_some_and(|b| misses_ball(ray, b))
+            || self.certified_static(ray, true).is_some()
+        {
+            CertifiedLevel::Static
+        } else if matches!(self.certified_ball(ray, true), Decided::Undecided) {
+            CertifiedLevel::Reference
+        } else {
+            CertifiedLevel::Ball
+        }
+    }
+
+    /// The certified method's first level, on [`Mag`](crate::numeric::Mag)
+    /// numbers: the object-space ray as the ball level takes it (each
+    /// coordinate at `2⁻⁴⁶` of its magnitude or better), the coefficients,
+    /// the plain discriminant and the q-form roots in plain `f64`, each with
+    /// the magnitude that bounds its error a priori (`θ = 2⁻⁴⁰` of it; the
+    /// derivation is in [`crate::numeric::mag`]). The decisions are the
+    /// ball level's ([`Quadric::decide_roots`]) on those bounds. `None`
+    /// where one cannot be taken: a sign of `a` or of the discriminant
+    /// within its bound, a root quotient whose divisor is not known to
+    /// `2⁻²⁰` of itself, roots that may touch, a value out of the level's
+    /// range; the ball level then starts again from the ray.
+    ///
+    /// The values are the ball level's midpoints (the same `f64`
+    /// operations in the same order), so a ray both levels decide gets the
+    /// same answer from either.
+    fn certified_static(&self, ray: &Ray, full: bool) -> Option<Decided> {
+        use crate::numeric::{mag::THETA, Mag};
+        let w2o = self.common.world_to_object();
+        let o = w2o.point_ball_exact(ray.o.as_dvec3()).map(Mag::input);
+        let d = w2o.vector_ball_exact(ray.d.as_dvec3()).map(Mag::input);
+        let (t0, t1) = match self.surface.equation::<Mag>(o, d) {
+            Equation::None => return None,
+            Equation::Linear(t) => (t.ball(), t.ball()),
+            Equation::Quadratic { a, b, c } => {
+                if !(a.positive() || a.negative()) || !b.is_finite() || !c.is_finite() {
+                    return None;
+                }
+                let disc = b.sq() - Mag::of(4.0) * a * c;
+                if disc.negative() {
+                    return Some(Decided::Miss);
+                }
+                if !disc.positive() {
+                    return None;
+                }
+                let root = disc.sqrt();
+                let q = if b.v < 0.0 {
+                    Mag::of(-0.5) * (b - root)
+                } else {
+                    Mag::of(-0.5) * (b + root)
+                };
+                let (r0, r1) = ((q / a).ball(), (c / q).ball());
+                let (t0, t1) = if r0.v <= r1.v { (r0, r1) } else { (r1, r0) };
+                if !(t0.is_finite() && t1.is_finite() && t0.hi() < t1.lo()) {
+                    return None;
+                }
+                (t0, t1)
+            }
+        };
+        // the point box o + t·d on magnitudes; the ball's radius is θ·m
+        // exactly (a power of two), so `r / θ` gives back the magnitude
+        let bx = |t: crate::numeric::Ball| {
+            let t = Mag {
+                v: t.v,
+                m: t.r / THETA,
+            };
+            let at = |i: usize| (o[i] + t * d[i]).ball().interval();
+            [at(0), at(1), at(2)]
+        };
+        let mid = |v: [Mag; 3]| DVec3::new(v[0].v, v[1].v, v[2].v);
+        match self.decide_roots(ray, (t0, t1), full, bx, (mid(o), mid(d))) {
+            Decided::Undecided => None,
+            decided => Some(decided),
+        }
+    }
+
+    /// The certified method's second level, on `f64` balls
     /// ([`Ball`](crate::numeric::Ball)) that hold the exact values: the
     /// object-space ray through the `f64` inverse matrix with each entry's
     /// error bounded
@@ -680,23 +797,14 @@ impl<S: Surface> Quadric<S> {
     /// one of [`Surface::hb_discriminant`] only where that cannot decide the
     /// sign) and the q-form roots. A
     /// discriminant ball below 0 is a miss; one that reaches 0 (a tangent
-    /// or nearly so), an `a` ball holding 0, roots whose balls overlap, a
-    /// root straddling 0 or `tmax` or an `f32` rounding boundary (so that a
-    /// decided `t` is the correct rounding), and a point box `o + [t]·d` (rounded out
-    /// to `f32`) straddling a clipping boundary ([`Surface::clip_certain`])
-    /// leave the ray undecided, for the reference. With `full` false (a
-    /// shadow ray) a certain hit is [`Decided::Occluded`]: no rounding check,
-    /// no point.
+    /// or nearly so), an `a` ball holding 0 and roots whose balls overlap
+    /// leave the ray undecided, for the reference; so do the decisions of
+    /// [`Quadric::decide_roots`].
     fn certified_ball(&self, ray: &Ray, full: bool) -> Decided {
         use crate::numeric::Ball;
-        // a ray far from the whole shape: no coefficients needed
-        if self.reach.is_some_and(|b| misses_ball(ray, b)) {
-            return Decided::Miss;
-        }
         let w2o = self.common.world_to_object();
         let o = w2o.point_ball_exact(ray.o.as_dvec3());
         let d = w2o.vector_ball_exact(ray.d.as_dvec3());
-        let tmax = f64::from(ray.tmax);
         let (t0, t1) = match self.surface.equation::<Ball>(o, d) {
             Equation::None => return Decided::Undecided,
             Equation::Linear(t) => (t, t),
@@ -734,6 +842,35 @@ impl<S: Surface> Quadric<S> {
                 (t0, t1)
             }
         };
+        let bx = |t: Ball| -> [Interval; 3] {
+            [
+                (o[0] + t * d[0]).interval(),
+                (o[1] + t * d[1]).interval(),
+                (o[2] + t * d[2]).interval(),
+            ]
+        };
+        let mid = |v: [Ball; 3]| DVec3::new(v[0].v, v[1].v, v[2].v);
+        self.decide_roots(ray, (t0, t1), full, bx, (mid(o), mid(d)))
+    }
+
+    /// The decisions both levels take on their roots, balls that hold the
+    /// exact roots (one root twice for a plane), nearest first: a root
+    /// straddling 0 or `tmax` or an `f32` rounding boundary (so that a
+    /// decided `t` is the correct rounding), and a point box `bx(t)` (the
+    /// exact point `o + t·d` for every `t` in the ball, rounded out to
+    /// `f32`) straddling a clipping boundary ([`Surface::clip_certain`])
+    /// leave the ray undecided. With `full` false (a shadow ray) a certain
+    /// hit is [`Decided::Occluded`]: no rounding check, no point. `mids`
+    /// are the object ray's `f64` origin and direction.
+    fn decide_roots(
+        &self,
+        ray: &Ray,
+        (t0, t1): (crate::numeric::Ball, crate::numeric::Ball),
+        full: bool,
+        bx: impl Fn(crate::numeric::Ball) -> [Interval; 3],
+        mids: (DVec3, DVec3),
+    ) -> Decided {
+        let tmax = f64::from(ray.tmax);
         let candidates = if t0 == t1 { &[t0][..] } else { &[t0, t1][..] };
         for &t in candidates {
             if !t.is_finite() {
@@ -756,18 +893,13 @@ impl<S: Surface> Quadric<S> {
             if full && t.lo() as f32 != t.hi() as f32 {
                 return Decided::Undecided;
             }
-            let bx: [Interval; 3] = [
-                (o[0] + t * d[0]).interval(),
-                (o[1] + t * d[1]).interval(),
-                (o[2] + t * d[2]).interval(),
-            ];
+            let bx = bx(t);
             match self.surface.clip_certain(bx) {
                 None => return Decided::Undecided,
                 Some(true) => continue,
                 Some(false) if !full => return Decided::Occluded,
                 Some(false) => {
-                    let mid = |v: [Ball; 3]| DVec3::new(v[0].v, v[1].v, v[2].v);
-                    let h = self.certified_values(ray, (t, mid(o), mid(d)), bx);
+                    let h = self.certified_values(ray, (t, mids.0, mids.1), bx);
                     return Decided::Hit(h);
                 }
             }
@@ -1139,6 +1271,13 @@ impl<S: Surface> Quadric<S> {
     /// The world image of the object box `p ± e`, as a per-axis distance
     /// from the world point `pw` (rounded up).
     fn world_box(&self, p: Vec3, e: Vec3, pw: Vec3) -> Vec3 {
+        if let Some((c, w)) = self.common.object_to_world.point_box_f64(p, e) {
+            // the farther side of `c ± w` from `pw`, rounded up (the
+            // subtraction's own rounding, `u` of it, charged twice)
+            let far = (c - pw.as_dvec3()).abs() + w;
+            let far = far * (1.0 + f64::EPSILON);
+            return Vec3::new(f32_up(far.x), f32_up(far.y), f32_up(far.z));
+        }
         let bx: [Interval; 3] = std::array::from_fn(|i| Interval {
             lo: crate::numeric::next_down(p[i] - e[i]),
             hi: crate::numeric::next_up(p[i] + e[i]),
@@ -1221,7 +1360,7 @@ impl<S: Surface> Shape for Quadric<S> {
         if method != Method::Certified {
             return self.basic_intersect(ray, method).is_some();
         }
-        match self.certified_ball(ray, false) {
+        match self.certified_decide(ray, false) {
             Decided::Hit(_) | Decided::Occluded => true,
             Decided::Miss => false,
             Decided::Undecided => self.certified_escalated(ray).is_some(),

@@ -14,6 +14,7 @@ use super::{measure, query, reference, Measure, Verdict};
 use crate::interaction::Hit;
 use crate::method::Method;
 use crate::scene::Scene;
+use crate::shapes::CertifiedLevel;
 use crate::shard::Shard;
 
 /// What to run.
@@ -385,15 +386,23 @@ pub fn run(config: &Config, progress: &(dyn Fn(usize, usize) + Sync)) -> Report 
 /// a shape that is not a quadric).
 #[must_use]
 pub fn certified_decides(shape: &dyn crate::Shape, ray: &crate::Ray) -> bool {
+    certified_level(shape, ray) != CertifiedLevel::Reference
+}
+
+/// The level of the certified method that decides `ray` on `shape`
+/// ([`crate::shapes::Quadric::certified_level`]; [`CertifiedLevel::Static`]
+/// for a shape that is not a quadric).
+#[must_use]
+pub fn certified_level(shape: &dyn crate::Shape, ray: &crate::Ray) -> CertifiedLevel {
     use crate::ShapeKind;
     match shape.kind() {
-        ShapeKind::Sphere(q) => q.certified_decides(ray),
-        ShapeKind::Cylinder(q) => q.certified_decides(ray),
-        ShapeKind::Disk(q) => q.certified_decides(ray),
-        ShapeKind::Cone(q) => q.certified_decides(ray),
-        ShapeKind::Paraboloid(q) => q.certified_decides(ray),
-        ShapeKind::Hyperboloid(q) => q.certified_decides(ray),
-        _ => true,
+        ShapeKind::Sphere(q) => q.certified_level(ray),
+        ShapeKind::Cylinder(q) => q.certified_level(ray),
+        ShapeKind::Disk(q) => q.certified_level(ray),
+        ShapeKind::Cone(q) => q.certified_level(ray),
+        ShapeKind::Paraboloid(q) => q.certified_level(ray),
+        ShapeKind::Hyperboloid(q) => q.certified_level(ray),
+        _ => CertifiedLevel::Static,
     }
 }
 
