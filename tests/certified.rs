@@ -195,16 +195,38 @@ fn the_random_family_never_needs_the_reference() {
     assert!(by_static * 100 >= all * 98, "{by_static} of {all}");
 }
 
-/// An ordinary ray is decided by the balls, and the answer carries its box.
+/// Ordinary rays are decided by the static level (all but a few, by the
+/// balls), and the answers carry
+/// their boxes; `t` and, where the point's bounds round to one `f32` in
+/// every coordinate (no transform here, so the object point is the world
+/// point), the point are the reference's correct roundings.
 #[test]
 fn an_ordinary_ray_is_decided_without_the_reference() {
     let unit = placed(Sphere::new(1.0, -1.0, 1.0, 360.0).unwrap());
-    let ray = Ray::new(Vec3::new(-5.0, 0.2, 0.1), Vec3::X);
-    assert!(decides(&unit, &ray));
-    let h = unit.intersect(&ray, Method::Certified).expect("a hit");
-    let e = shape_reference(&unit, &ray).unwrap().expect("a hit");
-    assert_eq!(h.t, e.hit.t);
-    assert!(h.p_error.is_some());
+    let mut by_static = 0;
+    for k in 0..64 {
+        let y = -0.9 + 0.028 * k as f32;
+        let ray = Ray::new(
+            Vec3::new(-5.0, y, 0.1 + y / 3.0),
+            Vec3::new(1.0, 0.01, -0.02),
+        );
+        let l = level(&unit, &ray);
+        assert_ne!(l, CertifiedLevel::Reference, "{ray:?}");
+        by_static += usize::from(l == CertifiedLevel::Static);
+        let h = unit.intersect(&ray, Method::Certified).expect("a hit");
+        let e = shape_reference(&unit, &ray).unwrap().expect("a hit");
+        assert_eq!(h.t, e.hit.t);
+        assert_eq!(h.dg.p, e.hit.dg.p, "{ray:?}");
+        // the object-space point the geometry is built at, too
+        let b = unit
+            .basic_intersect(&ray, Method::Certified)
+            .expect("a hit");
+        assert_eq!(b.p, e.hit.dg.p, "{ray:?}");
+        assert!(h.p_error.is_some());
+    }
+    // one of these (k = 25) has a root bound across an `f32` rounding
+    // boundary, which the balls then decide
+    assert!(by_static >= 60, "{by_static} of 64");
 }
 
 mod triangles {

@@ -208,10 +208,11 @@ impl Div for Mag {
 }
 
 impl Real for Mag {
-    /// Exact, unknown out of range.
+    /// Exact; always in range (a nonzero `f32` is between `2⁻¹⁴⁹` and
+    /// `2¹²⁸` in magnitude), unknown only if not finite.
     fn of(x: f32) -> Mag {
         let v = f64::from(x);
-        ranged(v, v.abs())
+        Mag { v, m: v.abs() }
     }
     /// The `f64` value known to `r64`, as [`Mag::input`] takes it.
     fn derived(_: f32, x64: f64, r64: f64) -> Mag {

@@ -177,16 +177,6 @@ pub struct Quadric<S> {
     reach: Option<(DVec3, f64)>,
 }
 
-/// How much farther out than its hit point a ray's origin must be before
-/// the certified method refines the point by a second solve: 64. Below
-/// that, `o + t·d` in `f64` is within about `64²·2⁻⁵³` of the point's
-/// size (the rounding of `o`, and the error in `t` that the far origin's
-/// cancelling discriminant brings, which grows as the square of the
-/// ratio), about `2⁻¹⁸` of an `f32` ulp, so the `f32` point is the one the
-/// refinement would give except within that of a rounding boundary; the
-/// second solve is a fifth of the method's cost where it runs.
-const FAR_ORIGIN: f64 = 64.0;
-
 /// A world-space ball `(centre, radius)` that holds every point of the exact
 /// shape: the object box's centre through the `f32` matrix (which is the
 /// transform, exactly) in `f64`, and the half-diagonal (widened for the
@@ -637,23 +627,42 @@ impl<S: Surface> Quadric<S> {
         (o, d, k, scaled.tmax)
     }
 
-    /// The values of a hit the balls decided: `t` the midpoint of its ball
-    /// (the plain `f64` q-form's root: ball midpoints follow `f64`
+    /// The values of a hit a level decided: `t` the midpoint of its ball
+    /// (the plain `f64` q-form's root: the levels' midpoints follow `f64`
     /// arithmetic), clamped into the ball (so its error is within the
-    /// ball's radius, certified); the point `o + t·d` in `f64` on the
-    /// midpoints of the object ray, refined by a second solve
-    /// ([`Quadric::refine_f64`]) when the origin is more than
-    /// [`FAR_ORIGIN`] times as far out as the point, moved onto the surface
-    /// and kept in the box `bx` that holds the exact point.
+    /// ball's radius, certified). The point: where every coordinate of the
+    /// ball `pb` that holds the exact point (`o + t·d` for every `t` of the
+    /// ball) rounds to one `f32`, that `f32`, the correct rounding, with no
+    /// further work; else `o + t·d` in `f64` on the midpoints of the object
+    /// ray, refined by a second solve ([`Quadric::refine_f64`]) when the
+    /// origin is farther out than the point (as `f64-qform` refines), moved
+    /// onto the surface and kept in the box `bx` (`pb` rounded out to
+    /// `f32`).
     fn certified_values(
         &self,
         ray: &Ray,
         (t, o, d): (crate::numeric::Ball, DVec3, DVec3),
+        pb: [crate::numeric::Ball; 3],
         bx: [Interval; 3],
     ) -> BasicHit {
         let mut t64 = t.v.clamp(t.lo(), t.hi());
+        let once = |b: crate::numeric::Ball| {
+            let (lo, hi) = (b.lo() as f32, b.hi() as f32);
+            (lo == hi).then_some(lo)
+        };
+        if let (Some(x), Some(y), Some(z)) = (once(pb[0]), once(pb[1]), once(pb[2])) {
+            let p = Vec3::new(x, y, z);
+            let mid = DVec3::new(pb[0].v, pb[1].v, pb[2].v);
+            return BasicHit {
+                t: t64 as f32,
+                p,
+                phi: self.azimuth_at(p),
+                p_error: Some(reach(bx, p)),
+                p_world: Some(self.common.object_to_world.point_f64(mid).as_vec3()),
+            };
+        }
         let mut p = o + d * t64;
-        if (d * t64).abs().max_element() > FAR_ORIGIN * p.abs().max_element() {
+        if (d * t64).abs().max_element() > p.abs().max_element() {
             (t64, p) = self.refine_f64(ray, t64, d);
             t64 = t64.clamp(t.lo(), t.hi());
         }
@@ -778,7 +787,7 @@ impl<S: Surface> Quadric<S> {
                 v: t.v,
                 m: t.r / THETA,
             };
-            let at = |i: usize| (o[i] + t * d[i]).ball().interval();
+            let at = |i: usize| (o[i] + t * d[i]).ball();
             [at(0), at(1), at(2)]
         };
         let mid = |v: [Mag; 3]| DVec3::new(v[0].v, v[1].v, v[2].v);
@@ -842,13 +851,7 @@ impl<S: Surface> Quadric<S> {
                 (t0, t1)
             }
         };
-        let bx = |t: Ball| -> [Interval; 3] {
-            [
-                (o[0] + t * d[0]).interval(),
-                (o[1] + t * d[1]).interval(),
-                (o[2] + t * d[2]).interval(),
-            ]
-        };
+        let bx = |t: Ball| -> [Ball; 3] { [o[0] + t * d[0], o[1] + t * d[1], o[2] + t * d[2]] };
         let mid = |v: [Ball; 3]| DVec3::new(v[0].v, v[1].v, v[2].v);
         self.decide_roots(ray, (t0, t1), full, bx, (mid(o), mid(d)))
     }
@@ -856,9 +859,10 @@ impl<S: Surface> Quadric<S> {
     /// The decisions both levels take on their roots, balls that hold the
     /// exact roots (one root twice for a plane), nearest first: a root
     /// straddling 0 or `tmax` or an `f32` rounding boundary (so that a
-    /// decided `t` is the correct rounding), and a point box `bx(t)` (the
-    /// exact point `o + t·d` for every `t` in the ball, rounded out to
-    /// `f32`) straddling a clipping boundary ([`Surface::clip_certain`])
+    /// decided `t` is the correct rounding), and a point box (`bx(t)`,
+    /// balls that hold the exact point `o + t·d` for every `t` in the ball,
+    /// rounded out to `f32`) straddling a clipping boundary
+    /// ([`Surface::clip_certain`])
     /// leave the ray undecided. With `full` false (a shadow ray) a certain
     /// hit is [`Decided::Occluded`]: no rounding check, no point. `mids`
     /// are the object ray's `f64` origin and direction.
@@ -867,7 +871,7 @@ impl<S: Surface> Quadric<S> {
         ray: &Ray,
         (t0, t1): (crate::numeric::Ball, crate::numeric::Ball),
         full: bool,
-        bx: impl Fn(crate::numeric::Ball) -> [Interval; 3],
+        bx: impl Fn(crate::numeric::Ball) -> [crate::numeric::Ball; 3],
         mids: (DVec3, DVec3),
     ) -> Decided {
         let tmax = f64::from(ray.tmax);
@@ -893,13 +897,14 @@ impl<S: Surface> Quadric<S> {
             if full && t.lo() as f32 != t.hi() as f32 {
                 return Decided::Undecided;
             }
-            let bx = bx(t);
+            let pb = bx(t);
+            let bx = [pb[0].interval(), pb[1].interval(), pb[2].interval()];
             match self.surface.clip_certain(bx) {
                 None => return Decided::Undecided,
                 Some(true) => continue,
                 Some(false) if !full => return Decided::Occluded,
                 Some(false) => {
-                    let h = self.certified_values(ray, (t, mids.0, mids.1), bx);
+                    let h = self.certified_values(ray, (t, mids.0, mids.1), pb, bx);
                     return Decided::Hit(h);
                 }
             }
