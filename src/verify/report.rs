@@ -194,9 +194,26 @@ pub struct Report {
     pub samples: Vec<Samples>,
     /// The shard this report is, if it is one.
     pub shard: Option<Shard>,
-    /// Per family and shape, how many of the cases the `certified` method's
-    /// `f64` balls left to the reference, and the cases.
-    pub escalations: Vec<(Family, Kind, usize, usize)>,
+    /// Per family and shape, how far the `certified` method's levels had
+    /// to go.
+    pub escalations: Vec<Escalation>,
+}
+
+/// How far the `certified` method's levels went on one family's cases on
+/// one shape.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct Escalation {
+    /// The family.
+    pub family: Family,
+    /// The shape.
+    pub kind: Kind,
+    /// The cases.
+    pub rays: usize,
+    /// How many a quadric's static level left to its `f64` balls, which
+    /// decided them ([`CertifiedLevel::Ball`]).
+    pub balls: usize,
+    /// How many went to the exact reference.
+    pub reference: usize,
 }
 
 /// Times `f` over the cases: the best of three runs of at least ~2 ms each
@@ -357,9 +374,19 @@ pub fn run(config: &Config, progress: &(dyn Fn(usize, usize) + Sync)) -> Report 
                     time_per_ray(cases, |c| trace(c, method).is_some())
                 };
                 if method == Method::Certified {
-                    report
-                        .escalations
-                        .push((family, kind, escalated, cases.len()));
+                    let balls = cases
+                        .iter()
+                        .filter(|c| {
+                            certified_level(c.shape.as_ref(), &c.ray) == CertifiedLevel::Ball
+                        })
+                        .count();
+                    report.escalations.push(Escalation {
+                        family,
+                        kind,
+                        rays: cases.len(),
+                        balls,
+                        reference: escalated,
+                    });
                 }
                 report.samples.push(Samples {
                     family,
@@ -569,8 +596,16 @@ impl Report {
                 c.bits, c.ns_per_ray, c.decided, c.ratio_to_qform
             );
         }
-        for (f, k, e, n) in &self.escalations {
-            let _ = writeln!(t, "esc,{},{},{e},{n}", f.name(), k.name());
+        for e in &self.escalations {
+            let _ = writeln!(
+                t,
+                "esc,{},{},{},{},{}",
+                e.family.name(),
+                e.kind.name(),
+                e.reference,
+                e.rays,
+                e.balls
+            );
         }
         for s in &self.samples {
             let _ = writeln!(
@@ -662,8 +697,14 @@ impl Report {
                 }),
                 "esc" => {
                     let (family, kind) = family_kind()?;
-                    r.escalations
-                        .push((family, kind, num(3)? as usize, num(4)? as usize));
+                    r.escalations.push(Escalation {
+                        family,
+                        kind,
+                        reference: num(3)? as usize,
+                        rays: num(4)? as usize,
+                        // absent from files written before the static level
+                        balls: if f.len() > 5 { num(5)? as usize } else { 0 },
+                    });
                 }
                 "set" => {
                     let (family, kind) = family_kind()?;
@@ -793,13 +834,18 @@ impl Report {
         }
         // escalations: summed over the shards, per family and shape
         for sh in &shards {
-            for &(f, k, e, n) in &sh.escalations {
-                match out.escalations.iter_mut().find(|x| x.0 == f && x.1 == k) {
+            for e in &sh.escalations {
+                match out
+                    .escalations
+                    .iter_mut()
+                    .find(|x| x.family == e.family && x.kind == e.kind)
+                {
                     Some(x) => {
-                        x.2 += e;
-                        x.3 += n;
+                        x.rays += e.rays;
+                        x.balls += e.balls;
+                        x.reference += e.reference;
                     }
-                    None => out.escalations.push((f, k, e, n)),
+                    None => out.escalations.push(*e),
                 }
             }
         }
@@ -835,25 +881,29 @@ impl Report {
             return String::new();
         }
         let mut s = String::from(
-            "\n## How often `certified` asks the reference\n\nPer family (its shapes pooled), the share of rays on which the `certified` method's `f64` bounds could not decide everything (a quadric's balls; on a mesh, any triangle test, or the order of two triangles at the same rounded `t`), which the exact reference answered; the others are decided on the bounds, with `t` correctly rounded (a quadric's point within its certified box, a triangle's correctly rounded).\n\n| family | rays | to the reference | share |\n| --- | ---: | ---: | ---: |\n",
+            "\n## How often `certified` asks the reference\n\nPer family (its shapes pooled), how far the `certified` method's levels went. On a quadric, the static level (`f64` values with a-priori bounds, [`numeric::mag`](../../src/numeric/mag.rs)) decides most rays; the share it left to the `f64` balls, which decided them, is the *balls* column. On a mesh there is one `f64` level. The rays no bound could decide (any decision of a quadric's balls; on a mesh, any triangle test, or the order of two triangles at the same rounded `t`) went to the exact reference. Every decided ray has `t` correctly rounded (a quadric's point within its certified box, or correctly rounded where its bounds allow; a triangle's correctly rounded).\n\n| family | rays | to the balls | share | to the reference | share |\n| --- | ---: | ---: | ---: | ---: | ---: |\n",
         );
         let mut families: Vec<Family> = Vec::new();
         for e in &self.escalations {
-            if !families.contains(&e.0) {
-                families.push(e.0);
+            if !families.contains(&e.family) {
+                families.push(e.family);
             }
         }
         for f in families {
-            let (e, n) = self
+            let (b, e, n) = self
                 .escalations
                 .iter()
-                .filter(|x| x.0 == f)
-                .fold((0, 0), |(a, b), x| (a + x.2, b + x.3));
+                .filter(|x| x.family == f)
+                .fold((0, 0, 0), |(b, e, n), x| {
+                    (b + x.balls, e + x.reference, n + x.rays)
+                });
+            let share = |k: usize| 100.0 * k as f64 / n.max(1) as f64;
             let _ = writeln!(
                 s,
-                "| {} | {n} | {e} | {:.1}% |",
+                "| {} | {n} | {b} | {:.1}% | {e} | {:.1}% |",
                 f.name(),
-                100.0 * e as f64 / n.max(1) as f64
+                share(b),
+                share(e)
             );
         }
         s
