@@ -5,7 +5,7 @@
 //! its error is bounded a priori, once, at the end: `|v − exact| ≤ θ·m`
 //! with `θ = 2⁻⁴⁰` ([`THETA`]). No radius is propagated and nothing is
 //! rounded outward, so an operation costs two `f64` operations, where a
-//! [`Ball`](super::Ball) operation costs about ten and a branch.
+//! [`Ball`] operation costs about ten and a branch.
 //!
 //! **Why `θ·m` bounds the error.** Say a quantity is at level `λ` when
 //! `|v − exact| ≤ λ·m` and `|v| ≤ m`. An input is at level `η = 2⁻⁴⁶`: its
@@ -14,8 +14,8 @@
 //!
 //! - a sum or difference of operands at levels `λ₁, λ₂` is at level
 //!   `max(λ₁, λ₂) + 2u` (the operands' errors are at most `λ(m₁ + m₂)`,
-//!   the rounding `u|v| ≤ u(m₁ + m₂)`, and the magnitude's own rounding
-//!   `(m₁ + m₂)(1 − u)` at most);
+//!   the rounding `u|v| ≤ u(m₁ + m₂)`, and the magnitude, rounded, no
+//!   less than `(m₁ + m₂)(1 − u)`);
 //! - a product, at level `λ₁ + λ₂ + λ₁λ₂ + 2u`
 //!   (`|v₁v₂ − x₁x₂| ≤ |v₁||v₂ − x₂| + |x₂||v₁ − x₁|`);
 //! - a quotient `x/y` whose divisor has `m_y ≤ 2²⁰ |v_y|`, at level
