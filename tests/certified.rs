@@ -238,7 +238,7 @@ mod triangles {
     use ulpray::shape::{Shape, ShapeId};
     use ulpray::shapes::{certified_escalations, MeshInput, TriangleMesh};
     use ulpray::verify::catalog::{generate, Family, Kind};
-    use ulpray::verify::mesh_reference_f32;
+    use ulpray::verify::shape_reference;
     use ulpray::Method;
 
     fn alone(shape: Arc<dyn Shape>) -> Scene {
@@ -255,13 +255,13 @@ mod triangles {
     }
 
     /// The certified answer on `shape` for `ray`, through the scene's BVH and
-    /// through the shape's own search, is the exact answer on the mesh's
-    /// `f32` triangles: the same hit or miss, the same triangle, `t` and the
-    /// point correctly rounded (bit for bit the reference's). Returns whether
-    /// the ray went to the exact test.
+    /// through the shape's own search, is the exact answer the reference
+    /// judges by (the mesh's `f32` triangles; a subdivision surface's
+    /// exactly refined mesh): the same hit or miss, the same triangle, `t`
+    /// and the point correctly rounded (bit for bit the reference's).
+    /// Returns whether the ray went to the exact test.
     fn is_exact(shape: &Arc<dyn Shape>, scene: &Scene, ray: &Ray, what: &str) -> bool {
-        let data = shape.refine().expect("a mesh");
-        let exact = mesh_reference_f32(&data, ray).expect("reference");
+        let exact = shape_reference(shape.as_ref(), ray).expect("reference");
         let before = certified_escalations();
         let by_bvh = scene.intersect(ray, Method::Certified).map(|(_, h)| h);
         let escalated = certified_escalations() != before;
@@ -444,5 +444,66 @@ mod triangles {
         assert!(!is_exact(&floor, &scene, &ray, "floor"), "escalated");
         let h = scene.intersect(&ray, Method::Certified).unwrap().1;
         assert_eq!(h.dg.p.z, 0.0);
+    }
+}
+
+/// On a subdivision surface the reference judges the exactly refined mesh,
+/// a few ulps from the `f32` tessellation every method traces; `certified`
+/// searches the exact mesh too, so on the camera rays of each subdivision
+/// scene (Loop, the butterfly, Catmull–Clark) it answers what the reference
+/// answers: the same hit or miss, the same triangle, `t` and the point
+/// bit for bit, and a shadow ray's occlusion. `watertight` on the same rays
+/// is not exact (its `t` differs on some), which is why this is needed.
+mod subdivision {
+    use std::path::Path;
+
+    use ulpray::render::Camera;
+    use ulpray::scene::parse_file;
+    use ulpray::verify::scene_reference;
+    use ulpray::Method;
+
+    #[test]
+    fn certified_is_the_reference_on_the_exact_mesh() {
+        let root = Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/data");
+        let mut watertight_off = 0;
+        for file in [
+            "houdini/test_loopsubdiv.pbrt",
+            "derived/butterfly-icosahedron.pbrt",
+            "derived/catmull-clark-shapes.pbrt",
+        ] {
+            let scene = parse_file(&root.join(file)).expect("scene");
+            let cam = Camera::new(&scene.camera.unwrap_or_default(), &scene.film);
+            let side = 40u32;
+            let (sx, sy) = (
+                scene.film.xres as f32 / side as f32,
+                scene.film.yres as f32 / side as f32,
+            );
+            let mut hits = 0;
+            for i in 0..side * side {
+                let ray = cam.ray(
+                    ((i % side) as f32 + 0.5) * sx,
+                    ((i / side) as f32 + 0.5) * sy,
+                );
+                let exact = scene_reference(&scene, &ray).expect("reference");
+                let got = scene.intersect(&ray, Method::Certified);
+                assert_eq!(got.is_some(), exact.is_some(), "{file}: {ray:?}");
+                assert_eq!(
+                    scene.intersect_p(&ray, Method::Certified, ulpray::shape::ShapeId(u32::MAX)),
+                    exact.is_some(),
+                    "{file}: shadow {ray:?}"
+                );
+                if let (Some((_, h)), Some((_, e))) = (got, &exact) {
+                    hits += 1;
+                    assert_eq!(h.dg.prim, e.hit.dg.prim, "{file}: {ray:?}");
+                    assert_eq!(h.t, e.hit.t, "{file}: {ray:?}");
+                    assert_eq!(h.dg.p, e.hit.dg.p, "{file}: {ray:?}");
+                    if let Some((_, w)) = scene.intersect(&ray, Method::Watertight) {
+                        watertight_off += usize::from(w.t != e.hit.t);
+                    }
+                }
+            }
+            assert!(hits > 40, "{file}: {hits} hits");
+        }
+        assert!(watertight_off > 0);
     }
 }

@@ -333,6 +333,11 @@ impl Shape for LazyAggregate {
             return self.shapes_for(ray)?.intersect(ray, method);
         }
         let m = self.accel_for(ray)?;
+        if let Some(h) =
+            crate::shapes::subdiv::certified_exact(self.shape.as_ref(), &m.data, ray, method)
+        {
+            return h;
+        }
         unit_scaled_search(ray, method, |ray| m.nearest(ray, method)?.hit(&m.data))
             .map(|h| self.shape.on_surface(ray, h))
     }
@@ -340,7 +345,14 @@ impl Shape for LazyAggregate {
     /// A mesh's nearest hit without its differential geometry (the full
     /// hit's basic part for an instance, or a shape that moves its hits).
     fn intersect_basic(&self, ray: &Ray, method: Method) -> Option<NearestHit> {
-        if self.refines_to_shapes() || self.shape.moves_hits() {
+        if self.refines_to_shapes()
+            || self.shape.moves_hits()
+            || (method == Method::Certified
+                && matches!(
+                    self.shape.kind(),
+                    ShapeKind::LoopSubdiv(_) | ShapeKind::CatmullClark(_)
+                ))
+        {
             return self.intersect(ray, method).map(|h| NearestHit::of(&h));
         }
         let m = self.accel_for(ray)?;
@@ -362,6 +374,11 @@ impl Shape for LazyAggregate {
         };
         if m.data.shadow_alpha_zero {
             return false;
+        }
+        if let Some(hit) =
+            crate::shapes::subdiv::certified_exact_p(self.shape.as_ref(), &m.data, ray, method)
+        {
+            return hit;
         }
         m.occluded(ray, method)
     }

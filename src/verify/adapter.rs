@@ -554,9 +554,24 @@ pub(crate) fn mesh_reference_exact(
     exact: Option<&ExactVertices>,
     ray: &Ray,
 ) -> Result<Option<ExactHit>, VerifyError> {
+    mesh_reference_among(data, exact, ray, 0..data.tris.len())
+}
+
+/// [`mesh_reference_exact`] on the triangles `among` only (every triangle
+/// the ray may meet must be among them: those whose boxes a BVH's
+/// traversal meets, say).
+pub(crate) fn mesh_reference_among(
+    data: &Arc<MeshData>,
+    exact: Option<&ExactVertices>,
+    ray: &Ray,
+    among: impl IntoIterator<Item = usize>,
+) -> Result<Option<ExactHit>, VerifyError> {
     let mut best: Option<(ulpray_reference::rug::Rational, u32, TriangleAnswer, usize)> = None;
     let rel = if exact.is_some() { 1e-5 } else { 1e-9 };
-    for (k, tri) in data.tris.iter().enumerate() {
+    for k in among {
+        let Some(tri) = data.tris.get(k) else {
+            continue;
+        };
         let p = [
             data.p[tri[0] as usize],
             data.p[tri[1] as usize],

@@ -13,6 +13,8 @@ pub mod catalog;
 pub mod docs;
 #[cfg(feature = "reference")]
 pub mod error_image;
+#[cfg(feature = "reference")]
+pub(crate) mod exact_search;
 pub mod meshes;
 #[cfg(feature = "reference")]
 mod metrics;

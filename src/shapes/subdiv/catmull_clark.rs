@@ -475,13 +475,19 @@ impl Shape for CatmullClark {
 
     /// Every refined triangle tested (the scene traces them through a BVH).
     fn intersect(&self, ray: &Ray, method: Method) -> Option<Hit> {
-        crate::shapes::mesh::intersect_all(self.refined().ok()?, ray, method)
+        let data = self.refined().ok()?;
+        if let Some(h) = super::certified_exact(self, data, ray, method) {
+            return h;
+        }
+        crate::shapes::mesh::intersect_all(data, ray, method)
     }
 
     /// Any refined triangle hit; no differential geometry built.
     fn intersect_p(&self, ray: &Ray, method: Method) -> bool {
-        self.refined()
-            .is_ok_and(|d| crate::shapes::mesh::any_hit(d, ray, method))
+        self.refined().is_ok_and(|d| {
+            super::certified_exact_p(self, d, ray, method)
+                .unwrap_or_else(|| crate::shapes::mesh::any_hit(d, ray, method))
+        })
     }
 
     /// The refined mesh's world-space area (refining it, if no ray has yet).
