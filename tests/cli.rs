@@ -2517,3 +2517,51 @@ fn csg_takes_capped_cylinders_and_cones() {
         "operand \"can\" is not a closed solid: a cylinder alone bounds no solid",
     );
 }
+
+/// `certified` answers what the reference answers on every real scene of
+/// tests/data (the pbrt-v3 killeroo, its subdivided form, the Houdini
+/// exports, as in ../shared/scenes): `ulpray diff` on 32×32 camera rays
+/// with a `t` tolerance of half an ulp (the correct rounding's largest
+/// distance from the exact `t`) counts no wrong hit or miss, no wrong
+/// primitive and no `t` off for it; `watertight`, on the same rays, has
+/// `t` off on most scenes, so the count is not vacuous.
+#[test]
+fn certified_is_the_reference_on_every_real_scene() {
+    let root = Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/data");
+    let mut watertight_off = 0;
+    for s in [
+        "houdini/test_circle.pbrt",
+        "houdini/test_cone_caps.pbrt",
+        "houdini/test_cylinder_caps.pbrt",
+        "houdini/test_sphere_xformed.pbrt",
+        "houdini/test_heightfield.pbrt",
+        "houdini/test_loopsubdiv.pbrt",
+        "houdini/test_nurbs.pbrt",
+        "houdini/test_trianglemesh.pbrt",
+        "houdini/test_trianglemesh_vtxN_vtxUV.pbrt",
+        "pbrt-v3/killeroo-simple.pbrt",
+        "derived/killeroo-simple-mesh.pbrt",
+    ] {
+        let o = succeeds(
+            bin()
+                .arg("diff")
+                .arg(root.join(s))
+                .args(["--res", "32x32", "--ulps", "0.5"]),
+        );
+        let out = String::from_utf8_lossy(&o.stdout).into_owned();
+        let row = |method: &str| -> Vec<u64> {
+            let line = out
+                .lines()
+                .find(|l| l.split_whitespace().next() == Some(method))
+                .unwrap_or_else(|| panic!("{s}: no {method} row in\n{out}"));
+            line.split_whitespace()
+                .skip(1)
+                .map(|x| x.parse().unwrap())
+                .collect()
+        };
+        assert!(out.contains("1024 rays (0 left undecided"), "{s}:\n{out}");
+        assert_eq!(row("certified"), vec![0, 0, 0, 0], "{s}:\n{out}");
+        watertight_off += row("watertight")[2];
+    }
+    assert!(watertight_off > 1000, "{watertight_off}");
+}
