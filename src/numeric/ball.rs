@@ -89,12 +89,14 @@ impl Ball {
 
     /// The lower end (rounded down).
     #[must_use]
+    #[inline]
     pub fn lo(self) -> f64 {
         (self.v - self.r) - (U * (self.v - self.r).abs() + ETA)
     }
 
     /// The upper end (rounded up).
     #[must_use]
+    #[inline]
     pub fn hi(self) -> f64 {
         (self.v + self.r) + (U * (self.v + self.r).abs() + ETA)
     }
@@ -107,12 +109,14 @@ impl Ball {
 
     /// Whether the midpoint and radius are finite.
     #[must_use]
+    #[inline]
     pub fn is_finite(self) -> bool {
         self.v.is_finite() && self.r.is_finite()
     }
 
     /// The ball as an `f32` interval holding it.
     #[must_use]
+    #[inline]
     pub fn interval(self) -> super::Interval {
         let (lo, hi) = (self.lo(), self.hi());
         let (l, h) = (lo as f32, hi as f32);

@@ -18,26 +18,29 @@
 //! vertices, good to `2⁻⁵³` of themselves, give the differences to nearly
 //! that too (the static level's `2⁻⁴⁰` of the magnitudes left one camera
 //! ray in ten on the subdivided killeroo with a `t` it could not round).
-//! Where a sign, the range of `t`, its rounding, the
+//! A triangle the ray certainly misses by the static level's bounds (two
+//! edge functions of opposite signs, the usual case) is left before any
+//! ball is computed. Where a sign, the range of `t`, its rounding, the
 //! order of two triangles' `t`, or the point's rounding cannot be decided,
 //! the ray goes to the reference's exact search of the exact mesh. The
 //! rest of the hit (normal, `(u, v)`, derivatives) is the `f32` triangle's
 //! at the barycentrics.
 //!
-//! The exact mesh and its BVH are made once per refined mesh, by the first
-//! certified ray that reaches it, and kept.
+//! The exact mesh and its (8-wide) BVH are made once per refined mesh, by
+//! the first certified ray that reaches it, and kept (two threads that
+//! reach it at once may both make it; one is kept).
 
-use std::sync::{Arc, Mutex, Weak};
+use std::sync::{Arc, RwLock, Weak};
 
 use glam::Vec3;
 use ulpray_reference::rug::float::Round;
 use ulpray_reference::rug::Rational;
 
 use super::adapter::{exact_mesh, mesh_reference_among, ExactMesh, ExactVertices};
-use crate::accel::{BuildItem, WideBvh};
+use crate::accel::{BuildItem, WideBvh8};
 use crate::geometry::{Bounds3, Ray};
 use crate::interaction::Hit;
-use crate::numeric::{next_up, Ball, Real};
+use crate::numeric::{next_up, Ball, Mag, Real};
 use crate::shape::Shape;
 use crate::shapes::{MeshData, Triangle};
 
@@ -47,7 +50,7 @@ use crate::shapes::{MeshData, Triangle};
 struct ExactSearch {
     exact: Arc<ExactMesh>,
     balls: Vec<[Ball; 3]>,
-    bvh: WideBvh,
+    bvh: WideBvh8,
 }
 
 /// The `f64` ball of an exact rational: its nearest `f64` (as `rug` rounds
@@ -121,7 +124,7 @@ impl ExactSearch {
                 }
             })
             .collect();
-        let bvh = WideBvh::build(&items);
+        let bvh = WideBvh8::build(&items);
         ExactSearch { exact, balls, bvh }
     }
 
@@ -136,19 +139,21 @@ impl ExactSearch {
 /// the mesh's numbering (every method and the reference then use the `f32`
 /// vertices).
 fn search_for(shape: &dyn Shape, data: &Arc<MeshData>) -> Option<Arc<ExactSearch>> {
-    type Cache = Mutex<Vec<(Weak<MeshData>, Arc<ExactSearch>)>>;
-    static CACHE: Cache = Mutex::new(Vec::new());
-    if let Ok(mut c) = CACHE.lock() {
-        c.retain(|(w, _)| w.strong_count() > 0);
+    type Cache = RwLock<Vec<(Weak<MeshData>, Arc<ExactSearch>)>>;
+    static CACHE: Cache = RwLock::new(Vec::new());
+    // every certified ray on the surface asks: a shared lock and pointer
+    // comparisons (a live `Weak` at the same address is the same mesh)
+    if let Ok(c) = CACHE.read() {
         let hit = c
             .iter()
-            .find(|(w, _)| w.upgrade().is_some_and(|d| Arc::ptr_eq(&d, data)));
+            .find(|(w, _)| w.strong_count() > 0 && std::ptr::eq(w.as_ptr(), Arc::as_ptr(data)));
         if let Some((_, s)) = hit {
             return Some(s.clone());
         }
     }
     let s = Arc::new(ExactSearch::new(exact_mesh(shape, data)?));
-    if let Ok(mut c) = CACHE.lock() {
+    if let Ok(mut c) = CACHE.write() {
+        c.retain(|(w, _)| w.strong_count() > 0);
         c.push((Arc::downgrade(data), s.clone()));
     }
     Some(s)
@@ -178,9 +183,45 @@ fn dot(a: [Ball; 3], b: [Ball; 3]) -> Ball {
     a[0] * b[0] + a[1] * b[1] + a[2] * b[2]
 }
 
+/// Whether the static level's bounds ([`Mag`]) show the ray certainly
+/// misses the triangle `p`: two edge functions of certainly opposite
+/// signs. The common case, at a fraction of the balls' cost; where the
+/// bounds are too loose for it (a small triangle far from the origin
+/// cancels in its edges) the balls decide.
+fn misses_statically(o: [Ball; 3], d: [Ball; 3], p: [[Ball; 3]; 3]) -> bool {
+    let m = |v: [Ball; 3]| v.map(Mag::input);
+    let (o, d) = (m(o), m(d));
+    let (a, b, c) = (msub(m(p[0]), o), msub(m(p[1]), o), msub(m(p[2]), o));
+    let e = [
+        mdot(d, mcross(b, c)),
+        mdot(d, mcross(c, a)),
+        mdot(d, mcross(a, b)),
+    ];
+    e.iter().any(|x| x.positive()) && e.iter().any(|x| x.negative())
+}
+
+fn msub(a: [Mag; 3], b: [Mag; 3]) -> [Mag; 3] {
+    [a[0] - b[0], a[1] - b[1], a[2] - b[2]]
+}
+
+fn mcross(a: [Mag; 3], b: [Mag; 3]) -> [Mag; 3] {
+    [
+        a[1] * b[2] - a[2] * b[1],
+        a[2] * b[0] - a[0] * b[2],
+        a[0] * b[1] - a[1] * b[0],
+    ]
+}
+
+fn mdot(a: [Mag; 3], b: [Mag; 3]) -> Mag {
+    a[0] * b[0] + a[1] * b[1] + a[2] * b[2]
+}
+
 /// The triangle `p` (exact vertices, as balls) against the ray `(o, d)`
 /// up to `tmax`.
 fn test(o: [Ball; 3], d: [Ball; 3], tmax: f64, p: [[Ball; 3]; 3]) -> Tri {
+    if misses_statically(o, d, p) {
+        return Tri::Miss;
+    }
     let (a, b, c) = (sub(p[0], o), sub(p[1], o), sub(p[2], o));
     let e = [
         dot(d, cross(b, c)),
