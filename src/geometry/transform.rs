@@ -412,9 +412,11 @@ impl Transform {
     }
 
     /// Applies to a point in interval arithmetic: the result contains the
-    /// exact image of `p` under the exact transform. Entries of a rounded
-    /// matrix (an `f32` inverse) count as uncertain by one ulp, which holds
-    /// while the matrix's condition number is far below 10⁸.
+    /// exact image of `p` under the exact transform. An entry of a rounded
+    /// matrix (an `f32` inverse) is the `f64` entry with its certified
+    /// bound ([`Transform::f64_entry_radius`]) rounded out to `f32`; where
+    /// no bound is known, the `f32` entry one ulp either way (see
+    /// `entry_interval`).
     #[must_use]
     pub fn point_interval(&self, p: [Interval; 3]) -> [Interval; 3] {
         if self.identity {
@@ -425,14 +427,28 @@ impl Transform {
     }
 
     /// Matrix entry (row `r`, column `c`) as an interval: exact for the
-    /// scene's own matrix, one ulp either way for a rounded one.
+    /// scene's own matrix; for a rounded one (an inverse), the `f64` entry
+    /// within its certified bound, rounded out. The `f32` entry's own
+    /// error is not known: one ulp either way, which earlier versions
+    /// assumed for every rounded matrix, holds only while it is far from
+    /// singular, and is assumed now only where no bound is known (a
+    /// transform composed for an instance, whose `f32` product is rounded).
     fn entry_interval(&self, r: usize, c: usize) -> Interval {
         let x = self.m.col(c)[r];
         if self.m_exact {
-            Interval::exact(x)
-        } else {
-            Interval::around(x)
+            return Interval::exact(x);
         }
+        let (rho, rho_t) = self.f64_entry_radius();
+        let rho = if c == 3 { rho_t } else { rho };
+        if r == 3 || !rho.is_finite() {
+            // no bound known (a composed instance transform): one ulp
+            return Interval::around(x);
+        }
+        Ball {
+            v: self.m64().col(c)[r],
+            r: rho,
+        }
+        .interval()
     }
 
     /// Applies the linear part to a vector in interval arithmetic.
