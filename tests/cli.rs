@@ -463,24 +463,27 @@ fn render_lists_what_a_real_scene_ignores() {
     }
 }
 
+/// The real scenes of tests/data (the pbrt-v3 killeroo, its mesh form, the
+/// Houdini exports), as in ../shared/scenes.
+const REAL_SCENES: [&str; 11] = [
+    "houdini/test_circle.pbrt",
+    "houdini/test_cone_caps.pbrt",
+    "houdini/test_cylinder_caps.pbrt",
+    "houdini/test_sphere_xformed.pbrt",
+    "houdini/test_heightfield.pbrt",
+    "houdini/test_loopsubdiv.pbrt",
+    "houdini/test_nurbs.pbrt",
+    "houdini/test_trianglemesh.pbrt",
+    "houdini/test_trianglemesh_vtxN_vtxUV.pbrt",
+    "pbrt-v3/killeroo-simple.pbrt",
+    "derived/killeroo-simple-mesh.pbrt",
+];
+
 #[test]
 fn every_real_scene_loads_and_lists_what_it_skips() {
     let root = Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/data");
-    let scenes = [
-        "houdini/test_circle.pbrt",
-        "houdini/test_cone_caps.pbrt",
-        "houdini/test_cylinder_caps.pbrt",
-        "houdini/test_sphere_xformed.pbrt",
-        "houdini/test_heightfield.pbrt",
-        "houdini/test_loopsubdiv.pbrt",
-        "houdini/test_nurbs.pbrt",
-        "houdini/test_trianglemesh.pbrt",
-        "houdini/test_trianglemesh_vtxN_vtxUV.pbrt",
-        "pbrt-v3/killeroo-simple.pbrt",
-        "derived/killeroo-simple-mesh.pbrt",
-    ];
     let d = temp_dir("real");
-    for s in scenes {
+    for s in REAL_SCENES {
         let o = bin()
             .arg("render")
             .arg(root.join(s))
@@ -2519,8 +2522,7 @@ fn csg_takes_capped_cylinders_and_cones() {
 }
 
 /// `certified` answers what the reference answers on every real scene of
-/// tests/data (the pbrt-v3 killeroo, its subdivided form, the Houdini
-/// exports, as in ../shared/scenes): `ulpray diff` on 32×32 camera rays
+/// tests/data ([`REAL_SCENES`]): `ulpray diff` on 32×32 camera rays
 /// with a `t` tolerance of half an ulp (the correct rounding's largest
 /// distance from the exact `t`) counts no wrong hit or miss, no wrong
 /// primitive and no `t` off for it; `watertight`, on the same rays, has
@@ -2529,19 +2531,7 @@ fn csg_takes_capped_cylinders_and_cones() {
 fn certified_is_the_reference_on_every_real_scene() {
     let root = Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/data");
     let mut watertight_off = 0;
-    for s in [
-        "houdini/test_circle.pbrt",
-        "houdini/test_cone_caps.pbrt",
-        "houdini/test_cylinder_caps.pbrt",
-        "houdini/test_sphere_xformed.pbrt",
-        "houdini/test_heightfield.pbrt",
-        "houdini/test_loopsubdiv.pbrt",
-        "houdini/test_nurbs.pbrt",
-        "houdini/test_trianglemesh.pbrt",
-        "houdini/test_trianglemesh_vtxN_vtxUV.pbrt",
-        "pbrt-v3/killeroo-simple.pbrt",
-        "derived/killeroo-simple-mesh.pbrt",
-    ] {
+    for s in REAL_SCENES {
         let o = succeeds(
             bin()
                 .arg("diff")

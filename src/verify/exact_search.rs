@@ -167,11 +167,11 @@ enum Tri {
     Hit(Ball, [f64; 3]),
 }
 
-fn sub(a: [Ball; 3], b: [Ball; 3]) -> [Ball; 3] {
+fn sub<T: Real>(a: [T; 3], b: [T; 3]) -> [T; 3] {
     [a[0] - b[0], a[1] - b[1], a[2] - b[2]]
 }
 
-fn cross(a: [Ball; 3], b: [Ball; 3]) -> [Ball; 3] {
+fn cross<T: Real>(a: [T; 3], b: [T; 3]) -> [T; 3] {
     [
         a[1] * b[2] - a[2] * b[1],
         a[2] * b[0] - a[0] * b[2],
@@ -179,7 +179,7 @@ fn cross(a: [Ball; 3], b: [Ball; 3]) -> [Ball; 3] {
     ]
 }
 
-fn dot(a: [Ball; 3], b: [Ball; 3]) -> Ball {
+fn dot<T: Real>(a: [T; 3], b: [T; 3]) -> T {
     a[0] * b[0] + a[1] * b[1] + a[2] * b[2]
 }
 
@@ -191,29 +191,13 @@ fn dot(a: [Ball; 3], b: [Ball; 3]) -> Ball {
 fn misses_statically(o: [Ball; 3], d: [Ball; 3], p: [[Ball; 3]; 3]) -> bool {
     let m = |v: [Ball; 3]| v.map(Mag::input);
     let (o, d) = (m(o), m(d));
-    let (a, b, c) = (msub(m(p[0]), o), msub(m(p[1]), o), msub(m(p[2]), o));
+    let (a, b, c) = (sub(m(p[0]), o), sub(m(p[1]), o), sub(m(p[2]), o));
     let e = [
-        mdot(d, mcross(b, c)),
-        mdot(d, mcross(c, a)),
-        mdot(d, mcross(a, b)),
+        dot(d, cross(b, c)),
+        dot(d, cross(c, a)),
+        dot(d, cross(a, b)),
     ];
     e.iter().any(|x| x.positive()) && e.iter().any(|x| x.negative())
-}
-
-fn msub(a: [Mag; 3], b: [Mag; 3]) -> [Mag; 3] {
-    [a[0] - b[0], a[1] - b[1], a[2] - b[2]]
-}
-
-fn mcross(a: [Mag; 3], b: [Mag; 3]) -> [Mag; 3] {
-    [
-        a[1] * b[2] - a[2] * b[1],
-        a[2] * b[0] - a[0] * b[2],
-        a[0] * b[1] - a[1] * b[0],
-    ]
-}
-
-fn mdot(a: [Mag; 3], b: [Mag; 3]) -> Mag {
-    a[0] * b[0] + a[1] * b[1] + a[2] * b[2]
 }
 
 /// The triangle `p` (exact vertices, as balls) against the ray `(o, d)`
