@@ -162,8 +162,8 @@ impl MeshAccel {
             |first, count, tmax| {
                 for l in &self.leaf[first..first + count] {
                     let [a, b, c] = l.v;
-                    if let Some(h) = tester.test(ray, a, b, c) {
-                        best.offer(&self.data, l.tri, l.v, h);
+                    if let Some((h, ball)) = tester.test_with_ball(ray, a, b, c) {
+                        best.offer_with(&self.data, l.tri, l.v, h, ball);
                     }
                 }
                 Some(best.cull_t().unwrap_or(tmax))

@@ -536,6 +536,24 @@ impl RayTest {
         }
     }
 
+    /// [`RayTest::test`], and for the certified method the ball of the
+    /// plane's `t` where its bounds decided the hit (which
+    /// [`Nearest::offer_with`] keeps for the winner's point).
+    #[inline]
+    pub(crate) fn test_with_ball(
+        &self,
+        ray: &Ray,
+        p0: Vec3,
+        p1: Vec3,
+        p2: Vec3,
+    ) -> Option<(TriangleHit, Option<crate::numeric::Ball>)> {
+        if let Some(f) = &self.certified {
+            return super::triangle_certified::intersect_with_ball(ray, f, [p0, p1, p2])
+                .and_then(|(h, b)| checked(ray, h).map(|h| (h, b)));
+        }
+        self.test(ray, p0, p1, p2).map(|h| (h, None))
+    }
+
     /// [`test`] of the three vertices: the same answer.
     #[inline]
     pub(crate) fn test(&self, ray: &Ray, p0: Vec3, p1: Vec3, p2: Vec3) -> Option<TriangleHit> {
@@ -745,6 +763,8 @@ pub fn shading_at(
 pub struct Nearest {
     best: Option<(f32, u32, [f32; 3], [Vec3; 3])>,
     certified: Option<Ray>,
+    // the certified winner's plane `t` ball, where the search has it
+    t_ball: Option<crate::numeric::Ball>,
 }
 
 impl Nearest {
@@ -755,12 +775,27 @@ impl Nearest {
         Nearest {
             best: None,
             certified: (method == Method::Certified).then_some(*ray),
+            t_ball: None,
         }
     }
 
     /// Considers the hit `h` on kept triangle `k` of `data`, whose vertices
     /// are `v`.
     pub fn offer(&mut self, data: &MeshData, k: u32, v: [Vec3; 3], h: TriangleHit) {
+        self.offer_with(data, k, v, h, None);
+    }
+
+    /// [`Nearest::offer`], with the certified test's ball of the plane's
+    /// `t` for this hit, if it has one (kept with the winner, so that its
+    /// point does not compute it again).
+    pub(crate) fn offer_with(
+        &mut self,
+        data: &MeshData,
+        k: u32,
+        v: [Vec3; 3],
+        h: TriangleHit,
+        t_ball: Option<crate::numeric::Ball>,
+    ) {
         let better = self.best.is_none_or(|(t, bk, _, _)| {
             if h.t != t {
                 return h.t < t;
@@ -780,6 +815,7 @@ impl Nearest {
         });
         if better {
             self.best = Some((h.t, k, h.b, v));
+            self.t_ball = t_ball;
         }
     }
 
@@ -824,7 +860,7 @@ impl Nearest {
         let mut dg = tri.geometry_of(v, b);
         let certified = self
             .certified
-            .and_then(|ray| super::triangle_certified::point(&ray, v));
+            .and_then(|ray| super::triangle_certified::point_with(&ray, v, self.t_ball));
         let p_error = match certified {
             Some((p, e)) => {
                 dg.p = p;

@@ -215,6 +215,11 @@ fn decide_in(ray: &Ray, f: &Frame, p: [Vec3; 3]) -> Decided {
 /// `2⁻⁴⁹ N·|d|` bound the numerator's and the denominator's errors. The
 /// quotient's radius is `(ε_num + |t|·ε_den) / (|den| − ε_den)` plus its own
 /// rounding, all widened by `2⁻⁵⁰` relative for the roundings of the bound.
+/// The quotient is taken as `num·(1/den)`, one division (two roundings,
+/// `3u|t|` charged), and `1/(|den| − ε_den)` is bounded by
+/// `|1/den|·(1 + 2x)`, `x = ε_den·|1/den|`, which holds for `x ≤ ½`
+/// (`1/(1 − x) ≤ 1 + 2x` there); a ray with `x` above ½, nearly parallel
+/// to the plane, is left undecided.
 /// Every term is a product of at most three differences of `f32`, inside
 /// `f64`'s normal range (see the module's documentation).
 fn plane_t(f: &Frame, p: [Vec3; 3]) -> Option<Ball> {
@@ -231,12 +236,16 @@ fn plane_t(f: &Frame, p: [Vec3; 3]) -> Option<Ball> {
     let d = f.d;
     let (num, den) = (n.dot(a), n.dot(d));
     let (e_num, e_den) = (FILTER * big_n.dot(a.abs()), FILTER * big_n.dot(d.abs()));
-    let gap = den.abs() - e_den;
-    if !(gap > 0.0) {
+    // one division: `t = num·(1/den)`, two roundings from `num/den`; and
+    // `1/(|den| − ε_den) ≤ |1/den|·(1 + 2x)` for `x = ε_den/|den| ≤ ½`
+    let inv = 1.0 / den;
+    let x = e_den * inv.abs();
+    if !(x <= 0.5) {
         return None;
     }
-    let t = num / den;
-    let r = ((e_num + t.abs() * e_den) / gap + U * t.abs()) * (1.0 + 2.0 * FILTER);
+    let t = num * inv;
+    let r = ((e_num + t.abs() * e_den) * inv.abs() * (1.0 + 2.0 * x) + 3.0 * U * t.abs())
+        * (1.0 + 2.0 * FILTER);
     Some(Ball { v: t, r })
 }
 
@@ -276,10 +285,21 @@ pub(crate) fn intersect(ray: &Ray, p: [Vec3; 3]) -> Option<TriangleHit> {
 /// [`intersect`] with the ray's frame `f` given.
 #[inline]
 pub(crate) fn intersect_in(ray: &Ray, f: &Frame, p: [Vec3; 3]) -> Option<TriangleHit> {
+    intersect_with_ball(ray, f, p).map(|(h, _)| h)
+}
+
+/// [`intersect_in`], and the ball of the plane's `t` where the bounds
+/// decided the hit (for [`point_with`]; `None` where the exact test did).
+#[inline]
+pub(crate) fn intersect_with_ball(
+    ray: &Ray,
+    f: &Frame,
+    p: [Vec3; 3],
+) -> Option<(TriangleHit, Option<Ball>)> {
     match decide_in(ray, f, p) {
-        Decided::Hit { t, b, .. } => Some(TriangleHit { t, b }),
+        Decided::Hit { t, b, t_ball } => Some((TriangleHit { t, b }, Some(t_ball))),
         Decided::Miss => None,
-        Decided::Undecided => exact(ray, p).map(|x| x.hit),
+        Decided::Undecided => exact(ray, p).map(|x| (x.hit, None)),
     }
 }
 
@@ -341,12 +361,16 @@ pub(crate) fn exact(ray: &Ray, p: [Vec3; 3]) -> Option<Exact> {
 /// near 0 far from the origin, such as a floor's height), the intersection
 /// of that ball with the ball of `Σ bᵢ pᵢ` in ball arithmetic; the exact
 /// point rounded when neither rounds to one `f32`.
+///
+/// `t_ball` is the plane's `t` ball where the search already computed it
+/// for this ray and triangle ([`intersect_with_ball`]): the same ball, not
+/// computed twice.
 #[must_use]
-pub(crate) fn point(ray: &Ray, p: [Vec3; 3]) -> Option<(Vec3, Vec3)> {
+pub(crate) fn point_with(ray: &Ray, p: [Vec3; 3], t_ball: Option<Ball>) -> Option<(Vec3, Vec3)> {
     let ulp = |x: Vec3| Vec3::from_array(x.to_array().map(|c| next_up(c.abs()) - c.abs()));
     // the plane's t ball holds the exact t of a hit however it was decided
     let f = Frame::new(ray);
-    if let Some(t_ball) = plane_t(&f, p) {
+    if let Some(t_ball) = t_ball.or_else(|| plane_t(&f, p)) {
         let mut out = [0.0f32; 3];
         let mut err = [0.0f32; 3];
         let mut weights: Option<[Ball; 3]> = None;
