@@ -9,4 +9,4 @@ mod ulp;
 pub use ball::Ball;
 pub use interval::{Interval, Real};
 pub use mag::Mag;
-pub use ulp::{next_down, next_up, ulps_between};
+pub use ulp::{f32_up, next_down, next_up, ulps_between};

@@ -1,3 +1,14 @@
+/// `x` rounded up to `f32`: the nearest `f32` at or above it.
+#[must_use]
+pub fn f32_up(x: f64) -> f32 {
+    let r = x as f32;
+    if f64::from(r) < x {
+        next_up(r)
+    } else {
+        r
+    }
+}
+
 /// The next `f32` above `x` (`+inf` stays, NaN stays, `-0` and `+0` both go to
 /// the smallest positive subnormal).
 #[must_use]

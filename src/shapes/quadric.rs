@@ -694,14 +694,6 @@ impl<S: Surface> Quadric<S> {
             .map_or_else(|| super::azimuth(p.x, p.y), |(_, phi)| phi)
     }
 
-    /// Whether the certified method's balls decide `ray` (world space) by
-    /// themselves (`true`), or leave it to the reference: what the report
-    /// counts as the escalation rate.
-    #[must_use]
-    pub fn certified_decides(&self, ray: &Ray) -> bool {
-        !matches!(self.certified_decide(ray, true), Decided::Undecided)
-    }
-
     /// The certified method's decisions, level by level: a ray far from
     /// the whole shape is a miss before any coefficient is computed; then
     /// the static level ([`Quadric::certified_static`]); what it leaves
@@ -1172,16 +1164,6 @@ fn reach(bx: [Interval; 3], p: Vec3) -> Vec3 {
     }))
 }
 
-/// `x` rounded up to `f32` (to the next `f32` at or above it).
-fn f32_up(x: f64) -> f32 {
-    let r = x as f32;
-    if f64::from(r) < x {
-        crate::numeric::next_up(r)
-    } else {
-        r
-    }
-}
-
 /// The Weingarten equations: ∂n/∂u and ∂n/∂v from the first (E, F, G) and
 /// second (e, f, g) fundamental forms. Zero where `EG − F² = 0`.
 fn weingarten(
@@ -1259,7 +1241,9 @@ impl<S: Surface> Quadric<S> {
         // roundoff over f32's)
         let transform = w2o.point_error_f32(p_world) * (1.0 + 2f32.powi(-29));
         let e = Vec3::from_array(std::array::from_fn(|i| {
-            f32_up((p64[i] - q[i]).abs() + slack + resolution + f64::from(transform[i]))
+            crate::numeric::f32_up(
+                (p64[i] - q[i]).abs() + slack + resolution + f64::from(transform[i]),
+            )
         }));
         e.is_finite().then_some((p, e))
     }
@@ -1281,7 +1265,11 @@ impl<S: Surface> Quadric<S> {
             // subtraction's own rounding, `u` of it, charged twice)
             let far = (c - pw.as_dvec3()).abs() + w;
             let far = far * (1.0 + f64::EPSILON);
-            return Vec3::new(f32_up(far.x), f32_up(far.y), f32_up(far.z));
+            return Vec3::new(
+                crate::numeric::f32_up(far.x),
+                crate::numeric::f32_up(far.y),
+                crate::numeric::f32_up(far.z),
+            );
         }
         let bx: [Interval; 3] = std::array::from_fn(|i| Interval {
             lo: crate::numeric::next_down(p[i] - e[i]),

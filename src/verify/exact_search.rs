@@ -16,8 +16,8 @@
 //! static level's a-priori bounds: a small triangle far from the origin
 //! has edges `p₁ − p₀` that cancel, and only a running error sees that the
 //! vertices, good to `2⁻⁵³` of themselves, give the differences to nearly
-//! that too (the static level's `2⁻⁴⁰` of the magnitudes left one camera
-//! ray in ten on the subdivided killeroo with a `t` it could not round).
+//! that too (the static level's `2⁻⁴⁰` of the magnitudes is far wider
+//! there: a `t` bound on such a triangle can straddle an `f32` rounding).
 //! A triangle the ray certainly misses by the static level's bounds (two
 //! edge functions of opposite signs, the usual case) is left before any
 //! ball is computed. Where a sign, the range of `t`, its rounding, the
@@ -40,7 +40,7 @@ use super::adapter::{exact_mesh, mesh_reference_among, ExactMesh, ExactVertices}
 use crate::accel::{BuildItem, WideBvh8};
 use crate::geometry::{Bounds3, Ray};
 use crate::interaction::Hit;
-use crate::numeric::{next_up, Ball, Mag, Real};
+use crate::numeric::{f32_up, Ball, Mag, Real};
 use crate::shape::Shape;
 use crate::shapes::{MeshData, Triangle};
 
@@ -112,11 +112,9 @@ impl ExactSearch {
             .map(|t| {
                 let (mut lo, mut hi) = (Vec3::INFINITY, Vec3::NEG_INFINITY);
                 for &i in t {
-                    let b = balls[i as usize];
-                    let lo_i = Vec3::from_array(std::array::from_fn(|k| b[k].interval().lo));
-                    let hi_i = Vec3::from_array(std::array::from_fn(|k| b[k].interval().hi));
-                    lo = lo.min(lo_i);
-                    hi = hi.max(hi_i);
+                    let b = balls[i as usize].map(Ball::interval);
+                    lo = lo.min(Vec3::from_array(b.map(|x| x.lo)));
+                    hi = hi.max(Vec3::from_array(b.map(|x| x.hi)));
                 }
                 BuildItem {
                     bounds: Bounds3::new(lo, hi),
@@ -234,16 +232,6 @@ fn test(o: [Ball; 3], d: [Ball; 3], tmax: f64, p: [[Ball; 3]; 3]) -> Tri {
         return Tri::Undecided;
     }
     Tri::Hit(t, e.map(|x| x.v))
-}
-
-/// `x` rounded up to an `f32`.
-fn f32_up(x: f64) -> f32 {
-    let r = x as f32;
-    if f64::from(r) < x {
-        next_up(r)
-    } else {
-        r
-    }
 }
 
 /// The ray as balls (its `f32` origin and direction exact).

@@ -409,7 +409,7 @@ pub fn run(config: &Config, progress: &(dyn Fn(usize, usize) + Sync)) -> Report 
 }
 
 /// Whether the certified method decides `ray` on `shape` without the
-/// reference (see [`crate::shapes::Quadric::certified_decides`]; `true` for
+/// reference (see [`crate::shapes::Quadric::certified_level`]; `true` for
 /// a shape that is not a quadric).
 #[must_use]
 pub fn certified_decides(shape: &dyn crate::Shape, ray: &crate::Ray) -> bool {
