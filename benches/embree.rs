@@ -44,25 +44,13 @@ fn throughput(c: &mut Criterion) {
             g.throughput(Throughput::Elements(rays.len() as u64));
             for m in Method::TRIANGLE {
                 g.bench_function(BenchmarkId::new("ours", m.name()), |b| {
-                    b.iter(|| {
-                        rays.iter()
-                            .filter(|r| scene.intersect(black_box(r), m).is_some())
-                            .count()
-                    })
+                    b.iter(|| workload::full_hits(&scene, &rays, m))
                 });
             }
             // the nearest hit without differential geometry: what
             // rtcIntersect1 answers
             g.bench_function("ours-basic/watertight", |b| {
-                b.iter(|| {
-                    rays.iter()
-                        .filter(|r| {
-                            scene
-                                .intersect_basic(black_box(r), Method::Watertight)
-                                .is_some()
-                        })
-                        .count()
-                })
+                b.iter(|| workload::basic_hits(&scene, &rays, Method::Watertight))
             });
             g.bench_function("embree/intersect1", |b| {
                 b.iter(|| {
@@ -246,11 +234,7 @@ fn surfels(c: &mut Criterion) {
         let mut g = c.benchmark_group(format!("surfels1m/{kind}"));
         g.throughput(Throughput::Elements(rays.len() as u64));
         g.bench_function("ours", |b| {
-            b.iter(|| {
-                rays.iter()
-                    .filter(|r| scene.intersect(black_box(r), Method::QForm).is_some())
-                    .count()
-            })
+            b.iter(|| workload::full_hits(&scene, &rays, Method::QForm))
         });
         g.bench_function("embree/intersect1", |b| {
             b.iter(|| {

@@ -35,7 +35,7 @@ use ulpray::geometry::Ray;
 use ulpray::scene::Scene;
 use ulpray::shapes::test_triangle;
 use ulpray::verify::workload;
-use ulpray::{Method, ShapeId};
+use ulpray::Method;
 
 /// The median of `v` (sorted in place).
 fn median(v: &mut [f64]) -> f64 {
@@ -124,35 +124,17 @@ fn main() {
             };
             row(
                 "full",
-                &|| {
-                    rays.iter()
-                        .filter(|r| scene.intersect(black_box(r), Method::Watertight).is_some())
-                        .count()
-                },
+                &|| workload::full_hits(scene, &rays, Method::Watertight),
                 &intersect1,
             );
             row(
                 "basic",
-                &|| {
-                    rays.iter()
-                        .filter(|r| {
-                            scene
-                                .intersect_basic(black_box(r), Method::Watertight)
-                                .is_some()
-                        })
-                        .count()
-                },
+                &|| workload::basic_hits(scene, &rays, Method::Watertight),
                 &intersect1,
             );
             row(
                 "shadow",
-                &|| {
-                    rays.iter()
-                        .filter(|r| {
-                            scene.intersect_p(black_box(r), Method::Watertight, ShapeId::NONE)
-                        })
-                        .count()
-                },
+                &|| workload::shadow_hits(scene, &rays, Method::Watertight),
                 &|| {
                     rays.iter()
                         .filter(|r| matches!(e.raw().occluded1(black_box(r)), Ok(true)))

@@ -8,6 +8,7 @@ use std::sync::Arc;
 use glam::Vec3;
 
 use crate::geometry::{Ray, Transform};
+use crate::method::Method;
 use crate::render::Camera;
 use crate::scene::{parse_file, CameraDesc, FilmDesc, Scene, SceneError};
 use crate::shape::{Material, Primitive, ShapeId};
@@ -126,4 +127,36 @@ pub fn scenes(root: &Path) -> Result<[(&'static str, Scene); 3], String> {
         ("sphere523k", big_mesh(512, 512)?),
         ("sphere1m", big_mesh(1024, 512)?),
     ])
+}
+
+/// How many of `rays` hit anything in `scene` by `method`, the full query
+/// (differential geometry built): what the benchmarks time. Each ray goes
+/// through [`std::hint::black_box`], so the work is not optimized away.
+#[must_use]
+pub fn full_hits(scene: &Scene, rays: &[Ray], method: Method) -> usize {
+    rays.iter()
+        .filter(|r| scene.intersect(std::hint::black_box(r), method).is_some())
+        .count()
+}
+
+/// [`full_hits`] with the basic query ([`Scene::intersect_basic`]: no
+/// differential geometry, what `rtcIntersect1` answers).
+#[must_use]
+pub fn basic_hits(scene: &Scene, rays: &[Ray], method: Method) -> usize {
+    rays.iter()
+        .filter(|r| {
+            scene
+                .intersect_basic(std::hint::black_box(r), method)
+                .is_some()
+        })
+        .count()
+}
+
+/// [`full_hits`] with the shadow query ([`Scene::intersect_p`], no shape
+/// skipped).
+#[must_use]
+pub fn shadow_hits(scene: &Scene, rays: &[Ray], method: Method) -> usize {
+    rays.iter()
+        .filter(|r| scene.intersect_p(std::hint::black_box(r), method, ShapeId::NONE))
+        .count()
 }
