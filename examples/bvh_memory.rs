@@ -16,8 +16,8 @@
 //! `/proc/self/statm` before and after each, after glibc's `malloc_trim`
 //! has returned freed memory (a build's temporaries) to the system. Our
 //! structure is also counted from its sizes: 256 bytes an 8-wide node, 4 an
-//! item, and the 36 bytes of vertices and 4 of triangle number a triangle
-//! gathered in leaf order. The children run with `MALLOC_ARENA_MAX=1`, so
+//! item, and the 160-byte packs of up to four triangles (their vertices and
+//! numbers) gathered in leaf order. The children run with `MALLOC_ARENA_MAX=1`, so
 //! that what the build threads freed is not kept in arenas of their own.
 
 use glam::Vec3;

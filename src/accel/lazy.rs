@@ -7,6 +7,7 @@
 
 use std::sync::{Arc, OnceLock};
 
+use arrayvec::ArrayVec;
 use glam::Vec3;
 
 use super::{BuildItem, WideBvh, WideBvh8};
@@ -15,6 +16,7 @@ use crate::geometry::{Bounds3, Ray, Transform};
 use crate::interaction::{DifferentialGeometry, Hit, NearestHit};
 use crate::method::Method;
 use crate::shapes::triangle::{unit_scaled_search, Nearest, RayTest};
+use crate::shapes::triangle_pack::TrianglePack;
 use crate::shapes::{MeshData, Shape, ShapeCommon, ShapeError, ShapeKind};
 
 /// A refinable shape and, once a ray has reached it, its mesh in a BVH, or
@@ -103,49 +105,71 @@ impl ShapesAccel {
 }
 
 /// A mesh's triangles in a BVH, their vertices gathered in the BVH's leaf
-/// order, so that a leaf's triangles are tested from contiguous memory
-/// without going through the indices or a shape object: what a mesh's
-/// [`LazyAggregate`] builds when the first ray reaches it.
+/// order four to a pack ([`TrianglePack`]), so that a leaf's triangles are
+/// tested from contiguous memory without going through the indices or a
+/// shape object, and the watertight test rejects four at a time: what a
+/// mesh's [`LazyAggregate`] builds when the first ray reaches it.
 #[derive(Debug)]
 pub struct MeshAccel {
     data: Arc<MeshData>,
+    /// The tree, each leaf numbered by its first pack.
     bvh: WideBvh8,
-    leaf: Vec<LeafTriangle>,
-}
-
-/// A triangle as a leaf holds it: its vertices and its number among the
-/// mesh's kept triangles side by side (40 bytes), so that the hit's number
-/// comes with the vertices tested rather than from a second array.
-#[derive(Clone, Copy, Debug)]
-struct LeafTriangle {
-    v: [Vec3; 3],
-    tri: u32,
+    packs: Vec<TrianglePack>,
 }
 
 impl MeshAccel {
     /// The 8-wide tree over `data`'s triangles ([`WideBvh8::build`]) and
-    /// the triangles gathered in its leaf order (on the worker threads with
-    /// the feature `parallel`), both on huge pages where the system offers
-    /// them.
+    /// the triangles gathered in its leaf order, a leaf of `n` in `⌈n/4⌉`
+    /// packs of its own (on the worker threads with the feature
+    /// `parallel`), both on huge pages where the system offers them.
     #[must_use]
     pub fn new(data: Arc<MeshData>) -> MeshAccel {
-        let bvh = WideBvh8::build(&BuildItem::triangles(&data));
-        let order = bvh.leaf_order();
-        let leaf = super::pages::collect_on_huge_pages(order.len(), |pos| {
-            let k = order[pos];
-            LeafTriangle {
-                v: data.vertices(k as usize),
-                tri: k,
+        let mut bvh = WideBvh8::build(&BuildItem::triangles(&data));
+        // the leaves in position order, each with its first pack, and each
+        // pack's first position and number of triangles
+        let mut leaves = bvh.leaves();
+        leaves.sort_unstable();
+        let mut first_pack = Vec::with_capacity(leaves.len());
+        let mut runs: Vec<(u32, u32)> = Vec::with_capacity(leaves.len());
+        for &(first, count) in &leaves {
+            first_pack.push(runs.len() as u32);
+            for at in (first..first + count).step_by(4) {
+                runs.push((at as u32, (first + count - at).min(4) as u32));
             }
+        }
+        bvh.renumber_leaves(|first, _| {
+            leaves
+                .binary_search_by_key(&first, |l| l.0)
+                .map_or(0, |i| first_pack[i])
         });
-        MeshAccel { data, bvh, leaf }
+        let order = bvh.leaf_order();
+        let packs = super::pages::collect_on_huge_pages(runs.len(), |j| {
+            let (at, n) = (runs[j].0 as usize, runs[j].1 as usize);
+            let tris: ArrayVec<([Vec3; 3], u32), 4> = order[at..at + n]
+                .iter()
+                .map(|&k| (data.vertices(k as usize), k))
+                .collect();
+            TrianglePack::new(&tris)
+        });
+        MeshAccel { data, bvh, packs }
     }
 
-    /// Bytes of the tree ([`WideBvh8::memory_bytes`]) and of the gathered
-    /// triangles (40 a triangle).
+    /// Bytes of the tree ([`WideBvh8::memory_bytes`]) and of the packs (160
+    /// bytes each, four triangles or fewer).
     #[must_use]
     pub fn memory_bytes(&self) -> usize {
-        self.bvh.memory_bytes() + std::mem::size_of_val(self.leaf.as_slice())
+        self.bvh.memory_bytes() + std::mem::size_of_val(self.packs.as_slice())
+    }
+
+    /// The packs of the leaf `first, count` (as the traversal numbers it),
+    /// each with a bit per lane that holds one of its triangles.
+    #[inline]
+    fn leaf(&self, first: usize, count: usize) -> impl Iterator<Item = (&TrianglePack, u32)> {
+        let packs = self.packs.get(first..first + count.div_ceil(4));
+        packs.into_iter().flatten().enumerate().map(move |(j, p)| {
+            let left = count - 4 * j;
+            (p, if left >= 4 { 0b1111 } else { (1 << left) - 1 })
+        })
     }
 
     /// The nearest triangle of the search on `ray` (scaled as
@@ -160,10 +184,15 @@ impl MeshAccel {
             ray,
             |first, count| self.prefetch(first, count),
             |first, count, tmax| {
-                for l in &self.leaf[first..first + count] {
-                    let [a, b, c] = l.v;
-                    if let Some((h, ball)) = tester.test_with_ball(ray, a, b, c) {
-                        best.offer_with(&self.data, l.tri, l.v, h, ball);
+                for (p, lanes) in self.leaf(first, count) {
+                    let mut keep = tester.keep(p) & lanes;
+                    while keep != 0 {
+                        let lane = keep.trailing_zeros() as usize;
+                        keep &= keep - 1;
+                        let v = p.vertices(lane);
+                        if let Some((h, ball)) = tester.test_with_ball(ray, v[0], v[1], v[2]) {
+                            best.offer_with(&self.data, p.tri(lane), v, h, ball);
+                        }
                     }
                 }
                 Some(best.cull_t().unwrap_or(tmax))
@@ -183,11 +212,16 @@ impl MeshAccel {
             ray,
             |first, count| self.prefetch(first, count),
             |first, count, tmax| {
-                for l in &self.leaf[first..first + count] {
-                    let [a, b, c] = l.v;
-                    if tester.test(ray, a, b, c).is_some() {
-                        hit = true;
-                        return None;
+                for (p, lanes) in self.leaf(first, count) {
+                    let mut keep = tester.keep(p) & lanes;
+                    while keep != 0 {
+                        let lane = keep.trailing_zeros() as usize;
+                        keep &= keep - 1;
+                        let [a, b, c] = p.vertices(lane);
+                        if tester.test(ray, a, b, c).is_some() {
+                            hit = true;
+                            return None;
+                        }
                     }
                 }
                 Some(tmax)
@@ -196,11 +230,11 @@ impl MeshAccel {
         hit
     }
 
-    /// Asks for the cache lines of the `count` triangles from position
-    /// `first` when their leaf is pushed: the leaves a ray meets are
-    /// fetched together, not one miss after another.
+    /// Asks for the cache lines of the leaf `first, count`'s packs when it
+    /// is pushed: the leaves a ray meets are fetched together, not one
+    /// miss after another.
     fn prefetch(&self, first: usize, count: usize) {
-        if let Some(run) = self.leaf.get(first..first + count) {
+        if let Some(run) = self.packs.get(first..first + count.div_ceil(4)) {
             crate::accel::wide::prefetch_bytes(run);
         }
     }
@@ -395,5 +429,121 @@ impl Shape for LazyAggregate {
         dg: &DifferentialGeometry,
     ) -> DifferentialGeometry {
         self.shape.shading_geometry(object_to_world, dg)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::shapes::MeshInput;
+    use crate::verify::catalog::Rng;
+
+    /// A jittered grid of `n × n` quads (fans of triangles around every
+    /// vertex) and nine triangles of one box, whose centroids no split can
+    /// tell apart: a leaf of more than four, in more than one pack.
+    fn grid_and_one_box(n: usize, rng: &mut Rng) -> MeshData {
+        let mut p = Vec::new();
+        for i in 0..=n {
+            for j in 0..=n {
+                let z = (rng.unit() as f32 - 0.5) * 0.3;
+                p.push(Vec3::new(i as f32, j as f32, z));
+            }
+        }
+        let at = |i: usize, j: usize| (i * (n + 1) + j) as i64;
+        let mut indices = Vec::new();
+        for i in 0..n {
+            for j in 0..n {
+                indices.extend([at(i, j), at(i + 1, j), at(i + 1, j + 1)]);
+                indices.extend([at(i, j), at(i + 1, j + 1), at(i, j + 1)]);
+            }
+        }
+        // nine triangles of one box, [0, 2]² × [2, 2.2]: one centroid
+        for k in 0..9 {
+            let c = p.len() as i64;
+            let s = 0.2 * k as f32;
+            p.extend([
+                Vec3::new(0.0, 0.1 + s, 2.0),
+                Vec3::new(2.0, 0.0, 2.1),
+                Vec3::new(1.9 - s, 2.0, 2.2),
+            ]);
+            indices.extend([c, c + 1, c + 2]);
+        }
+        let input = MeshInput {
+            indices,
+            p,
+            ..MeshInput::default()
+        };
+        MeshData::new(
+            "trianglemesh",
+            input,
+            Transform::IDENTITY,
+            false,
+            crate::shape::ShapeId(1),
+        )
+        .map(|(d, _)| d)
+        .expect("a valid mesh")
+    }
+
+    /// The packed leaves answer as the triangles tested one by one with the
+    /// same test and the same choice among equal `t`: the nearest hit's
+    /// `t`, triangle, barycentrics and normal bit for bit, and whether any
+    /// is hit, by every triangle method, on rays through the grid's
+    /// vertices and edges (where the watertight test's rejection step
+    /// sees edge functions near 0), through the nine of one box, and from far away.
+    #[test]
+    fn packed_leaves_answer_as_the_triangles_one_by_one() {
+        let mut rng = Rng::new(5);
+        let data = Arc::new(grid_and_one_box(12, &mut rng));
+        let accel = MeshAccel::new(data.clone());
+        let widest = accel.bvh.leaves().iter().map(|l| l.1).max();
+        assert!(widest > Some(4), "no leaf of several packs: {widest:?}");
+        let brute = |ray: &Ray, m: Method| {
+            let mut best = Nearest::new(ray, m);
+            let tester = RayTest::new(ray, m);
+            for k in 0..data.tris.len() {
+                let [a, b, c] = data.vertices(k);
+                if let Some((h, ball)) = tester.test_with_ball(ray, a, b, c) {
+                    best.offer_with(&data, k as u32, [a, b, c], h, ball);
+                }
+            }
+            best
+        };
+        let key = |n: &Nearest| {
+            n.basic(&data).map(|h| {
+                (
+                    h.t.to_bits(),
+                    h.prim,
+                    h.barycentric.map(|b| b.map(f32::to_bits)),
+                    h.ng.to_array().map(f32::to_bits),
+                )
+            })
+        };
+        let (mut hits, mut rays) = (0, 0);
+        for case in 0..3_000 {
+            let (i, j) = (1 + case % 11, 1 + case / 11 % 11);
+            let v = Vec3::new(i as f32, j as f32, 0.0);
+            let target = match case % 4 {
+                0 => data.p[i * 13 + j],
+                1 => (data.p[i * 13 + j] + data.p[(i + 1) * 13 + j]) * 0.5,
+                2 => Vec3::new(0.8, 0.9, 2.0),
+                _ => v + Vec3::new(rng.unit() as f32, rng.unit() as f32, 0.0),
+            };
+            let dist = if case % 5 == 0 { 1e5 } else { 8.0 };
+            let o = target + (rng.direction() * dist).as_vec3();
+            let ray = Ray::new(o, target - o).unit_scaled().0;
+            rays += 1;
+            for m in Method::TRIANGLE {
+                let ours = accel.nearest(&ray, m).unwrap_or_default();
+                let all = brute(&ray, m);
+                assert_eq!(key(&ours), key(&all), "case {case} method {m} ray {ray:?}");
+                assert_eq!(
+                    accel.occluded(&ray, m),
+                    all.t().is_some(),
+                    "occluded, case {case} method {m}"
+                );
+                hits += usize::from(all.t().is_some());
+            }
+        }
+        assert!(hits > rays, "{hits} hits of {rays} rays");
     }
 }

@@ -104,7 +104,9 @@ const MAX_DEPTH: usize = 60;
 
 impl Bvh {
     /// Builds with the surface area heuristic over 12 buckets per split, on
-    /// the axis where the item centroids spread most. With the `parallel`
+    /// the axis where the item centroids spread most, each side's item count
+    /// rounded up to whole leaves of four (a mesh tests a leaf's triangles
+    /// four at a time, so a side of five costs what one of eight does). With the `parallel`
     /// feature, the two halves of a split of more than [`PARALLEL_ITEMS`]
     /// items are built on two threads (rayon); the tree is the same either
     /// way.
@@ -114,10 +116,12 @@ impl Bvh {
     }
 
     /// [`Bvh::build`] with leaves of at most `max_leaf` items (at least
-    /// 1), split as long as the items' centroids can be told apart: for
+    /// 1; up to twice that where the SAH finds a leaf cheaper than any
+    /// split), split as long as the items' centroids can be told apart: for
     /// items as costly to test as whole shapes, `max_leaf` 1 gives each
     /// its own box test (and no leaf of several is kept for being cheaper
-    /// by the SAH's count).
+    /// by the SAH's count). Each side of a split costs its count rounded
+    /// up to a multiple of `max_leaf`.
     #[must_use]
     pub fn build_with_leaves(items: &[BuildItem], max_leaf: usize) -> Bvh {
         let max_leaf = max_leaf.max(1);
@@ -416,6 +420,8 @@ fn sah_split(
     max_leaf: usize,
 ) -> Option<(usize, Sides, Sides)> {
     let nb = BUCKETS;
+    // a side of c items costs c rounded up to whole leaves of max_leaf
+    let blocks = |c: usize| c.div_ceil(max_leaf) as f32 * max_leaf as f32;
     let (min, scale) = (cb.min[axis], nb as f32 / (cb.max[axis] - cb.min[axis]));
     let bucket = |r: &PrimRef| {
         let c = (r.lo[axis] + r.hi[axis]) * 0.5;
@@ -446,14 +452,14 @@ fn sah_split(
             continue;
         }
         let cost =
-            0.125 + (c0 as f32 * b0.surface_area() + c1 as f32 * b1.surface_area()) / total_area;
+            0.125 + (blocks(c0) * b0.surface_area() + blocks(c1) * b1.surface_area()) / total_area;
         if cost <= best.0 {
             best = (cost, split, b0, b1);
         }
     }
     let n = items.len();
     let (cost, split, left_box, right_box) = best;
-    if split == 0 || (max_leaf > 1 && n <= 2 * max_leaf && cost >= n as f32) {
+    if split == 0 || (max_leaf > 1 && n <= 2 * max_leaf && cost >= blocks(n)) {
         return None;
     }
     // the partition, and the two sides' centroid boxes with it (their boxes

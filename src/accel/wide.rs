@@ -525,6 +525,36 @@ impl<const W: usize> WideBvhN<W> {
         &self.items
     }
 
+    /// Each leaf as `(first, count)`: its first position in
+    /// [`WideBvhN::leaf_order`] (or what [`WideBvhN::renumber_leaves`] made
+    /// of it) and its number of items, in no particular order.
+    #[must_use]
+    pub(crate) fn leaves(&self) -> Vec<(usize, usize)> {
+        let mut out = Vec::new();
+        for n in &self.nodes {
+            for lane in 0..W {
+                if n.count[lane] > 0 && n.child[lane] != EMPTY {
+                    out.push((n.child[lane] as usize, n.count[lane] as usize));
+                }
+            }
+        }
+        out
+    }
+
+    /// Replaces each leaf's first position by `number(first, count)`: what
+    /// the traversal then hands to its visitor as the leaf's `first` (a
+    /// mesh numbers its leaves by their first pack of triangles). The
+    /// counts, the boxes and [`WideBvhN::leaf_order`] are unchanged.
+    pub(crate) fn renumber_leaves(&mut self, number: impl Fn(usize, usize) -> u32) {
+        for n in &mut self.nodes {
+            for lane in 0..W {
+                if n.count[lane] > 0 && n.child[lane] != EMPTY {
+                    n.child[lane] = number(n.child[lane] as usize, n.count[lane] as usize);
+                }
+            }
+        }
+    }
+
     /// Number of wide nodes.
     #[must_use]
     pub fn node_count(&self) -> usize {

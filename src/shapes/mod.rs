@@ -35,6 +35,7 @@ pub mod subdiv;
 pub mod surfels;
 pub(crate) mod triangle;
 mod triangle_certified;
+pub(crate) mod triangle_pack;
 
 pub use cone::Cone;
 pub use csg::Csg;

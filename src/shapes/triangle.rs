@@ -521,6 +521,7 @@ impl Sheared {
 pub(crate) struct RayTest {
     method: Method,
     sheared: Option<Sheared>,
+    pack: Option<super::triangle_pack::PackFrame>,
     certified: Option<super::triangle_certified::Frame>,
 }
 
@@ -528,9 +529,19 @@ impl RayTest {
     /// The test of `method` on `ray` (scaled as the search scales it).
     pub(crate) fn new(ray: &Ray, method: Method) -> RayTest {
         let on = method.on_triangle();
+        let sheared = (on == Method::Watertight).then(|| Sheared::new(ray));
         RayTest {
             method,
-            sheared: (on == Method::Watertight).then(|| Sheared::new(ray)),
+            sheared,
+            pack: sheared.map(|s| {
+                let [kx, ky, kz] = s.k;
+                super::triangle_pack::PackFrame {
+                    k: s.k,
+                    o: [ray.o[kx], ray.o[ky], ray.o[kz]],
+                    sx: s.sx,
+                    sy: s.sy,
+                }
+            }),
             certified: (on == Method::Certified)
                 .then(|| super::triangle_certified::Frame::new(ray)),
         }
@@ -552,6 +563,24 @@ impl RayTest {
                 .and_then(|(h, b)| checked(ray, h).map(|h| (h, b)));
         }
         self.test(ray, p0, p1, p2).map(|h| (h, None))
+    }
+
+    /// A bit per lane of `p` (of its four) left for [`RayTest::test`] to
+    /// decide: for the watertight test, the lanes its rejection step
+    /// ([`super::triangle_pack::keep`]) keeps, which hold every triangle
+    /// the scalar test hits; for the other methods, every lane.
+    #[inline]
+    pub(crate) fn keep(&self, p: &super::triangle_pack::TrianglePack) -> u32 {
+        match &self.pack {
+            Some(f) => super::triangle_pack::keep(f, p),
+            None => 0b1111,
+        }
+    }
+
+    /// The watertight test's frame as the packs use it (for tests).
+    #[cfg(test)]
+    pub(crate) fn pack_frame(&self) -> Option<super::triangle_pack::PackFrame> {
+        self.pack
     }
 
     /// [`test`] of the three vertices: the same answer.

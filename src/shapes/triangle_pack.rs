@@ -1,0 +1,281 @@
+//! A mesh leaf's triangles four to a pack, coordinate by coordinate, and
+//! the watertight test's rejection step on all four at once.
+//!
+//! **The pack** holds four triangles' vertices in structure-of-arrays
+//! form (`v[3·k + axis][lane]`: vertex `k`'s coordinate `axis` of the
+//! triangle in `lane`) and each triangle's number in its mesh: 160 bytes,
+//! what four 40-byte records of a vertex triple and a number take. A
+//! leaf of `n` triangles takes `⌈n/4⌉` consecutive packs.
+//!
+//! **The rejection step** ([`keep`]) moves the four triangles into the
+//! ray's sheared frame with the scalar test's own `f32` operations, in its
+//! order (no fused multiply-add), so that each lane holds exactly the
+//! sheared coordinates the scalar test computes. It then takes the three
+//! edge functions `p.x·q.y − p.y·q.x` in `f32`, where the scalar test
+//! takes them in `f64`, and rejects a lane whose edge functions have
+//! both signs, strictly.
+//!
+//! That rejects only what the scalar test rejects. In `f64` each product
+//! of two `f32` is exact and the difference is rounded once, so the
+//! scalar test sees each edge function's exact sign. In `f32`, rounding
+//! is monotone: if `P > Q` exactly then `fl(P) ≥ fl(Q)` and
+//! `fl(fl(P) − fl(Q)) ≥ 0`. An `f32` edge function therefore has the
+//! exact sign or is 0 (or `NaN`, where both products overflow to the same
+//! infinity, which no comparison calls negative or positive). A lane with
+//! one edge function strictly negative and one strictly positive in `f32`
+//! has them so exactly, and the scalar test rejects it at the same step.
+//! Every lane kept goes through the whole scalar test, which gives the
+//! answer; the answers are the scalar test's, bit for bit, and a test
+//! checks it on fans of triangles, where the signs are closest to 0.
+//!
+//! On x86-64 the four lanes are SSE2 (its baseline); elsewhere a loop over
+//! the lanes runs the same operations.
+
+use glam::Vec3;
+
+/// Four triangles of a leaf, coordinate by coordinate, and their numbers
+/// in the mesh (lanes beyond a leaf's last triangle repeat its first, and
+/// callers mask them out).
+#[derive(Clone, Copy, Debug)]
+#[repr(C, align(32))]
+pub(crate) struct TrianglePack {
+    v: [[f32; 4]; 9],
+    tri: [u32; 4],
+}
+
+impl TrianglePack {
+    /// The pack of up to four triangles, each as its vertices and its
+    /// number (at least one; lanes past the last repeat the first).
+    pub(crate) fn new(tris: &[([Vec3; 3], u32)]) -> TrianglePack {
+        let mut p = TrianglePack {
+            v: [[0.0; 4]; 9],
+            tri: [0; 4],
+        };
+        for lane in 0..4 {
+            let (v, k) = tris.get(lane).or(tris.first()).copied().unwrap_or_default();
+            for (j, vert) in v.iter().enumerate() {
+                for axis in 0..3 {
+                    p.v[3 * j + axis][lane] = vert[axis];
+                }
+            }
+            p.tri[lane] = k;
+        }
+        p
+    }
+
+    /// The vertices of the triangle in `lane` (0 to 3).
+    #[inline]
+    pub(crate) fn vertices(&self, lane: usize) -> [Vec3; 3] {
+        let v = |j: usize| {
+            Vec3::new(
+                self.v[3 * j][lane],
+                self.v[3 * j + 1][lane],
+                self.v[3 * j + 2][lane],
+            )
+        };
+        [v(0), v(1), v(2)]
+    }
+
+    /// The mesh's number of the triangle in `lane`.
+    #[inline]
+    pub(crate) fn tri(&self, lane: usize) -> u32 {
+        self.tri[lane]
+    }
+}
+
+/// The watertight test's frame of a ray, as the rejection step uses it:
+/// the axis each sheared coordinate comes from (`k`, `z` the direction's
+/// largest component), the origin on those axes and the shear.
+#[derive(Clone, Copy, Debug)]
+pub(crate) struct PackFrame {
+    pub(crate) k: [usize; 3],
+    pub(crate) o: [f32; 3],
+    pub(crate) sx: f32,
+    pub(crate) sy: f32,
+}
+
+/// A bit per lane of `p` that the scalar watertight test, in the frame
+/// `f`, does not reject at its edge-function step (of all four lanes: the
+/// caller masks out those past its leaf's end).
+#[inline]
+pub(crate) fn keep(f: &PackFrame, p: &TrianglePack) -> u32 {
+    match f.k[2] {
+        0 => keep_axes::<1, 2, 0>(f, p),
+        1 => keep_axes::<2, 0, 1>(f, p),
+        _ => keep_axes::<0, 1, 2>(f, p),
+    }
+}
+
+/// [`keep`] with the axes `KX, KY, KZ` (those of `f`) as constants.
+#[cfg(target_arch = "x86_64")]
+#[inline(always)]
+fn keep_axes<const KX: usize, const KY: usize, const KZ: usize>(
+    f: &PackFrame,
+    p: &TrianglePack,
+) -> u32 {
+    use std::arch::x86_64::{
+        __m128, _mm_add_ps, _mm_and_ps, _mm_cmpgt_ps, _mm_cmplt_ps, _mm_load_ps, _mm_movemask_ps,
+        _mm_mul_ps, _mm_or_ps, _mm_set1_ps, _mm_setzero_ps, _mm_sub_ps,
+    };
+    // SAFETY: SSE2 is part of the x86-64 baseline; each load reads one of
+    // the pack's rows, 16 bytes at a 16-byte-aligned address (the pack is
+    // 32-byte aligned and its rows 16 bytes each).
+    unsafe {
+        let (ox, oy, oz) = (
+            _mm_set1_ps(f.o[0]),
+            _mm_set1_ps(f.o[1]),
+            _mm_set1_ps(f.o[2]),
+        );
+        let (sx, sy) = (_mm_set1_ps(f.sx), _mm_set1_ps(f.sy));
+        // vertex j in the sheared frame: the scalar test's `v − o`, then
+        // `x + sx·z`, `y + sy·z`
+        let vert = |j: usize| -> (__m128, __m128) {
+            let x = _mm_sub_ps(_mm_load_ps(p.v[3 * j + KX].as_ptr()), ox);
+            let y = _mm_sub_ps(_mm_load_ps(p.v[3 * j + KY].as_ptr()), oy);
+            let z = _mm_sub_ps(_mm_load_ps(p.v[3 * j + KZ].as_ptr()), oz);
+            (
+                _mm_add_ps(x, _mm_mul_ps(sx, z)),
+                _mm_add_ps(y, _mm_mul_ps(sy, z)),
+            )
+        };
+        let (a, b, c) = (vert(0), vert(1), vert(2));
+        let e = |p: (__m128, __m128), q: (__m128, __m128)| {
+            _mm_sub_ps(_mm_mul_ps(p.0, q.1), _mm_mul_ps(p.1, q.0))
+        };
+        let (e0, e1, e2) = (e(b, c), e(c, a), e(a, b));
+        let z = _mm_setzero_ps();
+        let neg = _mm_or_ps(
+            _mm_or_ps(_mm_cmplt_ps(e0, z), _mm_cmplt_ps(e1, z)),
+            _mm_cmplt_ps(e2, z),
+        );
+        let pos = _mm_or_ps(
+            _mm_or_ps(_mm_cmpgt_ps(e0, z), _mm_cmpgt_ps(e1, z)),
+            _mm_cmpgt_ps(e2, z),
+        );
+        !(_mm_movemask_ps(_mm_and_ps(neg, pos)) as u32) & 0b1111
+    }
+}
+
+/// [`keep`] with the axes `KX, KY, KZ` as constants, a lane at a time
+/// (elsewhere than on x86-64; on it, the tests check the SSE2 lanes
+/// against it).
+#[cfg(any(not(target_arch = "x86_64"), test))]
+#[cfg_attr(target_arch = "x86_64", allow(dead_code))]
+#[inline(always)]
+fn keep_lanes<const KX: usize, const KY: usize, const KZ: usize>(
+    f: &PackFrame,
+    p: &TrianglePack,
+) -> u32 {
+    let mut keep = 0;
+    for lane in 0..4 {
+        let vert = |j: usize| {
+            let x = p.v[3 * j + KX][lane] - f.o[0];
+            let y = p.v[3 * j + KY][lane] - f.o[1];
+            let z = p.v[3 * j + KZ][lane] - f.o[2];
+            (x + f.sx * z, y + f.sy * z)
+        };
+        let (a, b, c) = (vert(0), vert(1), vert(2));
+        let e = |p: (f32, f32), q: (f32, f32)| p.0 * q.1 - p.1 * q.0;
+        let (e0, e1, e2) = (e(b, c), e(c, a), e(a, b));
+        let reject = (e0 < 0.0 || e1 < 0.0 || e2 < 0.0) && (e0 > 0.0 || e1 > 0.0 || e2 > 0.0);
+        if !reject {
+            keep |= 1 << lane;
+        }
+    }
+    keep
+}
+
+/// [`keep`] on other targets: the lanes one by one.
+#[cfg(not(target_arch = "x86_64"))]
+#[inline(always)]
+fn keep_axes<const KX: usize, const KY: usize, const KZ: usize>(
+    f: &PackFrame,
+    p: &TrianglePack,
+) -> u32 {
+    keep_lanes::<KX, KY, KZ>(f, p)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::geometry::Ray;
+    use crate::method::Method;
+    use crate::shapes::triangle::{test, RayTest};
+    use crate::verify::catalog::Rng;
+
+    /// Every triangle the scalar watertight test hits is kept by its pack,
+    /// in whichever lane it is: on random triangles, on fans of four
+    /// triangles around one vertex (rays through the vertex and along the
+    /// shared edges, where the edge functions are closest to 0), at three
+    /// scales and far from the origin. The SSE2 lanes answer as the lane
+    /// loop of other targets does. Both hits and rejections are many (the
+    /// check is not vacuous).
+    #[test]
+    fn a_pack_keeps_every_triangle_the_scalar_test_hits() {
+        let mut rng = Rng::new(11);
+        let (mut hits, mut rejected, mut lanes) = (0, 0, 0);
+        for case in 0..40_000 {
+            let scale = [1.0, 1e-3, 1e4, 1e-19][case % 4];
+            let far = if case % 5 == 0 { 1e5 } else { 0.0 };
+            let c = Vec3::splat(far as f32);
+            let v = |rng: &mut Rng| c + (rng.direction() * scale).as_vec3();
+            let tris: Vec<[Vec3; 3]> = if case % 2 == 0 {
+                (0..4)
+                    .map(|_| [v(&mut rng), v(&mut rng), v(&mut rng)])
+                    .collect()
+            } else {
+                // a fan: triangle k is (hub, rim k, rim k + 1)
+                let hub = v(&mut rng);
+                let rim: Vec<Vec3> = (0..5).map(|_| v(&mut rng)).collect();
+                (0..4).map(|k| [hub, rim[k], rim[k + 1]]).collect()
+            };
+            let at = case / 7 % 4;
+            let target = match case % 3 {
+                0 => tris[at][0],
+                1 => (tris[at][0] + tris[at][1]) * 0.5,
+                _ => tris[at][0] * 0.3 + tris[at][1] * 0.3 + tris[at][2] * 0.4,
+            };
+            let o = target - (rng.direction() * 3.0 * scale).as_vec3();
+            let Some(ray) = Some(Ray::new(o, target - o)).filter(|r| r.d != Vec3::ZERO) else {
+                continue;
+            };
+            let (ray, _) = ray.unit_scaled();
+            let with: Vec<([Vec3; 3], u32)> = (0..4).map(|k| (tris[k], k as u32)).collect();
+            let pack = TrianglePack::new(&with);
+            let tester = RayTest::new(&ray, Method::Watertight);
+            let keep = tester.keep(&pack);
+            let frame = tester.pack_frame().expect("the watertight test's frame");
+            let by_lane = match frame.k[2] {
+                0 => keep_lanes::<1, 2, 0>(&frame, &pack),
+                1 => keep_lanes::<2, 0, 1>(&frame, &pack),
+                _ => keep_lanes::<0, 1, 2>(&frame, &pack),
+            };
+            assert_eq!(keep, by_lane, "case {case}: the lanes differ from the loop");
+            for (lane, t) in tris.iter().enumerate() {
+                assert_eq!(pack.vertices(lane), *t);
+                assert_eq!(pack.tri(lane), lane as u32);
+                lanes += 1;
+                let hit = test(&ray, Method::Watertight, t[0], t[1], t[2]).is_some();
+                let kept = keep & (1 << lane) != 0;
+                assert!(!hit || kept, "case {case} lane {lane}: hit but rejected");
+                hits += u32::from(hit);
+                rejected += u32::from(!kept);
+            }
+        }
+        assert!(
+            hits > 10_000 && rejected > 10_000,
+            "{hits} hits, {rejected} rejected of {lanes}"
+        );
+    }
+
+    /// Lanes past the triangles given repeat the first, and a pack of one
+    /// holds it in lane 0.
+    #[test]
+    fn short_packs_repeat_their_first_triangle() {
+        let t = [Vec3::X, Vec3::Y, Vec3::Z];
+        let p = TrianglePack::new(&[(t, 7)]);
+        for lane in 0..4 {
+            assert_eq!((p.vertices(lane), p.tri(lane)), (t, 7));
+        }
+    }
+}
