@@ -105,7 +105,7 @@ impl ShapesAccel {
 }
 
 /// A mesh's triangles in a BVH, their vertices gathered in the BVH's leaf
-/// order four to a pack ([`TrianglePack`]), so that a leaf's triangles are
+/// order four to a pack (structure of arrays), so that a leaf's triangles are
 /// tested from contiguous memory without going through the indices or a
 /// shape object, and the watertight test rejects four at a time: what a
 /// mesh's [`LazyAggregate`] builds when the first ray reaches it.
