@@ -125,23 +125,25 @@ impl MeshAccel {
     #[must_use]
     pub fn new(data: Arc<MeshData>) -> MeshAccel {
         let mut bvh = WideBvh8::build(&BuildItem::triangles(&data));
-        // the leaves in position order, each with its first pack, and each
-        // pack's first position and number of triangles
-        let mut leaves = bvh.leaves();
-        leaves.sort_unstable();
-        let mut first_pack = Vec::with_capacity(leaves.len());
-        let mut runs: Vec<(u32, u32)> = Vec::with_capacity(leaves.len());
-        for &(first, count) in &leaves {
-            first_pack.push(runs.len() as u32);
+        // each leaf's count at its first position, then, in one pass in
+        // position order, its first pack there; and each pack's first
+        // position and number of triangles
+        let mut at_first = vec![0u32; bvh.leaf_order().len()];
+        for (first, count) in bvh.leaves() {
+            at_first[first] = count as u32;
+        }
+        let mut runs: Vec<(u32, u32)> = Vec::with_capacity(at_first.len() / 3 + 1);
+        for first in 0..at_first.len() {
+            let count = at_first[first] as usize;
+            if count == 0 {
+                continue;
+            }
+            at_first[first] = runs.len() as u32;
             for at in (first..first + count).step_by(4) {
                 runs.push((at as u32, (first + count - at).min(4) as u32));
             }
         }
-        bvh.renumber_leaves(|first, _| {
-            leaves
-                .binary_search_by_key(&first, |l| l.0)
-                .map_or(0, |i| first_pack[i])
-        });
+        bvh.renumber_leaves(|first, _| at_first[first]);
         let order = bvh.leaf_order();
         let packs = super::pages::collect_on_huge_pages(runs.len(), |j| {
             let (at, n) = (runs[j].0 as usize, runs[j].1 as usize);
