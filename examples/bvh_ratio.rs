@@ -37,44 +37,6 @@ use ulpray::shapes::test_triangle;
 use ulpray::verify::workload;
 use ulpray::Method;
 
-/// The median of `v` (sorted in place).
-fn median(v: &mut [f64]) -> f64 {
-    v.sort_by(f64::total_cmp);
-    v[v.len() / 2]
-}
-
-/// Seconds `f` takes.
-fn time(f: impl FnOnce() -> usize) -> f64 {
-    let start = Instant::now();
-    black_box(f());
-    start.elapsed().as_secs_f64()
-}
-
-/// The median round time of each contender (s) and the median ratio of
-/// Embree's time to ours.
-fn rounds(n: usize, ours: &dyn Fn() -> usize, embree: &dyn Fn() -> usize) -> (f64, f64, f64) {
-    let (mut to, mut te, mut ratio) = (Vec::new(), Vec::new(), Vec::new());
-    for round in 0..n {
-        // each timed pass follows an untimed one of its own, so that it
-        // finds its own data in the caches, as in criterion's iterations
-        let warm = |f: &dyn Fn() -> usize| {
-            black_box(f());
-            time(f)
-        };
-        let (a, b) = if round % 2 == 0 {
-            let a = warm(ours);
-            (a, warm(embree))
-        } else {
-            let b = warm(embree);
-            (warm(ours), b)
-        };
-        to.push(a);
-        te.push(b);
-        ratio.push(b / a);
-    }
-    (median(&mut to), median(&mut te), median(&mut ratio))
-}
-
 fn main() {
     let n: usize = match std::env::args().nth(1) {
         None => 31,
@@ -110,7 +72,7 @@ fn main() {
                 if !format!("{name}/{kind}/{query}").contains(&filter) {
                     return;
                 }
-                let (o, m, r) = rounds(n, ours, embree);
+                let (o, m, r) = workload::alternating_rounds(n, ours, embree);
                 println!(
                     "| {name}, {kind} | {query} | {:.3} | {:.3} | {r:.2} |",
                     o * 1e3,
@@ -261,7 +223,7 @@ fn candidates(scenes: &[(&str, Scene)], n: usize, filter: &str) {
             ("random", workload::random_rays(scene)),
         ] {
             let differ = rays.iter().filter(|r| c.ours(r) != c.obvhs(r)).count();
-            let (o, w, ratio) = rounds(
+            let (o, w, ratio) = workload::alternating_rounds(
                 n,
                 &|| {
                     rays.iter()

@@ -54,6 +54,50 @@ fn fine_sphere_far_from_the_origin() {
     assert!(near(count(&m, "embree-robust"), MEASURED_FAR[4]), "{m:?}");
 }
 
+/// The two closed spheres with their meshes' trees built with spatial
+/// splits: the watertight and certified tests still let no ray through, and
+/// each ray's nearest hit by them (its `t`, triangle and barycentrics) is
+/// the same as through the object-split tree. How many answers of the
+/// other methods change is printed (`-- --nocapture`): their own `t` error
+/// can exceed a part's box margin (see `ulpray::accel::spatial`).
+#[test]
+fn spatial_splits_keep_the_spheres_closed_and_the_answers() {
+    use ulpray::accel::spatial::Splits;
+    use ulpray::verify::meshes::{rays_at_edges, sphere_scene_with};
+    let c = Vec3::new(5.0e3, -3.0e3, 4.0e3);
+    for (name, centre, rings, jitter) in [("jittered", Vec3::ZERO, 48, 0.02), ("far", c, 256, 0.0)]
+    {
+        let object = sphere_scene_with(rings, 2 * rings, 1.0, centre, jitter, Splits::Object);
+        let spatial = sphere_scene_with(rings, 2 * rings, 1.0, centre, jitter, Splits::Spatial);
+        let rays = rays_at_edges(&object, 50_000, centre, 1.0, 0.5);
+        let m = misses(&spatial, &rays);
+        assert_eq!(count(&m, "watertight"), 0, "{name}: {m:?}");
+        assert_eq!(count(&m, "certified"), 0, "{name}: {m:?}");
+        let key = |s: &Scene, r: &Ray, m: Method| {
+            s.intersect_basic(r, m).map(|(_, h)| {
+                (
+                    h.t.to_bits(),
+                    h.prim,
+                    h.barycentric.map(|b| b.map(f32::to_bits)),
+                )
+            })
+        };
+        for m in Method::TRIANGLE {
+            let changed = rays
+                .iter()
+                .filter(|r| key(&object, r, m) != key(&spatial, r, m))
+                .count();
+            println!(
+                "{name} sphere, spatial splits: {changed} of {} answers of {m} changed",
+                rays.len()
+            );
+            if matches!(m, Method::Watertight | Method::Certified) {
+                assert_eq!(changed, 0, "{name}: {m}");
+            }
+        }
+    }
+}
+
 /// Misses of algebraic, cramer, moller-trumbore, embree, embree-robust on the
 /// jittered sphere (48 × 96, radius 1 at the origin, vertices moved by ±2%).
 const MEASURED_NEAR: [usize; 5] = [30480, 16458, 25665, 22321, 230];

@@ -10,7 +10,8 @@ use std::sync::{Arc, OnceLock};
 use arrayvec::ArrayVec;
 use glam::Vec3;
 
-use super::{BuildItem, WideBvh, WideBvh8};
+use super::spatial::Splits;
+use super::{BuildItem, Bvh, WideBvh, WideBvh8};
 use crate::geometry::bounds::gamma;
 use crate::geometry::{Bounds3, Ray, Transform};
 use crate::interaction::{DifferentialGeometry, Hit, NearestHit};
@@ -33,6 +34,8 @@ pub struct LazyAggregate {
     // `None` when the refinement failed
     accel: OnceLock<Option<MeshAccel>>,
     shapes: OnceLock<Result<ShapesAccel, ShapeError>>,
+    // how its mesh's tree (and those of an instance's children) is built
+    splits: Splits,
 }
 
 /// An instance's children in a BVH, those that refine wrapped in a
@@ -46,7 +49,7 @@ struct ShapesAccel {
 }
 
 impl ShapesAccel {
-    fn new(shape: &dyn Shape) -> Result<ShapesAccel, ShapeError> {
+    fn new(shape: &dyn Shape, splits: Splits) -> Result<ShapesAccel, ShapeError> {
         let c = shape.refine_shapes()?;
         let shapes: Vec<Arc<dyn Shape>> = c
             .shapes
@@ -55,7 +58,7 @@ impl ShapesAccel {
                 if s.can_intersect() {
                     s.clone()
                 } else {
-                    Arc::new(LazyAggregate::new(s.clone())) as Arc<dyn Shape>
+                    Arc::new(LazyAggregate::with_splits(s.clone(), splits)) as Arc<dyn Shape>
                 }
             })
             .collect();
@@ -124,7 +127,21 @@ impl MeshAccel {
     /// `parallel`), both on huge pages where the system offers them.
     #[must_use]
     pub fn new(data: Arc<MeshData>) -> MeshAccel {
-        let mut bvh = WideBvh8::build(&BuildItem::triangles(&data));
+        MeshAccel::with_splits(data, Splits::Object)
+    }
+
+    /// [`MeshAccel::new`] with the tree built by `splits`: with spatial
+    /// splits ([`super::spatial`]) a triangle may be in several leaves.
+    #[must_use]
+    pub fn with_splits(data: Arc<MeshData>, splits: Splits) -> MeshAccel {
+        let bin = match splits {
+            Splits::Object => Bvh::build(&BuildItem::triangles(&data)),
+            Splits::Spatial => {
+                let tris: Vec<[Vec3; 3]> = (0..data.tris.len()).map(|k| data.vertices(k)).collect();
+                super::spatial::build(&tris, super::LEAF_SIZE)
+            }
+        };
+        let mut bvh = WideBvh8::collapse(bin);
         // each leaf's count at its first position, then, in one pass in
         // position order, its first pack there; and each pack's first
         // position and number of triangles
@@ -133,12 +150,12 @@ impl MeshAccel {
             at_first[first] = count as u32;
         }
         let mut runs: Vec<(u32, u32)> = Vec::with_capacity(at_first.len() / 3 + 1);
-        for first in 0..at_first.len() {
-            let count = at_first[first] as usize;
+        for (first, slot) in at_first.iter_mut().enumerate() {
+            let count = *slot as usize;
             if count == 0 {
                 continue;
             }
-            at_first[first] = runs.len() as u32;
+            *slot = runs.len() as u32;
             for at in (first..first + count).step_by(4) {
                 runs.push((at as u32, (first + count - at).min(4) as u32));
             }
@@ -154,6 +171,13 @@ impl MeshAccel {
             TrianglePack::new(&tris)
         });
         MeshAccel { data, bvh, packs }
+    }
+
+    /// The triangle references in the leaves: the triangle count, or more
+    /// with spatial splits (a triangle in several leaves).
+    #[must_use]
+    pub fn references(&self) -> usize {
+        self.bvh.leaf_order().len()
     }
 
     /// Bytes of the tree ([`WideBvh8::memory_bytes`]) and of the packs (160
@@ -246,7 +270,15 @@ impl LazyAggregate {
     /// Wraps a shape whose `can_intersect()` is false.
     #[must_use]
     pub fn new(shape: Arc<dyn Shape>) -> Self {
+        Self::with_splits(shape, Splits::Object)
+    }
+
+    /// [`LazyAggregate::new`], its mesh's tree (or those of an instance's
+    /// children) built with `splits` ([`Splits`]).
+    #[must_use]
+    pub fn with_splits(shape: Arc<dyn Shape>, splits: Splits) -> Self {
         Self {
+            splits,
             world: shape.world_bound(),
             shape,
             mesh: OnceLock::new(),
@@ -289,7 +321,7 @@ impl LazyAggregate {
             return None;
         }
         self.shapes
-            .get_or_init(|| ShapesAccel::new(self.shape.as_ref()))
+            .get_or_init(|| ShapesAccel::new(self.shape.as_ref(), self.splits))
             .as_ref()
             .ok()
     }
@@ -323,7 +355,11 @@ impl LazyAggregate {
     /// The mesh's BVH, built on first use; `None` if the refinement failed.
     fn accel(&self) -> Option<&MeshAccel> {
         self.accel
-            .get_or_init(|| self.mesh().ok().map(|d| MeshAccel::new(d.clone())))
+            .get_or_init(|| {
+                self.mesh()
+                    .ok()
+                    .map(|d| MeshAccel::with_splits(d.clone(), self.splits))
+            })
             .as_ref()
     }
 }
@@ -486,32 +522,32 @@ mod tests {
         .expect("a valid mesh")
     }
 
-    /// The packed leaves answer as the triangles tested one by one with the
+    /// Checks `accel` against `data`'s triangles tested one by one with the
     /// same test and the same choice among equal `t`: the nearest hit's
     /// `t`, triangle, barycentrics and normal bit for bit, and whether any
-    /// is hit, by every triangle method, on rays through the grid's
-    /// vertices and edges (where the watertight test's rejection step
-    /// sees edge functions near 0), through the nine of one box, and from far away.
-    #[test]
-    fn packed_leaves_answer_as_the_triangles_one_by_one() {
-        let mut rng = Rng::new(5);
-        let data = Arc::new(grid_and_one_box(12, &mut rng));
-        let accel = MeshAccel::new(data.clone());
-        let widest = accel.bvh.leaves().iter().map(|l| l.1).max();
-        assert!(widest > Some(4), "no leaf of several packs: {widest:?}");
+    /// is hit, by every triangle method, on rays at random triangles'
+    /// vertices, edges and insides (where the watertight test's rejection
+    /// step sees edge functions near 0), from near and from far away.
+    fn answers_as_one_by_one(
+        data: &Arc<MeshData>,
+        accel: &MeshAccel,
+        methods: &[Method],
+        cases: usize,
+        rng: &mut Rng,
+    ) {
         let brute = |ray: &Ray, m: Method| {
             let mut best = Nearest::new(ray, m);
             let tester = RayTest::new(ray, m);
             for k in 0..data.tris.len() {
                 let [a, b, c] = data.vertices(k);
                 if let Some((h, ball)) = tester.test_with_ball(ray, a, b, c) {
-                    best.offer_with(&data, k as u32, [a, b, c], h, ball);
+                    best.offer_with(data, k as u32, [a, b, c], h, ball);
                 }
             }
             best
         };
         let key = |n: &Nearest| {
-            n.basic(&data).map(|h| {
+            n.basic(data).map(|h| {
                 (
                     h.t.to_bits(),
                     h.prim,
@@ -521,20 +557,19 @@ mod tests {
             })
         };
         let (mut hits, mut rays) = (0, 0);
-        for case in 0..3_000 {
-            let (i, j) = (1 + case % 11, 1 + case / 11 % 11);
-            let v = Vec3::new(i as f32, j as f32, 0.0);
-            let target = match case % 4 {
-                0 => data.p[i * 13 + j],
-                1 => (data.p[i * 13 + j] + data.p[(i + 1) * 13 + j]) * 0.5,
-                2 => Vec3::new(0.8, 0.9, 2.0),
-                _ => v + Vec3::new(rng.unit() as f32, rng.unit() as f32, 0.0),
+        for case in 0..cases {
+            let k = (rng.unit() * data.tris.len() as f64) as usize % data.tris.len();
+            let [a, b, c] = data.vertices(k);
+            let target = match case % 3 {
+                0 => a,
+                1 => a + (b - a) * rng.unit() as f32,
+                _ => (a + b + c) / 3.0,
             };
             let dist = if case % 5 == 0 { 1e5 } else { 8.0 };
             let o = target + (rng.direction() * dist).as_vec3();
             let ray = Ray::new(o, target - o).unit_scaled().0;
             rays += 1;
-            for m in Method::TRIANGLE {
+            for &m in methods {
                 let ours = accel.nearest(&ray, m).unwrap_or_default();
                 let all = brute(&ray, m);
                 assert_eq!(key(&ours), key(&all), "case {case} method {m} ray {ray:?}");
@@ -547,5 +582,53 @@ mod tests {
             }
         }
         assert!(hits > rays, "{hits} hits of {rays} rays");
+    }
+
+    /// The packed leaves answer as the triangles one by one
+    /// ([`answers_as_one_by_one`]), on the grid and the nine of one box,
+    /// whose leaf takes more than one pack.
+    #[test]
+    fn packed_leaves_answer_as_the_triangles_one_by_one() {
+        let mut rng = Rng::new(5);
+        let data = Arc::new(grid_and_one_box(12, &mut rng));
+        let accel = MeshAccel::new(data.clone());
+        let widest = accel.bvh.leaves().iter().map(|l| l.1).max();
+        assert!(widest > Some(4), "no leaf of several packs: {widest:?}");
+        answers_as_one_by_one(&data, &accel, &Method::TRIANGLE, 3_000, &mut rng);
+    }
+
+    /// With spatial splits, which put triangles in several leaves (checked:
+    /// more references than triangles), the watertight and certified tests
+    /// still answer as the triangles one by one, on the grid and on a small
+    /// sphere run through by long thin needles. (The other methods are not
+    /// held to it: where a method's own `t` error exceeds a box's margin, a
+    /// part's smaller box can be entered after a hit that error put
+    /// earlier; see [`super::spatial`].)
+    #[test]
+    fn spatial_splits_answer_as_the_triangles_one_by_one() {
+        let mut rng = Rng::new(8);
+        let needles = crate::verify::workload::needles_mesh(17, 16, 32, Splits::Object)
+            .ok()
+            .and_then(|s| s.primitives.first().and_then(|p| p.shape.refine().ok()))
+            .expect("the needles mesh");
+        for (data, cases) in [
+            (Arc::new(grid_and_one_box(12, &mut rng)), 3_000),
+            (needles, 1_000),
+        ] {
+            let accel = MeshAccel::with_splits(data.clone(), Splits::Spatial);
+            let refs = accel.bvh.leaf_order().len();
+            assert!(
+                refs > data.tris.len(),
+                "{refs} references, {} triangles",
+                data.tris.len()
+            );
+            answers_as_one_by_one(
+                &data,
+                &accel,
+                &[Method::Watertight, Method::Certified],
+                cases,
+                &mut rng,
+            );
+        }
     }
 }

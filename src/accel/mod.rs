@@ -14,6 +14,7 @@
 
 mod lazy;
 mod pages;
+pub mod spatial;
 mod wide;
 
 pub use lazy::{LazyAggregate, MeshAccel};
@@ -419,17 +420,57 @@ fn sah_split(
     bounds: &Bounds3,
     max_leaf: usize,
 ) -> Option<(usize, Sides, Sides)> {
+    let best = sah_buckets(items, axis, cb, bounds, max_leaf);
+    let n = items.len();
+    if best.split == 0 || (max_leaf > 1 && n <= 2 * max_leaf && best.cost >= blocks(n, max_leaf)) {
+        return None;
+    }
+    let (left, lc, rc) = partition_buckets(items, axis, cb, best.split);
+    Some((left, (best.left, lc), (best.right, rc)))
+}
+
+/// A side of `c` items costs `c` rounded up to whole leaves of `max_leaf`
+/// (a mesh tests a leaf's triangles four at a time).
+fn blocks(c: usize, max_leaf: usize) -> f32 {
+    c.div_ceil(max_leaf) as f32 * max_leaf as f32
+}
+
+/// The cheapest boundary between [`BUCKETS`] buckets of the centroids on
+/// `axis`: its SAH cost (in item tests, a node visit 1/8), the first
+/// bucket above it (0 when no boundary has items on both sides), and the
+/// two sides' boxes.
+#[derive(Clone, Copy, Debug)]
+struct BucketSplit {
+    cost: f32,
+    split: usize,
+    left: LaneBox,
+    right: LaneBox,
+}
+
+/// The bucket of a centroid on `axis` of the centroid box `cb`.
+#[inline]
+fn bucket_of(cb: &Bounds3, axis: usize) -> impl Fn(&PrimRef) -> usize {
     let nb = BUCKETS;
-    // a side of c items costs c rounded up to whole leaves of max_leaf
-    let blocks = |c: usize| c.div_ceil(max_leaf) as f32 * max_leaf as f32;
     let (min, scale) = (cb.min[axis], nb as f32 / (cb.max[axis] - cb.min[axis]));
-    let bucket = |r: &PrimRef| {
+    move |r: &PrimRef| {
         let c = (r.lo[axis] + r.hi[axis]) * 0.5;
         (((c - min) * scale) as usize).min(nb - 1)
-    };
+    }
+}
+
+/// The cheapest bucket boundary of `items` ([`BucketSplit`]).
+fn sah_buckets(
+    items: &[PrimRef],
+    axis: usize,
+    cb: &Bounds3,
+    bounds: &Bounds3,
+    max_leaf: usize,
+) -> BucketSplit {
+    let nb = BUCKETS;
+    let bucket = bucket_of(cb, axis);
     let mut counts = [0usize; BUCKETS];
     let mut boxes = [LaneBox::EMPTY; BUCKETS];
-    for r in items.iter() {
+    for r in items {
         let b = bucket(r);
         counts[b] += 1;
         boxes[b].grow(r.lo, r.hi);
@@ -442,7 +483,12 @@ fn sah_split(
         acc = (acc.0.union(boxes[k]), acc.1 + counts[k]);
         below[k] = acc;
     }
-    let mut best = (f32::INFINITY, 0, LaneBox::EMPTY, LaneBox::EMPTY);
+    let mut best = BucketSplit {
+        cost: f32::INFINITY,
+        split: 0,
+        left: LaneBox::EMPTY,
+        right: LaneBox::EMPTY,
+    };
     let mut above = (LaneBox::EMPTY, 0);
     for split in (1..nb).rev() {
         above = (above.0.union(boxes[split]), above.1 + counts[split]);
@@ -451,19 +497,30 @@ fn sah_split(
         if c0 == 0 || c1 == 0 {
             continue;
         }
-        let cost =
-            0.125 + (blocks(c0) * b0.surface_area() + blocks(c1) * b1.surface_area()) / total_area;
-        if cost <= best.0 {
-            best = (cost, split, b0, b1);
+        let cost = 0.125
+            + (blocks(c0, max_leaf) * b0.surface_area() + blocks(c1, max_leaf) * b1.surface_area())
+                / total_area;
+        if cost <= best.cost {
+            best = BucketSplit {
+                cost,
+                split,
+                left: b0,
+                right: b1,
+            };
         }
     }
-    let n = items.len();
-    let (cost, split, left_box, right_box) = best;
-    if split == 0 || (max_leaf > 1 && n <= 2 * max_leaf && cost >= blocks(n)) {
-        return None;
-    }
-    // the partition, and the two sides' centroid boxes with it (their boxes
-    // are the buckets' unions on either side of the boundary)
+    best
+}
+
+/// Moves the items of the buckets below `split` first; returns how many
+/// they are and the two sides' centroid boxes.
+fn partition_buckets(
+    items: &mut [PrimRef],
+    axis: usize,
+    cb: &Bounds3,
+    split: usize,
+) -> (usize, LaneBox, LaneBox) {
+    let bucket = bucket_of(cb, axis);
     let (mut lc, mut rc) = (LaneBox::EMPTY, LaneBox::EMPTY);
     let mut left = 0;
     for j in 0..items.len() {
@@ -476,5 +533,5 @@ fn sah_split(
             rc.grow(m, m);
         }
     }
-    Some((left, (left_box, lc), (right_box, rc)))
+    (left, lc, rc)
 }

@@ -19,6 +19,7 @@ pub use parser::{parse_file, parse_source};
 
 use std::sync::Arc;
 
+use crate::accel::spatial::Splits;
 use crate::accel::{BuildItem, LazyAggregate, WideBvh};
 use crate::geometry::{Ray, Transform};
 use crate::interaction::{Hit, NearestHit};
@@ -173,6 +174,10 @@ pub struct Scene {
     pub files: Vec<String>,
     /// Whether `WorldEnd` was seen.
     pub world_end: bool,
+    /// How the meshes' trees are built: with spatial splits where the file
+    /// says `Accelerator "bvh" "string splitmethod" "spatial"`, else with
+    /// object splits only.
+    pub splits: Splits,
     bvh: WideBvh,
     // the position of each primitive's `Shape` directive (none for scenes made in code)
     locs: Vec<Option<Loc>>,
@@ -229,6 +234,7 @@ impl Scene {
             notes: Notes::default(),
             files: Vec::new(),
             world_end: false,
+            splits: Splits::Object,
             bvh: WideBvh::default(),
             locs: Vec::new(),
             lazy: Vec::new(),
@@ -320,7 +326,20 @@ impl Scene {
         camera: CameraDesc,
         film: FilmDesc,
     ) -> Scene {
+        Scene::from_parts_with(primitives, lights, camera, film, Splits::Object)
+    }
+
+    /// [`Scene::from_parts`], the meshes' trees built with `splits`.
+    #[must_use]
+    pub fn from_parts_with(
+        primitives: Vec<Primitive>,
+        lights: Vec<Light>,
+        camera: CameraDesc,
+        film: FilmDesc,
+        splits: Splits,
+    ) -> Scene {
         let mut s = Scene::empty();
+        s.splits = splits;
         s.primitives = primitives;
         s.lights = lights;
         s.camera = Some(camera);
@@ -335,7 +354,7 @@ impl Scene {
     fn finish(&mut self) {
         for (i, p) in self.primitives.iter_mut().enumerate() {
             if !p.shape.can_intersect() {
-                let lazy = Arc::new(LazyAggregate::new(p.shape.clone()));
+                let lazy = Arc::new(LazyAggregate::with_splits(p.shape.clone(), self.splits));
                 p.shape = lazy.clone();
                 self.lazy.push((i, lazy));
             }
@@ -669,6 +688,36 @@ pub fn default_scene() -> Result<Scene, SceneError> {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// `Accelerator "bvh" "string splitmethod" "spatial"` asks for spatial
+    /// splits (and is not noted as ignored); any other accelerator is
+    /// ignored and noted; a splitmethod that is not a string is an error
+    /// at its position.
+    #[test]
+    fn the_accelerator_directive_chooses_the_splits() {
+        let scene = |accel: &str| {
+            let src = format!("{accel}\nWorldBegin\nShape \"sphere\"\nWorldEnd\n");
+            parse_source(&src, "t", std::path::Path::new("."))
+        };
+        let s = scene(r#"Accelerator "bvh" "string splitmethod" "spatial""#).unwrap();
+        assert_eq!(s.splits, Splits::Spatial);
+        assert!(s.notes.ignored.is_empty(), "{:?}", s.notes.ignored);
+        for other in [
+            r#"Accelerator "bvh" "string splitmethod" "sah""#,
+            r#"Accelerator "kdtree""#,
+            "",
+        ] {
+            let s = scene(other).unwrap();
+            assert_eq!(s.splits, Splits::Object, "{other}");
+            assert_eq!(
+                s.notes.ignored.len(),
+                usize::from(!other.is_empty()),
+                "{other}"
+            );
+        }
+        let e = scene(r#"Accelerator "bvh" "float splitmethod" [ 1 ]"#).err();
+        assert!(e.is_some_and(|e| e.loc.is_some()), "a float splitmethod");
+    }
 
     /// The shadow test answers as testing every shape would, with the
     /// shape to skip and without: 40 spheres in a row, the first 20 of

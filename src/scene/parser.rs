@@ -387,7 +387,16 @@ impl Parser {
             "Film" => self.film(loc),
             n if IGNORED_WITH_NAME_AND_PARAMS.contains(&n) => {
                 let (ty, _) = self.expect_str("a type name", loc)?;
-                self.params()?;
+                let params = self.params()?;
+                if n == "Accelerator"
+                    && ty == "bvh"
+                    && params.string("splitmethod")?.as_deref() == Some("spatial")
+                {
+                    // the one accelerator setting read here: spatial splits
+                    // for the meshes' trees
+                    self.scene.splits = crate::accel::spatial::Splits::Spatial;
+                    return Ok(());
+                }
                 self.notes().ignore(format!("{n} \"{ty}\""), loc);
                 Ok(())
             }

@@ -6,10 +6,11 @@ use std::sync::Arc;
 use glam::Vec3;
 
 use super::catalog::Rng;
+use crate::accel::spatial::Splits;
 use crate::geometry::{Ray, Transform};
 use crate::method::Method;
 use crate::scene::{CameraDesc, FilmDesc, Scene};
-use crate::shape::ShapeId;
+use crate::shape::{Material, Primitive, ShapeId};
 use crate::shapes::{MeshInput, TriangleMesh};
 
 /// A closed UV-sphere mesh of `rings × segments` quads (two triangles each,
@@ -80,11 +81,35 @@ pub fn uv_sphere(
 /// A scene holding one [`uv_sphere`] (seed 5).
 #[must_use]
 pub fn sphere_scene(rings: u32, segments: u32, r: f32, centre: Vec3, jitter: f32) -> Scene {
+    sphere_scene_with(rings, segments, r, centre, jitter, Splits::Object)
+}
+
+/// [`sphere_scene`], its mesh's tree built with `splits`.
+#[must_use]
+pub fn sphere_scene_with(
+    rings: u32,
+    segments: u32,
+    r: f32,
+    centre: Vec3,
+    jitter: f32,
+    splits: Splits,
+) -> Scene {
     let mesh = uv_sphere(rings, segments, r, centre, jitter, 5);
-    match TriangleMesh::new(mesh, Transform::IDENTITY, false, ShapeId(1)) {
-        Ok(m) => Scene::of_shape(Arc::new(m)),
-        Err(_) => Scene::from_parts(vec![], vec![], CameraDesc::default(), FilmDesc::default()),
-    }
+    let prims = match TriangleMesh::new(mesh, Transform::IDENTITY, false, ShapeId(1)) {
+        Ok(m) => vec![Primitive {
+            shape: Arc::new(m),
+            material: Material::default(),
+            emission: None,
+        }],
+        Err(_) => vec![],
+    };
+    Scene::from_parts_with(
+        prims,
+        vec![],
+        CameraDesc::default(),
+        FilmDesc::default(),
+        splits,
+    )
 }
 
 /// Rays from random points within `spread·r` of the centre, aimed at the

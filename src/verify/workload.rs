@@ -7,6 +7,7 @@ use std::sync::Arc;
 
 use glam::Vec3;
 
+use crate::accel::spatial::Splits;
 use crate::geometry::{Ray, Transform};
 use crate::method::Method;
 use crate::render::Camera;
@@ -34,13 +35,50 @@ pub fn killeroo(root: &Path) -> Result<Scene, SceneError> {
 /// # Errors
 /// The mesh's error (`rings < 2` or `segments < 3` make no mesh), as text.
 pub fn big_mesh(rings: u32, segments: u32) -> Result<Scene, String> {
-    let m = TriangleMesh::new(
-        uv_sphere(rings, segments, 1.0, Vec3::ZERO, 0.01, 9),
-        Transform::IDENTITY,
-        false,
-        ShapeId(1),
-    )
-    .map_err(|e| e.to_string())?;
+    big_mesh_with(rings, segments, Splits::Object)
+}
+
+/// [`big_mesh`], its tree built with `splits`.
+///
+/// # Errors
+/// As [`big_mesh`].
+pub fn big_mesh_with(rings: u32, segments: u32, splits: Splits) -> Result<Scene, String> {
+    placed(uv_sphere(rings, segments, 1.0, Vec3::ZERO, 0.01, 9), splits)
+}
+
+/// The sphere of [`big_mesh`]`(rings, segments)` run through by `needles`
+/// long thin triangles (seeded): each 2.6 long and 0.003 wide, through a
+/// random point within half the radius of the centre, in a random
+/// direction, so that each box is far larger than its triangle and
+/// overlaps much of the sphere's (what spatial splits are for); seen as
+/// [`big_mesh`] is, its tree built with `splits`.
+///
+/// # Errors
+/// As [`big_mesh`].
+pub fn needles_mesh(
+    rings: u32,
+    segments: u32,
+    needles: usize,
+    splits: Splits,
+) -> Result<Scene, String> {
+    let mut m = uv_sphere(rings, segments, 1.0, Vec3::ZERO, 0.01, 9);
+    let mut rng = Rng::new(12);
+    for _ in 0..needles {
+        let c = rng.direction() * (0.5 * rng.unit());
+        let u = rng.direction();
+        let w = u.cross(rng.direction()).normalize_or_zero();
+        let first = m.p.len() as i64;
+        m.p.extend([c - u * 1.3, c + u * 1.3, c + w * 0.003].map(|v| v.as_vec3()));
+        m.indices.extend([first, first + 1, first + 2]);
+    }
+    placed(m, splits)
+}
+
+/// One mesh in a scene, its tree built with `splits`, seen by a camera
+/// three units away.
+fn placed(mesh: crate::shapes::MeshInput, splits: Splits) -> Result<Scene, String> {
+    let m = TriangleMesh::new(mesh, Transform::IDENTITY, false, ShapeId(1))
+        .map_err(|e| e.to_string())?;
     let prim = Primitive {
         shape: Arc::new(m),
         material: Material::default(),
@@ -58,7 +96,7 @@ pub fn big_mesh(rings: u32, segments: u32) -> Result<Scene, String> {
         fov: 45.0,
         ..CameraDesc::default()
     };
-    Ok(Scene::from_parts(
+    Ok(Scene::from_parts_with(
         vec![prim],
         vec![],
         cam,
@@ -67,6 +105,7 @@ pub fn big_mesh(rings: u32, segments: u32) -> Result<Scene, String> {
             yres: 64,
             filename: None,
         },
+        splits,
     ))
 }
 
@@ -159,4 +198,49 @@ pub fn shadow_hits(scene: &Scene, rays: &[Ray], method: Method) -> usize {
     rays.iter()
         .filter(|r| scene.intersect_p(std::hint::black_box(r), method, ShapeId::NONE))
         .count()
+}
+
+/// The median of `v` (sorted in place; 0 for none).
+#[must_use]
+pub fn median(v: &mut [f64]) -> f64 {
+    v.sort_by(f64::total_cmp);
+    v.get(v.len() / 2).copied().unwrap_or(0.0)
+}
+
+/// Seconds `f` takes.
+pub fn seconds(f: impl FnOnce() -> usize) -> f64 {
+    let start = std::time::Instant::now();
+    std::hint::black_box(f());
+    start.elapsed().as_secs_f64()
+}
+
+/// `n` alternating rounds of two contenders: each round runs each twice,
+/// timing the second run (which finds its own data in the caches, as
+/// criterion's repeated iterations do), and which goes first alternates.
+/// Returns the median round time of `a` and of `b` (s) and the median of
+/// the rounds' ratios `b / a`: what a slow spell of a shared machine moves
+/// least, as both sides of a round see the same spell.
+pub fn alternating_rounds(
+    n: usize,
+    a: &dyn Fn() -> usize,
+    b: &dyn Fn() -> usize,
+) -> (f64, f64, f64) {
+    let (mut ta, mut tb, mut ratio) = (Vec::new(), Vec::new(), Vec::new());
+    let warm = |f: &dyn Fn() -> usize| {
+        std::hint::black_box(f());
+        seconds(f)
+    };
+    for round in 0..n {
+        let (x, y) = if round % 2 == 0 {
+            let x = warm(a);
+            (x, warm(b))
+        } else {
+            let y = warm(b);
+            (warm(a), y)
+        };
+        ta.push(x);
+        tb.push(y);
+        ratio.push(y / x);
+    }
+    (median(&mut ta), median(&mut tb), median(&mut ratio))
 }
