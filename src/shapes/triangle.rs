@@ -533,7 +533,10 @@ impl RayTest {
         RayTest {
             method,
             sheared,
-            pack: sheared.map(|s| {
+            // the watertight test's frame for its rejection step, or the same
+            // frame for the certified test's bounded one
+            pack: matches!(on, Method::Watertight | Method::Certified).then(|| {
+                let s = sheared.unwrap_or_else(|| Sheared::new(ray));
                 let [kx, ky, kz] = s.k;
                 super::triangle_pack::PackFrame {
                     k: s.k,
@@ -568,11 +571,14 @@ impl RayTest {
     /// A bit per lane of `p` (of its four) left for [`RayTest::test`] to
     /// decide: for the watertight test, the lanes its rejection step
     /// ([`super::triangle_pack::keep`]) keeps, which hold every triangle
-    /// the scalar test hits; for the other methods, every lane.
+    /// the scalar test hits; for the certified test, all but those the
+    /// exact test certainly misses ([`super::triangle_pack::keep_certain`]);
+    /// for the other methods, every lane.
     #[inline]
     pub(crate) fn keep(&self, p: &super::triangle_pack::TrianglePack) -> u32 {
         match &self.pack {
-            Some(f) => super::triangle_pack::keep(f, p),
+            Some(f) if self.sheared.is_some() => super::triangle_pack::keep(f, p),
+            Some(f) => super::triangle_pack::keep_certain(f, p),
             None => 0b1111,
         }
     }

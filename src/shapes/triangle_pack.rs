@@ -156,6 +156,150 @@ fn keep_axes<const KX: usize, const KY: usize, const KZ: usize>(
     }
 }
 
+/// The relative bound of [`keep_certain`] on an `f32` edge function's error
+/// against the exact one, `2⁻¹⁹` (derived there).
+const CERTAIN: f32 = 1.0 / (1u32 << 19) as f32;
+
+/// The absolute part of that bound, `2⁻¹⁴⁰`, for products that round in
+/// `f32`'s subnormal range.
+const CERTAIN_ABS: f32 = f32::from_bits(1 << 9);
+
+/// A bit per lane of `p` whose triangle the exact test may hit: the lanes
+/// left but those whose exact edge functions (in the ray's exactly sheared
+/// frame) certainly have both signs, for the certified test, which decides
+/// on the exact ones.
+///
+/// The edge functions are those of [`keep`], in `f32`, each with a bound
+/// on its error. With `u = 2⁻²⁴`: a relative vertex coordinate `r = fl(p −
+/// o)` errs by `u|r|`, the shear `fl(−dₓ/d_z)` by `u|sₓ|`, so the sheared
+/// `x' = fl(rₓ + fl(sₓ r_z))` errs by at most `γ₄·X` with `X = |rₓ| +
+/// |sₓ||r_z|` (likewise `Y`), and `|x'| ≤ X`. An edge function `x_b y_c −
+/// y_b x_c` of such values then errs by at most `(2γ₄ + γ₄² + 2u(1 +
+/// γ₄)²)(X_b Y_c + Y_b X_c)`, under `11u` of the sum: the bound `2⁻¹⁹`
+/// of it (`32u`) covers it and the rounding of `X`, `Y` and the bound
+/// themselves (a few `u` more), and `2⁻¹⁴⁰` covers the absolute rounding
+/// of products in the subnormal range (each at most `2⁻¹⁵⁰`). An infinite
+/// or `NaN` bound decides nothing, so the lane is kept. A lane is
+/// rejected only when one edge function is above its bound and another
+/// below minus its bound: then the exact ones have both signs, and the
+/// certified test, whatever its own bounds decide, misses.
+#[inline]
+pub(crate) fn keep_certain(f: &PackFrame, p: &TrianglePack) -> u32 {
+    match f.k[2] {
+        0 => keep_certain_axes::<1, 2, 0>(f, p),
+        1 => keep_certain_axes::<2, 0, 1>(f, p),
+        _ => keep_certain_axes::<0, 1, 2>(f, p),
+    }
+}
+
+/// [`keep_certain`] with the axes `KX, KY, KZ` as constants.
+#[cfg(target_arch = "x86_64")]
+#[inline(always)]
+fn keep_certain_axes<const KX: usize, const KY: usize, const KZ: usize>(
+    f: &PackFrame,
+    p: &TrianglePack,
+) -> u32 {
+    use std::arch::x86_64::{
+        __m128, _mm_add_ps, _mm_and_ps, _mm_andnot_ps, _mm_cmpgt_ps, _mm_cmplt_ps, _mm_load_ps,
+        _mm_movemask_ps, _mm_mul_ps, _mm_or_ps, _mm_set1_ps, _mm_sub_ps, _mm_xor_ps,
+    };
+    // SAFETY: SSE2 is part of the x86-64 baseline; each load reads one of
+    // the pack's rows, 16 bytes at a 16-byte-aligned address.
+    unsafe {
+        let sign = _mm_set1_ps(-0.0);
+        let abs = |x: __m128| _mm_andnot_ps(sign, x);
+        let (ox, oy, oz) = (
+            _mm_set1_ps(f.o[0]),
+            _mm_set1_ps(f.o[1]),
+            _mm_set1_ps(f.o[2]),
+        );
+        let (sx, sy) = (_mm_set1_ps(f.sx), _mm_set1_ps(f.sy));
+        let (asx, asy) = (abs(sx), abs(sy));
+        // vertex j sheared, and its X and Y
+        let vert = |j: usize| -> [__m128; 4] {
+            let x = _mm_sub_ps(_mm_load_ps(p.v[3 * j + KX].as_ptr()), ox);
+            let y = _mm_sub_ps(_mm_load_ps(p.v[3 * j + KY].as_ptr()), oy);
+            let z = _mm_sub_ps(_mm_load_ps(p.v[3 * j + KZ].as_ptr()), oz);
+            let az = abs(z);
+            [
+                _mm_add_ps(x, _mm_mul_ps(sx, z)),
+                _mm_add_ps(y, _mm_mul_ps(sy, z)),
+                _mm_add_ps(abs(x), _mm_mul_ps(asx, az)),
+                _mm_add_ps(abs(y), _mm_mul_ps(asy, az)),
+            ]
+        };
+        let (a, b, c) = (vert(0), vert(1), vert(2));
+        let (rel, abs_part) = (_mm_set1_ps(CERTAIN), _mm_set1_ps(CERTAIN_ABS));
+        // each edge function: above its bound (bit in `pos`), below minus
+        // it (bit in `neg`)
+        let edge = |p: [__m128; 4], q: [__m128; 4]| -> (__m128, __m128) {
+            let e = _mm_sub_ps(_mm_mul_ps(p[0], q[1]), _mm_mul_ps(p[1], q[0]));
+            let bound = _mm_add_ps(
+                _mm_mul_ps(
+                    rel,
+                    _mm_add_ps(_mm_mul_ps(p[2], q[3]), _mm_mul_ps(p[3], q[2])),
+                ),
+                abs_part,
+            );
+            (
+                _mm_cmpgt_ps(e, bound),
+                _mm_cmplt_ps(e, _mm_xor_ps(bound, sign)),
+            )
+        };
+        let (e0, e1, e2) = (edge(b, c), edge(c, a), edge(a, b));
+        let pos = _mm_or_ps(_mm_or_ps(e0.0, e1.0), e2.0);
+        let neg = _mm_or_ps(_mm_or_ps(e0.1, e1.1), e2.1);
+        !(_mm_movemask_ps(_mm_and_ps(neg, pos)) as u32) & 0b1111
+    }
+}
+
+/// [`keep_certain`] with the axes as constants, a lane at a time (on
+/// other targets than x86-64; on it, the tests check the lanes against it).
+#[cfg(any(not(target_arch = "x86_64"), test))]
+#[cfg_attr(target_arch = "x86_64", allow(dead_code))]
+#[inline(always)]
+fn keep_certain_lanes<const KX: usize, const KY: usize, const KZ: usize>(
+    f: &PackFrame,
+    p: &TrianglePack,
+) -> u32 {
+    let mut keep = 0;
+    for lane in 0..4 {
+        let vert = |j: usize| {
+            let x = p.v[3 * j + KX][lane] - f.o[0];
+            let y = p.v[3 * j + KY][lane] - f.o[1];
+            let z = p.v[3 * j + KZ][lane] - f.o[2];
+            [
+                x + f.sx * z,
+                y + f.sy * z,
+                x.abs() + f.sx.abs() * z.abs(),
+                y.abs() + f.sy.abs() * z.abs(),
+            ]
+        };
+        let (a, b, c) = (vert(0), vert(1), vert(2));
+        let edge = |p: [f32; 4], q: [f32; 4]| {
+            let e = p[0] * q[1] - p[1] * q[0];
+            let bound = CERTAIN * (p[2] * q[3] + p[3] * q[2]) + CERTAIN_ABS;
+            (e > bound, e < -bound)
+        };
+        let (e0, e1, e2) = (edge(b, c), edge(c, a), edge(a, b));
+        let reject = (e0.0 || e1.0 || e2.0) && (e0.1 || e1.1 || e2.1);
+        if !reject {
+            keep |= 1 << lane;
+        }
+    }
+    keep
+}
+
+/// [`keep_certain`] on other targets: the lanes one by one.
+#[cfg(not(target_arch = "x86_64"))]
+#[inline(always)]
+fn keep_certain_axes<const KX: usize, const KY: usize, const KZ: usize>(
+    f: &PackFrame,
+    p: &TrianglePack,
+) -> u32 {
+    keep_certain_lanes::<KX, KY, KZ>(f, p)
+}
+
 /// [`keep`] with the axes `KX, KY, KZ` as constants, a lane at a time
 /// (elsewhere than on x86-64; on it, the tests check the SSE2 lanes
 /// against it).
@@ -204,6 +348,7 @@ mod tests {
     use crate::verify::catalog::Rng;
 
     /// Every triangle the scalar watertight test hits is kept by its pack,
+    /// and every triangle the certified test hits by the bounded step,
     /// in whichever lane it is: on random triangles, on fans of four
     /// triangles around one vertex (rays through the vertex and along the
     /// shared edges, where the edge functions are closest to 0), at three
@@ -214,6 +359,7 @@ mod tests {
     fn a_pack_keeps_every_triangle_the_scalar_test_hits() {
         let mut rng = Rng::new(11);
         let (mut hits, mut rejected, mut lanes) = (0, 0, 0);
+        let (mut certified_hits, mut certain_rejected) = (0, 0);
         for case in 0..40_000 {
             let scale = [1.0, 1e-3, 1e4, 1e-19][case % 4];
             let far = if case % 5 == 0 { 1e5 } else { 0.0 };
@@ -251,6 +397,16 @@ mod tests {
                 _ => keep_lanes::<0, 1, 2>(&frame, &pack),
             };
             assert_eq!(keep, by_lane, "case {case}: the lanes differ from the loop");
+            let certain = RayTest::new(&ray, Method::Certified).keep(&pack);
+            let certain_by_lane = match frame.k[2] {
+                0 => keep_certain_lanes::<1, 2, 0>(&frame, &pack),
+                1 => keep_certain_lanes::<2, 0, 1>(&frame, &pack),
+                _ => keep_certain_lanes::<0, 1, 2>(&frame, &pack),
+            };
+            assert_eq!(
+                certain, certain_by_lane,
+                "case {case}: the bounded lanes differ"
+            );
             for (lane, t) in tris.iter().enumerate() {
                 assert_eq!(pack.vertices(lane), *t);
                 assert_eq!(pack.tri(lane), lane as u32);
@@ -258,6 +414,14 @@ mod tests {
                 let hit = test(&ray, Method::Watertight, t[0], t[1], t[2]).is_some();
                 let kept = keep & (1 << lane) != 0;
                 assert!(!hit || kept, "case {case} lane {lane}: hit but rejected");
+                let exact = test(&ray, Method::Certified, t[0], t[1], t[2]).is_some();
+                let kept_certain = certain & (1 << lane) != 0;
+                assert!(
+                    !exact || kept_certain,
+                    "case {case} lane {lane}: a certified hit rejected"
+                );
+                certified_hits += u32::from(exact);
+                certain_rejected += u32::from(!kept_certain);
                 hits += u32::from(hit);
                 rejected += u32::from(!kept);
             }
@@ -265,6 +429,10 @@ mod tests {
         assert!(
             hits > 10_000 && rejected > 10_000,
             "{hits} hits, {rejected} rejected of {lanes}"
+        );
+        assert!(
+            certified_hits > 10_000 && certain_rejected > 10_000,
+            "certified: {certified_hits} hits, {certain_rejected} rejected of {lanes}"
         );
     }
 
