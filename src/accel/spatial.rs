@@ -120,12 +120,7 @@ fn margin(t: &[Vec3; 3]) -> f32 {
 
 /// The box of `refs` and the box of their centroids.
 fn bounds_of(refs: &[PrimRef]) -> (Bounds3, Bounds3) {
-    let (mut b, mut c) = (LaneBox::EMPTY, LaneBox::EMPTY);
-    for r in refs {
-        b.grow(r.lo, r.hi);
-        let m = r.centroid();
-        c.grow(m, m);
-    }
+    let (b, c) = super::boxes_of(refs);
     (b.bounds(), c.bounds())
 }
 

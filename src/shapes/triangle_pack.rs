@@ -99,61 +99,7 @@ pub(crate) struct PackFrame {
 /// caller masks out those past its leaf's end).
 #[inline]
 pub(crate) fn keep(f: &PackFrame, p: &TrianglePack) -> u32 {
-    match f.k[2] {
-        0 => keep_axes::<1, 2, 0>(f, p),
-        1 => keep_axes::<2, 0, 1>(f, p),
-        _ => keep_axes::<0, 1, 2>(f, p),
-    }
-}
-
-/// [`keep`] with the axes `KX, KY, KZ` (those of `f`) as constants.
-#[cfg(target_arch = "x86_64")]
-#[inline(always)]
-fn keep_axes<const KX: usize, const KY: usize, const KZ: usize>(
-    f: &PackFrame,
-    p: &TrianglePack,
-) -> u32 {
-    use std::arch::x86_64::{
-        __m128, _mm_add_ps, _mm_and_ps, _mm_cmpgt_ps, _mm_cmplt_ps, _mm_load_ps, _mm_movemask_ps,
-        _mm_mul_ps, _mm_or_ps, _mm_set1_ps, _mm_setzero_ps, _mm_sub_ps,
-    };
-    // SAFETY: SSE2 is part of the x86-64 baseline; each load reads one of
-    // the pack's rows, 16 bytes at a 16-byte-aligned address (the pack is
-    // 32-byte aligned and its rows 16 bytes each).
-    unsafe {
-        let (ox, oy, oz) = (
-            _mm_set1_ps(f.o[0]),
-            _mm_set1_ps(f.o[1]),
-            _mm_set1_ps(f.o[2]),
-        );
-        let (sx, sy) = (_mm_set1_ps(f.sx), _mm_set1_ps(f.sy));
-        // vertex j in the sheared frame: the scalar test's `v − o`, then
-        // `x + sx·z`, `y + sy·z`
-        let vert = |j: usize| -> (__m128, __m128) {
-            let x = _mm_sub_ps(_mm_load_ps(p.v[3 * j + KX].as_ptr()), ox);
-            let y = _mm_sub_ps(_mm_load_ps(p.v[3 * j + KY].as_ptr()), oy);
-            let z = _mm_sub_ps(_mm_load_ps(p.v[3 * j + KZ].as_ptr()), oz);
-            (
-                _mm_add_ps(x, _mm_mul_ps(sx, z)),
-                _mm_add_ps(y, _mm_mul_ps(sy, z)),
-            )
-        };
-        let (a, b, c) = (vert(0), vert(1), vert(2));
-        let e = |p: (__m128, __m128), q: (__m128, __m128)| {
-            _mm_sub_ps(_mm_mul_ps(p.0, q.1), _mm_mul_ps(p.1, q.0))
-        };
-        let (e0, e1, e2) = (e(b, c), e(c, a), e(a, b));
-        let z = _mm_setzero_ps();
-        let neg = _mm_or_ps(
-            _mm_or_ps(_mm_cmplt_ps(e0, z), _mm_cmplt_ps(e1, z)),
-            _mm_cmplt_ps(e2, z),
-        );
-        let pos = _mm_or_ps(
-            _mm_or_ps(_mm_cmpgt_ps(e0, z), _mm_cmpgt_ps(e1, z)),
-            _mm_cmpgt_ps(e2, z),
-        );
-        !(_mm_movemask_ps(_mm_and_ps(neg, pos)) as u32) & 0b1111
-    }
+    lanes::<false>(f, p)
 }
 
 /// The relative bound of [`keep_certain`] on an `f32` edge function's error
@@ -185,26 +131,37 @@ const CERTAIN_ABS: f32 = f32::from_bits(1 << 9);
 /// certified test, whatever its own bounds decide, misses.
 #[inline]
 pub(crate) fn keep_certain(f: &PackFrame, p: &TrianglePack) -> u32 {
+    lanes::<true>(f, p)
+}
+
+/// [`keep`] (`BOUNDED` false: each edge function against 0) or
+/// [`keep_certain`] (`BOUNDED`: against its bound), with the frame's axes
+/// as constants.
+#[inline(always)]
+fn lanes<const BOUNDED: bool>(f: &PackFrame, p: &TrianglePack) -> u32 {
     match f.k[2] {
-        0 => keep_certain_axes::<1, 2, 0>(f, p),
-        1 => keep_certain_axes::<2, 0, 1>(f, p),
-        _ => keep_certain_axes::<0, 1, 2>(f, p),
+        0 => keep_axes::<1, 2, 0, BOUNDED>(f, p),
+        1 => keep_axes::<2, 0, 1, BOUNDED>(f, p),
+        _ => keep_axes::<0, 1, 2, BOUNDED>(f, p),
     }
 }
 
-/// [`keep_certain`] with the axes `KX, KY, KZ` as constants.
+/// [`lanes`] with the axes `KX, KY, KZ` (those of `f`) as constants, in
+/// SSE2.
 #[cfg(target_arch = "x86_64")]
 #[inline(always)]
-fn keep_certain_axes<const KX: usize, const KY: usize, const KZ: usize>(
+fn keep_axes<const KX: usize, const KY: usize, const KZ: usize, const BOUNDED: bool>(
     f: &PackFrame,
     p: &TrianglePack,
 ) -> u32 {
     use std::arch::x86_64::{
         __m128, _mm_add_ps, _mm_and_ps, _mm_andnot_ps, _mm_cmpgt_ps, _mm_cmplt_ps, _mm_load_ps,
-        _mm_movemask_ps, _mm_mul_ps, _mm_or_ps, _mm_set1_ps, _mm_sub_ps, _mm_xor_ps,
+        _mm_movemask_ps, _mm_mul_ps, _mm_or_ps, _mm_set1_ps, _mm_setzero_ps, _mm_sub_ps,
+        _mm_xor_ps,
     };
     // SAFETY: SSE2 is part of the x86-64 baseline; each load reads one of
-    // the pack's rows, 16 bytes at a 16-byte-aligned address.
+    // the pack's rows, 16 bytes at a 16-byte-aligned address (the pack is
+    // 32-byte aligned and its rows 16 bytes each).
     unsafe {
         let sign = _mm_set1_ps(-0.0);
         let abs = |x: __m128| _mm_andnot_ps(sign, x);
@@ -215,32 +172,45 @@ fn keep_certain_axes<const KX: usize, const KY: usize, const KZ: usize>(
         );
         let (sx, sy) = (_mm_set1_ps(f.sx), _mm_set1_ps(f.sy));
         let (asx, asy) = (abs(sx), abs(sy));
-        // vertex j sheared, and its X and Y
+        // vertex j in the sheared frame: the scalar test's `v − o`, then
+        // `x + sx·z`, `y + sy·z`; with `BOUNDED`, its X and Y too
         let vert = |j: usize| -> [__m128; 4] {
             let x = _mm_sub_ps(_mm_load_ps(p.v[3 * j + KX].as_ptr()), ox);
             let y = _mm_sub_ps(_mm_load_ps(p.v[3 * j + KY].as_ptr()), oy);
             let z = _mm_sub_ps(_mm_load_ps(p.v[3 * j + KZ].as_ptr()), oz);
-            let az = abs(z);
+            let (bx, by) = if BOUNDED {
+                let az = abs(z);
+                (
+                    _mm_add_ps(abs(x), _mm_mul_ps(asx, az)),
+                    _mm_add_ps(abs(y), _mm_mul_ps(asy, az)),
+                )
+            } else {
+                (_mm_setzero_ps(), _mm_setzero_ps())
+            };
             [
                 _mm_add_ps(x, _mm_mul_ps(sx, z)),
                 _mm_add_ps(y, _mm_mul_ps(sy, z)),
-                _mm_add_ps(abs(x), _mm_mul_ps(asx, az)),
-                _mm_add_ps(abs(y), _mm_mul_ps(asy, az)),
+                bx,
+                by,
             ]
         };
         let (a, b, c) = (vert(0), vert(1), vert(2));
         let (rel, abs_part) = (_mm_set1_ps(CERTAIN), _mm_set1_ps(CERTAIN_ABS));
-        // each edge function: above its bound (bit in `pos`), below minus
-        // it (bit in `neg`)
+        // each edge function: above its bound (0 without `BOUNDED`), and
+        // below minus it
         let edge = |p: [__m128; 4], q: [__m128; 4]| -> (__m128, __m128) {
             let e = _mm_sub_ps(_mm_mul_ps(p[0], q[1]), _mm_mul_ps(p[1], q[0]));
-            let bound = _mm_add_ps(
-                _mm_mul_ps(
-                    rel,
-                    _mm_add_ps(_mm_mul_ps(p[2], q[3]), _mm_mul_ps(p[3], q[2])),
-                ),
-                abs_part,
-            );
+            let bound = if BOUNDED {
+                _mm_add_ps(
+                    _mm_mul_ps(
+                        rel,
+                        _mm_add_ps(_mm_mul_ps(p[2], q[3]), _mm_mul_ps(p[3], q[2])),
+                    ),
+                    abs_part,
+                )
+            } else {
+                _mm_setzero_ps()
+            };
             (
                 _mm_cmpgt_ps(e, bound),
                 _mm_cmplt_ps(e, _mm_xor_ps(bound, sign)),
@@ -253,12 +223,11 @@ fn keep_certain_axes<const KX: usize, const KY: usize, const KZ: usize>(
     }
 }
 
-/// [`keep_certain`] with the axes as constants, a lane at a time (on
-/// other targets than x86-64; on it, the tests check the lanes against it).
-#[cfg(any(not(target_arch = "x86_64"), test))]
-#[cfg_attr(target_arch = "x86_64", allow(dead_code))]
+/// [`lanes`] with the axes as constants, a lane at a time: on other
+/// targets than x86-64 (on it, the tests check the SSE2 lanes against it).
+#[cfg_attr(target_arch = "x86_64", cfg(test))]
 #[inline(always)]
-fn keep_certain_lanes<const KX: usize, const KY: usize, const KZ: usize>(
+fn keep_lanes<const KX: usize, const KY: usize, const KZ: usize, const BOUNDED: bool>(
     f: &PackFrame,
     p: &TrianglePack,
 ) -> u32 {
@@ -278,7 +247,11 @@ fn keep_certain_lanes<const KX: usize, const KY: usize, const KZ: usize>(
         let (a, b, c) = (vert(0), vert(1), vert(2));
         let edge = |p: [f32; 4], q: [f32; 4]| {
             let e = p[0] * q[1] - p[1] * q[0];
-            let bound = CERTAIN * (p[2] * q[3] + p[3] * q[2]) + CERTAIN_ABS;
+            let bound = if BOUNDED {
+                CERTAIN * (p[2] * q[3] + p[3] * q[2]) + CERTAIN_ABS
+            } else {
+                0.0
+            };
             (e > bound, e < -bound)
         };
         let (e0, e1, e2) = (edge(b, c), edge(c, a), edge(a, b));
@@ -290,53 +263,14 @@ fn keep_certain_lanes<const KX: usize, const KY: usize, const KZ: usize>(
     keep
 }
 
-/// [`keep_certain`] on other targets: the lanes one by one.
+/// [`lanes`] on other targets: the lanes one by one.
 #[cfg(not(target_arch = "x86_64"))]
 #[inline(always)]
-fn keep_certain_axes<const KX: usize, const KY: usize, const KZ: usize>(
+fn keep_axes<const KX: usize, const KY: usize, const KZ: usize, const BOUNDED: bool>(
     f: &PackFrame,
     p: &TrianglePack,
 ) -> u32 {
-    keep_certain_lanes::<KX, KY, KZ>(f, p)
-}
-
-/// [`keep`] with the axes `KX, KY, KZ` as constants, a lane at a time
-/// (elsewhere than on x86-64; on it, the tests check the SSE2 lanes
-/// against it).
-#[cfg(any(not(target_arch = "x86_64"), test))]
-#[cfg_attr(target_arch = "x86_64", allow(dead_code))]
-#[inline(always)]
-fn keep_lanes<const KX: usize, const KY: usize, const KZ: usize>(
-    f: &PackFrame,
-    p: &TrianglePack,
-) -> u32 {
-    let mut keep = 0;
-    for lane in 0..4 {
-        let vert = |j: usize| {
-            let x = p.v[3 * j + KX][lane] - f.o[0];
-            let y = p.v[3 * j + KY][lane] - f.o[1];
-            let z = p.v[3 * j + KZ][lane] - f.o[2];
-            (x + f.sx * z, y + f.sy * z)
-        };
-        let (a, b, c) = (vert(0), vert(1), vert(2));
-        let e = |p: (f32, f32), q: (f32, f32)| p.0 * q.1 - p.1 * q.0;
-        let (e0, e1, e2) = (e(b, c), e(c, a), e(a, b));
-        let reject = (e0 < 0.0 || e1 < 0.0 || e2 < 0.0) && (e0 > 0.0 || e1 > 0.0 || e2 > 0.0);
-        if !reject {
-            keep |= 1 << lane;
-        }
-    }
-    keep
-}
-
-/// [`keep`] on other targets: the lanes one by one.
-#[cfg(not(target_arch = "x86_64"))]
-#[inline(always)]
-fn keep_axes<const KX: usize, const KY: usize, const KZ: usize>(
-    f: &PackFrame,
-    p: &TrianglePack,
-) -> u32 {
-    keep_lanes::<KX, KY, KZ>(f, p)
+    keep_lanes::<KX, KY, KZ, BOUNDED>(f, p)
 }
 
 #[cfg(test)]
@@ -392,16 +326,16 @@ mod tests {
             let keep = tester.keep(&pack);
             let frame = tester.pack_frame().expect("the watertight test's frame");
             let by_lane = match frame.k[2] {
-                0 => keep_lanes::<1, 2, 0>(&frame, &pack),
-                1 => keep_lanes::<2, 0, 1>(&frame, &pack),
-                _ => keep_lanes::<0, 1, 2>(&frame, &pack),
+                0 => keep_lanes::<1, 2, 0, false>(&frame, &pack),
+                1 => keep_lanes::<2, 0, 1, false>(&frame, &pack),
+                _ => keep_lanes::<0, 1, 2, false>(&frame, &pack),
             };
             assert_eq!(keep, by_lane, "case {case}: the lanes differ from the loop");
             let certain = RayTest::new(&ray, Method::Certified).keep(&pack);
             let certain_by_lane = match frame.k[2] {
-                0 => keep_certain_lanes::<1, 2, 0>(&frame, &pack),
-                1 => keep_certain_lanes::<2, 0, 1>(&frame, &pack),
-                _ => keep_certain_lanes::<0, 1, 2>(&frame, &pack),
+                0 => keep_lanes::<1, 2, 0, true>(&frame, &pack),
+                1 => keep_lanes::<2, 0, 1, true>(&frame, &pack),
+                _ => keep_lanes::<0, 1, 2, true>(&frame, &pack),
             };
             assert_eq!(
                 certain, certain_by_lane,
