@@ -690,7 +690,8 @@ mod tests {
     use super::*;
 
     /// `Accelerator "bvh" "string splitmethod" "spatial"` asks for spatial
-    /// splits (and is not noted as ignored); any other accelerator is
+    /// splits (and is not noted as ignored, but for its other parameters,
+    /// each noted once); any other accelerator is
     /// ignored and noted; a splitmethod that is not a string is an error
     /// at its position.
     #[test]
@@ -702,6 +703,15 @@ mod tests {
         let s = scene(r#"Accelerator "bvh" "string splitmethod" "spatial""#).unwrap();
         assert_eq!(s.splits, Splits::Spatial);
         assert!(s.notes.ignored.is_empty(), "{:?}", s.notes.ignored);
+        // its other parameters are noted, each once
+        let s = scene(
+            r#"Accelerator "bvh" "string splitmethod" "spatial" "integer maxnodeprims" [ 2 ]"#,
+        )
+        .unwrap();
+        assert_eq!(s.splits, Splits::Spatial);
+        let noted: Vec<&String> = s.notes.ignored.keys().collect();
+        assert_eq!(noted.len(), 1, "{noted:?}");
+        assert!(noted[0].contains("maxnodeprims"), "{noted:?}");
         for other in [
             r#"Accelerator "bvh" "string splitmethod" "sah""#,
             r#"Accelerator "kdtree""#,

@@ -393,8 +393,9 @@ impl Parser {
                     && params.string("splitmethod")?.as_deref() == Some("spatial")
                 {
                     // the one accelerator setting read here: spatial splits
-                    // for the meshes' trees
+                    // for the meshes' trees (its other parameters noted)
                     self.scene.splits = crate::accel::spatial::Splits::Spatial;
+                    self.report_unused("Accelerator \"bvh\"", &params);
                     return Ok(());
                 }
                 self.notes().ignore(format!("{n} \"{ty}\""), loc);
