@@ -212,10 +212,46 @@ impl Builder<'_> {
         let to_left =
             (left_over as f64 * left.len() as f64 / (left.len() + right.len()) as f64) as usize;
         let to_right = left_over - to_left;
-        self.subtree(left, depth + 1, to_left);
-        let second = self.nodes.len();
-        self.subtree(right, depth + 1, to_right);
-        self.nodes[index].offset = second as u32;
+        if super::parallel_split(left.len() + right.len(), depth) {
+            // both sides on their own builders (two threads), then their
+            // nodes and leaf order appended, renumbered, in the same layout
+            let (mut a, mut b) = (self.empty(), self.empty());
+            super::both(
+                || a.subtree(left, depth + 1, to_left),
+                || b.subtree(right, depth + 1, to_right),
+            );
+            self.append(a);
+            let second = self.nodes.len();
+            self.append(b);
+            self.nodes[index].offset = second as u32;
+        } else {
+            self.subtree(left, depth + 1, to_left);
+            let second = self.nodes.len();
+            self.subtree(right, depth + 1, to_right);
+            self.nodes[index].offset = second as u32;
+        }
+    }
+
+    /// A builder for a subtree of this one's, with no nodes yet.
+    fn empty(&self) -> Self {
+        Builder {
+            tris: self.tris,
+            max_leaf: self.max_leaf,
+            root_area: self.root_area,
+            nodes: Vec::new(),
+            order: Vec::new(),
+        }
+    }
+
+    /// Appends the subtree `sub` built: its interior nodes' second children
+    /// and its leaves' first positions moved past what is here already.
+    fn append(&mut self, sub: Self) {
+        let (base, at) = (self.nodes.len() as u32, self.order.len() as u32);
+        self.nodes.extend(sub.nodes.into_iter().map(|n| Node {
+            offset: n.offset + if n.count() > 0 { at } else { base },
+            ..n
+        }));
+        self.order.extend(sub.order);
     }
 
     /// The cheapest of the bin boundaries of `bounds` on its longest axis, as
