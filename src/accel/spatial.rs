@@ -41,7 +41,8 @@
 //! is "unsplit" (Stich et al.'s last step). A triangle in two leaves is
 //! tested in both; its answer is the same each time, and the nearest-hit
 //! search keeps one. Measured in docs/benchmarks.md (`cargo run --release
-//! --example spatial_splits`).
+//! --example spatial_splits`). With the feature `parallel`, the two sides
+//! of a large split are built on two threads, into the same tree.
 
 use glam::{Vec3, Vec3A};
 
