@@ -160,7 +160,7 @@ impl MeshAccel {
                 runs.push((at as u32, (first + count - at).min(4) as u32));
             }
         }
-        bvh.renumber_leaves(|first, _| at_first[first]);
+        bvh.renumber_leaves(|first| at_first[first]);
         let order = bvh.leaf_order();
         let packs = super::pages::collect_on_huge_pages(runs.len(), |j| {
             let (at, n) = (runs[j].0 as usize, runs[j].1 as usize);
@@ -187,15 +187,32 @@ impl MeshAccel {
         self.bvh.memory_bytes() + std::mem::size_of_val(self.packs.as_slice())
     }
 
-    /// The packs of the leaf `first, count` (as the traversal numbers it),
-    /// each with a bit per lane that holds one of its triangles.
+    /// The triangles of the leaf `first, count` (as the traversal numbers
+    /// it) that `tester`'s rejection step keeps ([`RayTest::keep`]), pack by
+    /// pack, as `(pack, lane)`: what the scalar test is left to decide.
     #[inline]
-    fn leaf(&self, first: usize, count: usize) -> impl Iterator<Item = (&TrianglePack, u32)> {
+    fn kept<'a>(
+        &'a self,
+        tester: &'a RayTest,
+        first: usize,
+        count: usize,
+    ) -> impl Iterator<Item = (&'a TrianglePack, usize)> + 'a {
         let packs = self.packs.get(first..first + count.div_ceil(4));
-        packs.into_iter().flatten().enumerate().map(move |(j, p)| {
-            let left = count - 4 * j;
-            (p, if left >= 4 { 0b1111 } else { (1 << left) - 1 })
-        })
+        packs
+            .into_iter()
+            .flatten()
+            .enumerate()
+            .flat_map(move |(j, p)| {
+                // the lanes that hold one of the leaf's triangles
+                let left = count - 4 * j;
+                let lanes = if left >= 4 { 0b1111 } else { (1 << left) - 1 };
+                let mut keep = tester.keep(p) & lanes;
+                std::iter::from_fn(move || {
+                    let lane = (keep != 0).then(|| keep.trailing_zeros() as usize)?;
+                    keep &= keep - 1;
+                    Some((p, lane))
+                })
+            })
     }
 
     /// The nearest triangle of the search on `ray` (scaled as
@@ -210,15 +227,10 @@ impl MeshAccel {
             ray,
             |first, count| self.prefetch(first, count),
             |first, count, tmax| {
-                for (p, lanes) in self.leaf(first, count) {
-                    let mut keep = tester.keep(p) & lanes;
-                    while keep != 0 {
-                        let lane = keep.trailing_zeros() as usize;
-                        keep &= keep - 1;
-                        let v = p.vertices(lane);
-                        if let Some((h, ball)) = tester.test_with_ball(ray, v[0], v[1], v[2]) {
-                            best.offer_with(&self.data, p.tri(lane), v, h, ball);
-                        }
+                for (p, lane) in self.kept(&tester, first, count) {
+                    let v = p.vertices(lane);
+                    if let Some((h, ball)) = tester.test_with_ball(ray, v[0], v[1], v[2]) {
+                        best.offer_with(&self.data, p.tri(lane), v, h, ball);
                     }
                 }
                 Some(best.cull_t().unwrap_or(tmax))
@@ -238,17 +250,13 @@ impl MeshAccel {
             ray,
             |first, count| self.prefetch(first, count),
             |first, count, tmax| {
-                for (p, lanes) in self.leaf(first, count) {
-                    let mut keep = tester.keep(p) & lanes;
-                    while keep != 0 {
-                        let lane = keep.trailing_zeros() as usize;
-                        keep &= keep - 1;
-                        let [a, b, c] = p.vertices(lane);
-                        if tester.test(ray, a, b, c).is_some() {
-                            hit = true;
-                            return None;
-                        }
-                    }
+                let hit_here = self.kept(&tester, first, count).any(|(p, lane)| {
+                    let [a, b, c] = p.vertices(lane);
+                    tester.test(ray, a, b, c).is_some()
+                });
+                if hit_here {
+                    hit = true;
+                    return None;
                 }
                 Some(tmax)
             },
@@ -592,7 +600,7 @@ mod tests {
         let mut rng = Rng::new(5);
         let data = Arc::new(grid_and_one_box(12, &mut rng));
         let accel = MeshAccel::new(data.clone());
-        let widest = accel.bvh.leaves().iter().map(|l| l.1).max();
+        let widest = accel.bvh.leaves().map(|l| l.1).max();
         assert!(widest > Some(4), "no leaf of several packs: {widest:?}");
         answers_as_one_by_one(&data, &accel, &Method::TRIANGLE, 3_000, &mut rng);
     }

@@ -528,28 +528,23 @@ impl<const W: usize> WideBvhN<W> {
     /// Each leaf as `(first, count)`: its first position in
     /// [`WideBvhN::leaf_order`] (or what [`WideBvhN::renumber_leaves`] made
     /// of it) and its number of items, in no particular order.
-    #[must_use]
-    pub(crate) fn leaves(&self) -> Vec<(usize, usize)> {
-        let mut out = Vec::new();
-        for n in &self.nodes {
-            for lane in 0..W {
-                if n.count[lane] > 0 && n.child[lane] != EMPTY {
-                    out.push((n.child[lane] as usize, n.count[lane] as usize));
-                }
-            }
-        }
-        out
+    pub(crate) fn leaves(&self) -> impl Iterator<Item = (usize, usize)> + '_ {
+        self.nodes.iter().flat_map(|n| {
+            (0..W)
+                .filter(|&lane| n.count[lane] > 0 && n.child[lane] != EMPTY)
+                .map(|lane| (n.child[lane] as usize, n.count[lane] as usize))
+        })
     }
 
-    /// Replaces each leaf's first position by `number(first, count)`: what
+    /// Replaces each leaf's first position by `number(first)`: what
     /// the traversal then hands to its visitor as the leaf's `first` (a
     /// mesh numbers its leaves by their first pack of triangles). The
     /// counts, the boxes and [`WideBvhN::leaf_order`] are unchanged.
-    pub(crate) fn renumber_leaves(&mut self, number: impl Fn(usize, usize) -> u32) {
+    pub(crate) fn renumber_leaves(&mut self, number: impl Fn(usize) -> u32) {
         for n in &mut self.nodes {
             for lane in 0..W {
                 if n.count[lane] > 0 && n.child[lane] != EMPTY {
-                    n.child[lane] = number(n.child[lane] as usize, n.count[lane] as usize);
+                    n.child[lane] = number(n.child[lane] as usize);
                 }
             }
         }
