@@ -17,7 +17,8 @@
 //! has returned freed memory (a build's temporaries) to the system. Our
 //! structure is also counted from its sizes: 256 bytes an 8-wide node, 4 an
 //! item, and the 160-byte packs of up to four triangles (their vertices and
-//! numbers) gathered in leaf order. The children run with `MALLOC_ARENA_MAX=1`, so
+//! numbers) gathered in leaf order, with the triangles a pack holds on
+//! average. The children run with `MALLOC_ARENA_MAX=1`, so
 //! that what the build threads freed is not kept in arenas of their own.
 
 use glam::Vec3;
@@ -66,8 +67,8 @@ fn main() {
     let Some(which) = arg else {
         // one child process a mesh
         let me = std::env::current_exe().unwrap_or_default();
-        println!("| mesh | triangles | ours, resident | ours, counted | Embree, resident | of which Embree's buffer copies |");
-        println!("| --- | ---: | ---: | ---: | ---: | ---: |");
+        println!("| mesh | triangles | ours, resident | ours, counted | triangles a pack | Embree, resident | of which Embree's buffer copies |");
+        println!("| --- | ---: | ---: | ---: | ---: | ---: | ---: |");
         for m in ["523k", "1m"] {
             // one malloc arena: freed memory of the build threads' own
             // arenas is otherwise kept resident (measured: 114.5 bytes a
@@ -109,15 +110,19 @@ fn main() {
         std::process::exit(1)
     }
     let copies = nv * 12 + nt * 12;
-    let counted = {
+    let (counted, packs) = {
         let data = s.primitives[0].shape.refine().ok();
-        data.map_or(0, |d| ulpray::accel::MeshAccel::new(d).memory_bytes())
+        data.map_or((0, 0), |d| {
+            let m = ulpray::accel::MeshAccel::new(d);
+            (m.memory_bytes(), m.pack_count())
+        })
     };
     let per = |b: u64| b as f64 / nt as f64;
     println!(
-        "| sphere{which} | {nt} | {:.1} | {:.1} | {:.1} | {:.1} |",
+        "| sphere{which} | {nt} | {:.1} | {:.1} | {:.2} | {:.1} | {:.1} |",
         per(ours),
         counted as f64 / nt as f64,
+        nt as f64 / packs.max(1) as f64,
         per(embree),
         copies as f64 / nt as f64
     );

@@ -173,6 +173,12 @@ impl MeshAccel {
         MeshAccel { data, bvh, packs }
     }
 
+    /// The packs the leaves hold (a leaf of `n` triangles takes `⌈n/4⌉`).
+    #[must_use]
+    pub fn pack_count(&self) -> usize {
+        self.packs.len()
+    }
+
     /// The triangle references in the leaves: the triangle count, or more
     /// with spatial splits (a triangle in several leaves).
     #[must_use]
