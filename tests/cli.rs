@@ -75,6 +75,42 @@ fn traced(scene: &Path, rays: &Path, method: &str) -> Vec<Option<(f64, u32)>> {
         .collect()
 }
 
+/// The most ulps of `f32` that Embree's `t` may be from the exact `t` in
+/// these tests. Embree picks its kernels by the processor, so its floats
+/// are never asserted bit for bit: each is judged by the reference's
+/// correctly rounded `t`. Measured: at most 2 ulps on every Embree ray of
+/// this file, under each instruction set Embree can be pinned to on a
+/// 2-core AMD EPYC (sse2, sse4.2, avx, avx2; `./dev test`, see
+/// docs/reliability.md); the bound leaves room for kernels not measured
+/// there (AVX-512).
+const EMBREE_T_ULPS: u32 = 4;
+
+/// Embree's answers judged by the exact ones: on every ray the same hit or
+/// miss and primitive, and a `t` within [`EMBREE_T_ULPS`] of the exact `t`.
+fn assert_embree_matches_exact(
+    embree: &[Option<(f64, u32)>],
+    exact: &[Option<(f64, u32)>],
+    what: &str,
+) {
+    assert_eq!(embree.len(), exact.len(), "{what}");
+    for (k, (e, x)) in embree.iter().zip(exact).enumerate() {
+        match (e, x) {
+            (None, None) => {}
+            (Some((te, pe)), Some((tx, px))) => {
+                assert_eq!(pe, px, "{what}: ray {k}: primitive");
+                let ulps = ulpray::numeric::ulps_between(*te as f32, *tx as f32);
+                // read by `cargo test --test cli embree -- --nocapture | grep ulps`
+                println!("{what}: ray {k}: Embree's t {ulps} ulps from the exact");
+                assert!(
+                    ulps <= EMBREE_T_ULPS,
+                    "{what}: ray {k}: t {te} is {ulps} ulps from the exact {tx}"
+                );
+            }
+            _ => panic!("{what}: ray {k}: {e:?}, the exact answer {x:?}"),
+        }
+    }
+}
+
 const TRACE_SCENE: &str = r#"# a sphere, a disk under a mirror with ReverseOrientation, and a skipped curve
 WorldBegin
 Shape "sphere" "float radius" 1
@@ -797,6 +833,14 @@ fn trace_through_embree_keeps_the_contract_and_lists_what_it_cannot_represent() 
     let f: Vec<&str> = l[2].split(',').collect();
     assert_eq!((f[1], f[11], f[12]), ("1", "2", "0"));
     assert!((f[2].parse::<f32>().unwrap() - 10.0).abs() < 1e-5);
+    // judged by the exact answers, but on the cone's ray (3), which Embree
+    // leaves out
+    let exact = traced(&scene, &rays, "reference");
+    let keep = |v: Vec<Option<(f64, u32)>>| [v[0], v[1], v[2], v[4]];
+    for m in ["embree", "embree-robust"] {
+        let got = keep(traced(&scene, &rays, m));
+        assert_embree_matches_exact(&got, &keep(exact.clone()), m);
+    }
     // the cone is not traced by Embree: a miss there, a hit for our own path
     assert_eq!(l[4], "3,0,,,,,,,,,,,");
     assert!(outs[2].lines().nth(4).unwrap().starts_with("3,1,"));
@@ -989,6 +1033,10 @@ fn heightfields_trace_by_every_method_reference_and_embree() {
     ] {
         check(trace(&mesh, m), m);
     }
+    let exact = traced(&mesh, &rays, "reference");
+    for m in ["embree", "embree-robust"] {
+        assert_embree_matches_exact(&traced(&mesh, &rays, m), &exact, m);
+    }
     check(trace(&cells, "watertight"), "cells");
     succeeds(bin().arg("diff").arg(&mesh).args(["--res", "8x6"]));
 }
@@ -1033,6 +1081,11 @@ fn nurbs_trace_by_every_method_reference_and_embree() {
         "r.csv",
         "ox,oy,oz,dx,dy,dz,tmax\n0.3,0.6,5,0,0,-1,inf\n2,2,5,0,0,-1,inf\n",
     );
+    assert_embree_matches_exact(
+        &traced(&mesh, &rays, "embree"),
+        &traced(&mesh, &rays, "reference"),
+        "embree",
+    );
     for (scene, m) in [
         (&mesh, "algebraic"),
         (&mesh, "cramer"),
@@ -1055,8 +1108,15 @@ fn nurbs_trace_by_every_method_reference_and_embree() {
         let lines: Vec<&str> = out.lines().collect();
         let f: Vec<f32> = lines[1].split(',').map(|x| x.parse().unwrap()).collect();
         let want = [0.0, 1.0, 5.0, 0.3, 0.6, 0.0, 0.0, 0.0, 1.0, 0.3, 0.6, 1.0];
+        // Embree's t is judged by the exact one, within EMBREE_T_ULPS; the
+        // point it gives is then up to that many ulps of 5 off along the ray
+        let tol = if m == "embree" {
+            1e-6 + EMBREE_T_ULPS as f32 * (5.0f32.next_up() - 5.0)
+        } else {
+            1e-6
+        };
         for (k, (g, w)) in f.iter().zip(want).enumerate() {
-            assert!((g - w).abs() <= 1e-6, "{m}: field {k}: {out}");
+            assert!((g - w).abs() <= tol, "{m}: field {k}: {out}");
         }
         assert_eq!(lines[2], "1,0,,,,,,,,,,,", "{m}");
     }
@@ -2193,6 +2253,7 @@ fn fractals_trace_by_every_method_reference_and_embree() {
         "ox,oy,oz,dx,dy,dz,tmax\n0.1,0.1,5,0,0,-1,inf\n-0.9,-0.9,5,0,0,-1,inf\n-0.5,-0.9,5,0,0,-1,inf\n-0.6667,-0.6667,5,0,0,-1,inf\n-0.6667,-0.9,5,0,0,-1,inf\n-5,0.1,0.1,1,0,0,inf\n",
     );
     let expect = [None, Some(4.0f32), Some(4.0), None, Some(4.0), None];
+    let exact = traced(&sponge, &rays, "reference");
     for m in [
         "algebraic",
         "cramer",
@@ -2200,14 +2261,15 @@ fn fractals_trace_by_every_method_reference_and_embree() {
         "watertight",
         "certified",
         "reference",
-        "embree",
-        "embree-robust",
     ] {
         let got: Vec<Option<f32>> = traced(&sponge, &rays, m)
             .into_iter()
             .map(|h| h.map(|(t, _)| t as f32))
             .collect();
         assert_eq!(got, expect, "{m}");
+    }
+    for m in ["embree", "embree-robust"] {
+        assert_embree_matches_exact(&traced(&sponge, &rays, m), &exact, m);
     }
     // a sponge and a terrain: every method, Embree and the reference on
     // the camera's rays; certified agrees with the reference on every ray
@@ -2264,25 +2326,18 @@ fn surfels_trace_by_every_method_reference_and_embree() {
         Some((3.0, 2)),
         Some((4.0, 1)),
     ];
-    for m in [
-        "qform",
-        "textbook",
-        "watertight",
-        "certified",
-        "reference",
-        "embree",
-        "embree-robust",
-    ] {
+    for m in ["qform", "textbook", "watertight", "certified", "reference"] {
         let got: Vec<Option<(f32, u32)>> = traced(&scene, &rays, m)
             .into_iter()
             .map(|h| h.map(|(t, p)| (t as f32, p)))
             .collect();
-        if m.starts_with("embree") {
-            assert_eq!(got[..4], expect[..4], "{m}");
-            assert_eq!(got[4], None, "{m}: Embree's disc now takes its rim");
-        } else {
-            assert_eq!(got, expect, "{m}");
-        }
+        assert_eq!(got, expect, "{m}");
+    }
+    let exact = traced(&scene, &rays, "reference");
+    for m in ["embree", "embree-robust"] {
+        let got = traced(&scene, &rays, m);
+        assert_embree_matches_exact(&got[..4], &exact[..4], m);
+        assert_eq!(got[4], None, "{m}: Embree's disc now takes its rim");
     }
     for (shape, needle) in [
         (points.replace("0 0 3", "0 0 0"), "point 1's normal is zero"),
@@ -2554,4 +2609,36 @@ fn certified_is_the_reference_on_every_real_scene() {
         watertight_off += row("watertight")[2];
     }
     assert!(watertight_off > 1000, "{watertight_off}");
+}
+
+/// The switches that pin the suite's runs to one kind of machine are
+/// checked: an unknown `ULPRAY_SIMD` or `ULPRAY_EMBREE_ISA` is an error that
+/// names it, not a silent fallback to the machine's choice; `embree-isas`
+/// lists SSE2 (the x86-64 baseline) among what Embree can be pinned to.
+#[test]
+fn unknown_simd_and_embree_isa_settings_are_errors() {
+    let d = temp_dir("isa");
+    let scene = write(&d, "s.pbrt", "WorldBegin\nShape \"sphere\"\n");
+    let rays = write(&d, "r.csv", "ox,oy,oz,dx,dy,dz\n0,0,-5,0,0,1\n");
+    fails_with(
+        bin()
+            .env("ULPRAY_SIMD", "avx9")
+            .arg("trace")
+            .arg(&scene)
+            .arg("--rays")
+            .arg(&rays),
+        "ULPRAY_SIMD is \"avx9\"",
+    );
+    fails_with(
+        bin()
+            .env("ULPRAY_EMBREE_ISA", "avx3")
+            .arg("trace")
+            .arg(&scene)
+            .arg("--rays")
+            .arg(&rays)
+            .args(["--method", "embree"]),
+        "unknown Embree instruction set \"avx3\"",
+    );
+    let o = succeeds(bin().env_remove("ULPRAY_EMBREE_ISA").arg("embree-isas"));
+    assert!(stdout(&o).lines().any(|l| l == "sse2"), "{}", stdout(&o));
 }

@@ -36,8 +36,7 @@ fn closed_jittered_sphere_from_inside() {
     assert_eq!(count(&m, "algebraic"), MEASURED_NEAR[0]);
     assert_eq!(count(&m, "cramer"), MEASURED_NEAR[1]);
     assert_eq!(count(&m, "moller-trumbore"), MEASURED_NEAR[2]);
-    assert!(near(count(&m, "embree"), MEASURED_NEAR[3]), "{m:?}");
-    assert!(near(count(&m, "embree-robust"), MEASURED_NEAR[4]), "{m:?}");
+    assert_embree_misses(&m, EMBREE_NEAR);
 }
 
 #[test]
@@ -50,8 +49,7 @@ fn fine_sphere_far_from_the_origin() {
     assert_eq!(count(&m, "algebraic"), MEASURED_FAR[0]);
     assert_eq!(count(&m, "cramer"), MEASURED_FAR[1]);
     assert_eq!(count(&m, "moller-trumbore"), MEASURED_FAR[2]);
-    assert!(near(count(&m, "embree"), MEASURED_FAR[3]), "{m:?}");
-    assert!(near(count(&m, "embree-robust"), MEASURED_FAR[4]), "{m:?}");
+    assert_embree_misses(&m, EMBREE_FAR);
 }
 
 /// The two closed spheres with their meshes' trees built with spatial
@@ -98,16 +96,35 @@ fn spatial_splits_keep_the_spheres_closed_and_the_answers() {
     }
 }
 
-/// Misses of algebraic, cramer, moller-trumbore, embree, embree-robust on the
-/// jittered sphere (48 × 96, radius 1 at the origin, vertices moved by ±2%).
-const MEASURED_NEAR: [usize; 5] = [30480, 16458, 25665, 22321, 230];
+/// Misses of algebraic, cramer and moller-trumbore on the jittered sphere
+/// (48 × 96, radius 1 at the origin, vertices moved by ±2%): our own `f32`
+/// code, the same on every x86-64 machine.
+const MEASURED_NEAR: [usize; 3] = [30480, 16458, 25665];
 /// The same on the fine sphere (256 × 512, radius 1, centre 7.1·10³ away).
-const MEASURED_FAR: [usize; 5] = [809, 6, 8, 6826, 0];
+const MEASURED_FAR: [usize; 3] = [809, 6, 8];
 
-/// Within 2% (and 3 rays) of the measured count: Embree's BVH is built by
-/// several threads, and its counts are allowed that much variation.
-fn near(got: usize, measured: usize) -> bool {
-    got.abs_diff(measured) <= measured / 50 + 3
+/// Embree's misses (embree, embree-robust) on the jittered sphere, the most
+/// under any instruction set it can be pinned to, measured on a 2-core AMD
+/// EPYC (`ULPRAY_EMBREE_ISA=ISA cargo test --release --test meshes --
+/// --nocapture`): sse2 17,107 and 100, sse4.2 17,107 and 100, avx 17,124
+/// and 100, avx2 22,321 and 230. Every ray starts inside a closed mesh, so
+/// the exact answer is a hit: each miss is a false one.
+const EMBREE_NEAR: [usize; 2] = [22321, 230];
+/// The same on the fine sphere: sse2, sse4.2 and avx 2 and 0, avx2 6,826
+/// and 0.
+const EMBREE_FAR: [usize; 2] = [6826, 0];
+
+/// Embree judged by the exact answer (a hit on every ray): under whichever
+/// kernels it runs, its false misses are at most the most measured (`most`,
+/// within 2% and 3 rays: its BVH is built by several threads), the robust
+/// mode loses no more than the default one, and the default one loses some
+/// (the pitfall these tests show; 2 rays at the least measured).
+fn assert_embree_misses(m: &[(&str, usize)], most: [usize; 2]) {
+    let (e, r) = (count(m, "embree"), count(m, "embree-robust"));
+    assert!(e <= most[0] + most[0] / 50 + 3, "{m:?}");
+    assert!(r <= most[1] + most[1] / 50 + 3, "{m:?}");
+    assert!(r <= e, "{m:?}");
+    assert!(e > 0, "{m:?}");
 }
 
 fn killeroo() -> Scene {

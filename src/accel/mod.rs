@@ -18,7 +18,7 @@ pub mod spatial;
 mod wide;
 
 pub use lazy::{LazyAggregate, MeshAccel};
-pub use wide::{wide_lane_tests, WideBvh, WideBvh8, WideBvhN};
+pub use wide::{avx_enabled, simd_setting, wide_lane_tests, WideBvh, WideBvh8, WideBvhN, SIMD_ENV};
 
 use crate::geometry::bounds::gamma;
 use crate::geometry::{Bounds3, Ray};

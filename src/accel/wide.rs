@@ -117,6 +117,41 @@ fn far_scale() -> f32 {
     1.0 + 2.0 * gamma(3)
 }
 
+/// The environment variable that switches this crate's AVX paths off:
+/// `sse2` keeps every node test in SSE2 (the x86-64 baseline) even on a
+/// processor with AVX, so that the paths a machine without AVX runs are
+/// tested on one that has it (`./dev test` runs the suite both ways);
+/// unset, empty or `auto`, AVX is used where the processor has it.
+pub const SIMD_ENV: &str = "ULPRAY_SIMD";
+
+/// What [`SIMD_ENV`] asks for: `Ok(true)` for AVX where the processor has
+/// it, `Ok(false)` for SSE2 alone; an error naming the value otherwise.
+pub fn simd_setting() -> Result<bool, String> {
+    match std::env::var(SIMD_ENV).as_deref() {
+        Err(_) | Ok("") | Ok("auto") => Ok(true),
+        Ok("sse2") => Ok(false),
+        Ok(other) => Err(format!(
+            "{SIMD_ENV} is \"{other}\": \"sse2\" (no AVX path) or \"auto\""
+        )),
+    }
+}
+
+/// Whether the 8-wide node tests run in AVX: the processor has it and
+/// [`SIMD_ENV`] does not switch it off (read once; a value [`simd_setting`]
+/// refuses counts as `auto`, and the command line refuses it before any
+/// ray is traced).
+#[must_use]
+pub fn avx_enabled() -> bool {
+    static AVX: std::sync::OnceLock<bool> = std::sync::OnceLock::new();
+    *AVX.get_or_init(|| {
+        #[cfg(target_arch = "x86_64")]
+        let has = std::arch::is_x86_feature_detected!("avx");
+        #[cfg(not(target_arch = "x86_64"))]
+        let has = false;
+        has && simd_setting().unwrap_or(true)
+    })
+}
+
 /// The four lanes' slab tests: a bit per lane whose box the ray meets in
 /// `[0, tmax]`, and each lane's entry distance.
 #[cfg(target_arch = "x86_64")]
@@ -408,8 +443,8 @@ impl<const W: usize> WideBvhN<W> {
         visit: impl FnMut(usize, usize, f32) -> Option<f32>,
     ) {
         #[cfg(target_arch = "x86_64")]
-        if W == 8 && std::arch::is_x86_feature_detected!("avx") {
-            // SAFETY: the processor has AVX (checked just above)
+        if W == 8 && avx_enabled() {
+            // SAFETY: the processor has AVX (avx_enabled checks it)
             unsafe { self.traverse_avx(ray, prefetch_leaf, visit) };
             return;
         }
@@ -596,8 +631,8 @@ pub fn wide_lane_tests(
         ("8 wide", answer((m8, &near8), lane % 8)),
     ];
     #[cfg(target_arch = "x86_64")]
-    if std::arch::is_x86_feature_detected!("avx") {
-        // SAFETY: the processor has AVX (checked just above)
+    if avx_enabled() {
+        // SAFETY: the processor has AVX (avx_enabled checks it)
         let (m, near) = unsafe { test_node8_avx(&n8, &lanes, ray.tmax) };
         out.push(("8 wide, AVX", answer((m, &near), lane % 8)));
     }
@@ -608,6 +643,25 @@ pub fn wide_lane_tests(
 mod tests {
     use super::*;
     use glam::Vec3;
+
+    /// `ULPRAY_SIMD=sse2` switches the AVX paths off (the suite's runs that
+    /// stand in for a processor without AVX rely on it), and a value it does
+    /// not know is an error naming it.
+    #[test]
+    fn the_simd_switch_is_obeyed() {
+        match std::env::var(SIMD_ENV).as_deref() {
+            Ok("sse2") => {
+                assert_eq!(simd_setting(), Ok(false));
+                assert!(!avx_enabled());
+            }
+            Err(_) | Ok("") | Ok("auto") => {
+                assert_eq!(simd_setting(), Ok(true));
+                #[cfg(target_arch = "x86_64")]
+                assert_eq!(avx_enabled(), std::arch::is_x86_feature_detected!("avx"));
+            }
+            Ok(other) => assert!(simd_setting().unwrap_err().contains(other)),
+        }
+    }
 
     fn boxes(n: usize) -> Vec<BuildItem> {
         (0..n)

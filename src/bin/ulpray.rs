@@ -130,6 +130,9 @@ enum Command {
     },
     /// List the intersection methods.
     Methods,
+    /// List the instruction sets Embree can be pinned to on this machine
+    /// (for ULPRAY_EMBREE_ISA), one a line.
+    EmbreeIsas,
     /// Measure every method against the reference on the catalog of stiff
     /// cases; write a markdown table and error-against-time plots.
     Report {
@@ -273,6 +276,10 @@ fn parse_resolution(s: &str) -> Result<(u32, u32), String> {
 
 fn main() -> ExitCode {
     let cli = Cli::parse();
+    if let Err(e) = ulpray::accel::simd_setting() {
+        eprintln!("error: {e}");
+        return ExitCode::FAILURE;
+    }
     let result = match cli.command {
         Command::Render {
             scene,
@@ -359,6 +366,12 @@ fn main() -> ExitCode {
         Command::Methods => {
             for m in Method::ALL {
                 println!("{:<18} {}", m.name(), m.describe());
+            }
+            Ok(())
+        }
+        Command::EmbreeIsas => {
+            for isa in ulpray::embree::Isa::available() {
+                println!("{}", isa.name());
             }
             Ok(())
         }

@@ -154,11 +154,107 @@ impl fmt::Debug for Device {
     }
 }
 
+/// An instruction set Embree's kernels can be pinned to (the `isa=` option
+/// of `rtcNewDevice`'s configuration string). Embree picks its kernels by the
+/// processor, and its floats differ between kernels by an ulp or so, so the
+/// test suite runs its Embree tests under every one the machine has
+/// ([`Isa::available`]).
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
+pub enum Isa {
+    /// SSE2, the x86-64 baseline.
+    Sse2,
+    /// SSE4.2.
+    Sse42,
+    /// AVX (8-wide).
+    Avx,
+    /// AVX2 with FMA.
+    Avx2,
+    /// AVX-512 (the Skylake-X kernels).
+    Avx512,
+}
+
+impl Isa {
+    /// Every instruction set Embree 3 names, from the oldest.
+    pub const ALL: [Isa; 5] = [Isa::Sse2, Isa::Sse42, Isa::Avx, Isa::Avx2, Isa::Avx512];
+
+    /// The name in Embree's configuration string (`sse2`, `sse4.2`, `avx`,
+    /// `avx2`, `avx512`).
+    #[must_use]
+    pub fn name(self) -> &'static str {
+        match self {
+            Isa::Sse2 => "sse2",
+            Isa::Sse42 => "sse4.2",
+            Isa::Avx => "avx",
+            Isa::Avx2 => "avx2",
+            Isa::Avx512 => "avx512",
+        }
+    }
+
+    /// The instruction set named `name` (as [`Isa::name`] gives it); an
+    /// error listing the names otherwise.
+    pub fn parse(name: &str) -> Result<Isa, EmbreeError> {
+        Isa::ALL
+            .into_iter()
+            .find(|i| i.name() == name)
+            .ok_or_else(|| {
+                let names: Vec<&str> = Isa::ALL.iter().map(|i| i.name()).collect();
+                EmbreeError(format!(
+                    "unknown Embree instruction set \"{name}\": one of {}",
+                    names.join(", ")
+                ))
+            })
+    }
+
+    /// The instruction sets this Embree can be pinned to on this machine:
+    /// those for which a device pinned to it is created (Embree refuses one
+    /// the processor lacks, or that it was built without, with
+    /// `RTC_ERROR_UNSUPPORTED_CPU`).
+    #[must_use]
+    pub fn available() -> Vec<Isa> {
+        Isa::ALL
+            .into_iter()
+            .filter(|&i| Device::with_config(&format!("isa={}", i.name())).is_ok())
+            .collect()
+    }
+}
+
+/// The environment variable that pins every device [`Device::new`] makes to
+/// one instruction set (a name of [`Isa::name`]); unset or empty, Embree
+/// chooses. `./dev test` runs the Embree tests once under each.
+pub const ISA_ENV: &str = "ULPRAY_EMBREE_ISA";
+
 impl Device {
-    /// A device with Embree's default configuration.
+    /// A device with Embree's default configuration, or pinned to the
+    /// instruction set that [`ISA_ENV`] names; an error if it names none.
     pub fn new() -> Result<Device, EmbreeError> {
-        // SAFETY: a null configuration string means the defaults.
-        let raw = unsafe { ffi::rtcNewDevice(std::ptr::null()) };
+        match std::env::var(ISA_ENV) {
+            Ok(name) if !name.is_empty() => Device::with_isa(Isa::parse(&name)?),
+            _ => Device::with_config(""),
+        }
+    }
+
+    /// A device whose kernels are Embree's for `isa`; an error if the
+    /// processor or this Embree lacks it.
+    pub fn with_isa(isa: Isa) -> Result<Device, EmbreeError> {
+        Device::with_config(&format!("isa={}", isa.name()))
+            .map_err(|e| EmbreeError(format!("Embree pinned to {}: {}", isa.name(), e.0)))
+    }
+
+    /// A device made with `config`, Embree's configuration string
+    /// (rtcNewDevice(3): `threads=`, `isa=`, `max_isa=`, `verbose=` ...);
+    /// empty, the defaults.
+    pub fn with_config(config: &str) -> Result<Device, EmbreeError> {
+        let c = std::ffi::CString::new(config)
+            .map_err(|_| EmbreeError("the configuration string holds a NUL byte".into()))?;
+        // SAFETY: a null configuration means the defaults; otherwise a
+        // NUL-terminated string that lives across the call.
+        let raw = unsafe {
+            ffi::rtcNewDevice(if config.is_empty() {
+                std::ptr::null()
+            } else {
+                c.as_ptr()
+            })
+        };
         if raw.is_null() {
             // SAFETY: a null device asks for the error of device creation.
             let code = unsafe { ffi::rtcGetDeviceError(std::ptr::null_mut()) };
@@ -735,6 +831,35 @@ impl Scene {
 mod tests {
     use super::*;
     use crate::numeric::next_up;
+
+    /// Every name parses back to its instruction set, an unknown one is an
+    /// error that lists the names, SSE2 (the x86-64 baseline) is always
+    /// available, and a device pinned to an instruction set the processor
+    /// lacks is refused, not silently made with another.
+    #[test]
+    fn instruction_sets_are_named_found_and_pinned() {
+        for isa in Isa::ALL {
+            assert_eq!(Isa::parse(isa.name()), Ok(isa));
+        }
+        let e = Isa::parse("avx3").unwrap_err();
+        assert!(e.0.contains("\"avx3\"") && e.0.contains("sse4.2"), "{e}");
+        let have = Isa::available();
+        assert!(have.contains(&Isa::Sse2), "{have:?}");
+        for isa in Isa::ALL {
+            assert_eq!(
+                Device::with_isa(isa).is_ok(),
+                have.contains(&isa),
+                "{isa:?}"
+            );
+        }
+        // the suite's runs under a pinned set (scripts/test.sh) really are
+        if let Ok(name) = std::env::var(ISA_ENV) {
+            if !name.is_empty() {
+                assert!(have.contains(&Isa::parse(&name).unwrap()), "{name}");
+                assert!(Device::new().is_ok());
+            }
+        }
+    }
 
     /// The check is Embree's own boundary: a ray at exactly `FLT_LARGE`
     /// goes to Embree and comes back (a check one ulp too loose would let
