@@ -41,6 +41,8 @@
 pub mod accel;
 #[cfg(feature = "embree")]
 pub mod embree;
+#[cfg(feature = "reference")]
+pub mod exact;
 pub mod geometry;
 pub mod input;
 pub mod interaction;

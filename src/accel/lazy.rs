@@ -487,8 +487,8 @@ impl Shape for LazyAggregate {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::numeric::Rng;
     use crate::shapes::MeshInput;
-    use crate::verify::catalog::Rng;
 
     /// A jittered grid of `n × n` quads (fans of triangles around every
     /// vertex) and nine triangles of one box, whose centroids no split can

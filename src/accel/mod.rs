@@ -73,32 +73,6 @@ pub struct BuildItem {
     pub condition: f32,
 }
 
-impl BuildItem {
-    /// The item of a shape: its world box and its transform's condition number.
-    #[must_use]
-    pub fn of(shape: &dyn crate::shape::Shape) -> BuildItem {
-        BuildItem {
-            bounds: shape.world_bound(),
-            condition: shape.common().object_to_world.condition(),
-        }
-    }
-
-    /// The items of a mesh's triangles: their world boxes (they are tested
-    /// in world space, condition 1).
-    #[must_use]
-    pub fn triangles(data: &crate::shapes::MeshData) -> Vec<BuildItem> {
-        (0..data.tris.len())
-            .map(|k| {
-                let [a, b, c] = data.vertices(k);
-                BuildItem {
-                    bounds: Bounds3::new(a, b).union_point(c),
-                    condition: 1.0,
-                }
-            })
-            .collect()
-    }
-}
-
 const LEAF_SIZE: usize = 4;
 const BUCKETS: usize = 12;
 const MAX_DEPTH: usize = 60;

@@ -449,7 +449,7 @@ pub(crate) fn part_box<const OUTWARD: bool>(
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::verify::catalog::Rng;
+    use crate::numeric::Rng;
     use rug::Rational;
 
     fn q(x: f32) -> Rational {

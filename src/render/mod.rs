@@ -5,7 +5,6 @@
 //! sample index, and statistics are summed in row order, so the same scene
 //! and options give the same bytes whatever the thread count.
 
-mod camera;
 #[cfg(feature = "png")]
 mod png_out;
 
@@ -16,7 +15,7 @@ use std::sync::atomic::{AtomicUsize, Ordering};
 
 use glam::Vec3;
 
-pub use camera::Camera;
+pub use crate::scene::Camera;
 #[cfg(feature = "png")]
 pub use png_out::{encode_png, write_png};
 

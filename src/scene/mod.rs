@@ -5,6 +5,7 @@
 //! other directive, parameter and shape type is listed once in [`Notes`], by
 //! name and first position, so that nothing is dropped silently.
 
+mod camera;
 mod lexer;
 mod parser;
 
@@ -14,6 +15,7 @@ use std::fmt;
 use glam::Vec3;
 
 pub use crate::params::{Loc, Param, ParamSet, SceneError, Value};
+pub use camera::Camera;
 pub use lexer::{lex, Tok, Token};
 pub use parser::{parse_file, parse_source};
 
@@ -440,7 +442,7 @@ impl Scene {
         let Some(cam) = self.camera else {
             return Vec::new();
         };
-        let cam = crate::render::Camera::new(&cam, film);
+        let cam = Camera::new(&cam, film);
         let mut out = Vec::new();
         for (i, prim) in self.primitives.iter().enumerate() {
             let s = prim.shape.as_ref();
@@ -628,7 +630,7 @@ impl Scene {
     fn exactly_nearer(&self, ray: &Ray, i: usize, j: usize) -> bool {
         crate::shapes::note_certified_escalation();
         let t = |k: usize| {
-            crate::verify::shape_reference(self.primitives[k].shape.as_ref(), ray)
+            crate::exact::shape_reference(self.primitives[k].shape.as_ref(), ray)
                 .ok()
                 .flatten()
                 .map(|e| e.t64)

@@ -215,3 +215,31 @@ impl MeshData {
             .fold(crate::geometry::Bounds3::EMPTY, |b, &p| b.union_point(p))
     }
 }
+
+// The tree's items of a mesh and of a shape are built here, by the shapes,
+// so that the tree (below the shapes) knows only boxes.
+impl crate::accel::BuildItem {
+    /// The item of a shape: its world box and its transform's condition number.
+    #[must_use]
+    pub fn of(shape: &dyn super::Shape) -> crate::accel::BuildItem {
+        crate::accel::BuildItem {
+            bounds: shape.world_bound(),
+            condition: shape.common().object_to_world.condition(),
+        }
+    }
+
+    /// The items of a mesh's triangles: their world boxes (they are tested
+    /// in world space, condition 1).
+    #[must_use]
+    pub fn triangles(data: &MeshData) -> Vec<crate::accel::BuildItem> {
+        (0..data.tris.len())
+            .map(|k| {
+                let [a, b, c] = data.vertices(k);
+                crate::accel::BuildItem {
+                    bounds: crate::geometry::Bounds3::new(a, b).union_point(c),
+                    condition: 1.0,
+                }
+            })
+            .collect()
+    }
+}

@@ -912,7 +912,7 @@ impl<S: Surface> Quadric<S> {
     fn certified_escalated(&self, ray: &Ray) -> Option<BasicHit> {
         super::note_certified_escalation();
         #[cfg(feature = "reference")]
-        if let Ok(answer) = crate::verify::shape_reference(self, ray) {
+        if let Ok(answer) = crate::exact::shape_reference(self, ray) {
             let e = answer?;
             let pw = e.hit.dg.p;
             let p = self

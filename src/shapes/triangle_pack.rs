@@ -278,8 +278,8 @@ mod tests {
     use super::*;
     use crate::geometry::Ray;
     use crate::method::Method;
+    use crate::numeric::Rng;
     use crate::shapes::triangle::{test, RayTest};
-    use crate::verify::catalog::Rng;
 
     /// Every triangle the scalar watertight test hits is kept by its pack,
     /// and every triangle the certified test hits by the bounded step,

@@ -3,7 +3,7 @@
 
 use glam::Vec3;
 
-use super::adapter::scene_reference;
+use super::tracer::scene_reference;
 use super::ulp_f32;
 use crate::method::Method;
 use crate::render::{Camera, Image};

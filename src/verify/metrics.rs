@@ -3,7 +3,7 @@
 use glam::{DVec3, Vec3};
 use ulpray_reference::{distance_to_surface, Answer, Classification, Root};
 
-use super::adapter::query;
+use crate::exact::query;
 use crate::geometry::Ray;
 use crate::interaction::Hit;
 use crate::shape::Shape;
@@ -178,14 +178,14 @@ pub fn measure_mesh(
     let b = shape.world_bound();
     let size = ((b.max.as_dvec3() - b.min.as_dvec3()).length() * 0.5).max(f64::MIN_POSITIVE);
     // the exact triangle's plane, through its exact (f32) vertices, in f64
-    let mesh = match super::adapter::judge(shape) {
-        Ok(super::adapter::Judge::Mesh(data)) => Some(data),
-        Ok(super::adapter::Judge::ExactMesh(e)) => Some(e.data.clone()),
+    let mesh = match crate::exact::judge(shape) {
+        Ok(crate::exact::Judge::Mesh(data)) => Some(data),
+        Ok(crate::exact::Judge::ExactMesh(e)) => Some(e.data.clone()),
         Ok(
-            super::adapter::Judge::Quadric(_)
-            | super::adapter::Judge::Shapes(_)
-            | super::adapter::Judge::Surfels(_)
-            | super::adapter::Judge::Csg,
+            crate::exact::Judge::Quadric(_)
+            | crate::exact::Judge::Shapes(_)
+            | crate::exact::Judge::Surfels(_)
+            | crate::exact::Judge::Csg,
         )
         | Err(_) => None,
     };

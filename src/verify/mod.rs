@@ -1,20 +1,18 @@
-//! Verification: the catalog of stiff and extreme cases, the adapter from
-//! shapes to the reference path, error metrics, and the report.
+//! Verification: the catalog of stiff and extreme cases, the reference over
+//! a whole scene, error metrics, and the report. The adapter from shapes to
+//! the reference path is the layer below ([`crate::exact`]); its names are
+//! re-exported here.
 //!
 //! Error is measured against the reference, in the units people use: `t` in
 //! `f32` ulps at the exact `t` (and relative), the hit point's distance from
 //! the exact surface relative to the shape's size, the normal's angle to the
 //! exact normal, and classification disagreements counted by kind.
 
-#[cfg(feature = "reference")]
-mod adapter;
 pub mod catalog;
 #[cfg(feature = "reference")]
 pub mod docs;
 #[cfg(feature = "reference")]
 pub mod error_image;
-#[cfg(feature = "reference")]
-pub(crate) mod exact_search;
 pub mod meshes;
 #[cfg(feature = "reference")]
 mod metrics;
@@ -26,12 +24,16 @@ pub mod refined;
 pub mod report;
 #[cfg(feature = "reference")]
 pub mod spawn;
+#[cfg(feature = "reference")]
+mod tracer;
 pub mod workload;
 
 #[cfg(feature = "reference")]
-pub use adapter::{
-    exact_mesh, judge, mesh_reference_f32, query, reference, reference_hit, scene_reference,
-    shape_reference, ExactHit, ExactMesh, ExactVertices, Judge, ReferenceTracer, VerifyError,
+pub use crate::exact::{
+    exact_mesh, judge, mesh_reference_f32, query, reference, shape_reference, ExactHit, ExactMesh,
+    ExactVertices, Judge, VerifyError,
 };
 #[cfg(feature = "reference")]
 pub use metrics::{measure, ulp_f32, Measure, Verdict};
+#[cfg(feature = "reference")]
+pub use tracer::{reference_hit, scene_reference, ReferenceTracer};

@@ -12,8 +12,10 @@ use std::time::Instant;
 
 use ulpray_reference::rug::Rational;
 use ulpray_reference::{
-    correctly_rounded, loop_levels, loop_limit, nurbs_point, Affine, LoopQuery, NurbsQuery,
+    correctly_rounded, loop_levels, loop_limit, nurbs_point, Affine, LoopQuery,
 };
+
+pub use crate::exact::{catmull_clark_query, loop_query, nurbs_query};
 
 use super::catalog::{patches, terrains, Rng};
 use super::report::Summary;
@@ -86,35 +88,6 @@ fn worst_of<T>(
         }
     }
     Some(worst)
-}
-
-/// The reference's question for a Catmull–Clark surface at `levels`: its
-/// control mesh's `f32` numbers, its creases, its `f32` matrix.
-#[must_use]
-pub fn catmull_clark_query(
-    c: &crate::shapes::CatmullClark,
-    levels: u32,
-) -> ulpray_reference::CatmullClarkQuery {
-    ulpray_reference::CatmullClarkQuery {
-        faces: c.control.faces.clone(),
-        p: c.control.p.iter().map(|v| v.to_array()).collect(),
-        creases: c.control.creases.iter().map(|(&e, &s)| (e, s)).collect(),
-        levels,
-        object_to_world: c.common().object_to_world.matrix().to_cols_array(),
-    }
-}
-
-/// The reference's question for a Loop or butterfly surface: its control
-/// mesh's `f32` numbers, its levels and boundary rule, its `f32` matrix.
-#[must_use]
-pub fn loop_query(l: &LoopSubdiv) -> LoopQuery {
-    LoopQuery {
-        faces: l.faces.clone(),
-        p: l.p.iter().map(|v| v.to_array()).collect(),
-        levels: l.levels,
-        pbrt_boundary: l.boundary == BoundaryLimit::Pbrt,
-        object_to_world: l.common().object_to_world.matrix().to_cols_array(),
-    }
 }
 
 /// [`ulps`] against an interval enclosure of the exact vertex: the distance
@@ -286,21 +259,6 @@ pub fn loop_rows(killeroo: &LoopSubdiv, max: u32) -> Vec<(u32, usize, f64, f64, 
             Some((levels, tris, ms, a, b))
         })
         .collect()
-}
-
-/// The reference's question for a NURBS surface: its stored `f32` numbers.
-#[must_use]
-pub fn nurbs_query(n: &Nurbs) -> NurbsQuery {
-    NurbsQuery {
-        uorder: n.u.order,
-        vorder: n.v.order,
-        uknots: n.u.knots.clone(),
-        vknots: n.v.knots.clone(),
-        nu: n.u.n,
-        nv: n.v.n,
-        cp: n.cp.iter().map(|c| c.to_array()).collect(),
-        object_to_world: n.common().object_to_world.matrix().to_cols_array(),
-    }
 }
 
 /// The largest error of a NURBS tessellation's world-space vertices, in

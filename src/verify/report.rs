@@ -8,9 +8,9 @@ use std::time::Instant;
 
 use ulpray_reference::{intersect_with, Answer, Precision};
 
-use super::adapter::Judge;
 use super::catalog::{generate, variants, Case, Family, Kind};
 use super::{measure, query, reference, Measure, Verdict};
+use crate::exact::Judge;
 use crate::interaction::Hit;
 use crate::method::Method;
 use crate::scene::Scene;
@@ -249,17 +249,15 @@ enum Exact {
 }
 
 fn references(cases: &[Case]) -> Vec<Option<Exact>> {
-    let f = |c: &Case| match super::adapter::judge(c.shape.as_ref()).ok()? {
-        Judge::Mesh(data) => super::adapter::mesh_reference(&data, &c.ray)
+    let f = |c: &Case| match crate::exact::judge(c.shape.as_ref()).ok()? {
+        Judge::Mesh(data) => crate::exact::mesh_reference(&data, &c.ray)
             .ok()
             .map(Exact::Mesh),
         Judge::Quadric(_) => reference(c.shape.as_ref(), &c.ray).ok().map(Exact::Quadric),
-        Judge::ExactMesh(e) => {
-            super::adapter::mesh_reference_exact(&e.data, Some(&e.world), &c.ray)
-                .ok()
-                .map(Exact::Mesh)
-        }
-        Judge::Surfels(_) | Judge::Csg => super::adapter::shape_reference(c.shape.as_ref(), &c.ray)
+        Judge::ExactMesh(e) => crate::exact::mesh_reference_exact(&e.data, Some(&e.world), &c.ray)
+            .ok()
+            .map(Exact::Mesh),
+        Judge::Surfels(_) | Judge::Csg => crate::exact::shape_reference(c.shape.as_ref(), &c.ray)
             .ok()
             .map(Exact::Mesh),
         Judge::Shapes(_) => None,

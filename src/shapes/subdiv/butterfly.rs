@@ -22,7 +22,7 @@ use std::f64::consts::PI;
 
 use glam::Vec3;
 
-use super::loop_scheme::Level;
+use super::level::Level;
 use super::topology::{Ring, Topology, NONE};
 
 /// The weights of the valence-`k` rule on the ring from the other end
@@ -155,21 +155,4 @@ pub fn step(m: &Level, topo: &Topology, w: f32) -> Level {
     }
     let faces = super::split_faces(&m.faces, |a, b| index[&(a.min(b), a.max(b))]);
     Level { p, faces }
-}
-
-/// Vertex normals of a mesh from its faces: the area-weighted sum of the
-/// incident faces' normals (the faces' winding), normalized.
-#[must_use]
-pub fn face_normals(m: &Level) -> Vec<Vec3> {
-    let mut n = vec![glam::DVec3::ZERO; m.p.len()];
-    for t in &m.faces {
-        let [a, b, c] = t.map(|i| m.p[i as usize].as_dvec3());
-        let f = (b - a).cross(c - a);
-        for &i in t {
-            n[i as usize] += f;
-        }
-    }
-    n.iter()
-        .map(|v| v.try_normalize().map_or(Vec3::Z, |v| v.as_vec3()))
-        .collect()
 }

@@ -6,8 +6,7 @@ use std::sync::{Arc, OnceLock};
 
 use glam::{DVec3, Vec3};
 
-use super::butterfly::face_normals;
-use super::loop_scheme::Level;
+use super::level::{face_normals, Level};
 use crate::geometry::{Bounds3, Ray, Transform};
 use crate::interaction::{DifferentialGeometry, Hit};
 use crate::method::Method;

@@ -3,6 +3,7 @@ use std::sync::{Arc, OnceLock};
 
 use glam::{DVec3, Vec3};
 
+use super::level::Level;
 use super::topology::{Ring, Topology, TopologyError, NONE};
 use crate::geometry::{Bounds3, Ray, Transform};
 use crate::interaction::{DifferentialGeometry, Hit};
@@ -101,15 +102,6 @@ pub struct LoopSubdiv {
     pub lod: super::LevelOfDetail,
     bound: Bounds3,
     mesh: OnceLock<Result<Arc<MeshData>, ShapeError>>,
-}
-
-/// One level's mesh: vertices and triangles.
-#[derive(Clone, Debug, PartialEq)]
-pub struct Level {
-    /// Object-space vertices (in `f32`).
-    pub p: Vec<Vec3>,
-    /// Triangles.
-    pub faces: Vec<[u32; 3]>,
 }
 
 fn topology_error(e: TopologyError) -> ShapeError {
@@ -318,7 +310,7 @@ impl LoopSubdiv {
     #[must_use]
     pub fn limit(&self, m: &Level, topo: &Topology) -> (Vec<Vec3>, Vec<Vec3>) {
         if let Scheme::Butterfly { .. } = self.scheme {
-            return (m.p.clone(), super::butterfly::face_normals(m));
+            return (m.p.clone(), super::level::face_normals(m));
         }
         // the faces' winding, summed at each vertex, to orient the normals
         let mut winding = vec![DVec3::ZERO; m.p.len()];

@@ -5,11 +5,13 @@
 
 pub mod butterfly;
 pub mod catmull_clark;
+mod level;
 mod loop_scheme;
 pub mod topology;
 
 pub use catmull_clark::{CatmullClark, PolyMesh};
-pub use loop_scheme::{BoundaryLimit, Level, LoopBeta, LoopSubdiv, Scheme, MAX_LEVELS};
+pub use level::Level;
+pub use loop_scheme::{BoundaryLimit, LoopBeta, LoopSubdiv, Scheme, MAX_LEVELS};
 
 use std::sync::OnceLock;
 
@@ -30,7 +32,7 @@ pub(crate) fn certified_exact(
 ) -> Option<Option<crate::interaction::Hit>> {
     #[cfg(feature = "reference")]
     if is_subdivision(shape, method) {
-        return crate::verify::exact_search::intersect(shape, data, ray);
+        return crate::exact::search::intersect(shape, data, ray);
     }
     let _ = (shape, data, ray, method);
     None
@@ -45,7 +47,7 @@ pub(crate) fn certified_exact_p(
 ) -> Option<bool> {
     #[cfg(feature = "reference")]
     if is_subdivision(shape, method) {
-        return crate::verify::exact_search::intersect_p(shape, data, ray);
+        return crate::exact::search::intersect_p(shape, data, ray);
     }
     let _ = (shape, data, ray, method);
     None

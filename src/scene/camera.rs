@@ -1,7 +1,10 @@
+//! The camera: rays from raster positions, for the renderer and for the
+//! choice of refinement levels by screen size.
+
 use glam::Vec3;
 
+use super::{CameraDesc, FilmDesc};
 use crate::geometry::{Ray, Transform};
-use crate::scene::{CameraDesc, FilmDesc};
 
 /// pbrt-v3's perspective camera: looks down +z of camera space, `fov` across
 /// the shorter image axis, raster y pointing down.

@@ -36,7 +36,7 @@ use glam::Vec3;
 use ulpray_reference::rug::float::Round;
 use ulpray_reference::rug::Rational;
 
-use super::adapter::{exact_mesh, mesh_reference_among, ExactMesh, ExactVertices};
+use super::{exact_mesh, mesh_reference_among, ExactMesh, ExactVertices};
 use crate::accel::{BuildItem, WideBvh8};
 use crate::geometry::{Bounds3, Ray};
 use crate::interaction::Hit;

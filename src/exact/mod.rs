@@ -1,11 +1,14 @@
-//! From a placed shape and a ray to the reference crate's plain numbers.
+//! The exact layer: from a placed shape and a ray to the reference crate's
+//! plain numbers, and back to an exact answer. What `certified` escalates
+//! to (a shape's undecided ray goes to [`shape_reference`], a subdivision
+//! surface's to [`search`]), and what the verification judges by.
+
+pub mod search;
 
 use std::fmt;
-
-use std::sync::atomic::{AtomicUsize, Ordering};
+use std::sync::Arc;
 
 use glam::Vec3;
-use std::sync::Arc;
 
 use ulpray_reference::rug::Rational;
 use ulpray_reference::{
@@ -15,8 +18,6 @@ use ulpray_reference::{
 
 use crate::geometry::Ray;
 use crate::interaction::{DifferentialGeometry, Hit};
-use crate::render::Tracer;
-use crate::scene::Scene;
 use crate::shape::{Shape, ShapeError, ShapeId, ShapeKind};
 use crate::shapes::{MeshData, Triangle};
 
@@ -207,7 +208,7 @@ pub fn exact_mesh(shape: &dyn Shape, data: &Arc<MeshData>) -> Option<Arc<ExactMe
             // at the level the f32 path refined it to
             let q = ulpray_reference::LoopQuery {
                 levels: l.lod.effective(l.levels),
-                ..super::refined::loop_query(l)
+                ..loop_query(l)
             };
             let m = ulpray_reference::Affine::from_cols(&q.object_to_world).ok()?;
             let (world, faces) = match l.scheme {
@@ -240,7 +241,7 @@ pub fn exact_mesh(shape: &dyn Shape, data: &Arc<MeshData>) -> Option<Arc<ExactMe
             on_f32_vertices(data, &world, |f| faces.get(f as usize).copied())?
         }
         ShapeKind::CatmullClark(c) => {
-            let q = super::refined::catmull_clark_query(c, c.lod.effective(c.levels).max(1));
+            let q = catmull_clark_query(c, c.lod.effective(c.levels).max(1));
             let (world, faces) = ulpray_reference::catmull_clark_limit(&q).ok()?;
             let world = ExactVertices::Rational(world);
             // each quad split along its first diagonal: file triangles 2f, 2f + 1
@@ -337,7 +338,7 @@ pub fn shape_reference(shape: &dyn Shape, ray: &Ray) -> Result<Option<ExactHit>,
 }
 
 /// Whether the reference finds any hit on one shape for a shadow ray.
-fn shape_occluded(shape: &dyn Shape, ray: &Ray) -> Result<bool, VerifyError> {
+pub(crate) fn shape_occluded(shape: &dyn Shape, ray: &Ray) -> Result<bool, VerifyError> {
     match judge(shape)? {
         // "shadowalpha" 0 hides a mesh from shadow rays in every path
         Judge::Mesh(data) if data.shadow_alpha_zero => Ok(false),
@@ -479,24 +480,6 @@ pub struct ExactHit {
     pub t64: f64,
     /// The hit, from correctly rounded values; derivatives are zero.
     pub hit: Hit,
-}
-
-/// The nearest reference hit over every primitive of the scene (each shape
-/// tested, no BVH: nothing of the `f32` path is involved; a mesh's
-/// triangles are filtered by a conservative `f64` box test before the exact
-/// test), with the primitive's index. Of hits whose `t` rounds to the same
-/// `f64`, the one with the smaller shape id.
-pub fn scene_reference(scene: &Scene, ray: &Ray) -> Result<Option<(usize, ExactHit)>, VerifyError> {
-    let mut best: Option<(usize, ExactHit)> = None;
-    for (i, p) in scene.primitives.iter().enumerate() {
-        let Some(h) = shape_reference(p.shape.as_ref(), ray)? else {
-            continue;
-        };
-        if best.as_ref().is_none_or(|(_, b)| h.t64 < b.t64) {
-            best = Some((i, h));
-        }
-    }
-    Ok(best)
 }
 
 /// Whether the ray can meet the box of three `f32` points, in `f64`, with a
@@ -660,15 +643,8 @@ pub(crate) fn mesh_reference_among(
     }))
 }
 
-/// A reference answer as a [`Hit`]: `t`, `p`, `n`, `(u, v)` correctly rounded
-/// to `f32`; the derivatives, which the reference does not compute, are zero.
-#[must_use]
-pub fn reference_hit(scene: &Scene, prim: usize, answer: &Answer) -> Option<Hit> {
-    answer_hit(scene.primitives.get(prim)?.shape.id(), answer)
-}
-
 /// A quadric's exact answer as a hit of shape `id`.
-fn answer_hit(id: ShapeId, answer: &Answer) -> Option<Hit> {
+pub(crate) fn answer_hit(id: ShapeId, answer: &Answer) -> Option<Hit> {
     let h = answer.hit?;
     let v = |r: [Rounded; 3]| Vec3::new(r[0].f32, r[1].f32, r[2].f32);
     Some(Hit {
@@ -690,49 +666,46 @@ fn answer_hit(id: ShapeId, answer: &Answer) -> Option<Hit> {
     })
 }
 
-/// Renders with the reference answering every camera and shadow ray (each
-/// shape tested, no BVH): for small renders. Rays it cannot decide count as
-/// misses and are counted in `undecided`.
-#[derive(Debug)]
-pub struct ReferenceTracer<'a> {
-    /// The scene.
-    pub scene: &'a Scene,
-    /// Rays the reference could not decide.
-    pub undecided: AtomicUsize,
-}
-
-impl<'a> ReferenceTracer<'a> {
-    /// A tracer over `scene`.
-    #[must_use]
-    pub fn new(scene: &'a Scene) -> Self {
-        Self {
-            scene,
-            undecided: AtomicUsize::new(0),
-        }
+/// The reference's question for a Catmull–Clark surface at `levels`: its
+/// control mesh's `f32` numbers, its creases, its `f32` matrix.
+#[must_use]
+pub fn catmull_clark_query(
+    c: &crate::shapes::CatmullClark,
+    levels: u32,
+) -> ulpray_reference::CatmullClarkQuery {
+    ulpray_reference::CatmullClarkQuery {
+        faces: c.control.faces.clone(),
+        p: c.control.p.iter().map(|v| v.to_array()).collect(),
+        creases: c.control.creases.iter().map(|(&e, &s)| (e, s)).collect(),
+        levels,
+        object_to_world: c.common().object_to_world.matrix().to_cols_array(),
     }
 }
 
-impl Tracer for ReferenceTracer<'_> {
-    fn intersect(&self, ray: &Ray) -> Option<(usize, Hit)> {
-        match scene_reference(self.scene, ray) {
-            Ok(Some((i, e))) => Some((i, e.hit)),
-            Ok(None) => None,
-            Err(_) => {
-                self.undecided.fetch_add(1, Ordering::Relaxed);
-                None
-            }
-        }
+/// The reference's question for a Loop or butterfly surface: its control
+/// mesh's `f32` numbers, its levels and boundary rule, its `f32` matrix.
+#[must_use]
+pub fn loop_query(l: &crate::shapes::LoopSubdiv) -> ulpray_reference::LoopQuery {
+    ulpray_reference::LoopQuery {
+        faces: l.faces.clone(),
+        p: l.p.iter().map(|v| v.to_array()).collect(),
+        levels: l.levels,
+        pbrt_boundary: l.boundary == crate::shapes::subdiv::BoundaryLimit::Pbrt,
+        object_to_world: l.common().object_to_world.matrix().to_cols_array(),
     }
+}
 
-    fn occluded(&self, ray: &Ray, skip: ShapeId) -> bool {
-        self.scene.primitives.iter().any(|p| {
-            let s = p.shape.as_ref();
-            let hit = || shape_occluded(s, ray);
-            s.id() != skip
-                && hit().unwrap_or_else(|_| {
-                    self.undecided.fetch_add(1, Ordering::Relaxed);
-                    false
-                })
-        })
+/// The reference's question for a NURBS surface: its stored `f32` numbers.
+#[must_use]
+pub fn nurbs_query(n: &crate::shapes::Nurbs) -> ulpray_reference::NurbsQuery {
+    ulpray_reference::NurbsQuery {
+        uorder: n.u.order,
+        vorder: n.v.order,
+        uknots: n.u.knots.clone(),
+        vknots: n.v.knots.clone(),
+        nu: n.u.n,
+        nv: n.v.n,
+        cp: n.cp.iter().map(|c| c.to_array()).collect(),
+        object_to_world: n.common().object_to_world.matrix().to_cols_array(),
     }
 }
