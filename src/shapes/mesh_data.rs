@@ -35,6 +35,18 @@ pub struct MeshData {
     pub shadow_alpha_zero: bool,
 }
 
+/// A point cloud as read (from a PLY file or a parameter list), before
+/// validation: centres, normals and, if given, a radius each.
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct CloudInput {
+    /// Object-space centres.
+    pub p: Vec<Vec3>,
+    /// Object-space normals, one a centre.
+    pub n: Vec<Vec3>,
+    /// A radius a centre, where the file gives them.
+    pub radius: Option<Vec<f32>>,
+}
+
 /// What a mesh's input looked like before validation.
 #[derive(Clone, Debug)]
 pub struct MeshInput {

@@ -35,6 +35,7 @@ pub mod subdiv;
 pub mod surfels;
 pub(crate) mod triangle;
 mod triangle_certified;
+mod triangle_kernels;
 pub(crate) mod triangle_pack;
 
 pub use cone::Cone;
@@ -46,7 +47,7 @@ pub use heightfield::{Heightfield, HeightfieldIntersector};
 pub use hyperboloid::Hyperboloid;
 pub use instance::{Children, Instance, ProtoShape, Prototype};
 pub use mesh::TriangleMesh;
-pub use mesh_data::{MeshData, MeshInput};
+pub use mesh_data::{CloudInput, MeshData, MeshInput};
 pub use nurbs::{
     Dicing, KnotVector, Nurbs, NurbsIntersector, SurfaceHit, SurfacePoint, MAX_DICE, MAX_ORDER,
     PBRT_DICE,

@@ -7,8 +7,7 @@ use glam::{Vec2, Vec3};
 use ply_rs_bw::parser::Parser;
 use ply_rs_bw::ply::{DefaultElement, Property};
 
-use super::surfels::Cloud;
-use super::MeshInput;
+use super::{CloudInput, MeshInput};
 
 fn scalar(p: &Property) -> Option<f64> {
     Some(match *p {
@@ -131,14 +130,14 @@ fn read_file(path: &Path) -> Result<Vec<u8>, String> {
 /// Reads a PLY point cloud: each vertex's `x y z`, `nx ny nz` (required)
 /// and `radius` (if every vertex has one), within the same limits as
 /// [`read`].
-pub fn read_points(path: &Path) -> Result<Cloud, String> {
+pub fn read_points(path: &Path) -> Result<CloudInput, String> {
     parse_points(&read_file(path)?)
 }
 
 /// A PLY point cloud's bytes (see [`read_points`]): binary files of float
 /// vertex properties straight into the arrays, any other through the
 /// generic parser.
-pub fn parse_points(bytes: &[u8]) -> Result<Cloud, String> {
+pub fn parse_points(bytes: &[u8]) -> Result<CloudInput, String> {
     check_header(bytes)?;
     if let Some(cloud) = binary_points(bytes)? {
         return Ok(cloud);
@@ -154,7 +153,7 @@ fn elements(bytes: &[u8]) -> Result<ply_rs_bw::ply::Ply<DefaultElement>, String>
         .map_err(|e| format!("not a readable PLY file: {e}"))
 }
 
-fn generic_points(bytes: &[u8]) -> Result<Cloud, String> {
+fn generic_points(bytes: &[u8]) -> Result<CloudInput, String> {
     let ply = elements(bytes)?;
     let verts = ply.payload.get("vertex").ok_or("no \"vertex\" element")?;
     let mut p = Vec::with_capacity(verts.len());
@@ -177,7 +176,7 @@ fn generic_points(bytes: &[u8]) -> Result<Cloud, String> {
         }
     }
     let radius = (radius.len() == p.len() && !p.is_empty()).then_some(radius);
-    Ok((p, n, radius))
+    Ok(CloudInput { p, n, radius })
 }
 
 /// The points of a binary PLY file whose first element is `vertex` with
@@ -185,7 +184,7 @@ fn generic_points(bytes: &[u8]) -> Result<Cloud, String> {
 /// parser keeps a map of named properties per vertex, hundreds of bytes a
 /// point, which tens of millions of points do not fit in); `None` for any
 /// other layout, which the generic parser reads.
-fn binary_points(bytes: &[u8]) -> Result<Option<Cloud>, String> {
+fn binary_points(bytes: &[u8]) -> Result<Option<CloudInput>, String> {
     let Some(end) = bytes
         .windows(11)
         .take(MAX_HEADER)
@@ -280,7 +279,11 @@ fn binary_points(bytes: &[u8]) -> Result<Option<Cloud>, String> {
             r.push(read(v, k));
         }
     }
-    Ok(Some((p, nrm, r)))
+    Ok(Some(CloudInput {
+        p,
+        n: nrm,
+        radius: r,
+    }))
 }
 
 /// A PLY file's bytes into a mesh's input (alpha 1): its header checked
@@ -375,8 +378,8 @@ mod tests {
             let fast = binary_points(&b).unwrap().expect("the fast path takes it");
             let generic = generic_points(&b).unwrap();
             assert_eq!(fast, generic, "{format} {ty}");
-            assert_eq!(fast.0[2], Vec3::new(-2.0, 0.0, 1e6));
-            assert_eq!(fast.2.as_deref(), Some(&[0.125f32, 0.25, 0.5][..]));
+            assert_eq!(fast.p[2], Vec3::new(-2.0, 0.0, 1e6));
+            assert_eq!(fast.radius.as_deref(), Some(&[0.125f32, 0.25, 0.5][..]));
             assert!(binary_points(&b[..b.len() - 1]).is_err());
         }
     }

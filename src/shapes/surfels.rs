@@ -21,9 +21,6 @@ use crate::interaction::{DifferentialGeometry, Hit};
 use crate::method::Method;
 use crate::params::{ParamSet, SceneError};
 
-/// A point cloud as read: centres, normals and, if given, a radius each.
-pub type Cloud = (Vec<Vec3>, Vec<Vec3>, Option<Vec<f32>>);
-
 /// The surfels in world space.
 #[derive(Debug)]
 pub struct SurfelData {
@@ -254,7 +251,7 @@ impl Surfels {
                 let cloud = read_cloud(&path).map_err(|e| {
                     SceneError::at(floc, format!("surfels '{}': {e}", path.display()))
                 })?;
-                (cloud.0, cloud.1, cloud.2)
+                (cloud.p, cloud.n, cloud.radius)
             }
             None => {
                 let p = set.vec3s("P", &["point3"])?.ok_or_else(|| {
@@ -428,12 +425,12 @@ pub fn sphere_cloud(n: usize) -> (Vec<Vec3>, Vec<Vec3>) {
 
 /// A PLY point cloud: centres, normals and, if the file has them, radii.
 #[cfg(feature = "ply")]
-fn read_cloud(path: &std::path::Path) -> Result<Cloud, String> {
+fn read_cloud(path: &std::path::Path) -> Result<super::CloudInput, String> {
     super::ply::read_points(path)
 }
 
 #[cfg(not(feature = "ply"))]
-fn read_cloud(_: &std::path::Path) -> Result<Cloud, String> {
+fn read_cloud(_: &std::path::Path) -> Result<super::CloudInput, String> {
     Err("reading PLY files needs the feature \"ply\"".into())
 }
 

@@ -54,7 +54,7 @@ use std::cmp::Ordering;
 
 use glam::Vec3;
 
-use super::triangle::TriangleHit;
+use super::triangle_kernels::{major_axis, TriangleHit};
 use crate::geometry::Ray;
 use crate::numeric::{next_up, Ball};
 
@@ -97,7 +97,7 @@ impl Frame {
         Frame {
             o: ray.o.as_dvec3(),
             d: ray.d.as_dvec3(),
-            axis: super::triangle::major_axis(ray.d),
+            axis: major_axis(ray.d),
         }
     }
 }
@@ -348,7 +348,8 @@ pub(crate) fn exact(ray: &Ray, p: [Vec3; 3]) -> Option<Exact> {
 #[cfg(not(feature = "reference"))]
 pub(crate) fn exact(ray: &Ray, p: [Vec3; 3]) -> Option<Exact> {
     super::note_certified_escalation();
-    let hit = super::triangle::test(ray, crate::Method::Watertight, p[0], p[1], p[2])?;
+    use super::triangle_kernels::{checked, watertight};
+    let hit = checked(ray, watertight(ray, p[0], p[1], p[2])?)?;
     Some(Exact {
         hit,
         p: p[0] * hit.b[0] + p[1] * hit.b[1] + p[2] * hit.b[2],

@@ -1,0 +1,292 @@
+//! The `f32` triangle kernels, one function per method: the lecture's
+//! algebraic test, Cramer's rule, Möller–Trumbore, and the watertight test
+//! of Woop, Benthin and Wald with its per-ray frame. Each gives `t` and the
+//! barycentrics of three vertices, or `None`; [`super::triangle`] chooses
+//! among them by method, and the certified test builds on the watertight one.
+
+use glam::Vec3;
+
+use crate::geometry::bounds::gamma;
+use crate::geometry::Ray;
+
+/// What a triangle test finds: `t` and the barycentric coordinates of the
+/// hit (weights of `p0`, `p1`, `p2`).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct TriangleHit {
+    /// The ray parameter.
+    pub t: f32,
+    /// Barycentric coordinates.
+    pub b: [f32; 3],
+}
+
+/// `h` if its `t` is in `(0, tmax]` and it is finite: a method whose
+/// arithmetic overflowed gives no hit rather than a NaN one.
+#[inline]
+pub(crate) fn checked(ray: &Ray, h: TriangleHit) -> Option<TriangleHit> {
+    (h.t > 0.0 && h.t <= ray.tmax && h.t.is_finite() && h.b.iter().all(|b| b.is_finite()))
+        .then_some(h)
+}
+
+/// The lecture's algebraic method: the plane `n·(x − p0) = 0`, then the
+/// point inside each edge. Precision: `p = o + t d` carries the rounding of
+/// `t`, and the inside tests are made on that rounded point, so points near
+/// an edge can fall on either side: two triangles sharing the edge may both
+/// miss (a crack) or both hit.
+pub(crate) fn algebraic(ray: &Ray, p0: Vec3, p1: Vec3, p2: Vec3) -> Option<TriangleHit> {
+    let n = (p1 - p0).cross(p2 - p0);
+    match algebraic_with(ray, p0, p1, p2, n, n.dot(n)) {
+        // n·n and the inside tests overflow f32 for coordinates past 10⁹:
+        // then again with the unit normal (its length taken in f64)
+        None if !n.dot(n).is_finite() => {
+            let len = n.as_dvec3().length() as f32;
+            if !(len > 0.0 && len.is_finite()) {
+                return None;
+            }
+            let h = algebraic_with(ray, p0, p1, p2, n / len, 1.0)?;
+            Some(TriangleHit {
+                t: h.t,
+                b: h.b.map(|b| b / len),
+            })
+        }
+        h => h,
+    }
+}
+
+/// The algebraic method with the normal `n` and the inside tests divided by
+/// `area` (`n·n`, or 1 for a unit `n`, whose barycentrics the caller scales).
+pub(crate) fn algebraic_with(
+    ray: &Ray,
+    p0: Vec3,
+    p1: Vec3,
+    p2: Vec3,
+    n: Vec3,
+    area: f32,
+) -> Option<TriangleHit> {
+    let denom = n.dot(ray.d);
+    if denom == 0.0 || !area.is_finite() {
+        return None;
+    }
+    let t = n.dot(p0 - ray.o) / denom;
+    if !(t > 0.0 && t <= ray.tmax) {
+        return None;
+    }
+    let p = ray.o + ray.d * t;
+    let c0 = (p1 - p0).cross(p - p0).dot(n);
+    let c1 = (p2 - p1).cross(p - p1).dot(n);
+    let c2 = (p0 - p2).cross(p - p2).dot(n);
+    if c0 < 0.0 || c1 < 0.0 || c2 < 0.0 {
+        return None;
+    }
+    Some(TriangleHit {
+        t,
+        b: [c1 / area, c2 / area, c0 / area],
+    })
+}
+
+pub(crate) fn det3(a: Vec3, b: Vec3, c: Vec3) -> f32 {
+    a.dot(b.cross(c))
+}
+
+/// The parametric method: `[−d, e1, e2] (t, u, v)ᵀ = o − p0` by Cramer's rule,
+/// four full 3×3 determinants.
+pub(crate) fn cramer(ray: &Ray, p0: Vec3, p1: Vec3, p2: Vec3) -> Option<TriangleHit> {
+    let (e1, e2, s) = (p1 - p0, p2 - p0, ray.o - p0);
+    let md = -ray.d;
+    let det = det3(md, e1, e2);
+    if det == 0.0 {
+        return None;
+    }
+    let t = det3(s, e1, e2) / det;
+    let u = det3(md, s, e2) / det;
+    let v = det3(md, e1, s) / det;
+    if u < 0.0 || v < 0.0 || u + v > 1.0 {
+        return None;
+    }
+    Some(TriangleHit {
+        t,
+        b: [1.0 - u - v, u, v],
+    })
+}
+
+/// Möller–Trumbore (1997): the same system with shared cross products, one
+/// division. No culling; a zero determinant (the ray in the plane) misses.
+pub(crate) fn moller_trumbore(ray: &Ray, p0: Vec3, p1: Vec3, p2: Vec3) -> Option<TriangleHit> {
+    let (e1, e2) = (p1 - p0, p2 - p0);
+    let pv = ray.d.cross(e2);
+    let det = e1.dot(pv);
+    if det == 0.0 {
+        return None;
+    }
+    let inv = 1.0 / det;
+    let tv = ray.o - p0;
+    let u = tv.dot(pv) * inv;
+    if !(0.0..=1.0).contains(&u) {
+        return None;
+    }
+    let qv = tv.cross(e1);
+    let v = ray.d.dot(qv) * inv;
+    if v < 0.0 || u + v > 1.0 {
+        return None;
+    }
+    let t = e2.dot(qv) * inv;
+    Some(TriangleHit {
+        t,
+        b: [1.0 - u - v, u, v],
+    })
+}
+
+pub(crate) fn permute(v: Vec3, x: usize, y: usize, z: usize) -> Vec3 {
+    Vec3::new(v[x], v[y], v[z])
+}
+
+/// The watertight test of Woop, Benthin and Wald (2013), after pbrt-v3:
+/// vertices moved to the ray's frame (origin at 0, the ray along +z after a
+/// permutation and a shear), the three 2D edge functions, and a hit when
+/// they share a sign.
+///
+/// The translation and the shear are the only roundings that decide a hit:
+/// the edge functions `x₁y₂ − y₁x₂` of the sheared `f32` coordinates are
+/// computed in `f64`, where each product of two `f32` is exact, so each
+/// sign is the exact sign for those coordinates. An edge is then decided
+/// the same way in both triangles that share it (the test is watertight),
+/// and products that would overflow `f32` (coordinates near 10²⁰) or
+/// underflow it (triangles of 10⁻²⁰) cannot turn a hit into a miss. The
+/// determinant and `t` follow in `f64`, rounded once to `f32`.
+///
+/// `t` must be certainly positive. When every vertex is ahead of the origin
+/// by more than the rounding of its depth, it is: the hit's `t` is a convex
+/// combination of the vertices' depths. Otherwise (a vertex behind the
+/// origin or near it, as for a ray leaving a surface) `t` must exceed
+/// pbrt-v3's bound on its rounding error (section 3.9.6), with the shear's
+/// error taken as `|sx|·max z` rather than `max z`: pbrt-v3's form rejected
+/// every hit on a triangle 10⁻⁵ across seen from 5 away.
+pub(crate) fn watertight(ray: &Ray, p0: Vec3, p1: Vec3, p2: Vec3) -> Option<TriangleHit> {
+    watertight_in(ray, &Sheared::new(ray), p0, p1, p2)
+}
+
+/// The watertight test's frame of one ray, computed once for all the
+/// triangles a search tests: the axes permuted so that `z` is the
+/// direction's largest component, and the shear `(sx, sy, sz)`. The test
+/// computes the same values per triangle whether it is given them or not.
+#[derive(Clone, Copy, Debug)]
+pub(crate) struct Sheared {
+    pub(crate) k: [usize; 3],
+    pub(crate) sx: f32,
+    pub(crate) sy: f32,
+    pub(crate) sz: f32,
+}
+
+/// The axis of `d`'s largest component (on a tie the later axis, as
+/// pbrt-v3's `MaxDimension`): the axis the triangle tests turn into their
+/// `z`.
+#[inline]
+pub(crate) fn major_axis(d: Vec3) -> usize {
+    let ad = d.abs();
+    if ad.x > ad.y && ad.x > ad.z {
+        0
+    } else if ad.y > ad.z {
+        1
+    } else {
+        2
+    }
+}
+
+impl Sheared {
+    pub(crate) fn new(ray: &Ray) -> Sheared {
+        let kz = major_axis(ray.d);
+        let kx = (kz + 1) % 3;
+        let ky = (kx + 1) % 3;
+        let d = permute(ray.d, kx, ky, kz);
+        Sheared {
+            k: [kx, ky, kz],
+            sx: -d.x / d.z,
+            sy: -d.y / d.z,
+            sz: 1.0 / d.z,
+        }
+    }
+}
+
+/// [`watertight`] in the frame `s` of `ray`: the permutation of the axes
+/// as constants, one version per axis the ray's direction is largest on
+/// (indexing the axes at run time cost a branch per coordinate).
+#[inline]
+pub(crate) fn watertight_in(
+    ray: &Ray,
+    s: &Sheared,
+    p0: Vec3,
+    p1: Vec3,
+    p2: Vec3,
+) -> Option<TriangleHit> {
+    match s.k[2] {
+        0 => watertight_axes::<1, 2, 0>(ray, s, p0, p1, p2),
+        1 => watertight_axes::<2, 0, 1>(ray, s, p0, p1, p2),
+        _ => watertight_axes::<0, 1, 2>(ray, s, p0, p1, p2),
+    }
+}
+
+/// [`watertight_in`] with the axes `KX, KY, KZ` (those of `s`).
+#[inline(always)]
+fn watertight_axes<const KX: usize, const KY: usize, const KZ: usize>(
+    ray: &Ray,
+    s: &Sheared,
+    p0: Vec3,
+    p1: Vec3,
+    p2: Vec3,
+) -> Option<TriangleHit> {
+    let pm = |v: Vec3| {
+        let a = v.to_array();
+        Vec3::new(a[KX], a[KY], a[KZ])
+    };
+    let (mut a, mut b, mut c) = (pm(p0 - ray.o), pm(p1 - ray.o), pm(p2 - ray.o));
+    let (sx, sy, sz) = (s.sx, s.sy, s.sz);
+    // the depths before scaling, for the shear's error
+    let max_z0 = f64::from(a.z.abs().max(b.z.abs()).max(c.z.abs()));
+    for v in [&mut a, &mut b, &mut c] {
+        v.x += sx * v.z;
+        v.y += sy * v.z;
+    }
+    let f = |p: Vec3, q: Vec3| f64::from(p.x) * f64::from(q.y) - f64::from(p.y) * f64::from(q.x);
+    let (e0, e1, e2) = (f(b, c), f(c, a), f(a, b));
+    if (e0 < 0.0 || e1 < 0.0 || e2 < 0.0) && (e0 > 0.0 || e1 > 0.0 || e2 > 0.0) {
+        return None;
+    }
+    let det = e0 + e1 + e2;
+    if det == 0.0 {
+        return None;
+    }
+    let z = [a.z * sz, b.z * sz, c.z * sz].map(f64::from);
+    let t_scaled = e0 * z[0] + e1 * z[1] + e2 * z[2];
+    let tmax = f64::from(ray.tmax);
+    if det < 0.0 && (t_scaled >= 0.0 || t_scaled < tmax * det) {
+        return None;
+    }
+    if det > 0.0 && (t_scaled <= 0.0 || t_scaled > tmax * det) {
+        return None;
+    }
+    let t = t_scaled / det;
+    let g = |n: i32| f64::from(gamma(n));
+    let max_zt = z[0].abs().max(z[1].abs()).max(z[2].abs());
+    let delta_z = g(3) * max_zt;
+    let ahead = z[0].min(z[1]).min(z[2]) > delta_z;
+    if !ahead {
+        let max_xt = f64::from(a.x.abs().max(b.x.abs()).max(c.x.abs()));
+        let max_yt = f64::from(a.y.abs().max(b.y.abs()).max(c.y.abs()));
+        let delta_x = g(5) * (max_xt + f64::from(sx.abs()) * max_z0);
+        let delta_y = g(5) * (max_yt + f64::from(sy.abs()) * max_z0);
+        let delta_e = 2.0 * (delta_y * max_xt + delta_x * max_yt);
+        let max_e = e0.abs().max(e1.abs()).max(e2.abs());
+        let delta_t =
+            3.0 * (g(3) * max_e * max_zt + delta_e * max_zt + delta_z * max_e) / det.abs();
+        if t <= delta_t {
+            return None;
+        }
+    }
+    let t32 = t as f32;
+    if !(t32 > 0.0) {
+        return None;
+    }
+    Some(TriangleHit {
+        t: t32,
+        b: [(e0 / det) as f32, (e1 / det) as f32, (e2 / det) as f32],
+    })
+}
