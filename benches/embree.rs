@@ -98,7 +98,7 @@ fn build(c: &mut Criterion) {
                 // triangles gathered in its leaf order, as Embree's commit
                 // builds its tree and its leaves
                 for m in &meshes {
-                    black_box(ulpray::accel::MeshAccel::new(m.clone()));
+                    black_box(ulpray::scene::MeshAccel::new(m.clone()));
                 }
             })
         });

@@ -10,9 +10,9 @@ use std::time::Duration;
 
 use criterion::{criterion_group, criterion_main, BenchmarkId, Criterion, Throughput};
 use glam::Vec3;
-use ulpray::accel::LazyAggregate;
 use ulpray::embree::{Device, EmbreeScene, SceneConfig};
 use ulpray::geometry::{Ray, Transform};
+use ulpray::scene::LazyAggregate;
 use ulpray::scene::Scene;
 use ulpray::shape::{Shape, ShapeCommon, ShapeId};
 use ulpray::shapes::{Heightfield, HeightfieldIntersector};

@@ -113,7 +113,7 @@ fn main() {
     let (counted, packs) = {
         let data = s.primitives[0].shape.refine().ok();
         data.map_or((0, 0), |d| {
-            let m = ulpray::accel::MeshAccel::new(d);
+            let m = ulpray::scene::MeshAccel::new(d);
             (m.memory_bytes(), m.pack_count())
         })
     };

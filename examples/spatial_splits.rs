@@ -22,8 +22,8 @@ use std::hint::black_box;
 use std::sync::Arc;
 
 use ulpray::accel::spatial::Splits;
-use ulpray::accel::MeshAccel;
 use ulpray::embree::{Device, EmbreeScene, SceneConfig};
+use ulpray::scene::MeshAccel;
 use ulpray::scene::Scene;
 use ulpray::verify::workload;
 use ulpray::Method;

@@ -2611,10 +2611,11 @@ fn certified_is_the_reference_on_every_real_scene() {
     assert!(watertight_off > 1000, "{watertight_off}");
 }
 
-/// The switches that pin the suite's runs to one kind of machine are
-/// checked: an unknown `ULPRAY_SIMD` or `ULPRAY_EMBREE_ISA` is an error that
-/// names it, not a silent fallback to the machine's choice; `embree-isas`
-/// lists SSE2 (the x86-64 baseline) among what Embree can be pinned to.
+/// The switches that pin the suite's passes to one kind of machine are
+/// checked: an unknown `ULPRAY_SIMD` or `ULPRAY_EMBREE_ISA`, or an
+/// instruction set the machine lacks, is an error that names it, not a
+/// silent fallback to the machine's choice; `embree-isas` lists SSE2 (the
+/// x86-64 baseline) among what Embree can be pinned to.
 #[test]
 fn unknown_simd_and_embree_isa_settings_are_errors() {
     let d = temp_dir("isa");
@@ -2637,8 +2638,26 @@ fn unknown_simd_and_embree_isa_settings_are_errors() {
             .arg("--rays")
             .arg(&rays)
             .args(["--method", "embree"]),
-        "unknown Embree instruction set \"avx3\"",
+        "ULPRAY_EMBREE_ISA is \"avx3\", not an Embree instruction set",
     );
+    // one the machine lacks is refused by every command, not only by those
+    // that make a device (`diff` would leave Embree out of its table)
+    let listed = succeeds(bin().env_remove("ULPRAY_EMBREE_ISA").arg("embree-isas"));
+    let listed = stdout(&listed);
+    let missing = ["avx512", "avx2", "avx", "sse4.2"]
+        .into_iter()
+        .find(|isa| !listed.lines().any(|l| l == *isa));
+    if let Some(isa) = missing {
+        fails_with(
+            bin()
+                .env("ULPRAY_EMBREE_ISA", isa)
+                .arg("trace")
+                .arg(&scene)
+                .arg("--rays")
+                .arg(&rays),
+            "which this machine lacks",
+        );
+    }
     let o = succeeds(bin().env_remove("ULPRAY_EMBREE_ISA").arg("embree-isas"));
     assert!(stdout(&o).lines().any(|l| l == "sse2"), "{}", stdout(&o));
 }

@@ -615,12 +615,13 @@ fn fuzz_a_million_inputs_a_target() {
     run_all(inputs(1_000_000));
 }
 
-/// Every finding kept in tests/data/fuzz/ stays fixed.
+/// Every finding kept in tests/data/fuzz/ stays fixed. A folder that is
+/// missing, or holds no finding of a known target, fails: a replay that
+/// replays nothing checks nothing.
 #[test]
 fn fuzz_findings_stay_fixed() {
-    let Ok(entries) = std::fs::read_dir(findings_dir()) else {
-        return;
-    };
+    let entries = std::fs::read_dir(findings_dir())
+        .unwrap_or_else(|e| panic!("{}: {e}", findings_dir().display()));
     let mut checked = 0;
     for e in entries.flatten() {
         let p = e.path();
@@ -642,4 +643,9 @@ fn fuzz_findings_stay_fixed() {
         checked += 1;
     }
     println!("{checked} findings replayed");
+    assert!(
+        checked > 0,
+        "no finding replayed from {}",
+        findings_dir().display()
+    );
 }

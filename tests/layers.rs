@@ -11,7 +11,7 @@ fn root() -> &'static Path {
     Path::new(env!("CARGO_MANIFEST_DIR"))
 }
 
-/// The layers of docs/architecture.md: module path (`verify::adapter`) to
+/// The layers of docs/architecture.md: module path (`exact::search`) to
 /// layer number, from the rows of the table under `## Layers`
 /// (`| 3 | bvh | `accel` ... |`: the number, a name, the modules in
 /// backticks).
@@ -95,37 +95,101 @@ fn modules() -> BTreeMap<String, PathBuf> {
     mods
 }
 
-/// The text with `//` comments (doc comments too) and string literals
-/// blanked, so that neither a doc link nor a message counts as an import.
+/// The text with comments (line, doc and block) and the insides of string,
+/// raw string and char literals blanked (newlines kept), so that neither a
+/// doc link nor a message counts as an import.
 fn code_only(src: &str) -> String {
+    let c: Vec<char> = src.chars().collect();
     let mut out = String::with_capacity(src.len());
-    for line in src.lines() {
-        let mut in_str = false;
-        let mut prev = ' ';
-        let mut cut = line.len();
-        for (i, c) in line.char_indices() {
-            if c == '"' && prev != '\\' && prev != '\'' {
-                in_str = !in_str;
-            } else if !in_str && c == '/' && prev == '/' {
-                cut = i - 1;
-                break;
+    let blank = |out: &mut String, ch: char| out.push(if ch == '\n' { '\n' } else { ' ' });
+    let mut i = 0;
+    while i < c.len() {
+        let next = c.get(i + 1).copied();
+        if c[i] == '/' && next == Some('/') {
+            while i < c.len() && c[i] != '\n' {
+                i += 1;
             }
-            prev = if prev == '\\' && c == '\\' { ' ' } else { c };
-        }
-        let mut s = String::new();
-        let mut in_str = false;
-        let mut prev = ' ';
-        for c in line[..cut].chars() {
-            if c == '"' && prev != '\\' && prev != '\'' {
-                in_str = !in_str;
-                s.push(c);
+        } else if c[i] == '/' && next == Some('*') {
+            let mut depth = 0;
+            while i < c.len() {
+                if c[i] == '/' && c.get(i + 1) == Some(&'*') {
+                    depth += 1;
+                    i += 2;
+                } else if c[i] == '*' && c.get(i + 1) == Some(&'/') {
+                    depth -= 1;
+                    i += 2;
+                    if depth == 0 {
+                        break;
+                    }
+                } else {
+                    blank(&mut out, c[i]);
+                    i += 1;
+                }
+            }
+        } else if c[i] == 'r'
+            && (next == Some('"') || next == Some('#'))
+            && !(i > 0 && (c[i - 1].is_alphanumeric() || c[i - 1] == '_'))
+        {
+            // r"..." or r#"..."#: ends at a quote followed by as many hashes
+            let mut k = i + 1;
+            while c.get(k) == Some(&'#') {
+                k += 1;
+            }
+            if c.get(k) != Some(&'"') {
+                out.push(c[i]);
+                i += 1;
+                continue;
+            }
+            let hashes = k - i - 1;
+            out.push('"');
+            i = k + 1;
+            while i < c.len() {
+                if c[i] == '"' && (0..hashes).all(|h| c.get(i + 1 + h) == Some(&'#')) {
+                    i += 1 + hashes;
+                    break;
+                }
+                blank(&mut out, c[i]);
+                i += 1;
+            }
+            out.push('"');
+        } else if c[i] == '"' {
+            out.push('"');
+            i += 1;
+            while i < c.len() && c[i] != '"' {
+                if c[i] == '\\' {
+                    blank(&mut out, c[i]);
+                    i += 1;
+                }
+                if i < c.len() {
+                    blank(&mut out, c[i]);
+                    i += 1;
+                }
+            }
+            out.push('"');
+            i += 1;
+        } else if c[i] == '\'' {
+            // a char literal ('x', '\n', '\u{..}'), or else a lifetime
+            let end = if next == Some('\\') {
+                (i + 2..c.len()).find(|&k| c[k] == '\'')
+            } else if c.get(i + 2) == Some(&'\'') {
+                Some(i + 2)
             } else {
-                s.push(if in_str { ' ' } else { c });
+                None
+            };
+            match end {
+                Some(e) => {
+                    out.push_str("' '");
+                    i = e + 1;
+                }
+                None => {
+                    out.push('\'');
+                    i += 1;
+                }
             }
-            prev = if prev == '\\' && c == '\\' { ' ' } else { c };
+        } else {
+            out.push(c[i]);
+            i += 1;
         }
-        out.push_str(&s);
-        out.push('\n');
     }
     out
 }
@@ -159,20 +223,29 @@ fn expand(tree: &str) -> Vec<String> {
         .collect()
 }
 
-/// `segs` (a path that starts with `crate` or `super`) as a path from the
-/// crate's root, seen from `module`; `None` for another start.
-fn from_root(segs: &[&str], module: &str) -> Option<Vec<String>> {
+/// `segs`, a path as written in `module`, as a path from the crate's root:
+/// one that starts with `crate`, `super` (the parent: `module` is the
+/// module the path is written in, an inline `mod tests` included), `self`
+/// or a child module of `module`; `None` for any other start (a type, an
+/// external crate).
+fn from_root(segs: &[&str], module: &str, mods: &BTreeMap<String, PathBuf>) -> Option<Vec<String>> {
     let own = |s: &[&str]| s.iter().map(|x| x.to_string()).collect::<Vec<_>>();
-    match segs.first() {
-        Some(&"crate") => Some(own(&segs[1..])),
-        Some(&"super") => {
-            // `super` is the parent of the module, whatever its file is
-            let mut base: Vec<&str> = module.split("::").collect();
+    let first = *segs.first()?;
+    let base: Vec<String> = module.split("::").map(str::to_string).collect();
+    let joined = |mut b: Vec<String>, rest: &[&str]| {
+        b.extend(own(rest));
+        b
+    };
+    match first {
+        "crate" => Some(own(&segs[1..])),
+        "super" => {
             let ups = segs.iter().take_while(|x| **x == "super").count();
-            base.truncate(base.len().saturating_sub(ups));
-            base.extend(&segs[ups..]);
-            Some(own(&base))
+            let mut b = base;
+            b.truncate(b.len().saturating_sub(ups));
+            Some(joined(b, &segs[ups..]))
         }
+        "self" => Some(joined(base, &segs[1..])),
+        child if mods.contains_key(&format!("{module}::{child}")) => Some(joined(base, segs)),
         _ => None,
     }
 }
@@ -180,7 +253,7 @@ fn from_root(segs: &[&str], module: &str) -> Option<Vec<String>> {
 /// Every crate path a module's code names: its `use crate::` and
 /// `use super::` trees and its inline `crate::a::b` and `super::a::b`
 /// paths, each from the crate's root.
-fn named_paths(code: &str, module: &str) -> Vec<Vec<String>> {
+fn named_paths(code: &str, module: &str, mods: &BTreeMap<String, PathBuf>) -> Vec<Vec<String>> {
     let ident = |c: char| c.is_alphanumeric() || c == '_';
     let mut paths = Vec::new();
     // the code outside `use` statements, for the inline paths
@@ -199,10 +272,25 @@ fn named_paths(code: &str, module: &str) -> Vec<Vec<String>> {
             rest = tail;
             break;
         };
-        let tree: String = tail[..end].chars().filter(|c| !c.is_whitespace()).collect();
+        // `a::b as c` names `a::b`
+        let tree: String = tail[..end]
+            .split(" as ")
+            .enumerate()
+            .map(|(k, part)| {
+                if k == 0 {
+                    part
+                } else {
+                    part.trim_start()
+                        .trim_start_matches(|c: char| c.is_alphanumeric() || c == '_')
+                }
+            })
+            .collect::<String>()
+            .chars()
+            .filter(|c| !c.is_whitespace())
+            .collect();
         for p in expand(&tree) {
             let segs: Vec<&str> = p.split("::").collect();
-            paths.extend(from_root(&segs, module));
+            paths.extend(from_root(&segs, module, mods));
         }
         rest = &tail[end..];
     }
@@ -221,7 +309,7 @@ fn named_paths(code: &str, module: &str) -> Vec<Vec<String>> {
                 .take_while(|c| ident(*c) || *c == ':')
                 .collect();
             let segs: Vec<&str> = path.split("::").filter(|s| !s.is_empty()).collect();
-            paths.extend(from_root(&segs, module));
+            paths.extend(from_root(&segs, module, mods));
         }
     }
     paths
@@ -246,16 +334,37 @@ fn layer_of(module: &str, table: &BTreeMap<String, u32>) -> Option<u32> {
 /// Every import edge of src/ between two modules, with the layer of each end.
 fn upward_edges(table: &BTreeMap<String, u32>) -> BTreeSet<(String, String)> {
     let mods = modules();
+    let exports = root_exports(&mods);
     let mut up = BTreeSet::new();
     let mut unplaced = BTreeSet::new();
+    let mut unresolved = BTreeSet::new();
     for (m, file) in &mods {
         let Some(from) = layer_of(m, table) else {
             unplaced.insert(m.clone());
             continue;
         };
         let code = code_only(&std::fs::read_to_string(file).unwrap());
-        for p in named_paths(&code, m) {
-            let Some(t) = target(&p, &mods) else { continue };
+        // an inline `mod tests` (at the end of a file, by this crate's
+        // habit) is a module of its own: its `super` is the file's module
+        let (body, tests) = code.split_at(code.find("mod tests {").unwrap_or(code.len()));
+        let mut paths = named_paths(body, m, &mods);
+        paths.extend(named_paths(tests, &format!("{m}::tests"), &mods));
+        for p in paths {
+            // a name the crate root re-exports (`crate::Shape`) is its
+            // module's
+            let p = match exports.get(&p[0]) {
+                Some(full) if target(&p, &mods).is_none() => {
+                    full.iter().chain(&p[1..]).cloned().collect()
+                }
+                _ => p,
+            };
+            let Some(t) = target(&p, &mods) else {
+                // glam's types re-exported at the root are not this crate's
+                if !p[0].starts_with("glam") && exports.get(&p[0]).is_none_or(|f| f[0] != "glam") {
+                    unresolved.insert(format!("{m}: {}", p.join("::")));
+                }
+                continue;
+            };
             match layer_of(t, table) {
                 Some(to) if to > from => {
                     up.insert((m.clone(), t.to_string()));
@@ -271,7 +380,26 @@ fn upward_edges(table: &BTreeMap<String, u32>) -> BTreeSet<(String, String)> {
         unplaced.is_empty(),
         "modules in no layer of docs/architecture.md: {unplaced:?}"
     );
+    assert!(
+        unresolved.is_empty(),
+        "crate paths the check cannot place: {unresolved:?}"
+    );
     up
+}
+
+/// The names src/lib.rs re-exports at the crate's root (`pub use
+/// shape::{Shape, ..}`), each with the path it stands for.
+fn root_exports(_mods: &BTreeMap<String, PathBuf>) -> BTreeMap<String, Vec<String>> {
+    let code = code_only(&std::fs::read_to_string(root().join("src/lib.rs")).unwrap());
+    code.split("pub use ")
+        .skip(1)
+        .filter_map(|t| t.split(';').next())
+        .flat_map(|t| expand(&t.chars().filter(|c| !c.is_whitespace()).collect::<String>()))
+        .filter_map(|p| {
+            let segs: Vec<String> = p.split("::").map(str::to_string).collect();
+            Some((segs.last()?.clone(), segs))
+        })
+        .collect()
 }
 
 #[test]
@@ -297,24 +425,57 @@ fn every_import_points_down_the_layer_table() {
 }
 
 /// The reader itself: a use tree with nested braces, `super` in a use and
-/// inline, an inline `crate` path, and a path in a comment or a string (not
-/// an import).
+/// inline, an inline `crate` path, `pub use` of a child module, `self`, a
+/// rename with `as`; and no import read from a comment, a string (one that
+/// spans lines, one after an apostrophe, a raw one) or a char literal.
 #[test]
 fn the_reader_finds_what_a_file_imports() {
-    let code = code_only(
-        "use crate::a::{b::C, d::{E, f::G}};\nuse super::h::I;\nlet x = crate::j::k(); // crate::l::m\nlet s = \"crate::n::o\";\n",
-    );
-    let mut got = named_paths(&code, "p::q");
-    got.sort();
-    let want: Vec<Vec<String>> = ["a::b::C", "a::d::E", "a::d::f::G", "j::k", "p::h::I"]
+    let mods: BTreeMap<String, PathBuf> = ["p::q", "p::q::kid"]
         .iter()
-        .map(|p| p.split("::").map(str::to_string).collect())
+        .map(|m| (m.to_string(), PathBuf::new()))
         .collect();
+    let src = concat!(
+        "use crate::a::{b::C, d::{E, f::G}};\n",
+        "use super::h::I;\n",
+        "let x = crate::j::k(); // crate::l::m\n",
+        "let s = \"crate::n::o\";\n",
+        "pub use kid::{K1, K2};\n",
+        "pub(crate) use self::kid::K3 as Renamed;\n",
+        "use crate::v as w;\n",
+        "let q = '\"'; let y = crate::after::char_literal();\n",
+        "let m = format!(\"it's '{x}'\"); let z = crate::after::apostrophe();\n",
+        "let long = \"a string\n crate::inside::string\n that spans lines\";\n",
+        "let raw = r#\"crate::inside::raw \"quoted\" \"#; /* crate::in::block */\n",
+        "fn f<'a>(x: &'a str) { crate::after::lifetime(x) }\n",
+    );
+    let code = code_only(src);
+    let mut got = named_paths(&code, "p::q", &mods);
+    got.sort();
+    got.dedup();
+    let mut want: Vec<Vec<String>> = [
+        "a::b::C",
+        "a::d::E",
+        "a::d::f::G",
+        "after::apostrophe",
+        "after::char_literal",
+        "after::lifetime",
+        "j::k",
+        "p::h::I",
+        "p::q::kid::K1",
+        "p::q::kid::K2",
+        "p::q::kid::K3",
+        "v",
+    ]
+    .iter()
+    .map(|p| p.split("::").map(str::to_string).collect())
+    .collect();
+    want.sort();
     assert_eq!(got, want);
     // `super` inline, and twice: the parent, then the grandparent
     let got = named_paths(
         "let y = super::r::s(1);\nuse super::super::t::U;",
         "p::q::w",
+        &mods,
     );
     assert_eq!(got, vec![vec!["p", "t", "U"], vec!["p", "q", "r", "s"]]);
 }

@@ -7,10 +7,10 @@ use std::path::Path;
 use std::sync::Arc;
 
 use glam::{DVec3, Vec3, Vec4};
-use ulpray::accel::LazyAggregate;
 use ulpray::embree::{Device, EmbreeScene, SceneConfig};
 use ulpray::geometry::{build, Ray, Transform};
 use ulpray::render::Camera;
+use ulpray::scene::LazyAggregate;
 use ulpray::scene::{parse_file, parse_source, Scene};
 use ulpray::shapes::{Dicing, KnotVector, Nurbs, NurbsIntersector};
 use ulpray::verify::catalog::Rng;

@@ -12,12 +12,11 @@
 //! The binary tree is built here; [`WideBvh`] collapses it into 4-wide
 //! nodes, which is what meshes, instances and scenes are traced through.
 
-mod lazy;
-mod pages;
+pub(crate) mod pages;
 pub mod spatial;
 mod wide;
 
-pub use lazy::{LazyAggregate, MeshAccel};
+pub(crate) use wide::prefetch_bytes;
 pub use wide::{avx_enabled, simd_setting, wide_lane_tests, WideBvh, WideBvh8, WideBvhN, SIMD_ENV};
 
 use crate::geometry::bounds::gamma;
@@ -73,7 +72,7 @@ pub struct BuildItem {
     pub condition: f32,
 }
 
-const LEAF_SIZE: usize = 4;
+pub(crate) const LEAF_SIZE: usize = 4;
 const BUCKETS: usize = 12;
 const MAX_DEPTH: usize = 60;
 

@@ -644,9 +644,9 @@ mod tests {
     use super::*;
     use glam::Vec3;
 
-    /// `ULPRAY_SIMD=sse2` switches the AVX paths off (the suite's runs that
-    /// stand in for a processor without AVX rely on it), and a value it does
-    /// not know is an error naming it.
+    /// `ULPRAY_SIMD=sse2` switches the AVX paths off (the suite's passes that
+    /// stand in for a processor without AVX rely on it); a test run with a
+    /// value it does not know fails here.
     #[test]
     fn the_simd_switch_is_obeyed() {
         match std::env::var(SIMD_ENV).as_deref() {
@@ -659,7 +659,8 @@ mod tests {
                 #[cfg(target_arch = "x86_64")]
                 assert_eq!(avx_enabled(), std::arch::is_x86_feature_detected!("avx"));
             }
-            Ok(other) => assert!(simd_setting().unwrap_err().contains(other)),
+            // a mistyped value in a test run is a failure, not a quiet `auto`
+            Ok(_) => panic!("{}", simd_setting().unwrap_err()),
         }
     }
 

@@ -157,7 +157,7 @@ impl fmt::Debug for Device {
 /// An instruction set Embree's kernels can be pinned to (the `isa=` option
 /// of `rtcNewDevice`'s configuration string). Embree picks its kernels by the
 /// processor, and its floats differ between kernels by an ulp or so, so the
-/// test suite runs its Embree tests under every one the machine has
+/// test suite runs once under every one the machine has
 /// ([`Isa::available`]).
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
 pub enum Isa {
@@ -199,16 +199,17 @@ impl Isa {
             .ok_or_else(|| {
                 let names: Vec<&str> = Isa::ALL.iter().map(|i| i.name()).collect();
                 EmbreeError(format!(
-                    "unknown Embree instruction set \"{name}\": one of {}",
+                    "{ISA_ENV} is \"{name}\", not an Embree instruction set: one of {}",
                     names.join(", ")
                 ))
             })
     }
 
     /// The instruction sets this Embree can be pinned to on this machine:
-    /// those for which a device pinned to it is created (Embree refuses one
-    /// the processor lacks, or that it was built without, with
-    /// `RTC_ERROR_UNSUPPORTED_CPU`).
+    /// those for which a device pinned to it is created. Embree refuses a set
+    /// the processor lacks (`RTC_ERROR_UNSUPPORTED_CPU`); a set it was built
+    /// without would run its best lower kernels instead (Debian's Embree 3.13
+    /// has every one, SSE2 to AVX-512).
     #[must_use]
     pub fn available() -> Vec<Isa> {
         Isa::ALL
@@ -220,8 +221,28 @@ impl Isa {
 
 /// The environment variable that pins every device [`Device::new`] makes to
 /// one instruction set (a name of [`Isa::name`]); unset or empty, Embree
-/// chooses. `./dev test` runs the Embree tests once under each.
+/// chooses. `./dev test` runs the whole suite once under each.
 pub const ISA_ENV: &str = "ULPRAY_EMBREE_ISA";
+
+/// What [`ISA_ENV`] asks for: `None` if unset or empty (Embree chooses), the
+/// instruction set if it names one this machine has; an error naming the
+/// variable and its value otherwise (the command line checks it before any
+/// work, so that a run asked to be pinned is never quietly left unpinned or
+/// without Embree).
+pub fn isa_setting() -> Result<Option<Isa>, EmbreeError> {
+    match std::env::var(ISA_ENV) {
+        Ok(name) if !name.is_empty() => {
+            let isa = Isa::parse(&name)?;
+            Device::with_isa(isa).map_err(|e| {
+                EmbreeError(format!(
+                    "{ISA_ENV} is \"{name}\", which this machine lacks: {e}"
+                ))
+            })?;
+            Ok(Some(isa))
+        }
+        _ => Ok(None),
+    }
+}
 
 impl Device {
     /// A device with Embree's default configuration, or pinned to the
@@ -842,9 +863,32 @@ mod tests {
             assert_eq!(Isa::parse(isa.name()), Ok(isa));
         }
         let e = Isa::parse("avx3").unwrap_err();
-        assert!(e.0.contains("\"avx3\"") && e.0.contains("sse4.2"), "{e}");
+        assert!(
+            e.0.contains(ISA_ENV) && e.0.contains("\"avx3\"") && e.0.contains("sse4.2"),
+            "{e}"
+        );
         let have = Isa::available();
         assert!(have.contains(&Isa::Sse2), "{have:?}");
+        // Embree's list is the processor's: a set it has is offered, and a
+        // set whose instructions the processor lacks is refused
+        #[cfg(target_arch = "x86_64")]
+        {
+            use std::arch::is_x86_feature_detected as has;
+            assert_eq!(have.contains(&Isa::Sse42), has!("sse4.2"), "{have:?}");
+            assert_eq!(have.contains(&Isa::Avx), has!("avx"), "{have:?}");
+            if have.contains(&Isa::Avx2) {
+                assert!(has!("avx2") && has!("fma"), "{have:?}");
+            }
+            if have.contains(&Isa::Avx512) {
+                assert!(has!("avx512f"), "{have:?}");
+            }
+            if !has!("avx2") {
+                assert!(!have.contains(&Isa::Avx2), "{have:?}");
+            }
+            if !has!("avx512f") {
+                assert!(!have.contains(&Isa::Avx512), "{have:?}");
+            }
+        }
         for isa in Isa::ALL {
             assert_eq!(
                 Device::with_isa(isa).is_ok(),
@@ -857,6 +901,7 @@ mod tests {
             if !name.is_empty() {
                 assert!(have.contains(&Isa::parse(&name).unwrap()), "{name}");
                 assert!(Device::new().is_ok());
+                assert_eq!(isa_setting(), Ok(Isa::parse(&name).ok()));
             }
         }
     }

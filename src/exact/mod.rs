@@ -13,12 +13,13 @@ use glam::Vec3;
 use ulpray_reference::rug::Rational;
 use ulpray_reference::{
     intersect, intersect_triangle, intersect_triangle_exact, intersect_triangle_iv, Answer, Iv,
-    Query, RayIn, ReferenceError, Rounded, ShapeIn, TriangleAnswer, TriangleClass, TriangleQuery,
+    Query, ReferenceError, Rounded, ShapeIn, TriangleAnswer, TriangleClass, TriangleQuery,
 };
 
 use crate::geometry::Ray;
 use crate::interaction::{DifferentialGeometry, Hit};
-use crate::shape::{Shape, ShapeError, ShapeId, ShapeKind};
+use crate::shape::{Shape, ShapeError, ShapeKind};
+pub use crate::shapes::quadric_reference::{answer_hit, quadric_query};
 use crate::shapes::{MeshData, Triangle};
 
 /// Why a reference answer could not be had.
@@ -312,14 +313,9 @@ pub fn shape_reference(shape: &dyn Shape, ray: &Ray) -> Result<Option<ExactHit>,
         Judge::Mesh(data) => mesh_reference(&data, ray)?,
         Judge::ExactMesh(e) if e.data.alpha_zero => None,
         Judge::ExactMesh(e) => mesh_reference_exact(&e.data, Some(&e.world), ray)?,
-        Judge::Quadric(s) => {
-            let q = quadric_query(shape, s, ray);
-            let a = intersect(&q).map_err(VerifyError::Reference)?;
-            answer_hit(shape.id(), &a).map(|hit| ExactHit {
-                t64: a.hit.map_or(0.0, |h| h.t.f64),
-                hit,
-            })
-        }
+        Judge::Quadric(s) => crate::shapes::quadric_reference::exact(shape, s, ray)
+            .map_err(VerifyError::Reference)?
+            .map(|(hit, t64)| ExactHit { t64, hit }),
         Judge::Surfels(data) => surfels_reference(shape, &data, ray)?,
         Judge::Csg => csg_reference(shape, ray)?,
         Judge::Shapes(children) => {
@@ -425,22 +421,6 @@ fn surfels_reference(
             barycentric: None,
         },
     }))
-}
-
-/// The reference's question for a quadric and a ray: the shape's stored
-/// `f32` parameters, its `f32` object-to-world matrix, the ray's `f32` numbers.
-#[must_use]
-pub fn quadric_query(shape: &dyn Shape, shape_in: ShapeIn, ray: &Ray) -> Query {
-    Query {
-        ray: RayIn {
-            o: ray.o.to_array(),
-            d: ray.d.to_array(),
-            tmax: ray.tmax,
-        },
-        shape: shape_in,
-        object_to_world: shape.common().object_to_world.matrix().to_cols_array(),
-        reverse_orientation: shape.common().reverse_orientation,
-    }
 }
 
 /// The reference's question for `shape` and `ray`, for a quadric; `None` for
@@ -641,29 +621,6 @@ pub(crate) fn mesh_reference_among(
             barycentric: Some(bs),
         },
     }))
-}
-
-/// A quadric's exact answer as a hit of shape `id`.
-pub(crate) fn answer_hit(id: ShapeId, answer: &Answer) -> Option<Hit> {
-    let h = answer.hit?;
-    let v = |r: [Rounded; 3]| Vec3::new(r[0].f32, r[1].f32, r[2].f32);
-    Some(Hit {
-        t: h.t.f32,
-        dg: DifferentialGeometry {
-            p: v(h.p),
-            u: h.u.f32,
-            v: h.v.f32,
-            dpdu: Vec3::ZERO,
-            dpdv: Vec3::ZERO,
-            n: v(h.n),
-            dndu: Vec3::ZERO,
-            dndv: Vec3::ZERO,
-            shape: id,
-            prim: 0,
-        },
-        p_error: None,
-        barycentric: None,
-    })
 }
 
 /// The reference's question for a Catmull–Clark surface at `levels`: its

@@ -6,6 +6,7 @@
 //! name and first position, so that nothing is dropped silently.
 
 mod camera;
+mod lazy;
 mod lexer;
 mod parser;
 
@@ -16,13 +17,14 @@ use glam::Vec3;
 
 pub use crate::params::{Loc, Param, ParamSet, SceneError, Value};
 pub use camera::Camera;
+pub use lazy::{LazyAggregate, MeshAccel};
 pub use lexer::{lex, Tok, Token};
 pub use parser::{parse_file, parse_source};
 
 use std::sync::Arc;
 
 use crate::accel::spatial::Splits;
-use crate::accel::{BuildItem, LazyAggregate, WideBvh};
+use crate::accel::{BuildItem, WideBvh};
 use crate::geometry::{Ray, Transform};
 use crate::interaction::{Hit, NearestHit};
 use crate::method::Method;

@@ -214,7 +214,7 @@ impl Shape for TriangleMesh {
     }
 
     /// Every triangle tested (no BVH): the scene does not call this, it
-    /// traces the mesh through [`crate::accel::LazyAggregate`].
+    /// traces the mesh through [`crate::scene::LazyAggregate`].
     fn intersect(&self, ray: &Ray, method: Method) -> Option<Hit> {
         intersect_all(&self.data, ray, method)
     }

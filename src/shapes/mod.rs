@@ -30,6 +30,8 @@ mod ply;
 #[cfg(feature = "ply")]
 pub use ply::parse as parse_ply;
 mod quadric;
+#[cfg(feature = "reference")]
+pub mod quadric_reference;
 mod sphere;
 pub mod subdiv;
 pub mod surfels;
@@ -53,9 +55,9 @@ pub use nurbs::{
     PBRT_DICE,
 };
 pub use paraboloid::Paraboloid;
-#[cfg(feature = "reference")]
-pub use quadric::reference_shape_in;
 pub use quadric::{BasicHit, CertifiedLevel, Equation, Local, Quadric, Surface};
+#[cfg(feature = "reference")]
+pub use quadric_reference::reference_shape_in;
 pub use sphere::Sphere;
 pub use subdiv::{CatmullClark, LoopSubdiv};
 pub use surfels::{SurfelData, Surfels};
@@ -244,7 +246,7 @@ impl ShapeKind<'_> {
 /// triangle mesh ([`MeshData`]) once, on the first call of [`Shape::refine`],
 /// or into other shapes ([`Shape::refine_shapes`]: an [`Instance`]), and
 /// keeps it; a scene wraps it in an
-/// [`accel::LazyAggregate`](crate::accel::LazyAggregate), which refines it and
+/// [`scene::LazyAggregate`](crate::scene::LazyAggregate), which refines it and
 /// builds its BVH (over the mesh's triangles, or over the shapes, each that
 /// refines wrapped in turn) the first time a ray reaches its box.
 pub trait Shape: Send + Sync + fmt::Debug {

@@ -912,9 +912,11 @@ impl<S: Surface> Quadric<S> {
     fn certified_escalated(&self, ray: &Ray) -> Option<BasicHit> {
         super::note_certified_escalation();
         #[cfg(feature = "reference")]
-        if let Ok(answer) = crate::exact::shape_reference(self, ray) {
-            let e = answer?;
-            let pw = e.hit.dg.p;
+        if let Some(Ok(answer)) =
+            super::reference_shape_in(self).map(|q| super::quadric_reference::exact(self, q, ray))
+        {
+            let (hit, _) = answer?;
+            let pw = hit.dg.p;
             let p = self
                 .common
                 .world_to_object()
@@ -922,7 +924,7 @@ impl<S: Surface> Quadric<S> {
                 .as_vec3();
             let phi = self.azimuth_at(p);
             return Some(BasicHit {
-                t: e.hit.t,
+                t: hit.t,
                 p,
                 phi,
                 p_error: None,
@@ -1376,78 +1378,4 @@ impl<S: Surface> Shape for Quadric<S> {
         let det = (m.determinant() as f64).abs();
         (self.surface.area() as f64 * det.cbrt().powi(2)) as f32
     }
-}
-
-/// A quadric's stored `f32` parameters as the reference takes them; `None`
-/// for a shape that is not a quadric. The one place the two paths' shape
-/// descriptions meet (the adapter's judge, the csg shape's exact crossings).
-#[cfg(feature = "reference")]
-#[must_use]
-pub fn reference_shape_in(shape: &dyn super::Shape) -> Option<ulpray_reference::ShapeIn> {
-    use super::ShapeKind;
-    use ulpray_reference::ShapeIn;
-    Some(match shape.kind() {
-        ShapeKind::Sphere(q) => {
-            let s = q.surface();
-            ShapeIn::Sphere {
-                radius: s.radius,
-                zmin: s.zmin,
-                zmax: s.zmax,
-                phimax: s.phimax,
-            }
-        }
-        ShapeKind::Cylinder(q) => {
-            let s = q.surface();
-            ShapeIn::Cylinder {
-                radius: s.radius,
-                zmin: s.zmin,
-                zmax: s.zmax,
-                phimax: s.phimax,
-            }
-        }
-        ShapeKind::Disk(q) => {
-            let s = q.surface();
-            ShapeIn::Disk {
-                height: s.height,
-                radius: s.radius,
-                inner_radius: s.inner_radius,
-                phimax: s.phimax,
-            }
-        }
-        ShapeKind::Cone(q) => {
-            let s = q.surface();
-            ShapeIn::Cone {
-                height: s.height,
-                radius: s.radius,
-                phimax: s.phimax,
-            }
-        }
-        ShapeKind::Paraboloid(q) => {
-            let s = q.surface();
-            ShapeIn::Paraboloid {
-                radius: s.radius,
-                zmin: s.zmin,
-                zmax: s.zmax,
-                phimax: s.phimax,
-            }
-        }
-        ShapeKind::Hyperboloid(q) => {
-            let s = q.surface();
-            ShapeIn::Hyperboloid {
-                p1: s.p1.to_array(),
-                p2: s.p2.to_array(),
-                phimax: s.phimax,
-            }
-        }
-        ShapeKind::TriangleMesh(_)
-        | ShapeKind::Heightfield(_)
-        | ShapeKind::Nurbs(_)
-        | ShapeKind::LoopSubdiv(_)
-        | ShapeKind::CatmullClark(_)
-        | ShapeKind::Menger(_)
-        | ShapeKind::FractalTerrain(_)
-        | ShapeKind::Surfels(_)
-        | ShapeKind::Csg(_)
-        | ShapeKind::Instance(_) => return None,
-    })
 }

@@ -9,8 +9,8 @@ use std::sync::Arc;
 
 use glam::{DMat4, DVec3, Vec3};
 use proptest::prelude::*;
-use ulpray::accel::LazyAggregate;
 use ulpray::geometry::{build, Ray, Transform};
+use ulpray::scene::LazyAggregate;
 use ulpray::shapes::{Heightfield, HeightfieldIntersector};
 use ulpray::{Method, Shape, ShapeCommon, ShapeId};
 

@@ -10,8 +10,8 @@ use std::sync::{Arc, OnceLock};
 use arrayvec::ArrayVec;
 use glam::Vec3;
 
-use super::spatial::Splits;
-use super::{BuildItem, Bvh, WideBvh, WideBvh8};
+use crate::accel::spatial::Splits;
+use crate::accel::{BuildItem, Bvh, WideBvh, WideBvh8};
 use crate::geometry::bounds::gamma;
 use crate::geometry::{Bounds3, Ray, Transform};
 use crate::interaction::{DifferentialGeometry, Hit, NearestHit};
@@ -131,14 +131,14 @@ impl MeshAccel {
     }
 
     /// [`MeshAccel::new`] with the tree built by `splits`: with spatial
-    /// splits ([`super::spatial`]) a triangle may be in several leaves.
+    /// splits ([`crate::accel::spatial`]) a triangle may be in several leaves.
     #[must_use]
     pub fn with_splits(data: Arc<MeshData>, splits: Splits) -> MeshAccel {
         let bin = match splits {
             Splits::Object => Bvh::build(&BuildItem::triangles(&data)),
             Splits::Spatial => {
                 let tris: Vec<[Vec3; 3]> = (0..data.tris.len()).map(|k| data.vertices(k)).collect();
-                super::spatial::build(&tris, super::LEAF_SIZE)
+                crate::accel::spatial::build(&tris, crate::accel::LEAF_SIZE)
             }
         };
         let mut bvh = WideBvh8::collapse(bin);
@@ -162,7 +162,7 @@ impl MeshAccel {
         }
         bvh.renumber_leaves(|first| at_first[first]);
         let order = bvh.leaf_order();
-        let packs = super::pages::collect_on_huge_pages(runs.len(), |j| {
+        let packs = crate::accel::pages::collect_on_huge_pages(runs.len(), |j| {
             let (at, n) = (runs[j].0 as usize, runs[j].1 as usize);
             let tris: ArrayVec<([Vec3; 3], u32), 4> = order[at..at + n]
                 .iter()
@@ -275,7 +275,7 @@ impl MeshAccel {
     /// miss after another.
     fn prefetch(&self, first: usize, count: usize) {
         if let Some(run) = self.packs.get(first..first + count.div_ceil(4)) {
-            crate::accel::wide::prefetch_bytes(run);
+            crate::accel::prefetch_bytes(run);
         }
     }
 }
@@ -617,7 +617,7 @@ mod tests {
     /// sphere run through by long thin needles. (The other methods are not
     /// held to it: where a method's own `t` error exceeds a box's margin, a
     /// part's smaller box can be entered after a hit that error put
-    /// earlier; see [`super::spatial`].)
+    /// earlier; see [`crate::accel::spatial`].)
     #[test]
     fn spatial_splits_answer_as_the_triangles_one_by_one() {
         let mut rng = Rng::new(8);
