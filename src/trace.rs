@@ -126,6 +126,24 @@ pub fn read_rays_numbered(text: &str) -> Result<Vec<(usize, Ray)>, RaysError> {
     Ok(rays)
 }
 
+/// Rays as a rays file, after a `# comment` line: the header with `tmax`,
+/// then a row a ray, each number in the shortest form that reads back to
+/// the same `f32` (a zero's sign kept), so that [`read_rays`] gives the same
+/// rays bit for bit. The one writer of the format (`diff -o`, `report
+/// --export`).
+#[must_use]
+pub fn write_rays<'a>(comment: &str, rays: impl IntoIterator<Item = &'a Ray>) -> String {
+    let mut s = format!("# {comment}\nox,oy,oz,dx,dy,dz,tmax\n");
+    for r in rays {
+        let _ = writeln!(
+            s,
+            "{},{},{},{},{},{},{}",
+            r.o.x, r.o.y, r.o.z, r.d.x, r.d.y, r.d.z, r.tmax
+        );
+    }
+    s
+}
+
 /// The row of ray `index` for a method that could not answer it (Embree, for
 /// a ray outside its range): the `hit` field and every later one empty.
 #[must_use]
@@ -169,6 +187,36 @@ pub fn format_row(index: usize, hit: Option<(&Hit, u32)>) -> String {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// What [`write_rays`] writes, [`read_rays`] reads back bit for bit:
+    /// signed zeros, subnormals, the largest `f32`, an infinite `tmax`.
+    #[test]
+    fn written_rays_read_back_bit_for_bit() {
+        let rays = [
+            Ray::with_tmax(
+                Vec3::new(-0.0, 1e-45, 3.4028235e38),
+                Vec3::new(0.1, -0.0, 1.0),
+                f32::INFINITY,
+            ),
+            Ray::with_tmax(
+                Vec3::new(1.0 / 3.0, -2.5e-38, 7.0),
+                Vec3::new(-1e-30, 2.0, -0.3),
+                0.75,
+            ),
+        ];
+        let text = write_rays("two rays", &rays);
+        assert!(
+            text.starts_with("# two rays\nox,oy,oz,dx,dy,dz,tmax\n"),
+            "{text}"
+        );
+        let back = read_rays(&text).unwrap();
+        assert_eq!(back.len(), 2);
+        for (a, b) in rays.iter().zip(&back) {
+            let bits =
+                |r: &Ray| [r.o.x, r.o.y, r.o.z, r.d.x, r.d.y, r.d.z, r.tmax].map(f32::to_bits);
+            assert_eq!(bits(a), bits(b), "{text}");
+        }
+    }
 
     #[test]
     fn reads_rays_with_and_without_tmax() {

@@ -1030,14 +1030,10 @@ fn export_cases(config: &ulpray::verify::report::Config, dir: &Path) -> Result<(
             let vs = variants(f, k, config.seed);
             let cases = generate(f, k, config.rays, config.seed);
             for (vi, v) in vs.iter().enumerate() {
-                let mut csv = String::from("# ulpray report --export: the cases of this variant, in report order\nox,oy,oz,dx,dy,dz,tmax\n");
-                for c in cases.iter().filter(|c| c.variant == vi) {
-                    let (o, d) = (c.ray.o, c.ray.d);
-                    csv.push_str(&format!(
-                        "{},{},{},{},{},{},{}\n",
-                        o.x, o.y, o.z, d.x, d.y, d.z, c.ray.tmax
-                    ));
-                }
+                let csv = trace::write_rays(
+                    "ulpray report --export: the cases of this variant, in report order",
+                    cases.iter().filter(|c| c.variant == vi).map(|c| &c.ray),
+                );
                 let stem = fdir.join(format!("{}-{vi}", k.name()));
                 let write = |ext: &str, text: &str| {
                     let p = stem.with_extension(ext);
@@ -1165,9 +1161,6 @@ fn embree_scene(scene: &Scene, flavor: Flavor) -> Result<ulpray::embree::EmbreeS
     Ok(e)
 }
 
-/// One answer, as diff compares them: the primitive, the triangle, and t.
-type Answer = Option<(usize, u32, f32)>;
-
 fn run_diff(
     path: &Path,
     rays: Option<&Path>,
@@ -1176,7 +1169,6 @@ fn run_diff(
     (output, tally_out): (Option<&Path>, Option<&Path>),
     shard: Option<Shard>,
 ) -> Result<(), String> {
-    use ulpray::verify::{scene_reference, ulp_f32};
     let (scene, _) = load(Some(path))?;
     let rays: Vec<ulpray::Ray> = match rays {
         Some(p) => {
@@ -1195,114 +1187,26 @@ fn run_diff(
     };
     let count = rays.len();
     let range = shard.unwrap_or(Shard::ALL).range(count);
-    let rays = &rays[range];
-    let e_plain = embree_scene(&scene, Flavor::Plain)?;
-    let e_robust = embree_scene(&scene, Flavor::Robust)?;
-    let mut names: Vec<String> = Method::ALL.iter().map(|m| m.name().to_string()).collect();
-    names.push("embree".into());
-    names.push("embree-robust".into());
-    // `None`: Embree refused the ray (outside its range)
-    let answer = |k: usize, r: &ulpray::Ray| -> Option<Answer> {
-        let h = if k < Method::ALL.len() {
-            scene.intersect(r, Method::ALL[k])
-        } else if k == Method::ALL.len() {
-            e_plain.intersect(r).ok()?
-        } else {
-            e_robust.intersect(r).ok()?
-        };
-        Some(h.map(|(i, h)| (i, h.dg.prim, h.t)))
-    };
-    // per method: hit/miss, different primitive, t beyond the ulps, refused
-    let mut counts = vec![[0usize; 4]; names.len()];
-    let (mut pair_differ, mut ours_right, mut embree_right, mut neither) = (0, 0, 0, 0);
-    let mut bad_rays = Vec::new();
-    let mut undecided = 0;
-    let t0 = Instant::now();
-    for r in rays {
-        let exact = match scene_reference(&scene, r) {
-            Ok(e) => e.map(|(i, h)| (i, h.hit.dg.prim, h.t64)),
-            Err(_) => {
-                undecided += 1;
-                continue;
-            }
-        };
-        let mut any = false;
-        let got: Vec<Option<Answer>> = (0..names.len()).map(|k| answer(k, r)).collect();
-        for (k, g) in got.iter().enumerate() {
-            let Some(g) = g else {
-                counts[k][3] += 1;
-                continue;
-            };
-            let kind = match (g, exact) {
-                (None, None) => None,
-                (Some(_), None) | (None, Some(_)) => Some(0),
-                (Some((i, p, t)), Some((j, q, te))) => {
-                    if (*i, *p) != (j, q) {
-                        Some(1)
-                    } else if (*t as f64 - te).abs() > ulps * ulp_f32(te) {
-                        Some(2)
-                    } else {
-                        None
-                    }
-                }
-            };
-            if let Some(kind) = kind {
-                counts[k][kind] += 1;
-                any = true;
-            }
-        }
-        // our default path (q-form for quadrics, watertight for triangles)
-        // against Embree, where Embree answered
-        let key = |a: &Option<Answer>| a.map(|a| a.map(|(i, p, _)| (i, p)));
-        let ours = key(&got[Method::ALL
-            .iter()
-            .position(|m| *m == Method::QForm)
-            .unwrap_or(0)]);
-        let ex = exact.map(|(i, p, _)| (i, p));
-        if let (Some(ours), Some(theirs)) = (ours, key(&got[Method::ALL.len()])) {
-            if ours != theirs {
-                pair_differ += 1;
-                match (ours == ex, theirs == ex) {
-                    (true, _) => ours_right += 1,
-                    (_, true) => embree_right += 1,
-                    _ => neither += 1,
-                }
-            }
-        }
-        if any {
-            bad_rays.push(*r);
-        }
+    let run = ulpray::verify::diff::diff(&scene, &rays[range], ulps, shard.map(|s| (s, count)))?;
+    for (id, name, why) in &run.embree_unsupported {
+        eprintln!("embree: cannot represent shape {id} ({name}): {why}; it is not traced");
     }
-    let tally = DiffTally {
-        shard: shard.map(|s| (s, count)),
-        rays: rays.len(),
-        undecided,
-        ulps,
-        methods: names.iter().cloned().zip(counts).collect(),
-        pair_differ,
-        ours_right,
-        embree_right,
-        neither,
-    };
-    print!("{}", tally.table());
-    println!("time: {:.1} s", t0.elapsed().as_secs_f64());
+    print!("{}", run.tally.table());
+    println!("time: {:.1} s", run.seconds);
     if let Some(p) = tally_out {
-        std::fs::write(p, tally.to_csv())
+        std::fs::write(p, run.tally.to_csv())
             .map_err(|e| format!("cannot write '{}': {e}", p.display()))?;
     }
     refinements_ok(&scene)?;
     if let Some(out) = output {
-        let mut csv = String::from("# rays on which some method disagrees with the exact answer (ulpray diff)\nox,oy,oz,dx,dy,dz,tmax\n");
-        for r in &bad_rays {
-            csv.push_str(&format!(
-                "{},{},{},{},{},{},{}\n",
-                r.o.x, r.o.y, r.o.z, r.d.x, r.d.y, r.d.z, r.tmax
-            ));
-        }
+        let csv = trace::write_rays(
+            "rays on which some method disagrees with the exact answer (ulpray diff)",
+            &run.disagreeing,
+        );
         std::fs::write(out, csv).map_err(|e| format!("cannot write '{}': {e}", out.display()))?;
         println!(
             "wrote the {} disagreeing rays to {}",
-            bad_rays.len(),
+            run.disagreeing.len(),
             out.display()
         );
     }
