@@ -39,6 +39,7 @@
 #![allow(clippy::neg_cmp_op_on_partial_ord)]
 
 pub mod accel;
+pub mod backend;
 #[cfg(feature = "embree")]
 pub mod embree;
 #[cfg(feature = "reference")]

@@ -10,6 +10,7 @@ use std::time::{Duration, Instant};
 use clap::{Parser, Subcommand};
 use indicatif::{ProgressBar, ProgressStyle};
 
+use ulpray::backend::{Backend, EmbreeFlavor};
 use ulpray::render::{self, Adaptive, EdgeKey, Mode, Options};
 use ulpray::scene::{self, Scene};
 use ulpray::shard::{DiffTally, Shard};
@@ -59,7 +60,7 @@ enum Command {
         /// Intersection method (`ulpray methods` lists them), or `reference`
         /// (every ray answered exactly: slow, for small renders).
         #[arg(long, default_value = "qform")]
-        method: MethodArg,
+        method: Backend,
         /// Resolution as WIDTHxHEIGHT, overriding the scene's Film.
         #[arg(long, value_parser = parse_resolution)]
         res: Option<(u32, u32)>,
@@ -81,7 +82,7 @@ enum Command {
         /// Intersection method (`ulpray methods` lists them), or `reference`
         /// for the exact answers (correctly rounded to f32).
         #[arg(long, default_value = "qform")]
-        method: MethodArg,
+        method: Backend,
         /// Output CSV (default: standard output).
         #[arg(short, long)]
         output: Option<PathBuf>,
@@ -201,57 +202,6 @@ impl std::str::FromStr for RenderMode {
         s.parse::<Mode>()
             .map(RenderMode::Aov)
             .map_err(|e| format!("{e}, or error"))
-    }
-}
-
-/// `--method` of render and trace: an f32 method, or the reference path itself.
-#[derive(Clone, Copy, Debug)]
-enum MethodArg {
-    F32(Method),
-    Reference,
-    /// Embree, as configured.
-    Embree(Flavor),
-}
-
-/// Which Embree: plain, with `RTC_SCENE_FLAG_ROBUST`, or with Catmull–Clark
-/// surfaces as Embree's own subdivision surfaces.
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
-enum Flavor {
-    Plain,
-    Robust,
-    Surface,
-}
-
-/// The tessellation rate of Embree's subdivision surfaces under
-/// `--method embree-surface` (on every edge; the rate of the report's
-/// convergence measurement).
-const EMBREE_SURFACE_RATE: u16 = 128;
-
-impl std::fmt::Display for MethodArg {
-    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
-        match self {
-            MethodArg::F32(m) => write!(f, "{m}"),
-            MethodArg::Reference => f.write_str("reference"),
-            MethodArg::Embree(Flavor::Plain) => f.write_str("embree"),
-            MethodArg::Embree(Flavor::Robust) => f.write_str("embree-robust"),
-            MethodArg::Embree(Flavor::Surface) => f.write_str("embree-surface"),
-        }
-    }
-}
-
-impl std::str::FromStr for MethodArg {
-    type Err = String;
-    fn from_str(s: &str) -> Result<Self, Self::Err> {
-        match s {
-            "reference" => return Ok(MethodArg::Reference),
-            "embree" => return Ok(MethodArg::Embree(Flavor::Plain)),
-            "embree-robust" => return Ok(MethodArg::Embree(Flavor::Robust)),
-            "embree-surface" => return Ok(MethodArg::Embree(Flavor::Surface)),
-            _ => {}
-        }
-        s.parse::<Method>()
-            .map(MethodArg::F32)
-            .map_err(|e| format!("{e}, reference, embree, embree-robust or embree-surface"))
     }
 }
 
@@ -502,7 +452,7 @@ fn run_render(
     (output, samples_map): (Option<PathBuf>, Option<PathBuf>),
     mode: RenderMode,
     Sampling { spp, adaptive }: Sampling,
-    method: MethodArg,
+    method: Backend,
     (res, max_pixels): (Option<(u32, u32)>, u64),
     table: bool,
 ) -> Result<(), String> {
@@ -523,17 +473,17 @@ fn run_render(
     }
     let out = output.unwrap_or_else(|| default_output(path, &scene));
     let f32_method = match method {
-        MethodArg::F32(m) => {
+        Backend::F32(m) => {
             note_method(&scene, m);
             m
         }
-        MethodArg::Reference | MethodArg::Embree(_) if mode == RenderMode::Error => {
+        Backend::Reference | Backend::Embree(_) if mode == RenderMode::Error => {
             return Err(
                 "--mode error compares an f32 method with the reference; pick an f32 --method"
                     .into(),
             )
         }
-        MethodArg::Reference | MethodArg::Embree(_) => Method::QForm,
+        Backend::Reference | Backend::Embree(_) => Method::QForm,
     };
     let mode = match mode {
         RenderMode::Aov(m) => m,
@@ -571,13 +521,13 @@ fn run_render(
     let t = Instant::now();
     let reference = ulpray::verify::ReferenceTracer::new(&scene);
     let embree = match method {
-        MethodArg::Embree(flavor) => Some(embree_scene(&scene, flavor)?),
+        Backend::Embree(flavor) => Some(embree_scene(&scene, flavor)?),
         _ => None,
     };
     let passes = if adaptive.is_some() { 2 } else { 1 };
     let (image, stats) = with_progress(passes * h as u64, &rows, || match (&embree, method) {
         (Some(e), _) => render::render_with(&scene, e, &opts, Some(&rows)),
-        (None, MethodArg::Reference) => render::render_with(&scene, &reference, &opts, Some(&rows)),
+        (None, Backend::Reference) => render::render_with(&scene, &reference, &opts, Some(&rows)),
         (None, _) => render::render(&scene, &opts, Some(&rows)),
     });
     let render_s = t.elapsed().as_secs_f64();
@@ -763,12 +713,12 @@ fn with_progress<T>(total: u64, done: &AtomicUsize, work: impl FnOnce() -> T) ->
 fn run_trace(
     path: &Path,
     rays: &Path,
-    method: MethodArg,
+    method: Backend,
     output: Option<&Path>,
     shard: Shard,
 ) -> Result<(), String> {
     let (scene, _) = load(Some(path))?;
-    if let MethodArg::F32(m) = method {
+    if let Backend::F32(m) = method {
         note_method(&scene, m);
     }
     let text = read_rays_text(rays)?;
@@ -777,7 +727,7 @@ fn run_trace(
     let (lines, rays_in): (Vec<usize>, Vec<ulpray::Ray>) = numbered.into_iter().unzip();
     let range = shard.range(rays_in.len());
     let embree = match method {
-        MethodArg::Embree(flavor) => Some(embree_scene(&scene, flavor)?),
+        Backend::Embree(flavor) => Some(embree_scene(&scene, flavor)?),
         _ => None,
     };
     let mut out = String::with_capacity(64 * (range.len() + 2));
@@ -795,16 +745,16 @@ fn run_trace(
         .take(range.len())
     {
         let row = match method {
-            MethodArg::F32(m) => {
+            Backend::F32(m) => {
                 let hit = scene.intersect(r, m);
                 trace::format_row(i, hit.as_ref().map(|(_, h)| (h, h.dg.prim)))
             }
-            MethodArg::Reference => {
+            Backend::Reference => {
                 let hit = ulpray::verify::scene_reference(&scene, r)
                     .map_err(|e| format!("ray {i}: {e}"))?;
                 reference_row(i, hit)
             }
-            MethodArg::Embree(_) => match embree.as_ref().map(|e| e.intersect(r)) {
+            Backend::Embree(_) => match embree.as_ref().map(|e| e.intersect(r)) {
                 Some(Err(e)) => {
                     refused += 1;
                     if refused <= REFUSED_SHOWN {
@@ -1146,14 +1096,13 @@ fn reference_row(i: usize, hit: Option<(usize, ulpray::verify::ExactHit)>) -> St
 }
 
 /// The scene given to Embree; shapes it cannot represent are listed on stderr.
-fn embree_scene(scene: &Scene, flavor: Flavor) -> Result<ulpray::embree::EmbreeScene<'_>, String> {
-    use ulpray::embree::{Device, EmbreeScene, SceneConfig};
+fn embree_scene(
+    scene: &Scene,
+    flavor: EmbreeFlavor,
+) -> Result<ulpray::embree::EmbreeScene<'_>, String> {
+    use ulpray::embree::{Device, EmbreeScene};
     let device = Device::new().map_err(|e| e.to_string())?;
-    let config = SceneConfig {
-        robust: flavor == Flavor::Robust,
-        subdivision_surfaces: (flavor == Flavor::Surface).then_some(EMBREE_SURFACE_RATE),
-        ..SceneConfig::default()
-    };
+    let config = flavor.config();
     let e = EmbreeScene::new(scene, &device, config).map_err(|e| e.to_string())?;
     for (id, name, why) in &e.unsupported {
         eprintln!("embree: cannot represent shape {id} ({name}): {why}; it is not traced");
