@@ -22,16 +22,15 @@ use ulpray::geometry::Ray;
 use ulpray::scene::{parse_source, Scene};
 use ulpray::Method;
 
-/// SplitMix64: a small deterministic stream.
-struct Rng(u64);
+/// The crate's SplitMix64 stream, with the picks the mutators make.
+struct Rng(ulpray::numeric::Rng);
 
 impl Rng {
+    fn new(seed: u64) -> Rng {
+        Rng(ulpray::numeric::Rng::new(seed))
+    }
     fn next(&mut self) -> u64 {
-        self.0 = self.0.wrapping_add(0x9e37_79b9_7f4a_7c15);
-        let mut z = self.0;
-        z = (z ^ (z >> 30)).wrapping_mul(0xbf58_476d_1ce4_e5b9);
-        z = (z ^ (z >> 27)).wrapping_mul(0x94d0_49bb_1331_11eb);
-        z ^ (z >> 31)
+        self.0.next_u64()
     }
     fn below(&mut self, n: usize) -> usize {
         (self.next() % n.max(1) as u64) as usize
@@ -216,7 +215,7 @@ fn shape_input(rng: &mut Rng, seeds: &[Vec<u8>], dict: &[&str]) -> Vec<u8> {
 /// The trace contract on the hits of a few rays through the scene, by a
 /// few methods (and the reference on one ray in 16 of the inputs).
 fn check_scene(scene: &Scene, rng_seed: u64) -> Result<(), String> {
-    let mut rng = Rng(rng_seed);
+    let mut rng = Rng::new(rng_seed);
     let c = scene
         .primitives
         .first()
@@ -453,7 +452,7 @@ fn fuzz(
     });
     let prev = std::panic::take_hook();
     std::panic::set_hook(Box::new(|_| {}));
-    let mut rng = Rng(0x5eed ^ hash(name.as_bytes()));
+    let mut rng = Rng::new(0x5eed ^ hash(name.as_bytes()));
     let t0 = Instant::now();
     let mut findings = Vec::new();
     let mut slowest = 0f64;

@@ -334,7 +334,7 @@ fn layer_of(module: &str, table: &BTreeMap<String, u32>) -> Option<u32> {
 /// Every import edge of src/ between two modules, with the layer of each end.
 fn upward_edges(table: &BTreeMap<String, u32>) -> BTreeSet<(String, String)> {
     let mods = modules();
-    let exports = root_exports(&mods);
+    let exports = root_exports();
     let mut up = BTreeSet::new();
     let mut unplaced = BTreeSet::new();
     let mut unresolved = BTreeSet::new();
@@ -389,7 +389,7 @@ fn upward_edges(table: &BTreeMap<String, u32>) -> BTreeSet<(String, String)> {
 
 /// The names src/lib.rs re-exports at the crate's root (`pub use
 /// shape::{Shape, ..}`), each with the path it stands for.
-fn root_exports(_mods: &BTreeMap<String, PathBuf>) -> BTreeMap<String, Vec<String>> {
+fn root_exports() -> BTreeMap<String, Vec<String>> {
     let code = code_only(&std::fs::read_to_string(root().join("src/lib.rs")).unwrap());
     code.split("pub use ")
         .skip(1)
