@@ -7,8 +7,8 @@ use std::path::Path;
 use glam::Vec3;
 use ulpray::geometry::Transform;
 use ulpray::scene::parse_source;
-use ulpray::shapes::subdiv::catmull_clark::{limit, step};
-use ulpray::shapes::subdiv::{CatmullClark, PolyMesh};
+use ulpray::shapes::refined::subdiv::catmull_clark::{limit, step};
+use ulpray::shapes::refined::subdiv::{CatmullClark, PolyMesh};
 use ulpray::verify::refined::catmull_clark_convergence;
 use ulpray::{ShapeCommon, ShapeId};
 

@@ -11,7 +11,7 @@ fn root() -> &'static Path {
     Path::new(env!("CARGO_MANIFEST_DIR"))
 }
 
-/// The layers of docs/architecture.md: module path (`exact::search`) to
+/// The layers of docs/architecture.md: module path (`exact`, `shapes`) to
 /// layer number, from the rows of the table under `## Layers`
 /// (`| 3 | bvh | `accel` ... |`: the number, a name, the modules in
 /// backticks).
@@ -71,7 +71,7 @@ fn rust_files(dir: &Path, out: &mut Vec<PathBuf>) {
     }
 }
 
-/// The library's modules: path in the crate (`shapes::subdiv::level`) to
+/// The library's modules: path in the crate (`shapes::refined::subdiv::level`) to
 /// file. The binary and the crate root (re-exports only) are left out.
 fn modules() -> BTreeMap<String, PathBuf> {
     let src = root().join("src");

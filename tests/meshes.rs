@@ -394,7 +394,7 @@ fn embree_honours_alpha_and_shadowalpha() {
 fn instanced_sponge_splits_its_seams_far_from_the_origin() {
     use std::collections::{BTreeSet, HashMap};
     use ulpray::scene::parse_source;
-    use ulpray::shapes::fractal::menger_filled;
+    use ulpray::shapes::refined::fractal::menger_filled;
     use ulpray::verify::catalog::{generate, Family, Kind};
     let cases = generate(Family::FractalSeams, Kind::Mesh, 1200, 1);
     let mut splits = Vec::new();

@@ -7,8 +7,8 @@ use std::path::Path;
 use glam::Vec3;
 use ulpray::geometry::Transform;
 use ulpray::scene::{parse_file, parse_source};
-use ulpray::shapes::subdiv::topology::{Ring, Topology};
-use ulpray::shapes::subdiv::{BoundaryLimit, Level, LoopBeta, LoopSubdiv};
+use ulpray::shapes::refined::subdiv::topology::{Ring, Topology};
+use ulpray::shapes::refined::subdiv::{BoundaryLimit, Level, LoopBeta, LoopSubdiv};
 use ulpray::{Method, Ray, Shape, ShapeCommon, ShapeId, ShapeKind};
 
 fn loop_of(indices: &[i64], p: Vec<Vec3>, levels: u32, boundary: BoundaryLimit) -> LoopSubdiv {
@@ -423,7 +423,7 @@ fn every_f32_vertex_is_within_a_measured_bound_of_the_exact_subdivision() {
 }
 
 fn butterfly(indices: &[i64], p: Vec<Vec3>, levels: u32) -> LoopSubdiv {
-    use ulpray::shapes::subdiv::Scheme;
+    use ulpray::shapes::refined::subdiv::Scheme;
     loop_of(indices, p, levels, BoundaryLimit::BSpline).with_scheme(Scheme::Butterfly {
         tension: 1.0 / 16.0,
     })

@@ -16,8 +16,8 @@ use crate::geometry::bounds::gamma;
 use crate::geometry::{Bounds3, Ray, Transform};
 use crate::interaction::{DifferentialGeometry, Hit, NearestHit};
 use crate::method::Method;
-use crate::shapes::triangle::{unit_scaled_search, Nearest, RayTest};
-use crate::shapes::triangle_pack::TrianglePack;
+use crate::shapes::mesh::triangle::{unit_scaled_search, Nearest, RayTest};
+use crate::shapes::mesh::triangle_pack::TrianglePack;
 use crate::shapes::{MeshData, Shape, ShapeCommon, ShapeError, ShapeKind};
 
 /// A refinable shape and, once a ray has reached it, its mesh in a BVH, or
@@ -419,9 +419,12 @@ impl Shape for LazyAggregate {
             return self.shapes_for(ray)?.intersect(ray, method);
         }
         let m = self.accel_for(ray)?;
-        if let Some(h) =
-            crate::shapes::subdiv::certified_exact(self.shape.as_ref(), &m.data, ray, method)
-        {
+        if let Some(h) = crate::shapes::refined::subdiv::certified_exact(
+            self.shape.as_ref(),
+            &m.data,
+            ray,
+            method,
+        ) {
             return h;
         }
         unit_scaled_search(ray, method, |ray| m.nearest(ray, method)?.hit(&m.data))
@@ -461,9 +464,12 @@ impl Shape for LazyAggregate {
         if m.data.shadow_alpha_zero {
             return false;
         }
-        if let Some(hit) =
-            crate::shapes::subdiv::certified_exact_p(self.shape.as_ref(), &m.data, ray, method)
-        {
+        if let Some(hit) = crate::shapes::refined::subdiv::certified_exact_p(
+            self.shape.as_ref(),
+            &m.data,
+            ray,
+            method,
+        ) {
             return hit;
         }
         m.occluded(ray, method)
@@ -493,7 +499,7 @@ mod tests {
     /// A jittered grid of `n × n` quads (fans of triangles around every
     /// vertex) and nine triangles of one box, whose centroids no split can
     /// tell apart: a leaf of more than four, in more than one pack.
-    fn grid_and_one_box(n: usize, rng: &mut Rng) -> MeshData {
+    fn grid_and_one_box(n: usize, rng: &mut Rng, needles: usize) -> MeshData {
         let mut p = Vec::new();
         for i in 0..=n {
             for j in 0..=n {
@@ -519,6 +525,18 @@ mod tests {
                 Vec3::new(1.9 - s, 2.0, 2.2),
             ]);
             indices.extend([c, c + 1, c + 2]);
+        }
+        // long thin triangles across the grid's box, each overlapping many
+        // others' boxes (what spatial splits are for)
+        let mid = glam::DVec3::new(n as f64 / 2.0, n as f64 / 2.0, 1.0);
+        for _ in 0..needles {
+            let c = mid + rng.direction() * (0.25 * n as f64 * rng.unit());
+            let u = rng.direction();
+            let w = u.cross(rng.direction()).normalize_or_zero();
+            let first = p.len() as i64;
+            let half = 0.6 * n as f64;
+            p.extend([c - u * half, c + u * half, c + w * 0.003].map(|v| v.as_vec3()));
+            indices.extend([first, first + 1, first + 2]);
         }
         let input = MeshInput {
             indices,
@@ -604,7 +622,7 @@ mod tests {
     #[test]
     fn packed_leaves_answer_as_the_triangles_one_by_one() {
         let mut rng = Rng::new(5);
-        let data = Arc::new(grid_and_one_box(12, &mut rng));
+        let data = Arc::new(grid_and_one_box(12, &mut rng, 0));
         let accel = MeshAccel::new(data.clone());
         let widest = accel.bvh.leaves().map(|l| l.1).max();
         assert!(widest > Some(4), "no leaf of several packs: {widest:?}");
@@ -621,13 +639,9 @@ mod tests {
     #[test]
     fn spatial_splits_answer_as_the_triangles_one_by_one() {
         let mut rng = Rng::new(8);
-        let needles = crate::verify::workload::needles_mesh(17, 16, 32, Splits::Object)
-            .ok()
-            .and_then(|s| s.primitives.first().and_then(|p| p.shape.refine().ok()))
-            .expect("the needles mesh");
         for (data, cases) in [
-            (Arc::new(grid_and_one_box(12, &mut rng)), 3_000),
-            (needles, 1_000),
+            (Arc::new(grid_and_one_box(12, &mut rng, 0)), 3_000),
+            (Arc::new(grid_and_one_box(6, &mut rng, 32)), 1_000),
         ] {
             let accel = MeshAccel::with_splits(data.clone(), Splits::Spatial);
             let refs = accel.bvh.leaf_order().len();

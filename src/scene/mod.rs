@@ -525,7 +525,9 @@ impl Scene {
                     Some((a - b).length() * k)
                 })
                 .fold(0.0f32, f32::max);
-            let level = lod.choose(crate::shapes::subdiv::level_for_ratio(longest, ratio));
+            let level = lod.choose(crate::shapes::refined::subdiv::level_for_ratio(
+                longest, ratio,
+            ));
             out.push((i, level, longest));
         }
         out

@@ -1,67 +1,51 @@
-//! The shapes, one file each.
+//! The shapes, by family, one file each.
 //!
-//! The six quadrics share one intersection procedure ([`Quadric`]): the ray is
-//! moved to object space, the surface's equation is solved by the chosen
-//! [`Method`], and each root in turn, nearest first, is tested
-//! against the clipping (z range, `phimax`, radii): a clipped near root falls
-//! through to the far root. Only then, and only for [`Shape::intersect`],
-//! is the differential geometry built.
+//! - [`quadrics`]: the six quadrics and the one intersection procedure they
+//!   share ([`Quadric`]): the ray is moved to object space, the surface's
+//!   equation is solved by the chosen [`Method`], and each root in turn,
+//!   nearest first, is tested against the clipping (z range, `phimax`,
+//!   radii): a clipped near root falls through to the far root. Only then,
+//!   and only for [`Shape::intersect`], is the differential geometry built.
+//! - [`mesh`]: triangle meshes, the triangle kernels and methods, the SIMD
+//!   packs, PLY files.
+//! - [`refined`]: the shapes traced as the triangle mesh they refine into
+//!   (height fields, NURBS, subdivision surfaces, fractals).
+//! - [`compound`]: shapes made of other shapes (CSG, object instances).
+//! - [`surfels`]: point clouds of oriented discs.
 //!
 //! The [`Shape`] interface, its typed view [`ShapeKind`] and the state every
-//! shape carries ([`ShapeCommon`]) live here, beside the shapes that
-//! implement them: each shape's file imports only its parent and the leaf
-//! modules (`geometry`, `numeric`, `interaction`, `params`), never the
-//! scene, the accelerators or `crate::shape`.
+//! shape carries ([`ShapeCommon`]) live here, above the families that
+//! implement them. A shape's file imports from `crate::shapes` and the layers
+//! below it (`geometry`, `numeric`, `interaction`, `params`, `accel`), never
+//! from the scene or anything above (docs/architecture.md).
 
-mod cone;
-pub mod csg;
-mod cylinder;
-mod disk;
-pub mod fractal;
-mod heightfield;
-mod hyperboloid;
-mod instance;
-mod mesh;
-mod mesh_data;
-mod nurbs;
-mod paraboloid;
-#[cfg(feature = "ply")]
-mod ply;
-#[cfg(feature = "ply")]
-pub use ply::parse as parse_ply;
-mod quadric;
-#[cfg(feature = "reference")]
-pub mod quadric_reference;
-mod sphere;
-pub mod subdiv;
+pub mod compound;
+pub mod mesh;
+pub mod quadrics;
+pub mod refined;
 pub mod surfels;
-pub(crate) mod triangle;
-mod triangle_certified;
-mod triangle_kernels;
-pub(crate) mod triangle_pack;
 
-pub use cone::Cone;
-pub use csg::Csg;
-pub use cylinder::Cylinder;
-pub use disk::Disk;
-pub use fractal::{FractalTerrain, Menger};
-pub use heightfield::{Heightfield, HeightfieldIntersector};
-pub use hyperboloid::Hyperboloid;
-pub use instance::{Children, Instance, ProtoShape, Prototype};
+pub use compound::csg::Csg;
+pub use compound::instance::{Children, Instance, ProtoShape, Prototype};
+pub use mesh::mesh_data::{CloudInput, MeshData, MeshInput};
+#[cfg(feature = "ply")]
+pub use mesh::ply::parse as parse_ply;
+pub use mesh::triangle::{test_triangle, Triangle, TriangleHit};
 pub use mesh::TriangleMesh;
-pub use mesh_data::{CloudInput, MeshData, MeshInput};
-pub use nurbs::{
+#[cfg(feature = "reference")]
+pub use quadrics::reference::reference_shape_in;
+pub use quadrics::{
+    BasicHit, CertifiedLevel, Cone, Cylinder, Disk, Equation, Hyperboloid, Local, Paraboloid,
+    Quadric, Sphere, Surface,
+};
+pub use refined::fractal::{FractalTerrain, Menger};
+pub use refined::heightfield::{Heightfield, HeightfieldIntersector};
+pub use refined::nurbs::{
     Dicing, KnotVector, Nurbs, NurbsIntersector, SurfaceHit, SurfacePoint, MAX_DICE, MAX_ORDER,
     PBRT_DICE,
 };
-pub use paraboloid::Paraboloid;
-pub use quadric::{BasicHit, CertifiedLevel, Equation, Local, Quadric, Surface};
-#[cfg(feature = "reference")]
-pub use quadric_reference::reference_shape_in;
-pub use sphere::Sphere;
-pub use subdiv::{CatmullClark, LoopSubdiv};
+pub use refined::subdiv::{CatmullClark, LoopSubdiv};
 pub use surfels::{SurfelData, Surfels};
-pub use triangle::{test_triangle, Triangle, TriangleHit};
 
 use std::fmt;
 
@@ -482,9 +466,6 @@ pub(crate) fn cos_sin(x: f32, y: f32, phi: f32) -> (f32, f32) {
 
 #[cfg(test)]
 mod tests;
-
-#[cfg(test)]
-mod triangle_tests;
 
 thread_local! {
     /// How many times the certified method on this thread asked the exact

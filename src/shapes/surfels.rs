@@ -426,7 +426,7 @@ pub fn sphere_cloud(n: usize) -> (Vec<Vec3>, Vec<Vec3>) {
 /// A PLY point cloud: centres, normals and, if the file has them, radii.
 #[cfg(feature = "ply")]
 fn read_cloud(path: &std::path::Path) -> Result<super::CloudInput, String> {
-    super::ply::read_points(path)
+    super::mesh::ply::read_points(path)
 }
 
 #[cfg(not(feature = "ply"))]

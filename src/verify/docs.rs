@@ -137,7 +137,7 @@ pub fn pitfalls_markdown(
     figures(&mut s, figs, "far_origin");
     let _ = writeln!(
         s,
-        "\nCode: `hb_discriminant` in src/shapes/sphere.rs and cylinder.rs.\n"
+        "\nCode: `hb_discriminant` in src/shapes/quadrics/sphere.rs and cylinder.rs.\n"
     );
 
     let _ = writeln!(s, "## Cancellation in the root near the surface\n");
@@ -446,7 +446,7 @@ pub fn pitfalls_markdown(
          a quadric's roots that survive its clipping (`ulpray_reference::crossings`, with \
          the direction its implicit function changes in), each triangle's `t` and side (the \
          sign of `d·n`). Those crossings go through the same interval logic as the `f32` \
-         path, `shapes::csg::combine`. That logic is shared code, so the tests of \
+         path, `shapes::compound::csg::combine`. That logic is shared code, so the tests of \
          hand-derived answers (tests/cli.rs, `csg_traces_by_every_method_and_the_reference`, \
          `csg_takes_capped_cylinders_and_cones`, `csg_nests`) are what check it. Crossings of \
          two operands that round to the same `f64` are ordered exactly (roots as `a + b√d`, \
@@ -682,7 +682,7 @@ fn spawned_sections(s: &mut String, r: &Report, sp: &Spawned) {
          along the normal by `|n|·e` for a per-axis bound `e` on the point's error, then one ulp more \
          (`spawn_ray`, src/geometry/spawn.rs), and derives `e` for the sphere, the cylinder and the \
          disk; its cone and paraboloid reintersection tests are disabled because they fail. Here every \
-         quadric, under every method, gets `e` from `Quadric::object_spawn_error` (src/shapes/quadric.rs, where \
+         quadric, under every method, gets `e` from `Quadric::object_spawn_error` (src/shapes/quadrics/spawn.rs, where \
          the derivation is written out; computed only when a ray is spawned, so a camera ray pays nothing \
          for it): (1) the distance from the point to a nearby point of the exact \
          surface, onto which every method's hit point is moved (`Surface::surface_point`, per shape), \
@@ -745,7 +745,7 @@ fn spawned_sections(s: &mut String, r: &Report, sp: &Spawned) {
          exact there), moves it onto the surface, and rounds once; `f64-qform` also refines: it moves \
          the origin to `o + t·d` by fused multiply-adds (so the new origin lies on the ray to half an \
          `f64` ulp of its own size), solves again there for the small correction (Ray Tracing Gems, \
-         ch. 7), and takes the world point from the `f64` object point (src/shapes/quadric.rs, \
+         ch. 7), and takes the world point from the `f64` object point (src/shapes/quadrics/mod.rs, \
          `refine_f64`). The four ways, for `f64-qform`'s root on the `far_origin` family ({} rays a \
          shape, where the method and the reference hit the same root), each point's largest \
          coordinate error in `f32` ulps of the reference's correctly rounded point, p99 / max:\n",

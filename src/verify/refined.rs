@@ -24,7 +24,7 @@ use crate::geometry::Ray;
 use crate::method::Method;
 use crate::scene::LazyAggregate;
 use crate::shape::{Shape, ShapeKind};
-use crate::shapes::subdiv::BoundaryLimit;
+use crate::shapes::refined::subdiv::BoundaryLimit;
 use crate::shapes::{Dicing, Heightfield, LoopSubdiv, Nurbs};
 
 /// The largest error of a height field's world-space vertices, in ulps of
@@ -154,7 +154,7 @@ pub fn loop_vertex_ulps(l: &LoopSubdiv) -> Option<(f64, f64)> {
 /// limit positions over the surface's size (interior vertices do not move).
 #[must_use]
 pub fn boundary_limit_difference(l: &LoopSubdiv) -> Option<(usize, f64, f64)> {
-    use crate::shapes::subdiv::topology::{Ring, Topology};
+    use crate::shapes::refined::subdiv::topology::{Ring, Topology};
     let m = l.level(l.levels).ok()?;
     let topo = Topology::new(m.faces.clone(), m.p.len()).ok()?;
     let idx: Vec<i64> = l.faces.iter().flatten().map(|&i| i as i64).collect();
@@ -215,7 +215,7 @@ pub fn catmull_clark_vertex_ulps(c: &crate::shapes::CatmullClark) -> Option<f64>
 /// corner of the faces. `None` if either path refuses the mesh.
 #[must_use]
 pub fn butterfly_vertex_ulps(l: &LoopSubdiv) -> Option<f64> {
-    let crate::shapes::subdiv::Scheme::Butterfly { tension } = l.scheme else {
+    let crate::shapes::refined::subdiv::Scheme::Butterfly { tension } = l.scheme else {
         return None;
     };
     let q = LoopQuery {
@@ -633,7 +633,7 @@ pub fn catmull_clark_convergence(
 /// A torus of 8 × 8 quads (radii 2 and 0.8): every vertex regular, so
 /// Embree's bicubic patches are the exact Catmull–Clark limit surface.
 #[must_use]
-pub fn torus_control() -> crate::shapes::subdiv::PolyMesh {
+pub fn torus_control() -> crate::shapes::refined::subdiv::PolyMesh {
     let (n, m) = (8u32, 8u32);
     let at = |i: u32, j: u32| (i % n) + (j % m) * n;
     let p = (0..n * m)
@@ -650,7 +650,7 @@ pub fn torus_control() -> crate::shapes::subdiv::PolyMesh {
             (0..n).map(move |i| vec![at(i, j), at(i + 1, j), at(i + 1, j + 1), at(i, j + 1)])
         })
         .collect();
-    crate::shapes::subdiv::PolyMesh {
+    crate::shapes::refined::subdiv::PolyMesh {
         p,
         faces,
         creases: Default::default(),
@@ -660,7 +660,7 @@ pub fn torus_control() -> crate::shapes::subdiv::PolyMesh {
 /// The cube [−1, 1]³ as six quads wound outward: every vertex of valence 3
 /// (extraordinary), where Embree fills with Gregory patches.
 #[must_use]
-pub fn cube_control() -> crate::shapes::subdiv::PolyMesh {
+pub fn cube_control() -> crate::shapes::refined::subdiv::PolyMesh {
     let p = (0..8)
         .map(|k| {
             let s = |b: u32| if k & b != 0 { 1.0 } else { -1.0 };
@@ -675,7 +675,7 @@ pub fn cube_control() -> crate::shapes::subdiv::PolyMesh {
         vec![0, 4, 6, 2],
         vec![1, 3, 7, 5],
     ];
-    crate::shapes::subdiv::PolyMesh {
+    crate::shapes::refined::subdiv::PolyMesh {
         p,
         faces,
         creases: Default::default(),

@@ -539,7 +539,7 @@ fn fractals() {
 /// image refines them less; the sponge's triangles are 2·(2·20^d + 4·8^d).
 #[test]
 fn fractal_level_of_detail_follows_the_footprint() {
-    use ulpray::shapes::fractal::{menger_faces, DEPTH_AUTO_CAP, TERRAIN_AUTO_CAP};
+    use ulpray::shapes::refined::fractal::{menger_faces, DEPTH_AUTO_CAP, TERRAIN_AUTO_CAP};
     let mut chosen = Vec::new();
     for (w, h) in [(12, 9), (48, 36), (400, 300)] {
         let scene = data_scene("derived/fractals.pbrt");

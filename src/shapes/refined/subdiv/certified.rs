@@ -4,7 +4,7 @@
 //! Every method traces a subdivision surface's `f32` tessellation, refined
 //! in `f32` as pbrt-v3 refines it, whose vertices lie a few ulps from the
 //! exact subdivision of the control points; the reference judges the exact
-//! one ([`super::exact_mesh`]). So that `certified` answers what the
+//! one ([`super::exact::exact_mesh`]). So that `certified` answers what the
 //! reference answers there too (the same hit or miss and triangle, `t` and
 //! the point correctly rounded), it searches the exact mesh: each vertex as
 //! an `f64` ball holding its exact position (from the reference's rationals,
@@ -36,12 +36,13 @@ use glam::Vec3;
 use ulpray_reference::rug::float::Round;
 use ulpray_reference::rug::Rational;
 
-use super::{exact_mesh, mesh_reference_among, ExactMesh, ExactVertices};
+use super::exact::{exact_mesh, ExactMesh};
 use crate::accel::{BuildItem, WideBvh8};
 use crate::geometry::{Bounds3, Ray};
 use crate::interaction::Hit;
 use crate::numeric::{f32_up, Ball, Mag, Real};
 use crate::shape::Shape;
+use crate::shapes::mesh::reference::{mesh_reference_among, ExactVertices};
 use crate::shapes::{MeshData, Triangle};
 
 /// A subdivision surface's exact mesh ready for certified rays: each

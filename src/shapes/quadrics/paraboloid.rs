@@ -1,12 +1,13 @@
 use glam::{DVec3, Vec3};
 
-use super::quadric::{above, below, or3, phi_over};
-use super::quadric::{nearer, radial};
-use super::{azimuth, degenerate, finite, phimax_radians, Equation, Local, Surface};
-use super::{Quadric, ShapeError, ShapeKind, ShapeSite};
+use super::clip::{above, below, or3, phi_over};
+use super::Quadric;
+use super::{nearer, radial};
 use crate::geometry::Bounds3;
 use crate::numeric::{Interval, Real};
 use crate::params::{ParamSet, SceneError};
+use crate::shapes::{azimuth, degenerate, finite, phimax_radians, Equation, Local, Surface};
+use crate::shapes::{ShapeError, ShapeKind, ShapeSite};
 
 /// The paraboloid `z = zmax·(x² + y²)/radius²` (radius `radius` at
 /// `z = zmax`), clipped to `zmin <= z <= zmax` and `0 <= φ <= phimax`.

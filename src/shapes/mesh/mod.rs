@@ -1,12 +1,33 @@
+//! Triangle meshes: [`TriangleMesh`] (`Shape "trianglemesh"` and
+//! `"plymesh"`) and the mesh data every refining shape produces
+//! ([`mesh_data`]). Beside them, in this folder: one triangle and its
+//! methods (`triangle.rs`), the `f32` kernels (`triangle_kernels.rs`), the
+//! certified test (`triangle_certified.rs`), the SIMD packs
+//! (`triangle_pack.rs`), PLY files (`ply.rs`) and a mesh's way to the
+//! reference crate ([`reference`]).
+
+pub mod mesh_data;
+#[cfg(feature = "ply")]
+pub(crate) mod ply;
+#[cfg(feature = "reference")]
+pub mod reference;
+pub(crate) mod triangle;
+mod triangle_certified;
+mod triangle_kernels;
+pub(crate) mod triangle_pack;
+#[cfg(test)]
+mod triangle_tests;
+
+pub use mesh_data::{CloudInput, MeshData, MeshInput};
+
 use std::sync::Arc;
 
-use super::mesh_data::{MeshData, MeshInput};
-use super::triangle::{Nearest, Triangle};
 use super::{Shape, ShapeCommon, ShapeError, ShapeId, ShapeKind, ShapeSite};
 use crate::geometry::{Bounds3, Ray, Transform};
 use crate::interaction::{DifferentialGeometry, Hit};
 use crate::method::Method;
 use crate::params::{ParamSet, SceneError};
+use triangle::{Nearest, Triangle};
 
 /// A triangle mesh (pbrt's `trianglemesh`, and `plymesh` once read). The
 /// scene traces it through a BVH over its triangles ([`Shape::refine`] gives
@@ -142,7 +163,7 @@ fn alphas(set: &ParamSet, site: &mut ShapeSite) -> Result<(f32, f32), SceneError
 
 #[cfg(feature = "ply")]
 fn read_ply(path: &std::path::Path) -> Result<MeshInput, String> {
-    super::ply::read(path)
+    ply::read(path)
 }
 
 #[cfg(not(feature = "ply"))]
@@ -157,9 +178,9 @@ pub fn intersect_all(data: &Arc<MeshData>, ray: &Ray, method: Method) -> Option<
     if data.alpha_zero {
         return None;
     }
-    super::triangle::unit_scaled_search(ray, method, |ray| {
+    triangle::unit_scaled_search(ray, method, |ray| {
         let mut best = Nearest::new(ray, method);
-        let tester = super::triangle::RayTest::new(ray, method);
+        let tester = triangle::RayTest::new(ray, method);
         for k in 0..data.tris.len() {
             let v @ [a, b, c] = data.vertices(k);
             if let Some(h) = tester.test(ray, a, b, c) {
@@ -176,7 +197,7 @@ pub fn intersect_all(data: &Arc<MeshData>, ray: &Ray, method: Method) -> Option<
 #[must_use]
 pub fn any_hit(data: &MeshData, ray: &Ray, method: Method) -> bool {
     let (ray, _) = ray.unit_scaled_if(method.scales_the_ray());
-    let tester = super::triangle::RayTest::new(&ray, method);
+    let tester = triangle::RayTest::new(&ray, method);
     !data.shadow_alpha_zero
         && (0..data.tris.len()).any(|k| {
             let [a, b, c] = data.vertices(k);
@@ -233,6 +254,6 @@ impl Shape for TriangleMesh {
         object_to_world: &Transform,
         dg: &DifferentialGeometry,
     ) -> DifferentialGeometry {
-        super::triangle::shading_at(&self.data, object_to_world, dg)
+        triangle::shading_at(&self.data, object_to_world, dg)
     }
 }

@@ -1,15 +1,19 @@
+//! `Shape "nurbs"`: a rational B-spline patch, diced into a triangle mesh
+//! as pbrt-v3 does, or intersected on its true surface by Newton steps from
+//! the mesh hit ([`NurbsIntersector`]).
+
 use std::sync::{Arc, OnceLock};
 
 use glam::{DVec3, Vec2, Vec3, Vec4};
 
-use super::mesh_data::{MeshData, MeshInput};
-use super::triangle::shading_at;
-use super::{Shape, ShapeCommon, ShapeError, ShapeKind, ShapeSite};
 use crate::geometry::{Bounds3, Ray, Transform};
 use crate::interaction::{DifferentialGeometry, Hit};
 use crate::method::Method;
 use crate::numeric::Real;
 use crate::params::{Loc, ParamSet, SceneError};
+use crate::shapes::mesh::mesh_data::{MeshData, MeshInput};
+use crate::shapes::mesh::triangle::shading_at;
+use crate::shapes::{Shape, ShapeCommon, ShapeError, ShapeKind, ShapeSite};
 
 /// pbrt-v3's dicing rate: 30 × 30 vertices, 1,682 triangles.
 pub const PBRT_DICE: usize = 30;
@@ -714,7 +718,7 @@ impl Shape for Nurbs {
     /// traces the tessellation through a BVH), then [`Shape::on_surface`].
     fn intersect(&self, ray: &Ray, method: Method) -> Option<Hit> {
         let t = self.tessellation().ok()?;
-        let hit = super::mesh::intersect_all(&t.data, ray, method)?;
+        let hit = crate::shapes::mesh::intersect_all(&t.data, ray, method)?;
         Some(self.on_surface(ray, hit))
     }
 
@@ -762,7 +766,7 @@ impl Shape for Nurbs {
 
     fn intersect_p(&self, ray: &Ray, method: Method) -> bool {
         self.tessellation()
-            .is_ok_and(|t| super::mesh::any_hit(&t.data, ray, method))
+            .is_ok_and(|t| crate::shapes::mesh::any_hit(&t.data, ray, method))
     }
 
     /// The tessellation's world-space area (refining it, if no ray has yet).

@@ -3,8 +3,8 @@
 
 use glam::{Vec2, Vec3};
 
-use super::{ShapeCommon, ShapeError, ShapeId};
 use crate::geometry::Transform;
+use crate::shapes::{ShapeCommon, ShapeError, ShapeId};
 
 /// The data of a triangle mesh, shared by its triangles. Positions, normals
 /// and tangents are stored in world space (as the lecture says: transformed
@@ -233,7 +233,7 @@ impl MeshData {
 impl crate::accel::BuildItem {
     /// The item of a shape: its world box and its transform's condition number.
     #[must_use]
-    pub fn of(shape: &dyn super::Shape) -> crate::accel::BuildItem {
+    pub fn of(shape: &dyn crate::shapes::Shape) -> crate::accel::BuildItem {
         crate::accel::BuildItem {
             bounds: shape.world_bound(),
             condition: shape.common().object_to_world.condition(),

@@ -1,12 +1,13 @@
 use glam::{DVec3, Vec3};
 
-use super::quadric::{above, below, or3};
-use super::quadric::{nearer, radial};
-use super::{degenerate, finite, phimax_radians, Equation, Local, Surface};
-use super::{Quadric, ShapeError, ShapeKind, ShapeSite};
+use super::clip::{above, below, or3};
+use super::Quadric;
+use super::{nearer, radial};
 use crate::geometry::Bounds3;
 use crate::numeric::{Interval, Real};
 use crate::params::{ParamSet, SceneError};
+use crate::shapes::{degenerate, finite, phimax_radians, Equation, Local, Surface};
+use crate::shapes::{ShapeError, ShapeKind, ShapeSite};
 
 /// The surface swept by the segment `p1 → p2` turning about the z axis,
 /// `0 <= φ <= phimax`: a hyperboloid of one sheet (a cylinder when the segment

@@ -279,7 +279,7 @@ mod tests {
     use crate::geometry::Ray;
     use crate::method::Method;
     use crate::numeric::Rng;
-    use crate::shapes::triangle::{test, RayTest};
+    use crate::shapes::mesh::triangle::{test, RayTest};
 
     /// Every triangle the scalar watertight test hits is kept by its pack,
     /// and every triangle the certified test hits by the bounded step,

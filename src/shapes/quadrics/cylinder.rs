@@ -1,12 +1,13 @@
 use glam::{DVec3, Vec3};
 
-use super::quadric::radial;
-use super::quadric::{above, below, or3, phi_over};
-use super::{azimuth, degenerate, finite, phimax_radians, Equation, Local, Surface};
-use super::{Quadric, ShapeError, ShapeKind, ShapeSite};
+use super::clip::{above, below, or3, phi_over};
+use super::radial;
+use super::Quadric;
 use crate::geometry::Bounds3;
 use crate::numeric::{Interval, Real};
 use crate::params::{ParamSet, SceneError};
+use crate::shapes::{azimuth, degenerate, finite, phimax_radians, Equation, Local, Surface};
+use crate::shapes::{ShapeError, ShapeKind, ShapeSite};
 
 /// A cylinder of radius `radius` about the z axis, `zmin <= z <= zmax`,
 /// `0 <= φ <= phimax`, open at both ends. `u = φ/phimax`,

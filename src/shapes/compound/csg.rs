@@ -33,11 +33,11 @@
 
 use std::sync::Arc;
 
-use super::{Instance, Shape, ShapeCommon, ShapeKind, ShapeSite, Triangle};
 use crate::geometry::{Bounds3, Ray};
 use crate::interaction::Hit;
 use crate::method::Method;
 use crate::params::{ParamSet, SceneError};
+use crate::shapes::{Instance, Shape, ShapeCommon, ShapeKind, ShapeSite, Triangle};
 
 /// A boolean operation on two solids.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -218,7 +218,7 @@ fn closed(shape: &dyn Shape) -> Result<f32, String> {
 /// p₂)/6), or `None` when the mesh is not closed: vertices are the same
 /// where their `f32` positions are, and every edge must be met once each
 /// way round.
-fn mesh_orientation(data: &super::MeshData) -> Option<f32> {
+fn mesh_orientation(data: &crate::shapes::MeshData) -> Option<f32> {
     use std::collections::HashMap;
     let key = |i: u32| {
         let p = data.p[i as usize];
@@ -550,7 +550,7 @@ impl Shape for Csg {
     fn intersect(&self, ray: &Ray, method: Method) -> Option<Hit> {
         #[cfg(feature = "reference")]
         if method == Method::Certified {
-            super::note_certified_escalation();
+            crate::shapes::note_certified_escalation();
             return self.exact_hit(ray).ok().flatten().map(|(_, h)| h);
         }
         self.crossings(ray, method)
@@ -594,7 +594,7 @@ pub enum ExactError {
     /// The reference could not decide (or refused the input).
     Reference(ulpray_reference::ReferenceError),
     /// An operand's surface failed to refine.
-    Refinement(super::ShapeError),
+    Refinement(crate::shapes::ShapeError),
 }
 
 #[cfg(feature = "reference")]

@@ -1,3 +1,31 @@
+//! The six quadrics and the intersection procedure they share ([`Quadric`]),
+//! one file per surface: each gives its equation, its clipping and its
+//! differential geometry ([`Surface`]); this file solves, clips and builds
+//! the hit for all six by every [`Method`]. [`reference`] is a quadric's
+//! way to the exact reference crate.
+
+mod certified;
+mod clip;
+mod cone;
+mod cylinder;
+mod disk;
+mod hyperboloid;
+mod paraboloid;
+#[cfg(feature = "reference")]
+pub mod reference;
+mod spawn;
+mod sphere;
+
+pub use cone::Cone;
+pub use cylinder::Cylinder;
+pub use disk::Disk;
+pub use hyperboloid::Hyperboloid;
+pub use paraboloid::Paraboloid;
+pub use sphere::Sphere;
+
+use certified::Decided;
+use clip::reach;
+
 use std::fmt;
 
 use glam::{DVec3, Vec3};
@@ -46,19 +74,6 @@ pub struct BasicHit {
     /// The world-space point, where the method computed it there (rounded
     /// once from `f64`), rather than by transforming `p`.
     pub p_world: Option<Vec3>,
-}
-
-/// What the certified method's fast path decided for a ray.
-#[derive(Clone, Copy, Debug, PartialEq)]
-enum Decided {
-    /// A hit, certain, its `t` in the units of the ray decided on.
-    Hit(BasicHit),
-    /// A hit, certain, for a shadow ray: no `t`, point or rounding asked.
-    Occluded,
-    /// Certainly no hit in `(0, tmax]`.
-    Miss,
-    /// Some decision could not be taken on the intervals.
-    Undecided,
 }
 
 /// The level of the certified method that decides a ray: the cheapest
@@ -627,313 +642,6 @@ impl<S: Surface> Quadric<S> {
         (o, d, k, scaled.tmax)
     }
 
-    /// The values of a hit a level decided: `t` the midpoint of its ball
-    /// (the plain `f64` q-form's root: the levels' midpoints follow `f64`
-    /// arithmetic), clamped into the ball (so its error is within the
-    /// ball's radius, certified). The point: where every coordinate of the
-    /// ball `pb` that holds the exact point (`o + t·d` for every `t` of the
-    /// ball) rounds to one `f32`, that `f32`, the correct rounding, with no
-    /// further work; else `o + t·d` in `f64` on the midpoints of the object
-    /// ray, refined by a second solve ([`Quadric::refine_f64`]) when the
-    /// origin is farther out than the point (as `f64-qform` refines), moved
-    /// onto the surface and kept in the box `bx` (`pb` rounded out to
-    /// `f32`).
-    fn certified_values(
-        &self,
-        ray: &Ray,
-        (t, o, d): (crate::numeric::Ball, DVec3, DVec3),
-        pb: [crate::numeric::Ball; 3],
-        bx: [Interval; 3],
-    ) -> BasicHit {
-        let mut t64 = t.v.clamp(t.lo(), t.hi());
-        let once = |b: crate::numeric::Ball| {
-            let (lo, hi) = (b.lo() as f32, b.hi() as f32);
-            (lo == hi).then_some(lo)
-        };
-        if let (Some(x), Some(y), Some(z)) = (once(pb[0]), once(pb[1]), once(pb[2])) {
-            let p = Vec3::new(x, y, z);
-            let mid = DVec3::new(pb[0].v, pb[1].v, pb[2].v);
-            return BasicHit {
-                t: t64 as f32,
-                p,
-                phi: self.azimuth_at(p),
-                p_error: Some(reach(bx, p)),
-                p_world: Some(self.common.object_to_world.point_f64(mid).as_vec3()),
-            };
-        }
-        let mut p = o + d * t64;
-        if (d * t64).abs().max_element() > p.abs().max_element() {
-            (t64, p) = self.refine_f64(ray, t64, d);
-            t64 = t64.clamp(t.lo(), t.hi());
-        }
-        let q = self.surface.surface_point(p);
-        let p = q.as_vec3();
-        let inside = (0..3).all(|i| bx[i].lo <= p[i] && p[i] <= bx[i].hi);
-        let p = if inside {
-            p
-        } else {
-            Vec3::from_array(std::array::from_fn(|i| p[i].clamp(bx[i].lo, bx[i].hi)))
-        };
-        let phi = self.azimuth_at(p);
-        let err = reach(bx, p);
-        BasicHit {
-            t: t64 as f32,
-            p,
-            phi,
-            p_error: Some(err),
-            p_world: inside.then(|| self.common.object_to_world.point_f64(q).as_vec3()),
-        }
-    }
-
-    /// The azimuth of the object-space point `p` as the clipping measures it
-    /// (relative to the segment for the hyperboloid), or its plain azimuth
-    /// where `p` is clipped: a decided hit rounded onto a boundary.
-    fn azimuth_at(&self, p: Vec3) -> f32 {
-        self.surface
-            .clip(p)
-            .map_or_else(|| super::azimuth(p.x, p.y), |(_, phi)| phi)
-    }
-
-    /// The certified method's decisions, level by level: a ray far from
-    /// the whole shape is a miss before any coefficient is computed; then
-    /// the static level ([`Quadric::certified_static`]); what it leaves
-    /// undecided goes to the ball level ([`Quadric::certified_ball`]), and
-    /// what that leaves is [`Decided::Undecided`], for the reference.
-    fn certified_decide(&self, ray: &Ray, full: bool) -> Decided {
-        if self.reach.is_some_and(|b| misses_ball(ray, b)) {
-            return Decided::Miss;
-        }
-        if let Some(decided) = self.certified_static(ray, full) {
-            return decided;
-        }
-        self.certified_ball(ray, full)
-    }
-
-    /// Which level of the certified method decides `ray` (world space):
-    /// what the report counts as the escalation rates.
-    #[must_use]
-    pub fn certified_level(&self, ray: &Ray) -> CertifiedLevel {
-        if self.reach.is_some_and(|b| misses_ball(ray, b))
-            || self.certified_static(ray, true).is_some()
-        {
-            CertifiedLevel::Static
-        } else if matches!(self.certified_ball(ray, true), Decided::Undecided) {
-            CertifiedLevel::Reference
-        } else {
-            CertifiedLevel::Ball
-        }
-    }
-
-    /// The certified method's first level, on [`Mag`](crate::numeric::Mag)
-    /// numbers: the object-space ray as the ball level takes it (each
-    /// coordinate at `2⁻⁴⁶` of its magnitude or better), the coefficients,
-    /// the plain discriminant and the q-form roots in plain `f64`, each with
-    /// the magnitude that bounds its error a priori (`θ = 2⁻⁴⁰` of it; the
-    /// derivation is in [`crate::numeric::mag`]). The decisions are the
-    /// ball level's ([`Quadric::decide_roots`]) on those bounds. `None`
-    /// where one cannot be taken: a sign of `a` or of the discriminant
-    /// within its bound, a root quotient whose divisor is not known to
-    /// `2⁻²⁰` of itself, roots that may touch, a value out of the level's
-    /// range; the ball level then starts again from the ray.
-    ///
-    /// The values are the ball level's midpoints (the same `f64`
-    /// operations in the same order), so a ray both levels decide gets the
-    /// same answer from either.
-    fn certified_static(&self, ray: &Ray, full: bool) -> Option<Decided> {
-        use crate::numeric::{mag::THETA, Mag};
-        let w2o = self.common.world_to_object();
-        let o = w2o.point_ball_exact(ray.o.as_dvec3()).map(Mag::input);
-        let d = w2o.vector_ball_exact(ray.d.as_dvec3()).map(Mag::input);
-        let (t0, t1) = match self.surface.equation::<Mag>(o, d) {
-            Equation::None => return None,
-            Equation::Linear(t) => (t.ball(), t.ball()),
-            Equation::Quadratic { a, b, c } => {
-                if !(a.positive() || a.negative()) || !b.is_finite() || !c.is_finite() {
-                    return None;
-                }
-                let disc = b.sq() - Mag::of(4.0) * a * c;
-                if disc.negative() {
-                    return Some(Decided::Miss);
-                }
-                if !disc.positive() {
-                    return None;
-                }
-                let root = disc.sqrt();
-                let q = if b.v < 0.0 {
-                    Mag::of(-0.5) * (b - root)
-                } else {
-                    Mag::of(-0.5) * (b + root)
-                };
-                let (r0, r1) = ((q / a).ball(), (c / q).ball());
-                let (t0, t1) = if r0.v <= r1.v { (r0, r1) } else { (r1, r0) };
-                if !(t0.is_finite() && t1.is_finite() && t0.hi() < t1.lo()) {
-                    return None;
-                }
-                (t0, t1)
-            }
-        };
-        // the point box o + t·d on magnitudes; the ball's radius is θ·m
-        // exactly (a power of two), so `r / θ` gives back the magnitude
-        let bx = |t: crate::numeric::Ball| {
-            let t = Mag {
-                v: t.v,
-                m: t.r / THETA,
-            };
-            let at = |i: usize| (o[i] + t * d[i]).ball();
-            [at(0), at(1), at(2)]
-        };
-        let mid = |v: [Mag; 3]| DVec3::new(v[0].v, v[1].v, v[2].v);
-        match self.decide_roots(ray, (t0, t1), full, bx, (mid(o), mid(d))) {
-            Decided::Undecided => None,
-            decided => Some(decided),
-        }
-    }
-
-    /// The certified method's second level, on `f64` balls
-    /// ([`Ball`](crate::numeric::Ball)) that hold the exact values: the
-    /// object-space ray through the `f64` inverse matrix with each entry's
-    /// error bounded
-    /// ([`Transform::f64_entry_radius`](crate::geometry::Transform::f64_entry_radius)),
-    /// the coefficients, the discriminant (`b² − 4ac`, and the rewritten
-    /// one of [`Surface::hb_discriminant`] only where that cannot decide the
-    /// sign) and the q-form roots. A
-    /// discriminant ball below 0 is a miss; one that reaches 0 (a tangent
-    /// or nearly so), an `a` ball holding 0 and roots whose balls overlap
-    /// leave the ray undecided, for the reference; so do the decisions of
-    /// [`Quadric::decide_roots`].
-    fn certified_ball(&self, ray: &Ray, full: bool) -> Decided {
-        use crate::numeric::Ball;
-        let w2o = self.common.world_to_object();
-        let o = w2o.point_ball_exact(ray.o.as_dvec3());
-        let d = w2o.vector_ball_exact(ray.d.as_dvec3());
-        let (t0, t1) = match self.surface.equation::<Ball>(o, d) {
-            Equation::None => return Decided::Undecided,
-            Equation::Linear(t) => (t, t),
-            Equation::Quadratic { a, b, c } => {
-                if !(a.is_finite() && b.is_finite() && c.is_finite()) || a.contains_zero() {
-                    return Decided::Undecided;
-                }
-                // the plain discriminant first (cheaper), the rewritten one
-                // (which does not cancel at far origins) where that cannot
-                // decide its sign
-                let plain = b.sq() - Ball::exact(4.0) * a * c;
-                let signed = |x: Ball| x.is_finite() && (x.hi() < 0.0 || x.lo() > 0.0);
-                let disc = if signed(plain) {
-                    plain
-                } else {
-                    match self.surface.hb_discriminant(o, d, a) {
-                        Some(hb) if signed(hb) => hb,
-                        _ => return Decided::Undecided,
-                    }
-                };
-                if disc.hi() < 0.0 {
-                    return Decided::Miss;
-                }
-                let root = disc.sqrt();
-                let q = if b.v < 0.0 {
-                    Ball::exact(-0.5) * (b - root)
-                } else {
-                    Ball::exact(-0.5) * (b + root)
-                };
-                let (r0, r1) = (q / a, c / q);
-                let (t0, t1) = if r0.v <= r1.v { (r0, r1) } else { (r1, r0) };
-                if !(t0.is_finite() && t1.is_finite() && t0.hi() < t1.lo()) {
-                    return Decided::Undecided;
-                }
-                (t0, t1)
-            }
-        };
-        let bx = |t: Ball| -> [Ball; 3] { [o[0] + t * d[0], o[1] + t * d[1], o[2] + t * d[2]] };
-        let mid = |v: [Ball; 3]| DVec3::new(v[0].v, v[1].v, v[2].v);
-        self.decide_roots(ray, (t0, t1), full, bx, (mid(o), mid(d)))
-    }
-
-    /// The decisions both levels take on their roots, balls that hold the
-    /// exact roots (one root twice for a plane), nearest first: a root
-    /// straddling 0 or `tmax` or an `f32` rounding boundary (so that a
-    /// decided `t` is the correct rounding), and a point box (`bx(t)`,
-    /// balls that hold the exact point `o + t·d` for every `t` in the ball,
-    /// rounded out to `f32`) straddling a clipping boundary
-    /// ([`Surface::clip_certain`])
-    /// leave the ray undecided. With `full` false (a shadow ray) a certain
-    /// hit is [`Decided::Occluded`]: no rounding check, no point. `mids`
-    /// are the object ray's `f64` origin and direction.
-    fn decide_roots(
-        &self,
-        ray: &Ray,
-        (t0, t1): (crate::numeric::Ball, crate::numeric::Ball),
-        full: bool,
-        bx: impl Fn(crate::numeric::Ball) -> [crate::numeric::Ball; 3],
-        mids: (DVec3, DVec3),
-    ) -> Decided {
-        let tmax = f64::from(ray.tmax);
-        let candidates = if t0 == t1 { &[t0][..] } else { &[t0, t1][..] };
-        for &t in candidates {
-            if !t.is_finite() {
-                return Decided::Undecided;
-            }
-            if t.hi() <= 0.0 {
-                continue;
-            }
-            if t.lo() <= 0.0 {
-                return Decided::Undecided;
-            }
-            if t.lo() > tmax {
-                return Decided::Miss;
-            }
-            if t.hi() > tmax {
-                return Decided::Undecided;
-            }
-            // a ball that straddles an f32 rounding boundary: only the
-            // exact t can say which f32 is the correct rounding
-            if full && t.lo() as f32 != t.hi() as f32 {
-                return Decided::Undecided;
-            }
-            let pb = bx(t);
-            let bx = [pb[0].interval(), pb[1].interval(), pb[2].interval()];
-            match self.surface.clip_certain(bx) {
-                None => return Decided::Undecided,
-                Some(true) => continue,
-                Some(false) if !full => return Decided::Occluded,
-                Some(false) => {
-                    let h = self.certified_values(ray, (t, mids.0, mids.1), pb, bx);
-                    return Decided::Hit(h);
-                }
-            }
-        }
-        Decided::Miss
-    }
-
-    /// The certified method's answer for a ray its fast path left
-    /// undecided: the reference's hit (`t`, the world point, correctly
-    /// rounded; the object point from it in `f64`). Without the reference
-    /// (feature `reference` off), or where it cannot decide, the `f64`
-    /// method's.
-    fn certified_escalated(&self, ray: &Ray) -> Option<BasicHit> {
-        super::note_certified_escalation();
-        #[cfg(feature = "reference")]
-        if let Some(Ok(answer)) =
-            super::reference_shape_in(self).map(|q| super::quadric_reference::exact(self, q, ray))
-        {
-            let (hit, _) = answer?;
-            let pw = hit.dg.p;
-            let p = self
-                .common
-                .world_to_object()
-                .point_f64(pw.as_dvec3())
-                .as_vec3();
-            let phi = self.azimuth_at(p);
-            return Some(BasicHit {
-                t: hit.t,
-                p,
-                phi,
-                p_error: None,
-                p_world: Some(pw),
-            });
-        }
-        self.basic_f64(ray)
-    }
-
     /// pbrt-v4's style: the object-space ray, the coefficients and the roots
     /// as intervals (which contain the exact values); a root counts only when
     /// its whole interval is in `(0, tmax]`. The point is computed from the
@@ -1089,83 +797,6 @@ pub(crate) fn nearer(p: DVec3, a: DVec3, b: DVec3) -> DVec3 {
     }
 }
 
-/// Three-valued "or": certainly true if either is, certainly false if both
-/// are, else undecided.
-pub(crate) fn or3(a: Option<bool>, b: Option<bool>) -> Option<bool> {
-    match (a, b) {
-        (Some(true), _) | (_, Some(true)) => Some(true),
-        (Some(false), Some(false)) => Some(false),
-        _ => None,
-    }
-}
-
-/// Whether `x < bound` for every point of `x` (`Some(true)`), for none
-/// (`Some(false)`), or undecided.
-pub(crate) fn below(x: Interval, bound: f32) -> Option<bool> {
-    if x.hi < bound {
-        Some(true)
-    } else if x.lo >= bound {
-        Some(false)
-    } else {
-        None
-    }
-}
-
-/// Whether `x > bound` for every point of `x`, for none, or undecided.
-pub(crate) fn above(x: Interval, bound: f32) -> Option<bool> {
-    if x.lo > bound {
-        Some(true)
-    } else if x.hi <= bound {
-        Some(false)
-    } else {
-        None
-    }
-}
-
-/// Whether the azimuth `φ = atan2(y, x)` in `[0, 2π)` exceeds `phimax` for
-/// every point of the box `x × y`, for none, or undecided. A `phimax` of at
-/// least 2π clips nothing. Otherwise the box must not touch the origin nor
-/// cross the positive x axis (where `φ` jumps from 2π to 0); its azimuths
-/// then lie between those of its corners, computed in `f64` from exact
-/// inputs (libm's `atan2` is within an ulp or two of `f64`), compared with a
-/// margin of `2⁻⁴⁰`.
-pub(crate) fn phi_over(x: Interval, y: Interval, phimax: f32) -> Option<bool> {
-    let pm = f64::from(phimax);
-    if pm >= std::f64::consts::TAU {
-        return Some(false);
-    }
-    if (x.contains_zero() && y.contains_zero()) || (y.contains_zero() && x.hi > 0.0) {
-        return None;
-    }
-    let (mut lo, mut hi) = (f64::INFINITY, f64::NEG_INFINITY);
-    for xv in [x.lo, x.hi] {
-        for yv in [y.lo, y.hi] {
-            let mut a = f64::from(yv).atan2(f64::from(xv));
-            if a < 0.0 {
-                a += std::f64::consts::TAU;
-            }
-            lo = lo.min(a);
-            hi = hi.max(a);
-        }
-    }
-    let m = 2f64.powi(-40);
-    if lo > pm + m {
-        Some(true)
-    } else if hi < pm - m {
-        Some(false)
-    } else {
-        None
-    }
-}
-
-/// Per axis, the distance from `p` to the far side of the box `bx`, rounded
-/// up: a bound on `|p − x|` for every `x` in the box.
-fn reach(bx: [Interval; 3], p: Vec3) -> Vec3 {
-    Vec3::from_array(std::array::from_fn(|i| {
-        crate::numeric::next_up((bx[i].hi - p[i]).max(p[i] - bx[i].lo).max(0.0))
-    }))
-}
-
 /// The Weingarten equations: ∂n/∂u and ∂n/∂v from the first (E, F, G) and
 /// second (e, f, g) fundamental forms. Zero where `EG − F² = 0`.
 fn weingarten(
@@ -1186,142 +817,6 @@ fn weingarten(
     let dndu = dpdu * ((f2 * f1 - e2 * g1) * inv) + dpdv * ((e2 * f1 - f2 * e1) * inv);
     let dndv = dpdu * ((g2 * f1 - f2 * g1) * inv) + dpdv * ((f2 * f1 - g2 * e1) * inv);
     (dndu.as_vec3(), dndv.as_vec3())
-}
-
-impl<S: Surface> Quadric<S> {
-    /// A per-axis bound, in object space, for spawning rays off the world
-    /// point `p_world` that any `f32` or `f64` method found (pbrt-v3's
-    /// `pError`, which those methods do not carry), at the object point `p`
-    /// it maps to in `f64`. Three parts, each rounded up:
-    ///
-    /// 1. **Distance to the surface**: `|p − q|` for the nearby surface point
-    ///    `q` of [`Surface::surface_point`], plus `2⁻⁴⁰` of the shape's size
-    ///    for `q`'s own `f64` error. The box `p ± (1.)` holds `q`, a point of
-    ///    the surface, so an origin moved off `p` along the normal by the
-    ///    box's extent ([`spawn_ray`](crate::geometry::spawn_ray)) lies on
-    ///    the normal's side of the tangent plane at `q`: for the convex
-    ///    quadrics, outside the solid.
-    /// 2. **The `f32` equation's resolution**: a spawned ray is intersected
-    ///    again by an `f32` method, whose constant term `c = F(o)` (the
-    ///    implicit function at the ray's origin) carries its own rounding; an
-    ///    origin closer to the surface than that error can land on the wrong
-    ///    side of the zero set the method sees, and the near root change
-    ///    sign: a self-hit. `c` is evaluated at `p` in interval arithmetic
-    ///    ([`Surface::equation`] with [`Interval`]): the interval holds both
-    ///    the exact `F(p)` and the `f32` evaluation (each `f32` operation
-    ///    rounds to nearest, inside the outward-rounded interval of the same
-    ///    operation), so its width over `|∇F(p)|` (the `b` coefficient of the
-    ///    ray `p + t·eᵢ` is `∂F/∂xᵢ`, in `f64`) bounds how far the two zero
-    ///    sets are apart near `p` (`√width` where `|∇F|² ≤ width`, at and
-    ///    next to a double point such as a cone's apex). Added on every
-    ///    axis (the offset along a unit normal `n` is then at least this, as
-    ///    `|n|₁ ≥ 1`). Zero for the disk: `h − o_z` keeps its sign in any
-    ///    rounding.
-    ///
-    /// Each part is needed: pbrt-v3's reintersection test at its ranges
-    /// (tests/reintersect.rs; docs/precision-pitfalls.md, "Self-intersection
-    /// on every quadric") finds self-hits without part 2 on the hyperboloid
-    /// and without part 3 on a placed cylinder, and none with all three.
-    /// 3. **The world-to-object transform of the spawned origin**, in `f32`:
-    ///    `γ₃ (Σⱼ |mᵢⱼ pⱼ| + |mᵢ₃|)` on axis `i` for the world point `p_w`
-    ///    (zero under the identity).
-    ///
-    /// Returns the object point and the bound; `None` where any part is not
-    /// finite.
-    #[must_use]
-    pub fn object_spawn_error(&self, p_world: Vec3) -> Option<(Vec3, Vec3)> {
-        let w2o = self.common.world_to_object();
-        let p64 = w2o.point_f64(p_world.as_dvec3());
-        let p = p64.as_vec3();
-        let q = self.surface.surface_point(p64);
-        let b = self.surface.object_bound();
-        let size = f64::from(b.min.abs().max(b.max.abs()).max_element());
-        let slack = size * 2f64.powi(-40);
-        let resolution = self.f32_resolution(p)?;
-        // the f32 transform of a new origin (part 3), and the f64 one that
-        // took the world point to `p64` here (2⁻²⁹ of it: f64's unit
-        // roundoff over f32's)
-        let transform = w2o.point_error_f32(p_world) * (1.0 + 2f32.powi(-29));
-        let e = Vec3::from_array(std::array::from_fn(|i| {
-            crate::numeric::f32_up(
-                (p64[i] - q[i]).abs() + slack + resolution + f64::from(transform[i]),
-            )
-        }));
-        e.is_finite().then_some((p, e))
-    }
-
-    /// [`Quadric::object_spawn_error`] as a world-space box about the world
-    /// point: the object box `p ± e` through the object-to-world transform
-    /// in interval arithmetic, measured from `p_world`.
-    #[must_use]
-    pub fn world_spawn_error(&self, p_world: Vec3) -> Option<Vec3> {
-        let (p, e) = self.object_spawn_error(p_world)?;
-        Some(self.world_box(p, e, p_world))
-    }
-
-    /// The world image of the object box `p ± e`, as a per-axis distance
-    /// from the world point `pw` (rounded up).
-    fn world_box(&self, p: Vec3, e: Vec3, pw: Vec3) -> Vec3 {
-        if let Some((c, w)) = self.common.object_to_world.point_box_f64(p, e) {
-            // the farther side of `c ± w` from `pw`, rounded up (the
-            // subtraction's own rounding, `u` of it, charged twice)
-            let far = (c - pw.as_dvec3()).abs() + w;
-            let far = far * (1.0 + f64::EPSILON);
-            return Vec3::new(
-                crate::numeric::f32_up(far.x),
-                crate::numeric::f32_up(far.y),
-                crate::numeric::f32_up(far.z),
-            );
-        }
-        let bx: [Interval; 3] = std::array::from_fn(|i| Interval {
-            lo: crate::numeric::next_down(p[i] - e[i]),
-            hi: crate::numeric::next_up(p[i] + e[i]),
-        });
-        let w = self.common.object_to_world.point_interval(bx);
-        reach(w, pw)
-    }
-
-    /// Part 2 of [`Quadric::object_spawn_error`]: the width of the interval `c` at
-    /// `p` over `|∇F(p)|`.
-    fn f32_resolution(&self, p: Vec3) -> Option<f64> {
-        let o = [
-            Interval::exact(p.x),
-            Interval::exact(p.y),
-            Interval::exact(p.z),
-        ];
-        let zero = [Interval::exact(0.0); 3];
-        let c = match self.surface.equation::<Interval>(o, zero) {
-            Equation::Quadratic { c, .. } => c,
-            Equation::None | Equation::Linear(_) => return Some(0.0),
-        };
-        let grad = DVec3::from_array(std::array::from_fn(|i| {
-            let mut e = [0.0f64; 3];
-            e[i] = 1.0;
-            match self.surface.equation::<f64>(p.as_dvec3().to_array(), e) {
-                Equation::Quadratic { b, .. } => b,
-                Equation::None | Equation::Linear(_) => 0.0,
-            }
-        }));
-        let width = f64::from(c.hi) - f64::from(c.lo);
-        if width == 0.0 {
-            return Some(0.0);
-        }
-        // Where the gradient vanishes (a cone's apex, a waistless
-        // hyperboloid's) the first-order bound does not hold; near such a
-        // double point `F` grows with the square of the distance (its
-        // quadratic terms have coefficient 1 in x and y), so the zero sets
-        // part by about `√width`, where `width / |∇F|` overstates it: the
-        // smaller of the two is charged (`width / |∇F|` wherever
-        // `|∇F|² > width`, which is everywhere but the double point's
-        // neighbourhood).
-        let g = grad.length();
-        let r = if g * g > width {
-            width / g
-        } else {
-            width.sqrt()
-        };
-        r.is_finite().then_some(r)
-    }
 }
 
 impl<S: Surface> Shape for Quadric<S> {

@@ -9,16 +9,16 @@
 use glam::Vec3;
 use ulpray_reference::{intersect, Answer, Query, RayIn, ReferenceError, Rounded, ShapeIn};
 
-use super::{Shape, ShapeId};
 use crate::geometry::Ray;
 use crate::interaction::{DifferentialGeometry, Hit};
+use crate::shapes::{Shape, ShapeId};
 
 /// A quadric's stored `f32` parameters as the reference takes them; `None`
 /// for a shape that is not a quadric. The one place the two paths' shape
 /// descriptions meet (the adapter's judge, the csg shape's exact crossings).
 #[must_use]
 pub fn reference_shape_in(shape: &dyn Shape) -> Option<ShapeIn> {
-    use super::ShapeKind;
+    use crate::shapes::ShapeKind;
     Some(match shape.kind() {
         ShapeKind::Sphere(q) => {
             let s = q.surface();

@@ -1,12 +1,15 @@
 use glam::{DVec3, Vec3};
 
-use super::quadric::{above, below, or3, phi_over};
-use super::quadric::{nearer, radial};
-use super::{azimuth, cos_sin, degenerate, finite, phimax_radians, Equation, Local, Surface};
-use super::{Quadric, ShapeError, ShapeKind, ShapeSite};
+use super::clip::{above, below, or3, phi_over};
+use super::Quadric;
+use super::{nearer, radial};
 use crate::geometry::Bounds3;
 use crate::numeric::{Interval, Real};
 use crate::params::{ParamSet, SceneError};
+use crate::shapes::{
+    azimuth, cos_sin, degenerate, finite, phimax_radians, Equation, Local, Surface,
+};
+use crate::shapes::{ShapeError, ShapeKind, ShapeSite};
 
 /// A cone with its base circle of radius `radius` at z = 0 and its apex at
 /// z = `height`, `0 <= φ <= phimax`. `u = φ/phimax`, `v = z/height`.

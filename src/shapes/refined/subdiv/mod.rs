@@ -5,6 +5,10 @@
 
 pub mod butterfly;
 pub mod catmull_clark;
+#[cfg(feature = "reference")]
+pub mod certified;
+#[cfg(feature = "reference")]
+pub mod exact;
 mod level;
 mod loop_scheme;
 pub mod topology;
@@ -20,7 +24,7 @@ use crate::shapes::ShapeSite;
 
 /// The certified method's answer on a subdivision surface's refined mesh
 /// `data`: searched on the exactly refined mesh the reference judges
-/// ([`crate::verify`]'s exact search), so that `t` and the point are
+/// ([`certified`]), so that `t` and the point are
 /// correctly rounded for it. `None` for any other method or shape, without
 /// the reference, or where the shape has no exact mesh in the mesh's
 /// numbering: the mesh's own search then answers.
@@ -32,7 +36,7 @@ pub(crate) fn certified_exact(
 ) -> Option<Option<crate::interaction::Hit>> {
     #[cfg(feature = "reference")]
     if is_subdivision(shape, method) {
-        return crate::exact::search::intersect(shape, data, ray);
+        return certified::intersect(shape, data, ray);
     }
     let _ = (shape, data, ray, method);
     None
@@ -47,7 +51,7 @@ pub(crate) fn certified_exact_p(
 ) -> Option<bool> {
     #[cfg(feature = "reference")]
     if is_subdivision(shape, method) {
-        return crate::exact::search::intersect_p(shape, data, ray);
+        return certified::intersect_p(shape, data, ray);
     }
     let _ = (shape, data, ray, method);
     None

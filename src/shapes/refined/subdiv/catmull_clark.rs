@@ -11,8 +11,8 @@ use crate::geometry::{Bounds3, Ray, Transform};
 use crate::interaction::{DifferentialGeometry, Hit};
 use crate::method::Method;
 use crate::params::{ParamSet, SceneError};
-use crate::shapes::mesh_data::{MeshData, MeshInput};
-use crate::shapes::triangle::shading_at;
+use crate::shapes::mesh::mesh_data::{MeshData, MeshInput};
+use crate::shapes::mesh::triangle::shading_at;
 use crate::shapes::{Shape, ShapeCommon, ShapeError, ShapeKind, ShapeSite};
 
 /// A polygon mesh: each face's vertex indices.

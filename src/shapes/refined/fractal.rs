@@ -14,14 +14,14 @@ use std::sync::{Arc, OnceLock};
 use glam::Vec3;
 
 use super::heightfield::{Heightfield, HeightfieldIntersector};
-use super::mesh_data::{MeshData, MeshInput};
 use super::subdiv::{level_param, LevelLimits, LevelOfDetail};
-use super::triangle::shading_at;
-use super::{Shape, ShapeCommon, ShapeError, ShapeKind, ShapeSite};
 use crate::geometry::{Bounds3, Ray, Transform};
 use crate::interaction::{DifferentialGeometry, Hit};
 use crate::method::Method;
 use crate::params::{ParamSet, SceneError};
+use crate::shapes::mesh::mesh_data::{MeshData, MeshInput};
+use crate::shapes::mesh::triangle::shading_at;
+use crate::shapes::{Shape, ShapeCommon, ShapeError, ShapeKind, ShapeSite};
 
 /// The deepest Menger sponge: depth 5 is about 13 million triangles
 /// (2·20⁵ + 4·8⁵ faces); depth 6 would be 256 million.
@@ -231,12 +231,12 @@ impl Shape for Menger {
     /// through a BVH instead).
     fn intersect(&self, ray: &Ray, method: Method) -> Option<Hit> {
         let data = self.refined().ok()?;
-        super::mesh::intersect_all(data, ray, method)
+        crate::shapes::mesh::intersect_all(data, ray, method)
     }
 
     fn intersect_p(&self, ray: &Ray, method: Method) -> bool {
         self.refined()
-            .is_ok_and(|data| super::mesh::any_hit(data, ray, method))
+            .is_ok_and(|data| crate::shapes::mesh::any_hit(data, ray, method))
     }
 
     /// The refined mesh's world-space area (refining it, if no ray has yet).

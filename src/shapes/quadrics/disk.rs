@@ -1,11 +1,14 @@
 use glam::{DVec3, Vec3};
 
-use super::quadric::{or3, phi_over};
-use super::{azimuth, cos_sin, degenerate, finite, phimax_radians, Equation, Local, Surface};
-use super::{Quadric, ShapeError, ShapeKind, ShapeSite};
+use super::clip::{or3, phi_over};
+use super::Quadric;
 use crate::geometry::Bounds3;
 use crate::numeric::{Interval, Real};
 use crate::params::{ParamSet, SceneError};
+use crate::shapes::{
+    azimuth, cos_sin, degenerate, finite, phimax_radians, Equation, Local, Surface,
+};
+use crate::shapes::{ShapeError, ShapeKind, ShapeSite};
 
 /// A disk (or annulus) in the plane `z = height`, `innerradius <= ρ <= radius`,
 /// `0 <= φ <= phimax`, facing +z. `u = φ/phimax`, `v` runs from 0 at the rim to

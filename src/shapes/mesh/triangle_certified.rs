@@ -327,7 +327,7 @@ fn query(ray: &Ray, p: [Vec3; 3]) -> ulpray_reference::TriangleQuery {
 /// The exact rational test (the reference crate's).
 #[cfg(feature = "reference")]
 pub(crate) fn exact(ray: &Ray, p: [Vec3; 3]) -> Option<Exact> {
-    super::note_certified_escalation();
+    crate::shapes::note_certified_escalation();
     use ulpray_reference::{intersect_triangle, TriangleClass};
     let a = intersect_triangle(&query(ray, p)).ok()?;
     if !matches!(a.class, TriangleClass::Hit(_)) {
@@ -347,7 +347,7 @@ pub(crate) fn exact(ray: &Ray, p: [Vec3; 3]) -> Option<Exact> {
 /// the barycentrics.
 #[cfg(not(feature = "reference"))]
 pub(crate) fn exact(ray: &Ray, p: [Vec3; 3]) -> Option<Exact> {
-    super::note_certified_escalation();
+    crate::shapes::note_certified_escalation();
     use super::triangle_kernels::{checked, watertight};
     let hit = checked(ray, watertight(ray, p[0], p[1], p[2])?)?;
     Some(Exact {
@@ -454,7 +454,7 @@ pub(crate) fn order(ray: &Ray, p: [Vec3; 3], q: [Vec3; 3]) -> Ordering {
 
 #[cfg(feature = "reference")]
 fn exact_order(ray: &Ray, p: [Vec3; 3], q: [Vec3; 3]) -> Ordering {
-    super::note_certified_escalation();
+    crate::shapes::note_certified_escalation();
     let t = |v: [Vec3; 3]| {
         ulpray_reference::intersect_triangle(&query(ray, v))
             .ok()

@@ -1,11 +1,14 @@
 use glam::{DVec3, Vec3};
 
-use super::quadric::{above, below, or3, phi_over};
-use super::{azimuth, cos_sin, degenerate, finite, phimax_radians, Equation, Local, Surface};
-use super::{Quadric, ShapeError, ShapeKind, ShapeSite};
+use super::clip::{above, below, or3, phi_over};
+use super::Quadric;
 use crate::geometry::{Bounds3, Ray};
 use crate::numeric::{Interval, Real};
 use crate::params::{ParamSet, SceneError};
+use crate::shapes::{
+    azimuth, cos_sin, degenerate, finite, phimax_radians, Equation, Local, Surface,
+};
+use crate::shapes::{ShapeError, ShapeKind, ShapeSite};
 
 fn dot<T: Real>(u: [T; 3], v: [T; 3]) -> T {
     u[0] * v[0] + u[1] * v[1] + u[2] * v[2]

@@ -1,14 +1,18 @@
+//! `Shape "heightfield"`: a grid of heights over the unit square, traced
+//! as its triangles, either through the mesh BVH or by walking the cells a
+//! ray crosses ([`HeightfieldIntersector`]).
+
 use std::sync::{Arc, OnceLock};
 
 use glam::{DVec3, Vec2, Vec3};
 
-use super::mesh_data::{MeshData, MeshInput};
-use super::triangle::{shading_at, unit_scaled_search, Nearest, RayTest};
-use super::{Shape, ShapeCommon, ShapeError, ShapeKind, ShapeSite};
 use crate::geometry::{Bounds3, Ray, Transform};
 use crate::interaction::{DifferentialGeometry, Hit};
 use crate::method::Method;
 use crate::params::{ParamSet, SceneError};
+use crate::shapes::mesh::mesh_data::{MeshData, MeshInput};
+use crate::shapes::mesh::triangle::{shading_at, unit_scaled_search, Nearest, RayTest};
+use crate::shapes::{Shape, ShapeCommon, ShapeError, ShapeKind, ShapeSite};
 
 /// How the scene traces a height field.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]

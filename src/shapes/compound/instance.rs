@@ -25,11 +25,11 @@ use std::sync::{Arc, OnceLock};
 
 use glam::DMat4;
 
-use super::{Shape, ShapeCommon, ShapeError, ShapeKind, ShapeSite};
 use crate::geometry::{Bounds3, Ray, Transform};
 use crate::interaction::Hit;
 use crate::method::Method;
 use crate::params::{Loc, ParamSet};
+use crate::shapes::{Shape, ShapeCommon, ShapeError, ShapeKind, ShapeSite};
 
 /// One shape of a prototype, as written.
 #[derive(Debug)]
@@ -127,7 +127,7 @@ impl Instance {
         for p in &self.prototype.shapes {
             let o2w = Transform::from_f64(self.to_world * p.object_to_instance)
                 .map_err(|e| fail(p.loc, e.to_string()))?;
-            let build = super::builder(&p.ty)
+            let build = crate::shapes::builder(&p.ty)
                 .ok_or_else(|| fail(p.loc, format!("no shape type \"{}\"", p.ty)))?;
             let mut site = ShapeSite {
                 name: &p.ty,
