@@ -14,6 +14,7 @@ use ulpray::embree::{Device, EmbreeScene, SceneConfig};
 use ulpray::geometry::Ray;
 use ulpray::scene::{parse_source, Scene};
 use ulpray::shapes::LoopSubdiv;
+use ulpray::shapes::Refines;
 use ulpray::{Method, Shape, ShapeKind};
 
 /// killeroo-simple.pbrt with its killeroos at `levels`.
@@ -33,7 +34,7 @@ fn control(s: &Scene) -> &LoopSubdiv {
     s.primitives
         .iter()
         .find_map(|p| match p.shape.kind() {
-            ShapeKind::LoopSubdiv(l) => Some(l),
+            ShapeKind::Refined(ulpray::shapes::RefinedRef::LoopSubdiv(l)) => Some(l),
             _ => None,
         })
         .unwrap()

@@ -41,7 +41,7 @@ fn family(name: &str) -> Work {
     let kinds: Vec<Kind> = if f.is_triangle() {
         vec![Kind::Mesh]
     } else {
-        Kind::ALL.to_vec()
+        Kind::QUADRICS.to_vec()
     };
     let mut work = Vec::new();
     for k in kinds {

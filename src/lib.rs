@@ -1,19 +1,25 @@
 //! ulpray: the shape layer of a physically based ray tracer, where every answer
 //! can be checked.
 //!
-//! The tour, in the order data flows:
+//! The modules by layer, from the bottom up (each imports only from its own
+//! layer and those below; docs/architecture.md has the table and the check):
+//! - base: [`numeric`] (the quadratic solvers, ulps, certified bounds, balls
+//!   and intervals), [`params`] (parameter lists with their positions),
+//!   [`input`] (bounded readers), [`method`] (the methods by name, [`Method`]).
 //! - [`geometry`]: [`Ray`], [`Bounds3`], [`Transform`] on glam's `f32` vectors.
-//! - [`numeric`]: the quadratic solvers, by name ([`Method`]), and ulp helpers.
 //! - [`interaction`]: [`ShapeId`] and the [`DifferentialGeometry`] at a hit.
-//! - [`params`]: parameter lists of scene files, with their positions.
-//! - [`shapes`]: the [`Shape`] interface (bounds, intersect, intersect_p, area,
-//!   refine, shading geometry), its typed view [`ShapeKind`], and the shapes:
-//!   the six quadrics and triangle meshes, each built from its parameter list.
-//! - [`shape`]: [`Primitive`] (a shape with its material), and the interface
-//!   re-exported.
 //! - [`accel`]: a BVH whose ray–box test never loses a hit.
-//! - [`scene`]: pbrt-v3 scene files.
-//! - [`render`]: camera, direct lighting, output modes.
+//! - [`shapes`] and [`shape`]: the [`Shape`] interface (bounds, intersect,
+//!   intersect_p, area, shading geometry), its typed view [`ShapeKind`], and
+//!   every shape by family: the six quadrics, triangle meshes, the shapes
+//!   that refine into a mesh (height fields, NURBS, subdivision surfaces,
+//!   fractals), CSG and instances, point clouds; [`Primitive`], a shape with
+//!   its material.
+//! - [`exact`]: from any placed shape to the reference crate's exact answer.
+//! - [`scene`]: pbrt-v3 scene files, the camera, lazy refinement.
+//! - [`render`], [`embree`], [`trace`], [`shard`], [`backend`]: the renderer,
+//!   Embree 3, the trace contract's CSV, shards of long runs, the backends.
+//! - [`verify`]: the catalog of stiff cases, the report, the generated docs.
 //!
 //! With `default-features = false` the library depends on glam alone.
 //!

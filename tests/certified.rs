@@ -29,7 +29,7 @@ fn level(shape: &dyn Shape, ray: &Ray) -> CertifiedLevel {
 fn certified_agrees_with_the_reference_on_every_quadric_family() {
     let (mut by_static, mut by_balls, mut escalated, mut hits) = (0, 0, 0, 0);
     for family in Family::ALL {
-        for kind in Kind::ALL {
+        for kind in Kind::QUADRICS {
             for c in generate(family, kind, 150, 7) {
                 let Ok(exact) = reference(c.shape.as_ref(), &c.ray) else {
                     continue;
@@ -184,7 +184,7 @@ fn each_undecided_branch_goes_to_the_reference() {
 #[test]
 fn the_random_family_never_needs_the_reference() {
     let (mut all, mut by_static) = (0, 0);
-    for kind in Kind::ALL {
+    for kind in Kind::QUADRICS {
         for c in generate(Family::Random, kind, 200, 3) {
             let l = level(c.shape.as_ref(), &c.ray);
             assert_ne!(l, CertifiedLevel::Reference, "{}: {:?}", kind.name(), c.ray);

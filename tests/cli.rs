@@ -683,7 +683,7 @@ fn report_figures_are_reproduced_through_trace() {
             }
         }
         let m: ulpray::Method = method.parse().unwrap();
-        let s = pooled_stats(family, &Kind::ALL, m, rays, seed);
+        let s = pooled_stats(family, &Kind::QUADRICS, m, rays, seed);
         assert_eq!(
             hit_miss,
             s.hit_miss,

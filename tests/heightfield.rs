@@ -39,7 +39,7 @@ fn terrain(scene: &Scene) -> (usize, &Heightfield) {
         .iter()
         .enumerate()
         .find_map(|(i, p)| match p.shape.kind() {
-            ShapeKind::Heightfield(h) => Some((i, h)),
+            ShapeKind::Refined(ulpray::shapes::RefinedRef::Heightfield(h)) => Some((i, h)),
             _ => None,
         })
         .expect("a heightfield")

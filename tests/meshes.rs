@@ -435,9 +435,12 @@ fn instanced_sponge_splits_its_seams_far_from_the_origin() {
                 }
             };
             for pr in &scene.primitives {
-                match pr.shape.refine_shapes() {
-                    Ok(c) => c.shapes.iter().for_each(|s| add(&s.refine().unwrap())),
-                    Err(_) => add(&pr.shape.refine().unwrap()),
+                match pr.shape.kind() {
+                    ulpray::ShapeKind::Instance(i) => {
+                        let c = i.children().unwrap();
+                        c.shapes.iter().for_each(|s| add(&s.refine().unwrap()));
+                    }
+                    _ => add(&pr.shape.refine().unwrap()),
                 }
             }
             let n = at_point.values().filter(|v| v.len() > 1).count();

@@ -12,7 +12,7 @@ use ulpray::geometry::{build, Ray, Transform};
 use ulpray::render::Camera;
 use ulpray::scene::LazyAggregate;
 use ulpray::scene::{parse_file, parse_source, Scene};
-use ulpray::shapes::{Dicing, KnotVector, Nurbs, NurbsIntersector};
+use ulpray::shapes::{Dicing, KnotVector, Nurbs, NurbsIntersector, Refines};
 use ulpray::verify::catalog::Rng;
 use ulpray::verify::scene_reference;
 use ulpray::verify::ulp_f32;
@@ -126,7 +126,7 @@ fn tessellation_vertices_are_within_a_measured_bound_of_the_exact_surface() {
     let scene = houdini();
     let mut cube = 0.0f64;
     for p in &scene.primitives {
-        if let ShapeKind::Nurbs(n) = p.shape.kind() {
+        if let ShapeKind::Refined(ulpray::shapes::RefinedRef::Nurbs(n)) = p.shape.kind() {
             cube = cube.max(vertex_ulps(n));
         }
     }
@@ -283,7 +283,7 @@ fn the_houdini_cube_through_every_path() {
         6
     );
     for p in &scene.primitives {
-        if let ShapeKind::Nurbs(n) = p.shape.kind() {
+        if let ShapeKind::Refined(ulpray::shapes::RefinedRef::Nurbs(n)) = p.shape.kind() {
             let (us, vs) = n.dicing().unwrap();
             assert_eq!((us.len(), vs.len()), (30, 30));
             assert_eq!(p.shape.refine().unwrap().tris.len(), 1682);

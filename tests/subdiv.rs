@@ -9,6 +9,7 @@ use ulpray::geometry::Transform;
 use ulpray::scene::{parse_file, parse_source};
 use ulpray::shapes::refined::subdiv::topology::{Ring, Topology};
 use ulpray::shapes::refined::subdiv::{BoundaryLimit, Level, LoopBeta, LoopSubdiv};
+use ulpray::shapes::Refines;
 use ulpray::{Method, Ray, Shape, ShapeCommon, ShapeId, ShapeKind};
 
 fn loop_of(indices: &[i64], p: Vec<Vec3>, levels: u32, boundary: BoundaryLimit) -> LoopSubdiv {
@@ -137,7 +138,7 @@ fn normals_follow_the_winding() {
         .enumerate()
         .find(|(_, p)| p.shape.name() == "loopsubdiv")
         .unwrap();
-    let ShapeKind::LoopSubdiv(l) = s.shape.kind() else {
+    let ShapeKind::Refined(ulpray::shapes::RefinedRef::LoopSubdiv(l)) = s.shape.kind() else {
         panic!("not a Loop surface")
     };
     assert_eq!(l.levels, 3);
@@ -157,7 +158,9 @@ fn normals_follow_the_winding() {
     // most vertices; its 270 boundary vertices sit at open ends)
     let dir = Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/data/pbrt-v3");
     let k = parse_source("WorldBegin Include \"geometry/killeroo.pbrt\"", "k", &dir).unwrap();
-    let ShapeKind::LoopSubdiv(kl) = k.primitives[0].shape.kind() else {
+    let ShapeKind::Refined(ulpray::shapes::RefinedRef::LoopSubdiv(kl)) =
+        k.primitives[0].shape.kind()
+    else {
         panic!("not a Loop surface")
     };
     assert!(signed_volume(kl) > 0.0);
@@ -290,7 +293,9 @@ fn loops_original_beta_is_available() {
     }
     let src = "WorldBegin\nShape \"loopsubdiv\" \"string beta\" \"loop\" \"integer levels\" 2 \"integer indices\" [0 2 1 0 1 3 0 3 2 1 2 3] \"point P\" [0 0 0 1 0 0 0 1 0 0 0 1]";
     let scene = parse_source(src, "t.pbrt", Path::new(".")).unwrap();
-    let ShapeKind::LoopSubdiv(l) = scene.primitives[0].shape.kind() else {
+    let ShapeKind::Refined(ulpray::shapes::RefinedRef::LoopSubdiv(l)) =
+        scene.primitives[0].shape.kind()
+    else {
         panic!()
     };
     assert_eq!(l.beta, LoopBeta::Loop);
@@ -303,7 +308,9 @@ fn loops_original_beta_is_available() {
 fn the_two_boundary_limits_on_the_killeroo() {
     let dir = Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/data/pbrt-v3");
     let k = parse_source("WorldBegin Include \"geometry/killeroo.pbrt\"", "k", &dir).unwrap();
-    let ShapeKind::LoopSubdiv(l) = k.primitives[0].shape.kind() else {
+    let ShapeKind::Refined(ulpray::shapes::RefinedRef::LoopSubdiv(l)) =
+        k.primitives[0].shape.kind()
+    else {
         panic!("not a Loop surface")
     };
     let (n, max, mean) = ulpray::verify::refined::boundary_limit_difference(l).unwrap();
@@ -387,7 +394,9 @@ fn every_f32_vertex_is_within_a_measured_bound_of_the_exact_subdivision() {
     }
     let dir = Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/data/pbrt-v3");
     let k = parse_source("WorldBegin Include \"geometry/killeroo.pbrt\"", "k", &dir).unwrap();
-    let ShapeKind::LoopSubdiv(kl) = k.primitives[0].shape.kind() else {
+    let ShapeKind::Refined(ulpray::shapes::RefinedRef::LoopSubdiv(kl)) =
+        k.primitives[0].shape.kind()
+    else {
         panic!("not a Loop surface")
     };
     let idx: Vec<i64> = kl.faces.iter().flatten().map(|&i| i as i64).collect();
@@ -436,7 +445,9 @@ fn butterfly(indices: &[i64], p: Vec<Vec3>, levels: u32) -> LoopSubdiv {
 fn butterfly_keeps_the_original_vertices_exactly() {
     let dir = Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/data/pbrt-v3");
     let k = parse_source("WorldBegin Include \"geometry/killeroo.pbrt\"", "k", &dir).unwrap();
-    let ShapeKind::LoopSubdiv(kl) = k.primitives[0].shape.kind() else {
+    let ShapeKind::Refined(ulpray::shapes::RefinedRef::LoopSubdiv(kl)) =
+        k.primitives[0].shape.kind()
+    else {
         panic!("not a Loop surface")
     };
     let idx: Vec<i64> = kl.faces.iter().flatten().map(|&i| i as i64).collect();
@@ -644,7 +655,9 @@ fn loops_original_beta_is_within_a_measured_bound_of_the_exact_subdivision() {
     }
     let dir = Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/data/pbrt-v3");
     let k = parse_source("WorldBegin Include \"geometry/killeroo.pbrt\"", "k", &dir).unwrap();
-    let ShapeKind::LoopSubdiv(kl) = k.primitives[0].shape.kind() else {
+    let ShapeKind::Refined(ulpray::shapes::RefinedRef::LoopSubdiv(kl)) =
+        k.primitives[0].shape.kind()
+    else {
         panic!("not a Loop surface")
     };
     let kidx: Vec<i64> = kl.faces.iter().flatten().map(|&i| i as i64).collect();
@@ -739,7 +752,8 @@ fn the_reference_judges_the_exactly_refined_mesh() {
             .filter(|p| {
                 matches!(
                     p.shape.kind(),
-                    ShapeKind::LoopSubdiv(_) | ShapeKind::CatmullClark(_)
+                    ShapeKind::Refined(ulpray::shapes::RefinedRef::LoopSubdiv(_))
+                        | ShapeKind::Refined(ulpray::shapes::RefinedRef::CatmullClark(_))
                 )
             })
             .map(|p| p.shape.clone())

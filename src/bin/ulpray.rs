@@ -1052,7 +1052,7 @@ fn write_docs(
     let kl = killeroo
         .as_ref()
         .and_then(|k| match k.primitives.first()?.shape.kind() {
-            ulpray::ShapeKind::LoopSubdiv(l) => Some(l),
+            ulpray::ShapeKind::Refined(ulpray::shapes::RefinedRef::LoopSubdiv(l)) => Some(l),
             _ => None,
         });
     let boundary = kl.and_then(ulpray::verify::refined::boundary_limit_difference);

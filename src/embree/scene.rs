@@ -18,7 +18,7 @@ use crate::interaction::{DifferentialGeometry, Hit};
 use crate::render::Tracer;
 use crate::scene::Scene;
 use crate::shape::{Shape, ShapeId, ShapeKind};
-use crate::shapes::{Heightfield, MeshData, Triangle};
+use crate::shapes::{Heightfield, MeshData, QuadricRef, RefinedRef, Refines, Triangle};
 
 /// One Embree geometry: the scene's primitive it belongs to, the number its
 /// primitives start at inside that primitive (an instance's child), and the
@@ -194,8 +194,8 @@ impl<'a> EmbreeScene<'a> {
             }
             let full = |phimax: f32| phimax >= std::f32::consts::TAU;
             let point = match s.kind() {
-                ShapeKind::Instance(_) => {
-                    match s.refine_shapes() {
+                ShapeKind::Instance(i) => {
+                    match i.children() {
                         Ok(c) => {
                             for (child, first) in c.shapes.iter().zip(&c.first_prim).rev() {
                                 work.push((child.clone(), prim, offset + first));
@@ -231,8 +231,10 @@ impl<'a> EmbreeScene<'a> {
                     }
                     continue;
                 }
-                ShapeKind::Heightfield(h) if !config.heightfields_as_triangles && fits_grid(h) => {
-                    match s.refine() {
+                ShapeKind::Refined(RefinedRef::Heightfield(h))
+                    if !config.heightfields_as_triangles && fits_grid(h) =>
+                {
+                    match h.refine() {
                         Ok(data) => {
                             let (nu, nv) = h.size();
                             b.mask_next(alpha_mask(&data));
@@ -250,7 +252,9 @@ impl<'a> EmbreeScene<'a> {
                     }
                     continue;
                 }
-                ShapeKind::CatmullClark(cc) if config.subdivision_surfaces.is_some() => {
+                ShapeKind::Refined(RefinedRef::CatmullClark(cc))
+                    if config.subdivision_surfaces.is_some() =>
+                {
                     let c = &cc.control;
                     let o2w = s.common().object_to_world;
                     let world: Vec<Vec3> = c.p.iter().map(|&p| o2w.point(p)).collect();
@@ -270,14 +274,9 @@ impl<'a> EmbreeScene<'a> {
                     }
                     continue;
                 }
-                ShapeKind::TriangleMesh(_)
-                | ShapeKind::Heightfield(_)
-                | ShapeKind::Nurbs(_)
-                | ShapeKind::LoopSubdiv(_)
-                | ShapeKind::CatmullClark(_)
-                | ShapeKind::Menger(_)
-                | ShapeKind::FractalTerrain(_) => {
-                    match s.refine() {
+                // every other shape that refines: its triangles
+                ShapeKind::Refined(r) => {
+                    match r.refines().refine() {
                         Ok(data) => {
                             b.mask_next(alpha_mask(&data));
                             match b.triangles(&data.p, &data.tris) {
@@ -292,7 +291,7 @@ impl<'a> EmbreeScene<'a> {
                     }
                     continue;
                 }
-                ShapeKind::Sphere(q) => {
+                ShapeKind::Quadric(QuadricRef::Sphere(q)) => {
                     let sp = q.surface();
                     if sp.zmin <= -sp.radius && sp.zmax >= sp.radius && full(sp.phimax) {
                         Ok(Point::Sphere { radius: sp.radius })
@@ -300,7 +299,7 @@ impl<'a> EmbreeScene<'a> {
                         Err("a partial sphere")
                     }
                 }
-                ShapeKind::Disk(q) => {
+                ShapeKind::Quadric(QuadricRef::Disk(q)) => {
                     let d = q.surface();
                     (d.inner_radius == 0.0 && full(d.phimax))
                         .then_some(Point::Disk {
@@ -309,10 +308,12 @@ impl<'a> EmbreeScene<'a> {
                         })
                         .ok_or("a partial disk or an annulus")
                 }
-                ShapeKind::Cylinder(_)
-                | ShapeKind::Cone(_)
-                | ShapeKind::Paraboloid(_)
-                | ShapeKind::Hyperboloid(_) => {
+                ShapeKind::Quadric(
+                    QuadricRef::Cylinder(_)
+                    | QuadricRef::Cone(_)
+                    | QuadricRef::Paraboloid(_)
+                    | QuadricRef::Hyperboloid(_),
+                ) => {
                     unsupported.push((s.id(), s.name(), "Embree has no such geometry".into()));
                     continue;
                 }
@@ -441,8 +442,21 @@ impl<'a> EmbreeScene<'a> {
                 data,
                 shape,
             } => {
-                let ShapeKind::Heightfield(hf) = shape.kind() else {
-                    return None;
+                let hf = match shape.kind() {
+                    ShapeKind::Refined(RefinedRef::Heightfield(h)) => h,
+                    // only a height field is placed as a grid
+                    ShapeKind::Refined(
+                        RefinedRef::TriangleMesh(_)
+                        | RefinedRef::Nurbs(_)
+                        | RefinedRef::LoopSubdiv(_)
+                        | RefinedRef::CatmullClark(_)
+                        | RefinedRef::Menger(_)
+                        | RefinedRef::FractalTerrain(_),
+                    )
+                    | ShapeKind::Quadric(_)
+                    | ShapeKind::Surfels(_)
+                    | ShapeKind::Csg(_)
+                    | ShapeKind::Instance(_) => return None,
                 };
                 let k = grid_triangle(hf, data, h.u, h.v)?;
                 let tri = Triangle::new(data.clone(), k);
@@ -479,8 +493,13 @@ impl<'a> EmbreeScene<'a> {
                 offset,
                 shape,
             } => {
-                let ShapeKind::Surfels(sf) = shape.kind() else {
-                    return None;
+                let sf = match shape.kind() {
+                    ShapeKind::Surfels(sf) => sf,
+                    // only a point cloud is placed as discs
+                    ShapeKind::Quadric(_)
+                    | ShapeKind::Refined(_)
+                    | ShapeKind::Csg(_)
+                    | ShapeKind::Instance(_) => return None,
                 };
                 if (h.prim as usize) >= sf.data().len() {
                     return None;
@@ -495,9 +514,12 @@ impl<'a> EmbreeScene<'a> {
             } => {
                 let p = ray.at(h.t);
                 let dg = match shape.kind() {
-                    ShapeKind::Sphere(q) => q.surface_geometry(p),
-                    ShapeKind::Disk(q) => q.surface_geometry(p),
-                    _ => return None,
+                    ShapeKind::Quadric(q) => q.ops().surface_geometry(p),
+                    // only quadrics (full spheres and discs) are placed as points
+                    ShapeKind::Refined(_)
+                    | ShapeKind::Surfels(_)
+                    | ShapeKind::Csg(_)
+                    | ShapeKind::Instance(_) => return None,
                 };
                 (*prim, *offset, self.point_hit(h.t, dg))
             }

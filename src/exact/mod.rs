@@ -17,9 +17,7 @@ use crate::interaction::Hit;
 use crate::shape::{Shape, ShapeError, ShapeKind};
 pub use crate::shapes::mesh::reference::{mesh_reference_among, ExactHit, ExactVertices};
 pub use crate::shapes::quadrics::reference::{answer_hit, quadric_query};
-pub use crate::shapes::refined::subdiv::exact::{
-    catmull_clark_query, exact_mesh, loop_query, ExactMesh,
-};
+pub use crate::shapes::refined::subdiv::exact::{catmull_clark_query, loop_query, ExactMesh};
 use crate::shapes::MeshData;
 
 /// Why a reference answer could not be had.
@@ -49,7 +47,7 @@ impl std::error::Error for VerifyError {}
 /// exact triangle answers on the mesh the shape is traced as. Every shape
 /// that refines into a mesh is judged by that one path.
 #[derive(Clone, Debug)]
-pub enum Judge {
+pub enum Judge<'a> {
     /// A quadric: its stored `f32` parameters.
     Quadric(ShapeIn),
     /// A mesh, or the mesh a shape refines into.
@@ -62,43 +60,29 @@ pub enum Judge {
     Shapes(Vec<(Arc<dyn Shape>, u32)>),
     /// A point cloud: its world-space surfels, each the reference's exact
     /// oriented disc.
-    Surfels(Arc<crate::shapes::SurfelData>),
+    Surfels(&'a crate::shapes::Surfels),
     /// A csg shape: the same interval logic on its surfaces' exact
     /// crossings.
-    Csg,
+    Csg(&'a crate::shapes::Csg),
 }
 
 /// The judge of `shape` (refining it if it refines). Errors: a refinement
 /// that fails.
-pub fn judge(shape: &dyn Shape) -> Result<Judge, VerifyError> {
+pub fn judge(shape: &dyn Shape) -> Result<Judge<'_>, VerifyError> {
     match shape.kind() {
-        ShapeKind::Sphere(_)
-        | ShapeKind::Cylinder(_)
-        | ShapeKind::Disk(_)
-        | ShapeKind::Cone(_)
-        | ShapeKind::Paraboloid(_)
-        | ShapeKind::Hyperboloid(_) => crate::shapes::reference_shape_in(shape)
-            .map(Judge::Quadric)
-            .ok_or(VerifyError::Unsupported(shape.name())),
-        ShapeKind::LoopSubdiv(_) | ShapeKind::CatmullClark(_) => {
-            let data = shape.refine().map_err(VerifyError::Refinement)?;
-            Ok(match exact_mesh(shape, &data) {
+        ShapeKind::Quadric(q) => Ok(Judge::Quadric(crate::shapes::reference_shape_in(q))),
+        ShapeKind::Refined(r) => {
+            let r = r.refines();
+            let data = r.refine().map_err(VerifyError::Refinement)?;
+            Ok(match r.exact_mesh(&data) {
                 Some(e) => Judge::ExactMesh(e),
                 None => Judge::Mesh(data),
             })
         }
-        ShapeKind::TriangleMesh(_)
-        | ShapeKind::Heightfield(_)
-        | ShapeKind::Nurbs(_)
-        | ShapeKind::Menger(_)
-        | ShapeKind::FractalTerrain(_) => shape
-            .refine()
-            .map(Judge::Mesh)
-            .map_err(VerifyError::Refinement),
-        ShapeKind::Surfels(s) => Ok(Judge::Surfels(s.data().clone())),
-        ShapeKind::Csg(_) => Ok(Judge::Csg),
-        ShapeKind::Instance(_) => shape
-            .refine_shapes()
+        ShapeKind::Surfels(s) => Ok(Judge::Surfels(s)),
+        ShapeKind::Csg(c) => Ok(Judge::Csg(c)),
+        ShapeKind::Instance(i) => i
+            .children()
             .map(|c| {
                 Judge::Shapes(
                     c.shapes
@@ -125,8 +109,8 @@ pub fn shape_reference(shape: &dyn Shape, ray: &Ray) -> Result<Option<ExactHit>,
         Judge::Quadric(s) => crate::shapes::quadrics::reference::exact(shape, s, ray)
             .map_err(VerifyError::Reference)?
             .map(|(hit, t64)| ExactHit { t64, hit }),
-        Judge::Surfels(data) => surfels_reference(shape, &data, ray)?,
-        Judge::Csg => csg_reference(shape, ray)?,
+        Judge::Surfels(s) => surfels_reference(s, ray)?,
+        Judge::Csg(c) => csg_reference(c, ray)?,
         Judge::Shapes(children) => {
             let mut best: Option<ExactHit> = None;
             for (c, first) in children {
@@ -153,8 +137,8 @@ pub(crate) fn shape_occluded(shape: &dyn Shape, ray: &Ray) -> Result<bool, Verif
         Judge::Quadric(q) => intersect(&quadric_query(shape, q, ray))
             .map(|a| a.hit.is_some())
             .map_err(VerifyError::Reference),
-        Judge::Surfels(data) => Ok(surfels_reference(shape, &data, ray)?.is_some()),
-        Judge::Csg => Ok(csg_reference(shape, ray)?.is_some()),
+        Judge::Surfels(s) => Ok(surfels_reference(s, ray)?.is_some()),
+        Judge::Csg(c) => Ok(csg_reference(c, ray)?.is_some()),
         Judge::Shapes(children) => {
             for (c, _) in children {
                 if shape_occluded(c.as_ref(), ray)? {
@@ -168,10 +152,7 @@ pub(crate) fn shape_occluded(shape: &dyn Shape, ray: &Ray) -> Result<bool, Verif
 
 /// The nearest exact hit on a csg shape in `(0, tmax]`
 /// ([`crate::shapes::Csg::exact_hit`]).
-fn csg_reference(shape: &dyn Shape, ray: &Ray) -> Result<Option<ExactHit>, VerifyError> {
-    let ShapeKind::Csg(c) = shape.kind() else {
-        return Ok(None);
-    };
+fn csg_reference(c: &crate::shapes::Csg, ray: &Ray) -> Result<Option<ExactHit>, VerifyError> {
     Ok(c.exact_hit(ray)
         .map_err(|e| match e {
             crate::shapes::compound::csg::ExactError::Reference(r) => VerifyError::Reference(r),
@@ -186,10 +167,10 @@ fn csg_reference(shape: &dyn Shape, ray: &Ray) -> Result<Option<ExactHit>, Verif
 /// rounding) answered by the reference's exact disc; of hits at the same
 /// exact `t`, the smaller index. The normal is the surfel's stored one.
 fn surfels_reference(
-    shape: &dyn Shape,
-    data: &crate::shapes::SurfelData,
+    s: &crate::shapes::Surfels,
     ray: &Ray,
 ) -> Result<Option<ExactHit>, VerifyError> {
+    let data = s.data();
     use ulpray_reference::intersect_disc;
     let (o, d) = (ray.o.as_dvec3(), ray.d.as_dvec3());
     let dl = d.length();
@@ -218,9 +199,6 @@ fn surfels_reference(
         return Ok(None);
     };
     let p = Vec3::new(p[0].f32, p[1].f32, p[2].f32);
-    let ShapeKind::Surfels(s) = shape.kind() else {
-        return Ok(None);
-    };
     Ok(Some(ExactHit {
         t64: t.f64,
         hit: Hit {
@@ -242,7 +220,7 @@ pub fn query(shape: &dyn Shape, ray: &Ray) -> Option<Query> {
         | Judge::ExactMesh(_)
         | Judge::Shapes(_)
         | Judge::Surfels(_)
-        | Judge::Csg => None,
+        | Judge::Csg(_) => None,
     }
 }
 
@@ -256,7 +234,7 @@ pub fn reference(shape: &dyn Shape, ray: &Ray) -> Result<Answer, VerifyError> {
         | Judge::ExactMesh(_)
         | Judge::Shapes(_)
         | Judge::Surfels(_)
-        | Judge::Csg => Err(VerifyError::Unsupported(shape.name())),
+        | Judge::Csg(_) => Err(VerifyError::Unsupported(shape.name())),
     }
 }
 

@@ -18,7 +18,7 @@ use crate::interaction::{DifferentialGeometry, Hit, NearestHit};
 use crate::method::Method;
 use crate::shapes::mesh::triangle::{unit_scaled_search, Nearest, RayTest};
 use crate::shapes::mesh::triangle_pack::TrianglePack;
-use crate::shapes::{MeshData, Shape, ShapeCommon, ShapeError, ShapeKind};
+use crate::shapes::{Instance, MeshData, Shape, ShapeCommon, ShapeError, ShapeKind, TracedAs};
 
 /// A refinable shape and, once a ray has reached it, its mesh in a BVH, or
 /// the shapes it refines into (an instance) in a BVH of their own, each
@@ -30,7 +30,6 @@ pub struct LazyAggregate {
     // vertices, and every ray that a scene's leaf hands to a shape not yet
     // refined asks for it)
     world: Bounds3,
-    mesh: OnceLock<Result<Arc<MeshData>, ShapeError>>,
     // `None` when the refinement failed
     accel: OnceLock<Option<MeshAccel>>,
     shapes: OnceLock<Result<ShapesAccel, ShapeError>>,
@@ -49,15 +48,14 @@ struct ShapesAccel {
 }
 
 impl ShapesAccel {
-    fn new(shape: &dyn Shape, splits: Splits) -> Result<ShapesAccel, ShapeError> {
-        let c = shape.refine_shapes()?;
+    fn new(instance: &Instance, splits: Splits) -> Result<ShapesAccel, ShapeError> {
+        let c = instance.children()?;
         let shapes: Vec<Arc<dyn Shape>> = c
             .shapes
             .iter()
-            .map(|s| {
-                if s.can_intersect() {
-                    s.clone()
-                } else {
+            .map(|s| match s.kind().traced_as() {
+                TracedAs::Itself => s.clone(),
+                TracedAs::Mesh(_) | TracedAs::Shapes(_) => {
                     Arc::new(LazyAggregate::with_splits(s.clone(), splits)) as Arc<dyn Shape>
                 }
             })
@@ -281,7 +279,8 @@ impl MeshAccel {
 }
 
 impl LazyAggregate {
-    /// Wraps a shape whose `can_intersect()` is false.
+    /// Wraps a shape not traced as itself
+    /// ([`ShapeKind::traced_as`](crate::shapes::ShapeKind::traced_as)).
     #[must_use]
     pub fn new(shape: Arc<dyn Shape>) -> Self {
         Self::with_splits(shape, Splits::Object)
@@ -295,22 +294,38 @@ impl LazyAggregate {
             splits,
             world: shape.world_bound(),
             shape,
-            mesh: OnceLock::new(),
             accel: OnceLock::new(),
             shapes: OnceLock::new(),
+        }
+    }
+
+    /// The mesh the shape refines into, refining it now if no ray has yet
+    /// (the tree waits for a ray); [`ShapeError::NotRefinable`] for a shape
+    /// that does not refine into a mesh.
+    pub fn refine(&self) -> Result<Arc<MeshData>, ShapeError> {
+        match self.traced_as() {
+            TracedAs::Mesh(r) => r.refine(),
+            TracedAs::Itself | TracedAs::Shapes(_) => {
+                Err(ShapeError::NotRefinable(self.shape.name()))
+            }
         }
     }
 
     /// Whether the shape has been refined yet.
     #[must_use]
     pub fn is_refined(&self) -> bool {
-        self.mesh.get().is_some() || self.shapes.get().is_some()
+        match self.traced_as() {
+            TracedAs::Mesh(r) => r.refined_yet().is_some(),
+            TracedAs::Shapes(_) => self.shapes.get().is_some(),
+            TracedAs::Itself => false,
+        }
     }
 
-    /// Whether the shape refines into other shapes (an instance) rather
-    /// than into a mesh.
-    fn refines_to_shapes(&self) -> bool {
-        matches!(self.shape.kind(), ShapeKind::Instance(_))
+    /// What the shape refines into: a mesh, other shapes (an instance), or
+    /// nothing (a shape intersected directly, wrapped all the same: it is
+    /// traced as itself).
+    fn traced_as(&self) -> TracedAs<'_> {
+        self.shape.kind().traced_as()
     }
 
     /// The refinement's error, once a refinement has been tried and failed
@@ -318,32 +333,24 @@ impl LazyAggregate {
     /// refines every child that refines, to number their primitives).
     #[must_use]
     pub fn error(&self) -> Option<ShapeError> {
-        if let Some(Err(e)) = self.mesh.get() {
-            return Some(e.clone());
-        }
-        match self.shapes.get()? {
-            Err(e) => Some(e.clone()),
-            Ok(_) => None,
+        match self.traced_as() {
+            TracedAs::Mesh(r) => r.refined_yet()?.err(),
+            TracedAs::Shapes(_) => self.shapes.get()?.as_ref().err().cloned(),
+            TracedAs::Itself => None,
         }
     }
 
     /// The instance's children in their BVH, refined when the first ray
     /// reaches the box; `None` if the ray does not reach it (and no ray has
     /// before) or the refinement failed.
-    fn shapes_for(&self, ray: &Ray) -> Option<&ShapesAccel> {
+    fn shapes_for(&self, instance: &Instance, ray: &Ray) -> Option<&ShapesAccel> {
         if self.shapes.get().is_none() && !self.reaches(ray) {
             return None;
         }
         self.shapes
-            .get_or_init(|| ShapesAccel::new(self.shape.as_ref(), self.splits))
+            .get_or_init(|| ShapesAccel::new(instance, self.splits))
             .as_ref()
             .ok()
-    }
-
-    /// The mesh, refining on first use (once, whichever thread gets here
-    /// first; the others wait for it).
-    fn mesh(&self) -> Result<&Arc<MeshData>, &ShapeError> {
-        self.mesh.get_or_init(|| self.shape.refine()).as_ref()
     }
 
     /// Whether the ray reaches the shape's world box (grown as the BVH grows
@@ -370,9 +377,9 @@ impl LazyAggregate {
     fn accel(&self) -> Option<&MeshAccel> {
         self.accel
             .get_or_init(|| {
-                self.mesh()
+                self.refine()
                     .ok()
-                    .map(|d| MeshAccel::with_splits(d.clone(), self.splits))
+                    .map(|d| MeshAccel::with_splits(d, self.splits))
             })
             .as_ref()
     }
@@ -395,82 +402,62 @@ impl Shape for LazyAggregate {
         self.world
     }
 
-    fn can_intersect(&self) -> bool {
-        true
-    }
-
-    /// The mesh (refining now if no ray has yet; the BVH waits for a ray).
-    fn refine(&self) -> Result<Arc<MeshData>, ShapeError> {
-        if self.refines_to_shapes() {
-            return Err(ShapeError::NotRefinable(self.shape.name()));
-        }
-        self.mesh().cloned().map_err(Clone::clone)
-    }
-
-    /// The shapes an instance refines into (the shape's own refinement).
-    fn refine_shapes(&self) -> Result<Arc<crate::shapes::Children>, ShapeError> {
-        self.shape.refine_shapes()
-    }
-
     /// The nearest triangle's hit (the smaller file index on ties): only the basic
     /// test during traversal, the differential geometry once, for the winner.
     fn intersect(&self, ray: &Ray, method: Method) -> Option<Hit> {
-        if self.refines_to_shapes() {
-            return self.shapes_for(ray)?.intersect(ray, method);
-        }
+        let r = match self.traced_as() {
+            TracedAs::Itself => return self.shape.intersect(ray, method),
+            TracedAs::Shapes(i) => return self.shapes_for(i, ray)?.intersect(ray, method),
+            TracedAs::Mesh(r) => r,
+        };
         let m = self.accel_for(ray)?;
-        if let Some(h) = crate::shapes::refined::subdiv::certified_exact(
-            self.shape.as_ref(),
-            &m.data,
-            ray,
-            method,
-        ) {
-            return h;
+        #[cfg(feature = "reference")]
+        if let Some(e) = crate::shapes::searched_exactly(r, &m.data, method) {
+            return crate::shapes::refined::subdiv::certified::intersect(&e, ray);
         }
         unit_scaled_search(ray, method, |ray| m.nearest(ray, method)?.hit(&m.data))
-            .map(|h| self.shape.on_surface(ray, h))
+            .map(|h| r.on_surface(ray, h))
     }
 
     /// A mesh's nearest hit without its differential geometry (the full
-    /// hit's basic part for an instance, or a shape that moves its hits).
+    /// hit's basic part for an instance, a shape that moves its hits, or
+    /// one searched on its exact mesh).
     fn intersect_basic(&self, ray: &Ray, method: Method) -> Option<NearestHit> {
-        if self.refines_to_shapes()
-            || self.shape.moves_hits()
-            || (method == Method::Certified
-                && matches!(
-                    self.shape.kind(),
-                    ShapeKind::LoopSubdiv(_) | ShapeKind::CatmullClark(_)
-                ))
-        {
+        let r = match self.traced_as() {
+            TracedAs::Itself => return self.shape.intersect_basic(ray, method),
+            TracedAs::Shapes(_) => return self.intersect(ray, method).map(|h| NearestHit::of(&h)),
+            TracedAs::Mesh(r) => r,
+        };
+        let m = self.accel_for(ray)?;
+        #[cfg(feature = "reference")]
+        let exactly = crate::shapes::searched_exactly(r, &m.data, method).is_some();
+        #[cfg(not(feature = "reference"))]
+        let exactly = false;
+        if r.moves_hits() || exactly {
             return self.intersect(ray, method).map(|h| NearestHit::of(&h));
         }
-        let m = self.accel_for(ray)?;
         unit_scaled_search(ray, method, |ray| m.nearest(ray, method)?.basic(&m.data))
     }
 
-    fn moves_hits(&self) -> bool {
-        self.shape.moves_hits()
-    }
-
     fn intersect_p(&self, ray: &Ray, method: Method) -> bool {
-        if self.refines_to_shapes() {
-            return self
-                .shapes_for(ray)
-                .is_some_and(|a| a.intersect_p(ray, method));
-        }
+        let r = match self.traced_as() {
+            TracedAs::Itself => return self.shape.intersect_p(ray, method),
+            TracedAs::Shapes(i) => {
+                return self
+                    .shapes_for(i, ray)
+                    .is_some_and(|a| a.intersect_p(ray, method))
+            }
+            TracedAs::Mesh(r) => r,
+        };
         let Some(m) = self.accel_for(ray) else {
             return false;
         };
         if m.data.shadow_alpha_zero {
             return false;
         }
-        if let Some(hit) = crate::shapes::refined::subdiv::certified_exact_p(
-            self.shape.as_ref(),
-            &m.data,
-            ray,
-            method,
-        ) {
-            return hit;
+        #[cfg(feature = "reference")]
+        if let Some(e) = crate::shapes::searched_exactly(r, &m.data, method) {
+            return crate::shapes::refined::subdiv::certified::intersect_p(&e, ray);
         }
         m.occluded(ray, method)
     }

@@ -29,6 +29,7 @@ use crate::geometry::{Ray, Transform};
 use crate::interaction::{Hit, NearestHit};
 use crate::method::Method;
 use crate::shape::{Material, Primitive, Shape, ShapeId, ShapeKind};
+use crate::shapes::{QuadricRef, RefinedRef, TracedAs};
 
 /// What a scene asked for that was not used.
 #[derive(Clone, Debug, Default)]
@@ -259,21 +260,17 @@ impl Scene {
         // prototype's shapes for it
         fn classes(s: &dyn Shape, out: &mut Vec<(bool, bool, bool)>) {
             match s.kind() {
-                ShapeKind::Sphere(_) => out.push((true, true, false)),
-                ShapeKind::Cylinder(_) => out.push((true, false, true)),
-                ShapeKind::Disk(_)
-                | ShapeKind::Cone(_)
-                | ShapeKind::Paraboloid(_)
-                | ShapeKind::Hyperboloid(_) => out.push((true, false, false)),
-                ShapeKind::TriangleMesh(_)
-                | ShapeKind::Heightfield(_)
-                | ShapeKind::Nurbs(_)
-                | ShapeKind::LoopSubdiv(_)
-                | ShapeKind::CatmullClark(_)
-                | ShapeKind::Menger(_)
-                | ShapeKind::FractalTerrain(_)
-                | ShapeKind::Surfels(_)
-                | ShapeKind::Csg(_) => out.push((false, false, false)),
+                ShapeKind::Quadric(QuadricRef::Sphere(_)) => out.push((true, true, false)),
+                ShapeKind::Quadric(QuadricRef::Cylinder(_)) => out.push((true, false, true)),
+                ShapeKind::Quadric(
+                    QuadricRef::Disk(_)
+                    | QuadricRef::Cone(_)
+                    | QuadricRef::Paraboloid(_)
+                    | QuadricRef::Hyperboloid(_),
+                ) => out.push((true, false, false)),
+                ShapeKind::Refined(_) | ShapeKind::Surfels(_) | ShapeKind::Csg(_) => {
+                    out.push((false, false, false))
+                }
                 ShapeKind::Instance(i) => {
                     for p in &i.prototype().shapes {
                         classes(p.shape.as_ref(), out);
@@ -357,7 +354,7 @@ impl Scene {
     /// emitting primitives into lights.
     fn finish(&mut self) {
         for (i, p) in self.primitives.iter_mut().enumerate() {
-            if !p.shape.can_intersect() {
+            if !matches!(p.shape.kind().traced_as(), TracedAs::Itself) {
                 let lazy = Arc::new(LazyAggregate::with_splits(p.shape.clone(), self.splits));
                 p.shape = lazy.clone();
                 self.lazy.push((i, lazy));
@@ -424,7 +421,10 @@ impl Scene {
                     ShapeKind::Instance(inst) => {
                         format!("ObjectInstance \"{}\"", inst.prototype().name)
                     }
-                    _ => format!("Shape \"{}\"", shape.name()),
+                    ShapeKind::Quadric(_)
+                    | ShapeKind::Refined(_)
+                    | ShapeKind::Surfels(_)
+                    | ShapeKind::Csg(_) => format!("Shape \"{}\"", shape.name()),
                 };
                 Some(self.error_at(*i, format!("{what}: {e}")))
             })
@@ -465,14 +465,16 @@ impl Scene {
             };
             let (lod, edges, ratio): (_, Vec<(Vec3, Vec3)>, f32) = match s.kind() {
                 // the cells of a sponge of depth d are 3^−d of its side
-                ShapeKind::Menger(m) => (&m.lod, cube_edges(Vec3::splat(-1.0), Vec3::ONE), 3.0),
+                ShapeKind::Refined(RefinedRef::Menger(m)) => {
+                    (&m.lod, cube_edges(Vec3::splat(-1.0), Vec3::ONE), 3.0)
+                }
                 // a terrain of L levels has 2^L cells a side
-                ShapeKind::FractalTerrain(t) => (
+                ShapeKind::Refined(RefinedRef::FractalTerrain(t)) => (
                     &t.lod,
                     cube_edges(Vec3::ZERO, Vec3::new(1.0, 1.0, 0.0)),
                     2.0,
                 ),
-                ShapeKind::LoopSubdiv(l) => (
+                ShapeKind::Refined(RefinedRef::LoopSubdiv(l)) => (
                     &l.lod,
                     l.faces
                         .iter()
@@ -482,7 +484,7 @@ impl Scene {
                         .collect(),
                     2.0,
                 ),
-                ShapeKind::CatmullClark(c) => (
+                ShapeKind::Refined(RefinedRef::CatmullClark(c)) => (
                     &c.lod,
                     c.control
                         .faces
@@ -498,15 +500,10 @@ impl Scene {
                         .collect(),
                     2.0,
                 ),
-                ShapeKind::Sphere(_)
-                | ShapeKind::Cylinder(_)
-                | ShapeKind::Disk(_)
-                | ShapeKind::Cone(_)
-                | ShapeKind::Paraboloid(_)
-                | ShapeKind::Hyperboloid(_)
-                | ShapeKind::TriangleMesh(_)
-                | ShapeKind::Heightfield(_)
-                | ShapeKind::Nurbs(_)
+                ShapeKind::Refined(
+                    RefinedRef::TriangleMesh(_) | RefinedRef::Heightfield(_) | RefinedRef::Nurbs(_),
+                )
+                | ShapeKind::Quadric(_)
                 | ShapeKind::Surfels(_)
                 | ShapeKind::Csg(_) => continue,
                 // an instance's subdivision surfaces keep the levels they were

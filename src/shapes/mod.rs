@@ -47,6 +47,11 @@ pub use refined::nurbs::{
 pub use refined::subdiv::{CatmullClark, LoopSubdiv};
 pub use surfels::{SurfelData, Surfels};
 
+pub use quadrics::{QuadricOps, QuadricRef};
+
+#[cfg(feature = "reference")]
+use refined::subdiv::exact::ExactMesh;
+
 use std::fmt;
 
 use glam::Vec3;
@@ -147,30 +152,36 @@ impl fmt::Display for ShapeError {
 
 impl std::error::Error for ShapeError {}
 
-/// What a shape is: one variant per shape, matched without a wildcard by
-/// every consumer that must know (Embree, the reference adapter, the report),
-/// so that a new shape makes the compiler list each place that handles it.
-/// In the spirit of parry's `TypedShape`.
+/// What a shape is: a consumer that must know (Embree, the exact layer, the
+/// report, the scene) matches this typed view, without a wildcard, so that
+/// a new shape makes the compiler list each place that handles it. Two
+/// levels, in the spirit of parry's `TypedShape`: the families, and inside
+/// each the shapes ([`QuadricRef`], [`RefinedRef`]).
 ///
-/// Shapes that refine ([`TriangleMesh`], [`Heightfield`], [`Nurbs`],
-/// [`LoopSubdiv`], [`CatmullClark`], [`Menger`], [`FractalTerrain`]) are traced as the triangle mesh
-/// [`Shape::refine`] gives: a consumer that handles meshes handles them by
-/// that one path. An [`Instance`] is traced as the shapes
-/// [`Shape::refine_shapes`] gives, each handled as what it is.
+/// How a shape is traced follows from it ([`ShapeKind::traced_as`]): a
+/// quadric, a point cloud and a CSG shape are intersected themselves; a
+/// shape that refines, as the triangle mesh it refines into, so a consumer
+/// that handles meshes handles them all by that one path; an [`Instance`],
+/// as the shapes it places, each handled as what it is.
 #[derive(Clone, Copy, Debug)]
 pub enum ShapeKind<'a> {
-    /// `Shape "sphere"`.
-    Sphere(&'a Quadric<Sphere>),
-    /// `Shape "cylinder"`.
-    Cylinder(&'a Quadric<Cylinder>),
-    /// `Shape "disk"`.
-    Disk(&'a Quadric<Disk>),
-    /// `Shape "cone"`.
-    Cone(&'a Quadric<Cone>),
-    /// `Shape "paraboloid"`.
-    Paraboloid(&'a Quadric<Paraboloid>),
-    /// `Shape "hyperboloid"`.
-    Hyperboloid(&'a Quadric<Hyperboloid>),
+    /// One of the six quadrics.
+    Quadric(QuadricRef<'a>),
+    /// A triangle mesh, or a shape traced as the mesh it refines into.
+    Refined(RefinedRef<'a>),
+    /// `Shape "surfels"` (an extension): a point cloud of oriented discs,
+    /// intersected directly through its own BVH.
+    Surfels(&'a Surfels),
+    /// `Shape "csg"` (an extension): a boolean operation on two solids.
+    Csg(&'a Csg),
+    /// `ObjectInstance`: a prototype's shapes placed in the world
+    /// ([`Instance::children`]).
+    Instance(&'a Instance),
+}
+
+/// The shapes traced as a triangle mesh ([`ShapeKind::Refined`]).
+#[derive(Clone, Copy, Debug)]
+pub enum RefinedRef<'a> {
     /// `Shape "trianglemesh"` and `Shape "plymesh"`.
     TriangleMesh(&'a TriangleMesh),
     /// `Shape "heightfield"`.
@@ -185,37 +196,253 @@ pub enum ShapeKind<'a> {
     Menger(&'a Menger),
     /// `Shape "fractalterrain"` (an extension): midpoint displacement.
     FractalTerrain(&'a FractalTerrain),
-    /// `Shape "surfels"` (an extension): a point cloud of oriented discs,
-    /// intersected directly through its own BVH.
-    Surfels(&'a Surfels),
-    /// `Shape "csg"` (an extension): a boolean operation on two solids.
-    Csg(&'a Csg),
-    /// `ObjectInstance`: a prototype's shapes placed in the world, what it
-    /// refines into ([`Shape::refine_shapes`]).
-    Instance(&'a Instance),
 }
 
-impl ShapeKind<'_> {
+impl<'a> RefinedRef<'a> {
+    /// The shape as its refinement: its mesh, and what a mesh consumer
+    /// needs of it. The one place the seven are told apart for that.
+    #[must_use]
+    pub fn refines(self) -> &'a dyn Refines {
+        match self {
+            RefinedRef::TriangleMesh(s) => s,
+            RefinedRef::Heightfield(s) => s,
+            RefinedRef::Nurbs(s) => s,
+            RefinedRef::LoopSubdiv(s) => s,
+            RefinedRef::CatmullClark(s) => s,
+            RefinedRef::Menger(s) => s,
+            RefinedRef::FractalTerrain(s) => s,
+        }
+    }
+
     /// The shape's name in scene files (a PLY mesh is a `trianglemesh`).
     #[must_use]
-    pub fn name(&self) -> &'static str {
+    pub fn name(self) -> &'static str {
         match self {
-            ShapeKind::Sphere(_) => "sphere",
-            ShapeKind::Cylinder(_) => "cylinder",
-            ShapeKind::Disk(_) => "disk",
-            ShapeKind::Cone(_) => "cone",
-            ShapeKind::Paraboloid(_) => "paraboloid",
-            ShapeKind::Hyperboloid(_) => "hyperboloid",
-            ShapeKind::TriangleMesh(_) => "trianglemesh",
-            ShapeKind::Heightfield(_) => "heightfield",
-            ShapeKind::Nurbs(_) => "nurbs",
-            ShapeKind::LoopSubdiv(_) => "loopsubdiv",
-            ShapeKind::CatmullClark(_) => "catmullclark",
-            ShapeKind::Menger(_) => "menger",
-            ShapeKind::FractalTerrain(_) => "fractalterrain",
+            RefinedRef::TriangleMesh(_) => "trianglemesh",
+            RefinedRef::Heightfield(_) => "heightfield",
+            RefinedRef::Nurbs(_) => "nurbs",
+            RefinedRef::LoopSubdiv(_) => "loopsubdiv",
+            RefinedRef::CatmullClark(_) => "catmullclark",
+            RefinedRef::Menger(_) => "menger",
+            RefinedRef::FractalTerrain(_) => "fractalterrain",
+        }
+    }
+}
+
+/// How the scene traces a shape ([`ShapeKind::traced_as`]).
+#[derive(Clone, Copy, Debug)]
+pub enum TracedAs<'a> {
+    /// By the shape's own [`Shape::intersect`]: a quadric, a point cloud, a
+    /// CSG shape, a height field walked cell by cell.
+    Itself,
+    /// Through a BVH over the triangle mesh it refines into.
+    Mesh(&'a dyn Refines),
+    /// Through a BVH over the shapes it places (an instance).
+    Shapes(&'a Instance),
+}
+
+impl<'a> ShapeKind<'a> {
+    /// The shape's name in scene files (a PLY mesh is a `trianglemesh`).
+    #[must_use]
+    pub fn name(self) -> &'static str {
+        match self {
+            ShapeKind::Quadric(q) => q.name(),
+            ShapeKind::Refined(r) => r.name(),
             ShapeKind::Surfels(_) => "surfels",
             ShapeKind::Csg(_) => "csg",
             ShapeKind::Instance(_) => "objectinstance",
+        }
+    }
+
+    /// How the scene traces the shape: the one capability that tells a
+    /// shape intersected directly from one that refines.
+    #[must_use]
+    pub fn traced_as(self) -> TracedAs<'a> {
+        match self {
+            ShapeKind::Quadric(_) | ShapeKind::Surfels(_) | ShapeKind::Csg(_) => TracedAs::Itself,
+            ShapeKind::Refined(RefinedRef::Heightfield(h))
+                if h.intersector() == HeightfieldIntersector::Cells =>
+            {
+                TracedAs::Itself
+            }
+            ShapeKind::Refined(r) => TracedAs::Mesh(r.refines()),
+            ShapeKind::Instance(i) => TracedAs::Shapes(i),
+        }
+    }
+
+    /// How many primitive numbers the shape takes (the `prim` column of the
+    /// trace contract): one for a quadric, one per surfel, the file's
+    /// triangles for a mesh (refining it), both operands' for a CSG shape,
+    /// its children's for an instance (refining them). Errors: a
+    /// refinement that fails.
+    pub fn prims(self) -> Result<u32, ShapeError> {
+        Ok(match self {
+            ShapeKind::Quadric(_) => 1,
+            ShapeKind::Refined(r) => {
+                let d = r.refines().refine()?;
+                d.file_index.iter().max().map_or(0, |m| m + 1)
+            }
+            ShapeKind::Surfels(s) => s.data().len() as u32,
+            ShapeKind::Csg(c) => c.prims(),
+            ShapeKind::Instance(i) => {
+                let c = i.children()?;
+                match (c.first_prim.last(), c.shapes.last()) {
+                    (Some(&f), Some(last)) => f + last.kind().prims()?,
+                    _ => 0,
+                }
+            }
+        })
+    }
+}
+
+/// A shape that refines into a triangle mesh: what every consumer of
+/// meshes (the scene's BVH, Embree's triangles, the exact triangle
+/// answers) needs of it, reached through [`RefinedRef::refines`].
+pub trait Refines: Send + Sync + fmt::Debug {
+    /// The triangle mesh this shape is traced as, in world space: made on
+    /// the first call and shared after it. Errors: a refinement that fails.
+    fn refine(&self) -> Result<Arc<MeshData>, ShapeError>;
+
+    /// The refinement if it has been made (by any caller, on any thread),
+    /// without making it: `None` for a shape no one has refined yet.
+    fn refined_yet(&self) -> Option<Result<Arc<MeshData>, ShapeError>>;
+
+    /// A hit on the mesh moved onto the shape's true surface where the
+    /// shape does that (a NURBS surface with the `"surface"` intersector);
+    /// by default the hit itself.
+    fn on_surface(&self, _ray: &Ray, hit: Hit) -> Hit {
+        hit
+    }
+
+    /// Whether [`Refines::on_surface`] may change a hit's `t`: then only
+    /// the full hit knows it, and the hit's shading geometry is the true
+    /// surface's own.
+    fn moves_hits(&self) -> bool {
+        false
+    }
+
+    /// The refinement done exactly, in the numbering of `data` (the mesh
+    /// [`Refines::refine`] gave): a subdivision surface's exactly
+    /// subdivided control points. The certified method searches it, and
+    /// the exact layer judges by it; `None` (the default) where the `f32`
+    /// mesh is the shape's definition.
+    #[cfg(feature = "reference")]
+    fn exact_mesh(&self, _data: &Arc<MeshData>) -> Option<Arc<ExactMesh>> {
+        None
+    }
+}
+
+/// The exact mesh that `method` searches in place of `data`, the mesh `r`
+/// refined into: for the certified method, the refinement's exact twin
+/// ([`Refines::exact_mesh`]) where it has one; `None` otherwise (the `f32`
+/// mesh is searched). Where a refined shape's certified decision is made.
+#[cfg(feature = "reference")]
+pub(crate) fn searched_exactly<R: Refines + ?Sized>(
+    r: &R,
+    data: &Arc<MeshData>,
+    method: Method,
+) -> Option<Arc<ExactMesh>> {
+    if method == Method::Certified {
+        r.exact_mesh(data)
+    } else {
+        None
+    }
+}
+
+/// A shape traced only as its mesh: its [`Shape`] implementation is the
+/// one below, shared by all of them (every triangle of the mesh tested, as
+/// a shape outside a scene is; the scene traces the mesh through a BVH).
+/// It gives what differs from one such shape to the next.
+pub trait MeshShape: Refines {
+    /// The shared state: transforms, orientation, id.
+    fn common(&self) -> &ShapeCommon;
+
+    /// What the shape is.
+    fn kind(&self) -> ShapeKind<'_>;
+
+    /// A box around the shape in object space (holding its refinement).
+    fn object_bound(&self) -> Bounds3;
+
+    /// A box around the shape in world space: by default the transformed
+    /// object box.
+    fn world_bound(&self) -> Bounds3 {
+        MeshShape::common(self)
+            .object_to_world
+            .bounds(&MeshShape::object_bound(self))
+    }
+}
+
+impl<T: MeshShape> Shape for T {
+    fn common(&self) -> &ShapeCommon {
+        MeshShape::common(self)
+    }
+
+    fn kind(&self) -> ShapeKind<'_> {
+        MeshShape::kind(self)
+    }
+
+    fn object_bound(&self) -> Bounds3 {
+        MeshShape::object_bound(self)
+    }
+
+    fn world_bound(&self) -> Bounds3 {
+        MeshShape::world_bound(self)
+    }
+
+    /// The mesh's nearest hit (on the exact mesh for `certified` where the
+    /// shape has one), moved onto the true surface where the shape does
+    /// that.
+    fn intersect(&self, ray: &Ray, method: Method) -> Option<Hit> {
+        let data = self.refine().ok()?;
+        #[cfg(feature = "reference")]
+        if let Some(e) = searched_exactly(self, &data, method) {
+            return refined::subdiv::certified::intersect(&e, ray);
+        }
+        let hit = mesh::intersect_all(&data, ray, method)?;
+        Some(self.on_surface(ray, hit))
+    }
+
+    fn intersect_p(&self, ray: &Ray, method: Method) -> bool {
+        let Ok(data) = self.refine() else {
+            return false;
+        };
+        #[cfg(feature = "reference")]
+        if let Some(e) = searched_exactly(self, &data, method) {
+            return refined::subdiv::certified::intersect_p(&e, ray);
+        }
+        mesh::any_hit(&data, ray, method)
+    }
+
+    /// The mesh's world-space area (refining it, if no ray has yet).
+    fn area(&self) -> f32 {
+        self.refine().map_or(0.0, |d| d.area())
+    }
+
+    /// The mesh's shading normals, where it has them; a hit moved onto the
+    /// true surface keeps the surface's own.
+    fn shading_geometry(
+        &self,
+        object_to_world: &Transform,
+        dg: &DifferentialGeometry,
+    ) -> DifferentialGeometry {
+        match self.refine() {
+            Ok(d) if !self.moves_hits() => mesh::triangle::shading_at(&d, object_to_world, dg),
+            _ => *dg,
+        }
+    }
+}
+
+impl dyn Shape + '_ {
+    /// The triangle mesh the shape is traced as ([`Refines::refine`]);
+    /// [`ShapeError::NotRefinable`] for a shape that is not a mesh and does
+    /// not refine into one.
+    pub fn refine(&self) -> Result<Arc<MeshData>, ShapeError> {
+        match self.kind() {
+            ShapeKind::Refined(r) => r.refines().refine(),
+            k @ (ShapeKind::Quadric(_)
+            | ShapeKind::Surfels(_)
+            | ShapeKind::Csg(_)
+            | ShapeKind::Instance(_)) => Err(ShapeError::NotRefinable(k.name())),
         }
     }
 }
@@ -226,13 +453,13 @@ impl ShapeKind<'_> {
 /// (and that [`Shape::intersect_p`] stops at), and a second step, paid only by
 /// [`Shape::intersect`], that builds the differential geometry.
 ///
-/// A shape that refines (its [`Shape::can_intersect`] is false) turns into a
-/// triangle mesh ([`MeshData`]) once, on the first call of [`Shape::refine`],
-/// or into other shapes ([`Shape::refine_shapes`]: an [`Instance`]), and
-/// keeps it; a scene wraps it in an
-/// [`scene::LazyAggregate`](crate::scene::LazyAggregate), which refines it and
-/// builds its BVH (over the mesh's triangles, or over the shapes, each that
-/// refines wrapped in turn) the first time a ray reaches its box.
+/// A shape that refines ([`ShapeKind::traced_as`]) turns into a triangle
+/// mesh ([`MeshData`]) once, on the first call of [`Refines::refine`], or
+/// into other shapes ([`Instance::children`]), and keeps it; a scene wraps
+/// it in an [`scene::LazyAggregate`](crate::scene::LazyAggregate), which
+/// refines it and builds its BVH (over the mesh's triangles, or over the
+/// shapes, each that refines wrapped in turn) the first time a ray reaches
+/// its box.
 pub trait Shape: Send + Sync + fmt::Debug {
     /// The shared state: transforms, orientation, id.
     fn common(&self) -> &ShapeCommon;
@@ -254,46 +481,12 @@ pub trait Shape: Send + Sync + fmt::Debug {
         self.common().object_to_world.bounds(&self.object_bound())
     }
 
-    /// Whether the scene should intersect the shape itself; if not, it is
-    /// traced as the mesh [`Shape::refine`] gives, through a BVH.
-    fn can_intersect(&self) -> bool {
-        true
-    }
-
-    /// The triangle mesh this shape is traced as, in world space: made on the
-    /// first call and shared after it. An error for a shape that does not
-    /// refine, or whose refinement fails.
-    fn refine(&self) -> Result<Arc<MeshData>, ShapeError> {
-        Err(ShapeError::NotRefinable(self.name()))
-    }
-
-    /// The shapes this shape is traced as, in world space, with the number
-    /// each one's primitives start at: made on the first call and shared
-    /// after it (an [`Instance`]). An error for a shape that does not refine
-    /// into shapes, or whose refinement fails.
-    fn refine_shapes(&self) -> Result<Arc<Children>, ShapeError> {
-        Err(ShapeError::NotRefinable(self.name()))
-    }
-
-    /// A hit on the mesh [`Shape::refine`] gives, moved onto the shape's
-    /// true surface where the shape does that (a NURBS surface with the
-    /// `"surface"` intersector); by default the hit itself.
-    fn on_surface(&self, _ray: &Ray, hit: Hit) -> Hit {
-        hit
-    }
-
     /// The nearest hit with `0 < t <= ray.tmax`, in world space, by `method`.
     fn intersect(&self, ray: &Ray, method: Method) -> Option<Hit>;
 
     /// Whether there is any hit with `0 < t <= ray.tmax`; never builds
     /// differential geometry.
     fn intersect_p(&self, ray: &Ray, method: Method) -> bool;
-
-    /// Whether [`Shape::on_surface`] may change a hit's `t` (a NURBS surface
-    /// with the `"surface"` intersector): then only the full hit knows it.
-    fn moves_hits(&self) -> bool {
-        false
-    }
 
     /// The nearest hit of [`Shape::intersect`] without its differential
     /// geometry, where the shape can leave it out (a mesh: the winner's

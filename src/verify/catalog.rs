@@ -13,6 +13,7 @@ use crate::shape::{Shape, ShapeCommon, ShapeId, ShapeKind};
 use crate::shapes::{
     Cone, Cylinder, Disk, Hyperboloid, MeshInput, Paraboloid, Quadric, Sphere, TriangleMesh,
 };
+use crate::shapes::{QuadricRef, RefinedRef};
 
 /// The six quadrics, each in a canonical size-`s` form.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, PartialOrd, Ord)]
@@ -38,14 +39,27 @@ pub enum Kind {
 }
 
 impl Kind {
-    /// Every kind.
-    pub const ALL: [Kind; 6] = [
+    /// The six quadric kinds (what the quadric families are measured on).
+    pub const QUADRICS: [Kind; 6] = [
         Kind::Sphere,
         Kind::Cylinder,
         Kind::Disk,
         Kind::Cone,
         Kind::Paraboloid,
         Kind::Hyperboloid,
+    ];
+
+    /// Every kind: the quadrics, then meshes, point clouds and csg shapes.
+    pub const ALL: [Kind; 9] = [
+        Kind::Sphere,
+        Kind::Cylinder,
+        Kind::Disk,
+        Kind::Cone,
+        Kind::Paraboloid,
+        Kind::Hyperboloid,
+        Kind::Mesh,
+        Kind::Surfels,
+        Kind::Csg,
     ];
 
     /// The shape's name in scene files.
@@ -67,10 +81,7 @@ impl Kind {
     /// The kind of a shape name.
     #[must_use]
     pub fn from_name(s: &str) -> Option<Kind> {
-        Kind::ALL
-            .into_iter()
-            .chain([Kind::Mesh, Kind::Surfels, Kind::Csg])
-            .find(|k| k.name() == s)
+        Kind::ALL.into_iter().find(|k| k.name() == s)
     }
 
     /// The kinds a placed shape is measured as: its quadric, `Mesh` for
@@ -79,19 +90,15 @@ impl Kind {
     #[must_use]
     pub fn of(shape: &dyn Shape) -> Vec<Kind> {
         match shape.kind() {
-            ShapeKind::Sphere(_) => vec![Kind::Sphere],
-            ShapeKind::Cylinder(_) => vec![Kind::Cylinder],
-            ShapeKind::Disk(_) => vec![Kind::Disk],
-            ShapeKind::Cone(_) => vec![Kind::Cone],
-            ShapeKind::Paraboloid(_) => vec![Kind::Paraboloid],
-            ShapeKind::Hyperboloid(_) => vec![Kind::Hyperboloid],
-            ShapeKind::TriangleMesh(_)
-            | ShapeKind::Heightfield(_)
-            | ShapeKind::Nurbs(_)
-            | ShapeKind::LoopSubdiv(_)
-            | ShapeKind::CatmullClark(_)
-            | ShapeKind::Menger(_)
-            | ShapeKind::FractalTerrain(_) => vec![Kind::Mesh],
+            ShapeKind::Quadric(q) => vec![match q {
+                QuadricRef::Sphere(_) => Kind::Sphere,
+                QuadricRef::Cylinder(_) => Kind::Cylinder,
+                QuadricRef::Disk(_) => Kind::Disk,
+                QuadricRef::Cone(_) => Kind::Cone,
+                QuadricRef::Paraboloid(_) => Kind::Paraboloid,
+                QuadricRef::Hyperboloid(_) => Kind::Hyperboloid,
+            }],
+            ShapeKind::Refined(_) => vec![Kind::Mesh],
             ShapeKind::Surfels(_) => vec![Kind::Surfels],
             ShapeKind::Csg(_) => vec![Kind::Csg],
             ShapeKind::Instance(i) => i
@@ -120,7 +127,12 @@ impl Kind {
                 crate::method::Method::HearnBakerQForm,
                 crate::method::Method::Certified,
             ],
-            _ => &crate::method::Method::QUADRIC,
+            Kind::Sphere
+            | Kind::Cylinder
+            | Kind::Disk
+            | Kind::Cone
+            | Kind::Paraboloid
+            | Kind::Hyperboloid => &crate::method::Method::QUADRIC,
         }
     }
 }
@@ -1075,8 +1087,12 @@ fn surfel_variants() -> Vec<Variant> {
 /// A ray at a cloud: by thirds, from outside into its sphere, from its
 /// centre, or at a point on a random disc's rim from any direction.
 fn surfel_ray(var: &Variant, rng: &mut Rng) -> Option<Ray> {
-    let ShapeKind::Surfels(s) = var.shape.kind() else {
-        return None;
+    let s = match var.shape.kind() {
+        ShapeKind::Surfels(s) => s,
+        ShapeKind::Quadric(_)
+        | ShapeKind::Refined(_)
+        | ShapeKind::Csg(_)
+        | ShapeKind::Instance(_) => return None,
     };
     let d = s.data();
     let b = var.shape.world_bound();
@@ -1151,8 +1167,21 @@ fn fractals() -> Vec<Variant> {
 /// triangle's two cube edges (not its diagonal, the longest edge), or at a
 /// corner, from any direction 3 to 8 sizes away.
 fn seam_ray(var: &Variant, rng: &mut Rng) -> Option<Ray> {
-    if matches!(var.shape.kind(), ShapeKind::FractalTerrain(_)) {
-        return terrain_ray(var, rng);
+    match var.shape.kind() {
+        ShapeKind::Refined(RefinedRef::FractalTerrain(_)) => return terrain_ray(var, rng),
+        // a sponge, or any shape refined into a mesh: its triangles' edges
+        ShapeKind::Refined(
+            RefinedRef::Menger(_)
+            | RefinedRef::TriangleMesh(_)
+            | RefinedRef::Heightfield(_)
+            | RefinedRef::Nurbs(_)
+            | RefinedRef::LoopSubdiv(_)
+            | RefinedRef::CatmullClark(_),
+        )
+        | ShapeKind::Quadric(_)
+        | ShapeKind::Surfels(_)
+        | ShapeKind::Csg(_)
+        | ShapeKind::Instance(_) => {}
     }
     let data = var.shape.refine().ok()?;
     let b = var.shape.world_bound();
@@ -1246,23 +1275,23 @@ mod tests {
     /// A shape's plain numbers: a quadric's surface, a mesh's world-space
     /// vertices and triangles.
     fn numbers(s: &dyn Shape) -> String {
+        use crate::shapes::RefinedRef as R;
         match s.kind() {
-            ShapeKind::TriangleMesh(m) => format!("{:?} {:?}", m.data().p, m.data().tris),
-            ShapeKind::Heightfield(h) => format!("{:?} {:?}", h.size(), h.heights()),
-            ShapeKind::Nurbs(n) => format!("{:?} {:?} {:?}", n.u, n.v, n.cp),
-            ShapeKind::LoopSubdiv(l) => format!("{:?} {:?} {}", l.faces, l.p, l.levels),
-            ShapeKind::CatmullClark(c) => format!("{:?} {}", c.control, c.levels),
-            ShapeKind::Menger(m) => format!("{}", m.depth()),
-            ShapeKind::FractalTerrain(t) => format!("{:?}", t.heights(t.levels())),
+            ShapeKind::Refined(R::TriangleMesh(m)) => {
+                format!("{:?} {:?}", m.data().p, m.data().tris)
+            }
+            ShapeKind::Refined(R::Heightfield(h)) => format!("{:?} {:?}", h.size(), h.heights()),
+            ShapeKind::Refined(R::Nurbs(n)) => format!("{:?} {:?} {:?}", n.u, n.v, n.cp),
+            ShapeKind::Refined(R::LoopSubdiv(l)) => {
+                format!("{:?} {:?} {}", l.faces, l.p, l.levels)
+            }
+            ShapeKind::Refined(R::CatmullClark(c)) => format!("{:?} {}", c.control, c.levels),
+            ShapeKind::Refined(R::Menger(m)) => format!("{}", m.depth()),
+            ShapeKind::Refined(R::FractalTerrain(t)) => format!("{:?}", t.heights(t.levels())),
             ShapeKind::Surfels(s) => format!("{:?}", s.data()),
             ShapeKind::Csg(c) => format!("{:?}", c.op()),
             ShapeKind::Instance(i) => format!("{:?}", i.prototype().name),
-            ShapeKind::Sphere(q) => format!("{:?}", q.surface()),
-            ShapeKind::Cylinder(q) => format!("{:?}", q.surface()),
-            ShapeKind::Disk(q) => format!("{:?}", q.surface()),
-            ShapeKind::Cone(q) => format!("{:?}", q.surface()),
-            ShapeKind::Paraboloid(q) => format!("{:?}", q.surface()),
-            ShapeKind::Hyperboloid(q) => format!("{:?}", q.surface()),
+            ShapeKind::Quadric(q) => q.ops().surface_debug(),
         }
     }
 
@@ -1274,7 +1303,7 @@ mod tests {
             .chain(Family::POINT)
             .chain(Family::CSG)
         {
-            for k in Kind::ALL
+            for k in Kind::QUADRICS
                 .into_iter()
                 .chain([Kind::Mesh])
                 .filter(|k| f.applies_to(*k))

@@ -185,7 +185,7 @@ pub fn measure_mesh(
             crate::exact::Judge::Quadric(_)
             | crate::exact::Judge::Shapes(_)
             | crate::exact::Judge::Surfels(_)
-            | crate::exact::Judge::Csg,
+            | crate::exact::Judge::Csg(_),
         )
         | Err(_) => None,
     };

@@ -32,7 +32,7 @@ pub mod workload;
 
 #[cfg(feature = "reference")]
 pub use crate::exact::{
-    exact_mesh, judge, mesh_reference_f32, query, reference, shape_reference, ExactHit, ExactMesh,
+    judge, mesh_reference_f32, query, reference, shape_reference, ExactHit, ExactMesh,
     ExactVertices, Judge, VerifyError,
 };
 #[cfg(feature = "reference")]

@@ -271,7 +271,7 @@ fn draw_legend(area: &Area<'_>, methods: &[Method]) {
 
 /// The shapes a family has rows for, in [`Kind`] order.
 fn kinds_of(report: &Report, family: Family) -> Vec<Kind> {
-    Kind::ALL
+    Kind::QUADRICS
         .into_iter()
         .chain([Kind::Mesh, Kind::Surfels, Kind::Csg])
         .filter(|k| {

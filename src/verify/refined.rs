@@ -25,7 +25,7 @@ use crate::method::Method;
 use crate::scene::LazyAggregate;
 use crate::shape::{Shape, ShapeKind};
 use crate::shapes::refined::subdiv::BoundaryLimit;
-use crate::shapes::{Dicing, Heightfield, LoopSubdiv, Nurbs};
+use crate::shapes::{Dicing, Heightfield, LoopSubdiv, Nurbs, RefinedRef, Refines};
 
 /// The largest error of a height field's world-space vertices, in ulps of
 /// each vertex's largest coordinate, against `M·(x/(nu−1), y/(nv−1), z)`
@@ -313,7 +313,7 @@ pub struct TessellationRow {
 pub fn tessellation_rows(rays: usize, seed: u64) -> Vec<TessellationRow> {
     let mut out = Vec::new();
     for (shape, scene) in patches() {
-        let ShapeKind::Nurbs(n0) = shape.kind() else {
+        let ShapeKind::Refined(RefinedRef::Nurbs(n0)) = shape.kind() else {
             continue;
         };
         let what = scene
@@ -425,7 +425,7 @@ pub fn tessellation_rows(rays: usize, seed: u64) -> Vec<TessellationRow> {
 pub fn vertex_rows() -> Vec<(String, f64)> {
     let mut out = Vec::new();
     for (shape, scene, _) in terrains(&mut Rng::new(1)) {
-        if let ShapeKind::Heightfield(h) = shape.kind() {
+        if let ShapeKind::Refined(RefinedRef::Heightfield(h)) = shape.kind() {
             let name = scene
                 .lines()
                 .next()
@@ -443,7 +443,7 @@ pub fn vertex_rows() -> Vec<(String, f64)> {
         }
     }
     for (shape, scene) in patches() {
-        if let ShapeKind::Nurbs(n) = shape.kind() {
+        if let ShapeKind::Refined(RefinedRef::Nurbs(n)) = shape.kind() {
             let name = scene
                 .lines()
                 .next()

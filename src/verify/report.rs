@@ -49,7 +49,7 @@ impl Default for Config {
                 .chain(Family::POINT)
                 .chain(Family::CSG)
                 .collect(),
-            kinds: Kind::ALL
+            kinds: Kind::QUADRICS
                 .into_iter()
                 .chain([Kind::Mesh, Kind::Surfels, Kind::Csg])
                 .collect(),
@@ -257,9 +257,11 @@ fn references(cases: &[Case]) -> Vec<Option<Exact>> {
         Judge::ExactMesh(e) => crate::exact::mesh_reference_exact(&e.data, Some(&e.world), &c.ray)
             .ok()
             .map(Exact::Mesh),
-        Judge::Surfels(_) | Judge::Csg => crate::exact::shape_reference(c.shape.as_ref(), &c.ray)
-            .ok()
-            .map(Exact::Mesh),
+        Judge::Surfels(_) | Judge::Csg(_) => {
+            crate::exact::shape_reference(c.shape.as_ref(), &c.ray)
+                .ok()
+                .map(Exact::Mesh)
+        }
         Judge::Shapes(_) => None,
     };
     #[cfg(feature = "parallel")]
@@ -421,13 +423,11 @@ pub fn certified_decides(shape: &dyn crate::Shape, ray: &crate::Ray) -> bool {
 pub fn certified_level(shape: &dyn crate::Shape, ray: &crate::Ray) -> CertifiedLevel {
     use crate::ShapeKind;
     match shape.kind() {
-        ShapeKind::Sphere(q) => q.certified_level(ray),
-        ShapeKind::Cylinder(q) => q.certified_level(ray),
-        ShapeKind::Disk(q) => q.certified_level(ray),
-        ShapeKind::Cone(q) => q.certified_level(ray),
-        ShapeKind::Paraboloid(q) => q.certified_level(ray),
-        ShapeKind::Hyperboloid(q) => q.certified_level(ray),
-        _ => CertifiedLevel::Static,
+        ShapeKind::Quadric(q) => q.ops().certified_level(ray),
+        ShapeKind::Refined(_)
+        | ShapeKind::Surfels(_)
+        | ShapeKind::Csg(_)
+        | ShapeKind::Instance(_) => CertifiedLevel::Static,
     }
 }
 

@@ -413,17 +413,15 @@ pub fn far_point_figures(rays: usize, seed: u64) -> Result<Vec<FarPointRow>, Str
     use super::catalog::{generate, Family, Kind};
     use crate::shape::ShapeKind;
     let mut out = Vec::new();
-    for kind in Kind::ALL {
+    for kind in Kind::QUADRICS {
         let mut errs: [Vec<f64>; 4] = Default::default();
         for case in generate(Family::FarOrigin, kind, rays, seed) {
             let got = match case.shape.kind() {
-                ShapeKind::Sphere(q) => q.f64_point_variants(&case.ray),
-                ShapeKind::Cylinder(q) => q.f64_point_variants(&case.ray),
-                ShapeKind::Disk(q) => q.f64_point_variants(&case.ray),
-                ShapeKind::Cone(q) => q.f64_point_variants(&case.ray),
-                ShapeKind::Paraboloid(q) => q.f64_point_variants(&case.ray),
-                ShapeKind::Hyperboloid(q) => q.f64_point_variants(&case.ray),
-                _ => None,
+                ShapeKind::Quadric(q) => q.ops().f64_point_variants(&case.ray),
+                ShapeKind::Refined(_)
+                | ShapeKind::Surfels(_)
+                | ShapeKind::Csg(_)
+                | ShapeKind::Instance(_) => None,
             };
             let Some(ps) = got else { continue };
             let Some(exact) =

@@ -8,6 +8,7 @@ use glam::Vec3;
 use proptest::prelude::*;
 use ulpray::geometry::{Ray, Transform};
 use ulpray::shape::{Shape, ShapeCommon, ShapeId};
+use ulpray::shapes::Refines;
 use ulpray::shapes::{Cone, Cylinder, Disk, Hyperboloid, Paraboloid, Quadric, Sphere, Surface};
 use ulpray::verify::shape_reference;
 use ulpray::Method;

@@ -11,6 +11,7 @@ use glam::{DMat4, DVec3, Vec3};
 use proptest::prelude::*;
 use ulpray::geometry::{build, Ray, Transform};
 use ulpray::scene::LazyAggregate;
+use ulpray::shapes::Refines;
 use ulpray::shapes::{Heightfield, HeightfieldIntersector};
 use ulpray::{Method, Shape, ShapeCommon, ShapeId};
 

@@ -205,7 +205,7 @@ const RANDOM_BOUNDS: [(Method, f64); 7] = [
 #[test]
 fn every_method_is_bounded_on_the_random_family() {
     for (m, bound) in RANDOM_BOUNDS {
-        let s = pooled_stats(Family::Random, &Kind::ALL, m, RAYS, SEED);
+        let s = pooled_stats(Family::Random, &Kind::QUADRICS, m, RAYS, SEED);
         assert!(s.t_ulps.p99 <= bound, "{m}: p99 {} > {bound}", s.t_ulps.p99);
         assert_eq!(s.disagreements(), 0, "{m}: {s:?}");
         assert_eq!(s.undecided, 0, "{m}: the reference left cases undecided");
@@ -227,7 +227,7 @@ fn measure_pitfall_figures() {
         }
     }
     for m in Method::QUADRIC {
-        let s = pooled_stats(Family::Random, &Kind::ALL, m, RAYS, SEED);
+        let s = pooled_stats(Family::Random, &Kind::QUADRICS, m, RAYS, SEED);
         println!(
             "random / {m}: p99 {:.4} ulps, max {:.4}, {} disagreements",
             s.t_ulps.p99,

@@ -37,7 +37,7 @@ use crate::geometry::{Bounds3, Ray};
 use crate::interaction::Hit;
 use crate::method::Method;
 use crate::params::{ParamSet, SceneError};
-use crate::shapes::{Instance, Shape, ShapeCommon, ShapeKind, ShapeSite, Triangle};
+use crate::shapes::{Instance, QuadricRef, Shape, ShapeCommon, ShapeKind, ShapeSite, Triangle};
 
 /// A boolean operation on two solids.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -127,7 +127,7 @@ fn capped(shapes: &[Arc<dyn Shape>]) -> Option<Vec<f32>> {
     let mut side = None;
     for (i, s) in shapes.iter().enumerate() {
         match s.kind() {
-            ShapeKind::Cylinder(c) if side.is_none() => {
+            ShapeKind::Quadric(QuadricRef::Cylinder(c)) if side.is_none() => {
                 let c = c.surface();
                 if !full(c.phimax) {
                     return None;
@@ -135,7 +135,7 @@ fn capped(shapes: &[Arc<dyn Shape>]) -> Option<Vec<f32>> {
                 side = Some(i);
                 caps = vec![(c.zmin, c.radius, -1.0), (c.zmax, c.radius, 1.0)];
             }
-            ShapeKind::Cone(c) if side.is_none() => {
+            ShapeKind::Quadric(QuadricRef::Cone(c)) if side.is_none() => {
                 let c = c.surface();
                 if !full(c.phimax) {
                     return None;
@@ -143,7 +143,19 @@ fn capped(shapes: &[Arc<dyn Shape>]) -> Option<Vec<f32>> {
                 side = Some(i);
                 caps = vec![(0.0, c.radius, -1.0)];
             }
-            _ => {}
+            // the caps, a second side, or a shape this rule does not take
+            ShapeKind::Quadric(
+                QuadricRef::Cylinder(_)
+                | QuadricRef::Cone(_)
+                | QuadricRef::Sphere(_)
+                | QuadricRef::Disk(_)
+                | QuadricRef::Paraboloid(_)
+                | QuadricRef::Hyperboloid(_),
+            )
+            | ShapeKind::Refined(_)
+            | ShapeKind::Surfels(_)
+            | ShapeKind::Csg(_)
+            | ShapeKind::Instance(_) => {}
         }
     }
     let side = side?;
@@ -156,8 +168,19 @@ fn capped(shapes: &[Arc<dyn Shape>]) -> Option<Vec<f32>> {
         if i == side {
             continue;
         }
-        let ShapeKind::Disk(d) = s.kind() else {
-            return None;
+        let d = match s.kind() {
+            ShapeKind::Quadric(QuadricRef::Disk(d)) => d,
+            ShapeKind::Quadric(
+                QuadricRef::Sphere(_)
+                | QuadricRef::Cylinder(_)
+                | QuadricRef::Cone(_)
+                | QuadricRef::Paraboloid(_)
+                | QuadricRef::Hyperboloid(_),
+            )
+            | ShapeKind::Refined(_)
+            | ShapeKind::Surfels(_)
+            | ShapeKind::Csg(_)
+            | ShapeKind::Instance(_) => return None,
         };
         let d = d.surface();
         if !full(d.phimax) || d.inner_radius != 0.0 {
@@ -177,7 +200,7 @@ fn capped(shapes: &[Arc<dyn Shape>]) -> Option<Vec<f32>> {
 /// (1: counter-clockwise seen from outside). Errors say why not.
 fn closed(shape: &dyn Shape) -> Result<f32, String> {
     match shape.kind() {
-        ShapeKind::Sphere(q) => {
+        ShapeKind::Quadric(QuadricRef::Sphere(q)) => {
             let s = q.surface();
             let full =
                 s.phimax >= std::f32::consts::TAU && s.zmin <= -s.radius && s.zmax >= s.radius;
@@ -188,24 +211,19 @@ fn closed(shape: &dyn Shape) -> Result<f32, String> {
             }
         }
         ShapeKind::Csg(_) => Ok(1.0),
-        ShapeKind::TriangleMesh(_)
-        | ShapeKind::Heightfield(_)
-        | ShapeKind::Nurbs(_)
-        | ShapeKind::LoopSubdiv(_)
-        | ShapeKind::CatmullClark(_)
-        | ShapeKind::Menger(_)
-        | ShapeKind::FractalTerrain(_) => {
-            let data = shape.refine().map_err(|e| e.to_string())?;
+        ShapeKind::Refined(r) => {
+            let data = r.refines().refine().map_err(|e| e.to_string())?;
             mesh_orientation(&data).ok_or_else(|| {
                 format!("its {} is not a closed mesh (an edge is not met by two triangles, once each way round)", shape.name())
             })
         }
-        ShapeKind::Cylinder(_) | ShapeKind::Disk(_) | ShapeKind::Cone(_) => Err(format!(
+        ShapeKind::Quadric(QuadricRef::Cylinder(_) | QuadricRef::Disk(_) | QuadricRef::Cone(_)) => {
+            Err(format!(
             "a {} alone bounds no solid (a full cylinder takes a full disk at zmin and at zmax, a full cone one at its base, under the same transform)",
             shape.name()
-        )),
-        ShapeKind::Paraboloid(_)
-        | ShapeKind::Hyperboloid(_)
+        ))
+        }
+        ShapeKind::Quadric(QuadricRef::Paraboloid(_) | QuadricRef::Hyperboloid(_))
         | ShapeKind::Surfels(_)
         | ShapeKind::Instance(_) => Err(format!(
             "a {} bounds no solid (operands take full spheres, closed meshes and csg shapes)",
@@ -289,7 +307,7 @@ impl Csg {
             let common = ShapeCommon::new(o2w, false, site.common.id);
             let solid = Instance::new(proto, place, common);
             let children = solid
-                .refine_shapes()
+                .children()
                 .map_err(|e| site.err(format!("Shape \"csg\": operand \"{name}\": {e}")))?;
             let outward = match capped(&children.shapes) {
                 Some(signs) => signs,
@@ -314,7 +332,7 @@ impl Csg {
                 .map(|((s, &f), sign)| (s.clone(), next + f, sign))
                 .collect();
             next += match (children.first_prim.last(), children.shapes.last()) {
-                (Some(&f), Some(s)) => f + prims_of(s.as_ref()),
+                (Some(&f), Some(s)) => f + s.kind().prims().unwrap_or(0),
                 _ => 0,
             };
             operands.push(Operand {
@@ -385,25 +403,6 @@ impl Csg {
     }
 }
 
-/// How many primitive numbers a surface takes: one for a quadric, its
-/// file's triangles for a mesh, both operands' for a csg shape.
-fn prims_of(s: &dyn Shape) -> u32 {
-    match s.kind() {
-        ShapeKind::Csg(c) => c.prims,
-        ShapeKind::Sphere(_)
-        | ShapeKind::Cylinder(_)
-        | ShapeKind::Disk(_)
-        | ShapeKind::Cone(_)
-        | ShapeKind::Paraboloid(_)
-        | ShapeKind::Hyperboloid(_) => 1,
-        _ => s
-            .refine()
-            .ok()
-            .and_then(|d| d.file_index.iter().max().map(|m| m + 1))
-            .unwrap_or(0),
-    }
-}
-
 /// A quadric's crossings as a solid's: entering where the implicit
 /// function falls, for a surface whose outside is where it is positive
 /// (`sign` 1), or where it rises (`sign` −1, a bottom cap).
@@ -428,13 +427,12 @@ pub(crate) fn outward(mut hit: Hit, sign: f32) -> Hit {
 /// The crossings of one closed surface, nearest first.
 fn surface_crossings(s: &dyn Shape, ray: &Ray, method: Method, sign: f32) -> Vec<Crossing> {
     let mut out: Vec<Crossing> = match s.kind() {
-        ShapeKind::Sphere(q) => from_rising(q.crossings(ray, method), sign),
-        ShapeKind::Cylinder(q) => from_rising(q.crossings(ray, method), sign),
-        ShapeKind::Cone(q) => from_rising(q.crossings(ray, method), sign),
-        ShapeKind::Disk(q) => from_rising(q.crossings(ray, method), sign),
+        ShapeKind::Quadric(q) => from_rising(q.ops().crossings(ray, method), sign),
         ShapeKind::Csg(c) => c.crossings(ray, method),
-        _ => {
-            let Ok(data) = s.refine() else {
+        // an operand is a quadric, a csg shape or a closed mesh (`closed`)
+        ShapeKind::Surfels(_) | ShapeKind::Instance(_) => Vec::new(),
+        ShapeKind::Refined(r) => {
+            let Ok(data) = r.refines().refine() else {
                 return Vec::new();
             };
             let mut ray = *ray;
@@ -675,13 +673,8 @@ mod exact {
     ) -> Result<Vec<ExactCrossing>, ExactError> {
         let mut out = Vec::new();
         match s.kind() {
-            ShapeKind::Sphere(_)
-            | ShapeKind::Cylinder(_)
-            | ShapeKind::Cone(_)
-            | ShapeKind::Disk(_) => {
-                let Some(shape_in) = crate::shapes::reference_shape_in(s) else {
-                    return Ok(out);
-                };
+            ShapeKind::Quadric(q) => {
+                let shape_in = crate::shapes::reference_shape_in(q);
                 let query = Query {
                     ray: RayIn {
                         o: ray.o.to_array(),
@@ -694,13 +687,7 @@ mod exact {
                 };
                 for x in ulpray_reference::crossings(&query).map_err(ExactError::Reference)? {
                     let p = ray.at(x.t.f32);
-                    let dg = match s.kind() {
-                        ShapeKind::Sphere(q) => q.surface_geometry(p),
-                        ShapeKind::Cylinder(q) => q.surface_geometry(p),
-                        ShapeKind::Cone(q) => q.surface_geometry(p),
-                        ShapeKind::Disk(q) => q.surface_geometry(p),
-                        _ => continue,
-                    };
+                    let dg = q.ops().surface_geometry(p);
                     let hit = Hit {
                         t: x.t.f32,
                         dg,
@@ -718,8 +705,10 @@ mod exact {
                 }
             }
             ShapeKind::Csg(c) => out = result(c, ray)?,
-            _ => {
-                let data = s.refine().map_err(ExactError::Refinement)?;
+            // an operand is a quadric, a csg shape or a closed mesh (`closed`)
+            ShapeKind::Surfels(_) | ShapeKind::Instance(_) => {}
+            ShapeKind::Refined(r) => {
+                let data = r.refines().refine().map_err(ExactError::Refinement)?;
                 let d = [exact(ray.d.x)?, exact(ray.d.y)?, exact(ray.d.z)?];
                 for (k, tri) in data.tris.iter().enumerate() {
                     let p = [0, 1, 2].map(|j| data.p[tri[j] as usize]);

@@ -12,7 +12,7 @@
 //! in `f64`, rounded to `f32` once, as a `Shape` directive's own transform
 //! is), so an instanced shape is exactly the shape a scene file would give
 //! with the same transforms written out. Every path reaches them through
-//! [`Shape::refine_shapes`]; a shape that refines into a mesh refines on.
+//! [`Instance::children`]; a shape that refines into a mesh refines on.
 //!
 //! The instance is one shape: its children carry its id, and their
 //! primitives are numbered one after another in prototype order (a quadric
@@ -113,6 +113,13 @@ impl Instance {
         &self.prototype
     }
 
+    /// The shapes the instance places, in world space, with the number each
+    /// one's primitives start at: made on the first call and shared after
+    /// it. Errors: a child that cannot be made or refined.
+    pub fn children(&self) -> Result<Arc<Children>, ShapeError> {
+        self.children.get_or_init(|| self.build()).clone()
+    }
+
     fn build(&self) -> Result<Arc<Children>, ShapeError> {
         let fail = |loc: Loc, reason: String| ShapeError::Refinement {
             shape: "objectinstance",
@@ -144,43 +151,11 @@ impl Instance {
             let shape = build(&params, &mut site).map_err(|e| fail(p.loc, e.msg))?;
             drop(params);
             first_prim.push(next);
-            next = next.saturating_add(prims(shape.as_ref())?);
+            next = next.saturating_add(shape.kind().prims()?);
             shapes.push(shape);
         }
         Ok(Arc::new(Children { shapes, first_prim }))
     }
-}
-
-/// How many primitive numbers a shape takes: one for a quadric, its file's
-/// triangle count for a mesh, its children's for an instance.
-fn prims(s: &dyn Shape) -> Result<u32, ShapeError> {
-    Ok(match s.kind() {
-        ShapeKind::Sphere(_)
-        | ShapeKind::Cylinder(_)
-        | ShapeKind::Disk(_)
-        | ShapeKind::Cone(_)
-        | ShapeKind::Paraboloid(_)
-        | ShapeKind::Hyperboloid(_) => 1,
-        ShapeKind::TriangleMesh(_)
-        | ShapeKind::Heightfield(_)
-        | ShapeKind::Nurbs(_)
-        | ShapeKind::LoopSubdiv(_)
-        | ShapeKind::CatmullClark(_)
-        | ShapeKind::Menger(_)
-        | ShapeKind::FractalTerrain(_) => {
-            let d = s.refine()?;
-            d.file_index.iter().max().map_or(0, |m| m + 1)
-        }
-        ShapeKind::Surfels(s) => s.data().len() as u32,
-        ShapeKind::Csg(c) => c.prims(),
-        ShapeKind::Instance(i) => {
-            let c = i.refine_shapes()?;
-            match (c.first_prim.last(), c.shapes.last()) {
-                (Some(&f), Some(last)) => f + prims(last.as_ref())?,
-                _ => 0,
-            }
-        }
-    })
 }
 
 impl Shape for Instance {
@@ -202,19 +177,11 @@ impl Shape for Instance {
         self.bound
     }
 
-    fn can_intersect(&self) -> bool {
-        false
-    }
-
-    fn refine_shapes(&self) -> Result<Arc<Children>, ShapeError> {
-        self.children.get_or_init(|| self.build()).clone()
-    }
-
     /// The nearest child's hit, every child tried (the scene traces an
     /// instance through a BVH over its children), its primitive numbered
     /// in the instance.
     fn intersect(&self, ray: &Ray, method: Method) -> Option<Hit> {
-        let c = self.refine_shapes().ok()?;
+        let c = self.children().ok()?;
         let mut best: Option<Hit> = None;
         for (s, &first) in c.shapes.iter().zip(&c.first_prim) {
             let mut r = *ray;
@@ -232,13 +199,13 @@ impl Shape for Instance {
     }
 
     fn intersect_p(&self, ray: &Ray, method: Method) -> bool {
-        self.refine_shapes()
+        self.children()
             .is_ok_and(|c| c.shapes.iter().any(|s| s.intersect_p(ray, method)))
     }
 
     /// The children's areas (refining the instance, if no ray has yet).
     fn area(&self) -> f32 {
-        self.refine_shapes()
+        self.children()
             .map_or(0.0, |c| c.shapes.iter().map(|s| s.area()).sum())
     }
 }

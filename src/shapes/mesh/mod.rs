@@ -4,7 +4,7 @@
 //! methods (`triangle.rs`), the `f32` kernels (`triangle_kernels.rs`), the
 //! certified test (`triangle_certified.rs`), the SIMD packs
 //! (`triangle_pack.rs`), PLY files (`ply.rs`) and a mesh's way to the
-//! reference crate ([`reference`]).
+//! reference crate ([`reference`](mod@reference)).
 
 pub mod mesh_data;
 #[cfg(feature = "ply")]
@@ -22,15 +22,17 @@ pub use mesh_data::{CloudInput, MeshData, MeshInput};
 
 use std::sync::Arc;
 
-use super::{Shape, ShapeCommon, ShapeError, ShapeId, ShapeKind, ShapeSite};
+use super::{
+    MeshShape, RefinedRef, Refines, Shape, ShapeCommon, ShapeError, ShapeId, ShapeKind, ShapeSite,
+};
 use crate::geometry::{Bounds3, Ray, Transform};
-use crate::interaction::{DifferentialGeometry, Hit};
+use crate::interaction::Hit;
 use crate::method::Method;
 use crate::params::{ParamSet, SceneError};
 use triangle::{Nearest, Triangle};
 
 /// A triangle mesh (pbrt's `trianglemesh`, and `plymesh` once read). The
-/// scene traces it through a BVH over its triangles ([`Shape::refine`] gives
+/// scene traces it through a BVH over its triangles ([`Refines::refine`] gives
 /// its data, which it already is); [`Shape::intersect`] on the mesh itself
 /// tests every triangle, for checking the BVH.
 #[derive(Debug, Clone)]
@@ -205,13 +207,24 @@ pub fn any_hit(data: &MeshData, ray: &Ray, method: Method) -> bool {
         })
 }
 
-impl Shape for TriangleMesh {
+impl Refines for TriangleMesh {
+    /// The mesh itself.
+    fn refine(&self) -> Result<Arc<MeshData>, ShapeError> {
+        Ok(self.data.clone())
+    }
+
+    fn refined_yet(&self) -> Option<Result<Arc<MeshData>, ShapeError>> {
+        Some(Ok(self.data.clone()))
+    }
+}
+
+impl MeshShape for TriangleMesh {
     fn common(&self) -> &ShapeCommon {
         &self.data.common
     }
 
     fn kind(&self) -> ShapeKind<'_> {
-        ShapeKind::TriangleMesh(self)
+        ShapeKind::Refined(RefinedRef::TriangleMesh(self))
     }
 
     /// The box of the world-space vertices, taken back to object space.
@@ -219,41 +232,10 @@ impl Shape for TriangleMesh {
         self.data
             .common
             .world_to_object()
-            .bounds(&self.world_bound())
+            .bounds(&MeshShape::world_bound(self))
     }
 
     fn world_bound(&self) -> Bounds3 {
         self.data.bounds()
-    }
-
-    fn can_intersect(&self) -> bool {
-        false
-    }
-
-    fn refine(&self) -> Result<Arc<MeshData>, ShapeError> {
-        Ok(self.data.clone())
-    }
-
-    /// Every triangle tested (no BVH): the scene does not call this, it
-    /// traces the mesh through [`crate::scene::LazyAggregate`].
-    fn intersect(&self, ray: &Ray, method: Method) -> Option<Hit> {
-        intersect_all(&self.data, ray, method)
-    }
-
-    fn intersect_p(&self, ray: &Ray, method: Method) -> bool {
-        any_hit(&self.data, ray, method)
-    }
-
-    /// The sum of the triangles' areas, in world space (where the vertices are).
-    fn area(&self) -> f32 {
-        self.data.area()
-    }
-
-    fn shading_geometry(
-        &self,
-        object_to_world: &Transform,
-        dg: &DifferentialGeometry,
-    ) -> DifferentialGeometry {
-        triangle::shading_at(&self.data, object_to_world, dg)
     }
 }

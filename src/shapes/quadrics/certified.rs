@@ -312,9 +312,11 @@ impl<S: Surface> Quadric<S> {
     pub(super) fn certified_escalated(&self, ray: &Ray) -> Option<BasicHit> {
         crate::shapes::note_certified_escalation();
         #[cfg(feature = "reference")]
-        if let Some(Ok(answer)) = super::reference::reference_shape_in(self)
-            .map(|q| super::reference::exact(self, q, ray))
-        {
+        if let Ok(answer) = super::reference::exact(
+            self,
+            super::reference::reference_shape_in(S::kind(self)),
+            ray,
+        ) {
             let (hit, _) = answer?;
             let pw = hit.dg.p;
             let p = self

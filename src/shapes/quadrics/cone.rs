@@ -9,7 +9,7 @@ use crate::params::{ParamSet, SceneError};
 use crate::shapes::{
     azimuth, cos_sin, degenerate, finite, phimax_radians, Equation, Local, Surface,
 };
-use crate::shapes::{ShapeError, ShapeKind, ShapeSite};
+use crate::shapes::{QuadricRef, ShapeError, ShapeSite};
 
 /// A cone with its base circle of radius `radius` at z = 0 and its apex at
 /// z = `height`, `0 <= φ <= phimax`. `u = φ/phimax`, `v = z/height`.
@@ -58,8 +58,8 @@ impl Surface for Cone {
         }
     }
 
-    fn kind(q: &Quadric<Self>) -> ShapeKind<'_> {
-        ShapeKind::Cone(q)
+    fn kind(q: &Quadric<Self>) -> QuadricRef<'_> {
+        QuadricRef::Cone(q)
     }
 
     /// pbrt-v3's parameters and defaults: `height` (1), `radius` (1), `phimax` (360).

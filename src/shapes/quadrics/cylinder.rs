@@ -7,7 +7,7 @@ use crate::geometry::Bounds3;
 use crate::numeric::{Interval, Real};
 use crate::params::{ParamSet, SceneError};
 use crate::shapes::{azimuth, degenerate, finite, phimax_radians, Equation, Local, Surface};
-use crate::shapes::{ShapeError, ShapeKind, ShapeSite};
+use crate::shapes::{QuadricRef, ShapeError, ShapeSite};
 
 /// A cylinder of radius `radius` about the z axis, `zmin <= z <= zmax`,
 /// `0 <= φ <= phimax`, open at both ends. `u = φ/phimax`,
@@ -75,8 +75,8 @@ impl Surface for Cylinder {
         Some(T::of(4.0) * a * (r + len) * (r - len))
     }
 
-    fn kind(q: &Quadric<Self>) -> ShapeKind<'_> {
-        ShapeKind::Cylinder(q)
+    fn kind(q: &Quadric<Self>) -> QuadricRef<'_> {
+        QuadricRef::Cylinder(q)
     }
 
     /// pbrt-v3's parameters and defaults: `radius` (1), `zmin` (−1), `zmax` (1), `phimax` (360).

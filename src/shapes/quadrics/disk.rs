@@ -8,7 +8,7 @@ use crate::params::{ParamSet, SceneError};
 use crate::shapes::{
     azimuth, cos_sin, degenerate, finite, phimax_radians, Equation, Local, Surface,
 };
-use crate::shapes::{ShapeError, ShapeKind, ShapeSite};
+use crate::shapes::{QuadricRef, ShapeError, ShapeSite};
 
 /// A disk (or annulus) in the plane `z = height`, `innerradius <= ρ <= radius`,
 /// `0 <= φ <= phimax`, facing +z. `u = φ/phimax`, `v` runs from 0 at the rim to
@@ -75,8 +75,8 @@ impl Surface for Disk {
         Equation::Linear((T::of(self.height) - o[2]) / d[2])
     }
 
-    fn kind(q: &Quadric<Self>) -> ShapeKind<'_> {
-        ShapeKind::Disk(q)
+    fn kind(q: &Quadric<Self>) -> QuadricRef<'_> {
+        QuadricRef::Disk(q)
     }
 
     /// pbrt-v3's parameters and defaults: `height` (0), `radius` (1), `innerradius` (0), `phimax` (360).

@@ -7,7 +7,7 @@ use crate::geometry::Bounds3;
 use crate::numeric::{Interval, Real};
 use crate::params::{ParamSet, SceneError};
 use crate::shapes::{degenerate, finite, phimax_radians, Equation, Local, Surface};
-use crate::shapes::{ShapeError, ShapeKind, ShapeSite};
+use crate::shapes::{QuadricRef, ShapeError, ShapeSite};
 
 /// The surface swept by the segment `p1 → p2` turning about the z axis,
 /// `0 <= φ <= phimax`: a hyperboloid of one sheet (a cylinder when the segment
@@ -145,8 +145,8 @@ impl Surface for Hyperboloid {
         }
     }
 
-    fn kind(q: &Quadric<Self>) -> ShapeKind<'_> {
-        ShapeKind::Hyperboloid(q)
+    fn kind(q: &Quadric<Self>) -> QuadricRef<'_> {
+        QuadricRef::Hyperboloid(q)
     }
 
     /// pbrt-v3's parameters and defaults: `p1` (0, 0, 0), `p2` (1, 1, 1), `phimax` (360).

@@ -1,7 +1,7 @@
 //! The six quadrics and the intersection procedure they share ([`Quadric`]),
 //! one file per surface: each gives its equation, its clipping and its
 //! differential geometry ([`Surface`]); this file solves, clips and builds
-//! the hit for all six by every [`Method`]. [`reference`] is a quadric's
+//! the hit for all six by every [`Method`]. [`reference`](mod@reference) is a quadric's
 //! way to the exact reference crate.
 
 mod certified;
@@ -109,6 +109,80 @@ pub struct Local {
     pub d2pdvv: Vec3,
 }
 
+/// Which quadric a shape is ([`ShapeKind::Quadric`]): matched where a
+/// consumer needs one surface's own parameters (Embree's spheres and discs,
+/// the reference's question); everything the six share goes through
+/// [`QuadricRef::ops`], the one place they are told apart for it.
+#[derive(Clone, Copy, Debug)]
+pub enum QuadricRef<'a> {
+    /// `Shape "sphere"`.
+    Sphere(&'a Quadric<Sphere>),
+    /// `Shape "cylinder"`.
+    Cylinder(&'a Quadric<Cylinder>),
+    /// `Shape "disk"`.
+    Disk(&'a Quadric<Disk>),
+    /// `Shape "cone"`.
+    Cone(&'a Quadric<Cone>),
+    /// `Shape "paraboloid"`.
+    Paraboloid(&'a Quadric<Paraboloid>),
+    /// `Shape "hyperboloid"`.
+    Hyperboloid(&'a Quadric<Hyperboloid>),
+}
+
+impl<'a> QuadricRef<'a> {
+    /// What every quadric does, whichever it is.
+    #[must_use]
+    pub fn ops(self) -> &'a dyn QuadricOps {
+        match self {
+            QuadricRef::Sphere(q) => q,
+            QuadricRef::Cylinder(q) => q,
+            QuadricRef::Disk(q) => q,
+            QuadricRef::Cone(q) => q,
+            QuadricRef::Paraboloid(q) => q,
+            QuadricRef::Hyperboloid(q) => q,
+        }
+    }
+
+    /// The shape's name in scene files.
+    #[must_use]
+    pub fn name(self) -> &'static str {
+        self.ops().name()
+    }
+}
+
+/// The operations of [`Quadric`] that do not depend on its surface's type,
+/// for a consumer holding a [`QuadricRef`].
+pub trait QuadricOps: Shape {
+    /// [`Quadric::certified_level`].
+    fn certified_level(&self, ray: &Ray) -> CertifiedLevel;
+    /// [`Quadric::f64_point_variants`].
+    fn f64_point_variants(&self, ray: &Ray) -> Option<[Vec3; 4]>;
+    /// [`Quadric::surface_geometry`].
+    fn surface_geometry(&self, p: Vec3) -> DifferentialGeometry;
+    /// [`Quadric::crossings`].
+    fn crossings(&self, ray: &Ray, method: Method) -> Vec<(Hit, bool)>;
+    /// The surface's parameters, as `{:?}` writes them.
+    fn surface_debug(&self) -> String;
+}
+
+impl<S: Surface> QuadricOps for Quadric<S> {
+    fn certified_level(&self, ray: &Ray) -> CertifiedLevel {
+        Quadric::certified_level(self, ray)
+    }
+    fn f64_point_variants(&self, ray: &Ray) -> Option<[Vec3; 4]> {
+        Quadric::f64_point_variants(self, ray)
+    }
+    fn surface_geometry(&self, p: Vec3) -> DifferentialGeometry {
+        Quadric::surface_geometry(self, p)
+    }
+    fn crossings(&self, ray: &Ray, method: Method) -> Vec<(Hit, bool)> {
+        Quadric::crossings(self, ray, method)
+    }
+    fn surface_debug(&self) -> String {
+        format!("{:?}", self.surface)
+    }
+}
+
 /// A quadric surface in its object space: the part of a shape that differs
 /// from one quadric to the next. [`Quadric`] turns it into a [`Shape`].
 pub trait Surface: Send + Sync + fmt::Debug {
@@ -132,7 +206,7 @@ pub trait Surface: Send + Sync + fmt::Debug {
     }
 
     /// The typed view of a quadric of this surface.
-    fn kind(q: &Quadric<Self>) -> ShapeKind<'_>
+    fn kind(q: &Quadric<Self>) -> QuadricRef<'_>
     where
         Self: Sized;
 
@@ -825,7 +899,7 @@ impl<S: Surface> Shape for Quadric<S> {
     }
 
     fn kind(&self) -> ShapeKind<'_> {
-        S::kind(self)
+        ShapeKind::Quadric(S::kind(self))
     }
 
     fn name(&self) -> &'static str {

@@ -7,7 +7,7 @@ use crate::geometry::Bounds3;
 use crate::numeric::{Interval, Real};
 use crate::params::{ParamSet, SceneError};
 use crate::shapes::{azimuth, degenerate, finite, phimax_radians, Equation, Local, Surface};
-use crate::shapes::{ShapeError, ShapeKind, ShapeSite};
+use crate::shapes::{QuadricRef, ShapeError, ShapeSite};
 
 /// The paraboloid `z = zmax·(x² + y²)/radius²` (radius `radius` at
 /// `z = zmax`), clipped to `zmin <= z <= zmax` and `0 <= φ <= phimax`.
@@ -74,8 +74,8 @@ impl Surface for Paraboloid {
         }
     }
 
-    fn kind(q: &Quadric<Self>) -> ShapeKind<'_> {
-        ShapeKind::Paraboloid(q)
+    fn kind(q: &Quadric<Self>) -> QuadricRef<'_> {
+        QuadricRef::Paraboloid(q)
     }
 
     /// pbrt-v3's parameters and defaults: `radius` (1), `zmin` (0), `zmax` (1), `phimax` (360).

@@ -11,16 +11,15 @@ use ulpray_reference::{intersect, Answer, Query, RayIn, ReferenceError, Rounded,
 
 use crate::geometry::Ray;
 use crate::interaction::{DifferentialGeometry, Hit};
-use crate::shapes::{Shape, ShapeId};
+use crate::shapes::{QuadricRef, Shape, ShapeId};
 
-/// A quadric's stored `f32` parameters as the reference takes them; `None`
-/// for a shape that is not a quadric. The one place the two paths' shape
-/// descriptions meet (the adapter's judge, the csg shape's exact crossings).
+/// A quadric's stored `f32` parameters as the reference takes them. The
+/// one place the two paths' shape descriptions meet (the exact layer's
+/// judge, the csg shape's exact crossings).
 #[must_use]
-pub fn reference_shape_in(shape: &dyn Shape) -> Option<ShapeIn> {
-    use crate::shapes::ShapeKind;
-    Some(match shape.kind() {
-        ShapeKind::Sphere(q) => {
+pub fn reference_shape_in(quadric: QuadricRef<'_>) -> ShapeIn {
+    match quadric {
+        QuadricRef::Sphere(q) => {
             let s = q.surface();
             ShapeIn::Sphere {
                 radius: s.radius,
@@ -29,7 +28,7 @@ pub fn reference_shape_in(shape: &dyn Shape) -> Option<ShapeIn> {
                 phimax: s.phimax,
             }
         }
-        ShapeKind::Cylinder(q) => {
+        QuadricRef::Cylinder(q) => {
             let s = q.surface();
             ShapeIn::Cylinder {
                 radius: s.radius,
@@ -38,7 +37,7 @@ pub fn reference_shape_in(shape: &dyn Shape) -> Option<ShapeIn> {
                 phimax: s.phimax,
             }
         }
-        ShapeKind::Disk(q) => {
+        QuadricRef::Disk(q) => {
             let s = q.surface();
             ShapeIn::Disk {
                 height: s.height,
@@ -47,7 +46,7 @@ pub fn reference_shape_in(shape: &dyn Shape) -> Option<ShapeIn> {
                 phimax: s.phimax,
             }
         }
-        ShapeKind::Cone(q) => {
+        QuadricRef::Cone(q) => {
             let s = q.surface();
             ShapeIn::Cone {
                 height: s.height,
@@ -55,7 +54,7 @@ pub fn reference_shape_in(shape: &dyn Shape) -> Option<ShapeIn> {
                 phimax: s.phimax,
             }
         }
-        ShapeKind::Paraboloid(q) => {
+        QuadricRef::Paraboloid(q) => {
             let s = q.surface();
             ShapeIn::Paraboloid {
                 radius: s.radius,
@@ -64,7 +63,7 @@ pub fn reference_shape_in(shape: &dyn Shape) -> Option<ShapeIn> {
                 phimax: s.phimax,
             }
         }
-        ShapeKind::Hyperboloid(q) => {
+        QuadricRef::Hyperboloid(q) => {
             let s = q.surface();
             ShapeIn::Hyperboloid {
                 p1: s.p1.to_array(),
@@ -72,17 +71,7 @@ pub fn reference_shape_in(shape: &dyn Shape) -> Option<ShapeIn> {
                 phimax: s.phimax,
             }
         }
-        ShapeKind::TriangleMesh(_)
-        | ShapeKind::Heightfield(_)
-        | ShapeKind::Nurbs(_)
-        | ShapeKind::LoopSubdiv(_)
-        | ShapeKind::CatmullClark(_)
-        | ShapeKind::Menger(_)
-        | ShapeKind::FractalTerrain(_)
-        | ShapeKind::Surfels(_)
-        | ShapeKind::Csg(_)
-        | ShapeKind::Instance(_) => return None,
-    })
+    }
 }
 
 /// The reference's question for a quadric and a ray: the shape's stored

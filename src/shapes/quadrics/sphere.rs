@@ -8,7 +8,7 @@ use crate::params::{ParamSet, SceneError};
 use crate::shapes::{
     azimuth, cos_sin, degenerate, finite, phimax_radians, Equation, Local, Surface,
 };
-use crate::shapes::{ShapeError, ShapeKind, ShapeSite};
+use crate::shapes::{QuadricRef, ShapeError, ShapeSite};
 
 fn dot<T: Real>(u: [T; 3], v: [T; 3]) -> T {
     u[0] * v[0] + u[1] * v[1] + u[2] * v[2]
@@ -121,8 +121,8 @@ impl Surface for Sphere {
         Some(self.chord_roots(ray))
     }
 
-    fn kind(q: &Quadric<Self>) -> ShapeKind<'_> {
-        ShapeKind::Sphere(q)
+    fn kind(q: &Quadric<Self>) -> QuadricRef<'_> {
+        QuadricRef::Sphere(q)
     }
 
     /// pbrt-v3's parameters and defaults: `radius` (1), `zmin` (−radius), `zmax` (radius), `phimax` (360).

@@ -21,7 +21,9 @@ use crate::method::Method;
 use crate::params::{ParamSet, SceneError};
 use crate::shapes::mesh::mesh_data::{MeshData, MeshInput};
 use crate::shapes::mesh::triangle::shading_at;
-use crate::shapes::{Shape, ShapeCommon, ShapeError, ShapeKind, ShapeSite};
+use crate::shapes::{
+    MeshShape, RefinedRef, Refines, Shape, ShapeCommon, ShapeError, ShapeKind, ShapeSite,
+};
 
 /// The deepest Menger sponge: depth 5 is about 13 million triangles
 /// (2·20⁵ + 4·8⁵ faces); depth 6 would be 256 million.
@@ -206,42 +208,27 @@ impl Menger {
     }
 }
 
-impl Shape for Menger {
+impl Refines for Menger {
+    fn refine(&self) -> Result<Arc<MeshData>, ShapeError> {
+        self.refined().cloned().map_err(Clone::clone)
+    }
+
+    fn refined_yet(&self) -> Option<Result<Arc<MeshData>, ShapeError>> {
+        self.mesh.get().cloned()
+    }
+}
+
+impl MeshShape for Menger {
     fn common(&self) -> &ShapeCommon {
         &self.common
     }
 
     fn kind(&self) -> ShapeKind<'_> {
-        ShapeKind::Menger(self)
+        ShapeKind::Refined(RefinedRef::Menger(self))
     }
 
     fn object_bound(&self) -> Bounds3 {
         Bounds3::new(Vec3::splat(-1.0), Vec3::splat(1.0))
-    }
-
-    fn can_intersect(&self) -> bool {
-        false
-    }
-
-    fn refine(&self) -> Result<Arc<MeshData>, ShapeError> {
-        self.refined().cloned().map_err(Clone::clone)
-    }
-
-    /// The refined mesh's hit, every triangle tried (the scene traces it
-    /// through a BVH instead).
-    fn intersect(&self, ray: &Ray, method: Method) -> Option<Hit> {
-        let data = self.refined().ok()?;
-        crate::shapes::mesh::intersect_all(data, ray, method)
-    }
-
-    fn intersect_p(&self, ray: &Ray, method: Method) -> bool {
-        self.refined()
-            .is_ok_and(|data| crate::shapes::mesh::any_hit(data, ray, method))
-    }
-
-    /// The refined mesh's world-space area (refining it, if no ray has yet).
-    fn area(&self) -> f32 {
-        self.refined().map_or(0.0, |d| d.area())
     }
 }
 
@@ -466,13 +453,28 @@ impl FractalTerrain {
     }
 }
 
+impl Refines for FractalTerrain {
+    fn refine(&self) -> Result<Arc<MeshData>, ShapeError> {
+        self.field().map_err(Clone::clone)?.refine()
+    }
+
+    fn refined_yet(&self) -> Option<Result<Arc<MeshData>, ShapeError>> {
+        match self.field.get()? {
+            Ok(h) => h.refined_yet(),
+            Err(e) => Some(Err(e.clone())),
+        }
+    }
+}
+
+/// Outside a scene, the terrain is its height field, walked cell by cell
+/// (a scene traces its mesh through a BVH).
 impl Shape for FractalTerrain {
     fn common(&self) -> &ShapeCommon {
         &self.common
     }
 
     fn kind(&self) -> ShapeKind<'_> {
-        ShapeKind::FractalTerrain(self)
+        ShapeKind::Refined(RefinedRef::FractalTerrain(self))
     }
 
     /// The unit square and the height bound: known without refining.
@@ -480,15 +482,6 @@ impl Shape for FractalTerrain {
         let b = self.height_bound();
         Bounds3::new(Vec3::new(0.0, 0.0, -b), Vec3::new(1.0, 1.0, b))
     }
-
-    fn can_intersect(&self) -> bool {
-        false
-    }
-
-    fn refine(&self) -> Result<Arc<MeshData>, ShapeError> {
-        self.field().map_err(Clone::clone)?.refine()
-    }
-
     /// The height field's hit (its walk over the cells).
     fn intersect(&self, ray: &Ray, method: Method) -> Option<Hit> {
         self.field().ok()?.intersect(ray, method)

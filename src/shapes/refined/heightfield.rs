@@ -12,7 +12,7 @@ use crate::method::Method;
 use crate::params::{ParamSet, SceneError};
 use crate::shapes::mesh::mesh_data::{MeshData, MeshInput};
 use crate::shapes::mesh::triangle::{shading_at, unit_scaled_search, Nearest, RayTest};
-use crate::shapes::{Shape, ShapeCommon, ShapeError, ShapeKind, ShapeSite};
+use crate::shapes::{RefinedRef, Refines, Shape, ShapeCommon, ShapeError, ShapeKind, ShapeSite};
 
 /// How the scene traces a height field.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -405,13 +405,29 @@ fn slab(o: DVec3, d: DVec3, lo: DVec3, hi: DVec3, t0: f64, t1: f64) -> Option<(f
     Some((a, b))
 }
 
+impl Refines for Heightfield {
+    /// The grid's two triangles a cell.
+    fn refine(&self) -> Result<Arc<MeshData>, ShapeError> {
+        self.refined().map(|r| r.data.clone()).map_err(Clone::clone)
+    }
+
+    fn refined_yet(&self) -> Option<Result<Arc<MeshData>, ShapeError>> {
+        self.mesh
+            .get()
+            .map(|r| r.as_ref().map(|r| r.data.clone()).map_err(Clone::clone))
+    }
+}
+
+/// A height field is intersected by its own walk over the cells, both as
+/// a shape alone and, with the `"cells"` intersector, in a scene
+/// ([`ShapeKind::traced_as`](crate::shapes::ShapeKind::traced_as)).
 impl Shape for Heightfield {
     fn common(&self) -> &ShapeCommon {
         &self.common
     }
 
     fn kind(&self) -> ShapeKind<'_> {
-        ShapeKind::Heightfield(self)
+        ShapeKind::Refined(RefinedRef::Heightfield(self))
     }
 
     fn object_bound(&self) -> Bounds3 {
@@ -420,15 +436,6 @@ impl Shape for Heightfield {
             Vec3::new(1.0, 1.0, self.zmax),
         )
     }
-
-    fn can_intersect(&self) -> bool {
-        self.intersector == HeightfieldIntersector::Cells
-    }
-
-    fn refine(&self) -> Result<Arc<MeshData>, ShapeError> {
-        self.refined().map(|r| r.data.clone()).map_err(Clone::clone)
-    }
-
     /// The walk over the cells (whichever intersector the scene uses): the
     /// nearest of the visited triangles, with the mesh's tie-break.
     fn intersect(&self, ray: &Ray, method: Method) -> Option<Hit> {

@@ -6,14 +6,14 @@ use std::sync::{Arc, OnceLock};
 
 use glam::{DVec3, Vec2, Vec3, Vec4};
 
-use crate::geometry::{Bounds3, Ray, Transform};
+use crate::geometry::{Bounds3, Ray};
 use crate::interaction::{DifferentialGeometry, Hit};
-use crate::method::Method;
 use crate::numeric::Real;
 use crate::params::{Loc, ParamSet, SceneError};
 use crate::shapes::mesh::mesh_data::{MeshData, MeshInput};
-use crate::shapes::mesh::triangle::shading_at;
-use crate::shapes::{Shape, ShapeCommon, ShapeError, ShapeKind, ShapeSite};
+use crate::shapes::{
+    MeshShape, RefinedRef, Refines, Shape, ShapeCommon, ShapeError, ShapeKind, ShapeSite,
+};
 
 /// pbrt-v3's dicing rate: 30 × 30 vertices, 1,682 triangles.
 pub const PBRT_DICE: usize = 30;
@@ -690,36 +690,12 @@ impl Nurbs {
     }
 }
 
-impl Shape for Nurbs {
-    fn common(&self) -> &ShapeCommon {
-        &self.common
-    }
-
-    fn kind(&self) -> ShapeKind<'_> {
-        ShapeKind::Nurbs(self)
-    }
-
-    /// The box of the control points (the convex hull property).
-    fn object_bound(&self) -> Bounds3 {
-        self.bound
-    }
-
-    fn can_intersect(&self) -> bool {
-        false
-    }
-
+impl Refines for Nurbs {
+    /// The tessellation's triangle mesh.
     fn refine(&self) -> Result<Arc<MeshData>, ShapeError> {
         self.tessellation()
             .map(|t| t.data.clone())
             .map_err(Clone::clone)
-    }
-
-    /// The tessellation's nearest hit, every triangle tested (the scene
-    /// traces the tessellation through a BVH), then [`Shape::on_surface`].
-    fn intersect(&self, ray: &Ray, method: Method) -> Option<Hit> {
-        let t = self.tessellation().ok()?;
-        let hit = crate::shapes::mesh::intersect_all(&t.data, ray, method)?;
-        Some(self.on_surface(ray, hit))
     }
 
     /// With the `"surface"` intersector, the tessellation's hit moved onto
@@ -764,27 +740,24 @@ impl Shape for Nurbs {
         }
     }
 
-    fn intersect_p(&self, ray: &Ray, method: Method) -> bool {
-        self.tessellation()
-            .is_ok_and(|t| crate::shapes::mesh::any_hit(&t.data, ray, method))
+    fn refined_yet(&self) -> Option<Result<Arc<MeshData>, ShapeError>> {
+        self.mesh
+            .get()
+            .map(|r| r.as_ref().map(|t| t.data.clone()).map_err(Clone::clone))
+    }
+}
+
+impl MeshShape for Nurbs {
+    fn common(&self) -> &ShapeCommon {
+        &self.common
     }
 
-    /// The tessellation's world-space area (refining it, if no ray has yet).
-    fn area(&self) -> f32 {
-        self.tessellation().map_or(0.0, |t| t.data.area())
+    fn kind(&self) -> ShapeKind<'_> {
+        ShapeKind::Refined(RefinedRef::Nurbs(self))
     }
 
-    fn shading_geometry(
-        &self,
-        object_to_world: &Transform,
-        dg: &DifferentialGeometry,
-    ) -> DifferentialGeometry {
-        match self.tessellation() {
-            Ok(t) if self.intersector == NurbsIntersector::Mesh => {
-                shading_at(&t.data, object_to_world, dg)
-            }
-            // a hit on the true surface has the surface's own normal
-            _ => *dg,
-        }
+    /// The box of the control points (the convex hull property).
+    fn object_bound(&self) -> Bounds3 {
+        self.bound
     }
 }

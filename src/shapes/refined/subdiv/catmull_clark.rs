@@ -7,13 +7,12 @@ use std::sync::{Arc, OnceLock};
 use glam::{DVec3, Vec3};
 
 use super::level::{face_normals, Level};
-use crate::geometry::{Bounds3, Ray, Transform};
-use crate::interaction::{DifferentialGeometry, Hit};
-use crate::method::Method;
+use crate::geometry::Bounds3;
 use crate::params::{ParamSet, SceneError};
 use crate::shapes::mesh::mesh_data::{MeshData, MeshInput};
-use crate::shapes::mesh::triangle::shading_at;
-use crate::shapes::{Shape, ShapeCommon, ShapeError, ShapeKind, ShapeSite};
+use crate::shapes::{
+    MeshShape, RefinedRef, Refines, Shape, ShapeCommon, ShapeError, ShapeKind, ShapeSite,
+};
 
 /// A polygon mesh: each face's vertex indices.
 #[derive(Clone, Debug, PartialEq)]
@@ -447,13 +446,29 @@ impl CatmullClark {
     }
 }
 
-impl Shape for CatmullClark {
+impl Refines for CatmullClark {
+    fn refine(&self) -> Result<Arc<MeshData>, ShapeError> {
+        self.refined().cloned().map_err(Clone::clone)
+    }
+
+    /// The surface subdivided exactly ([`super::exact`]).
+    #[cfg(feature = "reference")]
+    fn exact_mesh(&self, data: &Arc<MeshData>) -> Option<Arc<super::exact::ExactMesh>> {
+        super::exact::catmull_clark_mesh(self, data)
+    }
+
+    fn refined_yet(&self) -> Option<Result<Arc<MeshData>, ShapeError>> {
+        self.mesh.get().cloned()
+    }
+}
+
+impl MeshShape for CatmullClark {
     fn common(&self) -> &ShapeCommon {
         &self.common
     }
 
     fn kind(&self) -> ShapeKind<'_> {
-        ShapeKind::CatmullClark(self)
+        ShapeKind::Refined(RefinedRef::CatmullClark(self))
     }
 
     /// The control mesh's box, grown by 10⁻⁴ of its size: every rule is a
@@ -462,46 +477,5 @@ impl Shape for CatmullClark {
     fn object_bound(&self) -> Bounds3 {
         self.bound
             .expand(1e-4 * self.bound.diagonal().length().max(f32::MIN_POSITIVE))
-    }
-
-    fn can_intersect(&self) -> bool {
-        false
-    }
-
-    fn refine(&self) -> Result<Arc<MeshData>, ShapeError> {
-        self.refined().cloned().map_err(Clone::clone)
-    }
-
-    /// Every refined triangle tested (the scene traces them through a BVH).
-    fn intersect(&self, ray: &Ray, method: Method) -> Option<Hit> {
-        let data = self.refined().ok()?;
-        if let Some(h) = super::certified_exact(self, data, ray, method) {
-            return h;
-        }
-        crate::shapes::mesh::intersect_all(data, ray, method)
-    }
-
-    /// Any refined triangle hit; no differential geometry built.
-    fn intersect_p(&self, ray: &Ray, method: Method) -> bool {
-        self.refined().is_ok_and(|d| {
-            super::certified_exact_p(self, d, ray, method)
-                .unwrap_or_else(|| crate::shapes::mesh::any_hit(d, ray, method))
-        })
-    }
-
-    /// The refined mesh's world-space area (refining it, if no ray has yet).
-    fn area(&self) -> f32 {
-        self.refined().map_or(0.0, |d| d.area())
-    }
-
-    fn shading_geometry(
-        &self,
-        object_to_world: &Transform,
-        dg: &DifferentialGeometry,
-    ) -> DifferentialGeometry {
-        match self.refined() {
-            Ok(d) => shading_at(d, object_to_world, dg),
-            Err(_) => *dg,
-        }
     }
 }

@@ -4,7 +4,7 @@
 //! Every method traces a subdivision surface's `f32` tessellation, refined
 //! in `f32` as pbrt-v3 refines it, whose vertices lie a few ulps from the
 //! exact subdivision of the control points; the reference judges the exact
-//! one ([`super::exact::exact_mesh`]). So that `certified` answers what the
+//! one ([`super::exact`]). So that `certified` answers what the
 //! reference answers there too (the same hit or miss and triangle, `t` and
 //! the point correctly rounded), it searches the exact mesh: each vertex as
 //! an `f64` ball holding its exact position (from the reference's rationals,
@@ -36,12 +36,11 @@ use glam::Vec3;
 use ulpray_reference::rug::float::Round;
 use ulpray_reference::rug::Rational;
 
-use super::exact::{exact_mesh, ExactMesh};
+use super::exact::ExactMesh;
 use crate::accel::{BuildItem, WideBvh8};
 use crate::geometry::{Bounds3, Ray};
 use crate::interaction::Hit;
 use crate::numeric::{f32_up, Ball, Mag, Real};
-use crate::shape::Shape;
 use crate::shapes::mesh::reference::{mesh_reference_among, ExactVertices};
 use crate::shapes::{MeshData, Triangle};
 
@@ -133,11 +132,9 @@ impl ExactSearch {
     }
 }
 
-/// The exact search for `data`, the refined mesh of `shape`, made once and
-/// kept while the mesh lives; `None` where the shape has no exact mesh in
-/// the mesh's numbering (every method and the reference then use the `f32`
-/// vertices).
-fn search_for(shape: &dyn Shape, data: &Arc<MeshData>) -> Option<Arc<ExactSearch>> {
+/// The exact search over `exact`, made once and kept while its mesh lives.
+fn search_for(exact: &Arc<ExactMesh>) -> Arc<ExactSearch> {
+    let data = &exact.data;
     type Cache = RwLock<Vec<(Weak<MeshData>, Arc<ExactSearch>)>>;
     static CACHE: Cache = RwLock::new(Vec::new());
     // every certified ray on the surface asks: a shared lock and pointer
@@ -147,15 +144,15 @@ fn search_for(shape: &dyn Shape, data: &Arc<MeshData>) -> Option<Arc<ExactSearch
             .iter()
             .find(|(w, _)| w.strong_count() > 0 && std::ptr::eq(w.as_ptr(), Arc::as_ptr(data)));
         if let Some((_, s)) = hit {
-            return Some(s.clone());
+            return s.clone();
         }
     }
-    let s = Arc::new(ExactSearch::new(exact_mesh(shape, data)?));
+    let s = Arc::new(ExactSearch::new(exact.clone()));
     if let Ok(mut c) = CACHE.write() {
         c.retain(|(w, _)| w.strong_count() > 0);
         c.push((Arc::downgrade(data), s.clone()));
     }
-    Some(s)
+    s
 }
 
 /// One triangle's answer on the static level.
@@ -243,15 +240,18 @@ fn ray_balls(ray: &Ray) -> ([Ball; 3], [Ball; 3]) {
     )
 }
 
-/// The certified nearest hit on `shape`'s refined mesh `data`, searched on
-/// its exact mesh; `None` where the shape has none (the caller's `f32`
-/// search then answers, as the reference judges the `f32` vertices).
-pub(crate) fn intersect(shape: &dyn Shape, data: &Arc<MeshData>, ray: &Ray) -> Option<Option<Hit>> {
-    let s = search_for(shape, data)?;
-    if data.alpha_zero {
-        return Some(None);
+/// The certified nearest hit on a subdivision surface whose refined mesh
+/// has the exact twin `exact` ([`super::exact`]): searched on the exact
+/// mesh, the reference asked where the bounds cannot decide.
+pub(crate) fn intersect(exact: &Arc<ExactMesh>, ray: &Ray) -> Option<Hit> {
+    if exact.data.alpha_zero {
+        return None;
     }
-    Some(nearest(&s, ray).unwrap_or_else(|| escalate(&s, ray)))
+    let s = search_for(exact);
+    match nearest(&s, ray) {
+        Bounded::Decided(h) => h,
+        Bounded::Undecided => escalate(&s, ray),
+    }
 }
 
 /// The exact mesh's answer from the reference, for a ray the bounds could
@@ -271,9 +271,16 @@ fn escalate(s: &ExactSearch, ray: &Ray) -> Option<Hit> {
         .map(|e| e.hit)
 }
 
-/// The nearest hit decided on the bounds (`Some(None)` a certain miss), or
-/// `None` where something could not be decided.
-fn nearest(s: &ExactSearch, ray: &Ray) -> Option<Option<Hit>> {
+/// What the bounds decided for a ray.
+enum Bounded {
+    /// The nearest hit, or a certain miss.
+    Decided(Option<Hit>),
+    /// Something could not be decided: the reference answers.
+    Undecided,
+}
+
+/// The nearest hit decided on the bounds.
+fn nearest(s: &ExactSearch, ray: &Ray) -> Bounded {
     let (o, d) = ray_balls(ray);
     let mut best: Option<(Ball, usize, [f64; 3])> = None;
     let mut undecided = false;
@@ -297,15 +304,15 @@ fn nearest(s: &ExactSearch, ray: &Ray) -> Option<Option<Hit>> {
         Some(best.map_or(tmax, |(b, _, _)| f32_up(b.hi()).min(tmax)))
     });
     if undecided {
-        return None;
+        return Bounded::Undecided;
     }
     let Some((t, k, e)) = best else {
-        return Some(None);
+        return Bounded::Decided(None);
     };
     // `t` and every coordinate of the point must round to one `f32` each
     let (t32, hi32) = (t.lo() as f32, t.hi() as f32);
     if t32 != hi32 {
-        return None;
+        return Bounded::Undecided;
     }
     let mut p = [0.0f32; 3];
     let mut err = [0.0f32; 3];
@@ -313,7 +320,7 @@ fn nearest(s: &ExactSearch, ray: &Ray) -> Option<Option<Hit>> {
         let b = o[i] + t * d[i];
         let (lo, hi) = (b.lo() as f32, b.hi() as f32);
         if lo != hi || !b.is_finite() {
-            return None;
+            return Bounded::Undecided;
         }
         p[i] = lo;
         err[i] = f32_up((f64::from(lo) - b.v).abs() + b.r);
@@ -323,7 +330,7 @@ fn nearest(s: &ExactSearch, ray: &Ray) -> Option<Option<Hit>> {
     let bary = e.map(|x| (x / sum) as f32);
     let mut dg = Triangle::new(Arc::clone(data), k as u32).geometry(bary);
     dg.p = Vec3::from_array(p);
-    Some(Some(Hit {
+    Bounded::Decided(Some(Hit {
         t: t32,
         dg,
         p_error: Some(Vec3::from_array(err)),
@@ -331,12 +338,12 @@ fn nearest(s: &ExactSearch, ray: &Ray) -> Option<Option<Hit>> {
     }))
 }
 
-/// Whether the ray hits `shape`'s exact mesh (`None` where it has none).
-pub(crate) fn intersect_p(shape: &dyn Shape, data: &Arc<MeshData>, ray: &Ray) -> Option<bool> {
-    let s = search_for(shape, data)?;
-    if data.shadow_alpha_zero {
-        return Some(false);
+/// Whether the ray hits the exact mesh `exact`.
+pub(crate) fn intersect_p(exact: &Arc<ExactMesh>, ray: &Ray) -> bool {
+    if exact.data.shadow_alpha_zero {
+        return false;
     }
+    let s = search_for(exact);
     let (o, d) = ray_balls(ray);
     let (mut hit, mut undecided) = (false, false);
     s.bvh.traverse(ray, |k, tmax| {
@@ -352,7 +359,7 @@ pub(crate) fn intersect_p(shape: &dyn Shape, data: &Arc<MeshData>, ray: &Ray) ->
             }
         }
     });
-    Some(hit || (undecided && escalate(&s, ray).is_some()))
+    hit || (undecided && escalate(&s, ray).is_some())
 }
 
 #[cfg(test)]

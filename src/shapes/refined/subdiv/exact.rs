@@ -1,6 +1,6 @@
 //! A subdivision surface refined exactly, from its own `f32` control
 //! points under its `f32` matrix, in the numbering of its `f32` refined
-//! mesh ([`exact_mesh`]): what the certified method searches
+//! mesh ([`loop_mesh`], [`catmull_clark_mesh`]): what the certified method searches
 //! ([`super::certified`]) and what the exact layer judges the surface by.
 //! The reference's questions for the two schemes ([`loop_query`],
 //! [`catmull_clark_query`]) are its plain numbers.
@@ -10,9 +10,10 @@ use std::sync::Arc;
 use ulpray_reference::rug::Rational;
 use ulpray_reference::Iv;
 
-use crate::shape::{Shape, ShapeKind};
+use super::{CatmullClark, LoopBeta, LoopSubdiv, Scheme};
 use crate::shapes::mesh::reference::ExactVertices;
 use crate::shapes::MeshData;
+use crate::shapes::Shape;
 
 /// A subdivision surface's refined mesh with its vertices exact: the `f32`
 /// mesh (for its triangles, uv and orientation) and each vertex's exact
@@ -38,17 +39,86 @@ fn world_iv(m: &ulpray_reference::Affine, p: &[Iv; 3]) -> [Iv; 3] {
     })
 }
 
-/// The exactly refined mesh of a subdivision surface, computed once per
-/// refined mesh and kept: in rationals where every mask is rational (Loop
-/// with Warren's β, the butterfly where each vertex a rule needs has
-/// valence 3, 4 or 6 or is on the boundary, Catmull–Clark), in MPFR
-/// intervals where a mask has a cosine (Loop's original β, the butterfly at
-/// valence 5 and 7 or more); `None` where the two paths number the mesh
-/// differently (the reference then judges the `f32` mesh's own vertices).
-pub fn exact_mesh(shape: &dyn Shape, data: &Arc<MeshData>) -> Option<Arc<ExactMesh>> {
-    use crate::shapes::refined::subdiv::{LoopBeta, Scheme};
+/// The exactly refined mesh of a Loop or butterfly surface, kept once
+/// made: Loop with Warren's β and the butterfly where each vertex
+/// a rule needs has valence 3, 4 or 6 or is on the boundary in rationals,
+/// Loop's original β and the butterfly at valence 5 and 7 or more in MPFR
+/// intervals (a mask has a cosine). `None` where the two paths number the
+/// mesh differently (the reference then judges the `f32` mesh's own
+/// vertices).
+#[must_use]
+pub fn loop_mesh(l: &LoopSubdiv, data: &Arc<MeshData>) -> Option<Arc<ExactMesh>> {
+    cached(data, || {
+        // at the level the f32 path refined it to
+        let q = ulpray_reference::LoopQuery {
+            levels: l.lod.effective(l.levels),
+            ..loop_query(l)
+        };
+        let m = ulpray_reference::Affine::from_cols(&q.object_to_world).ok()?;
+        let (world, faces) = match l.scheme {
+            Scheme::Loop if l.beta == LoopBeta::Warren => {
+                let lm = ulpray_reference::loop_limit(&q).ok()?;
+                (ExactVertices::Rational(lm.world), lm.faces)
+            }
+            Scheme::Loop => {
+                let (p, faces) = ulpray_reference::loop_limit_original(&q).ok()?;
+                let w = p.iter().map(|v| world_iv(&m, v)).collect();
+                (ExactVertices::Interval(w), faces)
+            }
+            Scheme::Butterfly { tension } => {
+                match ulpray_reference::butterfly_levels(&q, tension) {
+                    Ok(mut levels) => {
+                        let (p, faces) = levels.pop()?;
+                        let w = p.iter().map(|v| m.to_world_point(v)).collect();
+                        (ExactVertices::Rational(w), faces)
+                    }
+                    Err(_) => {
+                        let (p, faces) = ulpray_reference::butterfly_levels_iv(&q, tension)
+                            .ok()?
+                            .pop()?;
+                        let w = p.iter().map(|v| world_iv(&m, v)).collect();
+                        (ExactVertices::Interval(w), faces)
+                    }
+                }
+            }
+        };
+        on_f32_vertices(data, &world, |f| faces.get(f as usize).copied())
+    })
+}
+
+/// The exactly refined mesh of a Catmull–Clark surface, in rationals (its
+/// masks are rational); `None` where the two paths number the mesh
+/// differently.
+#[must_use]
+pub fn catmull_clark_mesh(c: &CatmullClark, data: &Arc<MeshData>) -> Option<Arc<ExactMesh>> {
+    cached(data, || {
+        let q = catmull_clark_query(c, c.lod.effective(c.levels).max(1));
+        let (world, faces) = ulpray_reference::catmull_clark_limit(&q).ok()?;
+        let world = ExactVertices::Rational(world);
+        // each quad split along its first diagonal: file triangles 2f, 2f + 1
+        on_f32_vertices(data, &world, |t| {
+            let f = faces.get(t as usize / 2)?;
+            if f.len() != 4 {
+                return None;
+            }
+            Some(if t % 2 == 0 {
+                [f[0], f[1], f[2]]
+            } else {
+                [f[0], f[2], f[3]]
+            })
+        })
+    })
+}
+
+/// A subdivision surface's exactly refined mesh, computed once per refined
+/// mesh `data` by `make` and kept while the mesh lives (its absence too:
+/// a mesh numbered unlike the exact one is not asked again).
+fn cached(
+    data: &Arc<MeshData>,
+    make: impl FnOnce() -> Option<ExactVertices>,
+) -> Option<Arc<ExactMesh>> {
     use std::sync::{Mutex, Weak};
-    type Cache = Mutex<Vec<(Weak<MeshData>, Arc<ExactMesh>)>>;
+    type Cache = Mutex<Vec<(Weak<MeshData>, Option<Arc<ExactMesh>>)>>;
     static CACHE: Cache = Mutex::new(Vec::new());
     if let Ok(mut c) = CACHE.lock() {
         c.retain(|(w, _)| w.strong_count() > 0);
@@ -56,73 +126,19 @@ pub fn exact_mesh(shape: &dyn Shape, data: &Arc<MeshData>) -> Option<Arc<ExactMe
             .iter()
             .find(|(w, _)| w.upgrade().is_some_and(|d| Arc::ptr_eq(&d, data)));
         if let Some((_, e)) = hit {
-            return Some(e.clone());
+            return e.clone();
         }
     }
-    let world = match shape.kind() {
-        ShapeKind::LoopSubdiv(l) => {
-            // at the level the f32 path refined it to
-            let q = ulpray_reference::LoopQuery {
-                levels: l.lod.effective(l.levels),
-                ..loop_query(l)
-            };
-            let m = ulpray_reference::Affine::from_cols(&q.object_to_world).ok()?;
-            let (world, faces) = match l.scheme {
-                Scheme::Loop if l.beta == LoopBeta::Warren => {
-                    let lm = ulpray_reference::loop_limit(&q).ok()?;
-                    (ExactVertices::Rational(lm.world), lm.faces)
-                }
-                Scheme::Loop => {
-                    let (p, faces) = ulpray_reference::loop_limit_original(&q).ok()?;
-                    let w = p.iter().map(|v| world_iv(&m, v)).collect();
-                    (ExactVertices::Interval(w), faces)
-                }
-                Scheme::Butterfly { tension } => {
-                    match ulpray_reference::butterfly_levels(&q, tension) {
-                        Ok(mut levels) => {
-                            let (p, faces) = levels.pop()?;
-                            let w = p.iter().map(|v| m.to_world_point(v)).collect();
-                            (ExactVertices::Rational(w), faces)
-                        }
-                        Err(_) => {
-                            let (p, faces) = ulpray_reference::butterfly_levels_iv(&q, tension)
-                                .ok()?
-                                .pop()?;
-                            let w = p.iter().map(|v| world_iv(&m, v)).collect();
-                            (ExactVertices::Interval(w), faces)
-                        }
-                    }
-                }
-            };
-            on_f32_vertices(data, &world, |f| faces.get(f as usize).copied())?
-        }
-        ShapeKind::CatmullClark(c) => {
-            let q = catmull_clark_query(c, c.lod.effective(c.levels).max(1));
-            let (world, faces) = ulpray_reference::catmull_clark_limit(&q).ok()?;
-            let world = ExactVertices::Rational(world);
-            // each quad split along its first diagonal: file triangles 2f, 2f + 1
-            on_f32_vertices(data, &world, |t| {
-                let f = faces.get(t as usize / 2)?;
-                if f.len() != 4 {
-                    return None;
-                }
-                Some(if t % 2 == 0 {
-                    [f[0], f[1], f[2]]
-                } else {
-                    [f[0], f[2], f[3]]
-                })
-            })?
-        }
-        _ => return None,
-    };
-    let e = Arc::new(ExactMesh {
-        data: data.clone(),
-        world,
+    let e = make().map(|world| {
+        Arc::new(ExactMesh {
+            data: data.clone(),
+            world,
+        })
     });
     if let Ok(mut c) = CACHE.lock() {
         c.push((Arc::downgrade(data), e.clone()));
     }
-    Some(e)
+    e
 }
 
 /// The exact vertices in the numbering of the `f32` mesh `data`: the two

@@ -5,13 +5,12 @@ use glam::{DVec3, Vec3};
 
 use super::level::Level;
 use super::topology::{Ring, Topology, TopologyError, NONE};
-use crate::geometry::{Bounds3, Ray, Transform};
-use crate::interaction::{DifferentialGeometry, Hit};
-use crate::method::Method;
+use crate::geometry::Bounds3;
 use crate::params::{ParamSet, SceneError};
 use crate::shapes::mesh::mesh_data::{MeshData, MeshInput};
-use crate::shapes::mesh::triangle::shading_at;
-use crate::shapes::{Shape, ShapeCommon, ShapeError, ShapeKind, ShapeSite};
+use crate::shapes::{
+    MeshShape, RefinedRef, Refines, Shape, ShapeCommon, ShapeError, ShapeKind, ShapeSite,
+};
 
 /// The most levels a mesh may be subdivided (each multiplies the triangles by 4).
 pub const MAX_LEVELS: u32 = 10;
@@ -373,7 +372,7 @@ impl LoopSubdiv {
                 let m = self.level(self.lod.effective(self.levels))?;
                 let topo = Topology::new(m.faces.clone(), m.p.len()).map_err(topology_error)?;
                 let (p, n) = self.limit(&m, &topo);
-                let b = self.object_bound();
+                let b = MeshShape::object_bound(self);
                 let outside = m
                     .faces
                     .iter()
@@ -447,13 +446,29 @@ fn boundary_normal(v: DVec3, ring: &[u32], q: &dyn Fn(u32) -> DVec3) -> DVec3 {
     along.cross(across)
 }
 
-impl Shape for LoopSubdiv {
+impl Refines for LoopSubdiv {
+    fn refine(&self) -> Result<Arc<MeshData>, ShapeError> {
+        self.refined().cloned().map_err(Clone::clone)
+    }
+
+    /// The surface subdivided exactly ([`super::exact`]).
+    #[cfg(feature = "reference")]
+    fn exact_mesh(&self, data: &Arc<MeshData>) -> Option<Arc<super::exact::ExactMesh>> {
+        super::exact::loop_mesh(self, data)
+    }
+
+    fn refined_yet(&self) -> Option<Result<Arc<MeshData>, ShapeError>> {
+        self.mesh.get().cloned()
+    }
+}
+
+impl MeshShape for LoopSubdiv {
     fn common(&self) -> &ShapeCommon {
         &self.common
     }
 
     fn kind(&self) -> ShapeKind<'_> {
-        ShapeKind::LoopSubdiv(self)
+        ShapeKind::Refined(RefinedRef::LoopSubdiv(self))
     }
 
     /// The control mesh's box, grown. Loop's surface lies in the convex hull
@@ -472,46 +487,5 @@ impl Shape for LoopSubdiv {
             Scheme::Butterfly { tension } => 2.0 * (4.0 * tension.abs()).max(0.25) + 1e-4,
         };
         self.bound.expand(grow * d)
-    }
-
-    fn can_intersect(&self) -> bool {
-        false
-    }
-
-    fn refine(&self) -> Result<Arc<MeshData>, ShapeError> {
-        self.refined().cloned().map_err(Clone::clone)
-    }
-
-    /// Every refined triangle tested (the scene traces them through a BVH).
-    fn intersect(&self, ray: &Ray, method: Method) -> Option<Hit> {
-        let data = self.refined().ok()?;
-        if let Some(h) = super::certified_exact(self, data, ray, method) {
-            return h;
-        }
-        crate::shapes::mesh::intersect_all(data, ray, method)
-    }
-
-    /// Any refined triangle hit; no differential geometry built.
-    fn intersect_p(&self, ray: &Ray, method: Method) -> bool {
-        self.refined().is_ok_and(|d| {
-            super::certified_exact_p(self, d, ray, method)
-                .unwrap_or_else(|| crate::shapes::mesh::any_hit(d, ray, method))
-        })
-    }
-
-    /// The refined mesh's world-space area (refining it, if no ray has yet).
-    fn area(&self) -> f32 {
-        self.refined().map_or(0.0, |d| d.area())
-    }
-
-    fn shading_geometry(
-        &self,
-        object_to_world: &Transform,
-        dg: &DifferentialGeometry,
-    ) -> DifferentialGeometry {
-        match self.refined() {
-            Ok(d) => shading_at(d, object_to_world, dg),
-            Err(_) => *dg,
-        }
     }
 }

@@ -22,52 +22,6 @@ use std::sync::OnceLock;
 use crate::params::{ParamSet, SceneError};
 use crate::shapes::ShapeSite;
 
-/// The certified method's answer on a subdivision surface's refined mesh
-/// `data`: searched on the exactly refined mesh the reference judges
-/// ([`certified`]), so that `t` and the point are
-/// correctly rounded for it. `None` for any other method or shape, without
-/// the reference, or where the shape has no exact mesh in the mesh's
-/// numbering: the mesh's own search then answers.
-pub(crate) fn certified_exact(
-    shape: &dyn crate::shape::Shape,
-    data: &std::sync::Arc<crate::shapes::MeshData>,
-    ray: &crate::geometry::Ray,
-    method: crate::method::Method,
-) -> Option<Option<crate::interaction::Hit>> {
-    #[cfg(feature = "reference")]
-    if is_subdivision(shape, method) {
-        return certified::intersect(shape, data, ray);
-    }
-    let _ = (shape, data, ray, method);
-    None
-}
-
-/// [`certified_exact`] for a shadow ray: whether it hits.
-pub(crate) fn certified_exact_p(
-    shape: &dyn crate::shape::Shape,
-    data: &std::sync::Arc<crate::shapes::MeshData>,
-    ray: &crate::geometry::Ray,
-    method: crate::method::Method,
-) -> Option<bool> {
-    #[cfg(feature = "reference")]
-    if is_subdivision(shape, method) {
-        return certified::intersect_p(shape, data, ray);
-    }
-    let _ = (shape, data, ray, method);
-    None
-}
-
-/// Whether `shape` is a subdivision surface traced by the certified method.
-#[cfg(feature = "reference")]
-fn is_subdivision(shape: &dyn crate::shape::Shape, method: crate::method::Method) -> bool {
-    use crate::shape::ShapeKind;
-    method == crate::method::Method::Certified
-        && matches!(
-            shape.kind(),
-            ShapeKind::LoopSubdiv(_) | ShapeKind::CatmullClark(_)
-        )
-}
-
 /// The level a subdivision surface is refined at when `levels` is
 /// `"auto"` (an extension): chosen once, from the camera, before the first
 /// refinement (see [`crate::scene::Scene::choose_levels`]); until then, and
