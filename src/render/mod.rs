@@ -668,3 +668,25 @@ pub fn id_colour(id: ShapeId) -> Vec3 {
         0.25 + 0.75 * unit(mix(mix(h))),
     )
 }
+
+/// The default of render's `--max-pixels`: 2²⁵ (an 8K-by-4K image).
+pub const DEFAULT_MAX_PIXELS: u64 = 1 << 25;
+
+/// An image of `w × h` within `max` pixels and not empty, checked before
+/// any work.
+///
+/// # Errors
+/// An empty image, or one past `max` pixels (with the option that raises it).
+pub fn check_pixels(w: u32, h: u32, max: u64) -> Result<(), String> {
+    let n = u64::from(w) * u64::from(h);
+    if n == 0 {
+        return Err(format!("the image is {w}x{h}: no pixels"));
+    }
+    if n > max {
+        return Err(format!(
+            "the image is {w}x{h}, {n} pixels, past the limit of {max} (about {} MB of film); pass --max-pixels {n} to render it anyway",
+            max * 16 / 1_000_000
+        ));
+    }
+    Ok(())
+}

@@ -67,4 +67,15 @@ impl Camera {
         let d = self.camera_to_world.vector(d).normalize_or_zero();
         Ray::new(o, d)
     }
+
+    /// One ray through the centre of every pixel of the film, row by row
+    /// from the top left (what `ulpray diff` traces by default).
+    #[must_use]
+    pub fn pixel_centre_rays(&self) -> Vec<Ray> {
+        let (w, h) = (self.xres, self.yres);
+        (0..h)
+            .flat_map(|y| (0..w).map(move |x| (x, y)))
+            .map(|(x, y)| self.ray(x as f32 + 0.5, y as f32 + 0.5))
+            .collect()
+    }
 }

@@ -53,7 +53,7 @@ impl ShapesAccel {
         let shapes: Vec<Arc<dyn Shape>> = c
             .shapes
             .iter()
-            .map(|s| match s.kind().traced_as() {
+            .map(|s| match s.traced_as() {
                 TracedAs::Itself => s.clone(),
                 TracedAs::Mesh(_) | TracedAs::Shapes(_) => {
                     Arc::new(LazyAggregate::with_splits(s.clone(), splits)) as Arc<dyn Shape>
@@ -303,7 +303,7 @@ impl LazyAggregate {
     /// (the tree waits for a ray); [`ShapeError::NotRefinable`] for a shape
     /// that does not refine into a mesh.
     pub fn refine(&self) -> Result<Arc<MeshData>, ShapeError> {
-        match self.traced_as() {
+        match self.refines_into() {
             TracedAs::Mesh(r) => r.refine(),
             TracedAs::Itself | TracedAs::Shapes(_) => {
                 Err(ShapeError::NotRefinable(self.shape.name()))
@@ -314,18 +314,24 @@ impl LazyAggregate {
     /// Whether the shape has been refined yet.
     #[must_use]
     pub fn is_refined(&self) -> bool {
-        match self.traced_as() {
+        match self.refines_into() {
             TracedAs::Mesh(r) => r.refined_yet().is_some(),
             TracedAs::Shapes(_) => self.shapes.get().is_some(),
             TracedAs::Itself => false,
         }
     }
 
-    /// What the shape refines into: a mesh, other shapes (an instance), or
+    /// What the shape refines into: a mesh (every shape that refines, a
+    /// height field walked cell by cell alone included: wrapped, it is
+    /// traced through its mesh's tree), other shapes (an instance), or
     /// nothing (a shape intersected directly, wrapped all the same: it is
     /// traced as itself).
-    fn traced_as(&self) -> TracedAs<'_> {
-        self.shape.kind().traced_as()
+    fn refines_into(&self) -> TracedAs<'_> {
+        match self.shape.kind() {
+            ShapeKind::Refined(r) => TracedAs::Mesh(r.refines()),
+            ShapeKind::Instance(i) => TracedAs::Shapes(i),
+            ShapeKind::Quadric(_) | ShapeKind::Surfels(_) | ShapeKind::Csg(_) => TracedAs::Itself,
+        }
     }
 
     /// The refinement's error, once a refinement has been tried and failed
@@ -333,7 +339,7 @@ impl LazyAggregate {
     /// refines every child that refines, to number their primitives).
     #[must_use]
     pub fn error(&self) -> Option<ShapeError> {
-        match self.traced_as() {
+        match self.refines_into() {
             TracedAs::Mesh(r) => r.refined_yet()?.err(),
             TracedAs::Shapes(_) => self.shapes.get()?.as_ref().err().cloned(),
             TracedAs::Itself => None,
@@ -394,6 +400,11 @@ impl Shape for LazyAggregate {
         self.shape.kind()
     }
 
+    /// Through its own tree: a scene does not wrap it again.
+    fn traced_as(&self) -> TracedAs<'_> {
+        TracedAs::Itself
+    }
+
     fn object_bound(&self) -> Bounds3 {
         self.shape.object_bound()
     }
@@ -405,7 +416,7 @@ impl Shape for LazyAggregate {
     /// The nearest triangle's hit (the smaller file index on ties): only the basic
     /// test during traversal, the differential geometry once, for the winner.
     fn intersect(&self, ray: &Ray, method: Method) -> Option<Hit> {
-        let r = match self.traced_as() {
+        let r = match self.refines_into() {
             TracedAs::Itself => return self.shape.intersect(ray, method),
             TracedAs::Shapes(i) => return self.shapes_for(i, ray)?.intersect(ray, method),
             TracedAs::Mesh(r) => r,
@@ -423,7 +434,7 @@ impl Shape for LazyAggregate {
     /// hit's basic part for an instance, a shape that moves its hits, or
     /// one searched on its exact mesh).
     fn intersect_basic(&self, ray: &Ray, method: Method) -> Option<NearestHit> {
-        let r = match self.traced_as() {
+        let r = match self.refines_into() {
             TracedAs::Itself => return self.shape.intersect_basic(ray, method),
             TracedAs::Shapes(_) => return self.intersect(ray, method).map(|h| NearestHit::of(&h)),
             TracedAs::Mesh(r) => r,
@@ -440,7 +451,7 @@ impl Shape for LazyAggregate {
     }
 
     fn intersect_p(&self, ray: &Ray, method: Method) -> bool {
-        let r = match self.traced_as() {
+        let r = match self.refines_into() {
             TracedAs::Itself => return self.shape.intersect_p(ray, method),
             TracedAs::Shapes(i) => {
                 return self

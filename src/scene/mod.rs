@@ -354,7 +354,7 @@ impl Scene {
     /// emitting primitives into lights.
     fn finish(&mut self) {
         for (i, p) in self.primitives.iter_mut().enumerate() {
-            if !matches!(p.shape.kind().traced_as(), TracedAs::Itself) {
+            if !matches!(p.shape.traced_as(), TracedAs::Itself) {
                 let lazy = Arc::new(LazyAggregate::with_splits(p.shape.clone(), self.splits));
                 p.shape = lazy.clone();
                 self.lazy.push((i, lazy));
@@ -686,6 +686,24 @@ pub const DEFAULT_SCENE: &str = include_str!("../../scenes/default.pbrt");
 /// The built-in default scene: the six quadrics, some partial, on a ground.
 pub fn default_scene() -> Result<Scene, SceneError> {
     parse_source(DEFAULT_SCENE, "<default scene>", std::path::Path::new("."))
+}
+
+/// What `ulpray render` says of a level of detail [`Scene::choose_levels`]
+/// chose for the shape named `name`: the level (a sponge's depth) and what
+/// spans how many pixels.
+#[must_use]
+pub fn level_note(name: &str, level: u32, px: f32) -> String {
+    match name {
+        "menger" => format!(
+            "at depth {level} (its longest side spans {px:.1} pixels, a cell {:.2})",
+            px / 3f32.powi(level as i32)
+        ),
+        "fractalterrain" => format!(
+            "at level {level} (its longest side spans {px:.1} pixels, a cell {:.2})",
+            px / 2f32.powi(level as i32)
+        ),
+        _ => format!("at level {level} (its longest control edge spans {px:.1} pixels)"),
+    }
 }
 
 #[cfg(test)]

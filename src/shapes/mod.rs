@@ -472,6 +472,14 @@ pub trait Shape: Send + Sync + fmt::Debug {
         self.kind().name()
     }
 
+    /// How a scene traces the shape: by default what its kind says
+    /// ([`ShapeKind::traced_as`]); a shape that already holds its own tree
+    /// over what it refines into (a [`scene::LazyAggregate`](crate::scene::LazyAggregate))
+    /// is traced as itself.
+    fn traced_as(&self) -> TracedAs<'_> {
+        self.kind().traced_as()
+    }
+
     /// A box around the shape in object space.
     fn object_bound(&self) -> Bounds3;
 

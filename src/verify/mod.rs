@@ -18,6 +18,8 @@ pub mod error_image;
 pub mod meshes;
 #[cfg(feature = "reference")]
 mod metrics;
+#[cfg(all(feature = "plot", feature = "png"))]
+pub mod output;
 #[cfg(feature = "plot")]
 pub mod plot;
 #[cfg(feature = "reference")]
@@ -39,3 +41,5 @@ pub use crate::exact::{
 pub use metrics::{measure, ulp_f32, Measure, Verdict};
 #[cfg(feature = "reference")]
 pub use tracer::{reference_hit, scene_reference, ReferenceTracer};
+#[cfg(all(feature = "reference", feature = "embree"))]
+pub use tracer::{trace_rows, TraceRows};

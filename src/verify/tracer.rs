@@ -83,3 +83,61 @@ impl Tracer for ReferenceTracer<'_> {
         })
     }
 }
+
+/// The rows of `ulpray trace` for `rays[range]`, each answered by `backend`
+/// (through `embree` for an Embree flavour): the trace contract's output
+/// rows, numbered by their index in `rays`, each ended by a newline.
+#[cfg(feature = "embree")]
+#[derive(Debug, Default)]
+pub struct TraceRows {
+    /// The rows.
+    pub text: String,
+    /// The rays Embree refused (outside its range), by index, with why:
+    /// their rows have an empty `hit` field.
+    pub refused: Vec<(usize, String)>,
+}
+
+/// Traces `rays[range]` through `scene` by `backend` ([`TraceRows`]);
+/// `embree` is the scene given to Embree, for an Embree flavour (`None`
+/// there: every row a miss).
+///
+/// # Errors
+/// A ray the reference cannot decide, for [`crate::backend::Backend::Reference`].
+#[cfg(feature = "embree")]
+pub fn trace_rows(
+    scene: &Scene,
+    backend: crate::backend::Backend,
+    embree: Option<&crate::embree::EmbreeScene<'_>>,
+    rays: &[Ray],
+    range: std::ops::Range<usize>,
+) -> Result<TraceRows, String> {
+    use crate::backend::Backend;
+    use crate::trace::{format_row, format_unavailable};
+    let mut out = TraceRows {
+        text: String::with_capacity(64 * range.len()),
+        refused: Vec::new(),
+    };
+    for (i, r) in rays.iter().enumerate().skip(range.start).take(range.len()) {
+        let row = match backend {
+            Backend::F32(m) => {
+                let hit = scene.intersect(r, m);
+                format_row(i, hit.as_ref().map(|(_, h)| (h, h.dg.prim)))
+            }
+            Backend::Reference => {
+                let hit = scene_reference(scene, r).map_err(|e| format!("ray {i}: {e}"))?;
+                format_row(i, hit.as_ref().map(|(_, e)| (&e.hit, e.hit.dg.prim)))
+            }
+            Backend::Embree(_) => match embree.map(|e| e.intersect(r)) {
+                Some(Err(e)) => {
+                    out.refused.push((i, e.to_string()));
+                    format_unavailable(i)
+                }
+                Some(Ok(hit)) => format_row(i, hit.as_ref().map(|(_, h)| (h, h.dg.prim))),
+                None => format_row(i, None),
+            },
+        };
+        out.text.push_str(&row);
+        out.text.push('\n');
+    }
+    Ok(out)
+}
