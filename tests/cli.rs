@@ -2084,6 +2084,51 @@ fn object_instances_trace_as_their_shapes_written_out() {
     succeeds(bin().arg("diff").arg(&inst).arg("--rays").arg(&rays));
 }
 
+/// A refinement that fails is an error of the run at the shape's
+/// directive, whoever asked for it and under every backend: an area light's
+/// shape is refined when the scene is made (its area is what it emits
+/// from), so its failure is reported even when the rays miss, rather than
+/// the light emitting nothing; the reference names the directive too, not
+/// only the ray that reached the shape.
+#[test]
+fn a_refinement_that_fails_is_a_positioned_error_under_every_method() {
+    let d = temp_dir("light-refinement");
+    let far = write(&d, "far.csv", "ox,oy,oz,dx,dy,dz\n100,100,100,1,0,0\n");
+    let near = write(&d, "near.csv", "ox,oy,oz,dx,dy,dz\n0.5,0.5,-5,0,0,1\n");
+    let shape = "Scale 1 1 1e38\nShape \"heightfield\" \"integer nu\" 2 \"integer nv\" 2 \"float Pz\" [0 0 0 30]\n";
+    let light = write(
+        &d,
+        "light.pbrt",
+        &format!("WorldBegin\nAttributeBegin\nAreaLightSource \"diffuse\"\n{shape}AttributeEnd\n"),
+    );
+    let plain = write(&d, "plain.pbrt", &format!("WorldBegin\n{shape}"));
+    let why =
+        "refining heightfield failed: degenerate heightfield: a transformed position is not finite";
+    for m in ["qform", "certified", "embree", "reference"] {
+        fails_with(
+            bin()
+                .args(["trace"])
+                .arg(&light)
+                .arg("--rays")
+                .arg(&far)
+                .args(["--method", m]),
+            &format!("light.pbrt:5:1: Shape \"heightfield\": {why}"),
+        );
+        // Embree is not given a shape whose box it cannot represent (a note)
+        if m != "embree" {
+            fails_with(
+                bin()
+                    .args(["trace"])
+                    .arg(&plain)
+                    .arg("--rays")
+                    .arg(&near)
+                    .args(["--method", m]),
+                &format!("plain.pbrt:3:1: Shape \"heightfield\": {why}"),
+            );
+        }
+    }
+}
+
 /// An instance no ray reaches is never refined; a refinement that fails is
 /// an error at the ObjectInstance; objects that nest, an instance inside an
 /// object and an unknown object are positioned errors.

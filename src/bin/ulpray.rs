@@ -579,8 +579,10 @@ fn run_trace(args: &TraceArgs) -> Result<(), String> {
     }
     out.push_str(trace::OUT_HEADER);
     out.push('\n');
-    let rows =
-        ulpray::verify::trace_rows(&scene, method, embree.as_ref(), &rays_in, range.clone())?;
+    // a shape that cannot be refined is named at its directive, rather than
+    // by the reference's error on the ray that reached it
+    let rows = ulpray::verify::trace_rows(&scene, method, embree.as_ref(), &rays_in, range.clone())
+        .map_err(|e| refinements_ok(&scene).err().unwrap_or(e))?;
     for (i, why) in rows.refused.iter().take(REFUSED_SHOWN) {
         eprintln!(
             "{}:{}: ray {i}: {why}; its row has an empty hit field",
