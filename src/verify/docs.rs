@@ -613,7 +613,7 @@ pub fn pitfalls_markdown(
          convex combination of the depths), and otherwise the bound charges the shear `|sx|·max |z|`. \
          Judged by the exact rational answer on triangles 10⁻¹⁵ to 10¹⁵ across, up to 10⁷ of their \
          sizes from the origin, seen from 0.5 to 10⁶ sizes away (`cargo test --release --test \
-         property measure_watertight_scale -- --ignored --nocapture`, seed 7): 16,543 cases judged, \
+         property the_watertight_scale_constants_hold_on_a_fixed_sample -- --nocapture`, seed 7): 16,543 cases judged, \
          0 disagreements, `t` within 2.56 ulps over the cosine of the angle of incidence (a grazing \
          ray's `t` is that much worse conditioned); 3,454 rays closer to an edge than 10⁻⁶ (in \
          barycentric units) times the distance in sizes over that cosine are left out, as `f32` \

@@ -7,8 +7,8 @@
 //! the fix and the bound test rejects the naive method. Every method also has
 //! its measured bound on the random family.
 //!
-//! Figures: `cargo test --release --test property measure_pitfall_figures --
-//! --ignored --nocapture` prints them for exactly these configurations.
+//! Figures: `cargo test --release --test property pitfalls -- --nocapture
+//! --test-threads 1` prints them for exactly these configurations.
 
 use ulpray::verify::catalog::{Family, Kind};
 use ulpray::verify::report::{pooled_stats, Stats};
@@ -99,8 +99,17 @@ const PITFALLS: [Pitfall; 4] = [
     },
 ];
 
+/// The method's figures on the pitfall's family, printed (`--nocapture`
+/// shows what the bounds of the table above are set from).
 fn stats(p: &Pitfall, m: Method) -> Stats {
-    pooled_stats(p.family, p.kinds, m, RAYS, SEED)
+    let s = pooled_stats(p.family, p.kinds, m, RAYS, SEED);
+    println!(
+        "{} / {m}: p99 {:.4} ulps, {} disagreements",
+        p.name,
+        s.t_ulps.p99,
+        s.disagreements()
+    );
+    s
 }
 
 fn shows_loss(p: &Pitfall, s: &Stats) -> bool {
@@ -206,33 +215,14 @@ const RANDOM_BOUNDS: [(Method, f64); 7] = [
 fn every_method_is_bounded_on_the_random_family() {
     for (m, bound) in RANDOM_BOUNDS {
         let s = pooled_stats(Family::Random, &Kind::QUADRICS, m, RAYS, SEED);
-        assert!(s.t_ulps.p99 <= bound, "{m}: p99 {} > {bound}", s.t_ulps.p99);
-        assert_eq!(s.disagreements(), 0, "{m}: {s:?}");
-        assert_eq!(s.undecided, 0, "{m}: the reference left cases undecided");
-    }
-}
-
-#[test]
-#[ignore = "measurement, not a check: prints the figures the bounds above are set from"]
-fn measure_pitfall_figures() {
-    for p in &PITFALLS {
-        for m in [p.naive, p.fix] {
-            let s = stats(p, m);
-            println!(
-                "{} / {m}: p99 {:.4} ulps, {} disagreements",
-                p.name,
-                s.t_ulps.p99,
-                s.disagreements()
-            );
-        }
-    }
-    for m in Method::QUADRIC {
-        let s = pooled_stats(Family::Random, &Kind::QUADRICS, m, RAYS, SEED);
         println!(
             "random / {m}: p99 {:.4} ulps, max {:.4}, {} disagreements",
             s.t_ulps.p99,
             s.t_ulps.max,
             s.disagreements()
         );
+        assert!(s.t_ulps.p99 <= bound, "{m}: p99 {} > {bound}", s.t_ulps.p99);
+        assert_eq!(s.disagreements(), 0, "{m}: {s:?}");
+        assert_eq!(s.undecided, 0, "{m}: the reference left cases undecided");
     }
 }

@@ -166,7 +166,7 @@ fn margin(p: &[[f32; 3]; 3], r: &Ray) -> Option<(f64, f64, f64)> {
 /// The bound on watertight's `t` error against the exact `t`, in ulps of
 /// the exact `t` times the cosine of the angle between the ray and the
 /// normal (a grazing ray's `t` is that much worse conditioned). Measured
-/// over 20,000 cases of `triangle_case` (`measure_watertight_scale`, seed
+/// over 20,000 cases of `triangle_case` (`the_watertight_scale_constants_hold_on_a_fixed_sample`, seed
 /// 7): at most 2.56 (docs/precision-pitfalls.md); the bound keeps a margin
 /// of 3x.
 const WATERTIGHT_T_ULPS: f64 = 8.0;
@@ -235,11 +235,13 @@ proptest! {
     }
 }
 
-/// Prints the figures the two constants above are set from (run with
-/// `--ignored --nocapture`).
+/// The figures the two constants above are set from, on a fixed sample of
+/// 20,000 cases (printed with `--nocapture`), checked against them: no
+/// disagreement with the exact answer farther than `NEAR_EDGE` from an edge
+/// (the widest one measured is 4.3·10⁻⁷ of the amplification), and `t`
+/// within `WATERTIGHT_T_ULPS` (2.56 measured).
 #[test]
-#[ignore = "measurement, not a check: prints the figures the bounds are set from"]
-fn measure_watertight_scale() {
+fn the_watertight_scale_constants_hold_on_a_fixed_sample() {
     use proptest::strategy::ValueTree;
     use proptest::test_runner::{Config, RngAlgorithm, TestRng, TestRunner};
     let mut runner = TestRunner::new_with_rng(
@@ -278,4 +280,14 @@ fn measure_watertight_scale() {
     println!(
         "{cases} cases judged ({near} too near an edge left out): {hits} hits, {wrong} disagreements, t within {worst:.2} ulps (times the cosine)"
     );
+    assert!(cases > 10_000 && hits > 1_000, "{cases} cases, {hits} hits");
+    assert_eq!(
+        wrong, 0,
+        "disagreements farther than NEAR_EDGE from an edge"
+    );
+    assert!(
+        widest_wrong <= NEAR_EDGE,
+        "a disagreement at margin {widest_wrong:e}"
+    );
+    assert!(worst <= WATERTIGHT_T_ULPS, "t off by {worst} ulps");
 }

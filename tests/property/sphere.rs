@@ -33,7 +33,7 @@ fn random() -> impl Strategy<Value = Ray> {
 /// `2⁻²⁴·|o|` (half an ulp at the origin's distance). The error grows with
 /// `|o|` because the discriminant `b² − 4ac` cancels more the farther the
 /// origin (docs/precision-pitfalls.md). Measured over 20,000 rays of this
-/// family (`measure_qform_bound`, seed 7): at most 28.42 (277 in units of
+/// family (`the_qform_bound_holds_on_a_fixed_sample`, seed 7): at most 28.42 (277 in units of
 /// `2⁻²⁴·r`); the bound keeps a margin of 1.4x.
 const QFORM_RANDOM_BOUND: f64 = 40.0;
 
@@ -62,11 +62,11 @@ proptest! {
     }
 }
 
-/// Prints the largest error over a fixed sample (run with `--ignored
-/// --nocapture` to re-measure the bound above).
+/// The largest error over a fixed sample of 20,000 rays (printed with
+/// `--nocapture`: 28.4 measured), checked against the bound above, which it
+/// is set from.
 #[test]
-#[ignore = "measurement, not a check: prints the figure the bound is set from"]
-fn measure_qform_bound() {
+fn the_qform_bound_holds_on_a_fixed_sample() {
     use proptest::strategy::ValueTree;
     use proptest::test_runner::{Config, RngAlgorithm, TestRng, TestRunner};
     let mut runner = TestRunner::new_with_rng(
@@ -84,4 +84,8 @@ fn measure_qform_bound() {
         }
     }
     println!("qform random: worst hit-point error {worst:.2} x 2^-24 radii, {worst_scaled:.2} x 2^-24 |o|");
+    assert!(
+        worst_scaled > 0.0 && worst_scaled <= QFORM_RANDOM_BOUND,
+        "{worst_scaled}"
+    );
 }
