@@ -434,31 +434,7 @@ fn run_render(args: RenderArgs) -> Result<(), String> {
             .to_string())
     );
     println!("resolution: {w}x{h}, {spp} spp, mode {mode}, method {method}");
-    println!(
-        "rays traced: {} ({} camera, {} shadow)",
-        stats.camera_rays + stats.shadow_rays,
-        stats.camera_rays,
-        stats.shadow_rays
-    );
-    if let Some(a) = adaptive {
-        let pixels = u64::from(w) * u64::from(h);
-        let uniform = pixels * u64::from(spp);
-        println!(
-            "adaptive by {}: {} of {pixels} pixels refined from {} to {spp} spp; {} camera rays, {:.3} of the {uniform} of uniform sampling at {spp} spp",
-            a.by,
-            stats.refined_pixels,
-            a.base,
-            stats.camera_rays,
-            stats.camera_rays as f64 / uniform as f64
-        );
-    }
-    println!("hits per shape (camera rays):");
-    for p in &scene.primitives {
-        let id = p.shape.id();
-        let n = stats.hits.get(&id).copied().unwrap_or(0);
-        println!("  shape {id:>3} {:<12} {n:>9}", p.shape.name());
-    }
-    println!("  {:<16} {:>9}", "(miss)", stats.misses);
+    print!("{}", stats.summary(&scene, spp, adaptive));
     println!(
         "time: {:.3} s load + BVH ({} nodes), {:.3} s render",
         load_s,

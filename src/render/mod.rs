@@ -204,6 +204,43 @@ pub struct Stats {
 }
 
 impl Stats {
+    /// What `ulpray render` prints of a render of `scene` at `spp` samples
+    /// per pixel (`adaptive`: the first pass of adaptive sampling): the rays
+    /// traced, the pixels refined, the camera rays' hits per shape.
+    #[must_use]
+    pub fn summary(&self, scene: &Scene, spp: u32, adaptive: Option<Adaptive>) -> String {
+        use std::fmt::Write as _;
+        let mut s = String::new();
+        let _ = writeln!(
+            s,
+            "rays traced: {} ({} camera, {} shadow)",
+            self.camera_rays + self.shadow_rays,
+            self.camera_rays,
+            self.shadow_rays
+        );
+        if let Some(a) = adaptive {
+            let pixels = self.samples.len() as u64;
+            let uniform = pixels * u64::from(spp);
+            let _ = writeln!(
+                s,
+                "adaptive by {}: {} of {pixels} pixels refined from {} to {spp} spp; {} camera rays, {:.3} of the {uniform} of uniform sampling at {spp} spp",
+                a.by,
+                self.refined_pixels,
+                a.base,
+                self.camera_rays,
+                self.camera_rays as f64 / uniform as f64
+            );
+        }
+        let _ = writeln!(s, "hits per shape (camera rays):");
+        for p in &scene.primitives {
+            let id = p.shape.id();
+            let n = self.hits.get(&id).copied().unwrap_or(0);
+            let _ = writeln!(s, "  shape {id:>3} {:<12} {n:>9}", p.shape.name());
+        }
+        let _ = writeln!(s, "  {:<16} {:>9}", "(miss)", self.misses);
+        s
+    }
+
     fn merge(&mut self, o: Stats) {
         self.camera_rays += o.camera_rays;
         self.shadow_rays += o.shadow_rays;
