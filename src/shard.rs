@@ -345,6 +345,25 @@ impl DiffTally {
     }
 }
 
+/// Each shard's text (`parts`: a file's name and its text) read by `parse`,
+/// with its file's name; an error names the file.
+///
+/// # Errors
+/// The first shard `parse` refuses, named.
+pub fn parse_parts<T>(
+    parts: &[(String, String)],
+    parse: impl Fn(&str) -> Result<T, String>,
+) -> Result<Vec<(String, T)>, String> {
+    parts
+        .iter()
+        .map(|(n, t)| {
+            parse(t)
+                .map(|x| (n.clone(), x))
+                .map_err(|e| format!("{n}: {e}"))
+        })
+        .collect()
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

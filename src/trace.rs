@@ -48,6 +48,20 @@ pub fn read_rays(text: &str) -> Result<Vec<Ray>, RaysError> {
         .collect())
 }
 
+/// The rays file at `path` ([`read_rays_numbered`]), read within the input
+/// bounds ([`crate::input::read_text`]); an error names the file, and the
+/// line (and column) where it stops being readable text or a valid row.
+///
+/// # Errors
+/// A file that cannot be read, is not text, or has a malformed row.
+pub fn read_rays_file(path: &std::path::Path) -> Result<Vec<(usize, Ray)>, String> {
+    let text = crate::input::read_text(path).map_err(|e| match e.line {
+        Some(_) => format!("{}:{e}", path.display()),
+        None => format!("cannot read rays '{}': {e}", path.display()),
+    })?;
+    read_rays_numbered(&text).map_err(|e| format!("{}: {e}", path.display()))
+}
+
 /// [`read_rays`], each ray with its 1-based line number (for messages about
 /// one ray).
 pub fn read_rays_numbered(text: &str) -> Result<Vec<(usize, Ray)>, RaysError> {

@@ -300,17 +300,6 @@ fn load(path: Option<&Path>) -> Result<(Scene, f64), String> {
     Ok((scene, t.elapsed().as_secs_f64()))
 }
 
-/// A shape whose refinement failed was traced as empty: that is an error of
-/// the run, named at each shape's directive, never a silent miss.
-fn refinements_ok(scene: &Scene) -> Result<(), String> {
-    let errors = scene.refinement_errors();
-    if errors.is_empty() {
-        return Ok(());
-    }
-    let lines: Vec<String> = errors.iter().map(ToString::to_string).collect();
-    Err(lines.join("\nerror: "))
-}
-
 /// The scene's method notes on stderr; not the meshes' watertight under the
 /// default q-form, which the README documents as what the default means.
 fn note_method(scene: &Scene, method: Method) {
@@ -368,7 +357,7 @@ fn run_render(args: RenderArgs) -> Result<(), String> {
         let (w, h) = res.unwrap_or((scene.film.xres, scene.film.yres));
         render::check_pixels(w, h, max_pixels)?;
     }
-    let out = output.unwrap_or_else(|| default_output(path, &scene));
+    let out = output.unwrap_or_else(|| render::default_output(path, &scene));
     let f32_method = match method {
         Backend::F32(m) => {
             note_method(&scene, m);
@@ -418,7 +407,7 @@ fn run_render(args: RenderArgs) -> Result<(), String> {
         (None, _) => render::render(&scene, &opts, Some(&rows)),
     });
     let render_s = t.elapsed().as_secs_f64();
-    refinements_ok(&scene)?;
+    scene.check_refinements()?;
     render::write_png(&image, mode == Mode::Shaded, &out)
         .map_err(|e| format!("cannot write '{}': {e}", out.display()))?;
     println!("wrote {}", out.display());
@@ -484,18 +473,6 @@ fn run_error_image(
     Ok(())
 }
 
-fn default_output(path: Option<&Path>, scene: &Scene) -> PathBuf {
-    if let Some(f) = &scene.film.filename {
-        if let Some(name) = Path::new(f).file_name() {
-            return Path::new(name).with_extension("png");
-        }
-    }
-    match path.and_then(Path::file_stem) {
-        Some(stem) => PathBuf::from(stem).with_extension("png"),
-        None => PathBuf::from("ulpray.png"),
-    }
-}
-
 /// Runs `work`, showing a progress bar on stderr if it takes over a second.
 fn with_progress<T>(total: u64, done: &AtomicUsize, work: impl FnOnce() -> T) -> T {
     let finished = Arc::new(AtomicBool::new(false));
@@ -539,9 +516,7 @@ fn run_trace(args: &TraceArgs) -> Result<(), String> {
     if let Backend::F32(m) = method {
         note_method(&scene, m);
     }
-    let text = read_rays_text(rays)?;
-    let numbered =
-        trace::read_rays_numbered(&text).map_err(|e| format!("{}: {e}", rays.display()))?;
+    let numbered = trace::read_rays_file(rays)?;
     let (lines, rays_in): (Vec<usize>, Vec<ulpray::Ray>) = numbered.into_iter().unzip();
     let range = shard.range(rays_in.len());
     let embree = match method {
@@ -558,7 +533,7 @@ fn run_trace(args: &TraceArgs) -> Result<(), String> {
     // a shape that cannot be refined is named at its directive, rather than
     // by the reference's error on the ray that reached it
     let rows = ulpray::verify::trace_rows(&scene, method, embree.as_ref(), &rays_in, range.clone())
-        .map_err(|e| refinements_ok(&scene).err().unwrap_or(e))?;
+        .map_err(|e| scene.check_refinements().err().unwrap_or(e))?;
     for (i, why) in rows.refused.iter().take(REFUSED_SHOWN) {
         eprintln!(
             "{}:{}: ray {i}: {why}; its row has an empty hit field",
@@ -568,7 +543,7 @@ fn run_trace(args: &TraceArgs) -> Result<(), String> {
     }
     let refused = rows.refused.len();
     out.push_str(&rows.text);
-    refinements_ok(&scene)?;
+    scene.check_refinements()?;
     write_output(output, &out)?;
     if refused > 0 {
         return Err(format!(
@@ -579,22 +554,6 @@ fn run_trace(args: &TraceArgs) -> Result<(), String> {
         ));
     }
     Ok(())
-}
-
-/// Each shard's text read by `parse`, with its file's name; an error names
-/// the file.
-fn parse_parts<T>(
-    parts: &[(String, String)],
-    parse: impl Fn(&str) -> Result<T, String>,
-) -> Result<Vec<(String, T)>, String> {
-    parts
-        .iter()
-        .map(|(n, t)| {
-            parse(t)
-                .map(|x| (n.clone(), x))
-                .map_err(|e| format!("{n}: {e}"))
-        })
-        .collect()
 }
 
 fn run_merge(args: &MergeArgs) -> Result<(), String> {
@@ -613,7 +572,10 @@ fn run_merge(args: &MergeArgs) -> Result<(), String> {
     let out = match what {
         MergeWhat::Report => {
             use ulpray::verify::report::Report;
-            let report = Report::merge(&parse_parts(&parts, Report::from_samples_text)?)?;
+            let report = Report::merge(&ulpray::shard::parse_parts(
+                &parts,
+                Report::from_samples_text,
+            )?)?;
             let dir = output.unwrap_or(Path::new("docs/report"));
             let (md, plots) = output::write_report(&report, dir)?;
             print!("{}", report.short_table());
@@ -621,7 +583,9 @@ fn run_merge(args: &MergeArgs) -> Result<(), String> {
             return Ok(());
         }
         MergeWhat::Trace => ulpray::shard::merge_trace(&parts, trace::OUT_HEADER)?,
-        MergeWhat::Diff => DiffTally::merge(&parse_parts(&parts, DiffTally::from_csv)?)?.table(),
+        MergeWhat::Diff => {
+            DiffTally::merge(&ulpray::shard::parse_parts(&parts, DiffTally::from_csv)?)?.table()
+        }
     };
     write_output(output, &out)
 }
@@ -639,15 +603,6 @@ fn write_output(output: Option<&Path>, text: &str) -> Result<(), String> {
                 .map_err(|e| format!("cannot write to standard output: {e}"))
         }
     }
-}
-
-/// The text of a rays file, read within the input bounds; an error at the
-/// line (and column) where the file stops being readable text.
-fn read_rays_text(p: &Path) -> Result<String, String> {
-    ulpray::input::read_text(p).map_err(|e| match e.line {
-        Some(_) => format!("{}:{e}", p.display()),
-        None => format!("cannot read rays '{}': {e}", p.display()),
-    })
 }
 
 /// How many refused rays are named one by one before only the count is given.
@@ -767,10 +722,10 @@ fn run_diff(args: &DiffArgs) -> Result<(), String> {
     let (output, tally_out) = (output.as_deref(), tally_out.as_deref());
     let (scene, _) = load(Some(path))?;
     let rays: Vec<ulpray::Ray> = match rays {
-        Some(p) => {
-            let text = read_rays_text(p)?;
-            trace::read_rays(&text).map_err(|e| format!("{}: {e}", p.display()))?
-        }
+        Some(p) => trace::read_rays_file(p)?
+            .into_iter()
+            .map(|(_, r)| r)
+            .collect(),
         None => {
             let mut film = scene.film.clone();
             (film.xres, film.yres) = res;
@@ -789,7 +744,7 @@ fn run_diff(args: &DiffArgs) -> Result<(), String> {
         std::fs::write(p, run.tally.to_csv())
             .map_err(|e| format!("cannot write '{}': {e}", p.display()))?;
     }
-    refinements_ok(&scene)?;
+    scene.check_refinements()?;
     if let Some(out) = output {
         let csv = trace::write_rays(
             "rays on which some method disagrees with the exact answer (ulpray diff)",

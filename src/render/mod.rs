@@ -727,3 +727,20 @@ pub fn check_pixels(w: u32, h: u32, max: u64) -> Result<(), String> {
     }
     Ok(())
 }
+
+/// Where `ulpray render` writes its image by default: the Film's
+/// `filename` with `.png` (in the current folder), else the scene file's
+/// stem with `.png`, else `ulpray.png` (the built-in scene).
+#[must_use]
+pub fn default_output(path: Option<&std::path::Path>, scene: &Scene) -> std::path::PathBuf {
+    use std::path::{Path, PathBuf};
+    if let Some(f) = &scene.film.filename {
+        if let Some(name) = Path::new(f).file_name() {
+            return Path::new(name).with_extension("png");
+        }
+    }
+    match path.and_then(Path::file_stem) {
+        Some(stem) => PathBuf::from(stem).with_extension("png"),
+        None => PathBuf::from("ulpray.png"),
+    }
+}

@@ -431,6 +431,21 @@ impl Scene {
             .collect()
     }
 
+    /// [`Scene::refinement_errors`] as the run's error: a shape whose
+    /// refinement failed was traced as empty, which is an error of the run,
+    /// named at each shape's directive, never a silent miss.
+    ///
+    /// # Errors
+    /// Every failed refinement, one a line.
+    pub fn check_refinements(&self) -> Result<(), String> {
+        let errors = self.refinement_errors();
+        if errors.is_empty() {
+            return Ok(());
+        }
+        let lines: Vec<String> = errors.iter().map(ToString::to_string).collect();
+        Err(lines.join("\nerror: "))
+    }
+
     /// Chooses the level of every subdivision surface whose `levels` is
     /// `"auto"`, for the camera and `film`: the level at which its longest
     /// control edge (projected at the depth of its nearer end) is under a
