@@ -321,6 +321,21 @@ pub trait Refines: Send + Sync + fmt::Debug {
         false
     }
 
+    /// The shading geometry at `dg`, a hit on the mesh: the mesh's
+    /// interpolated normals where it has them, the hit's own geometry where
+    /// the refinement failed or the hit was moved onto the true surface
+    /// (whose normal it keeps).
+    fn mesh_shading(
+        &self,
+        object_to_world: &Transform,
+        dg: &DifferentialGeometry,
+    ) -> DifferentialGeometry {
+        match self.refine() {
+            Ok(d) if !self.moves_hits() => mesh::triangle::shading_at(&d, object_to_world, dg),
+            _ => *dg,
+        }
+    }
+
     /// The refinement done exactly, in the numbering of `data` (the mesh
     /// [`Refines::refine`] gave): a subdivision surface's exactly
     /// subdivided control points. The certified method searches it, and
@@ -418,17 +433,13 @@ impl<T: MeshShape> Shape for T {
         self.refine().map_or(0.0, |d| d.area())
     }
 
-    /// The mesh's shading normals, where it has them; a hit moved onto the
-    /// true surface keeps the surface's own.
+    /// [`Refines::mesh_shading`].
     fn shading_geometry(
         &self,
         object_to_world: &Transform,
         dg: &DifferentialGeometry,
     ) -> DifferentialGeometry {
-        match self.refine() {
-            Ok(d) if !self.moves_hits() => mesh::triangle::shading_at(&d, object_to_world, dg),
-            _ => *dg,
-        }
+        self.mesh_shading(object_to_world, dg)
     }
 }
 

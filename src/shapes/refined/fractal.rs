@@ -20,7 +20,6 @@ use crate::interaction::{DifferentialGeometry, Hit};
 use crate::method::Method;
 use crate::params::{ParamSet, SceneError};
 use crate::shapes::mesh::mesh_data::{MeshData, MeshInput};
-use crate::shapes::mesh::triangle::shading_at;
 use crate::shapes::{
     MeshShape, RefinedRef, Refines, Shape, ShapeCommon, ShapeError, ShapeKind, ShapeSite,
 };
@@ -501,10 +500,7 @@ impl Shape for FractalTerrain {
         object_to_world: &Transform,
         dg: &DifferentialGeometry,
     ) -> DifferentialGeometry {
-        match self.refine() {
-            Ok(d) => shading_at(&d, object_to_world, dg),
-            Err(_) => *dg,
-        }
+        self.mesh_shading(object_to_world, dg)
     }
 }
 

@@ -11,7 +11,7 @@ use crate::interaction::{DifferentialGeometry, Hit};
 use crate::method::Method;
 use crate::params::{ParamSet, SceneError};
 use crate::shapes::mesh::mesh_data::{MeshData, MeshInput};
-use crate::shapes::mesh::triangle::{shading_at, unit_scaled_search, Nearest, RayTest};
+use crate::shapes::mesh::triangle::{unit_scaled_search, Nearest, RayTest};
 use crate::shapes::{RefinedRef, Refines, Shape, ShapeCommon, ShapeError, ShapeKind, ShapeSite};
 
 /// How the scene traces a height field.
@@ -491,9 +491,6 @@ impl Shape for Heightfield {
         object_to_world: &Transform,
         dg: &DifferentialGeometry,
     ) -> DifferentialGeometry {
-        match self.refined() {
-            Ok(r) => shading_at(&r.data, object_to_world, dg),
-            Err(_) => *dg,
-        }
+        self.mesh_shading(object_to_world, dg)
     }
 }
