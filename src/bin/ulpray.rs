@@ -146,7 +146,7 @@ struct DiffArgs {
 /// The arguments of `ulpray merge`.
 #[derive(clap::Args)]
 struct MergeArgs {
-    /// What the shards are: `trace` outputs or `diff` tallies.
+    /// What the shards are: `trace` outputs, `diff` tallies or `report` samples.
     what: MergeWhat,
     /// The shards' files, in any order; every shard exactly once.
     #[arg(required = true)]
@@ -176,8 +176,9 @@ struct ReportArgs {
     /// Only these families (comma-separated names).
     #[arg(long, value_delimiter = ',')]
     families: Vec<String>,
-    /// Also render the pitfalls' error images into docs/images/ and
-    /// rewrite docs/precision-pitfalls.md from this run's numbers.
+    /// Also render the pitfalls' error images into docs/images/, rewrite
+    /// docs/precision-pitfalls.md and write refined.md (with its convergence
+    /// plot) into the report folder, from this run's numbers.
     #[arg(long)]
     docs: bool,
     /// The test scenes --docs reads (the killeroo, from
