@@ -84,8 +84,8 @@ pub use subdiv::{
 pub use surd::Surd;
 pub use transform::Affine;
 pub use triangle::{
-    intersect_triangle, intersect_triangle_exact, intersect_triangle_iv, TriangleAnswer,
-    TriangleClass, TriangleQuery, Where,
+    intersect_triangle, intersect_triangle_exact, intersect_triangle_iv, triangle_plane_t,
+    TriangleAnswer, TriangleClass, TriangleQuery, Where,
 };
 
 /// A question the reference cannot answer.

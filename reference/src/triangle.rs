@@ -111,6 +111,21 @@ pub(crate) fn round_rational(x: &Rational) -> Result<Rounded, ReferenceError> {
     }
 }
 
+/// The exact `t` at which the query's ray crosses the plane of its
+/// triangle, inside the triangle or not and whatever its sign: `None` when
+/// the ray is parallel to the plane (or lies in it).
+pub fn triangle_plane_t(tq: &TriangleQuery) -> Result<Option<Rational>, ReferenceError> {
+    let p: [[Rational; 3]; 3] = [vec3(tq.p[0])?, vec3(tq.p[1])?, vec3(tq.p[2])?];
+    let (o, d) = (vec3(tq.o)?, vec3(tq.d)?);
+    let (e1, e2, s) = (sub(&p[1], &p[0]), sub(&p[2], &p[0]), sub(&o, &p[0]));
+    let md: [Rational; 3] = std::array::from_fn(|i| Rational::from(-&d[i]));
+    let det = det3(&md, &e1, &e2);
+    if det.cmp0() == Ordering::Equal {
+        return Ok(None);
+    }
+    Ok(Some(det3(&s, &e1, &e2) / &det))
+}
+
 /// Answers a triangle query exactly.
 pub fn intersect_triangle(tq: &TriangleQuery) -> Result<TriangleAnswer, ReferenceError> {
     let p: [[Rational; 3]; 3] = [vec3(tq.p[0])?, vec3(tq.p[1])?, vec3(tq.p[2])?];

@@ -277,6 +277,9 @@ impl<'a> EmbreeScene<'a> {
                 // every other shape that refines: its triangles
                 ShapeKind::Refined(r) => {
                     match r.refines().refine() {
+                        // no triangle left (every one degenerate): nothing
+                        // to hit, and Embree gives no buffer of 0 items
+                        Ok(data) if data.tris.is_empty() => {}
                         Ok(data) => {
                             b.mask_next(alpha_mask(&data));
                             match b.triangles(&data.p, &data.tris) {

@@ -2,6 +2,7 @@
 //! and the seeded stream generated cases are drawn from.
 
 pub mod ball;
+pub mod expansion;
 pub mod interval;
 pub mod mag;
 pub mod quadratic;

@@ -683,6 +683,24 @@ thread_local! {
     /// How many times the certified method on this thread asked the exact
     /// reference.
     static CERTIFIED_ESCALATIONS: std::cell::Cell<u64> = const { std::cell::Cell::new(0) };
+    /// How many triangle tests of the watertight method on this thread
+    /// escalated.
+    static WATERTIGHT_ESCALATIONS: std::cell::Cell<u64> = const { std::cell::Cell::new(0) };
+}
+
+/// How many triangle tests of the watertight method (the default of every
+/// mesh) on this thread have escalated so far: a ray its edge functions
+/// put inside whose `t` is within its error bound of 0, a triangle whose
+/// sheared frame overflowed `f32` or whose edge functions are all 0. Each
+/// is answered by a test that can decide instead of becoming a miss.
+#[must_use]
+pub fn watertight_escalations() -> u64 {
+    WATERTIGHT_ESCALATIONS.with(std::cell::Cell::get)
+}
+
+/// Counts one escalation of the watertight triangle test.
+pub(crate) fn note_watertight_escalation() {
+    WATERTIGHT_ESCALATIONS.with(|c| c.set(c.get() + 1));
 }
 
 /// How many times the certified method on this thread has asked the exact

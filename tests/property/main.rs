@@ -3,6 +3,7 @@
 
 mod bvh;
 mod certified;
+mod false_misses;
 mod heightfield;
 mod parser;
 mod pitfalls;

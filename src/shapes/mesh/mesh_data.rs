@@ -143,7 +143,8 @@ impl MeshData {
         for (k, t) in input.indices.chunks_exact(3).enumerate() {
             let v = [t[0] as u32, t[1] as u32, t[2] as u32];
             let (a, b, c) = (p[v[0] as usize], p[v[1] as usize], p[v[2] as usize]);
-            if (b - a).cross(c - a).length_squared() == 0.0 {
+            // exactly: an f32 cross product underflows for triangles of 1e-12
+            if crate::numeric::expansion::collinear(a, b, c) {
                 degenerate.push(k as u32);
                 continue;
             }

@@ -5,7 +5,7 @@ use glam::{DVec3, Vec2, Vec3};
 use super::mesh_data::MeshData;
 pub use super::triangle_kernels::TriangleHit;
 use super::triangle_kernels::{
-    algebraic, checked, cramer, moller_trumbore, watertight, watertight_in, Sheared,
+    algebraic, checked, cramer, moller_trumbore, watertight_in, Escalate, Sheared, Watertight,
 };
 use crate::geometry::bounds::gamma;
 use crate::geometry::{coordinate_system, Bounds3, Ray, Transform};
@@ -316,9 +316,46 @@ pub fn test(ray: &Ray, method: Method, p0: Vec3, p1: Vec3, p2: Vec3) -> Option<T
         | Method::HearnBaker
         | Method::HearnBakerQForm
         | Method::F64QForm
-        | Method::Interval => watertight(ray, p0, p1, p2),
+        | Method::Interval => watertight_escalated(ray, &Sheared::new(ray), p0, p1, p2),
     }?;
     checked(ray, h)
+}
+
+/// The watertight test in the frame `s` of `ray`, with what its `f32`
+/// frame cannot decide answered by a test that can
+/// ([`super::triangle_kernels::Escalate`]): the sign of `t` of a ray its
+/// edge functions put inside, from the plane's `t` in `f64` with a bound
+/// and exactly where the bound cannot decide
+/// ([`super::triangle_certified::plane_crossing`]); a triangle whose frame
+/// overflowed or whose edge functions are all 0, by the certified test
+/// (the exact answer). Each escalation is counted
+/// ([`crate::shapes::watertight_escalations`]).
+#[inline]
+pub(crate) fn watertight_escalated(
+    ray: &Ray,
+    s: &Sheared,
+    p0: Vec3,
+    p1: Vec3,
+    p2: Vec3,
+) -> Option<TriangleHit> {
+    match watertight_in(ray, s, p0, p1, p2) {
+        Watertight::Hit(h) => Some(h),
+        Watertight::Miss => None,
+        Watertight::Escalate(e) => escalate(ray, e, [p0, p1, p2]),
+    }
+}
+
+/// [`watertight_escalated`]'s answer to an escalation (out of line: rare).
+#[cold]
+#[inline(never)]
+fn escalate(ray: &Ray, e: Escalate, p: [Vec3; 3]) -> Option<TriangleHit> {
+    crate::shapes::note_watertight_escalation();
+    match e {
+        Escalate::TSign { b } => {
+            super::triangle_certified::plane_crossing(ray, p).map(|t| TriangleHit { t, b })
+        }
+        Escalate::Whole => super::triangle_certified::intersect(ray, p),
+    }
 }
 
 /// A mesh search's triangle test for one ray: `method`'s, with the
@@ -376,16 +413,13 @@ impl RayTest {
     }
 
     /// A bit per lane of `p` (of its four) left for [`RayTest::test`] to
-    /// decide: for the watertight test, the lanes its rejection step
-    /// ([`super::triangle_pack::keep`]) keeps, which hold every triangle
-    /// the scalar test hits; for the certified test, all but those the
-    /// exact test certainly misses ([`super::triangle_pack::keep_certain`]);
-    /// for the other methods, every lane.
+    /// decide: for the watertight and the certified tests, all but those
+    /// the exact test certainly misses ([`super::triangle_pack::keep`]),
+    /// which neither hits; for the other methods, every lane.
     #[inline]
     pub(crate) fn keep(&self, p: &super::triangle_pack::TrianglePack) -> u32 {
         match &self.pack {
-            Some(f) if self.sheared.is_some() => super::triangle_pack::keep(f, p),
-            Some(f) => super::triangle_pack::keep_certain(f, p),
+            Some(f) => super::triangle_pack::keep(f, p),
             None => 0b1111,
         }
     }
@@ -400,7 +434,7 @@ impl RayTest {
     #[inline]
     pub(crate) fn test(&self, ray: &Ray, p0: Vec3, p1: Vec3, p2: Vec3) -> Option<TriangleHit> {
         if let Some(s) = &self.sheared {
-            return watertight_in(ray, s, p0, p1, p2).and_then(|h| checked(ray, h));
+            return watertight_escalated(ray, s, p0, p1, p2).and_then(|h| checked(ray, h));
         }
         if let Some(f) = &self.certified {
             return super::triangle_certified::intersect_in(ray, f, [p0, p1, p2])

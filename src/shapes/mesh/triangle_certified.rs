@@ -343,17 +343,95 @@ pub(crate) fn exact(ray: &Ray, p: [Vec3; 3]) -> Option<Exact> {
     })
 }
 
-/// Without the reference: the watertight test's answer, its point from
-/// the barycentrics.
+/// Without the reference: the answer of the `f64` pass's values without
+/// their bounds (the edge functions' signs as computed, the plane's `t`
+/// as computed), its point from the barycentrics. Not exact: the last
+/// step of the certified test is exact only with the reference.
 #[cfg(not(feature = "reference"))]
 pub(crate) fn exact(ray: &Ray, p: [Vec3; 3]) -> Option<Exact> {
     crate::shapes::note_certified_escalation();
-    use super::triangle_kernels::{checked, watertight};
-    let hit = checked(ray, watertight(ray, p[0], p[1], p[2])?)?;
+    let f = Frame::new(ray);
+    let e = edges_as_computed(&f, p)?;
+    let t = plane_t(&f, p)?.v;
+    let det = e[0] + e[1] + e[2];
+    let hit = TriangleHit {
+        t: t as f32,
+        b: e.map(|x| (x / det) as f32),
+    };
+    let hit = super::triangle_kernels::checked(ray, hit)?;
     Some(Exact {
         hit,
         p: p[0] * hit.b[0] + p[1] * hit.b[1] + p[2] * hit.b[2],
     })
+}
+
+/// The `f64` pass's edge functions as computed, without their bounds,
+/// when they share a sign (a miss otherwise): the fallback of [`exact`]
+/// without the reference.
+#[cfg(not(feature = "reference"))]
+fn edges_as_computed(f: &Frame, p: [Vec3; 3]) -> Option<[f64; 3]> {
+    let (o, d) = (f.o, f.d);
+    let (kz, kx) = (f.axis, (f.axis + 1) % 3);
+    let ky = (kx + 1) % 3;
+    let v = p.map(|q| {
+        let r = q.as_dvec3() - o;
+        (d[kz] * r[kx] - d[kx] * r[kz], d[kz] * r[ky] - d[ky] * r[kz])
+    });
+    let edge = |i: usize, j: usize| v[i].0 * v[j].1 - v[i].1 * v[j].0;
+    let e = [edge(1, 2), edge(2, 0), edge(0, 1)];
+    let pos = e.iter().any(|&x| x > 0.0);
+    let neg = e.iter().any(|&x| x < 0.0);
+    (pos != neg).then_some(e)
+}
+
+/// The `t` at which `ray` crosses the plane of the triangle `p`, for a ray
+/// the watertight test's edge functions put inside `p` whose `t` its `f32`
+/// bound leaves within reach of 0 ([`super::triangle_kernels::Escalate`]):
+/// `Some(t)` when `t` is in `(0, tmax]`, `None` when it is not. From the
+/// plane's `t` ball in `f64` (see `plane_t`) when the ball decides, else
+/// exactly by the reference (correctly rounded); a positive `t` below
+/// `f32`'s range is the least positive `f32`.
+#[must_use]
+pub(crate) fn plane_crossing(ray: &Ray, p: [Vec3; 3]) -> Option<f32> {
+    let tmax = f64::from(ray.tmax);
+    if let Some(b) = plane_t(&Frame::new(ray), p) {
+        let (lo, hi) = (b.lo(), b.hi());
+        if hi <= 0.0 || lo > tmax {
+            return None;
+        }
+        if lo > 0.0 && hi <= tmax {
+            return Some(least_positive(b.v as f32));
+        }
+    }
+    exact_plane_crossing(ray, p, tmax)
+}
+
+/// `t`, or the least positive `f32` where a positive `t` rounded to 0.
+fn least_positive(t: f32) -> f32 {
+    t.max(f32::from_bits(1))
+}
+
+/// [`plane_crossing`]'s exact step: the reference's rational `t`.
+#[cfg(feature = "reference")]
+fn exact_plane_crossing(ray: &Ray, p: [Vec3; 3], tmax: f64) -> Option<f32> {
+    use std::cmp::Ordering::Greater;
+    crate::shapes::note_certified_escalation();
+    let t = ulpray_reference::triangle_plane_t(&query(ray, p)).ok()??;
+    let in_range =
+        t.cmp0() == Greater && (!tmax.is_finite() || t <= ulpray_reference::exact(ray.tmax)?);
+    if !in_range {
+        return None;
+    }
+    let r = ulpray_reference::correctly_rounded(&t).ok()?;
+    Some(least_positive(r.f32))
+}
+
+/// [`plane_crossing`]'s last step without the reference: the plane's `t`
+/// as computed in `f64`.
+#[cfg(not(feature = "reference"))]
+fn exact_plane_crossing(ray: &Ray, p: [Vec3; 3], tmax: f64) -> Option<f32> {
+    let t = plane_t(&Frame::new(ray), p)?.v;
+    (t > 0.0 && t <= tmax).then(|| least_positive(t as f32))
 }
 
 /// The hit point of a certified hit on `p` (decided or escalated), and a

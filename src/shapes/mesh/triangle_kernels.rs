@@ -139,29 +139,36 @@ pub(crate) fn permute(v: Vec3, x: usize, y: usize, z: usize) -> Vec3 {
     Vec3::new(v[x], v[y], v[z])
 }
 
-/// The watertight test of Woop, Benthin and Wald (2013), after pbrt-v3:
-/// vertices moved to the ray's frame (origin at 0, the ray along +z after a
-/// permutation and a shear), the three 2D edge functions, and a hit when
-/// they share a sign.
-///
-/// The translation and the shear are the only roundings that decide a hit:
-/// the edge functions `x₁y₂ − y₁x₂` of the sheared `f32` coordinates are
-/// computed in `f64`, where each product of two `f32` is exact, so each
-/// sign is the exact sign for those coordinates. An edge is then decided
-/// the same way in both triangles that share it (the test is watertight),
-/// and products that would overflow `f32` (coordinates near 10²⁰) or
-/// underflow it (triangles of 10⁻²⁰) cannot turn a hit into a miss. The
-/// determinant and `t` follow in `f64`, rounded once to `f32`.
-///
-/// `t` must be certainly positive. When every vertex is ahead of the origin
-/// by more than the rounding of its depth, it is: the hit's `t` is a convex
-/// combination of the vertices' depths. Otherwise (a vertex behind the
-/// origin or near it, as for a ray leaving a surface) `t` must exceed
-/// pbrt-v3's bound on its rounding error (section 3.9.6), with the shear's
-/// error taken as `|sx|·max z` rather than `max z`: pbrt-v3's form rejected
-/// every hit on a triangle 10⁻⁵ across seen from 5 away.
-pub(crate) fn watertight(ray: &Ray, p0: Vec3, p1: Vec3, p2: Vec3) -> Option<TriangleHit> {
-    watertight_in(ray, &Sheared::new(ray), p0, p1, p2)
+/// The watertight test's answer for one triangle: what its `f32` frame
+/// decides, or what it leaves to a test that can decide.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub(crate) enum Watertight {
+    /// A hit, `t` certainly positive.
+    Hit(TriangleHit),
+    /// A miss: the edge functions have both signs, or `t` is certainly
+    /// `≤ 0` or past `tmax`.
+    Miss,
+    /// A decision the frame cannot make.
+    Escalate(Escalate),
+}
+
+/// What the watertight test leaves to a test that can decide it.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub(crate) enum Escalate {
+    /// The edge functions put the ray inside (they decide it, so that the
+    /// triangle's neighbours are decided the same way), but `t` is within
+    /// its error bound of 0: its sign is decided exactly. `b` are the
+    /// barycentrics from the edge functions.
+    TSign {
+        /// The barycentrics, `eᵢ / Σe`.
+        b: [f32; 3],
+    },
+    /// The whole triangle goes to the exact test: its frame overflowed
+    /// `f32` (a vertex's coordinate relative to the origin, or its shear,
+    /// is infinite), or every edge function is 0 (the ray lies in the
+    /// plane of the triangle as the frame rounds it, which the exact
+    /// triangle need not).
+    Whole,
 }
 
 /// The watertight test's frame of one ray, computed once for all the
@@ -206,23 +213,78 @@ impl Sheared {
     }
 }
 
-/// [`watertight`] in the frame `s` of `ray`: the permutation of the axes
-/// as constants, one version per axis the ray's direction is largest on
-/// (indexing the axes at run time cost a branch per coordinate).
+/// The watertight test in the frame `s` of `ray` (see [`Sheared`]), of Woop, Benthin and Wald (2013), after pbrt-v3:
+/// vertices moved to the ray's frame (origin at 0, the ray along +z after a
+/// permutation and a shear), the three 2D edge functions, and a hit when
+/// they share a sign.
+///
+/// The edge functions `x₁y₂ − y₁x₂` of the sheared `f32` coordinates are
+/// computed in `f64`, where each product of two `f32` is exact, so
+/// products that would overflow `f32` (coordinates near 10²⁰) or
+/// underflow it (triangles of 10⁻²⁰) cannot turn a hit into a miss. Each
+/// comes with a bound on its error against the exact edge function (see
+/// `EDGE_REL`): the translation and the shear round, and near an edge,
+/// or where the frame's rounding is as large as the triangle (a mesh
+/// under a shear of 10⁷, a sliver seen end-on), they would decide the
+/// sign. A sign within its bound of 0 is not decided in `f32`: the
+/// triangle goes to the exact test. Every sign is then the exact one, so
+/// both triangles on an edge are decided the same way and the test is
+/// watertight. The determinant and `t` follow in `f64`, rounded once to
+/// `f32`.
+///
+/// `t` must be certainly positive. When every vertex is ahead of the origin
+/// by more than the rounding of its depth, it is: the hit's `t` is a convex
+/// combination of the vertices' depths. Otherwise (a vertex behind the
+/// origin or near it, as for a ray leaving a surface) `t` is certain when
+/// it is farther from 0 than pbrt-v3's bound on its rounding error
+/// (section 3.9.6), with the shear's error taken as `|sx|·max z` rather
+/// than `max z`: pbrt-v3's form rejected every hit on a triangle 10⁻⁵
+/// across seen from 5 away.
+///
+/// What the `f32` frame cannot decide is not a miss: it is answered as
+/// [`Watertight::Escalate`] says, by the caller
+/// ([`super::triangle::watertight_escalated`]).
+///
+/// The permutation of the axes is a constant, one version per axis the
+/// ray's direction is largest on (indexing the axes at run time cost a
+/// branch per coordinate).
 #[inline]
-pub(crate) fn watertight_in(
-    ray: &Ray,
-    s: &Sheared,
-    p0: Vec3,
-    p1: Vec3,
-    p2: Vec3,
-) -> Option<TriangleHit> {
+pub(crate) fn watertight_in(ray: &Ray, s: &Sheared, p0: Vec3, p1: Vec3, p2: Vec3) -> Watertight {
     match s.k[2] {
         0 => watertight_axes::<1, 2, 0>(ray, s, p0, p1, p2),
         1 => watertight_axes::<2, 0, 1>(ray, s, p0, p1, p2),
         _ => watertight_axes::<0, 1, 2>(ray, s, p0, p1, p2),
     }
 }
+
+/// The watertight test's relative bound on an edge function's error
+/// against the exact one (of the exact vertices, in the exactly sheared
+/// frame): `2⁻²⁰` of `X_b Y_c + Y_b X_c`, with `X = |x| + |sₓ|·|z|` of
+/// the vertex relative to the origin (likewise `Y`).
+///
+/// With `u = 2⁻²⁴`: the relative vertex `fl(p − o)` errs by `u` of each
+/// coordinate, the shear `fl(−dₓ/d_z)` by `u` of itself, so the sheared
+/// `x' = fl(x + fl(sₓ z))` errs by at most `γ₄·X` (the product and the sum
+/// one rounding each). The edge function `x'_b y'_c − y'_b x'_c` is taken
+/// in `f64`, each product exact and the difference rounded once, so it errs
+/// against the exact one by at most `(2γ₄ + γ₄²)(X_b Y_c + Y_b X_c)` and
+/// `2⁻⁵³` of itself: under `9u` of the sum. `2⁻²⁰` is `16u`, which also
+/// covers the rounding of `X`, `Y` and of the bound, computed in `f64`.
+/// A sign farther from 0 than its bound is the exact sign; one that is
+/// not escalates, so that no decision the frame's rounding made becomes a
+/// miss, and both triangles on an edge are decided the same way (by the
+/// certain sign or by the exact test, which agree).
+const EDGE_REL: f64 = 1.0 / (1u64 << 20) as f64;
+
+/// The absolute part of the bound, for coordinates that round in `f32`'s
+/// subnormal range: each of the three operations of a sheared coordinate
+/// errs by at most `2⁻¹⁵⁰` there, so an edge function by at most
+/// `3·2⁻¹⁵⁰` times the other vertex's `X + Y` (per product) and their
+/// product; `2⁻¹⁴⁶` of the four scales and `2⁻²⁹⁰` cover it.
+const EDGE_ABS: f64 = 1.0 / (1u128 << 100) as f64 / (1u64 << 46) as f64;
+
+/// The constant part of the absolute bound, `2⁻²⁹⁰`.
+const EDGE_ABS2: f64 = EDGE_ABS * EDGE_ABS * (1u64 << 2) as f64;
 
 /// [`watertight_in`] with the axes `KX, KY, KZ` (those of `s`).
 #[inline(always)]
@@ -232,7 +294,7 @@ fn watertight_axes<const KX: usize, const KY: usize, const KZ: usize>(
     p0: Vec3,
     p1: Vec3,
     p2: Vec3,
-) -> Option<TriangleHit> {
+) -> Watertight {
     let pm = |v: Vec3| {
         let a = v.to_array();
         Vec3::new(a[KX], a[KY], a[KZ])
@@ -241,33 +303,54 @@ fn watertight_axes<const KX: usize, const KY: usize, const KZ: usize>(
     let (sx, sy, sz) = (s.sx, s.sy, s.sz);
     // the depths before scaling, for the shear's error
     let max_z0 = f64::from(a.z.abs().max(b.z.abs()).max(c.z.abs()));
+    // each vertex's X = |x| + |sx|·|z| and Y, the scale of its sheared
+    // coordinates' rounding (see `EDGE_REL`)
+    let (asx, asy) = (f64::from(sx.abs()), f64::from(sy.abs()));
+    let scale = |v: Vec3| {
+        let z = f64::from(v.z.abs());
+        (
+            f64::from(v.x.abs()) + asx * z,
+            f64::from(v.y.abs()) + asy * z,
+        )
+    };
+    let (sa, sb, sc) = (scale(a), scale(b), scale(c));
     for v in [&mut a, &mut b, &mut c] {
         v.x += sx * v.z;
         v.y += sy * v.z;
     }
     let f = |p: Vec3, q: Vec3| f64::from(p.x) * f64::from(q.y) - f64::from(p.y) * f64::from(q.x);
     let (e0, e1, e2) = (f(b, c), f(c, a), f(a, b));
-    if (e0 < 0.0 || e1 < 0.0 || e2 < 0.0) && (e0 > 0.0 || e1 > 0.0 || e2 > 0.0) {
-        return None;
-    }
+    // products of finite f32 are finite in f64: an infinite or NaN sum
+    // means an infinite sheared coordinate
     let det = e0 + e1 + e2;
-    if det == 0.0 {
-        return None;
+    if !det.is_finite() {
+        return Watertight::Escalate(Escalate::Whole);
+    }
+    let bound = |p: (f64, f64), q: (f64, f64)| {
+        EDGE_REL * (p.0 * q.1 + p.1 * q.0) + EDGE_ABS * (p.0 + p.1 + q.0 + q.1) + EDGE_ABS2
+    };
+    let (r0, r1, r2) = (bound(sb, sc), bound(sc, sa), bound(sa, sb));
+    if (e0 < -r0 || e1 < -r1 || e2 < -r2) && (e0 > r0 || e1 > r1 || e2 > r2) {
+        return Watertight::Miss;
+    }
+    // a sign the rounding of the frame may have changed (an edge function
+    // that may be 0): the exact test decides this triangle
+    if !(e0.abs() > r0 && e1.abs() > r1 && e2.abs() > r2) {
+        return Watertight::Escalate(Escalate::Whole);
     }
     let z = [a.z * sz, b.z * sz, c.z * sz].map(f64::from);
-    let t_scaled = e0 * z[0] + e1 * z[1] + e2 * z[2];
-    let tmax = f64::from(ray.tmax);
-    if det < 0.0 && (t_scaled >= 0.0 || t_scaled < tmax * det) {
-        return None;
+    if !z.iter().all(|z| z.is_finite()) {
+        return Watertight::Escalate(Escalate::Whole);
     }
-    if det > 0.0 && (t_scaled <= 0.0 || t_scaled > tmax * det) {
-        return None;
+    let t = (e0 * z[0] + e1 * z[1] + e2 * z[2]) / det;
+    if t > f64::from(ray.tmax) {
+        return Watertight::Miss;
     }
-    let t = t_scaled / det;
     let g = |n: i32| f64::from(gamma(n));
     let max_zt = z[0].abs().max(z[1].abs()).max(z[2].abs());
     let delta_z = g(3) * max_zt;
     let ahead = z[0].min(z[1]).min(z[2]) > delta_z;
+    let bary = [(e0 / det) as f32, (e1 / det) as f32, (e2 / det) as f32];
     if !ahead {
         let max_xt = f64::from(a.x.abs().max(b.x.abs()).max(c.x.abs()));
         let max_yt = f64::from(a.y.abs().max(b.y.abs()).max(c.y.abs()));
@@ -277,16 +360,18 @@ fn watertight_axes<const KX: usize, const KY: usize, const KZ: usize>(
         let max_e = e0.abs().max(e1.abs()).max(e2.abs());
         let delta_t =
             3.0 * (g(3) * max_e * max_zt + delta_e * max_zt + delta_z * max_e) / det.abs();
-        if t <= delta_t {
-            return None;
+        if t < -delta_t {
+            return Watertight::Miss;
+        }
+        // NaN (a bound that overflowed) is not certain either
+        if !(t > delta_t) {
+            return Watertight::Escalate(Escalate::TSign { b: bary });
         }
     }
     let t32 = t as f32;
     if !(t32 > 0.0) {
-        return None;
+        // a positive t below f32's range
+        return Watertight::Escalate(Escalate::TSign { b: bary });
     }
-    Some(TriangleHit {
-        t: t32,
-        b: [(e0 / det) as f32, (e1 / det) as f32, (e2 / det) as f32],
-    })
+    Watertight::Hit(TriangleHit { t: t32, b: bary })
 }

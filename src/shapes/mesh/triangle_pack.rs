@@ -9,24 +9,16 @@
 //!
 //! **The rejection step** ([`keep`]) moves the four triangles into the
 //! ray's sheared frame with the scalar test's own `f32` operations, in its
-//! order (no fused multiply-add), so that each lane holds exactly the
-//! sheared coordinates the scalar test computes. It then takes the three
-//! edge functions `p.x·q.y − p.y·q.x` in `f32`, where the scalar test
-//! takes them in `f64`, and rejects a lane whose edge functions have
-//! both signs, strictly.
-//!
-//! That rejects only what the scalar test rejects. In `f64` each product
-//! of two `f32` is exact and the difference is rounded once, so the
-//! scalar test sees each edge function's exact sign. In `f32`, rounding
-//! is monotone: if `P > Q` exactly then `fl(P) ≥ fl(Q)` and
-//! `fl(fl(P) − fl(Q)) ≥ 0`. An `f32` edge function therefore has the
-//! exact sign or is 0 (or `NaN`, where both products overflow to the same
-//! infinity, which no comparison calls negative or positive). A lane with
-//! one edge function strictly negative and one strictly positive in `f32`
-//! has them so exactly, and the scalar test rejects it at the same step.
-//! Every lane kept goes through the whole scalar test, which gives the
-//! answer; the answers are the scalar test's, bit for bit, and a test
-//! checks it on fans of triangles, where the signs are closest to 0.
+//! order (no fused multiply-add), takes the three edge functions
+//! `p.x·q.y − p.y·q.x` in `f32`, each with a bound on its error against
+//! the exact edge function (of the exact vertices in the exactly sheared
+//! frame), and rejects a lane only when one edge function is certainly
+//! positive and another certainly negative: then the exact triangle is
+//! missed, so neither the watertight test (which decides every sign it
+//! cannot make in `f32` exactly) nor the certified test hits it. Every lane
+//! kept goes through the whole scalar test, which gives the answer; a test
+//! checks on fans of triangles, where the signs are closest to 0, that no
+//! lane either test hits is rejected.
 //!
 //! On x86-64 the four lanes are SSE2 (its baseline); elsewhere a loop over
 //! the lanes runs the same operations.
@@ -94,15 +86,7 @@ pub(crate) struct PackFrame {
     pub(crate) sy: f32,
 }
 
-/// A bit per lane of `p` that the scalar watertight test, in the frame
-/// `f`, does not reject at its edge-function step (of all four lanes: the
-/// caller masks out those past its leaf's end).
-#[inline]
-pub(crate) fn keep(f: &PackFrame, p: &TrianglePack) -> u32 {
-    lanes::<false>(f, p)
-}
-
-/// The relative bound of [`keep_certain`] on an `f32` edge function's error
+/// The relative bound of [`keep`] on an `f32` edge function's error
 /// against the exact one, `2⁻¹⁹` (derived there).
 const CERTAIN: f32 = 1.0 / (1u32 << 19) as f32;
 
@@ -110,10 +94,11 @@ const CERTAIN: f32 = 1.0 / (1u32 << 19) as f32;
 /// `f32`'s subnormal range.
 const CERTAIN_ABS: f32 = f32::from_bits(1 << 9);
 
-/// A bit per lane of `p` whose triangle the exact test may hit: the lanes
-/// left but those whose exact edge functions (in the ray's exactly sheared
-/// frame) certainly have both signs, for the certified test, which decides
-/// on the exact ones.
+/// A bit per lane of `p` (of all four lanes: the caller masks out those
+/// past its leaf's end) whose triangle the exact test may hit: every lane
+/// but those whose exact edge functions (in the ray's exactly sheared
+/// frame) certainly have both signs. The watertight and the certified
+/// tests hit no triangle of a lane it rejects.
 ///
 /// The edge functions are those of [`keep`], in `f32`, each with a bound
 /// on its error. With `u = 2⁻²⁴`: a relative vertex coordinate `r = fl(p −
@@ -128,36 +113,27 @@ const CERTAIN_ABS: f32 = f32::from_bits(1 << 9);
 /// or `NaN` bound decides nothing, so the lane is kept. A lane is
 /// rejected only when one edge function is above its bound and another
 /// below minus its bound: then the exact ones have both signs, and the
-/// certified test, whatever its own bounds decide, misses.
+/// exact triangle is missed.
 #[inline]
-pub(crate) fn keep_certain(f: &PackFrame, p: &TrianglePack) -> u32 {
-    lanes::<true>(f, p)
-}
-
-/// [`keep`] (`BOUNDED` false: each edge function against 0) or
-/// [`keep_certain`] (`BOUNDED`: against its bound), with the frame's axes
-/// as constants.
-#[inline(always)]
-fn lanes<const BOUNDED: bool>(f: &PackFrame, p: &TrianglePack) -> u32 {
+pub(crate) fn keep(f: &PackFrame, p: &TrianglePack) -> u32 {
     match f.k[2] {
-        0 => keep_axes::<1, 2, 0, BOUNDED>(f, p),
-        1 => keep_axes::<2, 0, 1, BOUNDED>(f, p),
-        _ => keep_axes::<0, 1, 2, BOUNDED>(f, p),
+        0 => keep_axes::<1, 2, 0>(f, p),
+        1 => keep_axes::<2, 0, 1>(f, p),
+        _ => keep_axes::<0, 1, 2>(f, p),
     }
 }
 
-/// [`lanes`] with the axes `KX, KY, KZ` (those of `f`) as constants, in
+/// [`keep`] with the axes `KX, KY, KZ` (those of `f`) as constants, in
 /// SSE2.
 #[cfg(target_arch = "x86_64")]
 #[inline(always)]
-fn keep_axes<const KX: usize, const KY: usize, const KZ: usize, const BOUNDED: bool>(
+fn keep_axes<const KX: usize, const KY: usize, const KZ: usize>(
     f: &PackFrame,
     p: &TrianglePack,
 ) -> u32 {
     use std::arch::x86_64::{
         __m128, _mm_add_ps, _mm_and_ps, _mm_andnot_ps, _mm_cmpgt_ps, _mm_cmplt_ps, _mm_load_ps,
-        _mm_movemask_ps, _mm_mul_ps, _mm_or_ps, _mm_set1_ps, _mm_setzero_ps, _mm_sub_ps,
-        _mm_xor_ps,
+        _mm_movemask_ps, _mm_mul_ps, _mm_or_ps, _mm_set1_ps, _mm_sub_ps, _mm_xor_ps,
     };
     // SAFETY: SSE2 is part of the x86-64 baseline; each load reads one of
     // the pack's rows, 16 bytes at a 16-byte-aligned address (the pack is
@@ -173,20 +149,14 @@ fn keep_axes<const KX: usize, const KY: usize, const KZ: usize, const BOUNDED: b
         let (sx, sy) = (_mm_set1_ps(f.sx), _mm_set1_ps(f.sy));
         let (asx, asy) = (abs(sx), abs(sy));
         // vertex j in the sheared frame: the scalar test's `v − o`, then
-        // `x + sx·z`, `y + sy·z`; with `BOUNDED`, its X and Y too
+        // `x + sx·z`, `y + sy·z`, and its X and Y
         let vert = |j: usize| -> [__m128; 4] {
             let x = _mm_sub_ps(_mm_load_ps(p.v[3 * j + KX].as_ptr()), ox);
             let y = _mm_sub_ps(_mm_load_ps(p.v[3 * j + KY].as_ptr()), oy);
             let z = _mm_sub_ps(_mm_load_ps(p.v[3 * j + KZ].as_ptr()), oz);
-            let (bx, by) = if BOUNDED {
-                let az = abs(z);
-                (
-                    _mm_add_ps(abs(x), _mm_mul_ps(asx, az)),
-                    _mm_add_ps(abs(y), _mm_mul_ps(asy, az)),
-                )
-            } else {
-                (_mm_setzero_ps(), _mm_setzero_ps())
-            };
+            let az = abs(z);
+            let bx = _mm_add_ps(abs(x), _mm_mul_ps(asx, az));
+            let by = _mm_add_ps(abs(y), _mm_mul_ps(asy, az));
             [
                 _mm_add_ps(x, _mm_mul_ps(sx, z)),
                 _mm_add_ps(y, _mm_mul_ps(sy, z)),
@@ -196,21 +166,17 @@ fn keep_axes<const KX: usize, const KY: usize, const KZ: usize, const BOUNDED: b
         };
         let (a, b, c) = (vert(0), vert(1), vert(2));
         let (rel, abs_part) = (_mm_set1_ps(CERTAIN), _mm_set1_ps(CERTAIN_ABS));
-        // each edge function: above its bound (0 without `BOUNDED`), and
-        // below minus it
+        // each edge function: above its bound, and below minus it (an
+        // infinite or NaN bound is neither, so the lane is kept)
         let edge = |p: [__m128; 4], q: [__m128; 4]| -> (__m128, __m128) {
             let e = _mm_sub_ps(_mm_mul_ps(p[0], q[1]), _mm_mul_ps(p[1], q[0]));
-            let bound = if BOUNDED {
-                _mm_add_ps(
-                    _mm_mul_ps(
-                        rel,
-                        _mm_add_ps(_mm_mul_ps(p[2], q[3]), _mm_mul_ps(p[3], q[2])),
-                    ),
-                    abs_part,
-                )
-            } else {
-                _mm_setzero_ps()
-            };
+            let bound = _mm_add_ps(
+                _mm_mul_ps(
+                    rel,
+                    _mm_add_ps(_mm_mul_ps(p[2], q[3]), _mm_mul_ps(p[3], q[2])),
+                ),
+                abs_part,
+            );
             (
                 _mm_cmpgt_ps(e, bound),
                 _mm_cmplt_ps(e, _mm_xor_ps(bound, sign)),
@@ -223,11 +189,11 @@ fn keep_axes<const KX: usize, const KY: usize, const KZ: usize, const BOUNDED: b
     }
 }
 
-/// [`lanes`] with the axes as constants, a lane at a time: on other
+/// [`keep`] with the axes as constants, a lane at a time: on other
 /// targets than x86-64 (on it, the tests check the SSE2 lanes against it).
 #[cfg_attr(target_arch = "x86_64", cfg(test))]
 #[inline(always)]
-fn keep_lanes<const KX: usize, const KY: usize, const KZ: usize, const BOUNDED: bool>(
+fn keep_lanes<const KX: usize, const KY: usize, const KZ: usize>(
     f: &PackFrame,
     p: &TrianglePack,
 ) -> u32 {
@@ -247,11 +213,7 @@ fn keep_lanes<const KX: usize, const KY: usize, const KZ: usize, const BOUNDED: 
         let (a, b, c) = (vert(0), vert(1), vert(2));
         let edge = |p: [f32; 4], q: [f32; 4]| {
             let e = p[0] * q[1] - p[1] * q[0];
-            let bound = if BOUNDED {
-                CERTAIN * (p[2] * q[3] + p[3] * q[2]) + CERTAIN_ABS
-            } else {
-                0.0
-            };
+            let bound = CERTAIN * (p[2] * q[3] + p[3] * q[2]) + CERTAIN_ABS;
             (e > bound, e < -bound)
         };
         let (e0, e1, e2) = (edge(b, c), edge(c, a), edge(a, b));
@@ -263,14 +225,14 @@ fn keep_lanes<const KX: usize, const KY: usize, const KZ: usize, const BOUNDED: 
     keep
 }
 
-/// [`lanes`] on other targets: the lanes one by one.
+/// [`keep`] on other targets: the lanes one by one.
 #[cfg(not(target_arch = "x86_64"))]
 #[inline(always)]
-fn keep_axes<const KX: usize, const KY: usize, const KZ: usize, const BOUNDED: bool>(
+fn keep_axes<const KX: usize, const KY: usize, const KZ: usize>(
     f: &PackFrame,
     p: &TrianglePack,
 ) -> u32 {
-    keep_lanes::<KX, KY, KZ, BOUNDED>(f, p)
+    keep_lanes::<KX, KY, KZ>(f, p)
 }
 
 #[cfg(test)]
@@ -281,19 +243,18 @@ mod tests {
     use crate::numeric::Rng;
     use crate::shapes::mesh::triangle::{test, RayTest};
 
-    /// Every triangle the scalar watertight test hits is kept by its pack,
-    /// and every triangle the certified test hits by the bounded step,
-    /// in whichever lane it is: on random triangles, on fans of four
-    /// triangles around one vertex (rays through the vertex and along the
-    /// shared edges, where the edge functions are closest to 0), at three
-    /// scales and far from the origin. The SSE2 lanes answer as the lane
-    /// loop of other targets does. Both hits and rejections are many (the
-    /// check is not vacuous).
+    /// Every triangle the watertight or the certified test hits is kept
+    /// by the pack's rejection step, in whichever lane it is: on random
+    /// triangles, on fans of four triangles around one vertex (rays
+    /// through the vertex and along the shared edges, where the edge
+    /// functions are closest to 0), at four scales and far from the
+    /// origin. The SSE2 lanes answer as the lane loop of other targets
+    /// does. Both hits and rejections are many (the check is not vacuous).
     #[test]
-    fn a_pack_keeps_every_triangle_the_scalar_test_hits() {
+    fn a_pack_keeps_every_triangle_the_scalar_tests_hit() {
         let mut rng = Rng::new(11);
         let (mut hits, mut rejected, mut lanes) = (0, 0, 0);
-        let (mut certified_hits, mut certain_rejected) = (0, 0);
+        let mut certified_hits = 0;
         for case in 0..40_000 {
             let scale = [1.0, 1e-3, 1e4, 1e-19][case % 4];
             let far = if case % 5 == 0 { 1e5 } else { 0.0 };
@@ -326,47 +287,36 @@ mod tests {
             let keep = tester.keep(&pack);
             let frame = tester.pack_frame().expect("the watertight test's frame");
             let by_lane = match frame.k[2] {
-                0 => keep_lanes::<1, 2, 0, false>(&frame, &pack),
-                1 => keep_lanes::<2, 0, 1, false>(&frame, &pack),
-                _ => keep_lanes::<0, 1, 2, false>(&frame, &pack),
+                0 => keep_lanes::<1, 2, 0>(&frame, &pack),
+                1 => keep_lanes::<2, 0, 1>(&frame, &pack),
+                _ => keep_lanes::<0, 1, 2>(&frame, &pack),
             };
             assert_eq!(keep, by_lane, "case {case}: the lanes differ from the loop");
-            let certain = RayTest::new(&ray, Method::Certified).keep(&pack);
-            let certain_by_lane = match frame.k[2] {
-                0 => keep_lanes::<1, 2, 0, true>(&frame, &pack),
-                1 => keep_lanes::<2, 0, 1, true>(&frame, &pack),
-                _ => keep_lanes::<0, 1, 2, true>(&frame, &pack),
-            };
             assert_eq!(
-                certain, certain_by_lane,
-                "case {case}: the bounded lanes differ"
+                RayTest::new(&ray, Method::Certified).keep(&pack),
+                keep,
+                "case {case}: the certified test's step differs"
             );
             for (lane, t) in tris.iter().enumerate() {
                 assert_eq!(pack.vertices(lane), *t);
                 assert_eq!(pack.tri(lane), lane as u32);
                 lanes += 1;
-                let hit = test(&ray, Method::Watertight, t[0], t[1], t[2]).is_some();
                 let kept = keep & (1 << lane) != 0;
+                let hit = test(&ray, Method::Watertight, t[0], t[1], t[2]).is_some();
                 assert!(!hit || kept, "case {case} lane {lane}: hit but rejected");
                 let exact = test(&ray, Method::Certified, t[0], t[1], t[2]).is_some();
-                let kept_certain = certain & (1 << lane) != 0;
                 assert!(
-                    !exact || kept_certain,
+                    !exact || kept,
                     "case {case} lane {lane}: a certified hit rejected"
                 );
                 certified_hits += u32::from(exact);
-                certain_rejected += u32::from(!kept_certain);
                 hits += u32::from(hit);
                 rejected += u32::from(!kept);
             }
         }
         assert!(
-            hits > 10_000 && rejected > 10_000,
-            "{hits} hits, {rejected} rejected of {lanes}"
-        );
-        assert!(
-            certified_hits > 10_000 && certain_rejected > 10_000,
-            "certified: {certified_hits} hits, {certain_rejected} rejected of {lanes}"
+            hits > 10_000 && certified_hits > 10_000 && rejected > 10_000,
+            "{hits} watertight and {certified_hits} certified hits, {rejected} rejected of {lanes}"
         );
     }
 
