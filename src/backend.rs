@@ -65,6 +65,19 @@ impl EmbreeFlavor {
             ..crate::embree::SceneConfig::default()
         }
     }
+
+    /// The Embree scene of `scene` in this flavour, on a new device.
+    ///
+    /// # Errors
+    /// The device's or the scene's error, as text.
+    #[cfg(feature = "embree")]
+    pub fn scene(
+        self,
+        scene: &crate::scene::Scene,
+    ) -> Result<crate::embree::EmbreeScene<'_>, String> {
+        let device = crate::embree::Device::new().map_err(|e| e.to_string())?;
+        crate::embree::EmbreeScene::new(scene, &device, self.config()).map_err(|e| e.to_string())
+    }
 }
 
 impl fmt::Display for Backend {

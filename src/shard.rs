@@ -126,6 +126,12 @@ pub fn merge_trace(parts: &[(String, String)], header: &str) -> Result<String, S
                     range.start + k
                 ));
             }
+            if let Some(why) = crate::trace::check_row(row) {
+                return Err(format!(
+                    "{name}:{}: not a row of trace's output: {why}",
+                    k + 3
+                ));
+            }
         }
         if rows.len() != range.len() {
             return Err(format!(
@@ -345,6 +351,21 @@ impl DiffTally {
     }
 }
 
+/// The files of `ulpray merge`, each as its name and its text.
+///
+/// # Errors
+/// A file that cannot be read, named.
+pub fn read_parts(files: &[std::path::PathBuf]) -> Result<Vec<(String, String)>, String> {
+    files
+        .iter()
+        .map(|f| {
+            crate::input::read_text(f)
+                .map(|text| (f.display().to_string(), text))
+                .map_err(|e| format!("cannot read '{}': {e}", f.display()))
+        })
+        .collect()
+}
+
 /// Each shard's text (`parts`: a file's name and its text) read by `parse`,
 /// with its file's name; an error names the file.
 ///
@@ -389,7 +410,7 @@ mod tests {
 
     #[test]
     fn trace_merge_checks_what_it_is_given() {
-        let h = "ray,hit";
+        let h = crate::trace::OUT_HEADER;
         let part = |k: u64, rows: &str| {
             let s = Shard { k, n: 2 };
             let r = s.range(3);
@@ -398,18 +419,31 @@ mod tests {
                 format!("{}\n{h}\n{rows}", shard_comment(s, &r, 3)),
             )
         };
-        let a = part(0, "0,1\n");
-        let b = part(1, "1,0\n2,1\n");
+        let (miss, hit) = (",0,,,,,,,,,,,", ",1,2,0,0,1,0,0,1,0.5,0.25,1,0");
+        let a = part(0, &format!("0{hit}\n"));
+        let b = part(1, &format!("1{miss}\n2{hit}\n"));
         assert_eq!(
             merge_trace(&[b.clone(), a.clone()], h).unwrap(),
-            "ray,hit\n0,1\n1,0\n2,1\n"
+            format!("{h}\n0{hit}\n1{miss}\n2{hit}\n")
         );
         assert!(merge_trace(std::slice::from_ref(&a), h)
             .unwrap_err()
             .contains("missing shards: 1/2"));
         assert!(merge_trace(&[a.clone(), a.clone(), b.clone()], h).is_err());
-        assert!(merge_trace(&[a, part(1, "1,0\n")], h)
+        assert!(merge_trace(&[a.clone(), part(1, &format!("1{miss}\n"))], h)
             .unwrap_err()
             .contains("1 rows"));
+        // rows that are not trace's: a hit without its values, a miss with
+        // values, a hit field that is neither
+        for (row, why) in [
+            ("1,1,,,,,,,,,,,", "t '' of a hit is not a number"),
+            ("1,0,2,,,,,,,,,,", "values after its hit field"),
+            ("1,2,,,,,,,,,,,", "hit '2' is not 0 or 1"),
+            ("1,0,,", "4 fields where the header has 13"),
+        ] {
+            let bad = part(1, &format!("{row}\n2{hit}\n"));
+            let e = merge_trace(&[a.clone(), bad], h).unwrap_err();
+            assert!(e.contains(why), "{row}: {e}");
+        }
     }
 }

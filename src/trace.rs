@@ -165,6 +165,42 @@ pub fn format_unavailable(index: usize) -> String {
     format!("{index}{}", ",".repeat(OUT_HEADER.split(',').count() - 1))
 }
 
+/// Whether `row` is a row [`format_row`] or [`format_unavailable`] writes:
+/// the ray's index, then a miss (`0` and every later field empty), a hit
+/// (`1`, ten numbers and two whole numbers) or nothing answered (every
+/// field empty). `None` when it is; else what is wrong with it.
+#[must_use]
+pub fn check_row(row: &str) -> Option<String> {
+    let f: Vec<&str> = row.split(',').collect();
+    let want = OUT_HEADER.split(',').count();
+    if f.len() != want {
+        return Some(format!("{} fields where the header has {want}", f.len()));
+    }
+    if f[0].parse::<usize>().is_err() {
+        return Some(format!("ray '{}' is not an index", f[0]));
+    }
+    let rest_empty = f[2..].iter().all(|x| x.is_empty());
+    match f[1] {
+        "0" | "" if rest_empty => None,
+        "0" | "" => Some("a row that is not a hit has values after its hit field".into()),
+        "1" => {
+            let names: Vec<&str> = OUT_HEADER.split(',').collect();
+            for (k, x) in f.iter().enumerate().take(11).skip(2) {
+                if x.parse::<f32>().is_err() {
+                    return Some(format!("{} '{x}' of a hit is not a number", names[k]));
+                }
+            }
+            for (k, x) in f.iter().enumerate().skip(11) {
+                if x.parse::<u64>().is_err() {
+                    return Some(format!("{} '{x}' of a hit is not a whole number", names[k]));
+                }
+            }
+            None
+        }
+        h => Some(format!("hit '{h}' is not 0 or 1")),
+    }
+}
+
 /// One output row for ray `index`: `hit` is the hit and the primitive's index
 /// inside its shape.
 #[must_use]

@@ -430,6 +430,13 @@ fn render_adaptive_refines_and_maps_its_samples() {
     for f in [&out, &map] {
         assert_eq!(&std::fs::read(f).unwrap()[1..4], b"PNG");
     }
+    // the defaults refine: --spp is 4 times --base-spp (4)
+    let o = succeeds(
+        bin()
+            .args(["render", "--no-table", "--res", "16x9", "--adaptive", "-o"])
+            .arg(d.join("defaults.png")),
+    );
+    assert!(stdout(&o).contains("16x9, 16 spp"), "{}", stdout(&o));
     fails_with(
         bin().args(["render", "--res", "8x8", "--adaptive", "--spp", "4"]),
         "--spp must be above --base-spp",
@@ -1760,6 +1767,21 @@ fn limits_are_checked_before_the_work() {
         bin().arg("report").args(["--rays", "1000000"]),
         "--rays 1000000 is past the limit of 20000",
     );
+    // past what memory could hold, whatever the limit (this was a panic
+    // in the progress bar's thread and a process that never exited)
+    let most = u64::MAX.to_string();
+    fails_with(
+        bin()
+            .arg("report")
+            .args(["--rays", &most, "--max-rays", &most, "--families", "random"]),
+        "that could be held in memory",
+    );
+    // diff's camera grid has the same limit as render's image (40000x40000
+    // aborted allocating 9.2 GB)
+    fails_with(
+        bin().arg("diff").arg(&big).args(["--res", "40000x40000"]),
+        "the image is 40000x40000, 1600000000 pixels, past the limit of 33554432",
+    );
     let file = write(&d, "afile", "x");
     let t = std::time::Instant::now();
     fails_with(
@@ -1842,6 +1864,22 @@ fn sharded_sweeps_merge_into_the_unsharded_result() {
     fails_with(
         bin().args(["merge", "trace"]).arg(&parts[0]).arg(&parts[1]),
         "missing shards: 1/3",
+    );
+    // a row that is not one trace writes is an error at its line (`1,1,,,,`
+    // was merged as it stood)
+    let text = std::fs::read_to_string(&parts[1]).unwrap();
+    let mut lines: Vec<String> = text.lines().map(String::from).collect();
+    let first = lines[2].split(',').next().unwrap().to_string();
+    lines[2] = format!("{first},1,,,,,,,,,,,");
+    let bad = d.join("bad-shard.csv");
+    std::fs::write(&bad, lines.join("\n") + "\n").unwrap();
+    fails_with(
+        bin()
+            .args(["merge", "trace"])
+            .arg(&parts[0])
+            .arg(&bad)
+            .arg(&parts[2]),
+        "bad-shard.csv:3: not a row of trace's output: t '' of a hit is not a number",
     );
     // diff: the tallies add up to the unsharded table
     let table = |o: &Output| -> String {

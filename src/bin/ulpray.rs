@@ -60,9 +60,10 @@ struct RenderArgs {
     /// error of --method against the reference, as a heat map).
     #[arg(long, default_value = "shaded")]
     mode: RenderMode,
-    /// Samples per pixel (with --adaptive: the samples of a refined pixel).
-    #[arg(long, default_value_t = 4, value_parser = clap::value_parser!(u32).range(1..=4096))]
-    spp: u32,
+    /// Samples per pixel [default: 4]; with --adaptive, the samples of a
+    /// refined pixel [default: 4 times --base-spp].
+    #[arg(long, value_parser = clap::value_parser!(u32).range(1..=4096))]
+    spp: Option<u32>,
     /// Adaptive sampling by shape id: --base-spp samples in every pixel,
     /// then --spp in the pixels whose samples, or whose neighbours'
     /// samples, saw another shape (a miss counts as one).
@@ -141,6 +142,10 @@ struct DiffArgs {
     /// adds up over shards into the unsharded table.
     #[arg(long)]
     tally: Option<PathBuf>,
+    /// The most camera rays (width × height of --res), checked before
+    /// any is made; raise it for a larger grid.
+    #[arg(long, default_value_t = render::DEFAULT_MAX_PIXELS)]
+    max_pixels: u64,
 }
 
 /// The arguments of `ulpray merge`.
@@ -312,17 +317,6 @@ fn note_method(scene: &Scene, method: Method) {
     }
 }
 
-/// Adaptive sampling with something to refine, checked before any work.
-fn check_sampling(spp: u32, adaptive: Option<Adaptive>) -> Result<(), String> {
-    match adaptive {
-        Some(a) if a.base >= spp => Err(format!(
-            "--adaptive refines pixels from --base-spp {} samples to --spp {spp}: --spp must be above --base-spp",
-            a.base
-        )),
-        _ => Ok(()),
-    }
-}
-
 fn run_render(args: RenderArgs) -> Result<(), String> {
     let RenderArgs {
         scene: path,
@@ -343,13 +337,7 @@ fn run_render(args: RenderArgs) -> Result<(), String> {
         base: base_spp,
         by: adaptive_by,
     });
-    check_sampling(spp, adaptive)?;
-    if adaptive.is_some() && mode == RenderMode::Error {
-        return Err(
-            "--adaptive samples the render modes; --mode error takes one ray per pixel centre"
-                .into(),
-        );
-    }
+    let spp = render::samples_per_pixel(spp, adaptive, mode == RenderMode::Error)?;
     if let Some((w, h)) = res {
         render::check_pixels(w, h, max_pixels)?;
     }
@@ -389,23 +377,19 @@ fn run_render(args: RenderArgs) -> Result<(), String> {
         yres: h,
         ..scene.film.clone()
     };
-    for (i, level, px) in scene.choose_levels(&film) {
-        let p = &scene.primitives[i].shape;
-        let what = scene::level_note(p.name(), level, px);
-        eprintln!("level of detail: shape {} ({}) {what}", p.id(), p.name());
-    }
+    scene
+        .level_notes(&film)
+        .iter()
+        .for_each(|n| eprintln!("{n}"));
     let rows = AtomicUsize::new(0);
     let t = Instant::now();
-    let reference = ulpray::verify::ReferenceTracer::new(&scene);
     let embree = match method {
         Backend::Embree(flavor) => Some(embree_scene(&scene, flavor)?),
         _ => None,
     };
     let passes = if adaptive.is_some() { 2 } else { 1 };
-    let (image, stats) = with_progress(passes * h as u64, &rows, || match (&embree, method) {
-        (Some(e), _) => render::render_with(&scene, e, &opts, Some(&rows)),
-        (None, Backend::Reference) => render::render_with(&scene, &reference, &opts, Some(&rows)),
-        (None, _) => render::render(&scene, &opts, Some(&rows)),
+    let (image, stats, undecided) = with_progress(passes * h as u64, &rows, || {
+        ulpray::verify::render_by(&scene, method, embree.as_ref(), &opts, Some(&rows))
     });
     let render_s = t.elapsed().as_secs_f64();
     scene.check_refinements()?;
@@ -431,7 +415,6 @@ fn run_render(args: RenderArgs) -> Result<(), String> {
         scene.bvh().node_count(),
         render_s
     );
-    let undecided = reference.undecided.load(Ordering::Relaxed);
     if undecided > 0 {
         println!("rays the reference left undecided (counted as misses): {undecided}");
     }
@@ -498,9 +481,16 @@ fn with_progress<T>(total: u64, done: &AtomicUsize, work: impl FnOnce() -> T) ->
             }
             bar.finish_and_clear();
         });
-        let r = work();
-        finished.store(true, Ordering::Relaxed);
-        r
+        // set on the way out, a panic in `work` included: the bar's thread
+        // then ends and the scope returns, so the process never hangs
+        struct Done(Arc<AtomicBool>);
+        impl Drop for Done {
+            fn drop(&mut self) {
+                self.0.store(true, Ordering::Relaxed);
+            }
+        }
+        let _done = Done(finished.clone());
+        work()
     })
 }
 
@@ -524,13 +514,6 @@ fn run_trace(args: &TraceArgs) -> Result<(), String> {
         Backend::Embree(flavor) => Some(embree_scene(&scene, flavor)?),
         _ => None,
     };
-    let mut out = String::with_capacity(64 * (range.len() + 2));
-    if !shard.is_all() {
-        out.push_str(&ulpray::shard::shard_comment(shard, &range, rays_in.len()));
-        out.push('\n');
-    }
-    out.push_str(trace::OUT_HEADER);
-    out.push('\n');
     // a shape that cannot be refined is named at its directive, rather than
     // by the reference's error on the ray that reached it
     let rows = ulpray::verify::trace_rows(&scene, method, embree.as_ref(), &rays_in, range.clone())
@@ -543,9 +526,8 @@ fn run_trace(args: &TraceArgs) -> Result<(), String> {
         );
     }
     let refused = rows.refused.len();
-    out.push_str(&rows.text);
     scene.check_refinements()?;
-    write_output(output, &out)?;
+    write_output(output, &rows.output(shard, &range, rays_in.len()))?;
     if refused > 0 {
         return Err(format!(
             "Embree refused {refused} of {} rays (outside its range of ±{:e}{}); their rows have an empty hit field, every other row is Embree's answer",
@@ -564,12 +546,7 @@ fn run_merge(args: &MergeArgs) -> Result<(), String> {
         output,
     } = args;
     let output = output.as_deref();
-    let mut parts = Vec::new();
-    for f in files {
-        let text = ulpray::input::read_text(f)
-            .map_err(|e| format!("cannot read '{}': {e}", f.display()))?;
-        parts.push((f.display().to_string(), text));
-    }
+    let parts = ulpray::shard::read_parts(files)?;
     let out = match what {
         MergeWhat::Report => {
             use ulpray::verify::report::Report;
@@ -630,28 +607,7 @@ fn run_report(args: &ReportArgs) -> Result<(), String> {
         samples.as_deref(),
     );
     use ulpray::verify::report::{run, Config};
-    if !shard.is_all() && (docs || export.is_some()) {
-        return Err(
-            "a shard writes only its samples: --docs and --export are for the whole run".into(),
-        );
-    }
-    // what can fail at the end is checked before the run
-    if shard.is_all() {
-        output::writable_dir(out)?;
-    }
-    if docs {
-        output::writable_dir(&output::docs_dir(out))?;
-    }
-    if let Some(dir) = export {
-        output::writable_dir(dir)?;
-    }
-    if let Some(p) = samples {
-        output::writable_dir(
-            p.parent()
-                .filter(|d| !d.as_os_str().is_empty())
-                .unwrap_or(Path::new(".")),
-        )?;
-    }
+    output::check_report_outputs(out, docs, export, samples, shard.is_all())?;
     let mut config = Config {
         rays,
         seed,
@@ -699,13 +655,8 @@ fn embree_scene(
     scene: &Scene,
     flavor: EmbreeFlavor,
 ) -> Result<ulpray::embree::EmbreeScene<'_>, String> {
-    use ulpray::embree::{Device, EmbreeScene};
-    let device = Device::new().map_err(|e| e.to_string())?;
-    let config = flavor.config();
-    let e = EmbreeScene::new(scene, &device, config).map_err(|e| e.to_string())?;
-    for (id, name, why) in &e.unsupported {
-        eprintln!("embree: cannot represent shape {id} ({name}): {why}; it is not traced");
-    }
+    let e = flavor.scene(scene)?;
+    e.unsupported_notes().for_each(|n| eprintln!("{n}"));
     Ok(e)
 }
 
@@ -718,26 +669,17 @@ fn run_diff(args: &DiffArgs) -> Result<(), String> {
         output,
         shard,
         tally: tally_out,
+        max_pixels,
     } = args;
     let (rays, res, ulps, shard) = (rays.as_deref(), *res, *ulps, *shard);
     let (output, tally_out) = (output.as_deref(), tally_out.as_deref());
     let (scene, _) = load(Some(path))?;
-    let rays: Vec<ulpray::Ray> = match rays {
-        Some(p) => trace::read_rays_file(p)?
-            .into_iter()
-            .map(|(_, r)| r)
-            .collect(),
-        None => {
-            let mut film = scene.film.clone();
-            (film.xres, film.yres) = res;
-            render::Camera::new(&scene.camera.unwrap_or_default(), &film).pixel_centre_rays()
-        }
-    };
+    let rays = ulpray::verify::diff::rays_for(&scene, rays, res, *max_pixels)?;
     let count = rays.len();
     let range = shard.unwrap_or(Shard::ALL).range(count);
     let run = ulpray::verify::diff::diff(&scene, &rays[range], ulps, shard.map(|s| (s, count)))?;
     for (id, name, why) in &run.embree_unsupported {
-        eprintln!("embree: cannot represent shape {id} ({name}): {why}; it is not traced");
+        eprintln!("{}", ulpray::embree::unsupported_note(*id, name, why));
     }
     print!("{}", run.tally.table());
     println!("time: {:.1} s", run.seconds);

@@ -30,7 +30,7 @@ use std::sync::{Arc, Mutex};
 
 use glam::Vec3;
 
-pub use scene::{EmbreeScene, EmbreeTracer};
+pub use scene::{unsupported_note, EmbreeScene, EmbreeTracer};
 
 use crate::geometry::Ray;
 

@@ -153,7 +153,21 @@ fn similarity_scale(t: &Transform) -> Option<f32> {
     ((la - lb).abs() <= tol && (la - lc).abs() <= tol && orthogonal && la > 0.0).then_some(la)
 }
 
+/// The note that names a shape Embree cannot represent (one of
+/// [`EmbreeScene::unsupported`]), as the command line prints it.
+#[must_use]
+pub fn unsupported_note(id: ShapeId, name: &str, why: &str) -> String {
+    format!("embree: cannot represent shape {id} ({name}): {why}; it is not traced")
+}
+
 impl<'a> EmbreeScene<'a> {
+    /// One note per shape Embree cannot represent ([`unsupported_note`]).
+    pub fn unsupported_notes(&self) -> impl Iterator<Item = String> + '_ {
+        self.unsupported
+            .iter()
+            .map(|(id, name, why)| unsupported_note(*id, name, why))
+    }
+
     /// Builds the Embree scene (one geometry per mesh, per sphere, per disk).
     pub fn new(
         scene: &'a Scene,

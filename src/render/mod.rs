@@ -709,6 +709,38 @@ pub fn id_colour(id: ShapeId) -> Vec3 {
 /// The default of render's `--max-pixels`: 2²⁵ (an 8K-by-4K image).
 pub const DEFAULT_MAX_PIXELS: u64 = 1 << 25;
 
+/// The samples per pixel of a render: `spp` as given, else 4, or with
+/// adaptive sampling 4 times the first pass's (so that the defaults
+/// refine), checked before any work.
+///
+/// # Errors
+/// Adaptive sampling with nothing to refine (`spp` not above the first
+/// pass's), or with the error image (`error_mode`: one ray per pixel
+/// centre, nothing sampled).
+pub fn samples_per_pixel(
+    spp: Option<u32>,
+    adaptive: Option<Adaptive>,
+    error_mode: bool,
+) -> Result<u32, String> {
+    let Some(a) = adaptive else {
+        return Ok(spp.unwrap_or(4));
+    };
+    if error_mode {
+        return Err(
+            "--adaptive samples the render modes; --mode error takes one ray per pixel centre"
+                .into(),
+        );
+    }
+    let spp = spp.unwrap_or(a.base.saturating_mul(4).min(4096));
+    if a.base >= spp {
+        return Err(format!(
+            "--adaptive refines pixels from --base-spp {} samples to --spp {spp}: --spp must be above --base-spp",
+            a.base
+        ));
+    }
+    Ok(spp)
+}
+
 /// An image of `w × h` within `max` pixels and not empty, checked before
 /// any work.
 ///
@@ -721,7 +753,7 @@ pub fn check_pixels(w: u32, h: u32, max: u64) -> Result<(), String> {
     }
     if n > max {
         return Err(format!(
-            "the image is {w}x{h}, {n} pixels, past the limit of {max} (about {} MB of film); pass --max-pixels {n} to render it anyway",
+            "the image is {w}x{h}, {n} pixels, past the limit of {max} (about {} MB of film); pass --max-pixels {n} to go on anyway",
             max * 16 / 1_000_000
         ));
     }

@@ -545,6 +545,20 @@ impl Scene {
         out
     }
 
+    /// One note per shape whose level of detail [`Scene::choose_levels`]
+    /// chose for `film` ([`level_note`]), as `ulpray render` prints it.
+    #[must_use]
+    pub fn level_notes(&self, film: &FilmDesc) -> Vec<String> {
+        self.choose_levels(film)
+            .into_iter()
+            .map(|(i, level, px)| {
+                let p = &self.primitives[i].shape;
+                let what = level_note(p.name(), level, px);
+                format!("level of detail: shape {} ({}) {what}", p.id(), p.name())
+            })
+            .collect()
+    }
+
     /// The BVH over the primitives.
     #[must_use]
     pub fn bvh(&self) -> &WideBvh {

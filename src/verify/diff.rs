@@ -67,6 +67,30 @@ pub struct DiffRun {
     pub seconds: f64,
 }
 
+/// The rays `ulpray diff` judges: those of the rays file `rays`, else the
+/// scene camera's, one through each pixel centre of a `res` film, an
+/// image checked against `max_pixels` before any ray is made.
+///
+/// # Errors
+/// The rays file's error (positioned), or an image past `max_pixels`.
+pub fn rays_for(
+    scene: &Scene,
+    rays: Option<&std::path::Path>,
+    res: (u32, u32),
+    max_pixels: u64,
+) -> Result<Vec<Ray>, String> {
+    if let Some(p) = rays {
+        return Ok(crate::trace::read_rays_file(p)?
+            .into_iter()
+            .map(|(_, r)| r)
+            .collect());
+    }
+    crate::render::check_pixels(res.0, res.1, max_pixels)?;
+    let mut film = scene.film.clone();
+    (film.xres, film.yres) = res;
+    Ok(crate::render::Camera::new(&scene.camera.unwrap_or_default(), &film).pixel_centre_rays())
+}
+
 /// Every method of [`Method::ALL`], then Embree and Embree's robust mode, on
 /// each of `rays`, judged by the exact answer ([`scene_reference`]; a ray it
 /// cannot decide is counted as undecided and not compared). `shard` says

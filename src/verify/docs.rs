@@ -223,9 +223,10 @@ pub fn pitfalls_markdown(
             "A ray through the edge two triangles share must hit one of them. A test that decides the \
              edge by computed barycentrics or cross products, each rounded on its own, can let it \
              through both (a crack) or count it twice. The watertight test (Woop, Benthin and Wald 2013) \
-             decides every edge by the same 2D edge function for both triangles, and recomputes it in \
-             `f64` when it comes out exactly 0, so no ray passes; the certified test decides each edge \
-             exactly (an edge function the bound cannot sign goes to exact rationals), so none passes \
+             decides every edge by the same 2D edge function for both triangles, with a bound on its \
+             error: a sign within its bound of 0 sends the triangle to the exact test, so every sign \
+             is the exact one and no ray passes; the certified test decides each edge exactly too (an \
+             edge function its `f64` bound cannot sign goes to exact rationals), so none passes \
              either. Measured with rays from inside closed \
              meshes, aimed at points on their edges and at their vertices (the test \
              `cargo test --release --test meshes`, the same cases):\n"
@@ -274,9 +275,11 @@ pub fn pitfalls_markdown(
              real hits: its check that `t` exceeds its own error bound (3.9.6) grows like `1/det`, \
              and the determinant of a thin triangle is tiny. This project's watertight test needs \
              that bound only when a vertex is behind the ray's origin or near it (see the scale \
-             section below), so the misses are gone; what disagreements are left, for every method, \
-             are rays within rounding of an edge (a sliver is nearly all edge) put on the wrong side \
-             of it, hits and misses alike.\n"
+             section below), and decides exactly what its `f32` frame cannot (docs/reliability.md, \
+             \"No false miss from the default triangle method\"), so the misses are gone; what \
+             disagreements are left are rays within rounding of an edge (a sliver is nearly all \
+             edge) put on the wrong side of it by the other `f32` methods, hits and misses alike \
+             (`watertight`: at most one a family, below).\n"
         );
         for f in Family::TRIANGLE.into_iter().filter(|f| {
             ![
@@ -607,17 +610,18 @@ pub fn pitfalls_markdown(
          across seen from 5 away exceeds `t` itself: it missed every one of 1,000 rays that \
          Möller–Trumbore, Embree and the reference hit. And its edge functions overflowed `f32` for \
          coordinates near 10²⁰. The edge functions are now computed in `f64` from the sheared `f32` \
-         coordinates, where each product is exact, so each sign is exact for those coordinates (an \
-         edge is still decided alike in both its triangles); `t` is certainly positive without a bound \
+         coordinates, where each product is exact, each with a bound on its error against the exact \
+         one (a sign within it goes to the exact test, so an edge is still decided alike in both its \
+         triangles); `t` is certainly positive without a bound \
          when every vertex is ahead of the origin by more than its depth's rounding (`t` is then a \
          convex combination of the depths), and otherwise the bound charges the shear `|sx|·max |z|`. \
          Judged by the exact rational answer on triangles 10⁻¹⁵ to 10¹⁵ across, up to 10⁷ of their \
          sizes from the origin, seen from 0.5 to 10⁶ sizes away (`cargo test --release --test \
          property the_watertight_scale_constants_hold_on_a_fixed_sample -- --nocapture`, seed 7): 16,543 cases judged, \
          0 disagreements, `t` within 2.56 ulps over the cosine of the angle of incidence (a grazing \
-         ray's `t` is that much worse conditioned); 3,454 rays closer to an edge than 10⁻⁶ (in \
-         barycentric units) times the distance in sizes over that cosine are left out, as `f32` \
-         cannot call them: there the disagreements reach 4.3·10⁻⁷ of that margin.\n"
+         ray's `t` is that much worse conditioned); of the 3,454 rays closer to an edge than 10⁻⁶ \
+         (in barycentric units) times the distance in sizes over that cosine, which the rounding of \
+         the frame could decide, none disagrees either.\n"
     );
 
     let _ = writeln!(s, "\n## Every method on ordinary rays\n");

@@ -42,4 +42,4 @@ pub use metrics::{measure, ulp_f32, Measure, Verdict};
 #[cfg(feature = "reference")]
 pub use tracer::{reference_hit, scene_reference, ReferenceTracer};
 #[cfg(all(feature = "reference", feature = "embree"))]
-pub use tracer::{trace_rows, TraceRows};
+pub use tracer::{render_by, trace_rows, TraceRows};

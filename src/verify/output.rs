@@ -46,11 +46,58 @@ pub fn writable_dir(dir: &Path) -> Result<(), String> {
 /// # Errors
 /// `rays` past `max`, with the time it would take.
 pub fn check_report_rays(rays: u64, max: u64) -> Result<(), String> {
+    // past what memory could hold whatever the limit: the cases of one
+    // family and shape are held at once, a few hundred bytes each
+    let most = (isize::MAX as u64) / 1024;
+    if rays > most {
+        return Err(format!(
+            "--rays {rays} is past the {most} rays per shape and family that could be held in memory"
+        ));
+    }
     if rays > max {
         return Err(format!(
             "--rays {rays} is past the limit of {max} rays per shape and family (each ray is answered exactly, at about a thousand times an f32 answer's cost: {rays} rays is about {:.0} minutes per family here); pass --max-rays {rays} to run it anyway",
             rays as f64 / 400.0 * 0.3 / 60.0
         ));
+    }
+    Ok(())
+}
+
+/// What a report run will write, checked before the run (what can fail at
+/// its end fails first): a shard writes only its samples (`samples`), so
+/// `docs` and `export` are for the whole run; the folders written into
+/// (`out`, its parent for `docs`, `export`, the samples' folder) must be
+/// folders that can be written.
+///
+/// # Errors
+/// The first of those that does not hold, in the user's terms.
+pub fn check_report_outputs(
+    out: &Path,
+    docs: bool,
+    export: Option<&Path>,
+    samples: Option<&Path>,
+    whole: bool,
+) -> Result<(), String> {
+    if !whole && (docs || export.is_some()) {
+        return Err(
+            "a shard writes only its samples: --docs and --export are for the whole run".into(),
+        );
+    }
+    if whole {
+        writable_dir(out)?;
+    }
+    if docs {
+        writable_dir(&docs_dir(out))?;
+    }
+    if let Some(dir) = export {
+        writable_dir(dir)?;
+    }
+    if let Some(p) = samples {
+        writable_dir(
+            p.parent()
+                .filter(|d| !d.as_os_str().is_empty())
+                .unwrap_or(Path::new(".")),
+        )?;
     }
     Ok(())
 }

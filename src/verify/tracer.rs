@@ -97,6 +97,54 @@ pub struct TraceRows {
     pub refused: Vec<(usize, String)>,
 }
 
+impl TraceRows {
+    /// `ulpray trace`'s whole output for these rows: the shard's comment
+    /// line when `range` is one block of `count` rays, the header, the rows.
+    #[must_use]
+    pub fn output(
+        &self,
+        shard: crate::shard::Shard,
+        range: &std::ops::Range<usize>,
+        count: usize,
+    ) -> String {
+        let mut out = String::with_capacity(self.text.len() + 128);
+        if !shard.is_all() {
+            out.push_str(&crate::shard::shard_comment(shard, range, count));
+            out.push('\n');
+        }
+        out.push_str(crate::trace::OUT_HEADER);
+        out.push('\n');
+        out.push_str(&self.text);
+        out
+    }
+}
+
+/// Renders `scene` as `opts` asks with rays answered by `backend`: an
+/// `f32` method's (`opts.method`), the reference's, or Embree's through
+/// `embree` (the scene given to it, for an Embree flavour). With the count
+/// of rays the reference could not decide (answered as misses).
+#[cfg(feature = "embree")]
+#[must_use]
+pub fn render_by(
+    scene: &Scene,
+    backend: crate::backend::Backend,
+    embree: Option<&crate::embree::EmbreeScene<'_>>,
+    opts: &crate::render::Options,
+    progress: Option<&std::sync::atomic::AtomicUsize>,
+) -> (crate::render::Image, crate::render::Stats, usize) {
+    use crate::backend::Backend;
+    let reference = ReferenceTracer::new(scene);
+    let (image, stats) = match (embree, backend) {
+        (Some(e), _) => crate::render::render_with(scene, e, opts, progress),
+        (None, Backend::Reference) => crate::render::render_with(scene, &reference, opts, progress),
+        (None, _) => crate::render::render(scene, opts, progress),
+    };
+    let undecided = reference
+        .undecided
+        .load(std::sync::atomic::Ordering::Relaxed);
+    (image, stats, undecided)
+}
+
 /// Traces `rays[range]` through `scene` by `backend` ([`TraceRows`]);
 /// `embree` is the scene given to Embree, for an Embree flavour (`None`
 /// there: every row a miss).

@@ -196,7 +196,7 @@ proptest! {
 /// half of them (the property is not vacuous: under a strong shear the
 /// rounded origin can fall outside the rounded solid), watertight
 /// escalates on some, it misses none and hits nothing the exact answer
-/// misses, and it reports no farther face (measured: 2,346 hits, 1,663
+/// misses, and it reports no farther face (measured: 2,346 hits, 1,656
 /// rays escalated, 0 farther faces; the random property has found a
 /// farther face, on an octahedron sheared by 3·10⁵ whose two nearest
 /// crossings are 0.35% apart, closer than watertight's `t` error there).

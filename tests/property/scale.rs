@@ -1,7 +1,8 @@
 //! Scale: every method's answer does not depend on the length of the ray's
 //! direction (it is the same for `d` and `2^k·d`, `t` scaled by `2^−k`), and
 //! the watertight triangle test is right at every scale from 10⁻¹⁵ to 10¹⁵,
-//! up to 10⁷ sizes from the origin, judged by the exact rational answer.
+//! up to 10⁷ sizes from the origin, near the edges too, judged by the
+//! exact rational answer.
 
 use std::path::Path;
 
@@ -172,10 +173,11 @@ fn margin(p: &[[f32; 3]; 3], r: &Ray) -> Option<(f64, f64, f64)> {
 const WATERTIGHT_T_ULPS: f64 = 8.0;
 
 /// A ray whose crossing is closer to an edge than this, in barycentric
-/// units, times the amplification of [`margin`], is too close to call in
-/// `f32`: the shear's rounding (a few `2⁻²⁴` of the distance) decides it,
-/// the same way for both triangles on the edge, not always as the exact
-/// answer does.
+/// units, times the amplification of [`margin`], is one whose signs the
+/// shear's rounding (a few `2⁻²⁴` of the distance) could decide: the
+/// watertight test sends its triangle to the exact test (it once decided
+/// such rays by the rounding, not always as the exact answer does). The
+/// sample counts them apart, to show that they are judged too.
 const NEAR_EDGE: f64 = 1e-6;
 
 fn ulps(t: f32, exact: f64) -> f64 {
@@ -217,13 +219,12 @@ proptest! {
         ..ProptestConfig::default()
     })]
 
-    /// Watertight decides hit or miss as the exact answer does on every ray
-    /// not within `NEAR_EDGE` of an edge, at every scale, and its `t` is
-    /// within `WATERTIGHT_T_ULPS` of the exact `t`.
+    /// Watertight decides hit or miss as the exact answer does on every
+    /// ray, near the edges too, at every scale, and its `t` is within
+    /// `WATERTIGHT_T_ULPS` of the exact `t`.
     #[test]
     fn watertight_is_right_at_every_scale((p, r) in triangle_case()) {
-        let Some((m, amp, cos)) = margin(&p, &r) else { return Ok(()) };
-        prop_assume!(m > NEAR_EDGE * amp);
+        let Some((_, _, cos)) = margin(&p, &r) else { return Ok(()) };
         match judge_watertight(&p, &r) {
             Err(e) => prop_assert!(false, "{e}: {p:?} {r:?}"),
             Ok(Some(u)) => prop_assert!(
@@ -235,11 +236,12 @@ proptest! {
     }
 }
 
-/// The figures the two constants above are set from, on a fixed sample of
+/// The figures the constants above are set from, on a fixed sample of
 /// 20,000 cases (printed with `--nocapture`), checked against them: no
-/// disagreement with the exact answer farther than `NEAR_EDGE` from an edge
-/// (the widest one measured is 4.3·10⁻⁷ of the amplification), and `t`
-/// within `WATERTIGHT_T_ULPS` (2.56 measured).
+/// disagreement with the exact answer, near the edges included (before the
+/// watertight test escalated the signs it cannot make, the widest one was
+/// at 4.3·10⁻⁷ of the amplification), and `t` within `WATERTIGHT_T_ULPS`
+/// (2.56 measured).
 #[test]
 fn the_watertight_scale_constants_hold_on_a_fixed_sample() {
     use proptest::strategy::ValueTree;
@@ -285,9 +287,9 @@ fn the_watertight_scale_constants_hold_on_a_fixed_sample() {
         wrong, 0,
         "disagreements farther than NEAR_EDGE from an edge"
     );
-    assert!(
-        widest_wrong <= NEAR_EDGE,
-        "a disagreement at margin {widest_wrong:e}"
+    assert_eq!(
+        widest_wrong, 0.0,
+        "a disagreement near an edge, at margin {widest_wrong:e}"
     );
     assert!(worst <= WATERTIGHT_T_ULPS, "t off by {worst} ulps");
 }

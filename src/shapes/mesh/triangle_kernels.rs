@@ -257,30 +257,44 @@ pub(crate) fn watertight_in(ray: &Ray, s: &Sheared, p0: Vec3, p1: Vec3, p2: Vec3
     }
 }
 
-/// The watertight test's relative bound on an edge function's error
-/// against the exact one (of the exact vertices, in the exactly sheared
-/// frame): `2⁻²⁰` of `X_b Y_c + Y_b X_c`, with `X = |x| + |sₓ|·|z|` of
-/// the vertex relative to the origin (likewise `Y`).
+/// The watertight test's bound on an edge function's error against the
+/// exact one (of the exact vertices, in the exactly sheared frame), first
+/// order: `2⁻²¹` of `|x'_b|·Y_c + X_b·|y'_c| + |y'_b|·X_c + Y_b·|x'_c|`,
+/// with `x'`, `y'` the computed sheared coordinates and `X = |x| + |sₓ|·|z|`
+/// of the vertex relative to the origin (likewise `Y`); second order,
+/// [`EDGE_SQ`].
 ///
 /// With `u = 2⁻²⁴`: the relative vertex `fl(p − o)` errs by `u` of each
 /// coordinate, the shear `fl(−dₓ/d_z)` by `u` of itself, so the sheared
-/// `x' = fl(x + fl(sₓ z))` errs by at most `γ₄·X` (the product and the sum
-/// one rounding each). The edge function `x'_b y'_c − y'_b x'_c` is taken
-/// in `f64`, each product exact and the difference rounded once, so it errs
-/// against the exact one by at most `(2γ₄ + γ₄²)(X_b Y_c + Y_b X_c)` and
-/// `2⁻⁵³` of itself: under `9u` of the sum. `2⁻²⁰` is `16u`, which also
-/// covers the rounding of `X`, `Y` and of the bound, computed in `f64`.
-/// A sign farther from 0 than its bound is the exact sign; one that is
-/// not escalates, so that no decision the frame's rounding made becomes a
-/// miss, and both triangles on an edge are decided the same way (by the
-/// certain sign or by the exact test, which agree).
-const EDGE_REL: f64 = 1.0 / (1u64 << 20) as f64;
+/// `x' = fl(x + fl(sₓ z))` errs by at most `ε·X` with `ε = γ₄(1 + 2u)` (the
+/// product and the sum one rounding each; `X` computed from the rounded
+/// values, in `f64`). Writing the exact `x* = x' − δx`,
+/// `x'_b y'_c − x*_b y*_c = x'_b δy_c + δx_b y'_c − δx_b δy_c`, which is at
+/// most `ε(|x'_b| Y_c + X_b |y'_c|) + ε² X_b Y_c`; likewise the other
+/// product, and the `f64` difference of the two exact products rounds by
+/// `2⁻⁵³` of `|x'_b y'_c| + |y'_b x'_c|`, under `2⁻⁵³(1 + ε)` of the first
+/// order sum. `ε` is under `4.01u`, so `2⁻²¹` (`8u`) covers the first
+/// order twice over, with the rounding of the bound itself. The bound is
+/// that of a triangle's own size: the coordinates' errors scale with the
+/// distance (`X`), the edge functions with the distance times the size
+/// (`|x'|` of a triangle the ray passes near), so a band of `2⁻²¹` of the
+/// distance around each edge escalates, not one of the distance squared
+/// over the size. A sign farther from 0 than its bound is the exact sign;
+/// one that is not escalates, so that no decision the frame's rounding made
+/// becomes a miss, and both triangles on an edge are decided the same way
+/// (by the certain sign or by the exact test, which agree).
+const EDGE_REL: f64 = 1.0 / (1u64 << 21) as f64;
+
+/// The second-order part of the bound: `2⁻⁴³` of `X_b Y_c + Y_b X_c`,
+/// twice `ε²` (under `16.1u²`, `2⁻⁴³·⁹`).
+const EDGE_SQ: f64 = 1.0 / (1u64 << 43) as f64;
 
 /// The absolute part of the bound, for coordinates that round in `f32`'s
 /// subnormal range: each of the three operations of a sheared coordinate
 /// errs by at most `2⁻¹⁵⁰` there, so an edge function by at most
-/// `3·2⁻¹⁵⁰` times the other vertex's `X + Y` (per product) and their
-/// product; `2⁻¹⁴⁶` of the four scales and `2⁻²⁹⁰` cover it.
+/// `3·2⁻¹⁵⁰` times the other vertex's `|x'| + |y'|` (at most its `X + Y`
+/// and a few ulps, per product) and their product; `2⁻¹⁴⁶` of the four
+/// scales and `2⁻²⁹⁰` cover it.
 const EDGE_ABS: f64 = 1.0 / (1u128 << 100) as f64 / (1u64 << 46) as f64;
 
 /// The constant part of the absolute bound, `2⁻²⁹⁰`.
@@ -326,10 +340,20 @@ fn watertight_axes<const KX: usize, const KY: usize, const KZ: usize>(
     if !det.is_finite() {
         return Watertight::Escalate(Escalate::Whole);
     }
-    let bound = |p: (f64, f64), q: (f64, f64)| {
-        EDGE_REL * (p.0 * q.1 + p.1 * q.0) + EDGE_ABS * (p.0 + p.1 + q.0 + q.1) + EDGE_ABS2
+    // the bound of edge function (p, q): p's scales and sheared x, y, then q's
+    let bound = |p: (f64, f64), pv: Vec3, q: (f64, f64), qv: Vec3| {
+        let (px, py) = (f64::from(pv.x.abs()), f64::from(pv.y.abs()));
+        let (qx, qy) = (f64::from(qv.x.abs()), f64::from(qv.y.abs()));
+        EDGE_REL * (px * q.1 + p.0 * qy + py * q.0 + p.1 * qx)
+            + EDGE_SQ * (p.0 * q.1 + p.1 * q.0)
+            + EDGE_ABS * (p.0 + p.1 + q.0 + q.1)
+            + EDGE_ABS2
     };
-    let (r0, r1, r2) = (bound(sb, sc), bound(sc, sa), bound(sa, sb));
+    let (r0, r1, r2) = (
+        bound(sb, b, sc, c),
+        bound(sc, c, sa, a),
+        bound(sa, a, sb, b),
+    );
     if (e0 < -r0 || e1 < -r1 || e2 < -r2) && (e0 > r0 || e1 > r1 || e2 > r2) {
         return Watertight::Miss;
     }
