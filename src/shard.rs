@@ -5,7 +5,8 @@
 //!
 //! What each command's shard writes:
 //! - `trace`: its rows, with their global ray indices, after a comment line
-//!   `# ulpray trace shard K/N: rays A..B of M` ([`shard_comment`]);
+//!   `# ulpray trace shard K/N: rays A..B of M, rays file F` ([`shard_comment`],
+//!   `F` the whole rays file's fingerprint);
 //! - `diff`: its tally ([`DiffTally`], a small CSV, with `--tally`), from
 //!   which the merge prints the table the unsharded `diff` prints;
 //! - `report`: the raw per-ray samples (`--samples`), from which the merge
@@ -68,25 +69,48 @@ impl FromStr for Shard {
     }
 }
 
-/// The comment line that opens a sharded `trace` output.
+/// A fingerprint of a whole rays file (every ray's origin, direction and
+/// `tmax`, bit for bit, in order; FNV-1a): shards of different rays files
+/// have different fingerprints, so their merge is refused.
 #[must_use]
-pub fn shard_comment(shard: Shard, range: &Range<usize>, count: usize) -> String {
+pub fn rays_fingerprint(rays: &[crate::geometry::Ray]) -> u64 {
+    let mut h: u64 = 0xcbf2_9ce4_8422_2325;
+    for r in rays {
+        let words = [r.o.x, r.o.y, r.o.z, r.d.x, r.d.y, r.d.z, r.tmax];
+        for w in words {
+            for b in w.to_bits().to_le_bytes() {
+                h ^= u64::from(b);
+                h = h.wrapping_mul(0x0100_0000_01b3);
+            }
+        }
+    }
+    h
+}
+
+/// The comment line that opens a sharded `trace` output: the shard, its
+/// rays' range, their count, and the whole rays file's fingerprint
+/// ([`rays_fingerprint`]).
+#[must_use]
+pub fn shard_comment(shard: Shard, range: &Range<usize>, count: usize, fingerprint: u64) -> String {
     format!(
-        "# ulpray trace shard {shard}: rays {}..{} of {count}",
+        "# ulpray trace shard {shard}: rays {}..{} of {count}, rays file {fingerprint:016x}",
         range.start, range.end
     )
 }
 
-/// Reads [`shard_comment`]'s line back: the shard, its range, the count.
-fn parse_comment(line: &str) -> Option<(Shard, Range<usize>, usize)> {
+/// Reads [`shard_comment`]'s line back: the shard, its range, the count,
+/// the fingerprint.
+fn parse_comment(line: &str) -> Option<(Shard, Range<usize>, usize, u64)> {
     let rest = line.strip_prefix("# ulpray trace shard ")?;
     let (shard, rest) = rest.split_once(": rays ")?;
-    let (range, count) = rest.split_once(" of ")?;
+    let (range, rest) = rest.split_once(" of ")?;
+    let (count, fingerprint) = rest.split_once(", rays file ")?;
     let (a, b) = range.split_once("..")?;
     Some((
         shard.parse().ok()?,
         a.parse().ok()?..b.parse().ok()?,
         count.parse().ok()?,
+        u64::from_str_radix(fingerprint, 16).ok()?,
     ))
 }
 
@@ -96,19 +120,25 @@ fn parse_comment(line: &str) -> Option<(Shard, Range<usize>, usize)> {
 /// missing or given twice, rows that are not the shard's.
 pub fn merge_trace(parts: &[(String, String)], header: &str) -> Result<String, String> {
     let mut shards: Vec<(u64, Range<usize>, Vec<&str>)> = Vec::new();
-    let mut split: Option<(u64, usize)> = None;
+    let mut split: Option<(u64, usize, u64)> = None;
     for (name, text) in parts {
         let mut lines = text.lines();
-        let (shard, range, count) = lines
+        let (shard, range, count, fingerprint) = lines
             .next()
             .and_then(parse_comment)
             .ok_or_else(|| format!("{name}: not the output of `ulpray trace --shard`"))?;
         match split {
-            None => split = Some((shard.n, count)),
-            Some(s) if s != (shard.n, count) => {
+            None => split = Some((shard.n, count, fingerprint)),
+            Some(s) if (s.0, s.1) != (shard.n, count) => {
                 return Err(format!(
                     "{name}: shard {shard} of {count} rays, where the others are of {} shards of {} rays",
                     s.0, s.1
+                ))
+            }
+            Some(s) if s.2 != fingerprint => {
+                return Err(format!(
+                    "{name}: traced from another rays file (fingerprint {fingerprint:016x}, where the others have {:016x})",
+                    s.2
                 ))
             }
             Some(_) => {}
@@ -146,7 +176,7 @@ pub fn merge_trace(parts: &[(String, String)], header: &str) -> Result<String, S
         }
         shards.push((shard.k, range, rows));
     }
-    let Some((n, count)) = split else {
+    let Some((n, count, _)) = split else {
         return Err("no shards to merge".into());
     };
     shards.sort_by_key(|s| s.0);
@@ -175,6 +205,9 @@ pub fn merge_trace(parts: &[(String, String)], header: &str) -> Result<String, S
 pub struct DiffTally {
     /// Which shard this is, and how many rays in all.
     pub shard: Option<(Shard, usize)>,
+    /// For a shard, the fingerprint of the whole rays file
+    /// ([`rays_fingerprint`]; the camera's rays for a `diff` without one).
+    pub rays_file: Option<u64>,
     /// The rays judged.
     pub rays: usize,
     /// Rays the reference could not decide (not compared).
@@ -241,6 +274,9 @@ impl DiffTally {
         if let Some((shard, count)) = self.shard {
             let _ = writeln!(s, "shard,{shard},{count}");
         }
+        if let Some(f) = self.rays_file {
+            let _ = writeln!(s, "rays_file,{f:016x}");
+        }
         let _ = writeln!(s, "rays,{}", self.rays);
         let _ = writeln!(s, "undecided,{}", self.undecided);
         let _ = writeln!(s, "ulps,{}", self.ulps);
@@ -271,6 +307,10 @@ impl DiffTally {
                 "shard" => {
                     let shard = f.get(1).and_then(|x| x.parse().ok()).ok_or_else(bad)?;
                     t.shard = Some((shard, num(2)?));
+                }
+                "rays_file" => {
+                    let f = f.get(1).and_then(|x| u64::from_str_radix(x, 16).ok());
+                    t.rays_file = Some(f.ok_or_else(bad)?);
                 }
                 "rays" => t.rays = num(1)?,
                 "undecided" => t.undecided = num(1)?,
@@ -316,6 +356,12 @@ impl DiffTally {
             };
             if s.n != s0.n || c != count {
                 return Err(format!("{name}: shard {s} of {c} rays, where the first is of {} shards of {count} rays", s0.n));
+            }
+            if t.rays_file != first.rays_file {
+                return Err(format!(
+                    "{name}: judged from another rays file than {}'s",
+                    parts[0].0
+                ));
             }
             if t.ulps != first.ulps
                 || t.methods
@@ -416,7 +462,7 @@ mod tests {
             let r = s.range(3);
             (
                 format!("p{k}"),
-                format!("{}\n{h}\n{rows}", shard_comment(s, &r, 3)),
+                format!("{}\n{h}\n{rows}", shard_comment(s, &r, 3, 7)),
             )
         };
         let (miss, hit) = (",0,,,,,,,,,,,", ",1,2,0,0,1,0,0,1,0.5,0.25,1,0");

@@ -278,6 +278,24 @@ fn bad_scenes_are_errors_with_positions() {
             "WorldBegin\nNamedMaterial \"nope\"\n",
             "material.pbrt:2:15: NamedMaterial \"nope\" was never defined",
         ),
+        // counts near i64::MAX: their sum wrapped and the slicing panicked
+        (
+            "nverts.pbrt",
+            "WorldBegin\nShape \"catmullclark\" \"integer nverts\" [9223372036854775807 9223372036854775807 5] \"integer indices\" [0 1 2] \"point P\" [0 0 0 1 0 0 0 1 0]\n",
+            "nverts.pbrt:2:22: Shape \"catmullclark\": \"nverts\" must give each face 3 or more vertices and sum to the 3 indices (it sums to 18446744073709551619)",
+        ),
+        // a depth whose count overflows u64 was said to make 0 triangles
+        (
+            "menger.pbrt",
+            "WorldBegin\nShape \"menger\" \"integer depth\" [1000000000]\n",
+            "menger.pbrt:2:16: Shape \"menger\": invalid menger: depth 1000000000 makes about 10^1301029996 triangles: at most depth 5",
+        ),
+        // P and Pw together: P was used and Pw ignored without a word
+        (
+            "pw.pbrt",
+            "WorldBegin\nShape \"nurbs\" \"integer nu\" 2 \"integer nv\" 2 \"integer uorder\" 2 \"integer vorder\" 2 \"float uknots\" [0 0 1 1] \"float vknots\" [0 0 1 1] \"point P\" [0 0 0 1 0 0 0 1 0 1 1 0] \"float Pw\" [0 0 0 1 1 0 0 1 0 1 0 1 1 1 0 1]\n",
+            "pw.pbrt:2:169: Shape \"nurbs\": gives both \"P\" and \"Pw\"",
+        ),
     ];
     for (name, text, needle) in cases {
         let scene = write(&d, name, text);
@@ -1865,6 +1883,30 @@ fn sharded_sweeps_merge_into_the_unsharded_result() {
         bin().args(["merge", "trace"]).arg(&parts[0]).arg(&parts[1]),
         "missing shards: 1/3",
     );
+    // a shard of another rays file of as many rays is refused (it was merged)
+    let text = std::fs::read_to_string(&rays).unwrap();
+    let mut other: Vec<&str> = text.lines().collect();
+    other[1] = "0.25,0,-8,0,0,1";
+    let other = write(&d, "other.csv", &(other.join("\n") + "\n"));
+    let other_out = d.join("other0.csv");
+    run(&[
+        "trace",
+        "scenes/default.pbrt",
+        "--rays",
+        other.to_str().unwrap(),
+        "--shard",
+        "0/3",
+        "-o",
+        other_out.to_str().unwrap(),
+    ]);
+    fails_with(
+        bin()
+            .args(["merge", "trace"])
+            .arg(&parts[0])
+            .arg(&other_out)
+            .arg(&parts[2]),
+        "other0.csv: traced from another rays file",
+    );
     // a row that is not one trace writes is an error at its line (`1,1,,,,`
     // was merged as it stood)
     let text = std::fs::read_to_string(&parts[1]).unwrap();
@@ -1908,6 +1950,22 @@ fn sharded_sweeps_merge_into_the_unsharded_result() {
     assert_eq!(
         stdout(&run(&merge.iter().map(String::as_str).collect::<Vec<_>>())),
         full
+    );
+    // a tally of another rays file is refused
+    let t = d.join("other-d1.csv");
+    run(&[
+        "diff",
+        "scenes/default.pbrt",
+        "--rays",
+        other.to_str().unwrap(),
+        "--shard",
+        "1/2",
+        "--tally",
+        t.to_str().unwrap(),
+    ]);
+    fails_with(
+        bin().args(["merge", "diff", &merge[2]]).arg(&t),
+        "other-d1.csv: judged from another rays file",
     );
     // report: the merged report is the unsharded one, times aside
     let whole = d.join("whole");

@@ -527,7 +527,7 @@ fn run_trace(args: &TraceArgs) -> Result<(), String> {
     }
     let refused = rows.refused.len();
     scene.check_refinements()?;
-    write_output(output, &rows.output(shard, &range, rays_in.len()))?;
+    write_output(output, &rows.output(shard, &range, &rays_in))?;
     if refused > 0 {
         return Err(format!(
             "Embree refused {refused} of {} rays (outside its range of ±{:e}{}); their rows have an empty hit field, every other row is Embree's answer",
@@ -677,7 +677,9 @@ fn run_diff(args: &DiffArgs) -> Result<(), String> {
     let rays = ulpray::verify::diff::rays_for(&scene, rays, res, *max_pixels)?;
     let count = rays.len();
     let range = shard.unwrap_or(Shard::ALL).range(count);
-    let run = ulpray::verify::diff::diff(&scene, &rays[range], ulps, shard.map(|s| (s, count)))?;
+    let mut run =
+        ulpray::verify::diff::diff(&scene, &rays[range], ulps, shard.map(|s| (s, count)))?;
+    run.tally.rays_file = shard.map(|_| ulpray::shard::rays_fingerprint(&rays));
     for (id, name, why) in &run.embree_unsupported {
         eprintln!("{}", ulpray::embree::unsupported_note(*id, name, why));
     }

@@ -178,6 +178,8 @@ pub fn diff(
     Ok(DiffRun {
         tally: DiffTally {
             shard,
+            // the caller knows the whole rays file
+            rays_file: None,
             rays: rays.len(),
             undecided,
             ulps,

@@ -99,17 +99,24 @@ pub struct TraceRows {
 
 impl TraceRows {
     /// `ulpray trace`'s whole output for these rows: the shard's comment
-    /// line when `range` is one block of `count` rays, the header, the rows.
+    /// line when `range` is one block of the rays file's `rays`, the
+    /// header, the rows.
     #[must_use]
     pub fn output(
         &self,
         shard: crate::shard::Shard,
         range: &std::ops::Range<usize>,
-        count: usize,
+        rays: &[Ray],
     ) -> String {
         let mut out = String::with_capacity(self.text.len() + 128);
         if !shard.is_all() {
-            out.push_str(&crate::shard::shard_comment(shard, range, count));
+            let fingerprint = crate::shard::rays_fingerprint(rays);
+            out.push_str(&crate::shard::shard_comment(
+                shard,
+                range,
+                rays.len(),
+                fingerprint,
+            ));
             out.push('\n');
         }
         out.push_str(crate::trace::OUT_HEADER);

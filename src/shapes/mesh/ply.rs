@@ -46,26 +46,59 @@ fn get(e: &DefaultElement, names: &[&str]) -> Option<f32> {
 /// `end_header`, and a file without one is not a PLY file.
 const MAX_HEADER: usize = 1 << 20;
 
+/// A PLY header read line by line, by keyword: `end` is the offset of the
+/// first byte after its `end_header` line, `text` the header, `format` the
+/// second word of its `format` line. A comment that holds `end_header` or
+/// `format binary_little_endian 1.0` is a comment: only a line whose first
+/// word is the keyword counts.
+struct Header<'a> {
+    end: usize,
+    text: &'a str,
+    format: &'a str,
+}
+
+/// [`Header`] of `bytes`, read within its first [`MAX_HEADER`] bytes.
+fn header(bytes: &[u8]) -> Result<Header<'_>, String> {
+    let head = &bytes[..bytes.len().min(MAX_HEADER)];
+    let mut at = 0;
+    let mut format = None;
+    for (k, line) in head.split_inclusive(|&b| b == b'\n').enumerate() {
+        let next = at + line.len();
+        let text = std::str::from_utf8(line)
+            .map_err(|_| "not a PLY file: its header is not text".to_string())?;
+        let mut words = text.split_whitespace();
+        let first = words.next();
+        if k == 0 && first != Some("ply") {
+            return Err("not a PLY file: its first line is not \"ply\"".into());
+        }
+        match first {
+            Some("format") if format.is_none() => format = words.next(),
+            Some("end_header") if line.ends_with(b"\n") || next == bytes.len() => {
+                let text = std::str::from_utf8(&bytes[..next])
+                    .map_err(|_| "not a PLY file: its header is not text".to_string())?;
+                let format = format.ok_or("not a PLY file: its header has no format line")?;
+                return Ok(Header {
+                    end: next,
+                    text,
+                    format,
+                });
+            }
+            _ => {}
+        }
+        at = next;
+    }
+    Err("not a PLY file: no end_header line in its first 1 MiB".into())
+}
+
 /// Checks what the header promises against the bytes that follow it, before
 /// the parser allocates for it: each element's count times the fewest bytes
 /// one element can take (its fixed-size properties, or two characters a
 /// property in ASCII) must fit in the file. An error names the element.
 fn check_header(bytes: &[u8]) -> Result<(), String> {
-    let end = bytes
-        .windows(10)
-        .take(MAX_HEADER)
-        .position(|w| w == b"end_header")
-        .ok_or("not a PLY file: no end_header in its first 1 MiB")?;
-    // the header ends with its line
-    let end = end
-        + bytes[end..]
-            .iter()
-            .position(|&b| b == b'\n')
-            .map_or(10, |k| k + 1);
-    let header = std::str::from_utf8(&bytes[..end])
-        .map_err(|_| "not a PLY file: its header is not text".to_string())?;
+    let h = header(bytes)?;
+    let (end, header) = (h.end, h.text);
     let body = (bytes.len() - end) as u128;
-    let ascii = header.contains("format ascii");
+    let ascii = h.format == "ascii";
     let size = |ty: &str| -> u128 {
         match ty {
             "char" | "uchar" | "int8" | "uint8" => 1,
@@ -185,23 +218,15 @@ fn generic_points(bytes: &[u8]) -> Result<CloudInput, String> {
 /// point, which tens of millions of points do not fit in); `None` for any
 /// other layout, which the generic parser reads.
 fn binary_points(bytes: &[u8]) -> Result<Option<CloudInput>, String> {
-    let Some(end) = bytes
-        .windows(11)
-        .take(MAX_HEADER)
-        .position(|w| w == b"end_header\n")
-    else {
+    let Ok(h) = header(bytes) else {
         return Ok(None);
     };
-    let Ok(header) = std::str::from_utf8(&bytes[..end]) else {
-        return Ok(None);
+    let little = match h.format {
+        "binary_little_endian" => true,
+        "binary_big_endian" => false,
+        _ => return Ok(None),
     };
-    let little = if header.contains("format binary_little_endian 1.0") {
-        true
-    } else if header.contains("format binary_big_endian 1.0") {
-        false
-    } else {
-        return Ok(None);
-    };
+    let (end, header) = (h.end, h.text);
     let mut count = None;
     let mut props: Vec<(String, usize)> = Vec::new();
     for line in header.lines() {
@@ -236,7 +261,7 @@ fn binary_points(bytes: &[u8]) -> Result<Option<CloudInput>, String> {
             (off, props[i].1)
         })
     };
-    let body = &bytes[end + 11..];
+    let body = &bytes[end..];
     if body.len() < n.saturating_mul(stride) {
         return Err(format!(
             "the header promises {n} vertices of {stride} bytes, more than the {} bytes after it",
@@ -382,5 +407,59 @@ mod tests {
             assert_eq!(fast.radius.as_deref(), Some(&[0.125f32, 0.25, 0.5][..]));
             assert!(binary_points(&b[..b.len() - 1]).is_err());
         }
+    }
+
+    /// The header is read line by line, by keyword: an ASCII file whose
+    /// comment holds `format binary_little_endian 1.0` is ASCII (it was read
+    /// as binary), and a binary file whose comment holds `end_header` has
+    /// its body after its real `end_header` line (it was misparsed). Each
+    /// reads as the same file without the comment does.
+    #[test]
+    fn the_header_is_read_by_keyword() {
+        let ascii = |comment: &str| {
+            format!(
+                "ply\nformat ascii 1.0\n{comment}element vertex 3\nproperty float x\nproperty float y\nproperty float z\nelement face 1\nproperty list uchar int vertex_indices\nend_header\n0 0 0\n1 0 0\n0 1 0\n3 0 1 2\n"
+            )
+            .into_bytes()
+        };
+        let plain = parse(&ascii("")).unwrap();
+        let tricked = parse(&ascii("comment format binary_little_endian 1.0\n")).unwrap();
+        assert_eq!(plain.p, tricked.p);
+        assert_eq!(plain.indices, tricked.indices);
+        // the points' binary fast path does not take an ASCII file
+        assert!(
+            binary_points(&ascii("comment format binary_little_endian 1.0\n"))
+                .unwrap()
+                .is_none()
+        );
+        let binary = |comment: &str| {
+            let mut b = format!(
+                "ply\nformat binary_little_endian 1.0\n{comment}element vertex 3\nproperty float x\nproperty float y\nproperty float z\nproperty float nx\nproperty float ny\nproperty float nz\nend_header\n"
+            )
+            .into_bytes();
+            for v in [
+                [0.0f32, 0.0, 0.0, 0.0, 0.0, 1.0],
+                [1.0, 0.0, 0.0, 0.0, 0.0, 1.0],
+                [0.0, 2.0, 0.0, 0.0, 0.0, 1.0],
+            ] {
+                for x in v {
+                    b.extend(x.to_le_bytes());
+                }
+            }
+            b
+        };
+        let plain = binary_points(&binary("")).unwrap().expect("the fast path");
+        let tricked = binary_points(&binary("comment end_header\n"))
+            .unwrap()
+            .expect("the fast path");
+        assert_eq!(plain, tricked);
+        assert_eq!(tricked.p[2], Vec3::new(0.0, 2.0, 0.0));
+        assert_eq!(
+            generic_points(&binary("comment end_header\n")).unwrap(),
+            plain
+        );
+        // not a PLY file, and a header with no end
+        assert!(header(b"ply?\nformat ascii 1.0\nend_header\n").is_err());
+        assert!(header(b"ply\nformat ascii 1.0\ncomment end_header\n").is_err());
     }
 }

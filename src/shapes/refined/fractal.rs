@@ -85,6 +85,18 @@ pub fn menger_faces(depth: u32) -> u64 {
     2 * 20u64.pow(depth) + 4 * 8u64.pow(depth)
 }
 
+/// The depth-`depth` sponge's triangle count in words: exact while it fits
+/// in `u64`, else its size (the count overflows `u64` past depth 14).
+fn about_triangles(depth: u32) -> String {
+    let d = f64::from(depth);
+    let n = 2.0 * (2.0 * 20f64.powf(d) + 4.0 * 8f64.powf(d));
+    match (20u64.checked_pow(depth), 8u64.checked_pow(depth)) {
+        (Some(a), Some(b)) if n < 1e18 => (4 * a + 8 * b).to_string(),
+        _ if n.is_finite() => format!("about {n:.2e}"),
+        _ => format!("about 10^{:.0}", d * 20f64.log10()),
+    }
+}
+
 impl Menger {
     /// The sponge of depth `depth` placed by `common`. Errors: a depth past
     /// [`MAX_DEPTH`].
@@ -94,7 +106,7 @@ impl Menger {
                 shape: "menger",
                 reason: format!(
                     "depth {depth} makes {} triangles: at most depth {MAX_DEPTH}",
-                    2 * menger_faces(depth)
+                    about_triangles(depth)
                 ),
             });
         }

@@ -301,7 +301,7 @@ impl Nurbs {
             shape: "nurbs",
             reason,
         };
-        if cp.len() != u.n * v.n {
+        if u.n.checked_mul(v.n) != Some(cp.len()) {
             return Err(bad(format!(
                 "{} control points, not nu·nv = {}·{}",
                 cp.len(),
@@ -370,7 +370,13 @@ impl Nurbs {
         };
         let (u, v) = (dir('u')?, dir('v')?);
         let cp: Vec<Vec4> = match (set.vec3s("P", &["point3"])?, set.floats("Pw")?) {
-            (Some(p), _) => p.iter().map(|p| p.extend(1.0)).collect(),
+            (Some(_), Some(_)) => {
+                return Err(err(
+                    at("Pw"),
+                    "gives both \"P\" and \"Pw\": the control points are one or the other".into(),
+                ))
+            }
+            (Some(p), None) => p.iter().map(|p| p.extend(1.0)).collect(),
             (None, Some(pw)) => {
                 if pw.len() % 4 != 0 {
                     return Err(err(

@@ -347,8 +347,9 @@ impl CatmullClark {
         let err = |name: &str, msg: String| {
             SceneError::at(at(name), format!("Shape \"catmullclark\": {msg}"))
         };
-        let total: i64 = counts.iter().sum();
-        if counts.iter().any(|&c| c < 3) || total != indices.len() as i64 {
+        // summed in i128: counts near i64::MAX must not wrap to the length
+        let total: i128 = counts.iter().map(|&c| i128::from(c)).sum();
+        if counts.iter().any(|&c| c < 3) || total != indices.len() as i128 {
             return Err(err(
                 "nverts",
                 format!(
