@@ -278,6 +278,18 @@ fn bad_scenes_are_errors_with_positions() {
             "WorldBegin\nNamedMaterial \"nope\"\n",
             "material.pbrt:2:15: NamedMaterial \"nope\" was never defined",
         ),
+        // an unclosed ObjectBegin was reported as an AttributeBegin
+        (
+            "object.pbrt",
+            "WorldBegin\nObjectBegin \"b\"\nShape \"sphere\"\n",
+            "object.pbrt:2:1: ObjectBegin \"b\" without ObjectEnd: the object is never defined",
+        ),
+        // options after WorldBegin were accepted without a word
+        (
+            "options.pbrt",
+            "WorldBegin\nAccelerator \"bvh\" \"string splitmethod\" \"spatial\"\nShape \"sphere\"\n",
+            "options.pbrt:2:1: Accelerator is only allowed before WorldBegin",
+        ),
         // counts near i64::MAX: their sum wrapped and the slicing panicked
         (
             "nverts.pbrt",
@@ -522,6 +534,35 @@ fn render_lists_what_a_real_scene_ignores() {
             .unwrap();
         assert!(o.status.success(), "{mode}: {}", stderr(&o));
     }
+}
+
+/// What a scene gives twice is noted once, at the one not used: a
+/// parameter given twice (the last one is used, as pbrt-v3 does) and an
+/// object defined twice (the last definition is used). Both were accepted
+/// without a word.
+#[test]
+fn what_is_given_twice_is_noted() {
+    let d = temp_dir("twice");
+    let scene = write(
+        &d,
+        "twice.pbrt",
+        "WorldBegin\nObjectBegin \"a\"\nShape \"sphere\"\nObjectEnd\nObjectBegin \"a\"\nShape \"sphere\" \"float radius\" 2\nObjectEnd\nShape \"sphere\" \"float radius\" 1 \"float radius\" 3\n",
+    );
+    let rays = write(&d, "r.csv", "ox,oy,oz,dx,dy,dz\n0,0,5,0,0,-1\n");
+    let o = succeeds(bin().arg("trace").arg(&scene).arg("--rays").arg(&rays));
+    let err = stderr(&o);
+    for needle in [
+        "ignored: \"float radius\" given twice (the last one is used) at",
+        "twice.pbrt:8:16",
+        "ignored: an earlier definition of object \"a\", replaced by this one at",
+        "twice.pbrt:5:1",
+    ] {
+        assert!(err.contains(needle), "'{needle}' missing from {err}");
+    }
+    // the last radius, 3: hit at t = 2 from z = 5
+    assert!(stdout(&o).contains("\n0,1,2,"), "{}", stdout(&o));
+    // and nothing else is said about the first radius
+    assert_eq!(err.matches("radius").count(), 1, "{err}");
 }
 
 /// The real scenes of tests/data (the pbrt-v3 killeroo, its mesh form, the
@@ -1793,6 +1834,33 @@ fn limits_are_checked_before_the_work() {
             .arg("report")
             .args(["--rays", &most, "--max-rays", &most, "--families", "random"]),
         "that could be held in memory",
+    );
+    // an image that cannot be written fails before the render, not after
+    let t = std::time::Instant::now();
+    fails_with(
+        bin().args(["render", "--res", "8x8", "-o", "/nonexistent/x.png"]),
+        "cannot write '/nonexistent/x.png': there is no folder '/nonexistent'",
+    );
+    fails_with(
+        bin().args(["render", "--res", "8x8", "-o"]).arg(&d),
+        "it is a folder",
+    );
+    assert!(t.elapsed().as_secs() < 5, "checked before the render");
+    // an Include fan-out (26 files, each including the next twice: 2^26
+    // inclusions, which grew past 2.5 GB) stops at the limit, positioned
+    for i in 0..26 {
+        let text = if i < 25 {
+            format!("Include \"f{0}.pbrt\"\nInclude \"f{0}.pbrt\"\n", i + 1)
+        } else {
+            "Shape \"sphere\"\n".to_string()
+        };
+        write(&d, &format!("f{i}.pbrt"), &text);
+    }
+    let fan = write(&d, "fan.pbrt", "WorldBegin\nInclude \"f0.pbrt\"\n");
+    let rays1 = write(&d, "one.csv", "ox,oy,oz,dx,dy,dz\n0,0,5,0,0,-1\n");
+    fails_with(
+        bin().arg("trace").arg(&fan).arg("--rays").arg(&rays1),
+        "f19.pbrt:1:9: more than 10000 files included in all",
     );
     // diff's camera grid has the same limit as render's image (40000x40000
     // aborted allocating 9.2 GB)

@@ -347,6 +347,9 @@ fn run_render(args: RenderArgs) -> Result<(), String> {
         render::check_pixels(w, h, max_pixels)?;
     }
     let out = output.unwrap_or_else(|| render::default_output(path, &scene));
+    for p in std::iter::once(&out).chain(samples_map.as_ref()) {
+        render::check_writable(p)?;
+    }
     let f32_method = match method {
         Backend::F32(m) => {
             note_method(&scene, m);

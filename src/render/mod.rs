@@ -760,6 +760,29 @@ pub fn check_pixels(w: u32, h: u32, max: u64) -> Result<(), String> {
     Ok(())
 }
 
+/// That an image can be written at `path`, checked before rendering: its
+/// folder exists, and `path` is not a folder.
+///
+/// # Errors
+/// What stands in the way, naming the path.
+pub fn check_writable(path: &std::path::Path) -> Result<(), String> {
+    let dir = path
+        .parent()
+        .filter(|d| !d.as_os_str().is_empty())
+        .unwrap_or(std::path::Path::new("."));
+    if !dir.is_dir() {
+        return Err(format!(
+            "cannot write '{}': there is no folder '{}'",
+            path.display(),
+            dir.display()
+        ));
+    }
+    if path.is_dir() {
+        return Err(format!("cannot write '{}': it is a folder", path.display()));
+    }
+    Ok(())
+}
+
 /// Where `ulpray render` writes its image by default: the Film's
 /// `filename` with `.png` (in the current folder), else the scene file's
 /// stem with `.png`, else `ulpray.png` (the built-in scene).

@@ -61,7 +61,17 @@ pub(super) struct Parser {
     ids: ShapeIds,
     scene: Scene,
     last_loc: Loc,
+    // bytes read through Include so far (see `MAX_INCLUDED_BYTES`)
+    included_bytes: u64,
 }
+
+/// The most files a scene may include in all, counting each time a file is
+/// included (26 files each including the next twice expand to 2²⁶
+/// inclusions, which grew past 2.5 GB).
+pub const MAX_INCLUDES: usize = 10_000;
+
+/// The most bytes a scene may read through `Include` in all: 4 GiB.
+pub const MAX_INCLUDED_BYTES: u64 = 4 << 30;
 
 /// Parses the file at `path` (and what it includes).
 pub fn parse_file(path: &Path) -> Result<Scene, SceneError> {
@@ -91,6 +101,7 @@ pub fn parse_source(src: &str, name: &str, dir: &Path) -> Result<Scene, SceneErr
         streams: Vec::new(),
         lex_error: None,
         files: vec![name.to_string()],
+        included_bytes: 0,
         dirs: vec![dir.to_path_buf()],
         ctm: DMat4::IDENTITY,
         transform_stack: Vec::new(),
@@ -301,7 +312,17 @@ impl Parser {
                     ))
                 }
             };
-            set.params.push(Param::new(&decl, values, loc)?);
+            let param = Param::new(&decl, values, loc)?;
+            // pbrt-v3 keeps the last of two parameters of one name
+            if let Some(k) = set.params.iter().position(|p| p.name == param.name) {
+                let first = set.params.remove(k);
+                let what = format!(
+                    "\"{} {}\" given twice (the last one is used)",
+                    first.ty, first.name
+                );
+                self.notes().ignore(what, first.loc);
+            }
+            set.params.push(param);
         }
         Ok(set)
     }
@@ -345,6 +366,13 @@ impl Parser {
             };
             self.directive(&name, loc)?;
         }
+        if let Some((obj, _, loc)) = &self.object {
+            let (obj, loc) = (obj.clone(), *loc);
+            return Err(self.err(
+                loc,
+                format!("ObjectBegin \"{obj}\" without ObjectEnd: the object is never defined"),
+            ));
+        }
         if let Some((_, _, loc)) = self.attr_stack.last() {
             let loc = *loc;
             self.notes()
@@ -386,6 +414,8 @@ impl Parser {
             "Camera" => self.camera(loc),
             "Film" => self.film(loc),
             n if IGNORED_WITH_NAME_AND_PARAMS.contains(&n) => {
+                // options, as pbrt-v3 has them: before WorldBegin only
+                self.require_world(n, loc, false)?;
                 let (ty, _) = self.expect_str("a type name", loc)?;
                 let params = self.params()?;
                 if n == "Accelerator"
@@ -666,9 +696,15 @@ impl Parser {
                 self.object = Some((obj, Vec::new(), loc));
             }
             "ObjectEnd" => {
-                let Some((obj, shapes, _)) = self.object.take() else {
+                let Some((obj, shapes, begin)) = self.object.take() else {
                     return Err(self.err(loc, "ObjectEnd without ObjectBegin"));
                 };
+                if self.objects.contains_key(&obj) {
+                    self.notes().ignore(
+                        format!("an earlier definition of object \"{obj}\", replaced by this one"),
+                        begin,
+                    );
+                }
                 if let Some((gs, m, _)) = self.attr_stack.pop() {
                     self.gs = gs;
                     self.ctm = m;
@@ -708,6 +744,25 @@ impl Parser {
             };
             self.err(loc, msg)
         })?;
+        // each file once more: the main file is files[0]
+        if self.files.len() > MAX_INCLUDES {
+            return Err(self.err(
+                loc,
+                format!(
+                    "more than {MAX_INCLUDES} files included in all (an Include that fans out?)"
+                ),
+            ));
+        }
+        self.included_bytes += src.len() as u64;
+        if self.included_bytes > MAX_INCLUDED_BYTES {
+            return Err(self.err(
+                loc,
+                format!(
+                    "more than {} GiB read through Include in all (an Include that fans out?)",
+                    MAX_INCLUDED_BYTES >> 30
+                ),
+            ));
+        }
         let index = self.files.len();
         self.files.push(path.display().to_string());
         self.dirs
