@@ -563,6 +563,28 @@ fn what_is_given_twice_is_noted() {
     assert!(stdout(&o).contains("\n0,1,2,"), "{}", stdout(&o));
     // and nothing else is said about the first radius
     assert_eq!(err.matches("radius").count(), 1, "{err}");
+    // a crease given twice
+    let cc = write(
+        &d,
+        "crease.pbrt",
+        "WorldBegin\nShape \"catmullclark\" \"integer nverts\" [4 4 4 4 4 4] \"integer indices\" [0 1 2 3 4 7 6 5 0 4 5 1 1 5 6 2 2 6 7 3 3 7 4 0] \"point P\" [0 0 0 1 0 0 1 1 0 0 1 0 0 0 1 1 0 1 1 1 1 0 1 1] \"integer creaseedges\" [0 1 1 0] \"float creaseweights\" [1 2]\n",
+    );
+    let o = succeeds(bin().arg("trace").arg(&cc).arg("--rays").arg(&rays));
+    let err = stderr(&o);
+    assert!(
+        err.contains("ignored: an earlier weight of crease edge 1–0 of Shape \"catmullclark\" (given twice; the last is used) at"),
+        "{err}"
+    );
+    // an index out of range is named in words, not as a Rust list
+    let bad = write(
+        &d,
+        "crease-range.pbrt",
+        "WorldBegin\nShape \"catmullclark\" \"integer nverts\" [4 4 4 4 4 4] \"integer indices\" [0 1 2 3 4 7 6 5 0 4 5 1 1 5 6 2 2 6 7 3 3 7 4 0] \"point P\" [0 0 0 1 0 0 1 1 0 0 1 0 0 0 1 1 0 1 1 1 1 0 1 1] \"integer creaseedges\" [0 9] \"float creaseweights\" [1]\n",
+    );
+    fails_with(
+        bin().arg("trace").arg(&bad).arg("--rays").arg(&rays),
+        "crease edge 0–9: index 9 is out of range for 8 vertices",
+    );
 }
 
 /// The real scenes of tests/data (the pbrt-v3 killeroo, its mesh form, the
@@ -1846,6 +1868,35 @@ fn limits_are_checked_before_the_work() {
         "it is a folder",
     );
     assert!(t.elapsed().as_secs() < 5, "checked before the render");
+    // a refinement's memory, estimated from its parameters, is checked
+    // before it refines (fractalterrain levels 12 took 30 s and 4.6 GB from
+    // one line), and the option lifts it
+    let rays = write(&d, "limits.csv", "ox,oy,oz,dx,dy,dz\n0,0,5,0,0,-1\n");
+    let terrain = write(
+        &d,
+        "terrain.pbrt",
+        "WorldBegin\nShape \"fractalterrain\" \"integer levels\" 12\n",
+    );
+    let t = std::time::Instant::now();
+    fails_with(
+        bin().arg("trace").arg(&terrain).arg("--rays").arg(&rays),
+        "terrain.pbrt:2:24: Shape \"fractalterrain\": invalid fractalterrain: levels 12 makes 33554432 triangles, about 4.7 GB refined (140 bytes a triangle), past the budget of 2.0 GB; pass --max-refine-bytes 4697620480 to refine it anyway",
+    );
+    assert!(t.elapsed().as_secs() < 5, "checked before the work");
+    let cube = write(
+        &d,
+        "cc.pbrt",
+        "WorldBegin\nShape \"catmullclark\" \"integer nverts\" [4 4 4 4 4 4] \"integer indices\" [0 1 2 3 4 7 6 5 0 4 5 1 1 5 6 2 2 6 7 3 3 7 4 0] \"point P\" [0 0 0 1 0 0 1 1 0 0 1 0 0 0 1 1 0 1 1 1 1 0 1 1] \"integer levels\" 2\n",
+    );
+    succeeds(bin().arg("trace").arg(&cube).arg("--rays").arg(&rays));
+    fails_with(
+        bin()
+            .args(["--max-refine-bytes", "1000", "trace"])
+            .arg(&cube)
+            .arg("--rays")
+            .arg(&rays),
+        "levels 2 makes 192 triangles, about 0.0 GB refined (210 bytes a triangle), past the budget of 0.0 GB; pass --max-refine-bytes 40320",
+    );
     // an Include fan-out (26 files, each including the next twice: 2^26
     // inclusions, which grew past 2.5 GB) stops at the limit, positioned
     for i in 0..26 {

@@ -24,6 +24,11 @@ use ulpray::Method;
 struct Cli {
     #[command(subcommand)]
     command: Command,
+    /// The most bytes a shape's refinement may take (a subdivision
+    /// surface's levels, a Menger sponge's depth, a fractal terrain's
+    /// levels, estimated from its parameters before it refines).
+    #[arg(long, global = true, default_value_t = ulpray::shapes::refined::budget::DEFAULT_BUDGET)]
+    max_refine_bytes: u64,
 }
 
 #[derive(Subcommand)]
@@ -257,6 +262,7 @@ fn parse_resolution(s: &str) -> Result<(u32, u32), String> {
 
 fn main() -> ExitCode {
     let cli = Cli::parse();
+    ulpray::shapes::refined::budget::set_budget(cli.max_refine_bytes);
     if let Err(e) = ulpray::accel::simd_setting() {
         eprintln!("error: {e}");
         return ExitCode::FAILURE;

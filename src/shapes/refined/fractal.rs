@@ -129,6 +129,15 @@ impl Menger {
         };
         let (depth, lod) = level_param(set, site, &["depth"], limits)?;
         let mut m = Menger::new(depth, site.common).map_err(|e| site.error_in(set, "depth", e))?;
+        // the deepest it may refine at, against the budget
+        let deepest = lod.cap().unwrap_or(depth).max(depth);
+        super::budget::check(
+            "menger",
+            &format!("depth {deepest}"),
+            u128::from(2 * menger_faces(deepest.min(MAX_DEPTH))),
+            super::budget::MENGER,
+        )
+        .map_err(|e| site.error_in(set, "depth", e))?;
         m.lod = lod;
         Ok(Arc::new(m))
     }
@@ -356,6 +365,19 @@ impl FractalTerrain {
         };
         let mut t = FractalTerrain::new(seed as u64, amplitude, roughness, levels, site.common)
             .map_err(|e| site.error_in(set, culprit, e))?;
+        // the most levels it may refine at, against the budget: 2·4^L triangles
+        let most = lod
+            .cap()
+            .unwrap_or(levels)
+            .max(levels)
+            .min(MAX_TERRAIN_LEVELS);
+        super::budget::check(
+            "fractalterrain",
+            &format!("levels {most}"),
+            2u128 << (2 * most),
+            super::budget::TERRAIN,
+        )
+        .map_err(|e| site.error_in(set, "levels", e))?;
         t.lod = lod;
         Ok(Arc::new(t))
     }

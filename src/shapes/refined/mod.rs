@@ -3,6 +3,7 @@
 //! surfaces ([`nurbs`]), subdivision surfaces ([`subdiv`]) and fractals
 //! ([`fractal`]).
 
+pub mod budget;
 pub mod fractal;
 pub mod heightfield;
 pub mod nurbs;

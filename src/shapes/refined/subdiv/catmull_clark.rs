@@ -385,13 +385,24 @@ impl CatmullClark {
                 ));
             }
             for (pair, &s) in ce.chunks_exact(2).zip(&w) {
-                if pair.iter().any(|&i| i < 0 || i as usize >= p.len()) {
+                let (a, b) = (pair[0], pair[1]);
+                if let Some(&i) = pair.iter().find(|&&i| i < 0 || i as usize >= p.len()) {
                     return Err(err(
                         "creaseedges",
-                        format!("crease {pair:?} is out of range"),
+                        format!(
+                            "crease edge {a}–{b}: index {i} is out of range for {} vertices",
+                            p.len()
+                        ),
                     ));
                 }
-                creases.insert(key(pair[0] as u32, pair[1] as u32), s);
+                if creases.insert(key(a as u32, b as u32), s).is_some() {
+                    site.ignored.push((
+                        format!(
+                            "an earlier weight of crease edge {a}–{b} of Shape \"catmullclark\" (given twice; the last is used)"
+                        ),
+                        at("creaseedges"),
+                    ));
+                }
             }
         }
         let (levels, lod) = super::levels_param(set, site, &["levels"])?;

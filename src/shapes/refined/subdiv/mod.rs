@@ -37,7 +37,8 @@ pub struct LevelOfDetail {
 /// directive, not an allocation that aborts the process.
 pub const MAX_TRIANGLES: u64 = 1 << 26;
 
-/// Checks that `triangles` (what `levels` make) is within [`MAX_TRIANGLES`].
+/// Checks that `triangles` (what `levels` make) is within [`MAX_TRIANGLES`]
+/// and the refinement budget ([`crate::shapes::refined::budget`]).
 pub(crate) fn check_size(
     shape: &'static str,
     triangles: u128,
@@ -49,7 +50,12 @@ pub(crate) fn check_size(
             reason: format!("{levels} levels make {triangles} triangles: at most {MAX_TRIANGLES}"),
         });
     }
-    Ok(())
+    crate::shapes::refined::budget::check(
+        shape,
+        &format!("levels {levels}"),
+        triangles,
+        crate::shapes::refined::budget::SUBDIVISION,
+    )
 }
 
 /// The most levels `"auto"` chooses, unless `"integer maxlevels"` says.
