@@ -2921,3 +2921,48 @@ fn unknown_simd_and_embree_isa_settings_are_errors() {
     let o = succeeds(bin().env_remove("ULPRAY_EMBREE_ISA").arg("embree-isas"));
     assert!(stdout(&o).lines().any(|l| l == "sse2"), "{}", stdout(&o));
 }
+
+/// A reader that closes the pipe early (`ulpray trace … | head -1`) ends
+/// the process quietly, by SIGPIPE, as it ends other command-line tools:
+/// it was a panic in the next print (exit status 101).
+#[cfg(unix)]
+#[test]
+fn a_closed_pipe_ends_the_process_quietly() {
+    use std::io::{BufRead, BufReader};
+    use std::os::unix::process::ExitStatusExt;
+    use std::process::Stdio;
+    let d = temp_dir("pipe");
+    let mut rays = String::from("ox,oy,oz,dx,dy,dz\n");
+    for i in 0..200_000 {
+        rays.push_str(&format!("{},0,5,0,0,-1\n", f64::from(i) * 1e-6));
+    }
+    let rays = write(&d, "many.csv", &rays);
+    let mut child = bin()
+        .args(["trace", "scenes/default.pbrt", "--rays"])
+        .arg(&rays)
+        .stdout(Stdio::piped())
+        .stderr(Stdio::piped())
+        .spawn()
+        .unwrap();
+    let mut first = String::new();
+    BufReader::new(child.stdout.take().unwrap())
+        .read_line(&mut first)
+        .unwrap();
+    assert!(first.starts_with("ray,hit,"), "{first}");
+    // the pipe is closed here, with 200,000 rows still to write
+    let out = child.wait_with_output().unwrap();
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(!err.contains("panicked"), "{err}");
+    assert_eq!(
+        out.status.signal(),
+        Some(libc_sigpipe()),
+        "{:?}",
+        out.status
+    );
+}
+
+/// SIGPIPE's number on Linux and the BSDs.
+#[cfg(unix)]
+fn libc_sigpipe() -> i32 {
+    13
+}

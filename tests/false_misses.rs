@@ -72,6 +72,15 @@ fn judge(scene: &Scene, rays: &[Ray], skip: impl Fn(&Ray, f64) -> bool) -> (usiz
     (hits, missed, farther)
 }
 
+/// The exact answer's hit and watertight's on `r`, each required.
+fn both_hit(s: &Scene, r: &Ray) -> (ulpray::verify::ExactHit, ulpray::Hit) {
+    let (_, exact) = scene_reference(s, r)
+        .unwrap()
+        .expect("the exact answer hits");
+    let (_, h) = s.intersect(r, Method::Watertight).expect("watertight hits");
+    (exact, h)
+}
+
 /// The shear `x += 10⁷·y` of `Transform [1 0 0 0  1e7 1 0 0  0 0 1 0  0 0 0 1]`.
 fn sheared(u: DVec3) -> DVec3 {
     DVec3::new(u.x + 1e7 * u.y, u.y, u.z)
@@ -86,12 +95,7 @@ fn a_needle_triangle_is_hit_where_the_exact_answer_hits() {
         Vec3::new(-0.744204, -1.13832, -5.84383),
         Vec3::new(1.22729, 1.22381, 6.7962),
     );
-    let (_, exact) = scene_reference(&s, &r)
-        .unwrap()
-        .expect("the exact answer hits");
-    let (_, h) = s
-        .intersect(&r, Method::Watertight)
-        .expect("watertight hits");
+    let (exact, h) = both_hit(&s, &r);
     assert_eq!(exact.hit.t, 0.26106006);
     assert!(
         (h.t - exact.hit.t).abs() <= 1e-6,
@@ -166,12 +170,7 @@ fn an_octahedron_of_1e_minus_12_is_not_degenerate() {
             5.0,
         );
         let r = Ray::new(o, Vec3::new(0.0, 0.0, -1.0));
-        let (_, exact) = scene_reference(&s, &r)
-            .unwrap()
-            .expect("the exact answer hits");
-        let (_, h) = s
-            .intersect(&r, Method::Watertight)
-            .expect("watertight hits");
+        let (exact, h) = both_hit(&s, &r);
         assert_eq!(h.t, exact.hit.t);
         let (_, eh) = e.intersect(&r).unwrap().expect("Embree hits");
         // Embree's t is its own (its kernels depend on the machine): it is

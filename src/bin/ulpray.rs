@@ -261,6 +261,14 @@ fn parse_resolution(s: &str) -> Result<(u32, u32), String> {
 }
 
 fn main() -> ExitCode {
+    // SAFETY: restores SIGPIPE's default action (Rust ignores it) before
+    // any thread starts: a reader that closes the pipe (`ulpray trace … |
+    // head`) ends the process quietly, as it ends other command-line tools,
+    // instead of a panic in the next print.
+    #[cfg(unix)]
+    unsafe {
+        libc::signal(libc::SIGPIPE, libc::SIG_DFL);
+    }
     let cli = Cli::parse();
     ulpray::shapes::refined::budget::set_budget(cli.max_refine_bytes);
     if let Err(e) = ulpray::accel::simd_setting() {
