@@ -278,6 +278,18 @@ fn bad_scenes_are_errors_with_positions() {
             "WorldBegin\nNamedMaterial \"nope\"\n",
             "material.pbrt:2:15: NamedMaterial \"nope\" was never defined",
         ),
+        // a radius checked before the transform made it infinite: certified
+        // missed, qform hit and the reference erred
+        (
+            "surfels.pbrt",
+            "WorldBegin\nScale 2 2 2\nShape \"surfels\" \"point P\" [0 0 0] \"normal N\" [0 0 1] \"float radius\" [3.4e38]\n",
+            "surfels.pbrt:3:54: Shape \"surfels\": invalid surfels: the radius is inf once transformed (the transform scales it by 2): it must be finite and positive",
+        ),
+        (
+            "disc.pbrt",
+            "WorldBegin\nShape \"surfels\" \"point P\" [3e38 0 0] \"normal N\" [0 0 1] \"float radius\" [1e38]\n",
+            "point 0's disc reaches past the range of f32 once transformed",
+        ),
         // an unclosed ObjectBegin was reported as an AttributeBegin
         (
             "object.pbrt",

@@ -222,6 +222,22 @@ impl Surfels {
             Radii::One(x) => Radii::One(x * k),
             Radii::Each(v) => Radii::Each(v.into_iter().map(|x| x * k).collect()),
         };
+        // the radii as the transform leaves them: a radius of 3.4e38 under
+        // Scale 2 is infinite, one of 1e-30 under Scale 1e-20 is 0
+        let world_radius = |x: f32| x > 0.0 && x.is_finite();
+        let bad_radius = match &r {
+            Radii::One(x) => (!world_radius(*x)).then_some((None, *x)),
+            Radii::Each(v) => v
+                .iter()
+                .position(|&x| !world_radius(x))
+                .map(|i| (Some(i), v[i])),
+        };
+        if let Some((i, x)) = bad_radius {
+            let whose = i.map_or("the radius".to_string(), |i| format!("point {i}'s radius"));
+            return Err(bad(format!(
+                "{whose} is {x} once transformed (the transform scales it by {k}): it must be finite and positive"
+            )));
+        }
         if let Some(i) = wp
             .iter()
             .zip(&wn)
@@ -230,6 +246,14 @@ impl Surfels {
             return Err(bad(format!("point {i} is not finite once transformed")));
         }
         let data = SurfelData { p: wp, n: wn, r };
+        if let Some(i) = (0..data.len()).find(|&i| {
+            let b = data.bounds(i);
+            !(b.min.is_finite() && b.max.is_finite())
+        }) {
+            return Err(bad(format!(
+                "point {i}'s disc reaches past the range of f32 once transformed"
+            )));
+        }
         let bound = (0..data.len()).fold(Bounds3::EMPTY, |b, i| b.union(&data.bounds(i)));
         Ok(Surfels {
             common,
