@@ -31,8 +31,9 @@
 //! for the subtracted operand of a difference). The operands' primitives
 //! are numbered one after the other, the first operand's first.
 
-use std::sync::Arc;
+use std::sync::{Arc, OnceLock};
 
+use crate::accel::{BuildItem, WideBvh8};
 use crate::geometry::{Bounds3, Ray};
 use crate::interaction::Hit;
 use crate::method::Method;
@@ -93,6 +94,9 @@ struct Operand {
     name: String,
     solid: Instance,
     surfaces: Vec<Surface>,
+    // a tree over each mesh surface's triangles (by the surface's index),
+    // built on first use: a ray meets the triangles of its path, not all
+    trees: Vec<OnceLock<WideBvh8>>,
 }
 
 /// `Shape "csg"`: see the module.
@@ -324,7 +328,7 @@ impl Csg {
                     outward
                 }
             };
-            let surfaces = children
+            let surfaces: Vec<Surface> = children
                 .shapes
                 .iter()
                 .zip(&children.first_prim)
@@ -338,6 +342,7 @@ impl Csg {
             operands.push(Operand {
                 name: name.clone(),
                 solid,
+                trees: surfaces.iter().map(|_| OnceLock::new()).collect(),
                 surfaces,
             });
         }
@@ -391,9 +396,9 @@ impl Csg {
     #[must_use]
     pub fn crossings(&self, ray: &Ray, method: Method) -> Vec<Crossing> {
         let mut all: Vec<(usize, Crossing)> = Vec::new();
-        for (k, (_, shapes)) in self.operands().enumerate() {
-            for (s, first, sign) in shapes {
-                for mut c in surface_crossings(s.as_ref(), ray, method, *sign) {
+        for (k, o) in self.operands.iter().enumerate() {
+            for ((s, first, sign), tree) in o.surfaces.iter().zip(&o.trees) {
+                for mut c in surface_crossings(s.as_ref(), tree, ray, method, *sign) {
                     c.hit.dg.prim += first;
                     all.push((k, c));
                 }
@@ -401,6 +406,37 @@ impl Csg {
         }
         combine(self.op, all, |c| f64::from(c.hit.t))
     }
+}
+
+/// The triangles of `data` whose box the line of `ray` meets (`t` from 0
+/// on, whatever its `tmax`), by `tree` (built over the triangles' boxes on
+/// first use): every triangle the ray can cross, in no order. The tree's
+/// node test culls no box the exact ray meets.
+fn triangles_on(
+    tree: &OnceLock<WideBvh8>,
+    data: &crate::shapes::MeshData,
+    ray: &Ray,
+) -> Vec<usize> {
+    let tree = tree.get_or_init(|| {
+        let items: Vec<BuildItem> = (0..data.tris.len())
+            .map(|k| {
+                let [a, b, c] = data.vertices(k);
+                BuildItem {
+                    bounds: Bounds3::new(a, b).union_point(c),
+                    condition: 1.0,
+                }
+            })
+            .collect();
+        WideBvh8::build(&items)
+    });
+    let mut ray = *ray;
+    ray.tmax = f32::INFINITY;
+    let mut out = Vec::new();
+    tree.traverse(&ray, |k, tmax| {
+        out.push(k);
+        Some(tmax)
+    });
+    out
 }
 
 /// A quadric's crossings as a solid's: entering where the implicit
@@ -425,7 +461,13 @@ pub(crate) fn outward(mut hit: Hit, sign: f32) -> Hit {
 }
 
 /// The crossings of one closed surface, nearest first.
-fn surface_crossings(s: &dyn Shape, ray: &Ray, method: Method, sign: f32) -> Vec<Crossing> {
+fn surface_crossings(
+    s: &dyn Shape,
+    tree: &OnceLock<WideBvh8>,
+    ray: &Ray,
+    method: Method,
+    sign: f32,
+) -> Vec<Crossing> {
     let mut out: Vec<Crossing> = match s.kind() {
         ShapeKind::Quadric(q) => from_rising(q.ops().crossings(ray, method), sign),
         ShapeKind::Csg(c) => c.crossings(ray, method),
@@ -437,7 +479,8 @@ fn surface_crossings(s: &dyn Shape, ray: &Ray, method: Method, sign: f32) -> Vec
             };
             let mut ray = *ray;
             ray.tmax = f32::INFINITY;
-            (0..data.tris.len())
+            triangles_on(tree, &data, &ray)
+                .into_iter()
                 .filter_map(|k| {
                     let tri = Triangle::new(data.clone(), k as u32);
                     let hit = tri.intersect(&ray, method)?;
@@ -597,7 +640,10 @@ pub enum ExactError {
 
 #[cfg(feature = "reference")]
 mod exact {
+    use std::sync::OnceLock;
+
     use super::{Crossing, CrossingLike, Csg, ExactError};
+    use crate::accel::WideBvh8;
     use crate::geometry::Ray;
     use crate::interaction::Hit;
     use crate::shapes::{Shape, ShapeKind, Triangle};
@@ -668,6 +714,7 @@ mod exact {
     /// undecided (a tangent ray, or roots too close to order).
     pub(super) fn crossings(
         s: &dyn Shape,
+        tree: &OnceLock<WideBvh8>,
         ray: &Ray,
         sign: f32,
     ) -> Result<Vec<ExactCrossing>, ExactError> {
@@ -710,7 +757,8 @@ mod exact {
             ShapeKind::Refined(r) => {
                 let data = r.refines().refine().map_err(ExactError::Refinement)?;
                 let d = [exact(ray.d.x)?, exact(ray.d.y)?, exact(ray.d.z)?];
-                for (k, tri) in data.tris.iter().enumerate() {
+                for k in super::triangles_on(tree, &data, ray) {
+                    let tri = data.tris[k];
                     let p = [0, 1, 2].map(|j| data.p[tri[j] as usize]);
                     let tq = TriangleQuery {
                         o: ray.o.to_array(),
@@ -774,9 +822,9 @@ mod exact {
     /// are undecided unless both are exact and equal.
     pub(super) fn result(c: &Csg, ray: &Ray) -> Result<Vec<ExactCrossing>, ExactError> {
         let mut all: Vec<(usize, ExactCrossing)> = Vec::new();
-        for (k, (_, shapes)) in c.operands().enumerate() {
-            for (s, first, sign) in shapes {
-                for mut x in crossings(s.as_ref(), ray, *sign)? {
+        for (k, o) in c.operands.iter().enumerate() {
+            for ((s, first, sign), tree) in o.surfaces.iter().zip(&o.trees) {
+                for mut x in crossings(s.as_ref(), tree, ray, *sign)? {
                     x.crossing.hit.dg.prim += first;
                     all.push((k, x));
                 }
@@ -828,5 +876,56 @@ impl Csg {
     /// rounded roots cannot tell apart.
     pub fn exact_hit(&self, ray: &Ray) -> Result<Option<(f64, Hit)>, ExactError> {
         exact::nearest(self, ray)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::shapes::{MeshInput, Refines, TriangleMesh};
+
+    /// A mesh operand's tree gives every triangle a ray crosses, and few
+    /// others: on a depth-3 Menger sponge (36,864 triangles), over rays
+    /// through it, the triangles the tree gives hold every one the
+    /// watertight test hits (found by testing all of them), and they are
+    /// under 5% of the mesh a ray (0.16% measured: a ray's cost is what it
+    /// meets, not the mesh).
+    #[test]
+    fn a_mesh_operands_tree_gives_what_the_ray_meets() {
+        let input: MeshInput = crate::shapes::refined::fractal::Menger::mesh_input(3);
+        let mesh = TriangleMesh::new(
+            input,
+            crate::geometry::Transform::IDENTITY,
+            false,
+            crate::shape::ShapeId(0),
+        )
+        .unwrap();
+        let data = mesh.refine().unwrap();
+        let tree = OnceLock::new();
+        let mut rng = crate::numeric::Rng::new(3);
+        let (mut given, mut hits) = (0usize, 0usize);
+        let rays = 200;
+        for _ in 0..rays {
+            let o = (rng.direction() * 4.0).as_vec3();
+            let t = (rng.direction() * 0.8).as_vec3();
+            let ray = Ray::new(o, t - o);
+            let on: std::collections::HashSet<usize> =
+                triangles_on(&tree, &data, &ray).into_iter().collect();
+            for k in 0..data.tris.len() {
+                let tri = Triangle::new(data.clone(), k as u32);
+                if tri.intersect(&ray, Method::Watertight).is_some() {
+                    hits += 1;
+                    assert!(on.contains(&k), "triangle {k} is hit but not given");
+                }
+            }
+            given += on.len();
+        }
+        assert!(hits > rays, "{hits} hits");
+        let share = given as f64 / (rays * data.tris.len()) as f64;
+        println!(
+            "{hits} hits; the tree gives {:.3}% of the triangles a ray",
+            share * 100.0
+        );
+        assert!(share < 0.05, "{share} of the triangles a ray");
     }
 }
