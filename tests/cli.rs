@@ -1909,6 +1909,29 @@ fn limits_are_checked_before_the_work() {
             .arg(&rays),
         "levels 2 makes 192 triangles, about 0.0 GB refined (210 bytes a triangle), past the budget of 0.0 GB; pass --max-refine-bytes 40320",
     );
+    // a chord tolerance no f32 tessellation can meet is refused at once
+    // (1e-30 searched for 12 s before it said so), and the search for one
+    // has a budget of work the option lifts
+    let nurbs = |tol: &str| {
+        format!("WorldBegin\nShape \"nurbs\" \"integer nu\" 3 \"integer nv\" 3 \"integer uorder\" 3 \"integer vorder\" 3 \"float uknots\" [0 0 0 1 1 1] \"float vknots\" [0 0 0 1 1 1] \"point P\" [0 0 0 1 0 1 2 0 0 0 1 1 1 1 3 2 1 1 0 2 0 1 2 1 2 2 0] \"float chordtolerance\" {tol}\n")
+    };
+    let fine = write(&d, "fine.pbrt", &nurbs("1e-30"));
+    let t = std::time::Instant::now();
+    fails_with(
+        bin().arg("trace").arg(&fine).arg("--rays").arg(&rays),
+        "fine.pbrt:2:1: Shape \"nurbs\": invalid nurbs: chord tolerance 0.000000000000000000000000000001 is below the f32 rounding of the surface's coordinates",
+    );
+    assert!(t.elapsed().as_secs() < 5, "refused before the search");
+    let coarse = write(&d, "coarse.pbrt", &nurbs("1e-3"));
+    succeeds(bin().arg("trace").arg(&coarse).arg("--rays").arg(&rays));
+    fails_with(
+        bin()
+            .args(["--max-refine-work", "1000", "trace"])
+            .arg(&coarse)
+            .arg("--rays")
+            .arg(&rays),
+        "chord tolerance 0.001 on an order 3×3 surface needs more than 1000 basis products to search for",
+    );
     // an Include fan-out (26 files, each including the next twice: 2^26
     // inclusions, which grew past 2.5 GB) stops at the limit, positioned
     for i in 0..26 {

@@ -29,6 +29,11 @@ struct Cli {
     /// levels, estimated from its parameters before it refines).
     #[arg(long, global = true, default_value_t = ulpray::shapes::refined::budget::DEFAULT_BUDGET)]
     max_refine_bytes: u64,
+    /// The most basis products a NURBS surface's search for its
+    /// `chordtolerance` dicing may take (its triangles are not known
+    /// before it).
+    #[arg(long, global = true, default_value_t = ulpray::shapes::refined::budget::DEFAULT_WORK)]
+    max_refine_work: u64,
 }
 
 #[derive(Subcommand)]
@@ -271,6 +276,7 @@ fn main() -> ExitCode {
     }
     let cli = Cli::parse();
     ulpray::shapes::refined::budget::set_budget(cli.max_refine_bytes);
+    ulpray::shapes::refined::budget::set_work_budget(cli.max_refine_work);
     if let Err(e) = ulpray::accel::simd_setting() {
         eprintln!("error: {e}");
         return ExitCode::FAILURE;

@@ -5,7 +5,10 @@
 //! ([`SUBDIVISION`], [`MENGER`], [`TERRAIN`]) at the peak of a run. Past the budget (2 GB by
 //! default, [`set_budget`] to change it: `ulpray --max-refine-bytes`), the
 //! shape is an error that says what it would take and how to lift the
-//! limit, before any work.
+//! limit, before any work. A NURBS surface diced to a chord tolerance
+//! cannot say its triangles before it searches: its search has a budget of
+//! work instead ([`work_budget`]), checked before each refinement of the
+//! dicing.
 
 use std::sync::atomic::{AtomicU64, Ordering};
 
@@ -26,6 +29,27 @@ pub fn budget() -> u64 {
 /// `--max-refine-bytes`).
 pub fn set_budget(bytes: u64) {
     BUDGET.store(bytes, Ordering::Relaxed);
+}
+
+/// The default work budget of a NURBS surface's chord search
+/// ([`work_budget`]): `2·10⁹` basis products.
+pub const DEFAULT_WORK: u64 = 2_000_000_000;
+
+static WORK: AtomicU64 = AtomicU64::new(DEFAULT_WORK);
+
+/// The most basis products a NURBS surface's chord search may make, for
+/// the whole process (each surface evaluation counted as `uorder × vorder`
+/// products). The default took 10 s at order 16 on the 2-core AMD EPYC (a
+/// product 4.8 ns; 9.2 ns at order 3).
+#[must_use]
+pub fn work_budget() -> u64 {
+    WORK.load(Ordering::Relaxed)
+}
+
+/// Sets [`work_budget`] for the whole process (the command line's
+/// `--max-refine-work`).
+pub fn set_work_budget(products: u64) {
+    WORK.store(products, Ordering::Relaxed);
 }
 
 // Bytes a refined triangle takes at the peak of `ulpray trace` with one

@@ -25,6 +25,13 @@ pub const MAX_ORDER: usize = 16;
 /// The most vertices per side an adaptive tessellation may use.
 pub const MAX_DICE: usize = 2049;
 
+/// The finest chord tolerance, relative to the largest coordinate the
+/// surface reaches: `2⁵·2⁻²⁴`. The tessellation's vertices are `f32`,
+/// each within half an ulp (`2⁻²⁴` relative) of the surface, and the search
+/// asks for half the tolerance at sampled points: below a few ulps it cannot
+/// converge.
+pub const CHORD_FLOOR: f32 = 32.0 * f32::EPSILON / 2.0;
+
 /// How a NURBS surface is tessellated.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub enum Dicing {
@@ -330,6 +337,19 @@ impl Nurbs {
         let bound = cp
             .iter()
             .fold(Bounds3::EMPTY, |b, c| b.union_point(c.truncate() / c.w));
+        // a tolerance finer than the f32 rounding of the tessellation's own
+        // vertices can never be met, at any dicing (1e-30 searched for 12 s
+        // before it said so)
+        if let Dicing::Chord(tol) = dicing {
+            let world = common.object_to_world.bounds(&bound);
+            let size = world.min.abs().max(world.max.abs()).max_element();
+            let floor = CHORD_FLOOR * size;
+            if f64::from(tol) < f64::from(floor) {
+                return Err(bad(format!(
+                    "chord tolerance {tol} is below the f32 rounding of the surface's coordinates (about {floor:e} for a surface reaching {size:e}): no tessellation can meet it"
+                )));
+            }
+        }
         Ok(Nurbs {
             common,
             u,
@@ -586,8 +606,28 @@ impl Nurbs {
                 // spare for what falls between the samples
                 let target = 0.5 * tol as f64;
                 let (mut mu, mut mv) = (2, 2);
+                let mut work = 0u64;
                 loop {
                     let (us, vs) = (self.u.subdivided(mu), self.v.subdivided(mv));
+                    // 5 × 5 samples a cell, each uorder × vorder products
+                    let step = (us.len() as u64 - 1)
+                        * (vs.len() as u64 - 1)
+                        * 25
+                        * (self.u.order * self.v.order) as u64;
+                    work = work.saturating_add(step);
+                    let most = super::budget::work_budget();
+                    if work > most {
+                        return Err(ShapeError::Refinement {
+                            shape: "nurbs",
+                            reason: format!(
+                                "chord tolerance {tol} on an order {}×{} surface needs more than {most} basis products to search for (past {}×{} vertices); give a larger \"chordtolerance\", or pass --max-refine-work to search on",
+                                self.u.order,
+                                self.v.order,
+                                us.len(),
+                                vs.len()
+                            ),
+                        });
+                    }
                     if us.len() > MAX_DICE || vs.len() > MAX_DICE {
                         return Err(ShapeError::Refinement {
                             shape: "nurbs",
