@@ -275,8 +275,8 @@ fn main() -> ExitCode {
         libc::signal(libc::SIGPIPE, libc::SIG_DFL);
     }
     let cli = Cli::parse();
-    ulpray::shapes::refined::budget::set_budget(cli.max_refine_bytes);
-    ulpray::shapes::refined::budget::set_work_budget(cli.max_refine_work);
+    ulpray::shapes::refined::budget::BYTES.set(cli.max_refine_bytes);
+    ulpray::shapes::refined::budget::WORK.set(cli.max_refine_work);
     if let Err(e) = ulpray::accel::simd_setting() {
         eprintln!("error: {e}");
         return ExitCode::FAILURE;

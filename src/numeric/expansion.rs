@@ -136,8 +136,10 @@ mod tests {
     }
 
     /// Against exact rationals on random points of random scales (10⁻⁴⁰
-    /// to 10³⁸), on exactly collinear ones, and on points one ulp off a
-    /// line, the sign is the exact one. Both signs and 0 are many.
+    /// to 10³⁸), on exactly collinear ones (some at three unrelated scales,
+    /// where the differences and products need more than `f64`), and on
+    /// points one ulp off a line, the sign is the exact one. Both signs and
+    /// 0 are many.
     #[test]
     fn the_orientation_is_the_exact_sign() {
         use rug::Rational;
@@ -159,6 +161,20 @@ mod tests {
                 1 => on_line,
                 // one ulp off the line
                 _ => [crate::numeric::next_up(on_line[0]), on_line[1]],
+            };
+            // every fourth case: three points of the line y = 3x at three
+            // unrelated scales (2⁻¹⁰⁰ to 2¹⁰⁰), exactly collinear, whose
+            // differences and products do not fit in f64
+            let (a, b, c) = if case % 4 == 3 {
+                let mut on = || {
+                    let x = (rng.range(1.0, 1000.0).round()
+                        * 2f64.powf(rng.range(-100.0, 100.0).round()))
+                        as f32;
+                    [x, 3.0 * x]
+                };
+                (on(), on(), on())
+            } else {
+                (a, b, c)
             };
             if !c.iter().all(|x| x.is_finite()) {
                 continue;

@@ -3,54 +3,56 @@
 //! depth and a fractal terrain's levels each say how many triangles they
 //! make, and each triangle takes about the bytes measured for its family
 //! ([`SUBDIVISION`], [`MENGER`], [`TERRAIN`]) at the peak of a run. Past the budget (2 GB by
-//! default, [`set_budget`] to change it: `ulpray --max-refine-bytes`), the
+//! default, [`BYTES`]: `ulpray --max-refine-bytes`), the
 //! shape is an error that says what it would take and how to lift the
 //! limit, before any work. A NURBS surface diced to a chord tolerance
 //! cannot say its triangles before it searches: its search has a budget of
-//! work instead ([`work_budget`]), checked before each refinement of the
+//! work instead ([`WORK`]), checked before each refinement of the
 //! dicing.
 
 use std::sync::atomic::{AtomicU64, Ordering};
 
 use crate::shapes::ShapeError;
 
-/// The default budget: 2·10⁹ bytes.
+/// A limit for the whole process, set by the command line before any scene
+/// is read.
+#[derive(Debug)]
+pub struct Limit(AtomicU64);
+
+impl Limit {
+    /// A limit of `value`.
+    #[must_use]
+    pub const fn new(value: u64) -> Limit {
+        Limit(AtomicU64::new(value))
+    }
+
+    /// The limit.
+    #[must_use]
+    pub fn get(&self) -> u64 {
+        self.0.load(Ordering::Relaxed)
+    }
+
+    /// Sets the limit.
+    pub fn set(&self, value: u64) {
+        self.0.store(value, Ordering::Relaxed);
+    }
+}
+
+/// The default of [`BYTES`]: 2·10⁹ bytes.
 pub const DEFAULT_BUDGET: u64 = 2_000_000_000;
 
-static BUDGET: AtomicU64 = AtomicU64::new(DEFAULT_BUDGET);
-
-/// The bytes a refinement may take, for the whole process.
-#[must_use]
-pub fn budget() -> u64 {
-    BUDGET.load(Ordering::Relaxed)
-}
-
-/// Sets [`budget`] for the whole process (the command line's
+/// The bytes a refinement may take (the command line's
 /// `--max-refine-bytes`).
-pub fn set_budget(bytes: u64) {
-    BUDGET.store(bytes, Ordering::Relaxed);
-}
+pub static BYTES: Limit = Limit::new(DEFAULT_BUDGET);
 
-/// The default work budget of a NURBS surface's chord search
-/// ([`work_budget`]): `2·10⁹` basis products.
+/// The default of [`WORK`]: `2·10⁹` basis products.
 pub const DEFAULT_WORK: u64 = 2_000_000_000;
 
-static WORK: AtomicU64 = AtomicU64::new(DEFAULT_WORK);
-
-/// The most basis products a NURBS surface's chord search may make, for
-/// the whole process (each surface evaluation counted as `uorder × vorder`
-/// products). The default took 10 s at order 16 on the 2-core AMD EPYC (a
-/// product 4.8 ns; 9.2 ns at order 3).
-#[must_use]
-pub fn work_budget() -> u64 {
-    WORK.load(Ordering::Relaxed)
-}
-
-/// Sets [`work_budget`] for the whole process (the command line's
-/// `--max-refine-work`).
-pub fn set_work_budget(products: u64) {
-    WORK.store(products, Ordering::Relaxed);
-}
+/// The most basis products a NURBS surface's chord search may make (each
+/// surface evaluation counted as `uorder × vorder` products; the command
+/// line's `--max-refine-work`). The default took 10 s at order 16 on the
+/// 2-core AMD EPYC (a product 4.8 ns; 9.2 ns at order 3).
+pub static WORK: Limit = Limit::new(DEFAULT_WORK);
 
 // Bytes a refined triangle takes at the peak of `ulpray trace` with one
 // ray, by family, rounded up from the most measured (peak resident memory,
@@ -65,7 +67,7 @@ pub const MENGER: u64 = 125;
 pub const TERRAIN: u64 = 140;
 
 /// That `triangles` (what `what` makes: "levels 10", "depth 5") at `each`
-/// bytes a triangle fit in [`budget`].
+/// bytes a triangle fit in [`BYTES`].
 ///
 /// # Errors
 /// Past the budget: what it would take, and the option that lifts it.
@@ -76,7 +78,7 @@ pub fn check(
     each: u64,
 ) -> Result<(), ShapeError> {
     let bytes = triangles.saturating_mul(u128::from(each));
-    let limit = budget();
+    let limit = BYTES.get();
     if bytes > u128::from(limit) {
         let need = u64::try_from(bytes).unwrap_or(u64::MAX);
         return Err(ShapeError::Invalid {

@@ -615,7 +615,7 @@ impl Nurbs {
                         * 25
                         * (self.u.order * self.v.order) as u64;
                     work = work.saturating_add(step);
-                    let most = super::budget::work_budget();
+                    let most = super::budget::WORK.get();
                     if work > most {
                         return Err(ShapeError::Refinement {
                             shape: "nurbs",
