@@ -380,3 +380,75 @@ fn bad_parameters_are_positioned_errors() {
         );
     }
 }
+
+/// A bicubic patch with `"intersector" "surface"`: `certified` answers what
+/// the reference answers (the tessellation's exact hit: the same triangle,
+/// `t` and point bit for bit), while watertight moves its hit onto the true
+/// surface; the scene's notes say what the exact methods answer, at the
+/// parameter.
+#[test]
+fn with_the_surface_intersector_certified_answers_the_reference() {
+    let mut p = String::new();
+    for j in 0..4 {
+        for i in 0..4 {
+            let (x, y) = (i as f32 / 1.5 - 1.0, j as f32 / 1.5 - 1.0);
+            let z = if (1..3).contains(&i) && (1..3).contains(&j) {
+                0.8
+            } else {
+                0.0
+            };
+            p += &format!("{x} {y} {z} ");
+        }
+    }
+    let src = format!(
+        "WorldBegin\nShape \"nurbs\" \"integer nu\" 4 \"integer nv\" 4 \"integer uorder\" 4 \"integer vorder\" 4 \"float uknots\" [0 0 0 0 1 1 1 1] \"float vknots\" [0 0 0 0 1 1 1 1] \"point3 P\" [{p}]\n  \"string intersector\" \"surface\""
+    );
+    let scene = parse_source(&src, "t.pbrt", Path::new(".")).unwrap();
+    let notes = scene.notes.lines(&scene.files).join("\n");
+    assert!(
+        notes.contains("\"intersector\" \"surface\" by the certified method and the reference")
+            && notes.contains("t.pbrt:3:3"),
+        "{notes}"
+    );
+    let shape = scene.primitives[0].shape.clone();
+    let mut rng = Rng::new(31);
+    let mut rays = vec![Ray::new(
+        Vec3::new(0.05, 0.05, 5.0),
+        Vec3::new(0.0, 0.0, -1.0),
+    )];
+    for _ in 0..200 {
+        let target = Vec3::new(
+            rng.unit() as f32 * 1.6 - 0.8,
+            rng.unit() as f32 * 1.6 - 0.8,
+            0.3,
+        );
+        let mut d = rng.direction().as_vec3();
+        d.z = d.z.abs() + 0.3;
+        let o = target + d * 4.0;
+        rays.push(Ray::new(o, target - o));
+    }
+    let (mut hits, mut moved) = (0, 0);
+    for ray in &rays {
+        let exact = scene_reference(&scene, ray).unwrap().map(|(_, h)| h.hit);
+        for got in [
+            shape.intersect(ray, Method::Certified),
+            scene.intersect(ray, Method::Certified).map(|(_, h)| h),
+        ] {
+            assert_eq!(got.is_some(), exact.is_some(), "{ray:?}");
+            if let (Some(g), Some(e)) = (got, exact) {
+                assert_eq!(g.dg.prim, e.dg.prim, "{ray:?}");
+                assert_eq!(g.t, e.t, "{ray:?}");
+                assert_eq!(g.dg.p, e.dg.p, "{ray:?}");
+            }
+        }
+        if let (Some(w), Some(e)) = (shape.intersect(ray, Method::Watertight), exact) {
+            hits += 1;
+            moved += usize::from(w.t != e.t);
+        }
+    }
+    println!(
+        "{hits} hits; watertight on the true surface differs from the tessellation on {moved}"
+    );
+    assert!(hits > 150, "{hits}");
+    assert!(moved * 2 > hits, "{moved} of {hits}");
+}

@@ -427,7 +427,7 @@ impl Shape for LazyAggregate {
             return crate::shapes::refined::subdiv::certified::intersect(&e, ray);
         }
         unit_scaled_search(ray, method, |ray| m.nearest(ray, method)?.hit(&m.data))
-            .map(|h| r.on_surface(ray, h))
+            .map(|h| r.on_surface(ray, h, method))
     }
 
     /// A mesh's nearest hit without its differential geometry (the full

@@ -308,9 +308,10 @@ pub trait Refines: Send + Sync + fmt::Debug {
     fn refined_yet(&self) -> Option<Result<Arc<MeshData>, ShapeError>>;
 
     /// A hit on the mesh moved onto the shape's true surface where the
-    /// shape does that (a NURBS surface with the `"surface"` intersector);
-    /// by default the hit itself.
-    fn on_surface(&self, _ray: &Ray, hit: Hit) -> Hit {
+    /// shape does that (a NURBS surface with the `"surface"` intersector,
+    /// by every method but `certified`, which answers the mesh exactly as
+    /// the reference does); by default the hit itself.
+    fn on_surface(&self, _ray: &Ray, hit: Hit, _method: Method) -> Hit {
         hit
     }
 
@@ -414,7 +415,7 @@ impl<T: MeshShape> Shape for T {
             return refined::subdiv::certified::intersect(&e, ray);
         }
         let hit = mesh::intersect_all(&data, ray, method)?;
-        Some(self.on_surface(ray, hit))
+        Some(self.on_surface(ray, hit, method))
     }
 
     fn intersect_p(&self, ray: &Ray, method: Method) -> bool {

@@ -8,6 +8,7 @@ use glam::{DVec3, Vec2, Vec3, Vec4};
 
 use crate::geometry::{Bounds3, Ray};
 use crate::interaction::{DifferentialGeometry, Hit};
+use crate::method::Method;
 use crate::numeric::Real;
 use crate::params::{Loc, ParamSet, SceneError};
 use crate::shapes::mesh::mesh_data::{MeshData, MeshInput};
@@ -281,7 +282,9 @@ pub enum NurbsIntersector {
     /// As its tessellation (pbrt-v3's way; the default).
     Mesh,
     /// The tessellation's hit refined onto the true surface by Newton's
-    /// method on `(u, v, t)` (see [`Nurbs::surface_hit`]).
+    /// method on `(u, v, t)` (see [`Nurbs::surface_hit`]), by every method
+    /// but `certified`: the reference answers the tessellation, and so does
+    /// `certified`, exactly (the scene's notes say so).
     Surface,
 }
 
@@ -414,7 +417,14 @@ impl Nurbs {
         };
         let intersector = match set.string("intersector")?.as_deref() {
             None | Some("mesh") => NurbsIntersector::Mesh,
-            Some("surface") => NurbsIntersector::Surface,
+            Some("surface") => {
+                // what the exact answer is of, said where it is asked for
+                site.ignore(
+                    "\"intersector\" \"surface\" by the certified method and the reference (they answer the tessellation, exactly)".into(),
+                    at("intersector"),
+                );
+                NurbsIntersector::Surface
+            }
             Some(other) => {
                 return Err(err(
                     at("intersector"),
@@ -748,13 +758,15 @@ impl Refines for Nurbs {
     /// the true surface by [`Nurbs::surface_hit`]: `t`, the point, `(u, v)`,
     /// the derivatives and the normal of the surface there (the normal on the
     /// side of the tessellation's); the hit itself where Newton's method
-    /// does not converge, and with the `"mesh"` intersector.
+    /// does not converge, with the `"mesh"` intersector, and for the
+    /// certified method (whose answer is the reference's: the
+    /// tessellation's exact hit).
     fn moves_hits(&self) -> bool {
         self.intersector != NurbsIntersector::Mesh
     }
 
-    fn on_surface(&self, ray: &Ray, hit: Hit) -> Hit {
-        if self.intersector == NurbsIntersector::Mesh {
+    fn on_surface(&self, ray: &Ray, hit: Hit, method: Method) -> Hit {
+        if self.intersector == NurbsIntersector::Mesh || method == Method::Certified {
             return hit;
         }
         let Some(s) = self.surface_hit(ray, &hit) else {
