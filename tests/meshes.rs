@@ -723,3 +723,141 @@ fn the_basic_query_is_the_full_querys_answer() {
     println!("{compared} hits compared");
     assert!(compared > 10_000, "{compared}");
 }
+
+/// A closed box mesh from `lo` to `hi` (points and indices from vertex
+/// `base` on), wound counter-clockwise seen from outside, or the other way
+/// round (`inward`, a cavity's).
+fn box_mesh(lo: f32, hi: f32, base: usize, inward: bool) -> (String, String) {
+    let mut p = String::new();
+    for k in 0..8 {
+        // the vertex order of tests/data/derived/csg.pbrt's cube
+        let (x, y) = [(lo, lo), (hi, lo), (hi, hi), (lo, hi)][k % 4];
+        p += &format!("{x} {y} {}  ", if k < 4 { lo } else { hi });
+    }
+    let tris = [
+        [0, 2, 1],
+        [0, 3, 2],
+        [4, 5, 6],
+        [4, 6, 7],
+        [0, 1, 5],
+        [0, 5, 4],
+        [1, 2, 6],
+        [1, 6, 5],
+        [2, 3, 7],
+        [2, 7, 6],
+        [3, 0, 4],
+        [3, 4, 7],
+    ];
+    let mut i = String::new();
+    for t in tris {
+        let t = if inward { [t[0], t[2], t[1]] } else { t };
+        i += &format!("{} {} {}  ", t[0] + base, t[1] + base, t[2] + base);
+    }
+    (p, i)
+}
+
+/// CSG operands that are more than one closed piece: two overlapping boxes
+/// (`[-1, 0.4]³` and `[-0.4, 1]³`) given as two meshes and as one mesh of
+/// two parts are their union, and a box with a cavity wound the other way
+/// is carved. Worked by hand: a ray along x through both boxes meets a ball
+/// that lies in the second box alone (centre (0.7, 0, 0), radius 0.2)
+/// after it has left the first, at t = 5.5; a ray from the cavity's centre
+/// enters the hollow box's material at t = 0.5. Then over random rays, the
+/// certified method is the exact answer on every ray (it is the reference's
+/// decision: its own implementation of the rule) and watertight, deciding
+/// by its own `f32` code, agrees with it on all but a measured few.
+#[test]
+fn csg_operands_of_several_pieces_are_their_union() {
+    let (pa, ia) = box_mesh(-1.0, 0.4, 0, false);
+    let (pb, ib) = box_mesh(-0.4, 1.0, 0, false);
+    let (pb8, ib8) = box_mesh(-0.4, 1.0, 8, false);
+    let mesh = |p: &str, i: &str| {
+        format!("Shape \"trianglemesh\" \"point P\" [ {p}] \"integer indices\" [ {i}]\n")
+    };
+    let ball = "ObjectBegin \"ball\"\n AttributeBegin Translate 0.7 0 0 Shape \"sphere\" \"float radius\" 0.2 AttributeEnd\nObjectEnd\n";
+    let two_shapes = format!(
+        "ObjectBegin \"pair\"\n{}{}ObjectEnd\n",
+        mesh(&pa, &ia),
+        mesh(&pb, &ib)
+    );
+    let one_mesh = format!(
+        "ObjectBegin \"pair\"\n{}ObjectEnd\n",
+        mesh(&format!("{pa}{pb8}"), &format!("{ia}{ib8}"))
+    );
+    let csg = "Shape \"csg\" \"string operation\" \"intersection\" \"string operands\" [ \"pair\" \"ball\" ]\n";
+    let (po, io) = box_mesh(-1.0, 1.0, 0, false);
+    let (pi, ii) = box_mesh(-0.5, 0.5, 8, true);
+    let hollow = format!(
+        "ObjectBegin \"hollow\"\n{}ObjectEnd\nObjectBegin \"big\"\n Shape \"sphere\" \"float radius\" 3\nObjectEnd\nShape \"csg\" \"string operation\" \"intersection\" \"string operands\" [ \"hollow\" \"big\" ]\n",
+        mesh(&format!("{po}{pi}"), &format!("{io}{ii}"))
+    );
+    let scenes = [
+        ("two meshes", format!("WorldBegin\n{two_shapes}{ball}{csg}")),
+        (
+            "one mesh of two parts",
+            format!("WorldBegin\n{one_mesh}{ball}{csg}"),
+        ),
+        ("a box with a cavity", format!("WorldBegin\n{hollow}")),
+    ];
+    let along_x = Ray::new(Vec3::new(-5.0, 0.0, 0.0), Vec3::X);
+    let from_centre = Ray::new(Vec3::ZERO, Vec3::X);
+    let mut rng = Rng::new(12);
+    let mut rays = Vec::new();
+    for k in 0..1500 {
+        // half at the ball (and the cavity's centre), half anywhere in the boxes
+        let r = if k % 2 == 0 { 0.25 } else { 1.2 };
+        let c = if k % 2 == 0 {
+            Vec3::new(0.7, 0.0, 0.0)
+        } else {
+            Vec3::ZERO
+        };
+        let t = c + Vec3::new(
+            rng.range(-r, r) as f32,
+            rng.range(-r, r) as f32,
+            rng.range(-r, r) as f32,
+        );
+        let o = t + rng.direction().as_vec3() * 4.0;
+        rays.push(Ray::new(o, t - o));
+    }
+    for (name, src) in &scenes {
+        let scene = parse_source(src, name, Path::new(".")).unwrap();
+        let (hand, want_t) = if name.contains("cavity") {
+            (from_centre, 0.5)
+        } else {
+            (along_x, 5.5)
+        };
+        let certified = scene.intersect(&hand, Method::Certified).map(|(_, h)| h.t);
+        assert_eq!(certified, Some(want_t), "{name}, certified");
+        // watertight's sphere root is not correctly rounded: within 4 ulps
+        let w = scene.intersect(&hand, Method::Watertight).map(|(_, h)| h.t);
+        assert!(
+            w.is_some_and(|t| (t - want_t).abs() <= 4.0 * f32::EPSILON * want_t),
+            "{name}, watertight: {w:?}"
+        );
+        let exact = scene_reference(&scene, &hand)
+            .unwrap()
+            .map(|(_, h)| h.hit.t);
+        assert_eq!(exact, Some(want_t), "{name}, the reference");
+        let (mut hits, mut wrong, mut undecided) = (0, 0, 0);
+        for ray in &rays {
+            let Ok(exact) = scene_reference(&scene, ray) else {
+                undecided += 1;
+                continue;
+            };
+            let want = exact.map(|(_, h)| (h.hit.dg.prim, h.hit.t));
+            hits += usize::from(want.is_some());
+            let certified = scene
+                .intersect(ray, Method::Certified)
+                .map(|(_, h)| (h.dg.prim, h.t));
+            assert_eq!(certified, want, "{name}: {ray:?}");
+            let w = scene
+                .intersect(ray, Method::Watertight)
+                .map(|(_, h)| h.dg.prim);
+            wrong += usize::from(w != want.map(|w| w.0));
+        }
+        println!("{name}: {} rays, {hits} exact hits, watertight differs on {wrong}, undecided {undecided}", rays.len());
+        assert!(hits > 200, "{name}: {hits}");
+        assert_eq!(undecided, 0, "{name}");
+        assert!(wrong * 200 <= rays.len(), "{name}: {wrong}");
+    }
+}

@@ -27,6 +27,9 @@
 //!   world-space image.
 //! - [`loop_limit`]: Loop subdivision (Warren's β) run exactly in rationals,
 //!   every level, and the limit positions.
+//! - [`csg_events`]: which crossings of two solids' pieces along a ray are
+//!   crossings of their union, intersection or difference, by the winding
+//!   number of each operand's pieces and the exact order of the crossings.
 //! - [`sphere_relative_distance`]: how far a point is from a sphere, for the
 //!   property tests.
 //!
@@ -54,6 +57,7 @@
 // `!(x > 0.0)` is written on purpose: it is true for NaN, which `x <= 0.0` is not.
 #![allow(clippy::neg_cmp_op_on_partial_ord)]
 
+mod csg;
 mod disc;
 mod interval;
 mod nurbs;
@@ -67,6 +71,7 @@ use std::fmt;
 
 use rug::{Float, Rational};
 
+pub use csg::{csg_events, CsgCrossing, CsgEvent, CsgOpIn, CsgT};
 pub use disc::{intersect_disc, DiscAnswer, DiscQuery};
 pub use interval::{Iv, Rounded};
 /// The arbitrary-precision crate the answers are computed with.

@@ -18,18 +18,36 @@
 //! cylinder without caps, a disk, a partial sphere) is an error at the
 //! directive: it bounds no solid.
 //!
-//! A ray is answered from every crossing of each operand's surfaces along
-//! it, `t > 0`, each an entry or an exit (for a quadric, by the direction
-//! its implicit function changes in; for a mesh, by the side of its outward
-//! normal the ray comes from, the winding's orientation taken from the sign
-//! of the enclosed volume). An operand's state along the ray
+//! An operand's surfaces are split into closed pieces: a sphere, a capped
+//! quadric (its side and caps together) or a csg shape is one piece; a
+//! mesh has one piece for each set of triangles joined by shared edges. A
+//! mesh's winding is taken from the sign of its enclosed volume, and a piece
+//! of it wound the other way (its own volume of the other sign) is a
+//! cavity. The operand is where its winding number is positive: the pieces
+//! enclosing a point less the cavities enclosing it. So two solids that
+//! overlap in one operand (two meshes, or one mesh of two overlapping
+//! closed parts) are their union, and a cavity inside a solid is carved out
+//! of it. A single piece whose surface passes through itself is not
+//! detected (it bounds no solid, and the answer follows its crossings).
+//!
+//! A ray is answered from every crossing of each piece along it, `t > 0`,
+//! each into its enclosed region or out of it (for a quadric, by the
+//! direction its implicit function changes in; for a mesh, by the side of
+//! its outward normal the ray comes from). A piece's region along the ray
 //! is set by its last crossing (so two hits at an edge shared by two
-//! triangles count once), and before the first by whether that one is an
-//! exit. Crossings at the same `t` are taken together; the first `t` at
-//! which the operation's state changes, in `(0, tmax]`, is the hit, with
-//! the geometry of the operand surface crossed there (its normal flipped
-//! for the subtracted operand of a difference). The operands' primitives
-//! are numbered one after the other, the first operand's first.
+//! triangles count once), and before the first by whether that one leaves
+//! it. Crossings at the same `t` are taken together; the first `t` at which
+//! the operation's state changes, in `(0, tmax]`, is the hit, with the
+//! geometry of the crossing there that changed its piece, of the first
+//! operand whose inside changed (its normal flipped for the subtracted
+//! operand of a difference). The operands' primitives are numbered one
+//! after the other, the first operand's first.
+//!
+//! The exact answer (the `certified` method, and the reference) takes the
+//! reference's crossings, `t` and sides exactly, and decides the result by
+//! the reference's own implementation of this rule
+//! ([`ulpray_reference::csg_events`]), with the crossings in their exact
+//! order: none of its decisions share code with the `f32` path.
 
 use std::sync::{Arc, OnceLock};
 
@@ -97,7 +115,40 @@ struct Operand {
     // a tree over each mesh surface's triangles (by the surface's index),
     // built on first use: a ray meets the triangles of its path, not all
     trees: Vec<OnceLock<WideBvh8>>,
+    // which piece each surface's crossings are of (by the surface's index)
+    pieces: Vec<Pieces>,
+    // whether each piece is a cavity (by the piece's number)
+    cavities: Vec<bool>,
 }
+
+/// Which of its operand's closed pieces a surface's crossings are of.
+#[derive(Clone, Debug)]
+enum Pieces {
+    /// One piece: a sphere's, a capped quadric's (its side and caps
+    /// together), a csg shape's.
+    One(usize),
+    /// A mesh's: one piece for each set of triangles joined by edges, by
+    /// triangle.
+    ByTriangle(Vec<usize>),
+}
+
+impl Pieces {
+    /// The piece a crossing of triangle `tri` (or of the one surface) is of.
+    fn of(&self, tri: u32) -> usize {
+        match self {
+            Pieces::One(p) => *p,
+            Pieces::ByTriangle(v) => v.get(tri as usize).copied().unwrap_or(0),
+        }
+    }
+}
+
+/// A closed mesh's winding sign and its pieces: for each triangle the
+/// piece it is in (numbered from 0), and whether each piece is a cavity
+/// (wound the other way from the mesh as a whole).
+type MeshPieces = (f32, Vec<usize>, Vec<bool>);
+
+/// A mesh's pieces alone: each triangle's, and whether each is a cavity.
+type TrianglePieces = (Vec<usize>, Vec<bool>);
 
 /// `Shape "csg"`: see the module.
 #[derive(Debug)]
@@ -200,65 +251,102 @@ fn capped(shapes: &[Arc<dyn Shape>]) -> Option<Vec<f32>> {
     Some(signs)
 }
 
-/// Whether a shape bounds a solid, and the sign of its mesh's winding
-/// (1: counter-clockwise seen from outside). Errors say why not.
-fn closed(shape: &dyn Shape) -> Result<f32, String> {
+/// Whether a shape bounds a solid, the sign of its mesh's winding (1:
+/// counter-clockwise seen from outside), and a mesh's pieces. Errors say
+/// why not.
+fn closed(shape: &dyn Shape) -> Result<(f32, Option<TrianglePieces>), String> {
+    let whole = |r: Result<f32, String>| r.map(|s| (s, None));
     match shape.kind() {
         ShapeKind::Quadric(QuadricRef::Sphere(q)) => {
             let s = q.surface();
             let full =
                 s.phimax >= std::f32::consts::TAU && s.zmin <= -s.radius && s.zmax >= s.radius;
-            if full {
+            whole(if full {
                 Ok(1.0)
             } else {
                 Err("a partial sphere bounds no solid".into())
-            }
-        }
-        ShapeKind::Csg(_) => Ok(1.0),
-        ShapeKind::Refined(r) => {
-            let data = r.refines().refine().map_err(|e| e.to_string())?;
-            mesh_orientation(&data).ok_or_else(|| {
-                format!("its {} is not a closed mesh (an edge is not met by two triangles, once each way round)", shape.name())
             })
         }
+        ShapeKind::Csg(_) => Ok((1.0, None)),
+        ShapeKind::Refined(r) => {
+            let data = r.refines().refine().map_err(|e| e.to_string())?;
+            let (sign, tris, cavities) = mesh_orientation(&data).ok_or_else(|| {
+                format!("its {} is not a closed mesh (an edge is not met by two triangles, once each way round, or a piece of it encloses no volume)", shape.name())
+            })?;
+            Ok((sign, Some((tris, cavities))))
+        }
         ShapeKind::Quadric(QuadricRef::Cylinder(_) | QuadricRef::Disk(_) | QuadricRef::Cone(_)) => {
-            Err(format!(
+            whole(Err(format!(
             "a {} alone bounds no solid (a full cylinder takes a full disk at zmin and at zmax, a full cone one at its base, under the same transform)",
             shape.name()
-        ))
+        )))
         }
         ShapeKind::Quadric(QuadricRef::Paraboloid(_) | QuadricRef::Hyperboloid(_))
         | ShapeKind::Surfels(_)
-        | ShapeKind::Instance(_) => Err(format!(
+        | ShapeKind::Instance(_) => whole(Err(format!(
             "a {} bounds no solid (operands take full spheres, closed meshes and csg shapes)",
             shape.name()
-        )),
+        ))),
     }
 }
 
 /// The sign of a closed mesh's winding (by the enclosed volume, Σ p₀·(p₁ ×
-/// p₂)/6), or `None` when the mesh is not closed: vertices are the same
+/// p₂)/6) and its pieces (triangles joined by shared edges; a piece is a
+/// cavity where its own volume has the other sign), or `None` when the
+/// mesh is not closed or a piece encloses no volume: vertices are the same
 /// where their `f32` positions are, and every edge must be met once each
 /// way round.
-fn mesh_orientation(data: &crate::shapes::MeshData) -> Option<f32> {
+fn mesh_orientation(data: &crate::shapes::MeshData) -> Option<MeshPieces> {
     use std::collections::HashMap;
     let key = |i: u32| {
         let p = data.p[i as usize];
         [p.x.to_bits(), p.y.to_bits(), p.z.to_bits()]
     };
-    let mut edges: HashMap<([u32; 3], [u32; 3]), i32> = HashMap::new();
-    let mut volume = 0.0f64;
-    for t in &data.tris {
+    // the balance of each edge's two ways round, and a triangle on it
+    let mut edges: HashMap<([u32; 3], [u32; 3]), (i32, usize)> = HashMap::new();
+    // union-find over the triangles, joined where they share an edge
+    let mut parent: Vec<usize> = (0..data.tris.len()).collect();
+    fn root(parent: &mut [usize], mut i: usize) -> usize {
+        while parent[i] != i {
+            parent[i] = parent[parent[i]];
+            i = parent[i];
+        }
+        i
+    }
+    for (j, t) in data.tris.iter().enumerate() {
         for k in 0..3 {
             let (a, b) = (key(t[k]), key(t[(k + 1) % 3]));
             let (lo, hi, s) = if a < b { (a, b, 1) } else { (b, a, -1) };
-            *edges.entry((lo, hi)).or_insert(0) += s;
+            let e = edges.entry((lo, hi)).or_insert((0, j));
+            e.0 += s;
+            let (x, y) = (root(&mut parent, e.1), root(&mut parent, j));
+            parent[x] = y;
         }
-        let p = |k: usize| data.p[t[k] as usize].as_dvec3();
-        volume += p(0).dot(p(1).cross(p(2))) / 6.0;
     }
-    let closed = !data.tris.is_empty() && edges.values().all(|&c| c == 0);
-    (closed && volume != 0.0).then_some(if volume > 0.0 { 1.0 } else { -1.0 })
+    if data.tris.is_empty() || edges.values().any(|&(c, _)| c != 0) {
+        return None;
+    }
+    // pieces numbered in the order of their first triangle, and their volumes
+    let mut number: HashMap<usize, usize> = HashMap::new();
+    let mut piece = Vec::with_capacity(data.tris.len());
+    let mut volumes: Vec<f64> = Vec::new();
+    for (j, t) in data.tris.iter().enumerate() {
+        let r = root(&mut parent, j);
+        let n = *number.entry(r).or_insert_with(|| {
+            volumes.push(0.0);
+            volumes.len() - 1
+        });
+        piece.push(n);
+        let p = |k: usize| data.p[t[k] as usize].as_dvec3();
+        volumes[n] += p(0).dot(p(1).cross(p(2))) / 6.0;
+    }
+    let volume: f64 = volumes.iter().sum();
+    if volume == 0.0 || volumes.contains(&0.0) {
+        return None;
+    }
+    let sign = volume.signum();
+    let cavities = volumes.iter().map(|v| v.signum() != sign).collect();
+    Some((sign as f32, piece, cavities))
 }
 
 impl Csg {
@@ -313,19 +401,40 @@ impl Csg {
             let children = solid
                 .children()
                 .map_err(|e| site.err(format!("Shape \"csg\": operand \"{name}\": {e}")))?;
-            let outward = match capped(&children.shapes) {
-                Some(signs) => signs,
+            // the surfaces' outward signs, their pieces, and which pieces
+            // are cavities: a capped quadric is one piece, a sphere or a csg
+            // shape one each, a mesh one for each set of joined triangles
+            let (outward, pieces, cavities) = match capped(&children.shapes) {
+                Some(signs) => {
+                    let one = vec![Pieces::One(0); signs.len()];
+                    (signs, one, vec![false])
+                }
                 None => {
-                    let mut outward = Vec::with_capacity(children.shapes.len());
+                    let n = children.shapes.len();
+                    let (mut outward, mut pieces) = (Vec::with_capacity(n), Vec::with_capacity(n));
+                    let mut cavities = Vec::new();
                     for s in &children.shapes {
-                        let sign = closed(s.as_ref()).map_err(|why| {
+                        let (sign, mesh) = closed(s.as_ref()).map_err(|why| {
                             site.err(format!(
                                 "Shape \"csg\": operand \"{name}\" is not a closed solid: {why}"
                             ))
                         })?;
                         outward.push(sign);
+                        let base = cavities.len();
+                        match mesh {
+                            Some((tris, cav)) => {
+                                pieces.push(Pieces::ByTriangle(
+                                    tris.into_iter().map(|p| p + base).collect(),
+                                ));
+                                cavities.extend(cav);
+                            }
+                            None => {
+                                pieces.push(Pieces::One(base));
+                                cavities.push(false);
+                            }
+                        }
                     }
-                    outward
+                    (outward, pieces, cavities)
                 }
             };
             let surfaces: Vec<Surface> = children
@@ -344,6 +453,8 @@ impl Csg {
                 solid,
                 trees: surfaces.iter().map(|_| OnceLock::new()).collect(),
                 surfaces,
+                pieces,
+                cavities,
             });
         }
         let [a, b]: [Operand; 2] = operands
@@ -395,16 +506,24 @@ impl Csg {
     /// where the operation's state changes.
     #[must_use]
     pub fn crossings(&self, ray: &Ray, method: Method) -> Vec<Crossing> {
-        let mut all: Vec<(usize, Crossing)> = Vec::new();
+        let mut all: Vec<Tagged> = Vec::new();
         for (k, o) in self.operands.iter().enumerate() {
-            for ((s, first, sign), tree) in o.surfaces.iter().zip(&o.trees) {
+            let surfaces = o.surfaces.iter().zip(&o.trees).zip(&o.pieces);
+            for (((s, first, sign), tree), pieces) in surfaces {
                 for mut c in surface_crossings(s.as_ref(), tree, ray, method, *sign) {
+                    let piece = pieces.of(c.hit.dg.prim);
                     c.hit.dg.prim += first;
-                    all.push((k, c));
+                    all.push(Tagged {
+                        operand: k,
+                        piece,
+                        into_region: c.entering != o.cavities[piece],
+                        crossing: c,
+                    });
                 }
             }
         }
-        combine(self.op, all, |c| f64::from(c.hit.t))
+        let [a, b] = &self.operands;
+        combine(self.op, [&a.cavities, &b.cavities], all)
     }
 }
 
@@ -499,74 +618,78 @@ fn surface_crossings(
     out
 }
 
-/// The crossings of the operation's result from the operands' (each tagged
-/// 0 or 1), by the rule of the module: states set by crossings, crossings
-/// at the same `t` (by `key`) taken together.
-pub(crate) fn combine<C: Clone + CrossingLike>(
-    op: CsgOp,
-    mut all: Vec<(usize, C)>,
-    key: impl Fn(&C) -> f64,
-) -> Vec<C> {
-    all.sort_by(|a, b| key(&a.1).total_cmp(&key(&b.1)));
-    // before the first crossing: inside where the first one is an exit
-    let mut state = [false; 2];
-    for (k, st) in state.iter_mut().enumerate() {
-        if let Some((_, c)) = all.iter().find(|(o, _)| *o == k) {
-            *st = !c.entering();
-        }
+/// A crossing of one piece of an operand.
+struct Tagged {
+    operand: usize,
+    piece: usize,
+    // into the piece's enclosed region (for a cavity: into the cavity)
+    into_region: bool,
+    crossing: Crossing,
+}
+
+/// The crossings of the operation's result from the operands' pieces', by
+/// the rule of the module: each piece's region set by its last crossing,
+/// an operand's inside by its winding number, crossings at the same `t`
+/// taken together.
+fn combine(op: CsgOp, cavities: [&[bool]; 2], mut all: Vec<Tagged>) -> Vec<Crossing> {
+    all.sort_by(|a, b| a.crossing.hit.t.total_cmp(&b.crossing.hit.t));
+    // before the first crossing: inside a piece whose first crossing leaves it
+    let mut region: [Vec<Option<bool>>; 2] =
+        [vec![None; cavities[0].len()], vec![None; cavities[1].len()]];
+    for c in &all {
+        region[c.operand][c.piece].get_or_insert(!c.into_region);
     }
+    let mut region = region.map(|v| {
+        v.into_iter()
+            .map(|r| r.unwrap_or(false))
+            .collect::<Vec<_>>()
+    });
+    let inside = |region: &[Vec<bool>; 2], k: usize| {
+        let solid = region[k]
+            .iter()
+            .zip(cavities[k])
+            .filter(|(&r, &c)| r && !c)
+            .count();
+        let carved = region[k]
+            .iter()
+            .zip(cavities[k])
+            .filter(|(&r, &c)| r && c)
+            .count();
+        solid > carved
+    };
     let mut out = Vec::new();
     let mut i = 0;
     while i < all.len() {
-        let t = key(&all[i].1);
-        let mut j = i;
-        let before = op.apply(state[0], state[1]);
+        let t = all[i].crossing.hit.t;
+        let was = [inside(&region, 0), inside(&region, 1)];
         let mut changed_by: [Option<usize>; 2] = [None, None];
-        while j < all.len() && key(&all[j].1) == t {
-            let (o, c) = &all[j];
-            if state[*o] != c.entering() {
-                changed_by[*o].get_or_insert(j);
+        let mut j = i;
+        while j < all.len() && all[j].crossing.hit.t == t {
+            let c = &all[j];
+            if region[c.operand][c.piece] != c.into_region {
+                changed_by[c.operand].get_or_insert(j);
             }
-            state[*o] = c.entering();
+            region[c.operand][c.piece] = c.into_region;
             j += 1;
         }
-        let after = op.apply(state[0], state[1]);
-        if before != after {
-            // the operand whose change made the difference: the first one
-            // whose state alone, changed, flips the result
-            let pick = changed_by.iter().flatten().copied().next().unwrap_or(i);
-            let (o, c) = &all[pick];
-            out.push(
-                c.clone()
-                    .at_result(after, op == CsgOp::Difference && *o == 1),
-            );
+        let now = [inside(&region, 0), inside(&region, 1)];
+        let (before, after) = (op.apply(was[0], was[1]), op.apply(now[0], now[1]));
+        // the crossing named: the first at this t to change its piece, of
+        // the first operand whose inside changed
+        let pick = (0..2)
+            .filter(|&k| was[k] != now[k])
+            .find_map(|k| changed_by[k].map(|x| (k, x)));
+        if let (true, Some((k, x))) = (before != after, pick) {
+            let mut c = all[x].crossing;
+            if op == CsgOp::Difference && k == 1 {
+                c.hit.dg.n = -c.hit.dg.n;
+            }
+            c.entering = after;
+            out.push(c);
         }
         i = j;
     }
     out
-}
-
-/// What [`combine`] needs of a crossing.
-pub(crate) trait CrossingLike {
-    /// Whether it enters its solid.
-    fn entering(&self) -> bool;
-    /// The crossing as one of the result's: entering it or not, its normal
-    /// flipped for a subtracted operand.
-    #[must_use]
-    fn at_result(self, entering: bool, flip: bool) -> Self;
-}
-
-impl CrossingLike for Crossing {
-    fn entering(&self) -> bool {
-        self.entering
-    }
-    fn at_result(mut self, entering: bool, flip: bool) -> Self {
-        if flip {
-            self.hit.dg.n = -self.hit.dg.n;
-        }
-        self.entering = entering;
-        self
-    }
 }
 
 impl Shape for Csg {
@@ -642,14 +765,15 @@ pub enum ExactError {
 mod exact {
     use std::sync::OnceLock;
 
-    use super::{Crossing, CrossingLike, Csg, ExactError};
+    use super::{Crossing, Csg, CsgOp, ExactError};
     use crate::accel::WideBvh8;
     use crate::geometry::Ray;
     use crate::interaction::Hit;
     use crate::shapes::{Shape, ShapeKind, Triangle};
     use ulpray_reference::rug::Rational;
     use ulpray_reference::{
-        intersect_triangle, Query, RayIn, ReferenceError, TriangleClass, TriangleQuery,
+        csg_events, intersect_triangle, CsgCrossing, CsgOpIn, CsgT as ExactT, Query, RayIn,
+        ReferenceError, TriangleClass, TriangleQuery,
     };
 
     /// One exact crossing: `t` correctly rounded (`key`, its `f64`), exactly
@@ -661,42 +785,12 @@ mod exact {
         pub crossing: Crossing,
     }
 
-    impl CrossingLike for ExactCrossing {
-        fn entering(&self) -> bool {
-            self.crossing.entering
-        }
-        fn at_result(mut self, entering: bool, flip: bool) -> Self {
-            self.crossing = self.crossing.at_result(entering, flip);
-            self
-        }
-    }
-
-    /// A crossing's `t` exactly, where known.
-    #[derive(Clone, Debug)]
-    pub(super) enum ExactT {
-        /// A triangle's: a rational.
-        Rational(Rational),
-        /// A quadric's root: `a + b√d`.
-        Surd(ulpray_reference::Surd),
-        /// Not known.
-        None,
-    }
-
-    /// The order of two exact `t`, where it can be told.
-    fn order(x: &ExactT, y: &ExactT) -> Option<std::cmp::Ordering> {
-        match (x, y) {
-            (ExactT::Rational(a), ExactT::Rational(b)) => Some(a.cmp(b)),
-            (ExactT::Surd(a), ExactT::Rational(b)) => Some(a.cmp_rational(b)),
-            (ExactT::Rational(a), ExactT::Surd(b)) => Some(b.cmp_rational(a).reverse()),
-            (ExactT::Surd(a), ExactT::Surd(b)) if a.d == b.d => {
-                let diff = ulpray_reference::Surd {
-                    a: Rational::from(&a.a - &b.a),
-                    b: Rational::from(&a.b - &b.b),
-                    d: a.d.clone(),
-                };
-                Some(diff.sign())
-            }
-            _ => None,
+    /// The order of an exact `t` and a rational, where it can be told.
+    fn order(x: &ExactT, q: &Rational) -> Option<std::cmp::Ordering> {
+        match x {
+            ExactT::Rational(a) => Some(a.cmp(q)),
+            ExactT::Surd(a) => Some(a.cmp_rational(q)),
+            ExactT::Rounded => None,
         }
     }
 
@@ -803,7 +897,7 @@ mod exact {
                     };
                     out.push(ExactCrossing {
                         key: t.f64,
-                        exact: a.t_exact.clone().map_or(ExactT::None, ExactT::Rational),
+                        exact: a.t_exact.clone().map_or(ExactT::Rounded, ExactT::Rational),
                         crossing: Crossing {
                             hit: super::outward(hit, sign),
                             entering: side < 0,
@@ -817,34 +911,49 @@ mod exact {
     }
 
     /// The exact crossings of a csg shape's result: its operands' exact
-    /// crossings through the same interval logic as the `f32` path. Two
-    /// crossings of different operands at the same correctly rounded `f64`
-    /// are undecided unless both are exact and equal.
+    /// crossings, decided by the reference's own rule
+    /// ([`ulpray_reference::csg_events`]: the pieces' winding numbers, the
+    /// crossings ordered exactly, undecided where an order that matters
+    /// cannot be told), none of it shared with the `f32` path.
     pub(super) fn result(c: &Csg, ray: &Ray) -> Result<Vec<ExactCrossing>, ExactError> {
-        let mut all: Vec<(usize, ExactCrossing)> = Vec::new();
+        let mut all: Vec<ExactCrossing> = Vec::new();
+        let mut tagged: Vec<CsgCrossing> = Vec::new();
         for (k, o) in c.operands.iter().enumerate() {
-            for ((s, first, sign), tree) in o.surfaces.iter().zip(&o.trees) {
+            let surfaces = o.surfaces.iter().zip(&o.trees).zip(&o.pieces);
+            for (((s, first, sign), tree), pieces) in surfaces {
                 for mut x in crossings(s.as_ref(), tree, ray, *sign)? {
+                    let piece = pieces.of(x.crossing.hit.dg.prim);
                     x.crossing.hit.dg.prim += first;
-                    all.push((k, x));
+                    tagged.push(CsgCrossing {
+                        operand: k,
+                        piece,
+                        t: x.exact.clone(),
+                        key: x.key,
+                        into_region: x.crossing.entering != o.cavities[piece],
+                    });
+                    all.push(x);
                 }
             }
         }
-        all.sort_by(|a, b| a.1.key.total_cmp(&b.1.key));
-        // crossings of two operands that round to the same f64: their
-        // exact order decides, and where it cannot be told (or they are not
-        // equal, which the grouping by f64 would hide), the answer is
-        // undecided
-        for w in all.windows(2) {
-            let ((oa, a), (ob, b)) = (&w[0], &w[1]);
-            if oa != ob
-                && a.key == b.key
-                && order(&a.exact, &b.exact) != Some(std::cmp::Ordering::Equal)
-            {
-                return Err(undecided());
-            }
-        }
-        Ok(super::combine(c.op(), all, |x| x.key))
+        let op = match c.op() {
+            CsgOp::Union => CsgOpIn::Union,
+            CsgOp::Intersection => CsgOpIn::Intersection,
+            CsgOp::Difference => CsgOpIn::Difference,
+        };
+        let [a, b] = &c.operands;
+        let events =
+            csg_events(op, [&a.cavities, &b.cavities], &tagged).map_err(ExactError::Reference)?;
+        Ok(events
+            .into_iter()
+            .map(|e| {
+                let mut x = all[e.index].clone();
+                if e.flip {
+                    x.crossing.hit.dg.n = -x.crossing.hit.dg.n;
+                }
+                x.crossing.entering = e.entering;
+                x
+            })
+            .collect())
     }
 
     /// The nearest exact crossing of the result in `(0, tmax]`.
@@ -858,8 +967,7 @@ mod exact {
         } else if x.key > tmax || !ray.tmax.is_finite() {
             false
         } else {
-            order(&x.exact, &ExactT::Rational(exact(ray.tmax)?)).ok_or_else(undecided)?
-                != std::cmp::Ordering::Greater
+            order(&x.exact, &exact(ray.tmax)?).ok_or_else(undecided)? != std::cmp::Ordering::Greater
         };
         Ok(within.then_some((x.key, x.crossing.hit)))
     }
@@ -869,7 +977,7 @@ mod exact {
 impl Csg {
     /// The exact answer: the operands' surfaces' crossings answered by the
     /// reference (a sphere's roots correctly rounded, a triangle's `t` and
-    /// side exactly), combined by the interval logic, the nearest in `(0,
+    /// side exactly), decided by [`ulpray_reference::csg_events`], the nearest in `(0,
     /// tmax]`, with its `t` rounded to `f64` and its hit (`t` correctly
     /// rounded; the point `o + t·d` and the geometry of the `f32` surface
     /// there). Errors: the order of two operands' crossings that the
