@@ -861,3 +861,28 @@ fn csg_operands_of_several_pieces_are_their_union() {
         assert!(wrong * 200 <= rays.len(), "{name}: {wrong}");
     }
 }
+
+/// Two operands whose spheres are one surface under different transforms
+/// (radius 1, and radius 2 under `Scale 0.5`): their crossings are the
+/// same exact roots under different radicands (5 − √0.87 and
+/// 5 − √3.48 / 2 in each object's own space for the ray below), which the
+/// reference orders exactly (it was undecided at 53 bits). By hand: the
+/// ray from (0.3, 0.2, 5) along −z enters the union at t = 5 − √0.87.
+#[test]
+fn csg_crossings_under_different_radicands_are_ordered_exactly() {
+    let src = "WorldBegin\nObjectBegin \"a\"\n Shape \"sphere\" \"float radius\" 1\nObjectEnd\nObjectBegin \"b\"\n AttributeBegin Scale 0.5 0.5 0.5 Shape \"sphere\" \"float radius\" 2 AttributeEnd\nObjectEnd\n";
+    let want = (5.0f64 - 0.87f64.sqrt()) as f32;
+    let ray = Ray::new(Vec3::new(0.3, 0.2, 5.0), Vec3::new(0.0, 0.0, -1.0));
+    for op in ["union", "intersection"] {
+        let scene = parse_source(
+            &format!("{src}Shape \"csg\" \"string operation\" \"{op}\" \"string operands\" [ \"a\" \"b\" ]\n"),
+            "t.pbrt",
+            Path::new("."),
+        )
+        .unwrap();
+        let exact = scene_reference(&scene, &ray).unwrap().map(|(_, h)| h.hit.t);
+        assert_eq!(exact, Some(want), "{op}");
+        let certified = scene.intersect(&ray, Method::Certified).map(|(_, h)| h.t);
+        assert_eq!(certified, Some(want), "{op}");
+    }
+}

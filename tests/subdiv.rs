@@ -825,3 +825,115 @@ fn the_reference_judges_the_exactly_refined_mesh() {
     }
     assert!(checked >= 6 && intervals >= 2, "{checked} {intervals}");
 }
+
+/// The 12-triangle cube, corners at ±0.5, wound outward; `open` leaves its
+/// top face out.
+fn cube_faces(open: bool) -> (Vec<i64>, Vec<Vec3>) {
+    let mut p = Vec::new();
+    for k in 0..8 {
+        let (x, y) = [(-0.5, -0.5), (0.5, -0.5), (0.5, 0.5), (-0.5, 0.5)][k % 4];
+        p.push(Vec3::new(x, y, if k < 4 { -0.5 } else { 0.5 }));
+    }
+    let mut i = vec![
+        0, 2, 1, 0, 3, 2, 4, 5, 6, 4, 6, 7, 0, 1, 5, 0, 5, 4, 1, 2, 6, 1, 6, 5, 2, 3, 7, 2, 7, 6,
+        3, 0, 4, 3, 4, 7,
+    ];
+    if open {
+        i.drain(6..12);
+    }
+    (i, p)
+}
+
+/// Butterfly surfaces at level 1 on the cube and on the open box, and rays
+/// that run along shared edges and through kept vertices: 2,166
+/// axis-aligned rays (origins on a 19 × 19 grid, from each of the six
+/// sides), the ray through the top face's diagonal plane of the finding,
+/// and rays whose origin is a kept vertex or whose `tmax` is the exact
+/// distance to one. Every vertex the butterfly adds at a valence-5 corner
+/// has a cosine in its mask, so its exact position is an interval; a ray in
+/// a plane that holds such an edge, or a coordinate that is exactly an
+/// `f32` tie, cannot be told by any precision. The reference decides every
+/// ray (it was undecided at 256 bits), certified gives the reference's
+/// answer on every one, bit for bit, and hits wherever watertight does (it
+/// missed 14 on the open box, 4 on the cube).
+#[test]
+fn butterfly_rays_along_shared_edges_are_decided() {
+    let g: Vec<f32> = (0..19).map(|i| -0.45 + 0.05 * i as f32).collect();
+    let mut rays = Vec::new();
+    for axis in 0..3 {
+        for s in [1.0f32, -1.0] {
+            for &a in &g {
+                for &b in &g {
+                    let (mut o, mut d) = ([0.0f32; 3], [0.0f32; 3]);
+                    o[axis] = -2.0 * s;
+                    d[axis] = s;
+                    o[(axis + 1) % 3] = a;
+                    o[(axis + 2) % 3] = b;
+                    rays.push(Ray::new(Vec3::from_array(o), Vec3::from_array(d)));
+                }
+            }
+        }
+    }
+    let down = Vec3::new(0.0, 0.0, -1.0);
+    rays.push(Ray::new(Vec3::new(-0.2, -0.2, 2.0), down));
+    let corner = Vec3::new(-0.5, -0.5, 0.5);
+    rays.push(Ray::new(corner, down));
+    let mut to_corner = Ray::new(Vec3::new(-0.5, -0.5, 2.0), down);
+    to_corner.tmax = 1.5;
+    rays.push(to_corner);
+    for open in [false, true] {
+        let (i, p) = cube_faces(open);
+        let s = butterfly(&i, p, 1);
+        let (mut hits, mut undecided, mut missed) = (0, 0, 0);
+        for ray in &rays {
+            let exact = match ulpray::exact::shape_reference(&s, ray) {
+                Ok(e) => e.map(|e| e.hit),
+                Err(_) => {
+                    undecided += 1;
+                    continue;
+                }
+            };
+            let got = s.intersect(ray, Method::Certified);
+            assert_eq!(got.is_some(), exact.is_some(), "open {open}: {ray:?}");
+            if let (Some(g), Some(e)) = (got, exact) {
+                hits += 1;
+                assert_eq!(
+                    (g.dg.prim, g.t, g.dg.p),
+                    (e.dg.prim, e.t, e.dg.p),
+                    "open {open}: {ray:?}"
+                );
+            }
+            assert_eq!(
+                s.intersect_p(ray, Method::Certified),
+                exact.is_some(),
+                "{ray:?}"
+            );
+            let w = s.intersect(ray, Method::Watertight);
+            missed += usize::from(w.is_some() && got.is_none());
+            if let (Some(w), Some(e)) = (w, exact) {
+                assert!(
+                    (w.t - e.t).abs() <= 4.0 * f32::EPSILON * e.t.max(1.0),
+                    "{ray:?}"
+                );
+            }
+        }
+        println!("open {open}: {} rays, {hits} hits, undecided {undecided}, certified misses where watertight hits {missed}", rays.len());
+        assert_eq!(undecided, 0, "open {open}");
+        assert_eq!(missed, 0, "open {open}");
+        assert!(hits >= 2166, "open {open}: {hits}");
+    }
+    // the ray of the finding: it crosses the top face at x = y = −0.2, where
+    // the f32 methods and Embree hit at t = 1.4029179; the correctly
+    // rounded t (the reference's, above) is within one ulp of that
+    let (i, p) = cube_faces(false);
+    let h = butterfly(&i, p, 1)
+        .intersect(&rays[2166], Method::Certified)
+        .unwrap();
+    let found = 1.402_917_9f32;
+    assert!(
+        h.t == found || h.t == found.next_up() || h.t == found.next_down(),
+        "{}",
+        h.t
+    );
+    assert_eq!((h.dg.p.x, h.dg.p.y), (-0.2, -0.2));
+}

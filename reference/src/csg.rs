@@ -12,11 +12,11 @@
 //! each of its crossings; the ray starts (at `t = 0`) inside a piece whose
 //! first crossing leaves it, and outside every piece it never crosses.
 //!
-//! Crossings are ordered by their exact `t`. Where two of them are not
-//! known to be equal or in order (a root known only by its rounding, two
-//! surds of different radicands whose `f64` roundings are equal) and the
-//! order would matter (they are of different pieces, or of one piece one
-//! way and the other), the answer is [`ReferenceError::Undecided`].
+//! Crossings are ordered by their exact `t` (rationals and surds, under any
+//! radicands, compared exactly). Where two of them are not known to be
+//! equal or in order (a `t` known only by its rounding) and the order would
+//! matter (they are of different pieces, or of one piece one way and the
+//! other), the answer is [`ReferenceError::Undecided`].
 
 use std::cmp::Ordering;
 
@@ -87,7 +87,7 @@ fn order(x: &CsgCrossing, y: &CsgCrossing) -> Option<Ordering> {
         (CsgT::Rational(a), CsgT::Rational(b)) => Some(a.cmp(b)),
         (CsgT::Surd(a), CsgT::Rational(b)) => Some(a.cmp_rational(b)),
         (CsgT::Rational(a), CsgT::Surd(b)) => Some(b.cmp_rational(a).reverse()),
-        (CsgT::Surd(a), CsgT::Surd(b)) if a.d == b.d => Some(a.sub(b).sign()),
+        (CsgT::Surd(a), CsgT::Surd(b)) => Some(a.cmp_surd(b)),
         _ => None,
     }
 }
@@ -300,6 +300,37 @@ mod tests {
                 .collect::<Vec<_>>(),
             want
         );
+    }
+
+    fn surd(a: (i64, i64), b: (i64, i64), d: (i64, i64)) -> Surd {
+        Surd {
+            a: Rational::from(a),
+            b: Rational::from(b),
+            d: Rational::from(d),
+        }
+    }
+
+    /// Surds under different radicands, compared by hand: 5 − √0.87 is
+    /// 5 − √3.48 / 2 (two spheres, one scaled, meeting a ray at one point);
+    /// 1 + √2 (2.41421…) is above √5.8284 (2.41421…, its square 5.82842…
+    /// less 2.7·10⁻⁵); 3 − √2 (1.586) is below √3 (1.732), where the parts
+    /// 3 and −√2 − √3 have opposite signs and 9 < 5 + 2√6.
+    #[test]
+    fn surds_under_different_radicands_are_ordered_exactly() {
+        let x = surd((5, 1), (-1, 1), (87, 100));
+        let y = surd((5, 1), (-1, 2), (348, 100));
+        assert_eq!(x.cmp_surd(&y), Ordering::Equal);
+        let x = surd((1, 1), (1, 1), (2, 1));
+        let y = surd((0, 1), (1, 1), (58284, 10000));
+        assert_eq!(x.cmp_surd(&y), Ordering::Greater);
+        assert_eq!(y.cmp_surd(&x), Ordering::Less);
+        let x = surd((3, 1), (-1, 1), (2, 1));
+        let y = surd((0, 1), (1, 1), (3, 1));
+        assert_eq!(x.cmp_surd(&y), Ordering::Less);
+        assert_eq!(y.cmp_surd(&x), Ordering::Greater);
+        // one radicand: the difference's sign
+        let z = surd((3, 1), (-1, 1), (2, 1));
+        assert_eq!(x.cmp_surd(&z), Ordering::Equal);
     }
 
     /// Two crossings of different pieces known only by one rounding are

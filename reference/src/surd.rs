@@ -101,6 +101,56 @@ impl Surd {
         }
     }
 
+    /// Compares with a surd of any radicand exactly: the sign of
+    /// `(a₁ − a₂) + (b₁√d₁ − b₂√d₂)`, the second part's sign from its terms'
+    /// squares, and where the two parts have opposite signs, the sign of the
+    /// difference of their squares, `(a₁ − a₂)² − b₁²d₁ − b₂²d₂ +
+    /// 2b₁b₂√(d₁d₂)`, a surd under one radicand.
+    pub fn cmp_surd(&self, o: &Surd) -> Ordering {
+        if self.d == o.d {
+            return self.sub(o).sign();
+        }
+        let a = Rational::from(&self.a - &o.a);
+        let term = |x: &Surd| {
+            let sign = if x.d.cmp0() == Ordering::Equal {
+                Ordering::Equal
+            } else {
+                x.b.cmp0()
+            };
+            (sign, Rational::from(&x.b * &x.b) * &x.d)
+        };
+        let ((s1, m1), (s2, m2)) = (term(self), term(o));
+        // the sign of w = b₁√d₁ − b₂√d₂
+        let sw = match (s1, s2.reverse()) {
+            (x, Ordering::Equal) => x,
+            (Ordering::Equal, y) => y,
+            (x, y) if x == y => x,
+            // both terms of one sign: the larger square decides
+            (x, _) => match m1.cmp(&m2) {
+                Ordering::Equal => Ordering::Equal,
+                Ordering::Greater => x,
+                Ordering::Less => x.reverse(),
+            },
+        };
+        let sa = a.cmp0();
+        match (sa, sw) {
+            (Ordering::Equal, s) | (s, Ordering::Equal) => s,
+            (x, y) if x == y => x,
+            _ => {
+                let both = Surd {
+                    a: Rational::from(&a * &a) - &m1 - &m2,
+                    b: Rational::from(&self.b * &o.b) * 2u32,
+                    d: Rational::from(&self.d * &o.d),
+                };
+                match both.sign() {
+                    Ordering::Greater => sa,
+                    Ordering::Less => sw,
+                    Ordering::Equal => Ordering::Equal,
+                }
+            }
+        }
+    }
+
     /// Compares with a rational exactly.
     pub fn cmp_rational(&self, q: &Rational) -> Ordering {
         self.add_rational(&Rational::from(-q)).sign()

@@ -310,13 +310,25 @@ pub fn intersect_triangle_iv(
         None
     };
     let above = |x: &Iv, m: &Rational| x.gt_rational(m);
-    if t.hi <= 0 || tmax.as_ref().is_some_and(|m| above(&t, m) == Some(true)) {
+    // an enclosure of t far narrower than an f32 ulp that holds 0 or tmax
+    // (a ray from a vertex that subdivision keeps exactly, or one whose
+    // tmax is the exact distance to it) is taken as that value, as the
+    // edges are above: t = 0 is out of range, t = tmax within it
+    let pinned = |x: &Iv, m: &Rational| {
+        let width = rug::Float::with_val(prec, &x.hi - &x.lo);
+        let scale = rug::Float::with_val(prec, m.to_f64().abs().max(1.0));
+        x.lo <= *m && x.hi >= *m && width <= scale >> (prec - 32)
+    };
+    let at_zero = pinned(&t, &Rational::new());
+    let at_tmax = tmax.as_ref().is_some_and(|m| pinned(&t, m));
+    let beyond = !at_tmax && tmax.as_ref().is_some_and(|m| above(&t, m) == Some(true));
+    if t.hi <= 0 || at_zero || beyond {
         return Ok(TriangleAnswer {
             t_exact: mid(&t),
             ..none(TriangleClass::OutOfRange)
         });
     }
-    let within = t.lo > 0 && tmax.as_ref().is_none_or(|m| above(&t, m) == Some(false));
+    let within = t.lo > 0 && (at_tmax || tmax.as_ref().is_none_or(|m| above(&t, m) == Some(false)));
     if !within {
         return Err(undecided());
     }
@@ -352,6 +364,24 @@ pub fn intersect_triangle_iv(
     // the f32 must be certain; the f64 (for ordering) is the midpoint's
     // where the enclosure straddles an f64 rounding (a coordinate that is 0
     // by symmetry, enclosed as ±10⁻⁷⁵)
+    // An enclosure far narrower than any f32 ulp that holds the tie between
+    // two neighbouring f32 (a coordinate that is exactly that dyadic value,
+    // as `o + t·d` is on an axis-aligned ray through a mesh's symmetric
+    // vertices) is taken as the tie, rounded to even, as an exact tie is:
+    // the same reading of an enclosure as the edge classification's above.
+    let tie = |x: &Iv| -> Option<Rounded> {
+        let (a, b) = (x.lo.to_f32(), x.hi.to_f32());
+        if !a.is_finite() || !b.is_finite() || b != a.next_up() {
+            return None;
+        }
+        let m = (f64::from(a) + f64::from(b)) / 2.0;
+        let width = rug::Float::with_val(prec, &x.hi - &x.lo);
+        let narrow = width <= rug::Float::with_val(prec, m.abs()) >> (prec - 32);
+        (x.lo <= m && x.hi >= m && narrow).then_some(Rounded {
+            f32: m as f32,
+            f64: m,
+        })
+    };
     let r = |x: &Iv| {
         x.round()
             .or_else(|| {
@@ -362,6 +392,7 @@ pub fn intersect_triangle_iv(
                     f64: m.to_f64(),
                 })
             })
+            .or_else(|| tie(x))
             .ok_or_else(undecided)
     };
     Ok(TriangleAnswer {

@@ -30,6 +30,23 @@ pub fn scene_reference(scene: &Scene, ray: &Ray) -> Result<Option<(usize, ExactH
     Ok(best)
 }
 
+/// The reference's error on ray `i`, at the directive of the shape it came
+/// from (the first primitive whose reference answer errs on the ray).
+fn reference_error(scene: &Scene, ray: &Ray, i: usize, e: &VerifyError) -> String {
+    let msg = format!("ray {i}: {e}");
+    let failing = (0..scene.primitives.len())
+        .find(|&k| shape_reference(scene.primitives[k].shape.as_ref(), ray).is_err());
+    match failing {
+        Some(k) => {
+            let name = scene.primitives[k].shape.name();
+            scene
+                .error_at(k, format!("Shape \"{name}\": {msg}"))
+                .to_string()
+        }
+        None => msg,
+    }
+}
+
 /// A reference answer as a [`Hit`]: `t`, `p`, `n`, `(u, v)` correctly rounded
 /// to `f32`; the derivatives, which the reference does not compute, are zero.
 #[must_use]
@@ -179,7 +196,8 @@ pub fn trace_rows(
                 format_row(i, hit.as_ref().map(|(_, h)| (h, h.dg.prim)))
             }
             Backend::Reference => {
-                let hit = scene_reference(scene, r).map_err(|e| format!("ray {i}: {e}"))?;
+                let hit =
+                    scene_reference(scene, r).map_err(|e| reference_error(scene, r, i, &e))?;
                 format_row(i, hit.as_ref().map(|(_, e)| (&e.hit, e.hit.dg.prim)))
             }
             Backend::Embree(_) => match embree.map(|e| e.intersect(r)) {

@@ -527,6 +527,16 @@ impl Csg {
     }
 }
 
+impl Csg {
+    /// The first crossing of the result in `(0, tmax]` by `method`.
+    fn first_crossing(&self, ray: &Ray, method: Method) -> Option<Hit> {
+        self.crossings(ray, method)
+            .into_iter()
+            .map(|c| c.hit)
+            .find(|h| h.t > 0.0 && h.t <= ray.tmax)
+    }
+}
+
 /// The triangles of `data` whose box the line of `ray` meets (`t` from 0
 /// on, whatever its `tmax`), by `tree` (built over the triangles' boxes on
 /// first use): every triangle the ray can cross, in no order. The tree's
@@ -710,17 +720,19 @@ impl Shape for Csg {
     }
 
     /// The first crossing of the result in `(0, tmax]`; for the certified
-    /// method, the exact one (every crossing answered by the reference).
+    /// method, the exact one (every crossing answered by the reference), or
+    /// where the reference cannot decide, the watertight one (an undecided
+    /// ray is never made a miss).
     fn intersect(&self, ray: &Ray, method: Method) -> Option<Hit> {
         #[cfg(feature = "reference")]
         if method == Method::Certified {
             crate::shapes::note_certified_escalation();
-            return self.exact_hit(ray).ok().flatten().map(|(_, h)| h);
+            return match self.exact_hit(ray) {
+                Ok(h) => h.map(|(_, h)| h),
+                Err(_) => self.first_crossing(ray, Method::Watertight),
+            };
         }
-        self.crossings(ray, method)
-            .into_iter()
-            .map(|c| c.hit)
-            .find(|h| h.t > 0.0 && h.t <= ray.tmax)
+        self.first_crossing(ray, method)
     }
 
     fn intersect_p(&self, ray: &Ray, method: Method) -> bool {

@@ -40,6 +40,7 @@ use super::exact::ExactMesh;
 use crate::accel::{BuildItem, WideBvh8};
 use crate::geometry::{Bounds3, Ray};
 use crate::interaction::Hit;
+use crate::method::Method;
 use crate::numeric::{f32_up, Ball, Mag, Real};
 use crate::shapes::mesh::reference::{mesh_reference_among, ExactVertices};
 use crate::shapes::{MeshData, Triangle};
@@ -257,7 +258,9 @@ pub(crate) fn intersect(exact: &Arc<ExactMesh>, ray: &Ray) -> Option<Hit> {
 /// The exact mesh's answer from the reference, for a ray the bounds could
 /// not decide.
 /// Only the triangles whose boxes (which hold the exact triangles) the
-/// ray meets are asked.
+/// ray meets are asked. Where the reference cannot decide either, the
+/// watertight answer on the refined mesh (as the quadrics' certified path
+/// gives the `f64` one): an undecided ray is never made a miss.
 fn escalate(s: &ExactSearch, ray: &Ray) -> Option<Hit> {
     crate::shapes::note_certified_escalation();
     let mut among = Vec::new();
@@ -265,10 +268,10 @@ fn escalate(s: &ExactSearch, ray: &Ray) -> Option<Hit> {
         among.push(k);
         Some(tmax)
     });
-    mesh_reference_among(&s.exact.data, Some(&s.exact.world), ray, among)
-        .ok()
-        .flatten()
-        .map(|e| e.hit)
+    match mesh_reference_among(&s.exact.data, Some(&s.exact.world), ray, among) {
+        Ok(e) => e.map(|e| e.hit),
+        Err(_) => crate::shapes::mesh::intersect_all(&s.exact.data, ray, Method::Watertight),
+    }
 }
 
 /// What the bounds decided for a ray.
