@@ -83,8 +83,8 @@ pub use quadric::{
 pub use rug;
 pub use subdiv::{
     butterfly_levels, butterfly_levels_iv, catmull_clark_levels, catmull_clark_limit, cos_turn,
-    loop_levels, loop_levels_original, loop_limit, loop_limit_original, CatmullClarkQuery,
-    ExactLevel, ExactPolyLevel, IvLevel, LoopMesh, LoopQuery, Num, IV_PREC,
+    cosines_enclosed, loop_levels, loop_levels_original, loop_limit, loop_limit_original,
+    CatmullClarkQuery, ExactLevel, ExactPolyLevel, IvLevel, LoopMesh, LoopQuery, Num, IV_PREC,
 };
 pub use surd::Surd;
 pub use transform::Affine;

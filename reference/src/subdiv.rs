@@ -137,10 +137,22 @@ fn n_add<N: Num>(a: &mut PN<N>, b: &PN<N>, w: &N) {
     }
 }
 
+thread_local! {
+    static COSINES: std::cell::Cell<u64> = const { std::cell::Cell::new(0) };
+}
+
+/// How many cosines [`cos_turn`] has enclosed on this thread: the work of
+/// the interval subdivision's weights, for the tests.
+#[must_use]
+pub fn cosines_enclosed() -> u64 {
+    COSINES.with(std::cell::Cell::get)
+}
+
 /// `cos(2π j/k)` enclosed: exact where it is rational (at multiples of a
 /// quarter turn), else from MPFR's cosine rounded down and up at the ends of
 /// the enclosure of the angle, reduced to `(0, π)`, where cosine decreases.
 pub fn cos_turn(j: i64, k: i64) -> Iv {
+    COSINES.with(|c| c.set(c.get() + 1));
     let (j, k) = (j.rem_euclid(k), k);
     // the angle 2πm/k with m in 0..=k/2 (cos(2π − x) = cos x)
     let m = j.min(k - j);
@@ -773,9 +785,20 @@ fn butterfly_step<N: Num>(
             .copied()
             .find(|&z| z != not)
     };
+    // each valence's weights once a step: a vertex of valence k asks for its
+    // k weights (each with two cosines, for the intervals) at each of its k
+    // edges, which made a valence-1000 vertex cost 10⁶ cosines
+    let memo: std::cell::RefCell<BTreeMap<usize, Option<std::rc::Rc<Vec<N>>>>> =
+        std::cell::RefCell::new(BTreeMap::new());
+    let weights_of = |k: usize| {
+        memo.borrow_mut()
+            .entry(k)
+            .or_insert_with(|| weights(k).map(std::rc::Rc::new))
+            .clone()
+    };
     let from_vertex = |v: u32, other: u32| -> Result<PN<N>, ReferenceError> {
         let ring = ring_from(v, other);
-        let ws = weights(ring.len()).ok_or_else(|| {
+        let ws = weights_of(ring.len()).ok_or_else(|| {
             ReferenceError::Degenerate(format!(
                 "valence {} has irrational butterfly weights",
                 ring.len()
@@ -851,6 +874,42 @@ mod iv_tests {
 
     fn contains(iv: &Iv, x: &Rational) -> bool {
         iv.lo <= *x && *x <= iv.hi
+    }
+
+    /// The butterfly's interval weights of a valence are enclosed once a
+    /// step, not once an edge.
+    #[test]
+    fn a_valences_weights_are_enclosed_once_a_step() {
+        // a bipyramid over a 200-gon: two poles of valence 200, whose every
+        // edge takes the pole's 200 weights, two cosines each
+        let n = 200u32;
+        let mut p = vec![[0.0, 0.0, 1.0], [0.0, 0.0, -1.0]];
+        let mut faces = Vec::new();
+        for k in 0..n {
+            let a = std::f32::consts::TAU * k as f32 / n as f32;
+            p.push([a.cos(), a.sin(), 0.0]);
+            let (x, y) = (2 + k, 2 + (k + 1) % n);
+            faces.push([0, x, y]);
+            faces.push([1, y, x]);
+        }
+        let identity = [
+            1., 0., 0., 0., 0., 1., 0., 0., 0., 0., 1., 0., 0., 0., 0., 1.,
+        ];
+        let q = LoopQuery {
+            faces,
+            p,
+            levels: 1,
+            pbrt_boundary: false,
+            object_to_world: identity,
+        };
+        let before = cosines_enclosed();
+        let levels = butterfly_levels_iv(&q, 1.0 / 16.0).unwrap();
+        let used = cosines_enclosed() - before;
+        assert_eq!(levels.len(), 2);
+        // valence 200's weights once (400 cosines, both poles), and the
+        // equator's valence-4 vertices none (their weights are rational);
+        // 160,000 when each of the poles' 400 edges enclosed them again
+        assert!(used <= 2 * u64::from(n) + 16, "{used} cosines");
     }
 
     /// The enclosures hold what they must: cos(2π/5) = (√5 − 1)/4, exact

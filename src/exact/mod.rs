@@ -5,6 +5,8 @@
 //! [`crate::shapes::refined::subdiv::certified`]), and what the verification
 //! judges by.
 
+mod tree;
+
 use std::fmt;
 use std::sync::Arc;
 
@@ -259,12 +261,17 @@ pub fn mesh_reference_f32(
 /// [`mesh_reference`] with the vertices `exact` in place of the mesh's own
 /// `f32` ones where given (an exactly refined mesh: within a few `f32` ulps
 /// of them, so the box filter keeps a margin of 10⁻⁵ of their size).
+/// The triangles asked are those the reference's own box tree
+/// ([`tree`]) says the ray may meet.
 pub(crate) fn mesh_reference_exact(
     data: &Arc<MeshData>,
     exact: Option<&ExactVertices>,
     ray: &Ray,
 ) -> Result<Option<ExactHit>, VerifyError> {
-    mesh_reference_among(data, exact, ray, 0..data.tris.len()).map_err(VerifyError::Reference)
+    // the margin of mesh_reference_among's own box filter
+    let rel = if exact.is_some() { 1e-5 } else { 1e-9 };
+    let among = tree::triangles_on(data, rel, ray);
+    mesh_reference_among(data, exact, ray, among).map_err(VerifyError::Reference)
 }
 
 /// The reference's question for a NURBS surface: its stored `f32` numbers.
