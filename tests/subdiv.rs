@@ -937,3 +937,39 @@ fn butterfly_rays_along_shared_edges_are_decided() {
     );
     assert_eq!((h.dg.p.x, h.dg.p.y), (-0.2, -0.2));
 }
+
+/// Degenerate control faces (vertices on one line, decided exactly at
+/// every scale) are a note at the directive: one face of two, and every
+/// face (the surface then shows nothing), for Loop, the butterfly and
+/// Catmull–Clark; a face of 10⁻³⁰ that is not degenerate is no note
+/// (its area underflows `f32`).
+#[test]
+fn degenerate_control_faces_are_noted() {
+    let notes = |shape: &str| {
+        let scene =
+            parse_source(&format!("WorldBegin\n{shape}\n"), "t.pbrt", Path::new(".")).unwrap();
+        scene.notes.lines(&scene.files).join("\n")
+    };
+    let line = "\"point P\" [0 0 0 1 0 0 2 0 0]";
+    for scheme in ["", "\"string scheme\" \"butterfly\""] {
+        let all = notes(&format!(
+            "Shape \"loopsubdiv\" {scheme} \"integer levels\" 1 \"integer indices\" [0 1 2] {line}"
+        ));
+        assert!(
+            all.contains("every control face of Shape \"loopsubdiv\" is degenerate")
+                && all.contains("t.pbrt:2:1"),
+            "{all}"
+        );
+    }
+    let one = notes("Shape \"loopsubdiv\" \"integer levels\" 1 \"integer indices\" [0 1 2 0 2 3] \"point P\" [0 0 0 1 0 0 1 1 0 2 2 0]");
+    assert!(one.contains("1 degenerate (zero-area: vertices on one line) control face(s) of Shape \"loopsubdiv\", the first is face 1"), "{one}");
+    let quad = notes("Shape \"catmullclark\" \"integer levels\" 1 \"integer nverts\" [4] \"integer indices\" [0 1 2 3] \"point P\" [0 0 0 1 0 0 2 0 0 3 0 0]");
+    assert!(
+        quad.contains("every control face of Shape \"catmullclark\" is degenerate"),
+        "{quad}"
+    );
+    let tiny = notes("Shape \"loopsubdiv\" \"integer levels\" 1 \"integer indices\" [0 1 2] \"point P\" [0 0 0 1e-30 0 0 0 1e-30 0]");
+    assert!(!tiny.contains("degenerate"), "{tiny}");
+    let square = notes("Shape \"catmullclark\" \"integer levels\" 1 \"integer nverts\" [4] \"integer indices\" [0 1 2 3] \"point P\" [0 0 0 1 0 0 1 1 0 0 1 0]");
+    assert!(!square.contains("degenerate"), "{square}");
+}

@@ -412,6 +412,9 @@ impl CatmullClark {
             super::check_size("catmullclark", Self::triangles_at(&s.control, cap), cap)
                 .map_err(|e| site.error(e))?;
         }
+        let degenerate =
+            super::degenerate_faces(s.control.faces.iter().map(Vec::as_slice), &s.control.p);
+        super::note_degenerate(site, "catmullclark", &degenerate, s.control.faces.len());
         s.lod = lod;
         Ok(Arc::new(s))
     }

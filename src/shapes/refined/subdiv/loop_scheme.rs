@@ -246,6 +246,8 @@ impl LoopSubdiv {
             super::check_size("loopsubdiv", Self::triangles_at(s.faces.len(), cap), cap)
                 .map_err(|e| site.error(e))?;
         }
+        let degenerate = super::degenerate_faces(s.faces.iter().map(|f| &f[..]), &s.p);
+        super::note_degenerate(site, "loopsubdiv", &degenerate, s.faces.len());
         let mut s = s.with_scheme(scheme);
         s.lod = lod;
         if let Some(first) = unused.first() {

@@ -240,3 +240,49 @@ pub(crate) fn level_param(
     let l = u32::try_from(l).map_err(|_| err(name, format!("\"{name}\" is {l}")))?;
     Ok((l, LevelOfDetail::fixed()))
 }
+
+/// The control faces whose vertices all lie on one line, decided exactly
+/// (`numeric::expansion::collinear` over the fan from each face's first
+/// vertex): faces of zero area, at every scale. A face the subdivision
+/// smooths into its neighbours may still give area to the surface there;
+/// a surface all of whose faces are degenerate lies on lines and shows
+/// nothing.
+pub(crate) fn degenerate_faces<'a>(
+    faces: impl IntoIterator<Item = &'a [u32]>,
+    p: &[glam::Vec3],
+) -> Vec<usize> {
+    let at = |i: u32| p.get(i as usize).copied().unwrap_or(glam::Vec3::ZERO);
+    faces
+        .into_iter()
+        .enumerate()
+        .filter(|(_, f)| {
+            f.windows(2)
+                .skip(1)
+                .all(|w| crate::numeric::expansion::collinear(at(f[0]), at(w[0]), at(w[1])))
+        })
+        .map(|(k, _)| k)
+        .collect()
+}
+
+/// The note for a subdivision surface's degenerate control faces, if any.
+pub(crate) fn note_degenerate(
+    site: &mut crate::shapes::ShapeSite,
+    shape: &str,
+    degenerate: &[usize],
+    faces: usize,
+) {
+    let Some(first) = degenerate.first() else {
+        return;
+    };
+    let what = if degenerate.len() == faces {
+        format!(
+            "every control face of Shape \"{shape}\" is degenerate (zero-area: its vertices lie on one line), so the surface has no area and shows nothing"
+        )
+    } else {
+        format!(
+            "{} degenerate (zero-area: vertices on one line) control face(s) of Shape \"{shape}\", the first is face {first}",
+            degenerate.len()
+        )
+    };
+    site.ignore(what, site.loc);
+}
