@@ -973,3 +973,44 @@ fn degenerate_control_faces_are_noted() {
     let square = notes("Shape \"catmullclark\" \"integer levels\" 1 \"integer nverts\" [4] \"integer indices\" [0 1 2 3] \"point P\" [0 0 0 1 0 0 1 1 0 0 1 0]");
     assert!(!square.contains("degenerate"), "{square}");
 }
+
+/// A butterfly tension whose stencils take the surface past `f32`'s range
+/// is an error at the parameter, in words (the refinement printed Rust's
+/// `Vec3(NaN, …)` and `Bounds3 { … }`), on a torus whose every vertex has
+/// valence 6 (where the tension is used).
+#[test]
+fn a_tension_past_f32s_range_is_an_error_in_words() {
+    let (n, m) = (6, 6);
+    let mut p = String::new();
+    let mut idx = String::new();
+    for i in 0..n {
+        for j in 0..m {
+            let (u, v) = (
+                std::f32::consts::TAU * i as f32 / n as f32,
+                std::f32::consts::TAU * j as f32 / m as f32,
+            );
+            p += &format!(
+                "{} {} {} ",
+                (2.0 + v.cos()) * u.cos(),
+                (2.0 + v.cos()) * u.sin(),
+                v.sin()
+            );
+            let id = |a: usize, b: usize| (a % n) * m + b % m;
+            let (a, b, c, d) = (id(i, j), id(i + 1, j), id(i + 1, j + 1), id(i, j + 1));
+            idx += &format!("{a} {b} {c} {a} {c} {d} ");
+        }
+    }
+    let src = |w: &str| {
+        format!("WorldBegin\nShape \"loopsubdiv\" \"string scheme\" \"butterfly\" \"float tension\" {w} \"integer levels\" 1 \"point P\" [{p}] \"integer indices\" [{idx}]\n")
+    };
+    let e = error_of(&src("3e38"));
+    assert!(
+        e.starts_with(
+            "t.pbrt:2:48: Shape \"loopsubdiv\": \"tension\" 3e38 makes the butterfly's stencils"
+        ),
+        "{e}"
+    );
+    assert!(!e.contains("Vec3") && !e.contains("Bounds3"), "{e}");
+    let scene = parse_source(&src("1e6"), "t.pbrt", Path::new(".")).unwrap();
+    assert!(scene.primitives[0].shape.refine().is_ok());
+}

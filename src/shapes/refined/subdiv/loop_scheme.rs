@@ -246,10 +246,21 @@ impl LoopSubdiv {
             super::check_size("loopsubdiv", Self::triangles_at(s.faces.len(), cap), cap)
                 .map_err(|e| site.error(e))?;
         }
-        let degenerate = super::degenerate_faces(s.faces.iter().map(|f| &f[..]), &s.p);
-        super::note_degenerate(site, "loopsubdiv", &degenerate, s.faces.len());
         let mut s = s.with_scheme(scheme);
         s.lod = lod;
+        // the butterfly's box grows with the tension (its stencils' weights
+        // reach 4|w|): past f32's range, no refined vertex could be held
+        let b = MeshShape::object_bound(&s);
+        if let Scheme::Butterfly { tension } = scheme {
+            if !(b.min.is_finite() && b.max.is_finite()) {
+                return Err(err(
+                    "tension",
+                    format!("\"tension\" {tension:e} makes the butterfly's stencils (weights up to 4|w|) take the surface past the range of f32"),
+                ));
+            }
+        }
+        let degenerate = super::degenerate_faces(s.faces.iter().map(|f| &f[..]), &s.p);
+        super::note_degenerate(site, "loopsubdiv", &degenerate, s.faces.len());
         if let Some(first) = unused.first() {
             let what = format!(
                 "{} vertices of Shape \"loopsubdiv\" that no face uses (left out of the surface), the first is {first}",
@@ -385,8 +396,8 @@ impl LoopSubdiv {
                     return Err(ShapeError::Refinement {
                         shape: "loopsubdiv",
                         reason: format!(
-                            "refined vertex {k} at {:?} is outside the bound {b:?}",
-                            p[k]
+                            "refined vertex {k} at ({}, {}, {}) is outside the surface's box, ({}, {}, {}) to ({}, {}, {})",
+                            p[k].x, p[k].y, p[k].z, b.min.x, b.min.y, b.min.z, b.max.x, b.max.y, b.max.z
                         ),
                     });
                 }
