@@ -1,20 +1,16 @@
 //! The `ulpray` command line: render a scene, or trace rays from a CSV file.
 
-use std::io::Write;
 use std::path::{Path, PathBuf};
 use std::process::ExitCode;
-use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering};
-use std::sync::Arc;
-use std::time::{Duration, Instant};
 
 use clap::{Parser, Subcommand};
-use indicatif::{ProgressBar, ProgressStyle};
 
-use ulpray::backend::{Backend, EmbreeFlavor};
-use ulpray::render::{self, Adaptive, EdgeKey, Mode, Options};
-use ulpray::scene::{self, Scene};
+use ulpray::backend::Backend;
+use ulpray::render::{self, Adaptive, EdgeKey};
+use ulpray::scene::Scene;
 use ulpray::shard::{DiffTally, Shard};
 use ulpray::trace;
+use ulpray::verify::command::{self, RenderMode};
 use ulpray::verify::output::{self, DEFAULT_MAX_REPORT_RAYS};
 use ulpray::Method;
 
@@ -95,7 +91,7 @@ struct RenderArgs {
     #[arg(long, default_value = "qform")]
     method: Backend,
     /// Resolution as WIDTHxHEIGHT, overriding the scene's Film.
-    #[arg(long, value_parser = parse_resolution)]
+    #[arg(long, value_parser = command::parse_resolution)]
     res: Option<(u32, u32)>,
     /// Skip the error-and-time table of the scene's shapes.
     #[arg(long)]
@@ -136,10 +132,10 @@ struct DiffArgs {
     #[arg(long)]
     rays: Option<PathBuf>,
     /// Camera-ray resolution as WIDTHxHEIGHT.
-    #[arg(long, value_parser = parse_resolution, default_value = "64x64")]
+    #[arg(long, value_parser = command::parse_resolution, default_value = "64x64")]
     res: (u32, u32),
     /// A t further than this many f32 ulps from the exact t counts as a disagreement.
-    #[arg(long, default_value_t = 4.0, value_parser = parse_ulps)]
+    #[arg(long, default_value_t = 4.0, value_parser = command::parse_ulps)]
     ulps: f64,
     /// Where to write the rays on which anything disagrees (a RAYS.csv).
     #[arg(short, long)]
@@ -227,44 +223,6 @@ enum MergeWhat {
     Report,
 }
 
-/// `--mode` of render: an output mode, or the error image.
-#[derive(Clone, Copy, Debug, PartialEq)]
-enum RenderMode {
-    Aov(Mode),
-    Error,
-}
-
-impl std::str::FromStr for RenderMode {
-    type Err = String;
-    fn from_str(s: &str) -> Result<Self, Self::Err> {
-        if s == "error" {
-            return Ok(RenderMode::Error);
-        }
-        s.parse::<Mode>()
-            .map(RenderMode::Aov)
-            .map_err(|e| format!("{e}, or error"))
-    }
-}
-
-fn parse_ulps(s: &str) -> Result<f64, String> {
-    match s.parse::<f64>() {
-        Ok(u) if u >= 0.0 && u.is_finite() => Ok(u),
-        _ => Err(format!("'{s}' is not a finite number of ulps, 0 or more")),
-    }
-}
-
-fn parse_resolution(s: &str) -> Result<(u32, u32), String> {
-    let (w, h) = s
-        .split_once('x')
-        .ok_or_else(|| format!("'{s}' is not WIDTHxHEIGHT"))?;
-    let w: u32 = w.parse().map_err(|_| format!("bad width in '{s}'"))?;
-    let h: u32 = h.parse().map_err(|_| format!("bad height in '{s}'"))?;
-    if w == 0 || h == 0 || w > 65536 || h > 65536 {
-        return Err(format!("resolution '{s}' is out of range"));
-    }
-    Ok((w, h))
-}
-
 fn main() -> ExitCode {
     // SAFETY: restores SIGPIPE's default action (Rust ignores it) before
     // any thread starts: a reader that closes the pipe (`ulpray trace … |
@@ -288,7 +246,7 @@ fn main() -> ExitCode {
     let result = match cli.command {
         Command::Render(a) => run_render(a),
         Command::Trace(a) => run_trace(&a),
-        Command::Report(a) => run_report(&a),
+        Command::Report(a) => run_report(a),
         Command::Diff(a) => run_diff(&a),
         Command::Merge(a) => run_merge(&a),
         Command::Methods => {
@@ -313,33 +271,20 @@ fn main() -> ExitCode {
     }
 }
 
-fn load(path: Option<&Path>) -> Result<(Scene, f64), String> {
-    let t = Instant::now();
-    let scene = match path {
-        Some(p) => scene::parse_file(p),
-        None => scene::default_scene(),
-    }
-    .map_err(|e| e.to_string())?;
-    for line in scene.notes.lines(&scene.files) {
-        eprintln!("{line}");
-    }
-    Ok((scene, t.elapsed().as_secs_f64()))
-}
+/// Results onto standard output, notes onto standard error.
+const SAY: command::Say<'static> = command::Say {
+    out: &|s| print!("{s}"),
+    note: &|n| eprintln!("{n}"),
+};
 
-/// The scene's method notes on stderr; not the meshes' watertight under the
-/// default q-form, which the README documents as what the default means.
-fn note_method(scene: &Scene, method: Method) {
-    use ulpray::scene::MethodNote;
-    for n in scene.method_notes(method) {
-        if n != MethodNote::Meshes(Method::QForm) {
-            eprintln!("note: {n}");
-        }
-    }
+/// The scene (the built-in one without a path), its notes on stderr.
+fn load(path: Option<&Path>) -> Result<(Scene, f64), String> {
+    command::load(path, SAY.note)
 }
 
 fn run_render(args: RenderArgs) -> Result<(), String> {
     let RenderArgs {
-        scene: path,
+        scene,
         output,
         mode,
         spp,
@@ -352,169 +297,22 @@ fn run_render(args: RenderArgs) -> Result<(), String> {
         no_table,
         max_pixels,
     } = args;
-    let path = path.as_deref();
-    let adaptive = adaptive.then_some(Adaptive {
-        base: base_spp,
-        by: adaptive_by,
-    });
-    let spp = render::samples_per_pixel(spp, adaptive, mode == RenderMode::Error)?;
-    if let Some((w, h)) = res {
-        render::check_pixels(w, h, max_pixels)?;
-    }
-    let (scene, load_s) = load(path)?;
-    {
-        let (w, h) = res.unwrap_or((scene.film.xres, scene.film.yres));
-        render::check_pixels(w, h, max_pixels)?;
-    }
-    let out = output.unwrap_or_else(|| render::default_output(path, &scene));
-    for p in std::iter::once(&out).chain(samples_map.as_ref()) {
-        render::check_writable(p)?;
-    }
-    let f32_method = match method {
-        Backend::F32(m) => {
-            note_method(&scene, m);
-            m
-        }
-        Backend::Reference | Backend::Embree(_) if mode == RenderMode::Error => {
-            return Err(
-                "--mode error compares an f32 method with the reference; pick an f32 --method"
-                    .into(),
-            )
-        }
-        Backend::Reference | Backend::Embree(_) => Method::QForm,
-    };
-    let mode = match mode {
-        RenderMode::Aov(m) => m,
-        RenderMode::Error => return run_error_image(&scene, f32_method, res, &out),
-    };
-    let opts = Options {
+    let job = command::RenderJob {
+        scene,
+        output,
         mode,
         spp,
-        method: f32_method,
-        resolution: res,
-        adaptive,
+        adaptive: adaptive.then_some(Adaptive {
+            base: base_spp,
+            by: adaptive_by,
+        }),
+        samples_map,
+        method,
+        res,
+        table: !no_table,
+        max_pixels,
     };
-    let (w, h) = res.unwrap_or((scene.film.xres, scene.film.yres));
-    let film = ulpray::scene::FilmDesc {
-        xres: w,
-        yres: h,
-        ..scene.film.clone()
-    };
-    scene
-        .level_notes(&film)
-        .iter()
-        .for_each(|n| eprintln!("{n}"));
-    let rows = AtomicUsize::new(0);
-    let t = Instant::now();
-    let embree = match method {
-        Backend::Embree(flavor) => Some(embree_scene(&scene, flavor)?),
-        _ => None,
-    };
-    let passes = if adaptive.is_some() { 2 } else { 1 };
-    let (image, stats, undecided) = with_progress(passes * h as u64, &rows, || {
-        ulpray::verify::render_by(&scene, method, embree.as_ref(), &opts, Some(&rows))
-    });
-    let render_s = t.elapsed().as_secs_f64();
-    scene.check_refinements()?;
-    render::write_png(&image, mode == Mode::Shaded, &out)
-        .map_err(|e| format!("cannot write '{}': {e}", out.display()))?;
-    println!("wrote {}", out.display());
-    if let Some(map) = &samples_map {
-        render::write_png(&render::samples_image(&image, &stats, spp), false, map)
-            .map_err(|e| format!("cannot write '{}': {e}", map.display()))?;
-        println!("wrote {} (samples per pixel, white: {spp})", map.display());
-    }
-    println!(
-        "scene: {}",
-        path.map_or("<built-in default scene>".to_string(), |p| p
-            .display()
-            .to_string())
-    );
-    println!("resolution: {w}x{h}, {spp} spp, mode {mode}, method {method}");
-    print!("{}", stats.summary(&scene, spp, adaptive));
-    println!(
-        "time: {:.3} s load + BVH ({} nodes), {:.3} s render",
-        load_s,
-        scene.bvh().node_count(),
-        render_s
-    );
-    if undecided > 0 {
-        println!("rays the reference left undecided (counted as misses): {undecided}");
-    }
-    if let Some(t) = (!no_table).then(|| output::scene_table(&scene)).flatten() {
-        print!("{t}");
-    }
-    if let Some(n) = embree.as_ref().map(|e| e.refused()).filter(|&n| n > 0) {
-        return Err(format!(
-            "Embree refused {n} rays outside its range (±{:e}); they were answered as misses, so the image is not Embree's",
-            ulpray::embree::FLT_LARGE
-        ));
-    }
-    Ok(())
-}
-
-fn run_error_image(
-    scene: &Scene,
-    method: Method,
-    res: Option<(u32, u32)>,
-    out: &Path,
-) -> Result<(), String> {
-    let (w, h) = res.unwrap_or((scene.film.xres, scene.film.yres));
-    let t = Instant::now();
-    let done = AtomicUsize::new(0);
-    let (image, stats) = with_progress(1, &done, || {
-        ulpray::verify::error_image::error_image(scene, method, w, h)
-    });
-    render::write_png(&image, false, out)
-        .map_err(|e| format!("cannot write '{}': {e}", out.display()))?;
-    println!("wrote {}", out.display());
-    println!(
-        "error image of method {method} against the reference, {w}x{h}, one ray per pixel centre"
-    );
-    println!(
-        "pixels compared {}, classification differs {} (magenta), undecided {} (grey); t error max {:.3e} ulps, mean log10(1+ulps) {:.3}",
-        stats.compared, stats.differ, stats.undecided, stats.max_ulps, stats.mean_log_ulps
-    );
-    println!("legend (bottom strip): 10^0 ulps at the left to 10^6 at the right, a white tick per decade; black: exact");
-    println!("time: {:.1} s", t.elapsed().as_secs_f64());
-    Ok(())
-}
-
-/// Runs `work`, showing a progress bar on stderr if it takes over a second.
-fn with_progress<T>(total: u64, done: &AtomicUsize, work: impl FnOnce() -> T) -> T {
-    let finished = Arc::new(AtomicBool::new(false));
-    std::thread::scope(|s| {
-        let f = finished.clone();
-        s.spawn(move || {
-            let start = Instant::now();
-            while start.elapsed() < Duration::from_secs(1) {
-                if f.load(Ordering::Relaxed) {
-                    return;
-                }
-                std::thread::sleep(Duration::from_millis(20));
-            }
-            let bar = ProgressBar::new(total);
-            if let Ok(style) = ProgressStyle::with_template("{bar:40} {pos}/{len} rows, {eta} left")
-            {
-                bar.set_style(style);
-            }
-            while !f.load(Ordering::Relaxed) {
-                bar.set_position(done.load(Ordering::Relaxed) as u64);
-                std::thread::sleep(Duration::from_millis(100));
-            }
-            bar.finish_and_clear();
-        });
-        // set on the way out, a panic in `work` included: the bar's thread
-        // then ends and the scope returns, so the process never hangs
-        struct Done(Arc<AtomicBool>);
-        impl Drop for Done {
-            fn drop(&mut self) {
-                self.0.store(true, Ordering::Relaxed);
-            }
-        }
-        let _done = Done(finished.clone());
-        work()
-    })
+    command::render_job(&job, &SAY)
 }
 
 fn run_trace(args: &TraceArgs) -> Result<(), String> {
@@ -528,13 +326,13 @@ fn run_trace(args: &TraceArgs) -> Result<(), String> {
     let (method, output, shard) = (*method, output.as_deref(), shard.unwrap_or(Shard::ALL));
     let (scene, _) = load(Some(path))?;
     if let Backend::F32(m) = method {
-        note_method(&scene, m);
+        command::note_method(&scene, m, SAY.note);
     }
     let numbered = trace::read_rays_file(rays)?;
     let (lines, rays_in): (Vec<usize>, Vec<ulpray::Ray>) = numbered.into_iter().unzip();
     let range = shard.range(rays_in.len());
     let embree = match method {
-        Backend::Embree(flavor) => Some(embree_scene(&scene, flavor)?),
+        Backend::Embree(flavor) => Some(command::embree_scene(&scene, flavor, SAY.note)?),
         _ => None,
     };
     // a shape that cannot be refined is named at its directive, rather than
@@ -550,7 +348,7 @@ fn run_trace(args: &TraceArgs) -> Result<(), String> {
     }
     let refused = rows.refused.len();
     scene.check_refinements()?;
-    write_output(output, &rows.output(shard, &range, &rays_in))?;
+    command::write_output(output, &rows.output(shard, &range, &rays_in))?;
     if refused > 0 {
         return Err(format!(
             "Embree refused {refused} of {} rays (outside its range of ±{:e}{}); their rows have an empty hit field, every other row is Embree's answer",
@@ -588,28 +386,13 @@ fn run_merge(args: &MergeArgs) -> Result<(), String> {
             DiffTally::merge(&ulpray::shard::parse_parts(&parts, DiffTally::from_csv)?)?.table()
         }
     };
-    write_output(output, &out)
-}
-
-/// `text` into the file `output`, or onto standard output.
-fn write_output(output: Option<&Path>, text: &str) -> Result<(), String> {
-    match output {
-        Some(p) => {
-            std::fs::write(p, text).map_err(|e| format!("cannot write '{}': {e}", p.display()))
-        }
-        None => {
-            let mut so = std::io::stdout().lock();
-            so.write_all(text.as_bytes())
-                .and_then(|()| so.flush())
-                .map_err(|e| format!("cannot write to standard output: {e}"))
-        }
-    }
+    command::write_output(output, &out)
 }
 
 /// How many refused rays are named one by one before only the count is given.
 const REFUSED_SHOWN: usize = 10;
 
-fn run_report(args: &ReportArgs) -> Result<(), String> {
+fn run_report(args: ReportArgs) -> Result<(), String> {
     let ReportArgs {
         rays,
         max_rays,
@@ -622,65 +405,19 @@ fn run_report(args: &ReportArgs) -> Result<(), String> {
         shard,
         samples,
     } = args;
-    output::check_report_rays(*rays, *max_rays)?;
-    let (rays, seed, docs) = (*rays as usize, *seed, *docs);
-    let (export, shard, samples) = (
-        export.as_deref(),
-        shard.unwrap_or(Shard::ALL),
-        samples.as_deref(),
-    );
-    use ulpray::verify::report::{run, Config};
-    output::check_report_outputs(out, docs, export, samples, shard.is_all())?;
-    let mut config = Config {
+    let job = command::ReportJob {
         rays,
+        max_rays,
         seed,
+        out,
+        families,
+        docs,
+        data,
+        export,
         shard,
-        ..Config::default()
+        samples,
     };
-    if let Some(f) = output::families(families)? {
-        config.families = f;
-    }
-    let total = (config.families.len() * config.kinds.len()) as u64;
-    let done = AtomicUsize::new(0);
-    let t = Instant::now();
-    let report = with_progress(total, &done, || {
-        run(&config, &|d, _| {
-            done.store(d, Ordering::Relaxed);
-        })
-    });
-    if let Some(p) = samples {
-        std::fs::write(p, report.samples_text())
-            .map_err(|e| format!("cannot write '{}': {e}", p.display()))?;
-        println!("wrote the samples of shard {shard} to {}", p.display());
-    }
-    if !shard.is_all() {
-        return Ok(());
-    }
-    let (md, plots) = output::write_report(&report, out)?;
-    print!("{}", report.short_table());
-    println!(
-        "wrote {} and {plots} plots in {:.1} s",
-        md.display(),
-        t.elapsed().as_secs_f64()
-    );
-    if docs {
-        println!("{}", output::write_docs(&report, out, data, rays, seed)?);
-    }
-    if let Some(dir) = export {
-        let files = output::export_cases(&config, dir)?;
-        println!("exported {files} files into {}", dir.display());
-    }
-    Ok(())
-}
-
-/// The scene given to Embree; shapes it cannot represent are listed on stderr.
-fn embree_scene(
-    scene: &Scene,
-    flavor: EmbreeFlavor,
-) -> Result<ulpray::embree::EmbreeScene<'_>, String> {
-    let e = flavor.scene(scene)?;
-    e.unsupported_notes().for_each(|n| eprintln!("{n}"));
-    Ok(e)
+    command::report_job(&job, &SAY)
 }
 
 fn run_diff(args: &DiffArgs) -> Result<(), String> {

@@ -10,9 +10,10 @@
 use std::collections::HashMap;
 use std::sync::{Arc, RwLock, Weak};
 
-use glam::{DVec3, Vec3};
+use glam::Vec3;
 
 use crate::geometry::Ray;
+use crate::shapes::mesh::reference::segment_may_meet_box;
 use crate::shapes::MeshData;
 
 /// Meshes with at most this many triangles are not given a tree: each
@@ -112,13 +113,12 @@ impl BoxTree {
     /// Every triangle whose widened box the ray's segment `[0, tmax]` may
     /// meet, in no order.
     pub(crate) fn triangles_on(&self, ray: &Ray) -> Vec<usize> {
-        let (o, d) = (ray.o.as_dvec3(), ray.d.as_dvec3());
-        let tmax = f64::from(ray.tmax);
         let mut out = Vec::new();
         let mut stack = vec![0usize];
         while let Some(i) = stack.pop() {
             let node = self.nodes[i];
-            if !self.meets(o, d, tmax, node.lo.as_dvec3(), node.hi.as_dvec3()) {
+            let (lo, hi) = (node.lo.as_dvec3(), node.hi.as_dvec3());
+            if !segment_may_meet_box(ray, lo, hi, self.rel) {
                 continue;
             }
             let (s, c) = (node.start as usize, node.count as usize);
@@ -130,35 +130,6 @@ impl BoxTree {
             }
         }
         out
-    }
-
-    /// The slab test on the box widened by the margin, its `t` interval
-    /// widened by `10⁻¹²` of itself: never `false` where the exact segment
-    /// meets the exact box.
-    fn meets(&self, o: DVec3, d: DVec3, tmax: f64, lo: DVec3, hi: DVec3) -> bool {
-        if lo.x > hi.x {
-            return false;
-        }
-        let m = self.rel * (lo.abs().max(hi.abs()).max_element() + o.abs().max_element()) + 1e-300;
-        let (mut t0, mut t1) = (0.0f64, tmax);
-        for k in 0..3 {
-            if d[k] == 0.0 {
-                if o[k] < lo[k] - m || o[k] > hi[k] + m {
-                    return false;
-                }
-                continue;
-            }
-            let (mut a, mut b) = ((lo[k] - m - o[k]) / d[k], (hi[k] + m - o[k]) / d[k]);
-            if a > b {
-                std::mem::swap(&mut a, &mut b);
-            }
-            t0 = t0.max(a - 1e-12 * a.abs());
-            t1 = t1.min(b + 1e-12 * b.abs());
-            if t0 > t1 {
-                return false;
-            }
-        }
-        true
     }
 }
 

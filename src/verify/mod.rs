@@ -9,6 +9,8 @@
 //! exact normal, and classification disagreements counted by kind.
 
 pub mod catalog;
+#[cfg(all(feature = "cli", feature = "embree"))]
+pub mod command;
 #[cfg(all(feature = "reference", feature = "embree"))]
 pub mod diff;
 #[cfg(feature = "reference")]

@@ -6,7 +6,7 @@
 
 use std::sync::Arc;
 
-use glam::Vec3;
+use glam::{DVec3, Vec3};
 use ulpray_reference::rug::Rational;
 use ulpray_reference::{
     intersect_triangle, intersect_triangle_exact, intersect_triangle_iv, Iv, ReferenceError,
@@ -79,9 +79,21 @@ impl ExactVertices {
 /// margin far above the `f64` rounding of the test: never `false` for a
 /// triangle the ray meets.
 fn may_meet(ray: &Ray, p: [Vec3; 3], rel: f64) -> bool {
-    let (o, d) = (ray.o.as_dvec3(), ray.d.as_dvec3());
     let lo = p[0].min(p[1]).min(p[2]).as_dvec3();
     let hi = p[0].max(p[1]).max(p[2]).as_dvec3();
+    segment_may_meet_box(ray, lo, hi, rel)
+}
+
+/// Whether the ray's segment `[0, tmax]` can meet the box `lo`–`hi`
+/// widened by `rel` of its and the origin's coordinates (and its `t`
+/// interval by `10⁻¹²` of itself): the slab test in `f64`, never `false`
+/// where the exact segment meets the exact box. The reference's filters
+/// (this file's per triangle, `exact::tree`'s per node) are this test.
+pub(crate) fn segment_may_meet_box(ray: &Ray, lo: DVec3, hi: DVec3, rel: f64) -> bool {
+    let (o, d) = (ray.o.as_dvec3(), ray.d.as_dvec3());
+    if lo.x > hi.x {
+        return false;
+    }
     let m = rel * (lo.abs().max(hi.abs()).max_element() + o.abs().max_element()) + 1e-300;
     let (mut t0, mut t1) = (0.0f64, ray.tmax as f64);
     for k in 0..3 {
