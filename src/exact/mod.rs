@@ -116,6 +116,9 @@ pub fn shape_reference(shape: &dyn Shape, ray: &Ray) -> Result<Option<ExactHit>,
         Judge::Shapes(children) => {
             let mut best: Option<ExactHit> = None;
             for (c, first) in children {
+                if !may_reach(c.as_ref(), ray) {
+                    continue;
+                }
                 if let Some(mut h) = shape_reference(c.as_ref(), ray)? {
                     if best.as_ref().is_none_or(|b| h.t64 < b.t64) {
                         h.hit.dg.prim += first;
@@ -126,6 +129,26 @@ pub fn shape_reference(shape: &dyn Shape, ray: &Ray) -> Result<Option<ExactHit>,
             best
         }
     })
+}
+
+/// Whether the ray's segment `[0, tmax]` may meet the shape's world box,
+/// widened by `10⁻⁵` of its coordinates (far past the `f32` rounding of
+/// any bound, and past a refined surface's exact vertices' distance from
+/// its `f32` ones): the reference judges, and so refines, only the shapes
+/// a ray may reach. A box that is not finite is not trusted: its shape is
+/// judged.
+#[must_use]
+pub fn may_reach(shape: &dyn Shape, ray: &Ray) -> bool {
+    let b = shape.world_bound();
+    if !(b.min.is_finite() && b.max.is_finite()) {
+        return true;
+    }
+    crate::shapes::mesh::reference::segment_may_meet_box(
+        ray,
+        b.min.as_dvec3(),
+        b.max.as_dvec3(),
+        1e-5,
+    )
 }
 
 /// Whether the reference finds any hit on one shape for a shadow ray.
@@ -143,7 +166,7 @@ pub(crate) fn shape_occluded(shape: &dyn Shape, ray: &Ray) -> Result<bool, Verif
         Judge::Csg(c) => Ok(csg_reference(c, ray)?.is_some()),
         Judge::Shapes(children) => {
             for (c, _) in children {
-                if shape_occluded(c.as_ref(), ray)? {
+                if may_reach(c.as_ref(), ray) && shape_occluded(c.as_ref(), ray)? {
                     return Ok(true);
                 }
             }

@@ -13,13 +13,17 @@ use crate::scene::Scene;
 use crate::shape::ShapeId;
 
 /// The nearest reference hit over every primitive of the scene (each shape
-/// tested, no BVH: nothing of the `f32` path is involved; a mesh's
-/// triangles are filtered by a conservative `f64` box test before the exact
-/// test), with the primitive's index. Of hits whose `t` rounds to the same
+/// whose world box the ray may meet tested, no BVH: nothing of the `f32`
+/// path's search is involved; a mesh's triangles are found by the
+/// reference's own box tree and a conservative `f64` box test before the
+/// exact test), with the primitive's index. Of hits whose `t` rounds to the same
 /// `f64`, the one with the smaller shape id.
 pub fn scene_reference(scene: &Scene, ray: &Ray) -> Result<Option<(usize, ExactHit)>, VerifyError> {
     let mut best: Option<(usize, ExactHit)> = None;
     for (i, p) in scene.primitives.iter().enumerate() {
+        if !crate::exact::may_reach(p.shape.as_ref(), ray) {
+            continue;
+        }
         let Some(h) = shape_reference(p.shape.as_ref(), ray)? else {
             continue;
         };
@@ -93,6 +97,7 @@ impl Tracer for ReferenceTracer<'_> {
             let s = p.shape.as_ref();
             let hit = || shape_occluded(s, ray);
             s.id() != skip
+                && crate::exact::may_reach(s, ray)
                 && hit().unwrap_or_else(|_| {
                     self.undecided.fetch_add(1, Ordering::Relaxed);
                     false
