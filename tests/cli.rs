@@ -3001,3 +3001,173 @@ fn a_closed_pipe_ends_the_process_quietly() {
 fn libc_sigpipe() -> i32 {
     13
 }
+
+/// `ulpray judge`: the reference's own answers are judged right; answers
+/// with one planted error of each kind have each counted once (and the
+/// other triangle at a shared edge is right); columns left out are not
+/// judged; Embree's answers are judged within 4 ulps; `--max-wrong` sets
+/// the exit status, `-o` writes the wrong rays as a rays file; bad answers
+/// are positioned errors.
+#[test]
+fn judge_counts_each_kind_of_wrong_answer() {
+    let d = temp_dir("judge");
+    // shape 1 a ball below the origin, shape 2 a square at z = 0 whose two
+    // triangles share the diagonal x = y
+    let scene = write(
+        &d,
+        "s.pbrt",
+        "WorldBegin\nAttributeBegin Translate 0 0 -3 Shape \"sphere\" \"float radius\" 1 AttributeEnd\nShape \"trianglemesh\" \"point P\" [-1 -1 0  1 -1 0  1 1 0  -1 1 0] \"integer indices\" [0 1 2 0 2 3]\n",
+    );
+    let rays = write(
+        &d,
+        "r.csv",
+        "ox,oy,oz,dx,dy,dz\n0.5,-0.5,5,0,0,-1\n0.25,0.25,5,0,0,-1\n3,3,5,0,0,-1\n0,0,-10,0,0,1\n-0.5,0.5,5,0,0,-1\n0.1,0,5,0,0,-1\n0.3,-0.2,5,0,0,-1\n5,5,5,0,0,-1\n0.6,-0.3,5,0,0,-1\n",
+    );
+    let exact = stdout(&succeeds(
+        bin()
+            .arg("trace")
+            .arg(&scene)
+            .arg("--rays")
+            .arg(&rays)
+            .args(["--method", "reference"]),
+    ));
+    let judge = |answers: &Path, extra: &[&str]| {
+        bin()
+            .arg("judge")
+            .arg(&scene)
+            .arg("--rays")
+            .arg(&rays)
+            .arg("--answers")
+            .arg(answers)
+            .args(extra)
+            .output()
+            .unwrap()
+    };
+    let count = |out: &str, kind: &str| -> usize {
+        let row = out
+            .lines()
+            .find(|l| l.starts_with(&format!("| {kind} |")))
+            .unwrap_or_else(|| panic!("no {kind} row in {out}"));
+        row.trim_end_matches(" |")
+            .rsplit(' ')
+            .next()
+            .unwrap()
+            .parse()
+            .unwrap()
+    };
+    let right = write(&d, "right.csv", &exact);
+    let o = judge(&right, &["--max-wrong", "0"]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    assert_eq!(count(&stdout(&o), "any"), 0, "{}", stdout(&o));
+    // one planted error a row
+    let mut rows: Vec<Vec<String>> = exact
+        .lines()
+        .map(|l| l.split(',').map(String::from).collect())
+        .collect();
+    assert_eq!(rows[1][1], "1");
+    assert_eq!((rows[2][12].as_str(), rows[5][12].as_str()), ("0", "1"));
+    rows[1] = format!("0{}", ",".repeat(12))
+        .split(',')
+        .map(String::from)
+        .collect();
+    rows[1][1] = "0".into();
+    rows[3] = rows[6].clone();
+    rows[3][0] = "2".into();
+    rows[4][11] = "2".into();
+    rows[5][12] = "0".into();
+    rows[2][12] = "1".into();
+    let t: f32 = rows[6][2].parse().unwrap();
+    rows[6][2] = (t + 100.0 * (t.next_up() - t)).to_string();
+    let x: f32 = rows[7][3].parse().unwrap();
+    rows[7][3] = (x + 0.01).to_string();
+    rows[9][6..9].clone_from_slice(&["0.1".into(), "0".into(), "1".into()]);
+    let planted: String = rows.iter().map(|r| r.join(",") + "\n").collect();
+    let planted = write(&d, "planted.csv", &planted);
+    let wrong = d.join("wrong.csv");
+    let o = judge(
+        &planted,
+        &["-o", wrong.to_str().unwrap(), "--max-wrong", "7"],
+    );
+    assert!(o.status.success(), "{}", stderr(&o));
+    let out = stdout(&o);
+    for kind in [
+        "false hit",
+        "false miss",
+        "shape",
+        "triangle",
+        "t",
+        "point",
+        "normal",
+    ] {
+        assert_eq!(count(&out, kind), 1, "{kind}: {out}");
+    }
+    assert_eq!(count(&out, "any"), 7, "{out}");
+    let back = ulpray::trace::read_rays_file(&wrong).unwrap();
+    assert_eq!(back.len(), 7);
+    fails_with(
+        bin()
+            .arg("judge")
+            .arg(&scene)
+            .arg("--rays")
+            .arg(&rays)
+            .arg("--answers")
+            .arg(&planted)
+            .args(["--max-wrong", "6"]),
+        "7 rays are wrong, more than --max-wrong 6",
+    );
+    // only ray, hit and t given: the others are not judged
+    let short: String = rows.iter().map(|r| r[..3].join(",") + "\n").collect();
+    let o = judge(&write(&d, "short.csv", &short), &[]);
+    let out = stdout(&o);
+    assert!(out.contains("judged: hit, t;"), "{out}");
+    assert_eq!(
+        (count(&out, "shape"), count(&out, "point"), count(&out, "t")),
+        (0, 0, 1),
+        "{out}"
+    );
+    // Embree, judged within 4 ulps
+    let embree = stdout(&succeeds(
+        bin()
+            .arg("trace")
+            .arg(&scene)
+            .arg("--rays")
+            .arg(&rays)
+            .args(["--method", "embree"]),
+    ));
+    let o = judge(&write(&d, "embree.csv", &embree), &["--max-wrong", "0"]);
+    assert!(o.status.success(), "{}{}", stdout(&o), stderr(&o));
+    // bad answers
+    let fewer: String = exact.lines().take(5).map(|l| format!("{l}\n")).collect();
+    fails_with(
+        bin()
+            .arg("judge")
+            .arg(&scene)
+            .arg("--rays")
+            .arg(&rays)
+            .arg("--answers")
+            .arg(write(&d, "fewer.csv", &fewer)),
+        "4 answers for 9 rays",
+    );
+    let bad = exact.replacen("\n1,1,", "\n1,1,x", 1);
+    fails_with(
+        bin()
+            .arg("judge")
+            .arg(&scene)
+            .arg("--rays")
+            .arg(&rays)
+            .arg("--answers")
+            .arg(write(&d, "bad.csv", &bad)),
+        "bad.csv:3: t 'x",
+    );
+    let unknown = exact.replacen(",2,0\n", ",9,0\n", 1);
+    fails_with(
+        bin()
+            .arg("judge")
+            .arg(&scene)
+            .arg("--rays")
+            .arg(&rays)
+            .arg("--answers")
+            .arg(write(&d, "unknown.csv", &unknown)),
+        "names shape 9, which the scene does not have",
+    );
+}

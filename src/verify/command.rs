@@ -1,7 +1,8 @@
 //! What the `ulpray` command line runs beside its argument parsing: the
 //! parsers of its values, the progress bar of a long run, where its output
-//! goes, and the `report` and error-image jobs. The binary parses the
-//! arguments into these and prints what they return.
+//! goes, and the render, report and judge jobs. The binary parses the
+//! arguments into these; they say their results and notes through a
+//! [`Say`].
 
 use std::io::Write;
 use std::path::{Path, PathBuf};
@@ -429,4 +430,75 @@ pub fn report_job(job: &ReportJob, say: &Say<'_>) -> Result<(), String> {
         (say.out)(&format!("exported {files} files into {}\n", dir.display()));
     }
     Ok(())
+}
+
+/// What `ulpray judge` is asked for.
+#[derive(Clone, Debug)]
+pub struct JudgeJob {
+    /// The scene the answers are to.
+    pub scene: PathBuf,
+    /// The rays file.
+    pub rays: PathBuf,
+    /// The answers file (trace's output contract).
+    pub answers: PathBuf,
+    /// `t` and the point's limit, in `f32` ulps.
+    pub ulps: f64,
+    /// The normal's limit, radians.
+    pub angle: f64,
+    /// Where to write the wrong rays.
+    pub output: Option<PathBuf>,
+    /// More wrong rays than this are an error (exit status 1).
+    pub max_wrong: Option<usize>,
+}
+
+/// `ulpray judge`: the answers judged by the exact answer
+/// ([`super::judge`]), the table said, the wrong rays written.
+///
+/// # Errors
+/// A scene, rays or answers file that fails (positioned), answers that do
+/// not fit the rays or the scene, an output that cannot be written, and
+/// more wrong rays than `max_wrong`.
+pub fn judge_job(job: &JudgeJob, say: &Say<'_>) -> Result<(), String> {
+    use super::judge;
+    if !(job.angle >= 0.0 && job.angle.is_finite()) {
+        return Err(format!(
+            "--angle {} is not a finite angle, 0 or more",
+            job.angle
+        ));
+    }
+    let (scene, _) = load(Some(&job.scene), say.note)?;
+    let rays: Vec<crate::geometry::Ray> = crate::trace::read_rays_file(&job.rays)?
+        .into_iter()
+        .map(|(_, r)| r)
+        .collect();
+    let answers = judge::read_answers_file(&job.answers)?;
+    let limits = judge::Limits {
+        ulps: job.ulps,
+        angle: job.angle,
+    };
+    let run = judge::judge(&scene, &rays, &answers, limits)
+        .map_err(|e| format!("{}: {e}", job.answers.display()))?;
+    (say.out)(&run.table());
+    if let Some(p) = &job.output {
+        let comment = format!(
+            "the {} rays of {} whose answers in {} disagree with the exact answer",
+            run.wrong_rays(),
+            job.rays.display(),
+            job.answers.display()
+        );
+        let wrong = run.wrong.iter().map(|&k| &rays[k]);
+        write_output(Some(p), &crate::trace::write_rays(&comment, wrong))?;
+        (say.out)(&format!(
+            "wrote {} ({} rays)\n",
+            p.display(),
+            run.wrong_rays()
+        ));
+    }
+    match job.max_wrong {
+        Some(m) if run.wrong_rays() > m => Err(format!(
+            "{} rays are wrong, more than --max-wrong {m}",
+            run.wrong_rays()
+        )),
+        Some(_) | None => Ok(()),
+    }
 }

@@ -17,6 +17,8 @@ pub mod diff;
 pub mod docs;
 #[cfg(feature = "reference")]
 pub mod error_image;
+#[cfg(feature = "reference")]
+pub mod judge;
 pub mod meshes;
 #[cfg(feature = "reference")]
 mod metrics;

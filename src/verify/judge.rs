@@ -1,0 +1,431 @@
+//! `ulpray judge`: another program's answers to a rays file, judged by the
+//! exact answer.
+//!
+//! The answers are a CSV in `ulpray trace`'s output contract
+//! ([`crate::trace::OUT_HEADER`]: `ray,hit,t,px,py,pz,nx,ny,nz,u,v,shape,prim`),
+//! one row per ray in the rays file's order. `ray` and `hit` are needed;
+//! every other column may be left out of the header, or left empty in a
+//! row, and is then not judged for that ray. What is judged, each against
+//! the reference's exact answer on the scene ([`super::scene_reference`]):
+//!
+//! - `hit`: a false hit or a false miss;
+//! - `shape`: the shape id of the hit (`trace` numbers them as the scene
+//!   file gives them, from 1);
+//! - `prim`: the triangle of a mesh; where the ray crosses an edge or a
+//!   vertex that two triangles share, either is right (the answered
+//!   triangle is asked of the reference alone: an exact hit at the same
+//!   exact `t` is right);
+//! - `t`: further than `--ulps` `f32` ulps from the exact `t`;
+//! - `px,py,pz`: a coordinate further from the correctly rounded exact
+//!   point's than `--ulps` `f32` ulps of that point's largest coordinate;
+//! - `nx,ny,nz`: the normal's angle to the exact normal, either way round
+//!   (renderers orient normals by their own rules), beyond `--angle`.
+//!
+//! `u` and `v` are not judged: each renderer has its own parametrisation.
+
+use std::path::Path;
+
+use glam::Vec3;
+
+use crate::geometry::Ray;
+use crate::scene::Scene;
+
+use super::{scene_reference, ulp_f32};
+
+/// One program's answer to one ray; `None` fields were not given.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct Answer {
+    /// Whether it hit.
+    pub hit: bool,
+    /// `t`.
+    pub t: Option<f32>,
+    /// The point.
+    pub p: Option<Vec3>,
+    /// The normal.
+    pub n: Option<Vec3>,
+    /// The shape id.
+    pub shape: Option<u32>,
+    /// The triangle.
+    pub prim: Option<u32>,
+}
+
+/// The kinds of disagreement, in the order the table counts them.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Wrong {
+    /// A hit where the exact answer misses.
+    FalseHit = 0,
+    /// A miss where the exact answer hits.
+    FalseMiss = 1,
+    /// Another shape.
+    Shape = 2,
+    /// Another triangle, not one at the same exact `t`.
+    Prim = 3,
+    /// `t` beyond the ulps.
+    T = 4,
+    /// The point beyond the ulps.
+    P = 5,
+    /// The normal beyond the angle.
+    N = 6,
+}
+
+impl Wrong {
+    /// Every kind, in the table's order.
+    pub const ALL: [Wrong; 7] = [
+        Wrong::FalseHit,
+        Wrong::FalseMiss,
+        Wrong::Shape,
+        Wrong::Prim,
+        Wrong::T,
+        Wrong::P,
+        Wrong::N,
+    ];
+
+    /// The table's name of the kind.
+    #[must_use]
+    pub fn name(self) -> &'static str {
+        match self {
+            Wrong::FalseHit => "false hit",
+            Wrong::FalseMiss => "false miss",
+            Wrong::Shape => "shape",
+            Wrong::Prim => "triangle",
+            Wrong::T => "t",
+            Wrong::P => "point",
+            Wrong::N => "normal",
+        }
+    }
+}
+
+/// The limits an answer is judged by.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Limits {
+    /// `t` and the point's coordinates, in `f32` ulps of the exact value.
+    pub ulps: f64,
+    /// The normal's angle, radians.
+    pub angle: f64,
+}
+
+/// The answers file read: each ray's answer, and which columns it has.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Answers {
+    /// One answer a ray, in order.
+    pub rows: Vec<Answer>,
+    /// The header's columns that are judged (of `t`, `p`, `n`, `shape`,
+    /// `prim`).
+    pub columns: Vec<&'static str>,
+}
+
+/// Reads an answers file (see the module): `name` names it in errors.
+///
+/// # Errors
+/// A header without `ray` and `hit`, an unknown column, a row whose `ray`
+/// is not its position, a field that is not a number: each at
+/// `name:line`.
+pub fn read_answers(text: &str, name: &str) -> Result<Answers, String> {
+    let known = crate::trace::OUT_HEADER.split(',').collect::<Vec<_>>();
+    let mut lines = text
+        .lines()
+        .enumerate()
+        .filter(|(_, l)| !l.trim().is_empty() && !l.starts_with('#'));
+    let (hl, header) = lines
+        .next()
+        .ok_or_else(|| format!("{name}: no header (it needs at least ray,hit)"))?;
+    let cols: Vec<&str> = header.split(',').map(str::trim).collect();
+    for c in &cols {
+        if !known.contains(c) {
+            return Err(format!(
+                "{name}:{}: unknown column '{c}' (the columns are {})",
+                hl + 1,
+                crate::trace::OUT_HEADER
+            ));
+        }
+    }
+    let at = |c: &str| cols.iter().position(|x| *x == c);
+    let (Some(ray_col), Some(hit_col)) = (at("ray"), at("hit")) else {
+        return Err(format!("{name}:{}: the header needs ray and hit", hl + 1));
+    };
+    let has = |c: &str| at(c).is_some();
+    let mut columns = Vec::new();
+    for (c, judged) in [
+        ("t", has("t")),
+        ("p", has("px") && has("py") && has("pz")),
+        ("n", has("nx") && has("ny") && has("nz")),
+        ("shape", has("shape")),
+        ("prim", has("prim")),
+    ] {
+        if judged {
+            columns.push(c);
+        }
+    }
+    let mut rows = Vec::new();
+    for (k, line) in lines {
+        let f: Vec<&str> = line.split(',').map(str::trim).collect();
+        let err = |msg: String| format!("{name}:{}: {msg}", k + 1);
+        if f.len() != cols.len() {
+            return Err(err(format!(
+                "{} fields where the header has {}",
+                f.len(),
+                cols.len()
+            )));
+        }
+        if f[ray_col].parse::<usize>().ok() != Some(rows.len()) {
+            return Err(err(format!(
+                "ray '{}' where the row of ray {} was expected (one row a ray, in order)",
+                f[ray_col],
+                rows.len()
+            )));
+        }
+        let num = |c: &str| -> Result<Option<f32>, String> {
+            match at(c).map(|i| f[i]) {
+                None | Some("") => Ok(None),
+                Some(x) => x
+                    .parse::<f32>()
+                    .map(Some)
+                    .map_err(|_| err(format!("{c} '{x}' is not a number"))),
+            }
+        };
+        let whole = |c: &str| -> Result<Option<u32>, String> {
+            match at(c).map(|i| f[i]) {
+                None | Some("") => Ok(None),
+                Some(x) => x
+                    .parse::<u32>()
+                    .map(Some)
+                    .map_err(|_| err(format!("{c} '{x}' is not a whole number"))),
+            }
+        };
+        let vec = |a: &str, b: &str, c: &str| -> Result<Option<Vec3>, String> {
+            Ok(match (num(a)?, num(b)?, num(c)?) {
+                (Some(x), Some(y), Some(z)) => Some(Vec3::new(x, y, z)),
+                _ => None,
+            })
+        };
+        let hit = match f[hit_col] {
+            "1" => true,
+            "0" => false,
+            h => return Err(err(format!("hit '{h}' is not 0 or 1"))),
+        };
+        let a = Answer {
+            hit,
+            t: num("t")?,
+            p: vec("px", "py", "pz")?,
+            n: vec("nx", "ny", "nz")?,
+            shape: whole("shape")?,
+            prim: whole("prim")?,
+        };
+        if !hit && (a.t.is_some() || a.p.is_some() || a.shape.is_some()) {
+            return Err(err("a miss with values after its hit field".into()));
+        }
+        rows.push(a);
+    }
+    Ok(Answers { rows, columns })
+}
+
+/// The verdicts over a rays file.
+#[derive(Clone, Debug, PartialEq)]
+pub struct JudgeRun {
+    /// How many rays.
+    pub rays: usize,
+    /// The rays the reference could not decide (not judged).
+    pub undecided: usize,
+    /// The exact answer's hits.
+    pub exact_hits: usize,
+    /// Per kind ([`Wrong`] as the index): how many rays.
+    pub counts: [usize; 7],
+    /// The indices of the rays with any disagreement, in order.
+    pub wrong: Vec<usize>,
+    /// `t` errors in ulps of the exact `t`, over the rays where both hit
+    /// the same shape and `t` was given.
+    pub t_ulps: Vec<f64>,
+    /// The columns judged.
+    pub columns: Vec<&'static str>,
+    /// The limits.
+    pub limits: Limits,
+}
+
+impl JudgeRun {
+    /// The rays with any disagreement.
+    #[must_use]
+    pub fn wrong_rays(&self) -> usize {
+        self.wrong.len()
+    }
+
+    /// The table `ulpray judge` prints.
+    #[must_use]
+    pub fn table(&self) -> String {
+        let mut s = format!(
+            "{} rays, {} exact hits, {} undecided by the reference (not judged); judged: hit{}; t and the point within {} ulps, the normal within {:e} rad\n",
+            self.rays,
+            self.exact_hits,
+            self.undecided,
+            self.columns.iter().map(|c| format!(", {c}")).collect::<String>(),
+            self.limits.ulps,
+            self.limits.angle,
+        );
+        s += "| disagreement | rays |\n| --- | ---: |\n";
+        for w in Wrong::ALL {
+            s += &format!("| {} | {} |\n", w.name(), self.counts[w as usize]);
+        }
+        s += &format!("| any | {} |\n", self.wrong.len());
+        if !self.t_ulps.is_empty() {
+            let mut v = self.t_ulps.clone();
+            v.sort_by(f64::total_cmp);
+            let q = |p: f64| v[((v.len() - 1) as f64 * p).round() as usize];
+            s += &format!(
+                "t error over {} hits: median {:.3} ulps, p99 {:.3}, max {:.3}\n",
+                v.len(),
+                q(0.5),
+                q(0.99),
+                q(1.0)
+            );
+        }
+        s
+    }
+}
+
+/// The angle between two directions, either way round.
+fn line_angle(a: Vec3, b: Vec3) -> f64 {
+    let (a, b) = (a.as_dvec3(), b.as_dvec3());
+    let c = (a.dot(b).abs() / (a.length() * b.length())).min(1.0);
+    if c.is_nan() {
+        std::f64::consts::FRAC_PI_2
+    } else {
+        c.acos()
+    }
+}
+
+/// Triangle `prim` of primitive `i`'s exact hit, where it is at the exact
+/// `t` of another (the two share the edge or vertex the ray crosses).
+fn same_crossing(
+    scene: &Scene,
+    i: usize,
+    prim: u32,
+    ray: &Ray,
+    t64: f64,
+) -> Option<crate::exact::ExactHit> {
+    let p = scene.primitives.get(i)?;
+    let hit = match crate::exact::judge(p.shape.as_ref()).ok()? {
+        crate::exact::Judge::Mesh(d) => {
+            let among = (0..d.tris.len()).filter(|&k| d.file_index[k] == prim);
+            crate::exact::mesh_reference_among(&d, None, ray, among)
+        }
+        crate::exact::Judge::ExactMesh(e) => {
+            let among = (0..e.data.tris.len()).filter(|&k| e.data.file_index[k] == prim);
+            crate::exact::mesh_reference_among(&e.data, Some(&e.world), ray, among)
+        }
+        crate::exact::Judge::Quadric(_)
+        | crate::exact::Judge::Shapes(_)
+        | crate::exact::Judge::Surfels(_)
+        | crate::exact::Judge::Csg(_) => return None,
+    };
+    hit.ok().flatten().filter(|h| h.t64 == t64)
+}
+
+/// Judges `answers` (one a ray of `rays`) by the exact answer on `scene`.
+///
+/// # Errors
+/// Answers for another number of rays, or for a shape id the scene does
+/// not have.
+pub fn judge(
+    scene: &Scene,
+    rays: &[Ray],
+    answers: &Answers,
+    limits: Limits,
+) -> Result<JudgeRun, String> {
+    if answers.rows.len() != rays.len() {
+        return Err(format!(
+            "{} answers for {} rays: one row a ray",
+            answers.rows.len(),
+            rays.len()
+        ));
+    }
+    let ids: Vec<u32> = scene.primitives.iter().map(|p| p.shape.id().0).collect();
+    if let Some((k, s)) = answers
+        .rows
+        .iter()
+        .enumerate()
+        .find_map(|(k, a)| a.shape.filter(|s| !ids.contains(s)).map(|s| (k, s)))
+    {
+        return Err(format!(
+            "the answer to ray {k} names shape {s}, which the scene does not have"
+        ));
+    }
+    let mut run = JudgeRun {
+        rays: rays.len(),
+        undecided: 0,
+        exact_hits: 0,
+        counts: [0; 7],
+        wrong: Vec::new(),
+        t_ulps: Vec::new(),
+        columns: answers.columns.clone(),
+        limits,
+    };
+    for (k, (ray, a)) in rays.iter().zip(&answers.rows).enumerate() {
+        let Ok(exact) = scene_reference(scene, ray) else {
+            run.undecided += 1;
+            continue;
+        };
+        let mut wrong: Vec<Wrong> = Vec::new();
+        match (a.hit, &exact) {
+            (false, None) => {}
+            (true, None) => wrong.push(Wrong::FalseHit),
+            (false, Some(_)) => wrong.push(Wrong::FalseMiss),
+            (true, Some((i, e))) => {
+                let mut h = e.hit;
+                let other_shape = a.shape.is_some_and(|s| s != h.dg.shape.0);
+                if other_shape {
+                    wrong.push(Wrong::Shape);
+                }
+                if let Some(prim) = a.prim.filter(|&p| p != h.dg.prim && !other_shape) {
+                    // the other triangle at the same crossing is right, and
+                    // its normal is the one to judge by
+                    match same_crossing(scene, *i, prim, ray, e.t64) {
+                        Some(other) => h = other.hit,
+                        None => wrong.push(Wrong::Prim),
+                    }
+                }
+                if !other_shape {
+                    if let Some(t) = a.t {
+                        let ulps = (f64::from(t) - e.t64).abs() / ulp_f32(e.t64);
+                        run.t_ulps.push(ulps);
+                        if ulps > limits.ulps {
+                            wrong.push(Wrong::T);
+                        }
+                    }
+                    if let Some(p) = a.p {
+                        // in ulps of the exact point's largest coordinate: a
+                        // coordinate that is exactly 0 has no ulp of its own
+                        let scale = ulp_f32(f64::from(h.dg.p.abs().max_element()));
+                        let off = (0..3).any(|c| {
+                            let x = f64::from(h.dg.p[c]);
+                            (f64::from(p[c]) - x).abs() > limits.ulps * scale
+                        });
+                        if off {
+                            wrong.push(Wrong::P);
+                        }
+                    }
+                    if let Some(n) = a.n {
+                        if line_angle(n, h.dg.n) > limits.angle {
+                            wrong.push(Wrong::N);
+                        }
+                    }
+                }
+            }
+        }
+        run.exact_hits += usize::from(exact.is_some());
+        for w in &wrong {
+            run.counts[*w as usize] += 1;
+        }
+        if !wrong.is_empty() {
+            run.wrong.push(k);
+        }
+    }
+    Ok(run)
+}
+
+/// [`read_answers`] of the file at `path`.
+///
+/// # Errors
+/// The file's, or its contents', error.
+pub fn read_answers_file(path: &Path) -> Result<Answers, String> {
+    let text = crate::input::read_text(path).map_err(|e| format!("{}: {e}", path.display()))?;
+    read_answers(&text, &path.display().to_string())
+}
