@@ -452,7 +452,7 @@ pub struct JudgeJob {
 }
 
 /// `ulpray judge`: the answers judged by the exact answer
-/// ([`super::judge`]), the table said, the wrong rays written.
+/// ([`super::judge::judge`]), the table said, the wrong rays written.
 ///
 /// # Errors
 /// A scene, rays or answers file that fails (positioned), answers that do
