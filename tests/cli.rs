@@ -3005,7 +3005,7 @@ fn libc_sigpipe() -> i32 {
 /// `ulpray judge`: the reference's own answers are judged right; answers
 /// with one planted error of each kind have each counted once (and the
 /// other triangle at a shared edge is right); columns left out are not
-/// judged; Embree's answers are judged within 4 ulps; `--max-wrong` sets
+/// judged; Embree's hits and `t` are right within 4 ulps; `--max-wrong` sets
 /// the exit status, `-o` writes the wrong rays as a rays file; bad answers
 /// are positioned errors.
 #[test]
@@ -3134,8 +3134,14 @@ fn judge_counts_each_kind_of_wrong_answer() {
             .arg(&rays)
             .args(["--method", "embree"]),
     ));
-    let o = judge(&write(&d, "embree.csv", &embree), &["--max-wrong", "0"]);
-    assert!(o.status.success(), "{}{}", stdout(&o), stderr(&o));
+    // (the point is judged too, and a t one ulp off moves it by an ulp of
+    // t along the ray: many ulps of a point near the origin, under the
+    // kernels whose t is not the nearest)
+    let o = judge(&write(&d, "embree.csv", &embree), &[]);
+    let out = stdout(&o);
+    for kind in ["false hit", "false miss", "shape", "triangle", "t"] {
+        assert_eq!(count(&out, kind), 0, "Embree, {kind}: {out}");
+    }
     // bad answers
     let fewer: String = exact.lines().take(5).map(|l| format!("{l}\n")).collect();
     fails_with(
@@ -3170,4 +3176,143 @@ fn judge_counts_each_kind_of_wrong_answer() {
             .arg(write(&d, "unknown.csv", &unknown)),
         "names shape 9, which the scene does not have",
     );
+}
+
+/// `ulpray judge` on what a hostile or a careful renderer gives: a NaN `t`
+/// or point and a zero or NaN normal are wrong; the other triangle of a
+/// shared edge is right inside an instance, the other mesh of a shared
+/// edge is right, and without a `prim` column the other triangle's normal
+/// is right; a duplicate column, a point given in part, a miss with a
+/// value, a `u` that is not a number are positioned errors, and so is a
+/// shape the scene lacks; a bad `--angle` is a usage error.
+#[test]
+fn judge_refuses_garbage_and_accepts_ties() {
+    let d = temp_dir("judge-hostile");
+    let run = |scene: &str, rays: &str, answers: &str, extra: &[&str]| {
+        let n = N_JUDGE.fetch_add(1, Ordering::Relaxed);
+        let s = write(&d, &format!("s{n}.pbrt"), scene);
+        let r = write(&d, &format!("r{n}.csv"), rays);
+        let a = write(&d, &format!("a{n}.csv"), answers);
+        bin()
+            .arg("judge")
+            .arg(&s)
+            .arg("--rays")
+            .arg(&r)
+            .arg("--answers")
+            .arg(&a)
+            .args(extra)
+            .output()
+            .unwrap()
+    };
+    static N_JUDGE: AtomicUsize = AtomicUsize::new(0);
+    let count = |out: &str, kind: &str| -> usize {
+        let row = out
+            .lines()
+            .find(|l| l.starts_with(&format!("| {kind} |")))
+            .unwrap();
+        row.trim_end_matches(" |")
+            .rsplit(' ')
+            .next()
+            .unwrap()
+            .parse()
+            .unwrap()
+    };
+    let sphere = "WorldBegin\nShape \"sphere\" \"float radius\" 1\n";
+    let ray = "ox,oy,oz,dx,dy,dz\n0,0,-5,0,0,1\n";
+    for (answers, kind) in [
+        ("ray,hit,t\n0,1,NaN\n", "t"),
+        ("ray,hit,px,py,pz\n0,1,NaN,NaN,NaN\n", "point"),
+        ("ray,hit,nx,ny,nz\n0,1,0,0,0\n", "normal"),
+        ("ray,hit,nx,ny,nz\n0,1,NaN,0,-1\n", "normal"),
+        ("ray,hit,nx,ny,nz\n0,1,inf,0,-1\n", "normal"),
+    ] {
+        let o = run(sphere, ray, answers, &["--angle", "0"]);
+        assert!(o.status.success(), "{}", stderr(&o));
+        assert_eq!(count(&stdout(&o), kind), 1, "{answers}: {}", stdout(&o));
+    }
+    let right = run(
+        sphere,
+        ray,
+        "ray,hit,t,nx,ny,nz\n0,1,4,0,0,1\n",
+        &["--max-wrong", "0"],
+    );
+    assert!(
+        right.status.success(),
+        "a flipped normal is right: {}",
+        stdout(&right)
+    );
+    // ties: the other triangle in an instance, the other mesh, the other
+    // triangle's normal on a folded mesh when no triangle is named
+    let quad = "Shape \"trianglemesh\" \"point P\" [0 0 0 1 0 0 1 1 0 0 1 0] \"integer indices\" [0 1 2 0 2 3]";
+    let diagonal = "ox,oy,oz,dx,dy,dz\n0.25,0.25,-3,0,0,1\n";
+    let o = run(
+        &format!("WorldBegin\nObjectBegin \"q\"\n{quad}\nObjectEnd\nObjectInstance \"q\"\n"),
+        diagonal,
+        "ray,hit,t,shape,prim\n0,1,3,2,1\n",
+        &["--max-wrong", "0"],
+    );
+    assert!(o.status.success(), "{}{}", stdout(&o), stderr(&o));
+    let two = "WorldBegin\nShape \"trianglemesh\" \"point P\" [0 0 0 1 1 0 1 0 0] \"integer indices\" [0 1 2]\nShape \"trianglemesh\" \"point P\" [0 0 0 1 1 0 0 1 0] \"integer indices\" [0 1 2]\n";
+    for shape in ["1", "2"] {
+        let o = run(
+            two,
+            diagonal,
+            &format!("ray,hit,t,shape,prim\n0,1,3,{shape},0\n"),
+            &["--max-wrong", "0"],
+        );
+        assert!(
+            o.status.success(),
+            "shape {shape}: {}{}",
+            stdout(&o),
+            stderr(&o)
+        );
+    }
+    let folded = "WorldBegin\nShape \"trianglemesh\" \"point P\" [0 0 0 1 0 0.2 1 1 1 0 1 0.7] \"integer indices\" [0 1 2 0 2 3]\n";
+    let across = "ox,oy,oz,dx,dy,dz\n0.125,-0.625,-2.5,0.125,0.375,1\n";
+    let n1 = (glam::Vec3::new(1.0, 1.0, 1.0).cross(glam::Vec3::new(0.0, 1.0, 0.7))).normalize();
+    let n0 = (glam::Vec3::new(1.0, 0.0, 0.2).cross(glam::Vec3::new(1.0, 1.0, 1.0))).normalize();
+    for n in [n0, n1] {
+        let o = run(
+            folded,
+            across,
+            &format!("ray,hit,t,nx,ny,nz\n0,1,3,{},{},{}\n", n.x, n.y, n.z),
+            &["--max-wrong", "0"],
+        );
+        assert!(o.status.success(), "{n:?}: {}{}", stdout(&o), stderr(&o));
+    }
+    // garbage
+    for (answers, needle) in [
+        ("ray,hit,hit\n0,1,0\n", "a.csv:1: column 'hit' given twice"),
+        (
+            "ray,hit,px,py\n0,1,0,0\n",
+            ":1: the header gives px and py of px,py,pz",
+        ),
+        (
+            "ray,hit,px,py,pz\n0,1,999,999,\n",
+            ":2: px,py,pz are given in part",
+        ),
+        (
+            "ray,hit,nx,ny,nz\n0,0,0,0,1\n",
+            ":2: a miss with a value in nx",
+        ),
+        (
+            "ray,hit,t,u,v\n0,1,4,0,xyz\n",
+            ":2: v 'xyz' is not a number",
+        ),
+        (
+            "# a comment\nray,hit,t,shape\n0,1,4,9\n",
+            ":3: the answer to ray 0 names shape 9",
+        ),
+    ] {
+        let o = run(sphere, ray, answers, &[]);
+        let err = stderr(&o);
+        assert_eq!(o.status.code(), Some(1), "{answers}: {err}");
+        let needle = needle.trim_start_matches("a.csv");
+        assert!(
+            err.contains(needle),
+            "{answers}: expected '{needle}' in {err}"
+        );
+    }
+    let o = run(sphere, ray, "ray,hit\n0,1\n", &["--angle", "-1"]);
+    assert_eq!(o.status.code(), Some(2), "{}", stderr(&o));
 }

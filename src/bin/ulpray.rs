@@ -175,7 +175,7 @@ struct JudgeArgs {
     ulps: f64,
     /// A normal further than this many radians from the exact one (either
     /// way round) counts as wrong.
-    #[arg(long, default_value_t = 1e-3)]
+    #[arg(long, default_value_t = 1e-3, value_parser = command::parse_angle)]
     angle: f64,
     /// Where to write the rays with a disagreement (a RAYS.csv).
     #[arg(short, long)]

@@ -7,6 +7,8 @@
 
 mod tree;
 
+pub(crate) use tree::triangles_on as mesh_triangles_on;
+
 use std::fmt;
 use std::sync::Arc;
 

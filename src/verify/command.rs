@@ -218,6 +218,17 @@ pub fn parse_ulps(s: &str) -> Result<f64, String> {
     }
 }
 
+/// An angle in radians, finite and 0 or more (`judge --angle`).
+///
+/// # Errors
+/// Anything else, in words.
+pub fn parse_angle(s: &str) -> Result<f64, String> {
+    match s.parse::<f64>() {
+        Ok(a) if a >= 0.0 && a.is_finite() => Ok(a),
+        _ => Err(format!("'{s}' is not a finite angle in radians, 0 or more")),
+    }
+}
+
 /// A resolution `WIDTHxHEIGHT`, each side 1 to 65536.
 ///
 /// # Errors
@@ -460,12 +471,6 @@ pub struct JudgeJob {
 /// more wrong rays than `max_wrong`.
 pub fn judge_job(job: &JudgeJob, say: &Say<'_>) -> Result<(), String> {
     use super::judge;
-    if !(job.angle >= 0.0 && job.angle.is_finite()) {
-        return Err(format!(
-            "--angle {} is not a finite angle, 0 or more",
-            job.angle
-        ));
-    }
     let (scene, _) = load(Some(&job.scene), say.note)?;
     let rays: Vec<crate::geometry::Ray> = crate::trace::read_rays_file(&job.rays)?
         .into_iter()

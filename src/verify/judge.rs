@@ -14,21 +14,29 @@
 //! - `prim`: the triangle of a mesh; where the ray crosses an edge or a
 //!   vertex that two triangles share, either is right (the answered
 //!   triangle is asked of the reference alone: an exact hit at the same
-//!   exact `t` is right);
+//!   exact `t` is right), in an instance too; and so is another shape hit
+//!   at the same exact `t` (two meshes that share an edge);
 //! - `t`: further than `--ulps` `f32` ulps from the exact `t`;
 //! - `px,py,pz`: a coordinate further from the correctly rounded exact
 //!   point's than `--ulps` `f32` ulps of that point's largest coordinate;
 //! - `nx,ny,nz`: the normal's angle to the exact normal, either way round
-//!   (renderers orient normals by their own rules), beyond `--angle`.
+//!   (renderers orient normals by their own rules), beyond `--angle`; where
+//!   no triangle is given, the normal of any triangle the ray crosses at
+//!   the exact `t` is right.
 //!
-//! `u` and `v` are not judged: each renderer has its own parametrisation.
+//! A value that is not finite (a NaN `t`, a zero or NaN normal) is wrong.
+//! `u` and `v` are read as numbers but not judged: each renderer has its
+//! own parametrisation. A point or a normal is its three columns together.
 
 use std::path::Path;
 
 use glam::Vec3;
 
+use crate::exact::ExactHit;
 use crate::geometry::Ray;
+use crate::interaction::Hit;
 use crate::scene::Scene;
+use crate::shape::Shape;
 
 use super::{scene_reference, ulp_f32};
 
@@ -109,6 +117,10 @@ pub struct Limits {
 pub struct Answers {
     /// One answer a ray, in order.
     pub rows: Vec<Answer>,
+    /// Each row's 1-based line in the file.
+    pub lines: Vec<usize>,
+    /// The file's name, for errors.
+    pub name: String,
     /// The header's columns that are judged (of `t`, `p`, `n`, `shape`,
     /// `prim`).
     pub columns: Vec<&'static str>,
@@ -130,12 +142,27 @@ pub fn read_answers(text: &str, name: &str) -> Result<Answers, String> {
         .next()
         .ok_or_else(|| format!("{name}: no header (it needs at least ray,hit)"))?;
     let cols: Vec<&str> = header.split(',').map(str::trim).collect();
-    for c in &cols {
+    for (k, c) in cols.iter().enumerate() {
         if !known.contains(c) {
             return Err(format!(
                 "{name}:{}: unknown column '{c}' (the columns are {})",
                 hl + 1,
                 crate::trace::OUT_HEADER
+            ));
+        }
+        if cols[..k].contains(c) {
+            return Err(format!("{name}:{}: column '{c}' given twice", hl + 1));
+        }
+    }
+    for group in [["px", "py", "pz"], ["nx", "ny", "nz"]] {
+        let given: Vec<&str> = group.iter().copied().filter(|c| cols.contains(c)).collect();
+        if !given.is_empty() && given.len() < 3 {
+            return Err(format!(
+                "{name}:{}: the header gives {} of {}: a {} is its three columns",
+                hl + 1,
+                given.join(" and "),
+                group.join(","),
+                if group[0] == "px" { "point" } else { "normal" }
             ));
         }
     }
@@ -157,6 +184,7 @@ pub fn read_answers(text: &str, name: &str) -> Result<Answers, String> {
         }
     }
     let mut rows = Vec::new();
+    let mut numbers = Vec::new();
     for (k, line) in lines {
         let f: Vec<&str> = line.split(',').map(str::trim).collect();
         let err = |msg: String| format!("{name}:{}: {msg}", k + 1);
@@ -193,16 +221,29 @@ pub fn read_answers(text: &str, name: &str) -> Result<Answers, String> {
             }
         };
         let vec = |a: &str, b: &str, c: &str| -> Result<Option<Vec3>, String> {
-            Ok(match (num(a)?, num(b)?, num(c)?) {
-                (Some(x), Some(y), Some(z)) => Some(Vec3::new(x, y, z)),
-                _ => None,
-            })
+            match (num(a)?, num(b)?, num(c)?) {
+                (Some(x), Some(y), Some(z)) => Ok(Some(Vec3::new(x, y, z))),
+                (None, None, None) => Ok(None),
+                _ => Err(err(format!(
+                    "{a},{b},{c} are given in part: all three or none"
+                ))),
+            }
         };
         let hit = match f[hit_col] {
             "1" => true,
             "0" => false,
             h => return Err(err(format!("hit '{h}' is not 0 or 1"))),
         };
+        if !hit {
+            if let Some(c) =
+                (0..cols.len()).find(|&i| i != ray_col && i != hit_col && !f[i].is_empty())
+            {
+                return Err(err(format!(
+                    "a miss with a value in {} (every field after hit is empty on a miss)",
+                    cols[c]
+                )));
+            }
+        }
         let a = Answer {
             hit,
             t: num("t")?,
@@ -211,12 +252,18 @@ pub fn read_answers(text: &str, name: &str) -> Result<Answers, String> {
             shape: whole("shape")?,
             prim: whole("prim")?,
         };
-        if !hit && (a.t.is_some() || a.p.is_some() || a.shape.is_some()) {
-            return Err(err("a miss with values after its hit field".into()));
-        }
+        // read, to refuse what is not a number, though not judged
+        num("u")?;
+        num("v")?;
         rows.push(a);
+        numbers.push(k + 1);
     }
-    Ok(Answers { rows, columns })
+    Ok(Answers {
+        rows,
+        lines: numbers,
+        name: name.to_string(),
+        columns,
+    })
 }
 
 /// The verdicts over a rays file.
@@ -281,42 +328,66 @@ impl JudgeRun {
     }
 }
 
-/// The angle between two directions, either way round.
+/// The angle between two directions, either way round; a right angle for
+/// a direction that is zero or not finite (it is no direction).
 fn line_angle(a: Vec3, b: Vec3) -> f64 {
     let (a, b) = (a.as_dvec3(), b.as_dvec3());
-    let c = (a.dot(b).abs() / (a.length() * b.length())).min(1.0);
-    if c.is_nan() {
-        std::f64::consts::FRAC_PI_2
+    let c = a.dot(b).abs() / (a.length() * b.length());
+    if c.is_finite() {
+        c.min(1.0).acos()
     } else {
-        c.acos()
+        std::f64::consts::FRAC_PI_2
     }
 }
 
-/// Triangle `prim` of primitive `i`'s exact hit, where it is at the exact
-/// `t` of another (the two share the edge or vertex the ray crosses).
-fn same_crossing(
-    scene: &Scene,
-    i: usize,
-    prim: u32,
-    ray: &Ray,
-    t64: f64,
-) -> Option<crate::exact::ExactHit> {
-    let p = scene.primitives.get(i)?;
-    let hit = match crate::exact::judge(p.shape.as_ref()).ok()? {
-        crate::exact::Judge::Mesh(d) => {
-            let among = (0..d.tris.len()).filter(|&k| d.file_index[k] == prim);
-            crate::exact::mesh_reference_among(&d, None, ray, among)
-        }
-        crate::exact::Judge::ExactMesh(e) => {
-            let among = (0..e.data.tris.len()).filter(|&k| e.data.file_index[k] == prim);
-            crate::exact::mesh_reference_among(&e.data, Some(&e.world), ray, among)
-        }
-        crate::exact::Judge::Quadric(_)
-        | crate::exact::Judge::Shapes(_)
-        | crate::exact::Judge::Surfels(_)
-        | crate::exact::Judge::Csg(_) => return None,
+/// The exact hits at exactly `t64` on `shape`: of triangle `prim` where
+/// given (numbered as the shape numbers them, an instance's children one
+/// after the other), else of every triangle the ray may meet; a shape that
+/// is not a mesh answers its own hit alone.
+fn hits_at(shape: &dyn Shape, prim: Option<u32>, ray: &Ray, t64: f64) -> Vec<ExactHit> {
+    use crate::exact::Judge;
+    let at_t = |h: Option<ExactHit>| h.filter(|h| h.t64 == t64);
+    let mesh = |data: &std::sync::Arc<crate::shapes::MeshData>,
+                exact: Option<&crate::exact::ExactVertices>| {
+        let ks: Vec<usize> = match prim {
+            Some(p) => (0..data.tris.len())
+                .filter(|&k| data.file_index[k] == p)
+                .collect(),
+            // the reference's own tree, with its filter's margin
+            None => crate::exact::mesh_triangles_on(data, exact.map_or(1e-9, |_| 1e-5), ray),
+        };
+        // one triangle at a time: each crossing at t, not only the nearest
+        ks.into_iter()
+            .filter_map(|k| at_t(crate::exact::mesh_reference_among(data, exact, ray, [k]).ok()?))
+            .collect::<Vec<_>>()
     };
-    hit.ok().flatten().filter(|h| h.t64 == t64)
+    match crate::exact::judge(shape) {
+        Ok(Judge::Mesh(d)) => mesh(&d, None),
+        Ok(Judge::ExactMesh(e)) => mesh(&e.data, Some(&e.world)),
+        Ok(Judge::Shapes(children)) => {
+            let mut out = Vec::new();
+            for (k, (c, first)) in children.iter().enumerate() {
+                let end = children.get(k + 1).map_or(u32::MAX, |n| n.1);
+                let inside = prim.map(|p| (p >= *first && p < end).then(|| p - first));
+                if inside == Some(None) {
+                    continue;
+                }
+                for mut h in hits_at(c.as_ref(), inside.flatten(), ray, t64) {
+                    h.hit.dg.prim += first;
+                    out.push(h);
+                }
+            }
+            out
+        }
+        Ok(Judge::Quadric(_) | Judge::Surfels(_) | Judge::Csg(_)) | Err(_) => {
+            if prim.is_some_and(|p| p != 0) {
+                return Vec::new();
+            }
+            at_t(crate::exact::shape_reference(shape, ray).ok().flatten())
+                .into_iter()
+                .collect()
+        }
+    }
 }
 
 /// Judges `answers` (one a ray of `rays`) by the exact answer on `scene`.
@@ -345,7 +416,9 @@ pub fn judge(
         .find_map(|(k, a)| a.shape.filter(|s| !ids.contains(s)).map(|s| (k, s)))
     {
         return Err(format!(
-            "the answer to ray {k} names shape {s}, which the scene does not have"
+            "{}:{}: the answer to ray {k} names shape {s}, which the scene does not have",
+            answers.name,
+            answers.lines.get(k).copied().unwrap_or(0)
         ));
     }
     let mut run = JudgeRun {
@@ -369,24 +442,40 @@ pub fn judge(
             (true, None) => wrong.push(Wrong::FalseHit),
             (false, Some(_)) => wrong.push(Wrong::FalseMiss),
             (true, Some((i, e))) => {
-                let mut h = e.hit;
-                let other_shape = a.shape.is_some_and(|s| s != h.dg.shape.0);
+                // the shape and the triangles the answer may be on: the
+                // exact one, or another crossed at the same exact t
+                let mut on = *i;
+                let mut other_shape = false;
+                if let Some(s) = a.shape.filter(|&s| s != e.hit.dg.shape.0) {
+                    match scene.primitives.iter().position(|p| p.shape.id().0 == s) {
+                        Some(j)
+                            if !hits_at(scene.primitives[j].shape.as_ref(), None, ray, e.t64)
+                                .is_empty() =>
+                        {
+                            on = j
+                        }
+                        _ => other_shape = true,
+                    }
+                }
                 if other_shape {
                     wrong.push(Wrong::Shape);
                 }
-                if let Some(prim) = a.prim.filter(|&p| p != h.dg.prim && !other_shape) {
-                    // the other triangle at the same crossing is right, and
-                    // its normal is the one to judge by
-                    match same_crossing(scene, *i, prim, ray, e.t64) {
-                        Some(other) => h = other.hit,
-                        None => wrong.push(Wrong::Prim),
+                let shape = scene.primitives[on].shape.as_ref();
+                let same = on == *i && a.prim.is_none_or(|p| p == e.hit.dg.prim);
+                let h = if same || other_shape {
+                    e.hit
+                } else {
+                    let c = hits_at(shape, a.prim, ray, e.t64);
+                    if a.prim.is_some() && c.is_empty() {
+                        wrong.push(Wrong::Prim);
                     }
-                }
+                    c.first().map_or(e.hit, |c| c.hit)
+                };
                 if !other_shape {
                     if let Some(t) = a.t {
                         let ulps = (f64::from(t) - e.t64).abs() / ulp_f32(e.t64);
                         run.t_ulps.push(ulps);
-                        if ulps > limits.ulps {
+                        if !(ulps <= limits.ulps) {
                             wrong.push(Wrong::T);
                         }
                     }
@@ -396,14 +485,21 @@ pub fn judge(
                         let scale = ulp_f32(f64::from(h.dg.p.abs().max_element()));
                         let off = (0..3).any(|c| {
                             let x = f64::from(h.dg.p[c]);
-                            (f64::from(p[c]) - x).abs() > limits.ulps * scale
+                            !((f64::from(p[c]) - x).abs() <= limits.ulps * scale)
                         });
                         if off {
                             wrong.push(Wrong::P);
                         }
                     }
                     if let Some(n) = a.n {
-                        if line_angle(n, h.dg.n) > limits.angle {
+                        // any triangle crossed at t, where none was named
+                        let near = |c: &Hit| line_angle(n, c.dg.n) <= limits.angle;
+                        let right = near(&h)
+                            || (a.prim.is_none()
+                                && hits_at(shape, None, ray, e.t64)
+                                    .iter()
+                                    .any(|c| near(&c.hit)));
+                        if !right {
                             wrong.push(Wrong::N);
                         }
                     }
