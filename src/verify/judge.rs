@@ -390,6 +390,145 @@ fn hits_at(shape: &dyn Shape, prim: Option<u32>, ray: &Ray, t64: f64) -> Vec<Exa
     }
 }
 
+/// A hit `a` on `shape` judged by the exact hit `e` (`exact_shape`: whether
+/// `shape` is the one `e` is on, rather than another the ray crosses at the
+/// same exact `t`): its triangle, `t`, point and normal, each wrong one
+/// pushed onto `wrong`; `t`'s error in ulps where `t` is given.
+fn judge_on(
+    shape: &dyn Shape,
+    ray: &Ray,
+    a: &Answer,
+    e: &ExactHit,
+    exact_shape: bool,
+    limits: Limits,
+    wrong: &mut Vec<Wrong>,
+) -> Option<f64> {
+    let same = exact_shape && a.prim.is_none_or(|p| p == e.hit.dg.prim);
+    let h = if same {
+        e.hit
+    } else {
+        let c = hits_at(shape, a.prim, ray, e.t64);
+        if a.prim.is_some() && c.is_empty() {
+            wrong.push(Wrong::Prim);
+        }
+        c.first().map_or(e.hit, |c| c.hit)
+    };
+    let t_ulps = a.t.map(|t| (f64::from(t) - e.t64).abs() / ulp_f32(e.t64));
+    if t_ulps.is_some_and(|u| !(u <= limits.ulps)) {
+        wrong.push(Wrong::T);
+    }
+    if let Some(p) = a.p {
+        // in ulps of the exact point's largest coordinate: a coordinate
+        // that is exactly 0 has no ulp of its own
+        let scale = ulp_f32(f64::from(h.dg.p.abs().max_element()));
+        let off = (0..3).any(|c| {
+            let x = f64::from(h.dg.p[c]);
+            !((f64::from(p[c]) - x).abs() <= limits.ulps * scale)
+        });
+        if off {
+            wrong.push(Wrong::P);
+        }
+    }
+    if let Some(n) = a.n {
+        // any triangle crossed at t, where none was named
+        let near = |c: &Hit| line_angle(n, c.dg.n) <= limits.angle;
+        let right = near(&h)
+            || (a.prim.is_none()
+                && hits_at(shape, None, ray, e.t64)
+                    .iter()
+                    .any(|c| near(&c.hit)));
+        if !right {
+            wrong.push(Wrong::N);
+        }
+    }
+    t_ulps
+}
+
+/// One answer's verdict on one shape.
+#[derive(Clone, Debug)]
+pub struct Verdict {
+    /// What is wrong with it; empty where it is right.
+    pub wrong: Vec<Wrong>,
+    /// `t`'s error in `f32` ulps of the exact `t`, where both hit and `t`
+    /// was given.
+    pub t_ulps: Option<f64>,
+    /// The exact answer (`None`: a miss).
+    pub exact: Option<ExactHit>,
+}
+
+/// `answer` to `ray` on `shape` alone (its `shape` field is not looked
+/// at), judged by the exact answer as [`judge`] judges a scene's: for
+/// another crate's tests, with ulpray as a dev-dependency.
+///
+/// ```
+/// use ulpray::shapes::QuadricRef;
+/// use ulpray::verify::catalog::{generate, Family, Kind};
+/// use ulpray::verify::judge::{verdict, Answer, Limits, Wrong};
+/// use ulpray::{Ray, Shape, ShapeKind};
+///
+/// // A renderer's ray–sphere test: the textbook quadratic, in f32.
+/// fn naive(ray: &Ray, r: f32) -> Option<f32> {
+///     let a = ray.d.dot(ray.d);
+///     let b = 2.0 * ray.o.dot(ray.d);
+///     let c = ray.o.dot(ray.o) - r * r;
+///     let disc = b * b - 4.0 * a * c;
+///     if disc < 0.0 {
+///         return None;
+///     }
+///     let roots = [(-b - disc.sqrt()) / (2.0 * a), (-b + disc.sqrt()) / (2.0 * a)];
+///     roots.into_iter().find(|&t| t > 0.0 && t <= ray.tmax)
+/// }
+///
+/// let limits = Limits { ulps: 4.0, angle: 1e-3 };
+/// let (mut judged, mut t_wrong) = (0, 0);
+/// // the catalog's rays from far away, at full spheres about the origin
+/// for case in generate(Family::FarOrigin, Kind::Sphere, 100, 1) {
+///     let ShapeKind::Quadric(QuadricRef::Sphere(s)) = case.shape.kind() else {
+///         unreachable!("far_origin on Kind::Sphere gives spheres")
+///     };
+///     let answer = match naive(&case.ray, s.surface().radius) {
+///         Some(t) => Answer { hit: true, t: Some(t), ..Answer::default() },
+///         None => Answer::default(),
+///     };
+///     let v = verdict(case.shape.as_ref(), &case.ray, &answer, limits).unwrap();
+///     judged += 1;
+///     t_wrong += usize::from(v.wrong.contains(&Wrong::T));
+/// }
+/// // far from the origin the textbook formula loses t to cancellation
+/// assert_eq!(judged, 100);
+/// assert!(t_wrong > 10, "{t_wrong} of 100");
+/// ```
+///
+/// # Errors
+/// The reference's, where it cannot decide, or a shape that fails to
+/// refine.
+pub fn verdict(
+    shape: &dyn Shape,
+    ray: &Ray,
+    answer: &Answer,
+    limits: Limits,
+) -> Result<Verdict, String> {
+    let exact = crate::exact::shape_reference(shape, ray).map_err(|e| e.to_string())?;
+    let mut wrong = Vec::new();
+    let t_ulps = match (answer.hit, &exact) {
+        (false, None) => None,
+        (true, None) => {
+            wrong.push(Wrong::FalseHit);
+            None
+        }
+        (false, Some(_)) => {
+            wrong.push(Wrong::FalseMiss);
+            None
+        }
+        (true, Some(e)) => judge_on(shape, ray, answer, e, true, limits, &mut wrong),
+    };
+    Ok(Verdict {
+        wrong,
+        t_ulps,
+        exact,
+    })
+}
+
 /// Judges `answers` (one a ray of `rays`) by the exact answer on `scene`.
 ///
 /// # Errors
@@ -459,49 +598,10 @@ pub fn judge(
                 }
                 if other_shape {
                     wrong.push(Wrong::Shape);
-                }
-                let shape = scene.primitives[on].shape.as_ref();
-                let same = on == *i && a.prim.is_none_or(|p| p == e.hit.dg.prim);
-                let h = if same || other_shape {
-                    e.hit
                 } else {
-                    let c = hits_at(shape, a.prim, ray, e.t64);
-                    if a.prim.is_some() && c.is_empty() {
-                        wrong.push(Wrong::Prim);
-                    }
-                    c.first().map_or(e.hit, |c| c.hit)
-                };
-                if !other_shape {
-                    if let Some(t) = a.t {
-                        let ulps = (f64::from(t) - e.t64).abs() / ulp_f32(e.t64);
-                        run.t_ulps.push(ulps);
-                        if !(ulps <= limits.ulps) {
-                            wrong.push(Wrong::T);
-                        }
-                    }
-                    if let Some(p) = a.p {
-                        // in ulps of the exact point's largest coordinate: a
-                        // coordinate that is exactly 0 has no ulp of its own
-                        let scale = ulp_f32(f64::from(h.dg.p.abs().max_element()));
-                        let off = (0..3).any(|c| {
-                            let x = f64::from(h.dg.p[c]);
-                            !((f64::from(p[c]) - x).abs() <= limits.ulps * scale)
-                        });
-                        if off {
-                            wrong.push(Wrong::P);
-                        }
-                    }
-                    if let Some(n) = a.n {
-                        // any triangle crossed at t, where none was named
-                        let near = |c: &Hit| line_angle(n, c.dg.n) <= limits.angle;
-                        let right = near(&h)
-                            || (a.prim.is_none()
-                                && hits_at(shape, None, ray, e.t64)
-                                    .iter()
-                                    .any(|c| near(&c.hit)));
-                        if !right {
-                            wrong.push(Wrong::N);
-                        }
+                    let shape = scene.primitives[on].shape.as_ref();
+                    if let Some(u) = judge_on(shape, ray, a, e, on == *i, limits, &mut wrong) {
+                        run.t_ulps.push(u);
                     }
                 }
             }
