@@ -461,6 +461,7 @@ pub struct Verdict {
 /// another crate's tests, with ulpray as a dev-dependency.
 ///
 /// ```
+/// # fn main() -> Result<(), String> {
 /// use ulpray::shapes::QuadricRef;
 /// use ulpray::verify::catalog::{generate, Family, Kind};
 /// use ulpray::verify::judge::{verdict, Answer, Limits, Wrong};
@@ -490,13 +491,15 @@ pub struct Verdict {
 ///         Some(t) => Answer { hit: true, t: Some(t), ..Answer::default() },
 ///         None => Answer::default(),
 ///     };
-///     let v = verdict(case.shape.as_ref(), &case.ray, &answer, limits).unwrap();
+///     let v = verdict(case.shape.as_ref(), &case.ray, &answer, limits)?;
 ///     judged += 1;
 ///     t_wrong += usize::from(v.wrong.contains(&Wrong::T));
 /// }
 /// // far from the origin the textbook formula loses t to cancellation
 /// assert_eq!(judged, 100);
 /// assert!(t_wrong > 10, "{t_wrong} of 100");
+/// # Ok(())
+/// # }
 /// ```
 ///
 /// # Errors

@@ -525,9 +525,7 @@ impl Csg {
         let [a, b] = &self.operands;
         combine(self.op, [&a.cavities, &b.cavities], all)
     }
-}
 
-impl Csg {
     /// The first crossing of the result in `(0, tmax]` by `method`.
     fn first_crossing(&self, ray: &Ray, method: Method) -> Option<Hit> {
         self.crossings(ray, method)
