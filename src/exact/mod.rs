@@ -293,8 +293,7 @@ pub(crate) fn mesh_reference_exact(
     exact: Option<&ExactVertices>,
     ray: &Ray,
 ) -> Result<Option<ExactHit>, VerifyError> {
-    // the margin of mesh_reference_among's own box filter
-    let rel = if exact.is_some() { 1e-5 } else { 1e-9 };
+    let rel = crate::shapes::mesh::reference::filter_margin(exact.is_some());
     let among = tree::triangles_on(data, rel, ray);
     mesh_reference_among(data, exact, ray, among).map_err(VerifyError::Reference)
 }

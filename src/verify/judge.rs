@@ -354,7 +354,10 @@ fn hits_at(shape: &dyn Shape, prim: Option<u32>, ray: &Ray, t64: f64) -> Vec<Exa
                 .filter(|&k| data.file_index[k] == p)
                 .collect(),
             // the reference's own tree, with its filter's margin
-            None => crate::exact::mesh_triangles_on(data, exact.map_or(1e-9, |_| 1e-5), ray),
+            None => {
+                let rel = crate::shapes::mesh::reference::filter_margin(exact.is_some());
+                crate::exact::mesh_triangles_on(data, rel, ray)
+            }
         };
         // one triangle at a time: each crossing at t, not only the nearest
         ks.into_iter()

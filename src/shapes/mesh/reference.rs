@@ -75,6 +75,18 @@ impl ExactVertices {
     }
 }
 
+/// The margin of the reference's box filters, relative to the coordinates:
+/// `10⁻⁹` over a mesh's own `f32` vertices, `10⁻⁵` over an exactly refined
+/// mesh's (within a few `f32` ulps of its `f32` ones).
+#[must_use]
+pub(crate) fn filter_margin(exact_vertices: bool) -> f64 {
+    if exact_vertices {
+        1e-5
+    } else {
+        1e-9
+    }
+}
+
 /// Whether the ray can meet the box of three `f32` points, in `f64`, with a
 /// margin far above the `f64` rounding of the test: never `false` for a
 /// triangle the ray meets.
@@ -130,7 +142,7 @@ pub fn mesh_reference_among(
     among: impl IntoIterator<Item = usize>,
 ) -> Result<Option<ExactHit>, ReferenceError> {
     let mut best: Option<(ulpray_reference::rug::Rational, u32, TriangleAnswer, usize)> = None;
-    let rel = if exact.is_some() { 1e-5 } else { 1e-9 };
+    let rel = filter_margin(exact.is_some());
     for k in among {
         let Some(tri) = data.tris.get(k) else {
             continue;
