@@ -3316,3 +3316,179 @@ fn judge_refuses_garbage_and_accepts_ties() {
     let o = run(sphere, ray, "ray,hit\n0,1\n", &["--angle", "-1"]);
     assert_eq!(o.status.code(), Some(2), "{}", stderr(&o));
 }
+
+/// `ulpray judge --cases`: a `report --export` folder answered by the
+/// reference is judged right case by case, with one planted false miss
+/// counted in its family's row; a case without answers is listed, not
+/// judged; the program's `# seconds:` gives its time a ray; ulpray's own
+/// methods are judged beside it on the same columns; `--max-wrong` sets
+/// the exit status and `-o` writes the wrong rays by case; a bad time
+/// line, a folder that answers nothing and one without cases are errors.
+#[test]
+fn judge_takes_a_case_folder_family_by_family() {
+    let d = temp_dir("judge-cases");
+    let cases = d.join("cases");
+    succeeds(
+        bin()
+            .args([
+                "report",
+                "--rays",
+                "6",
+                "--families",
+                "far_origin,edge_vertex",
+            ])
+            .arg("--out")
+            .arg(d.join("report"))
+            .arg("--export")
+            .arg(&cases),
+    );
+    let answers = d.join("answers");
+    let mut planted = false;
+    let mut stems = Vec::new();
+    for family in ["far_origin", "edge_vertex"] {
+        let mut scenes: Vec<PathBuf> = std::fs::read_dir(cases.join(family))
+            .unwrap()
+            .map(|e| e.unwrap().path())
+            .filter(|p| p.extension().is_some_and(|e| e == "pbrt"))
+            .collect();
+        scenes.sort();
+        for s in scenes {
+            let stem = s.file_stem().unwrap().to_string_lossy().into_owned();
+            stems.push(format!("{family}/{stem}"));
+            // the cone is left unanswered
+            if stem.starts_with("cone") {
+                continue;
+            }
+            let mut exact = stdout(&succeeds(
+                bin()
+                    .arg("trace")
+                    .arg(&s)
+                    .arg("--rays")
+                    .arg(s.with_extension("csv"))
+                    .args(["--method", "reference"]),
+            ));
+            if family == "far_origin" && stem.starts_with("sphere") {
+                // one hit answered as a miss
+                let row = exact
+                    .lines()
+                    .find(|l| l.split(',').nth(1) == Some("1"))
+                    .unwrap()
+                    .to_string();
+                let ray = row.split(',').next().unwrap();
+                exact = exact.replace(&row, &format!("{ray},0{}", ",".repeat(11)));
+                exact = format!("# seconds: 6e-7\n{exact}");
+                planted = true;
+            }
+            write(&answers.join(family), &format!("{stem}.csv"), &exact);
+        }
+    }
+    assert!(planted);
+    let judge = |extra: &[&str]| {
+        bin()
+            .arg("judge")
+            .arg("--cases")
+            .arg(&cases)
+            .arg("--answers-dir")
+            .arg(&answers)
+            .args(extra)
+            .output()
+            .unwrap()
+    };
+    let wrong = d.join("wrong");
+    let o = judge(&[
+        "--program",
+        "mine",
+        "--methods",
+        "certified",
+        "-o",
+        wrong.to_str().unwrap(),
+    ]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let out = stdout(&o);
+    // | family | shape | answers | rays | undecided | exact hits | 7 kinds | any | t median | t p99 | t max | ns/ray |
+    let row = |family: &str, shape: &str, program: &str| -> Vec<String> {
+        out.lines()
+            .find(|l| l.starts_with(&format!("| {family} | {shape} | {program} |")))
+            .unwrap_or_else(|| panic!("no row {family} {shape} {program}: {out}"))
+            .trim_matches(|c| c == '|' || c == ' ')
+            .split(" | ")
+            .map(String::from)
+            .collect()
+    };
+    let sphere = row("far_origin", "sphere", "mine");
+    assert_eq!(sphere[3], "6", "{out}");
+    assert_eq!(
+        (sphere[7].as_str(), sphere[13].as_str()),
+        ("1", "1"),
+        "{out}"
+    );
+    // 6e-7 s over 6 rays
+    assert_eq!(sphere[17], "100", "{out}");
+    for (family, shape) in [
+        ("far_origin", "cylinder"),
+        ("edge_vertex", "mesh"),
+        ("all", "all"),
+    ] {
+        let ours = row(family, shape, "certified");
+        assert_eq!(ours[13], "0", "certified on {family}: {out}");
+        assert_ne!(ours[17], "–", "{out}");
+    }
+    assert_eq!(row("far_origin", "cylinder", "mine")[13], "0", "{out}");
+    assert_eq!(row("all", "all", "mine")[13], "1", "{out}");
+    // the time is given only where every case gave it
+    assert_eq!(row("all", "all", "mine")[17], "–", "{out}");
+    assert!(
+        out.contains("not answered, not judged (1): far_origin/cone-0"),
+        "{out}"
+    );
+    assert!(!out.contains("| cone |"), "{out}");
+    let back = ulpray::trace::read_rays_file(&wrong.join("far_origin/sphere-0.csv")).unwrap();
+    assert_eq!(back.len(), 1);
+    assert_eq!(std::fs::read_dir(&wrong).unwrap().count(), 1);
+    let o = judge(&["--max-wrong", "0"]);
+    assert_eq!(o.status.code(), Some(1), "{}", stderr(&o));
+    assert!(stderr(&o).contains("1 rays are wrong, more than --max-wrong 0"));
+    // bad input
+    let sphere_csv = answers.join("far_origin/sphere-0.csv");
+    let text = std::fs::read_to_string(&sphere_csv).unwrap();
+    std::fs::write(&sphere_csv, text.replace("6e-7", "soon")).unwrap();
+    fails_with(
+        bin()
+            .arg("judge")
+            .arg("--cases")
+            .arg(&cases)
+            .arg("--answers-dir")
+            .arg(&answers),
+        "sphere-0.csv:1: '# seconds: soon'",
+    );
+    fails_with(
+        bin()
+            .arg("judge")
+            .arg("--cases")
+            .arg(&cases)
+            .arg("--answers-dir")
+            .arg(d.join("report")),
+        "answers no case of",
+    );
+    fails_with(
+        bin()
+            .arg("judge")
+            .arg("--cases")
+            .arg(answers.join("far_origin"))
+            .arg("--answers-dir")
+            .arg(&answers),
+        "no case (a report --export folder",
+    );
+    // --cases does not take a scene
+    let o = bin()
+        .arg("judge")
+        .arg("s.pbrt")
+        .arg("--cases")
+        .arg(&cases)
+        .arg("--answers-dir")
+        .arg(&answers)
+        .output()
+        .unwrap();
+    assert_eq!(o.status.code(), Some(2), "{}", stderr(&o));
+    assert!(stems.len() > 3, "{stems:?}");
+}

@@ -47,7 +47,7 @@ enum Command {
     /// Judge another program's answers to a rays file (trace's output
     /// contract; columns it does not give are not judged) by the exact
     /// answer: a table of disagreements by kind.
-    Judge(JudgeArgs),
+    Judge(command::JudgeJob),
     /// List the intersection methods.
     Methods,
     /// List the instruction sets Embree can be pinned to on this machine
@@ -158,33 +158,6 @@ struct DiffArgs {
     max_pixels: u64,
 }
 
-/// The arguments of `ulpray judge`.
-#[derive(clap::Args)]
-struct JudgeArgs {
-    /// The scene the answers are to.
-    scene: PathBuf,
-    /// The rays: header ox,oy,oz,dx,dy,dz[,tmax].
-    #[arg(long)]
-    rays: PathBuf,
-    /// The answers: header ray,hit and any of t,px,py,pz,nx,ny,nz,u,v,shape,prim
-    /// (u and v are not judged); one row a ray, in order.
-    #[arg(long)]
-    answers: PathBuf,
-    /// t and the point further than this many f32 ulps count as wrong.
-    #[arg(long, default_value_t = 4.0, value_parser = command::parse_ulps)]
-    ulps: f64,
-    /// A normal further than this many radians from the exact one (either
-    /// way round) counts as wrong.
-    #[arg(long, default_value_t = 1e-3, value_parser = command::parse_angle)]
-    angle: f64,
-    /// Where to write the rays with a disagreement (a RAYS.csv).
-    #[arg(short, long)]
-    output: Option<PathBuf>,
-    /// Exit with status 1 when more rays than this are wrong.
-    #[arg(long)]
-    max_wrong: Option<usize>,
-}
-
 /// The arguments of `ulpray merge`.
 #[derive(clap::Args)]
 struct MergeArgs {
@@ -280,7 +253,7 @@ fn main() -> ExitCode {
         Command::Report(a) => run_report(a),
         Command::Diff(a) => run_diff(&a),
         Command::Merge(a) => run_merge(&a),
-        Command::Judge(a) => run_judge(a),
+        Command::Judge(a) => command::judge_job(&a, &SAY),
         Command::Methods => {
             for m in Method::ALL {
                 println!("{:<18} {}", m.name(), m.describe());
@@ -495,26 +468,4 @@ fn run_diff(args: &DiffArgs) -> Result<(), String> {
         );
     }
     Ok(())
-}
-
-fn run_judge(args: JudgeArgs) -> Result<(), String> {
-    let JudgeArgs {
-        scene,
-        rays,
-        answers,
-        ulps,
-        angle,
-        output,
-        max_wrong,
-    } = args;
-    let job = command::JudgeJob {
-        scene,
-        rays,
-        answers,
-        ulps,
-        angle,
-        output,
-        max_wrong,
-    };
-    command::judge_job(&job, &SAY)
 }

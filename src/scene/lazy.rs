@@ -451,6 +451,7 @@ impl Shape for LazyAggregate {
     }
 
     fn intersect_p(&self, ray: &Ray, method: Method) -> bool {
+        #[cfg_attr(not(feature = "reference"), allow(unused_variables))]
         let r = match self.refines_into() {
             TracedAs::Itself => return self.shape.intersect_p(ray, method),
             TracedAs::Shapes(i) => {

@@ -443,27 +443,55 @@ pub fn report_job(job: &ReportJob, say: &Say<'_>) -> Result<(), String> {
     Ok(())
 }
 
-/// What `ulpray judge` is asked for.
-#[derive(Clone, Debug)]
+/// What `ulpray judge` is asked for: the command's arguments.
+#[derive(Clone, Debug, clap::Args)]
 pub struct JudgeJob {
     /// The scene the answers are to.
-    pub scene: PathBuf,
-    /// The rays file.
-    pub rays: PathBuf,
-    /// The answers file (trace's output contract).
-    pub answers: PathBuf,
-    /// `t` and the point's limit, in `f32` ulps.
+    #[arg(required_unless_present = "cases", requires = "rays")]
+    pub scene: Option<PathBuf>,
+    /// The rays: header ox,oy,oz,dx,dy,dz, and tmax if given.
+    #[arg(long, requires = "answers")]
+    pub rays: Option<PathBuf>,
+    /// The answers: header ray,hit and any of t,px,py,pz,nx,ny,nz,u,v,shape,prim
+    /// (u and v are not judged); one row a ray, in order; a comment line
+    /// `# seconds: X` gives the program's own time for the file's rays.
+    #[arg(long, requires = "scene")]
+    pub answers: Option<PathBuf>,
+    /// Judge a whole `report --export` folder instead: DIR/FAMILY/CASE.pbrt
+    /// and .csv, answered by --answers-dir's FAMILY/CASE.csv.
+    #[arg(long, conflicts_with_all = ["scene", "rays", "answers"], requires = "answers_dir")]
+    pub cases: Option<PathBuf>,
+    /// The answers to --cases, laid out as the cases (a case without its
+    /// file is listed as not answered).
+    #[arg(long, requires = "cases")]
+    pub answers_dir: Option<PathBuf>,
+    /// With --cases: the program's name in the table.
+    #[arg(long, default_value = "answers", requires = "cases")]
+    pub program: String,
+    /// With --cases: also judge these methods of ulpray's (comma-separated)
+    /// on the same cases and columns, timed in the same run.
+    #[arg(long, value_delimiter = ',', requires = "cases")]
+    pub methods: Vec<Method>,
+    /// t and the point further than this many f32 ulps count as wrong.
+    #[arg(long, default_value_t = 4.0, value_parser = parse_ulps)]
     pub ulps: f64,
-    /// The normal's limit, radians.
+    /// A normal further than this many radians from the exact one (either
+    /// way round) counts as wrong.
+    #[arg(long, default_value_t = 1e-3, value_parser = parse_angle)]
     pub angle: f64,
-    /// Where to write the wrong rays.
+    /// Where to write the rays with a disagreement (a RAYS.csv; with
+    /// --cases, a folder of them, DIR/FAMILY/CASE.csv).
+    #[arg(short, long)]
     pub output: Option<PathBuf>,
-    /// More wrong rays than this are an error (exit status 1).
+    /// Exit with status 1 when more rays than this are wrong (the
+    /// program's, over every case).
+    #[arg(long)]
     pub max_wrong: Option<usize>,
 }
 
 /// `ulpray judge`: the answers judged by the exact answer
-/// ([`super::judge::judge`]), the table said, the wrong rays written.
+/// ([`super::judge::judge`], [`super::cases::judge_cases`]), the table
+/// said, the wrong rays written.
 ///
 /// # Errors
 /// A scene, rays or answers file that fails (positioned), answers that do
@@ -471,39 +499,67 @@ pub struct JudgeJob {
 /// more wrong rays than `max_wrong`.
 pub fn judge_job(job: &JudgeJob, say: &Say<'_>) -> Result<(), String> {
     use super::judge;
-    let (scene, _) = load(Some(&job.scene), say.note)?;
-    let rays: Vec<crate::geometry::Ray> = crate::trace::read_rays_file(&job.rays)?
-        .into_iter()
-        .map(|(_, r)| r)
-        .collect();
-    let answers = judge::read_answers_file(&job.answers)?;
     let limits = judge::Limits {
         ulps: job.ulps,
         angle: job.angle,
     };
-    let run = judge::judge(&scene, &rays, &answers, limits)
-        .map_err(|e| format!("{}: {e}", job.answers.display()))?;
-    (say.out)(&run.table());
-    if let Some(p) = &job.output {
-        let comment = format!(
-            "the {} rays of {} whose answers in {} disagree with the exact answer",
-            run.wrong_rays(),
-            job.rays.display(),
-            job.answers.display()
-        );
-        let wrong = run.wrong.iter().map(|&k| &rays[k]);
-        write_output(Some(p), &crate::trace::write_rays(&comment, wrong))?;
-        (say.out)(&format!(
-            "wrote {} ({} rays)\n",
-            p.display(),
-            run.wrong_rays()
-        ));
-    }
+    let wrong = if let (Some(cases), Some(answers)) = (&job.cases, &job.answers_dir) {
+        let folder = super::cases::judge_cases(&super::cases::CasesJob {
+            cases,
+            answers,
+            program: &job.program,
+            methods: &job.methods,
+            limits,
+        })?;
+        for n in &folder.notes {
+            (say.note)(n);
+        }
+        (say.out)(&folder.table());
+        if let Some(dir) = &job.output {
+            let files = folder.write_wrong(dir)?;
+            (say.out)(&format!(
+                "wrote {} rays files of wrong rays into {}\n",
+                files,
+                dir.display()
+            ));
+        }
+        folder.wrong_rays()
+    } else {
+        let (Some(scene_path), Some(rays_path), Some(answers_path)) =
+            (&job.scene, &job.rays, &job.answers)
+        else {
+            return Err(
+                "judge needs SCENE --rays R --answers A, or --cases DIR --answers-dir DIR".into(),
+            );
+        };
+        let (scene, _) = load(Some(scene_path), say.note)?;
+        let rays: Vec<crate::geometry::Ray> = crate::trace::read_rays_file(rays_path)?
+            .into_iter()
+            .map(|(_, r)| r)
+            .collect();
+        let answers = judge::read_answers_file(answers_path)?;
+        let run = judge::judge(&scene, &rays, &answers, limits)
+            .map_err(|e| format!("{}: {e}", answers_path.display()))?;
+        (say.out)(&run.table());
+        if let Some(p) = &job.output {
+            let comment = format!(
+                "the {} rays of {} whose answers in {} disagree with the exact answer",
+                run.wrong_rays(),
+                rays_path.display(),
+                answers_path.display()
+            );
+            let wrong = run.wrong.iter().map(|&k| &rays[k]);
+            write_output(Some(p), &crate::trace::write_rays(&comment, wrong))?;
+            (say.out)(&format!(
+                "wrote {} ({} rays)\n",
+                p.display(),
+                run.wrong_rays()
+            ));
+        }
+        run.wrong_rays()
+    };
     match job.max_wrong {
-        Some(m) if run.wrong_rays() > m => Err(format!(
-            "{} rays are wrong, more than --max-wrong {m}",
-            run.wrong_rays()
-        )),
+        Some(m) if wrong > m => Err(format!("{wrong} rays are wrong, more than --max-wrong {m}")),
         Some(_) | None => Ok(()),
     }
 }

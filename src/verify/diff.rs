@@ -9,11 +9,13 @@ use crate::method::Method;
 use crate::scene::Scene;
 use crate::shard::{DiffTally, Shard};
 
-use super::{scene_reference, ulp_f32};
+use super::judge::{judge_ray, Answer, Limits, Wrong};
+use super::scene_reference;
 
 /// One answer as `diff` compares them: the primitive's index in the scene,
-/// the triangle (0 for a shape that has none), and `t`; `None` for a miss.
-pub type DiffAnswer = Option<(usize, u32, f32)>;
+/// its shape id, the triangle (0 for a shape that has none), and `t`;
+/// `None` for a miss.
+pub type DiffAnswer = Option<(usize, ShapeId, u32, f32)>;
 
 /// How an answer differs from the exact one, in the order `diff` counts
 /// them (the index of its column).
@@ -27,27 +29,22 @@ pub enum Disagreement {
     T = 2,
 }
 
-/// How `got` differs from `exact` (the exact primitive, triangle and `t` in
-/// `f64`), with a `t` allowed `ulps` ulps of `f32` at the exact `t`;
-/// `None` where they agree.
+/// The column of `diff`'s table that `judge`'s verdict `wrong` on one
+/// answer falls in ([`super::judge::judge_ray`], the crate's one
+/// classification): a false hit or miss is `hit/miss`, another shape or
+/// triangle (not one the ray crosses at the same exact `t`) is
+/// `primitive`, a `t` beyond the ulps is `t`; `None` where it is right.
 #[must_use]
-pub fn classify(
-    got: DiffAnswer,
-    exact: Option<(usize, u32, f64)>,
-    ulps: f64,
-) -> Option<Disagreement> {
-    match (got, exact) {
-        (None, None) => None,
-        (Some(_), None) | (None, Some(_)) => Some(Disagreement::HitMiss),
-        (Some((i, p, t)), Some((j, q, te))) => {
-            if (i, p) != (j, q) {
-                Some(Disagreement::Primitive)
-            } else if (f64::from(t) - te).abs() > ulps * ulp_f32(te) {
-                Some(Disagreement::T)
-            } else {
-                None
-            }
-        }
+pub fn column(wrong: &[Wrong]) -> Option<Disagreement> {
+    let has = |k: &[Wrong]| wrong.iter().any(|w| k.contains(w));
+    if has(&[Wrong::FalseHit, Wrong::FalseMiss]) {
+        Some(Disagreement::HitMiss)
+    } else if has(&[Wrong::Shape, Wrong::Prim]) {
+        Some(Disagreement::Primitive)
+    } else if has(&[Wrong::T]) {
+        Some(Disagreement::T)
+    } else {
+        None
     }
 }
 
@@ -124,7 +121,7 @@ pub fn diff(
         } else {
             robust.intersect(r).ok()?
         };
-        Some(h.map(|(i, h)| (i, h.dg.prim, h.t)))
+        Some(h.map(|(i, h)| (i, h.dg.shape, h.dg.prim, h.t)))
     };
     // our default path (q-form for quadrics, watertight for triangles)
     let ours = Method::ALL
@@ -137,34 +134,55 @@ pub fn diff(
     let mut disagreeing = Vec::new();
     let mut undecided = 0;
     let t0 = std::time::Instant::now();
+    // t alone, as diff has always judged: no point or normal is compared
+    let limits = Limits {
+        ulps,
+        angle: std::f64::consts::PI,
+    };
     for r in rays {
-        let exact = match scene_reference(scene, r) {
-            Ok(e) => e.map(|(i, h)| (i, h.hit.dg.prim, h.t64)),
-            Err(_) => {
-                undecided += 1;
-                continue;
-            }
+        let Ok(exact) = scene_reference(scene, r) else {
+            undecided += 1;
+            continue;
         };
         let got: Vec<Option<DiffAnswer>> = (0..names.len()).map(|k| answer(k, r)).collect();
+        let verdict = |g: &DiffAnswer| {
+            let a = g.map_or_else(Answer::default, |(_, s, p, t)| Answer {
+                hit: true,
+                t: Some(t),
+                shape: Some(s.0),
+                prim: Some(p),
+                ..Answer::default()
+            });
+            column(&judge_ray(scene, r, exact.as_ref(), &a, limits).0)
+        };
+        let verdicts: Vec<Option<Option<Disagreement>>> =
+            got.iter().map(|g| g.as_ref().map(verdict)).collect();
         let mut any = false;
-        for (k, g) in got.iter().enumerate() {
-            match g {
+        for (k, v) in verdicts.iter().enumerate() {
+            match v {
                 None => counts[k][3] += 1,
-                Some(g) => {
-                    if let Some(d) = classify(*g, exact, ulps) {
-                        counts[k][d as usize] += 1;
-                        any = true;
-                    }
+                Some(Some(d)) => {
+                    counts[k][*d as usize] += 1;
+                    any = true;
                 }
+                Some(None) => {}
             }
         }
-        // our default path against Embree, where Embree answered
-        let key = |a: &Option<DiffAnswer>| a.map(|a| a.map(|(i, p, _)| (i, p)));
-        let ex = exact.map(|(i, p, _)| (i, p));
-        if let (Some(o), Some(e)) = (key(&got[ours]), key(&got[Method::ALL.len()])) {
-            if o != e {
+        // our default path against Embree, where Embree answered: a ray
+        // where they differ in hit or primitive, but for a tie that both
+        // are right on (two triangles at a shared edge)
+        let key = |a: &Option<DiffAnswer>| a.map(|a| a.map(|(i, _, p, _)| (i, p)));
+        let right = |k: usize| {
+            !matches!(
+                verdicts[k],
+                Some(Some(Disagreement::HitMiss | Disagreement::Primitive))
+            )
+        };
+        let embree_k = Method::ALL.len();
+        if let (Some(o), Some(e)) = (key(&got[ours]), key(&got[embree_k])) {
+            if o != e && !(right(ours) && right(embree_k)) {
                 pair_differ += 1;
-                match (o == ex, e == ex) {
+                match (right(ours), right(embree_k)) {
                     (true, _) => ours_right += 1,
                     (_, true) => embree_right += 1,
                     _ => neither += 1,
@@ -199,37 +217,19 @@ pub fn diff(
 mod tests {
     use super::*;
 
-    /// Each kind of disagreement, and the ulps at the exact `t`: 4 is within
-    /// one ulp of 4 (2⁻²¹) when one is allowed, not when half is.
+    /// judge's kinds fall in diff's columns, the gravest first.
     #[test]
-    fn answers_are_classified_against_the_exact_one() {
-        let ulp4 = f64::from(4.0f32.next_up() - 4.0);
-        assert_eq!(classify(None, None, 0.5), None);
+    fn judges_kinds_fall_in_diffs_columns() {
+        assert_eq!(column(&[]), None);
+        assert_eq!(column(&[Wrong::FalseHit]), Some(Disagreement::HitMiss));
+        assert_eq!(column(&[Wrong::FalseMiss]), Some(Disagreement::HitMiss));
+        assert_eq!(column(&[Wrong::Shape]), Some(Disagreement::Primitive));
         assert_eq!(
-            classify(Some((0, 0, 4.0)), None, 0.5),
-            Some(Disagreement::HitMiss)
-        );
-        assert_eq!(
-            classify(None, Some((0, 0, 4.0)), 0.5),
-            Some(Disagreement::HitMiss)
-        );
-        assert_eq!(
-            classify(Some((0, 1, 4.0)), Some((0, 2, 4.0)), 0.5),
+            column(&[Wrong::T, Wrong::Prim]),
             Some(Disagreement::Primitive)
         );
-        assert_eq!(
-            classify(Some((1, 0, 4.0)), Some((0, 0, 4.0)), 0.5),
-            Some(Disagreement::Primitive)
-        );
-        let next = 4.0f32.next_up();
-        assert_eq!(classify(Some((0, 0, next)), Some((0, 0, 4.0)), 1.0), None);
-        assert_eq!(
-            classify(Some((0, 0, next)), Some((0, 0, 4.0)), 0.5),
-            Some(Disagreement::T)
-        );
-        assert_eq!(
-            classify(Some((0, 0, 4.0)), Some((0, 0, 4.0 + ulp4 / 4.0)), 0.5),
-            None
-        );
+        assert_eq!(column(&[Wrong::T]), Some(Disagreement::T));
+        // diff compares no point or normal: they count in no column
+        assert_eq!(column(&[Wrong::P, Wrong::N]), None);
     }
 }

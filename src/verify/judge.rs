@@ -57,6 +57,37 @@ pub struct Answer {
     pub prim: Option<u32>,
 }
 
+impl Answer {
+    /// A hit of this crate's (`None`: a miss) as an answer: every column.
+    #[must_use]
+    pub fn of(hit: Option<&Hit>) -> Answer {
+        hit.map_or_else(Answer::default, |h| Answer {
+            hit: true,
+            t: Some(h.t),
+            p: Some(h.dg.p),
+            n: Some(h.dg.n),
+            shape: Some(h.dg.shape.0),
+            prim: Some(h.dg.prim),
+        })
+    }
+
+    /// This answer with only `columns` (of `t`, `p`, `n`, `shape`,
+    /// `prim`, as [`Answers::columns`] names them) kept: to judge a method
+    /// on what another program's answers give.
+    #[must_use]
+    pub fn only(self, columns: &[&str]) -> Answer {
+        let keep = |c: &str| columns.contains(&c);
+        Answer {
+            hit: self.hit,
+            t: self.t.filter(|_| keep("t")),
+            p: self.p.filter(|_| keep("p")),
+            n: self.n.filter(|_| keep("n")),
+            shape: self.shape.filter(|_| keep("shape")),
+            prim: self.prim.filter(|_| keep("prim")),
+        }
+    }
+}
+
 /// The kinds of disagreement, in the order the table counts them.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum Wrong {
@@ -124,16 +155,48 @@ pub struct Answers {
     /// The header's columns that are judged (of `t`, `p`, `n`, `shape`,
     /// `prim`).
     pub columns: Vec<&'static str>,
+    /// The program's own time for every ray of the file, in seconds, from
+    /// a comment line `# seconds: X` (see [`read_answers`]).
+    pub seconds: Option<f64>,
 }
 
 /// Reads an answers file (see the module): `name` names it in errors.
 ///
+/// Lines starting with `#` are comments, but for one: `# seconds: X`, the
+/// time the program took to answer every ray of the file (its own
+/// measurement, without loading the scene), which the case-folder table
+/// gives as nanoseconds a ray beside the errors.
+///
 /// # Errors
 /// A header without `ray` and `hit`, an unknown column, a row whose `ray`
-/// is not its position, a field that is not a number: each at
+/// is not its position, a field that is not a number, a `# seconds:` that
+/// is not a finite number of seconds or is given twice: each at
 /// `name:line`.
 pub fn read_answers(text: &str, name: &str) -> Result<Answers, String> {
     let known = crate::trace::OUT_HEADER.split(',').collect::<Vec<_>>();
+    let mut seconds = None;
+    for (k, l) in text.lines().enumerate() {
+        let Some(x) = l
+            .strip_prefix('#')
+            .map(str::trim)
+            .and_then(|c| c.strip_prefix("seconds:"))
+        else {
+            continue;
+        };
+        let x = x.trim();
+        if seconds.is_some() {
+            return Err(format!("{name}:{}: '# seconds:' given twice", k + 1));
+        }
+        match x.parse::<f64>() {
+            Ok(v) if v.is_finite() && v >= 0.0 => seconds = Some(v),
+            _ => {
+                return Err(format!(
+                    "{name}:{}: '# seconds: {x}': the program's time for the file's rays is a number of seconds, 0 or more",
+                    k + 1
+                ))
+            }
+        }
+    }
     let mut lines = text
         .lines()
         .enumerate()
@@ -263,6 +326,7 @@ pub fn read_answers(text: &str, name: &str) -> Result<Answers, String> {
         lines: numbers,
         name: name.to_string(),
         columns,
+        seconds,
     })
 }
 
@@ -286,9 +350,38 @@ pub struct JudgeRun {
     pub columns: Vec<&'static str>,
     /// The limits.
     pub limits: Limits,
+    /// The program's own time for these rays, in seconds, where it gave it.
+    pub seconds: Option<f64>,
 }
 
 impl JudgeRun {
+    /// Adds `other`'s rays to these (a family's variants, or a folder's
+    /// cases, pooled): counts add up, `t` errors join, a time is kept only
+    /// where both gave one, and a column only where both judged it.
+    pub fn absorb(&mut self, other: &JudgeRun) {
+        let offset = self.rays;
+        self.rays += other.rays;
+        self.undecided += other.undecided;
+        self.exact_hits += other.exact_hits;
+        for (a, b) in self.counts.iter_mut().zip(other.counts) {
+            *a += b;
+        }
+        self.wrong.extend(other.wrong.iter().map(|k| k + offset));
+        self.t_ulps.extend_from_slice(&other.t_ulps);
+        self.columns.retain(|c| other.columns.contains(c));
+        self.seconds = self.seconds.zip(other.seconds).map(|(a, b)| a + b);
+    }
+
+    /// `t`'s error in ulps at quantile `q` (0 the least, 1 the most) over
+    /// the hits where it was judged; `None` without any.
+    #[must_use]
+    pub fn t_quantile(&self, q: f64) -> Option<f64> {
+        let mut v = self.t_ulps.clone();
+        v.sort_by(f64::total_cmp);
+        let k = ((v.len().checked_sub(1)?) as f64 * q).round() as usize;
+        v.get(k).copied()
+    }
+
     /// The rays with any disagreement.
     #[must_use]
     pub fn wrong_rays(&self) -> usize {
@@ -312,16 +405,20 @@ impl JudgeRun {
             s += &format!("| {} | {} |\n", w.name(), self.counts[w as usize]);
         }
         s += &format!("| any | {} |\n", self.wrong.len());
-        if !self.t_ulps.is_empty() {
-            let mut v = self.t_ulps.clone();
-            v.sort_by(f64::total_cmp);
-            let q = |p: f64| v[((v.len() - 1) as f64 * p).round() as usize];
+        if let (Some(m), Some(p), Some(x)) = (
+            self.t_quantile(0.5),
+            self.t_quantile(0.99),
+            self.t_quantile(1.0),
+        ) {
             s += &format!(
-                "t error over {} hits: median {:.3} ulps, p99 {:.3}, max {:.3}\n",
-                v.len(),
-                q(0.5),
-                q(0.99),
-                q(1.0)
+                "t error over {} hits: median {m:.3} ulps, p99 {p:.3}, max {x:.3}\n",
+                self.t_ulps.len(),
+            );
+        }
+        if let Some(sec) = self.seconds.filter(|_| self.rays > 0) {
+            s += &format!(
+                "the program's own time: {:.0} ns a ray\n",
+                sec * 1e9 / self.rays as f64
             );
         }
         s
@@ -535,6 +632,58 @@ pub fn verdict(
     })
 }
 
+/// One answer `a` to `ray` on `scene`, judged by the scene's exact answer
+/// `exact` (the primitive's index and its exact hit, as
+/// [`scene_reference`] gives it): what is wrong with it, and `t`'s error
+/// in ulps where both hit the same shape and `t` was given. The one
+/// classification of the crate: `judge` and `diff` both count by it.
+#[must_use]
+pub fn judge_ray(
+    scene: &Scene,
+    ray: &Ray,
+    exact: Option<&(usize, ExactHit)>,
+    a: &Answer,
+    limits: Limits,
+) -> (Vec<Wrong>, Option<f64>) {
+    let mut wrong: Vec<Wrong> = Vec::new();
+    let t_ulps = match (a.hit, exact) {
+        (false, None) => None,
+        (true, None) => {
+            wrong.push(Wrong::FalseHit);
+            None
+        }
+        (false, Some(_)) => {
+            wrong.push(Wrong::FalseMiss);
+            None
+        }
+        (true, Some((i, e))) => {
+            // the shape and the triangles the answer may be on: the
+            // exact one, or another crossed at the same exact t
+            let mut on = *i;
+            let mut other_shape = false;
+            if let Some(s) = a.shape.filter(|&s| s != e.hit.dg.shape.0) {
+                match scene.primitives.iter().position(|p| p.shape.id().0 == s) {
+                    Some(j)
+                        if !hits_at(scene.primitives[j].shape.as_ref(), None, ray, e.t64)
+                            .is_empty() =>
+                    {
+                        on = j;
+                    }
+                    _ => other_shape = true,
+                }
+            }
+            if other_shape {
+                wrong.push(Wrong::Shape);
+                None
+            } else {
+                let shape = scene.primitives[on].shape.as_ref();
+                judge_on(shape, ray, a, e, on == *i, limits, &mut wrong)
+            }
+        }
+    };
+    (wrong, t_ulps)
+}
+
 /// Judges `answers` (one a ray of `rays`) by the exact answer on `scene`.
 ///
 /// # Errors
@@ -575,43 +724,15 @@ pub fn judge(
         t_ulps: Vec::new(),
         columns: answers.columns.clone(),
         limits,
+        seconds: answers.seconds,
     };
     for (k, (ray, a)) in rays.iter().zip(&answers.rows).enumerate() {
         let Ok(exact) = scene_reference(scene, ray) else {
             run.undecided += 1;
             continue;
         };
-        let mut wrong: Vec<Wrong> = Vec::new();
-        match (a.hit, &exact) {
-            (false, None) => {}
-            (true, None) => wrong.push(Wrong::FalseHit),
-            (false, Some(_)) => wrong.push(Wrong::FalseMiss),
-            (true, Some((i, e))) => {
-                // the shape and the triangles the answer may be on: the
-                // exact one, or another crossed at the same exact t
-                let mut on = *i;
-                let mut other_shape = false;
-                if let Some(s) = a.shape.filter(|&s| s != e.hit.dg.shape.0) {
-                    match scene.primitives.iter().position(|p| p.shape.id().0 == s) {
-                        Some(j)
-                            if !hits_at(scene.primitives[j].shape.as_ref(), None, ray, e.t64)
-                                .is_empty() =>
-                        {
-                            on = j
-                        }
-                        _ => other_shape = true,
-                    }
-                }
-                if other_shape {
-                    wrong.push(Wrong::Shape);
-                } else {
-                    let shape = scene.primitives[on].shape.as_ref();
-                    if let Some(u) = judge_on(shape, ray, a, e, on == *i, limits, &mut wrong) {
-                        run.t_ulps.push(u);
-                    }
-                }
-            }
-        }
+        let (wrong, t_ulps) = judge_ray(scene, ray, exact.as_ref(), a, limits);
+        run.t_ulps.extend(t_ulps);
         run.exact_hits += usize::from(exact.is_some());
         for w in &wrong {
             run.counts[*w as usize] += 1;

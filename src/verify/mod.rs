@@ -8,6 +8,8 @@
 //! the exact surface relative to the shape's size, the normal's angle to the
 //! exact normal, and classification disagreements counted by kind.
 
+#[cfg(feature = "reference")]
+pub mod cases;
 pub mod catalog;
 #[cfg(all(feature = "cli", feature = "embree"))]
 pub mod command;
@@ -22,7 +24,7 @@ pub mod judge;
 pub mod meshes;
 #[cfg(feature = "reference")]
 mod metrics;
-#[cfg(all(feature = "plot", feature = "png"))]
+#[cfg(all(feature = "plot", feature = "png", feature = "embree"))]
 pub mod output;
 #[cfg(feature = "plot")]
 pub mod plot;

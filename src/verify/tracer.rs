@@ -36,6 +36,7 @@ pub fn scene_reference(scene: &Scene, ray: &Ray) -> Result<Option<(usize, ExactH
 
 /// The reference's error on ray `i`, at the directive of the shape it came
 /// from (the first primitive whose reference answer errs on the ray).
+#[cfg(feature = "embree")]
 fn reference_error(scene: &Scene, ray: &Ray, i: usize, e: &VerifyError) -> String {
     let msg = format!("ray {i}: {e}");
     let failing = (0..scene.primitives.len())
@@ -119,6 +120,7 @@ pub struct TraceRows {
     pub refused: Vec<(usize, String)>,
 }
 
+#[cfg(feature = "embree")]
 impl TraceRows {
     /// `ulpray trace`'s whole output for these rows: the shard's comment
     /// line when `range` is one block of the rays file's `rays`, the
