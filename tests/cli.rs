@@ -3492,3 +3492,41 @@ fn judge_takes_a_case_folder_family_by_family() {
     assert_eq!(o.status.code(), Some(2), "{}", stderr(&o));
     assert!(stems.len() > 3, "{stems:?}");
 }
+
+/// scripts/judge-mitsuba.py end to end, where Mitsuba 3 is installed (it
+/// needs the network for pip, so it is not in the ordinary suite):
+/// `ULPRAY_MITSUBA_PYTHON=/path/to/venv/bin/python cargo test --release
+/// --test cli -- --ignored mitsuba`. Every mapped case is judged, certified
+/// has no disagreement on any, and Mitsuba's table is written.
+#[test]
+#[ignore = "needs Mitsuba 3 (pip install mitsuba==3.9.1) and ULPRAY_MITSUBA_PYTHON"]
+fn mitsuba_is_judged_by_the_script() {
+    let python = std::env::var("ULPRAY_MITSUBA_PYTHON").unwrap_or_else(|_| "python3".into());
+    let d = temp_dir("mitsuba");
+    let root = Path::new(env!("CARGO_MANIFEST_DIR"));
+    let o = Command::new(&python)
+        .arg(root.join("scripts/judge-mitsuba.py"))
+        .args(["--rays", "20", "--families", "far_origin,edge_vertex,scale"])
+        .arg("--work")
+        .arg(&d)
+        .arg("--ulpray")
+        .arg(env!("CARGO_BIN_EXE_ulpray"))
+        .output()
+        .unwrap_or_else(|e| panic!("cannot run {python}: {e}"));
+    assert!(o.status.success(), "{}{}", stdout(&o), stderr(&o));
+    let table = std::fs::read_to_string(d.join("table.md")).unwrap();
+    let all = |program: &str| -> Vec<String> {
+        table
+            .lines()
+            .find(|l| l.starts_with(&format!("| all | all | {program} |")))
+            .unwrap_or_else(|| panic!("no total row of {program}: {table}"))
+            .trim_matches(|c| c == '|' || c == ' ')
+            .split(" | ")
+            .map(String::from)
+            .collect()
+    };
+    let mitsuba = all("mitsuba-3.9.1");
+    assert!(mitsuba[3].parse::<usize>().unwrap() > 100, "{table}");
+    assert_eq!(all("certified")[13], "0", "{table}");
+    assert!(table.contains("Not mapped"), "{table}");
+}
