@@ -194,7 +194,9 @@ def map_case(text):
         rows.append([0.0, 0.0, 0.0, 1.0])
         judged = text
         if value(params, "innerradius", 0.0) > 0.0:
-            judged = re.sub(r'"float innerradius" \[[^\]]*\]', '"float innerradius" [ 0 ]', text)
+            judged, n = re.subn(r'"float innerradius" \[[^\]]*\]', '"float innerradius" [ 0 ]', text)
+            if n != 1:
+                raise Unmapped("a disk whose innerradius the mapping cannot close")
         return {"type": "disk", "to_world": matrix(rows)}, judged
     # a triangle mesh: pbrt-v3 moves its vertices to world space in f32, by
     # its own arithmetic; only meshes given in world space are mapped
@@ -307,9 +309,10 @@ def main():
     os.makedirs(work)
     open(marker, "w").close()
     exported, cases, answers = (os.path.join(work, x) for x in ("exported", "cases", "mitsuba"))
-    subprocess.run([args.ulpray, "report", "--rays", str(args.rays), "--seed", str(args.seed),
-                    "--families", args.families, "--out", os.path.join(work, "report"),
-                    "--export", exported], check=True, stdout=subprocess.DEVNULL)
+    export = [args.ulpray, "report", "--rays", str(args.rays), "--seed", str(args.seed),
+              "--families", args.families, "--out", os.path.join(work, "report"), "--export", exported]
+    if subprocess.run(export, stdout=subprocess.DEVNULL).returncode != 0:
+        sys.exit(f"{' '.join(export)} failed")
     unmapped, adapted, mapped, zero_t = [], [], 0, {}
     for family in sorted(os.listdir(exported)):
         for f in sorted(os.listdir(os.path.join(exported, family))):
@@ -344,7 +347,10 @@ def main():
     command = [args.ulpray, "judge", "--cases", cases, "--answers-dir", answers,
                "--program", f"mitsuba-{PINNED}", "--methods", "qform,watertight,f64-qform,certified",
                "-o", os.path.join(work, "wrong")]
-    table = subprocess.run(command, check=True, capture_output=True, text=True).stdout
+    judged = subprocess.run(command, capture_output=True, text=True)
+    if judged.returncode != 0:
+        sys.exit(f"{' '.join(command)} failed:\n{judged.stderr}")
+    table = judged.stdout
     by_reason = {}
     for c, why in unmapped:
         by_reason.setdefault(why, []).append(c)

@@ -3379,6 +3379,13 @@ fn judge_takes_a_case_folder_family_by_family() {
                 exact = format!("# seconds: 6e-7\n{exact}");
                 planted = true;
             }
+            if family == "edge_vertex" {
+                // this program gives t alone on meshes
+                exact = exact
+                    .lines()
+                    .map(|l| l.split(',').take(3).collect::<Vec<_>>().join(",") + "\n")
+                    .collect();
+            }
             write(&answers.join(family), &format!("{stem}.csv"), &exact);
         }
     }
@@ -3437,6 +3444,10 @@ fn judge_takes_a_case_folder_family_by_family() {
     assert_eq!(row("all", "all", "mine")[13], "1", "{out}");
     // the time is given only where every case gave it
     assert_eq!(row("all", "all", "mine")[17], "–", "{out}");
+    // the mesh's answers give t alone: its point is not judged, and the
+    // total's point is judged on only some of the rays
+    assert_eq!(row("edge_vertex", "mesh", "mine")[11], "–", "{out}");
+    assert_eq!(row("all", "all", "mine")[11], "0*", "{out}");
     assert!(
         out.contains("not answered, not judged (1): far_origin/cone-0"),
         "{out}"
@@ -3448,6 +3459,26 @@ fn judge_takes_a_case_folder_family_by_family() {
     let o = judge(&["--max-wrong", "0"]);
     assert_eq!(o.status.code(), Some(1), "{}", stderr(&o));
     assert!(stderr(&o).contains("1 rays are wrong, more than --max-wrong 0"));
+    // what would mix or overwrite: a program named as a method, an output
+    // inside the inputs, an output folder holding an earlier run's files
+    for (extra, needle) in [
+        (
+            vec!["--program", "certified", "--methods", "certified"],
+            "the program is named 'certified'",
+        ),
+        (
+            vec!["-o", cases.join("wrong").to_str().unwrap()],
+            "would overwrite the input",
+        ),
+        (
+            vec!["-o", wrong.to_str().unwrap()],
+            "is a folder that is not empty",
+        ),
+    ] {
+        let o = judge(&extra);
+        assert_eq!(o.status.code(), Some(1), "{extra:?}: {}", stderr(&o));
+        assert!(stderr(&o).contains(needle), "{extra:?}: {}", stderr(&o));
+    }
     // bad input
     let sphere_csv = answers.join("far_origin/sphere-0.csv");
     let text = std::fs::read_to_string(&sphere_csv).unwrap();

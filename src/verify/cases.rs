@@ -123,6 +123,31 @@ fn method_answers(
 /// scene, rays or answers fail (positioned), answers that do not fit their
 /// rays, and an answers folder that answers no case.
 pub fn judge_cases(job: &CasesJob<'_>) -> Result<Folder, String> {
+    if let Some(m) = job.methods.iter().find(|m| m.name() == job.program) {
+        return Err(format!(
+            "the program is named '{}', as a method of --methods is: give --program another name",
+            m.name()
+        ));
+    }
+    if let Some((k, m)) = job
+        .methods
+        .iter()
+        .enumerate()
+        .find(|(k, m)| job.methods[..*k].contains(m))
+    {
+        return Err(format!(
+            "--methods names {} twice (at {} and {})",
+            m.name(),
+            job.methods.iter().position(|x| x == m).unwrap_or(0) + 1,
+            k + 1
+        ));
+    }
+    if !job.answers.is_dir() {
+        return Err(format!(
+            "cannot read the answers folder '{}': not a folder",
+            job.answers.display()
+        ));
+    }
     let mut folder = Folder {
         runs: Vec::new(),
         unanswered: Vec::new(),
@@ -132,16 +157,23 @@ pub fn judge_cases(job: &CasesJob<'_>) -> Result<Folder, String> {
     let families = sorted(job.cases, Path::is_dir)?;
     let mut cases = 0;
     for fdir in &families {
-        let family = fdir
-            .file_name()
-            .map_or_else(String::new, |f| f.to_string_lossy().into_owned());
+        let Some(family_os) = fdir.file_name() else {
+            continue;
+        };
+        let family = family_os.to_string_lossy().into_owned();
         for scene_path in sorted(fdir, |p| p.extension().is_some_and(|e| e == "pbrt"))? {
             cases += 1;
             let case = scene_path
                 .file_stem()
                 .map_or_else(String::new, |f| f.to_string_lossy().into_owned());
-            let answers_path = job.answers.join(&family).join(format!("{case}.csv"));
-            if !answers_path.exists() {
+            let answers_path = job.answers.join(family_os).join(
+                scene_path
+                    .with_extension("csv")
+                    .file_name()
+                    .unwrap_or_default(),
+            );
+            // a dangling link is there, and fails to read, as it should
+            if answers_path.symlink_metadata().is_err() {
                 folder.unanswered.push(format!("{family}/{case}"));
                 continue;
             }
@@ -152,8 +184,7 @@ pub fn judge_cases(job: &CasesJob<'_>) -> Result<Folder, String> {
                 .map(|(_, r)| r)
                 .collect();
             let answers = read_answers_file(&answers_path)?;
-            let run = judge(&scene, &rays, &answers, job.limits)
-                .map_err(|e| format!("{}: {e}", answers_path.display()))?;
+            let run = judge(&scene, &rays, &answers, job.limits)?;
             let mut push = |program: &str, run: JudgeRun| {
                 folder.runs.push(CaseRun {
                     family: family.clone(),
@@ -236,7 +267,7 @@ impl Folder {
         let mut s = String::new();
         if let Some(l) = limits {
             s += &format!(
-                "t and the point within {} ulps, the normal within {:e} rad; t error in f32 ulps of the exact t over the hits on the exact shape; ns/ray: the program's own time\n",
+                "t and the point within {} ulps, the normal within {:e} rad (–: a column not judged; *: judged on only some of the pooled rays, where their answers gave it); t error in f32 ulps of the exact t over the hits on the exact shape; ns/ray: the program's own time\n",
                 l.ulps, l.angle
             );
         }
@@ -254,18 +285,18 @@ impl Folder {
                 r.rays, r.undecided, r.exact_hits
             );
             for w in Wrong::ALL {
-                let judged = match w {
-                    Wrong::FalseHit | Wrong::FalseMiss => true,
-                    Wrong::Shape => r.columns.contains(&"shape"),
-                    Wrong::Prim => r.columns.contains(&"prim"),
-                    Wrong::T => r.columns.contains(&"t"),
-                    Wrong::P => r.columns.contains(&"p"),
-                    Wrong::N => r.columns.contains(&"n"),
+                let column = match w {
+                    Wrong::FalseHit | Wrong::FalseMiss => None,
+                    Wrong::Shape => Some("shape"),
+                    Wrong::Prim => Some("prim"),
+                    Wrong::T => Some("t"),
+                    Wrong::P => Some("p"),
+                    Wrong::N => Some("n"),
                 };
-                s += &if judged {
-                    format!(" {} |", r.counts[w as usize])
-                } else {
-                    " – |".to_string()
+                s += &match column {
+                    Some(c) if !r.columns.contains(&c) => " – |".to_string(),
+                    Some(c) if r.partial.contains(&c) => format!(" {}* |", r.counts[w as usize]),
+                    _ => format!(" {} |", r.counts[w as usize]),
                 };
             }
             let q = |x: f64| {

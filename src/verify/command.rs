@@ -489,6 +489,32 @@ pub struct JudgeJob {
     pub max_wrong: Option<usize>,
 }
 
+/// An error where `output` is one of `inputs`, or inside or around one
+/// (a folder): writing it would overwrite what is judged.
+fn refuse_input(output: &Path, inputs: &[&PathBuf]) -> Result<(), String> {
+    // a path not made yet: its folder's, made whole, with its name
+    let canon = |p: &Path| {
+        std::fs::canonicalize(p).unwrap_or_else(|_| {
+            let parent = p.parent().filter(|d| !d.as_os_str().is_empty());
+            let dir = std::fs::canonicalize(parent.unwrap_or(Path::new(".")))
+                .unwrap_or_else(|_| parent.unwrap_or(Path::new(".")).to_path_buf());
+            p.file_name().map_or(dir.clone(), |n| dir.join(n))
+        })
+    };
+    let out = canon(output);
+    for i in inputs {
+        let i = canon(i);
+        if out == i || out.starts_with(&i) || i.starts_with(&out) {
+            return Err(format!(
+                "-o '{}' would overwrite the input '{}': write the wrong rays elsewhere",
+                output.display(),
+                i.display()
+            ));
+        }
+    }
+    Ok(())
+}
+
 /// `ulpray judge`: the answers judged by the exact answer
 /// ([`super::judge::judge`], [`super::cases::judge_cases`]), the table
 /// said, the wrong rays written.
@@ -504,6 +530,16 @@ pub fn judge_job(job: &JudgeJob, say: &Say<'_>) -> Result<(), String> {
         angle: job.angle,
     };
     let wrong = if let (Some(cases), Some(answers)) = (&job.cases, &job.answers_dir) {
+        if let Some(dir) = &job.output {
+            refuse_input(dir, &[cases, answers])?;
+            let empty = std::fs::read_dir(dir).map_or(true, |mut d| d.next().is_none());
+            if !empty {
+                return Err(format!(
+                    "-o '{}' is a folder that is not empty: give a new or an empty one (it would mix this run's wrong rays with others')",
+                    dir.display()
+                ));
+            }
+        }
         let folder = super::cases::judge_cases(&super::cases::CasesJob {
             cases,
             answers,
@@ -538,8 +574,10 @@ pub fn judge_job(job: &JudgeJob, say: &Say<'_>) -> Result<(), String> {
             .map(|(_, r)| r)
             .collect();
         let answers = judge::read_answers_file(answers_path)?;
-        let run = judge::judge(&scene, &rays, &answers, limits)
-            .map_err(|e| format!("{}: {e}", answers_path.display()))?;
+        if let Some(p) = &job.output {
+            refuse_input(p, &[scene_path, rays_path, answers_path])?;
+        }
+        let run = judge::judge(&scene, &rays, &answers, limits)?;
         (say.out)(&run.table());
         if let Some(p) = &job.output {
             let comment = format!(

@@ -344,10 +344,13 @@ pub struct JudgeRun {
     /// The indices of the rays with any disagreement, in order.
     pub wrong: Vec<usize>,
     /// `t` errors in ulps of the exact `t`, over the rays where both hit
-    /// the same shape and `t` was given.
+    /// the same shape and a finite `t` was given.
     pub t_ulps: Vec<f64>,
     /// The columns judged.
     pub columns: Vec<&'static str>,
+    /// Of those, the columns judged on only some of the rays (runs pooled
+    /// from answers that gave different columns).
+    pub partial: Vec<&'static str>,
     /// The limits.
     pub limits: Limits,
     /// The program's own time for these rays, in seconds, where it gave it.
@@ -357,8 +360,20 @@ pub struct JudgeRun {
 impl JudgeRun {
     /// Adds `other`'s rays to these (a family's variants, or a folder's
     /// cases, pooled): counts add up, `t` errors join, a time is kept only
-    /// where both gave one, and a column only where both judged it.
+    /// where both gave one; a column judged by either is judged, and
+    /// partial where the other did not judge it.
     pub fn absorb(&mut self, other: &JudgeRun) {
+        for &c in self.columns.iter().chain(&other.columns) {
+            let both = self.columns.contains(&c) && other.columns.contains(&c);
+            if (!both || other.partial.contains(&c)) && !self.partial.contains(&c) {
+                self.partial.push(c);
+            }
+        }
+        for &c in &other.columns {
+            if !self.columns.contains(&c) {
+                self.columns.push(c);
+            }
+        }
         let offset = self.rays;
         self.rays += other.rays;
         self.undecided += other.undecided;
@@ -368,7 +383,6 @@ impl JudgeRun {
         }
         self.wrong.extend(other.wrong.iter().map(|k| k + offset));
         self.t_ulps.extend_from_slice(&other.t_ulps);
-        self.columns.retain(|c| other.columns.contains(c));
         self.seconds = self.seconds.zip(other.seconds).map(|(a, b)| a + b);
     }
 
@@ -544,6 +558,16 @@ fn judge_on(
     t_ulps
 }
 
+/// A false hit or a false miss pushed onto `wrong` (`answered`: the
+/// answer hits; `exact`: the exact answer does), where they differ.
+fn false_hit_or_miss(answered: bool, exact: bool, wrong: &mut Vec<Wrong>) {
+    match (answered, exact) {
+        (true, false) => wrong.push(Wrong::FalseHit),
+        (false, true) => wrong.push(Wrong::FalseMiss),
+        _ => {}
+    }
+}
+
 /// One answer's verdict on one shape.
 #[derive(Clone, Debug)]
 pub struct Verdict {
@@ -613,17 +637,12 @@ pub fn verdict(
 ) -> Result<Verdict, String> {
     let exact = crate::exact::shape_reference(shape, ray).map_err(|e| e.to_string())?;
     let mut wrong = Vec::new();
-    let t_ulps = match (answer.hit, &exact) {
-        (false, None) => None,
-        (true, None) => {
-            wrong.push(Wrong::FalseHit);
+    let t_ulps = match &exact {
+        Some(e) if answer.hit => judge_on(shape, ray, answer, e, true, limits, &mut wrong),
+        e => {
+            false_hit_or_miss(answer.hit, e.is_some(), &mut wrong);
             None
         }
-        (false, Some(_)) => {
-            wrong.push(Wrong::FalseMiss);
-            None
-        }
-        (true, Some(e)) => judge_on(shape, ray, answer, e, true, limits, &mut wrong),
     };
     Ok(Verdict {
         wrong,
@@ -646,17 +665,8 @@ pub fn judge_ray(
     limits: Limits,
 ) -> (Vec<Wrong>, Option<f64>) {
     let mut wrong: Vec<Wrong> = Vec::new();
-    let t_ulps = match (a.hit, exact) {
-        (false, None) => None,
-        (true, None) => {
-            wrong.push(Wrong::FalseHit);
-            None
-        }
-        (false, Some(_)) => {
-            wrong.push(Wrong::FalseMiss);
-            None
-        }
-        (true, Some((i, e))) => {
+    let t_ulps = match exact {
+        Some((i, e)) if a.hit => {
             // the shape and the triangles the answer may be on: the
             // exact one, or another crossed at the same exact t
             let mut on = *i;
@@ -680,6 +690,10 @@ pub fn judge_ray(
                 judge_on(shape, ray, a, e, on == *i, limits, &mut wrong)
             }
         }
+        e => {
+            false_hit_or_miss(a.hit, e.is_some(), &mut wrong);
+            None
+        }
     };
     (wrong, t_ulps)
 }
@@ -697,7 +711,8 @@ pub fn judge(
 ) -> Result<JudgeRun, String> {
     if answers.rows.len() != rays.len() {
         return Err(format!(
-            "{} answers for {} rays: one row a ray",
+            "{}: {} answers for {} rays: one row a ray",
+            answers.name,
             answers.rows.len(),
             rays.len()
         ));
@@ -723,6 +738,7 @@ pub fn judge(
         wrong: Vec::new(),
         t_ulps: Vec::new(),
         columns: answers.columns.clone(),
+        partial: Vec::new(),
         limits,
         seconds: answers.seconds,
     };
@@ -732,7 +748,8 @@ pub fn judge(
             continue;
         };
         let (wrong, t_ulps) = judge_ray(scene, ray, exact.as_ref(), a, limits);
-        run.t_ulps.extend(t_ulps);
+        // a t that is not finite is counted wrong, not pooled
+        run.t_ulps.extend(t_ulps.filter(|u| u.is_finite()));
         run.exact_hits += usize::from(exact.is_some());
         for w in &wrong {
             run.counts[*w as usize] += 1;
