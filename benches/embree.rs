@@ -247,12 +247,17 @@ fn surfels(c: &mut Criterion) {
     }
 }
 
+/// The machine the figures below come from, printed before them.
+fn machine(_: &mut Criterion) {
+    println!("{}", ulpray::verify::workload::machine_line());
+}
+
 criterion_group! {
     name = benches;
     config = Criterion::default()
         .warm_up_time(Duration::from_millis(500))
         .measurement_time(Duration::from_secs(2))
         .sample_size(20);
-    targets = throughput, build, trees, surfels
+    targets = machine, throughput, build, trees, surfels
 }
 criterion_main!(benches);

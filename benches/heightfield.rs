@@ -105,5 +105,10 @@ fn bench(c: &mut Criterion) {
     g.finish();
 }
 
-criterion_group!(benches, bench);
+/// The machine the figures below come from, printed before them.
+fn machine(_: &mut Criterion) {
+    println!("{}", ulpray::verify::workload::machine_line());
+}
+
+criterion_group!(benches, machine, bench);
 criterion_main!(benches);

@@ -182,12 +182,17 @@ fn reference(c: &mut Criterion) {
     g.finish();
 }
 
+/// The machine the figures below come from, printed before them.
+fn machine(_: &mut Criterion) {
+    println!("{}", ulpray::verify::workload::machine_line());
+}
+
 criterion_group! {
     name = benches;
     config = Criterion::default()
         .warm_up_time(Duration::from_millis(300))
         .measurement_time(Duration::from_secs(1))
         .sample_size(20);
-    targets = ray_shape, scene, reference
+    targets = machine, ray_shape, scene, reference
 }
 criterion_main!(benches);

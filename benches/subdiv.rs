@@ -113,5 +113,10 @@ fn throughput(c: &mut Criterion) {
     }
 }
 
-criterion_group!(benches, refine, throughput);
+/// The machine the figures below come from, printed before them.
+fn machine(_: &mut Criterion) {
+    println!("{}", ulpray::verify::workload::machine_line());
+}
+
+criterion_group!(benches, machine, refine, throughput);
 criterion_main!(benches);

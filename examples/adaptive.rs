@@ -127,6 +127,7 @@ fn run(name: &str, scene: &Scene, res: (u32, u32), out: Option<&Path>) {
 }
 
 fn main() {
+    println!("{}", ulpray::verify::workload::machine_line());
     let out = std::env::args().nth(1).map(PathBuf::from);
     let default = default_scene().expect("the built-in scene");
     run("default", &default, (640, 360), out.as_deref());

@@ -67,6 +67,7 @@ fn main() {
     let Some(which) = arg else {
         // one child process a mesh
         let me = std::env::current_exe().unwrap_or_default();
+        println!("{}", ulpray::verify::workload::machine_line());
         println!("| mesh | triangles | ours, resident | ours, counted | triangles a pack | Embree, resident | of which Embree's buffer copies |");
         println!("| --- | ---: | ---: | ---: | ---: | ---: | ---: |");
         for m in ["523k", "1m"] {

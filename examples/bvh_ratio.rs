@@ -38,6 +38,7 @@ use ulpray::verify::workload;
 use ulpray::Method;
 
 fn main() {
+    println!("{}", ulpray::verify::workload::machine_line());
     let n: usize = match std::env::args().nth(1) {
         None => 31,
         Some(s) => match s.parse() {

@@ -90,6 +90,7 @@ fn ns_per_ray(work: &Work, method: Method, reps: usize) -> f64 {
 }
 
 fn main() {
+    println!("{}", ulpray::verify::workload::machine_line());
     let args: Vec<String> = std::env::args().skip(1).collect();
     let (work, baseline) = match args.first().map(String::as_str) {
         Some("family") => {

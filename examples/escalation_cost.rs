@@ -34,6 +34,7 @@ fn median_ns(scene: &ulpray::scene::Scene, rays: &[Ray], reps: usize) -> f64 {
 }
 
 fn main() {
+    println!("{}", ulpray::verify::workload::machine_line());
     let reps: usize = std::env::args()
         .nth(1)
         .map_or(5, |s| s.parse().expect("REPS is a count"));

@@ -29,6 +29,7 @@ use ulpray::verify::workload;
 use ulpray::Method;
 
 fn main() {
+    println!("{}", ulpray::verify::workload::machine_line());
     let n: usize = match std::env::args().nth(1) {
         None => 21,
         Some(s) => match s.parse() {

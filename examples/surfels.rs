@@ -35,6 +35,7 @@ fn write_ply(path: &str, n: usize, k: f32) -> std::io::Result<()> {
 }
 
 fn main() {
+    println!("{}", ulpray::verify::workload::machine_line());
     let args: Vec<String> = std::env::args().skip(1).collect();
     if args.first().map(String::as_str) == Some("--ply") {
         let (Some(path), Some(n), Some(k)) = (

@@ -219,6 +219,71 @@ impl Isa {
     }
 }
 
+/// What Embree runs on this machine, for a benchmark to print beside its
+/// figures.
+#[derive(Clone, Debug, PartialEq, Eq)]
+pub struct Kernels {
+    /// Embree's version, as `3.13.5`.
+    pub version: String,
+    /// The instruction set of the kernels a [`Device::new`] runs: the one
+    /// [`ISA_ENV`] pins, else Embree's own choice, the best of
+    /// [`Isa::available`] (rtcNewDevice(3): without `isa=`, the best the
+    /// processor supports of those Embree was built with).
+    pub isa: Isa,
+    /// Whether [`ISA_ENV`] pinned it.
+    pub pinned: bool,
+    /// The instruction sets Embree can run here.
+    pub available: Vec<Isa>,
+    /// Whether `rtcIntersect8` and `rtcIntersect16` run native packets
+    /// (rather than smaller ones in turn).
+    pub native: [bool; 2],
+}
+
+impl fmt::Display for Kernels {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        let names: Vec<&str> = self.available.iter().map(|i| i.name()).collect();
+        write!(
+            f,
+            "Embree {}: {} kernels ({}; native packets of 8: {}, of 16: {})",
+            self.version,
+            self.isa.name(),
+            if self.pinned {
+                format!("pinned by {ISA_ENV}")
+            } else {
+                format!("its choice, the best of {}", names.join(", "))
+            },
+            if self.native[0] { "yes" } else { "no" },
+            if self.native[1] { "yes" } else { "no" },
+        )
+    }
+}
+
+/// What Embree runs on this machine ([`Kernels`]).
+///
+/// # Errors
+/// A device that cannot be made, or an [`ISA_ENV`] this machine lacks.
+pub fn kernels() -> Result<Kernels, EmbreeError> {
+    let device = Device::new()?;
+    let v = device.property(ffi::RTCDeviceProperty::RTC_DEVICE_PROPERTY_VERSION);
+    let available = Isa::available();
+    let pinned = isa_setting()?;
+    let isa = pinned
+        .or_else(|| available.last().copied())
+        .ok_or_else(|| EmbreeError("Embree runs no instruction set here".into()))?;
+    let native = [
+        ffi::RTCDeviceProperty::RTC_DEVICE_PROPERTY_NATIVE_RAY8_SUPPORTED,
+        ffi::RTCDeviceProperty::RTC_DEVICE_PROPERTY_NATIVE_RAY16_SUPPORTED,
+    ]
+    .map(|p| device.property(p) != 0);
+    Ok(Kernels {
+        version: format!("{}.{}.{}", v / 10000, v / 100 % 100, v % 100),
+        isa,
+        pinned: pinned.is_some(),
+        available,
+        native,
+    })
+}
+
 /// The environment variable that pins every device [`Device::new`] makes to
 /// one instruction set (a name of [`Isa::name`]); unset or empty, Embree
 /// chooses. `./dev test` runs the whole suite once under each.
@@ -293,16 +358,15 @@ impl Device {
         })
     }
 
+    /// A device property (rtcGetDeviceProperty(3)).
+    fn property(&self, p: ffi::RTCDeviceProperty) -> isize {
+        // SAFETY: a valid device and a property Embree 3 defines.
+        unsafe { ffi::rtcGetDeviceProperty(self.inner.raw, p) }
+    }
+
     /// Whether this Embree was built with ray masks.
     fn ray_masks(&self) -> bool {
-        // SAFETY: a valid device and a property Embree 3 defines.
-        let p = unsafe {
-            ffi::rtcGetDeviceProperty(
-                self.inner.raw,
-                ffi::RTCDeviceProperty::RTC_DEVICE_PROPERTY_RAY_MASK_SUPPORTED,
-            )
-        };
-        p != 0
+        self.property(ffi::RTCDeviceProperty::RTC_DEVICE_PROPERTY_RAY_MASK_SUPPORTED) != 0
     }
 
     /// The errors reported since the last check, as one error.
@@ -852,6 +916,34 @@ impl Scene {
 mod tests {
     use super::*;
     use crate::numeric::next_up;
+
+    /// What a benchmark prints of Embree: the library's version as its
+    /// header gives it, kernels of an instruction set the machine runs (the
+    /// pinned one where ISA_ENV pins one), and a line that names both.
+    #[test]
+    fn the_kernels_are_named_as_embree_runs_them() {
+        let k = kernels().unwrap();
+        let header =
+            std::str::from_utf8(&ffi::RTC_VERSION_STRING[..ffi::RTC_VERSION_STRING.len() - 1])
+                .unwrap();
+        assert_eq!(k.version, header);
+        assert!(k.available.contains(&k.isa), "{k:?}");
+        assert!(Device::with_isa(k.isa).is_ok());
+        assert_eq!(k.pinned, isa_setting().unwrap().is_some());
+        if !k.pinned {
+            // nothing above the chosen one runs here
+            assert!(Isa::ALL
+                .iter()
+                .skip_while(|i| **i != k.isa)
+                .skip(1)
+                .all(|i| !k.available.contains(i)));
+        }
+        let line = k.to_string();
+        assert!(
+            line.contains(&k.version) && line.contains(k.isa.name()),
+            "{line}"
+        );
+    }
 
     /// Every name parses back to its instruction set, an unknown one is an
     /// error that lists the names, SSE2 (the x86-64 baseline) is always

@@ -244,3 +244,58 @@ pub fn alternating_rounds(
     }
     (median(&mut ta), median(&mut tb), median(&mut ratio))
 }
+
+/// The processor this runs on, as Linux's /proc/cpuinfo names it (its model
+/// name, family, model and stepping, and whether it has AVX2 and AVX-512),
+/// and its threads; "unknown" where there is no /proc/cpuinfo.
+#[must_use]
+pub fn processor() -> String {
+    let threads = std::thread::available_parallelism().map_or(0, usize::from);
+    let Ok(info) = std::fs::read_to_string("/proc/cpuinfo") else {
+        return format!("unknown processor, {threads} threads");
+    };
+    let field = |k: &str| {
+        info.lines()
+            .find(|l| l.split(':').next().is_some_and(|n| n.trim() == k))
+            .and_then(|l| l.split_once(':'))
+            .map_or_else(|| "?".to_string(), |(_, v)| v.trim().to_string())
+    };
+    let flags = field("flags");
+    let has = |f: &str| flags.split_whitespace().any(|x| x == f);
+    format!(
+        "{} (family {}, model {}, stepping {}), {threads} threads, {}",
+        field("model name"),
+        field("cpu family"),
+        field("model"),
+        field("stepping"),
+        match (has("avx512f"), has("avx2")) {
+            (true, _) => "AVX-512 and AVX2",
+            (false, true) => "AVX2, no AVX-512",
+            (false, false) => "no AVX2",
+        }
+    )
+}
+
+/// One line for a benchmark or an example to print before its figures:
+/// the processor ([`processor`]), the node tests this crate dispatched to
+/// (AVX, or SSE2 where the processor lacks AVX or `ULPRAY_SIMD=sse2`), and,
+/// with Embree, the kernels Embree runs ([`crate::embree::kernels`]).
+#[must_use]
+pub fn machine_line() -> String {
+    let ours = if crate::accel::avx_enabled() {
+        "avx"
+    } else {
+        "sse2"
+    };
+    #[cfg(feature = "embree")]
+    let embree = match crate::embree::kernels() {
+        Ok(k) => format!("; {k}"),
+        Err(e) => format!("; Embree: {e}"),
+    };
+    #[cfg(not(feature = "embree"))]
+    let embree = String::new();
+    format!(
+        "machine: {}; ulpray: {ours} node tests{embree}",
+        processor()
+    )
+}
