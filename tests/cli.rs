@@ -21,6 +21,18 @@ fn temp_dir(name: &str) -> PathBuf {
     d
 }
 
+/// The scene files (`.pbrt`) of `dir`, sorted: a `report --export`
+/// family's cases.
+fn pbrt_files(dir: &Path) -> Vec<PathBuf> {
+    let mut v: Vec<PathBuf> = std::fs::read_dir(dir)
+        .unwrap()
+        .map(|e| e.unwrap().path())
+        .filter(|p| p.extension().is_some_and(|e| e == "pbrt"))
+        .collect();
+    v.sort();
+    v
+}
+
 fn write(dir: &Path, name: &str, text: &str) -> PathBuf {
     let p = dir.join(name);
     if let Some(parent) = p.parent() {
@@ -754,13 +766,7 @@ fn report_figures_are_reproduced_through_trace() {
     ] {
         let (mut errs, mut hit_miss) = (Vec::new(), 0usize);
         let fdir = d.join("cases").join(family.name());
-        let mut names: Vec<_> = std::fs::read_dir(&fdir)
-            .unwrap()
-            .map(|e| e.unwrap().path())
-            .filter(|p| p.extension().is_some_and(|e| e == "pbrt"))
-            .collect();
-        names.sort();
-        for scene in names {
+        for scene in pbrt_files(&fdir) {
             let csv = scene.with_extension("csv");
             let run = |m: &str| {
                 let o = succeeds(
@@ -3346,13 +3352,7 @@ fn judge_takes_a_case_folder_family_by_family() {
     let mut planted = false;
     let mut stems = Vec::new();
     for family in ["far_origin", "edge_vertex"] {
-        let mut scenes: Vec<PathBuf> = std::fs::read_dir(cases.join(family))
-            .unwrap()
-            .map(|e| e.unwrap().path())
-            .filter(|p| p.extension().is_some_and(|e| e == "pbrt"))
-            .collect();
-        scenes.sort();
-        for s in scenes {
+        for s in pbrt_files(&cases.join(family)) {
             let stem = s.file_stem().unwrap().to_string_lossy().into_owned();
             stems.push(format!("{family}/{stem}"));
             // the cone is left unanswered
