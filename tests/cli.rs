@@ -21,6 +21,19 @@ fn temp_dir(name: &str) -> PathBuf {
     d
 }
 
+/// The cells of the row of `judge --cases`' table that starts with
+/// `start` (`| family | shape | program |`).
+fn case_row(table: &str, start: &str) -> Vec<String> {
+    table
+        .lines()
+        .find(|l| l.starts_with(start))
+        .unwrap_or_else(|| panic!("no row {start} in {table}"))
+        .trim_matches(|c| c == '|' || c == ' ')
+        .split(" | ")
+        .map(String::from)
+        .collect()
+}
+
 /// The scene files (`.pbrt`) of `dir`, sorted: a `report --export`
 /// family's cases.
 fn pbrt_files(dir: &Path) -> Vec<PathBuf> {
@@ -3413,14 +3426,8 @@ fn judge_takes_a_case_folder_family_by_family() {
     assert!(o.status.success(), "{}", stderr(&o));
     let out = stdout(&o);
     // | family | shape | answers | rays | undecided | exact hits | 7 kinds | any | t median | t p99 | t max | ns/ray |
-    let row = |family: &str, shape: &str, program: &str| -> Vec<String> {
-        out.lines()
-            .find(|l| l.starts_with(&format!("| {family} | {shape} | {program} |")))
-            .unwrap_or_else(|| panic!("no row {family} {shape} {program}: {out}"))
-            .trim_matches(|c| c == '|' || c == ' ')
-            .split(" | ")
-            .map(String::from)
-            .collect()
+    let row = |family: &str, shape: &str, program: &str| {
+        case_row(&out, &format!("| {family} | {shape} | {program} |"))
     };
     let sphere = row("far_origin", "sphere", "mine");
     assert_eq!(sphere[3], "6", "{out}");
@@ -3483,33 +3490,25 @@ fn judge_takes_a_case_folder_family_by_family() {
     let sphere_csv = answers.join("far_origin/sphere-0.csv");
     let text = std::fs::read_to_string(&sphere_csv).unwrap();
     std::fs::write(&sphere_csv, text.replace("6e-7", "soon")).unwrap();
-    fails_with(
-        bin()
-            .arg("judge")
-            .arg("--cases")
-            .arg(&cases)
-            .arg("--answers-dir")
-            .arg(&answers),
-        "sphere-0.csv:1: '# seconds: soon'",
-    );
-    fails_with(
-        bin()
-            .arg("judge")
-            .arg("--cases")
-            .arg(&cases)
-            .arg("--answers-dir")
-            .arg(d.join("report")),
-        "answers no case of",
-    );
-    fails_with(
-        bin()
-            .arg("judge")
-            .arg("--cases")
-            .arg(answers.join("far_origin"))
-            .arg("--answers-dir")
-            .arg(&answers),
-        "no case (a report --export folder",
-    );
+    for (c, a, needle) in [
+        (&cases, &answers, "sphere-0.csv:1: '# seconds: soon'"),
+        (&cases, &d.join("report"), "answers no case of"),
+        (
+            &answers.join("far_origin"),
+            &answers,
+            "no case (a report --export folder",
+        ),
+    ] {
+        fails_with(
+            bin()
+                .arg("judge")
+                .arg("--cases")
+                .arg(c)
+                .arg("--answers-dir")
+                .arg(a),
+            needle,
+        );
+    }
     // --cases does not take a scene
     let o = bin()
         .arg("judge")
@@ -3546,16 +3545,7 @@ fn mitsuba_is_judged_by_the_script() {
         .unwrap_or_else(|e| panic!("cannot run {python}: {e}"));
     assert!(o.status.success(), "{}{}", stdout(&o), stderr(&o));
     let table = std::fs::read_to_string(d.join("table.md")).unwrap();
-    let all = |program: &str| -> Vec<String> {
-        table
-            .lines()
-            .find(|l| l.starts_with(&format!("| all | all | {program} |")))
-            .unwrap_or_else(|| panic!("no total row of {program}: {table}"))
-            .trim_matches(|c| c == '|' || c == ' ')
-            .split(" | ")
-            .map(String::from)
-            .collect()
-    };
+    let all = |program: &str| case_row(&table, &format!("| all | all | {program} |"));
     let mitsuba = all("mitsuba-3.9.1");
     assert!(mitsuba[3].parse::<usize>().unwrap() > 100, "{table}");
     assert_eq!(all("certified")[13], "0", "{table}");
