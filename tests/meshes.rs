@@ -682,21 +682,8 @@ WorldEnd
 /// triangle's `ng` is the full hit's normal up to length and sign.
 #[test]
 fn the_basic_query_is_the_full_querys_answer() {
-    let root = Path::new(env!("CARGO_MANIFEST_DIR"));
-    let scenes = [
-        ("killeroo", killeroo()),
-        (
-            "fractals",
-            parse_file(&root.join("tests/data/derived/fractals.pbrt")).unwrap(),
-        ),
-        ("default", ulpray::scene::default_scene().unwrap()),
-        (
-            "instances",
-            parse_source(INSTANCES, "instances", root).unwrap(),
-        ),
-    ];
     let mut compared = 0;
-    for (name, scene) in &scenes {
+    for (name, scene) in &query_scenes() {
         let mut rays = ulpray::verify::workload::camera_rays(scene);
         rays.extend(ulpray::verify::workload::random_rays(scene));
         for m in Method::ALL {
@@ -722,6 +709,59 @@ fn the_basic_query_is_the_full_querys_answer() {
     }
     println!("{compared} hits compared");
     assert!(compared > 10_000, "{compared}");
+}
+
+/// The scenes the queries are compared on: the killeroo (meshes), the
+/// fractals (refined shapes), the default scene (quadrics) and a mesh
+/// scene with an instance.
+fn query_scenes() -> [(&'static str, ulpray::scene::Scene); 4] {
+    let root = Path::new(env!("CARGO_MANIFEST_DIR"));
+    [
+        ("killeroo", killeroo()),
+        (
+            "fractals",
+            parse_file(&root.join("tests/data/derived/fractals.pbrt")).unwrap(),
+        ),
+        ("default", ulpray::scene::default_scene().unwrap()),
+        (
+            "instances",
+            parse_source(INSTANCES, "instances", root).unwrap(),
+        ),
+    ]
+}
+
+/// The full query through the BVH answers bit for bit as asking every
+/// primitive for its full hit in turn and keeping the nearest by the same
+/// rule ([`Scene::intersect_brute_force`]): every field, on every ray of
+/// the workloads, by every method, on the scenes of [`query_scenes`]. A
+/// change to how the scene builds its hits (the geometry for the winner
+/// alone, say) must keep it.
+#[test]
+fn the_full_query_answers_as_every_primitive_asked_in_turn() {
+    let mut hits = 0;
+    for (name, scene) in &query_scenes() {
+        let mut rays = ulpray::verify::workload::camera_rays(scene);
+        rays.extend(ulpray::verify::workload::random_rays(scene));
+        for m in Method::ALL {
+            for r in rays
+                .iter()
+                .step_by(if m == Method::Certified { 7 } else { 1 })
+            {
+                let two_steps = scene.intersect(r, m);
+                let every = scene.intersect_brute_force(r, m);
+                // Debug prints each float's shortest round trip: -0 and 0
+                // differ, as their bits do
+                assert_eq!(
+                    format!("{two_steps:?}"),
+                    format!("{every:?}"),
+                    "{name}, method {m}, ray {r:?}"
+                );
+                hits += usize::from(two_steps.is_some());
+            }
+        }
+    }
+    println!("{hits} hits compared");
+    assert!(hits > 10_000, "{hits}");
 }
 
 /// A closed box mesh from `lo` to `hi` (points and indices from vertex
