@@ -683,32 +683,39 @@ WorldEnd
 #[test]
 fn the_basic_query_is_the_full_querys_answer() {
     let mut compared = 0;
+    each_query_ray(|name, scene, m, r| {
+        let full = scene.intersect(r, m);
+        let basic = scene.intersect_basic(r, m);
+        let key_full = full.map(|(i, h)| (i, h.t, h.dg.shape, h.dg.prim, h.barycentric));
+        let key_basic = basic.map(|(i, h)| (i, h.t, h.shape, h.prim, h.barycentric));
+        assert_eq!(key_full, key_basic, "{name}, method {m}, ray {r:?}");
+        if let (Some((_, f)), Some((_, b))) = (full, basic) {
+            let along = f.dg.n.normalize().dot(b.ng.normalize()).abs();
+            assert!(
+                along > 0.999,
+                "{name}, method {m}, ray {r:?}: {f:?} / {b:?}"
+            );
+            compared += 1;
+        }
+    });
+    println!("{compared} hits compared");
+    assert!(compared > 10_000, "{compared}");
+}
+
+/// `f` on every ray of the workloads (camera and random; a seventh of them
+/// for the certified method), by every method, on each of the scenes of
+/// [`query_scenes`], with the scene's name.
+fn each_query_ray(mut f: impl FnMut(&str, &Scene, Method, &Ray)) {
     for (name, scene) in &query_scenes() {
         let mut rays = ulpray::verify::workload::camera_rays(scene);
         rays.extend(ulpray::verify::workload::random_rays(scene));
         for m in Method::ALL {
-            for r in rays
-                .iter()
-                .step_by(if m == Method::Certified { 7 } else { 1 })
-            {
-                let full = scene.intersect(r, m);
-                let basic = scene.intersect_basic(r, m);
-                let key_full = full.map(|(i, h)| (i, h.t, h.dg.shape, h.dg.prim, h.barycentric));
-                let key_basic = basic.map(|(i, h)| (i, h.t, h.shape, h.prim, h.barycentric));
-                assert_eq!(key_full, key_basic, "{name}, method {m}, ray {r:?}");
-                if let (Some((_, f)), Some((_, b))) = (full, basic) {
-                    let along = f.dg.n.normalize().dot(b.ng.normalize()).abs();
-                    assert!(
-                        along > 0.999,
-                        "{name}, method {m}, ray {r:?}: {f:?} / {b:?}"
-                    );
-                    compared += 1;
-                }
+            let step = if m == Method::Certified { 7 } else { 1 };
+            for r in rays.iter().step_by(step) {
+                f(name, scene, m, r);
             }
         }
     }
-    println!("{compared} hits compared");
-    assert!(compared > 10_000, "{compared}");
 }
 
 /// The scenes the queries are compared on: the killeroo (meshes), the
@@ -739,27 +746,18 @@ fn query_scenes() -> [(&'static str, ulpray::scene::Scene); 4] {
 #[test]
 fn the_full_query_answers_as_every_primitive_asked_in_turn() {
     let mut hits = 0;
-    for (name, scene) in &query_scenes() {
-        let mut rays = ulpray::verify::workload::camera_rays(scene);
-        rays.extend(ulpray::verify::workload::random_rays(scene));
-        for m in Method::ALL {
-            for r in rays
-                .iter()
-                .step_by(if m == Method::Certified { 7 } else { 1 })
-            {
-                let two_steps = scene.intersect(r, m);
-                let every = scene.intersect_brute_force(r, m);
-                // Debug prints each float's shortest round trip: -0 and 0
-                // differ, as their bits do
-                assert_eq!(
-                    format!("{two_steps:?}"),
-                    format!("{every:?}"),
-                    "{name}, method {m}, ray {r:?}"
-                );
-                hits += usize::from(two_steps.is_some());
-            }
-        }
-    }
+    each_query_ray(|name, scene, m, r| {
+        let through_the_bvh = scene.intersect(r, m);
+        let every = scene.intersect_brute_force(r, m);
+        // Debug prints each float's shortest round trip: -0 and 0 differ,
+        // as their bits do
+        assert_eq!(
+            format!("{through_the_bvh:?}"),
+            format!("{every:?}"),
+            "{name}, method {m}, ray {r:?}"
+        );
+        hits += usize::from(through_the_bvh.is_some());
+    });
     println!("{hits} hits compared");
     assert!(hits > 10_000, "{hits}");
 }
