@@ -3163,38 +3163,30 @@ fn judge_counts_each_kind_of_wrong_answer() {
     }
     // bad answers
     let fewer: String = exact.lines().take(5).map(|l| format!("{l}\n")).collect();
-    fails_with(
-        bin()
-            .arg("judge")
-            .arg(&scene)
-            .arg("--rays")
-            .arg(&rays)
-            .arg("--answers")
-            .arg(write(&d, "fewer.csv", &fewer)),
-        "4 answers for 9 rays",
-    );
-    let bad = exact.replacen("\n1,1,", "\n1,1,x", 1);
-    fails_with(
-        bin()
-            .arg("judge")
-            .arg(&scene)
-            .arg("--rays")
-            .arg(&rays)
-            .arg("--answers")
-            .arg(write(&d, "bad.csv", &bad)),
-        "bad.csv:3: t 'x",
-    );
-    let unknown = exact.replacen(",2,0\n", ",9,0\n", 1);
-    fails_with(
-        bin()
-            .arg("judge")
-            .arg(&scene)
-            .arg("--rays")
-            .arg(&rays)
-            .arg("--answers")
-            .arg(write(&d, "unknown.csv", &unknown)),
-        "names shape 9, which the scene does not have",
-    );
+    for (file, text, needle) in [
+        ("fewer.csv", fewer, "4 answers for 9 rays"),
+        (
+            "bad.csv",
+            exact.replacen("\n1,1,", "\n1,1,x", 1),
+            "bad.csv:3: t 'x",
+        ),
+        (
+            "unknown.csv",
+            exact.replacen(",2,0\n", ",9,0\n", 1),
+            "names shape 9, which the scene does not have",
+        ),
+    ] {
+        fails_with(
+            bin()
+                .arg("judge")
+                .arg(&scene)
+                .arg("--rays")
+                .arg(&rays)
+                .arg("--answers")
+                .arg(write(&d, file, &text)),
+            needle,
+        );
+    }
 }
 
 /// `ulpray judge` on what a hostile or a careful renderer gives: a NaN `t`
